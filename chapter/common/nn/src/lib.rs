@@ -1,0 +1,1 @@
+//! Network arithmetic (stub: being built).

@@ -1,0 +1,1 @@
+//! The PushT task (stub: being built).
