@@ -1,0 +1,726 @@
+//! Named regions of a source file.
+//!
+//! A region is the exact bytes between two comment lines:
+//!
+//! ```text
+//! // --- region: policy ---
+//! ...code...
+//! // --- endregion ---
+//! ```
+//!
+//! `#` works in place of `//`. Names match `[A-Za-z0-9_.-]+`, are unique in a file, and
+//! regions do not nest. The text is taken byte for byte (line endings are kept as they
+//! are), so its fingerprint is stable across platforms. In a `.rs` file every region must
+//! also be a complete sequence of Rust items or statements, and the symbols it defines are
+//! indexed for later cross-checks of the prose.
+//!
+//! Entry point: [`parse`].
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use syn::spanned::Spanned;
+use syn::visit::Visit;
+
+/// Every region of one file, in file order.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Regions {
+    /// The file the regions were read from, as given to [`parse`].
+    pub path: PathBuf,
+    /// The regions, in the order they appear in the file.
+    pub regions: Vec<Region>,
+}
+
+/// One named region.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Region {
+    /// The region's name, e.g. `policy`.
+    pub name: String,
+    /// 1-based line of the `--- region: NAME ---` marker.
+    pub start_line: usize,
+    /// 1-based line of the `--- endregion ---` marker.
+    pub end_line: usize,
+    /// Byte range of the region's text in the file (markers excluded).
+    pub span: Range<usize>,
+    /// The region's text: the exact bytes between the markers.
+    pub text: String,
+    /// Symbols the region defines (Rust files only; empty otherwise).
+    pub symbols: Vec<Symbol>,
+}
+
+/// What kind of thing a [`Symbol`] names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum SymbolKind {
+    /// A free function (`fn name`).
+    Fn,
+    /// A function inside an `impl` or `trait` block; `parent` is the type or trait.
+    Method,
+    /// A struct.
+    Struct,
+    /// A named struct field; `parent` is the struct.
+    Field,
+    /// An enum.
+    Enum,
+    /// An enum variant; `parent` is the enum.
+    Variant,
+    /// A `const` item.
+    Const,
+    /// A `static` item.
+    Static,
+    /// A `type` alias.
+    TypeAlias,
+    /// A trait.
+    Trait,
+    /// A `macro_rules!` macro.
+    Macro,
+    /// A `mod` item.
+    Module,
+    /// A clap command-line flag: a field with `#[arg(long)]`; `name` is `--the-flag`,
+    /// `parent` the struct, and `default` the default value's source text, if any.
+    Flag,
+}
+
+/// A name a Rust region defines.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Symbol {
+    /// What the name is.
+    pub kind: SymbolKind,
+    /// The name as written (for [`SymbolKind::Flag`], `--long-name`).
+    pub name: String,
+    /// The enclosing struct, enum, impl type or trait, if any.
+    pub parent: Option<String>,
+    /// 1-based line in the file where the name appears.
+    pub line: usize,
+    /// For flags, the default value's source text (`default_value_t = 8` gives `8`).
+    pub default: Option<String>,
+}
+
+/// A problem with the region markers of a file, or with a Rust region's syntax.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum RegionError {
+    /// The file is not valid UTF-8; `line` holds the first invalid byte.
+    #[error("{}:{line}: the file is not valid UTF-8; save it as UTF-8, then run `cargo xtask check`", path.display())]
+    NotUtf8 {
+        /// The file.
+        path: PathBuf,
+        /// Line of the first invalid byte.
+        line: usize,
+    },
+    /// A region marker appears while another region is still open.
+    #[error("{}:{line}: region `{name}` opens inside region `{outer}` (opened on line {outer_line}); regions do not nest: close `{outer}` with `--- endregion ---` first, then run `cargo xtask check`", path.display())]
+    Nested {
+        /// The file.
+        path: PathBuf,
+        /// Line of the inner marker.
+        line: usize,
+        /// The inner region's name.
+        name: String,
+        /// The region that is still open.
+        outer: String,
+        /// Line where the outer region opened.
+        outer_line: usize,
+    },
+    /// Two regions in one file share a name.
+    #[error("{}:{line}: region `{name}` is defined twice (first on line {first_line}); rename one of them, then run `cargo xtask check`", path.display())]
+    Duplicate {
+        /// The file.
+        path: PathBuf,
+        /// Line of the second definition.
+        line: usize,
+        /// The repeated name.
+        name: String,
+        /// Line of the first definition.
+        first_line: usize,
+    },
+    /// A region opens and the file ends before its `endregion`.
+    #[error("{}:{line}: region `{name}` is never closed; add a `--- endregion ---` line after its last line, then run `cargo xtask check`", path.display())]
+    Unclosed {
+        /// The file.
+        path: PathBuf,
+        /// Line of the opening marker.
+        line: usize,
+        /// The unclosed region.
+        name: String,
+    },
+    /// An `endregion` marker with no region open.
+    #[error("{}:{line}: `--- endregion ---` without an open region; remove it or add the missing `--- region: NAME ---` above, then run `cargo xtask check`", path.display())]
+    StrayEnd {
+        /// The file.
+        path: PathBuf,
+        /// Line of the stray marker.
+        line: usize,
+    },
+    /// A region marker whose name is not `[A-Za-z0-9_.-]+`, or whose form is wrong.
+    #[error("{}:{line}: bad region marker `{marker}`: {reason}; write it as `--- region: NAME ---` with NAME made of A-Z a-z 0-9 _ . -, then run `cargo xtask check`", path.display())]
+    BadName {
+        /// The file.
+        path: PathBuf,
+        /// Line of the marker.
+        line: usize,
+        /// The marker line, trimmed.
+        marker: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A region of a `.rs` file is not a sequence of whole items or statements.
+    #[error("{}:{line}: region `{name}` is not a complete sequence of Rust items or statements ({detail}); move its markers so it holds whole items or whole statements, then run `cargo xtask check`", path.display())]
+    NotSyntax {
+        /// The file.
+        path: PathBuf,
+        /// Line where parsing failed.
+        line: usize,
+        /// The region.
+        name: String,
+        /// The parser's message.
+        detail: String,
+    },
+}
+
+impl RegionError {
+    /// The stable finding code of this error, e.g. `region-nested`.
+    pub fn code(&self) -> &'static str {
+        match self {
+            RegionError::NotUtf8 { .. } => "file-not-utf8",
+            RegionError::Nested { .. } => "region-nested",
+            RegionError::Duplicate { .. } => "region-duplicate",
+            RegionError::Unclosed { .. } => "region-unclosed",
+            RegionError::StrayEnd { .. } => "region-stray-end",
+            RegionError::BadName { .. } => "region-bad-name",
+            RegionError::NotSyntax { .. } => "region-not-syntax",
+        }
+    }
+
+    /// The file the error is in.
+    pub fn path(&self) -> &Path {
+        match self {
+            RegionError::NotUtf8 { path, .. }
+            | RegionError::Nested { path, .. }
+            | RegionError::Duplicate { path, .. }
+            | RegionError::Unclosed { path, .. }
+            | RegionError::StrayEnd { path, .. }
+            | RegionError::BadName { path, .. }
+            | RegionError::NotSyntax { path, .. } => path,
+        }
+    }
+
+    /// The 1-based line the error points at.
+    pub fn line(&self) -> usize {
+        match self {
+            RegionError::NotUtf8 { line, .. }
+            | RegionError::Nested { line, .. }
+            | RegionError::Duplicate { line, .. }
+            | RegionError::Unclosed { line, .. }
+            | RegionError::StrayEnd { line, .. }
+            | RegionError::BadName { line, .. }
+            | RegionError::NotSyntax { line, .. } => *line,
+        }
+    }
+}
+
+impl Regions {
+    /// The region called `name`, if the file has one.
+    pub fn get(&self, name: &str) -> Option<&Region> {
+        self.regions.iter().find(|r| r.name == name)
+    }
+
+    /// The region names, in file order.
+    pub fn names(&self) -> Vec<&str> {
+        self.regions.iter().map(|r| r.name.as_str()).collect()
+    }
+}
+
+impl Region {
+    /// 1-based line of the region's first line of text.
+    pub fn first_text_line(&self) -> usize {
+        self.start_line + 1
+    }
+}
+
+/// Parse the regions of the file at `path` whose content is `bytes`.
+///
+/// `path` is used for messages and to decide whether the file is Rust (`.rs`); the file
+/// is not read again. Returns the first problem found.
+pub fn parse(path: &Path, bytes: &[u8]) -> Result<Regions, RegionError> {
+    let text = std::str::from_utf8(bytes).map_err(|e| RegionError::NotUtf8 {
+        path: path.to_path_buf(),
+        line: line_of(bytes, e.valid_up_to()),
+    })?;
+
+    let mut regions: Vec<Region> = Vec::new();
+    // (name, marker line, byte offset where the text starts)
+    let mut open: Option<(String, usize, usize)> = None;
+    let mut offset = 0usize;
+    for (index, line) in text.split_inclusive('\n').enumerate() {
+        let line_no = index + 1;
+        let line_start = offset;
+        offset += line.len();
+        let Some(marker) = classify(line, line_no == 1) else {
+            continue;
+        };
+        match marker {
+            Marker::Start(raw) => {
+                let name = check_name(path, line_no, line, raw)?;
+                if let Some((outer, outer_line, _)) = &open {
+                    return Err(RegionError::Nested {
+                        path: path.to_path_buf(),
+                        line: line_no,
+                        name,
+                        outer: outer.clone(),
+                        outer_line: *outer_line,
+                    });
+                }
+                if let Some(first) = regions.iter().find(|r| r.name == name) {
+                    return Err(RegionError::Duplicate {
+                        path: path.to_path_buf(),
+                        line: line_no,
+                        name,
+                        first_line: first.start_line,
+                    });
+                }
+                open = Some((name, line_no, offset));
+            }
+            Marker::End => {
+                let Some((name, start_line, text_start)) = open.take() else {
+                    return Err(RegionError::StrayEnd { path: path.to_path_buf(), line: line_no });
+                };
+                regions.push(Region {
+                    name,
+                    start_line,
+                    end_line: line_no,
+                    span: text_start..line_start,
+                    text: text[text_start..line_start].to_string(),
+                    symbols: Vec::new(),
+                });
+            }
+            Marker::Malformed(reason) => {
+                return Err(RegionError::BadName {
+                    path: path.to_path_buf(),
+                    line: line_no,
+                    marker: line.trim().to_string(),
+                    reason: reason.to_string(),
+                });
+            }
+        }
+    }
+    if let Some((name, line, _)) = open {
+        return Err(RegionError::Unclosed { path: path.to_path_buf(), line, name });
+    }
+
+    if path.extension().is_some_and(|e| e == "rs") {
+        let result = regions.iter_mut().try_for_each(|region| check_rust(path, region));
+        // proc-macro2 keeps the source of every parsed string in a thread-local map so
+        // spans can report lines; nothing here keeps a span, so release that memory.
+        proc_macro2::extra::invalidate_current_thread_spans();
+        result?;
+    }
+
+    Ok(Regions { path: path.to_path_buf(), regions })
+}
+
+/// A marker line, classified.
+enum Marker<'a> {
+    /// `--- region: NAME ---`, with NAME as written (not yet validated).
+    Start(&'a str),
+    /// `--- endregion ---`.
+    End,
+    /// Looks like a marker but is not one; the reason says why.
+    Malformed(&'static str),
+}
+
+/// Classify one line (with its line ending). `first` strips a leading byte-order mark
+/// for the purpose of recognising a marker on the first line.
+fn classify(line: &str, first: bool) -> Option<Marker<'_>> {
+    let line = if first { line.strip_prefix('\u{feff}').unwrap_or(line) } else { line };
+    let t = line.trim();
+    let rest = t.strip_prefix("//").or_else(|| t.strip_prefix('#'))?;
+    let rest = rest.trim_start().strip_prefix("---")?.trim_start();
+    if let Some(after) = rest.strip_prefix("region:") {
+        return Some(match after.strip_suffix("---") {
+            Some(name) => Marker::Start(name.trim()),
+            None => Marker::Malformed("a region marker must end with ` ---`"),
+        });
+    }
+    if let Some(after) = rest.strip_prefix("endregion") {
+        let after = after.trim();
+        return Some(if after == "---" || after.is_empty() {
+            Marker::End
+        } else {
+            Marker::Malformed("an endregion marker takes no name")
+        });
+    }
+    if rest.starts_with("region") {
+        return Some(Marker::Malformed("expected `region: NAME ---`"));
+    }
+    None
+}
+
+fn check_name(path: &Path, line_no: usize, line: &str, raw: &str) -> Result<String, RegionError> {
+    let valid = !raw.is_empty()
+        && raw.bytes().all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'.' | b'-'));
+    if valid {
+        Ok(raw.to_string())
+    } else {
+        Err(RegionError::BadName {
+            path: path.to_path_buf(),
+            line: line_no,
+            marker: line.trim().to_string(),
+            reason: if raw.is_empty() {
+                "the name is empty".to_string()
+            } else {
+                format!("`{raw}` is not a valid region name")
+            },
+        })
+    }
+}
+
+/// 1-based line number of byte `offset` in `bytes`.
+fn line_of(bytes: &[u8], offset: usize) -> usize {
+    bytes[..offset.min(bytes.len())].iter().filter(|&&b| b == b'\n').count() + 1
+}
+
+/// Check that a Rust region is whole items or whole statements, and index its symbols.
+fn check_rust(path: &Path, region: &mut Region) -> Result<(), RegionError> {
+    let base = region.first_text_line();
+    let items = syn::parse_file(&region.text);
+    let mut indexer = Indexer { base, parents: Vec::new(), symbols: Vec::new() };
+    match items {
+        Ok(file) => indexer.visit_file(&file),
+        Err(item_err) => {
+            use syn::parse::Parser;
+            match syn::Block::parse_within.parse_str(&region.text) {
+                Ok(stmts) => stmts.iter().for_each(|s| indexer.visit_stmt(s)),
+                Err(stmt_err) => {
+                    // Report whichever reading got further into the region.
+                    let item_line = item_err.span().start().line;
+                    let stmt_line = stmt_err.span().start().line;
+                    let (err, line) = if stmt_line > item_line {
+                        (stmt_err, stmt_line)
+                    } else {
+                        (item_err, item_line)
+                    };
+                    return Err(RegionError::NotSyntax {
+                        path: path.to_path_buf(),
+                        line: base + line.max(1) - 1,
+                        name: region.name.clone(),
+                        detail: err.to_string(),
+                    });
+                }
+            }
+        }
+    }
+    region.symbols = indexer.symbols;
+    Ok(())
+}
+
+/// Collects the symbols of a parsed region.
+struct Indexer {
+    /// File line of the region's first text line.
+    base: usize,
+    /// Enclosing struct / enum / impl / trait names.
+    parents: Vec<String>,
+    symbols: Vec<Symbol>,
+}
+
+impl Indexer {
+    fn push(&mut self, kind: SymbolKind, ident: &syn::Ident) {
+        let line = self.line(ident.span());
+        self.symbols.push(Symbol {
+            kind,
+            name: ident.to_string(),
+            parent: self.parents.last().cloned(),
+            line,
+            default: None,
+        });
+    }
+
+    fn line(&self, span: proc_macro2::Span) -> usize {
+        self.base + span.start().line.max(1) - 1
+    }
+
+    /// Record a clap flag if the field carries `#[arg(long ...)]` (or `#[clap(long ...)]`).
+    fn flag(&mut self, field: &syn::Field, ident: &syn::Ident) {
+        for attr in &field.attrs {
+            if !(attr.path().is_ident("arg") || attr.path().is_ident("clap")) {
+                continue;
+            }
+            let mut long: Option<String> = None;
+            let mut default: Option<String> = None;
+            let parsed = attr.parse_nested_meta(|meta| {
+                if meta.path.is_ident("long") {
+                    long = Some(if meta.input.peek(syn::Token![=]) {
+                        let lit: syn::LitStr = meta.value()?.parse()?;
+                        lit.value()
+                    } else {
+                        ident.to_string().trim_start_matches("r#").replace('_', "-")
+                    });
+                } else if meta.path.is_ident("default_value_t")
+                    || meta.path.is_ident("default_value")
+                {
+                    if meta.input.peek(syn::Token![=]) {
+                        let expr: syn::Expr = meta.value()?.parse()?;
+                        default = Some(match &expr {
+                            syn::Expr::Lit(syn::ExprLit { lit: syn::Lit::Str(s), .. }) => s.value(),
+                            _ => expr.span().source_text().unwrap_or_else(|| "?".to_string()),
+                        });
+                    }
+                } else if meta.input.peek(syn::Token![=]) {
+                    // Any other `key = value`: skip the value.
+                    let _: syn::Expr = meta.value()?.parse()?;
+                } else if meta.input.peek(syn::token::Paren) {
+                    let _group: proc_macro2::Group = meta.input.parse()?;
+                }
+                Ok(())
+            });
+            if parsed.is_ok() {
+                if let Some(long) = long {
+                    let line = self.line(ident.span());
+                    self.symbols.push(Symbol {
+                        kind: SymbolKind::Flag,
+                        name: format!("--{long}"),
+                        parent: self.parents.last().cloned(),
+                        line,
+                        default,
+                    });
+                }
+            }
+        }
+    }
+}
+
+impl<'ast> Visit<'ast> for Indexer {
+    fn visit_item_fn(&mut self, node: &'ast syn::ItemFn) {
+        self.push(SymbolKind::Fn, &node.sig.ident);
+        syn::visit::visit_item_fn(self, node);
+    }
+
+    fn visit_impl_item_fn(&mut self, node: &'ast syn::ImplItemFn) {
+        self.push(SymbolKind::Method, &node.sig.ident);
+        syn::visit::visit_impl_item_fn(self, node);
+    }
+
+    fn visit_trait_item_fn(&mut self, node: &'ast syn::TraitItemFn) {
+        self.push(SymbolKind::Method, &node.sig.ident);
+        syn::visit::visit_trait_item_fn(self, node);
+    }
+
+    fn visit_item_struct(&mut self, node: &'ast syn::ItemStruct) {
+        self.push(SymbolKind::Struct, &node.ident);
+        self.parents.push(node.ident.to_string());
+        for field in &node.fields {
+            if let Some(ident) = &field.ident {
+                self.push(SymbolKind::Field, ident);
+                self.flag(field, ident);
+            }
+        }
+        self.parents.pop();
+    }
+
+    fn visit_item_enum(&mut self, node: &'ast syn::ItemEnum) {
+        self.push(SymbolKind::Enum, &node.ident);
+        self.parents.push(node.ident.to_string());
+        for variant in &node.variants {
+            self.push(SymbolKind::Variant, &variant.ident);
+        }
+        self.parents.pop();
+    }
+
+    fn visit_item_const(&mut self, node: &'ast syn::ItemConst) {
+        self.push(SymbolKind::Const, &node.ident);
+        syn::visit::visit_item_const(self, node);
+    }
+
+    fn visit_impl_item_const(&mut self, node: &'ast syn::ImplItemConst) {
+        self.push(SymbolKind::Const, &node.ident);
+    }
+
+    fn visit_item_static(&mut self, node: &'ast syn::ItemStatic) {
+        self.push(SymbolKind::Static, &node.ident);
+    }
+
+    fn visit_item_type(&mut self, node: &'ast syn::ItemType) {
+        self.push(SymbolKind::TypeAlias, &node.ident);
+    }
+
+    fn visit_item_trait(&mut self, node: &'ast syn::ItemTrait) {
+        self.push(SymbolKind::Trait, &node.ident);
+        self.parents.push(node.ident.to_string());
+        syn::visit::visit_item_trait(self, node);
+        self.parents.pop();
+    }
+
+    fn visit_item_impl(&mut self, node: &'ast syn::ItemImpl) {
+        let name = match &*node.self_ty {
+            syn::Type::Path(p) => p.path.segments.last().map(|s| s.ident.to_string()),
+            _ => None,
+        };
+        self.parents.push(name.unwrap_or_default());
+        syn::visit::visit_item_impl(self, node);
+        self.parents.pop();
+    }
+
+    fn visit_item_macro(&mut self, node: &'ast syn::ItemMacro) {
+        if let Some(ident) = &node.ident {
+            self.push(SymbolKind::Macro, ident);
+        }
+    }
+
+    fn visit_item_mod(&mut self, node: &'ast syn::ItemMod) {
+        self.push(SymbolKind::Module, &node.ident);
+        syn::visit::visit_item_mod(self, node);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p(name: &str, text: &str) -> Result<Regions, RegionError> {
+        parse(Path::new(name), text.as_bytes())
+    }
+
+    #[test]
+    fn extracts_exact_text_between_markers() {
+        let src = "a\n# --- region: one ---\nx = 1\r\ny = 2\n# --- endregion ---\nb\n";
+        let regions = p("f.py", src).unwrap();
+        assert_eq!(regions.names(), vec!["one"]);
+        let r = &regions.regions[0];
+        assert_eq!(r.text, "x = 1\r\ny = 2\n");
+        assert_eq!((r.start_line, r.end_line), (2, 5));
+        assert_eq!(&src[r.span.clone()], r.text);
+    }
+
+    #[test]
+    fn slash_markers_and_indentation_are_accepted() {
+        let src =
+            "fn f() {\n    // --- region: body ---\n    let x = 1;\n    // --- endregion ---\n}\n";
+        let regions = p("f.rs", src).unwrap();
+        assert_eq!(regions.regions[0].text, "    let x = 1;\n");
+    }
+
+    #[test]
+    fn empty_region_has_empty_text() {
+        let regions = p("f.py", "# --- region: e ---\n# --- endregion ---\n").unwrap();
+        assert_eq!(regions.regions[0].text, "");
+    }
+
+    #[test]
+    fn endregion_on_last_line_without_newline() {
+        let regions = p("f.py", "# --- region: e ---\nx\n# --- endregion ---").unwrap();
+        assert_eq!(regions.regions[0].text, "x\n");
+    }
+
+    #[test]
+    fn nested_is_an_error_at_the_inner_marker() {
+        let err = p("f.py", "# --- region: a ---\n# --- region: b ---\n# --- endregion ---\n")
+            .unwrap_err();
+        assert_eq!(err.code(), "region-nested");
+        assert_eq!(err.line(), 2);
+        assert!(err.to_string().contains("f.py:2"), "{err}");
+    }
+
+    #[test]
+    fn duplicate_unclosed_stray_and_bad_name() {
+        let dup = p(
+            "f.py",
+            "# --- region: a ---\n# --- endregion ---\n# --- region: a ---\n# --- endregion ---\n",
+        )
+        .unwrap_err();
+        assert_eq!((dup.code(), dup.line()), ("region-duplicate", 3));
+
+        let unclosed = p("f.py", "x\n# --- region: a ---\ny\n").unwrap_err();
+        assert_eq!((unclosed.code(), unclosed.line()), ("region-unclosed", 2));
+
+        let stray = p("f.py", "x\n\n// --- endregion ---\n").unwrap_err();
+        assert_eq!((stray.code(), stray.line()), ("region-stray-end", 3));
+
+        let bad = p("f.py", "# --- region: two words ---\n").unwrap_err();
+        assert_eq!((bad.code(), bad.line()), ("region-bad-name", 1));
+
+        let empty = p("f.py", "\n# --- region:  ---\n").unwrap_err();
+        assert_eq!((empty.code(), empty.line()), ("region-bad-name", 2));
+
+        let unterminated = p("f.py", "# --- region: a\n").unwrap_err();
+        assert_eq!(unterminated.code(), "region-bad-name");
+    }
+
+    #[test]
+    fn not_utf8_names_the_line() {
+        let err = parse(Path::new("f.py"), b"ok\nalso ok\nbad \xff here\n").unwrap_err();
+        assert_eq!((err.code(), err.line()), ("file-not-utf8", 3));
+    }
+
+    #[test]
+    fn ordinary_comments_and_attributes_are_not_markers() {
+        let src = "#[derive(Debug)]\n// --- a rule ---\n# region: not a marker\nstruct S;\n";
+        assert!(p("f.rs", src).unwrap().regions.is_empty());
+    }
+
+    #[test]
+    fn rust_region_cutting_a_function_is_rejected() {
+        let src = "// --- region: half ---\nfn f() {\n    let x = 1;\n// --- endregion ---\n}\n";
+        let err = p("f.rs", src).unwrap_err();
+        assert_eq!(err.code(), "region-not-syntax");
+        assert!(err.to_string().contains("`half`"), "{err}");
+        assert!((2..=4).contains(&err.line()), "line {}", err.line());
+    }
+
+    #[test]
+    fn rust_statements_are_accepted() {
+        let src = "fn main() {\n// --- region: s ---\nlet x = 1;\nlet y = x + 1;\nprintln!(\"{y}\");\n// --- endregion ---\n}\n";
+        assert_eq!(p("f.rs", src).unwrap().regions.len(), 1);
+    }
+
+    #[test]
+    fn non_rust_files_are_not_syntax_checked() {
+        let src = "# --- region: s ---\ndef f(:\n# --- endregion ---\n";
+        assert!(p("f.py", src).is_ok());
+    }
+
+    #[test]
+    fn rust_symbols_are_indexed_with_lines() {
+        let src = r#"// --- region: all ---
+/// Args.
+#[derive(clap::Parser)]
+struct Args {
+    /// Seed.
+    #[arg(long, default_value_t = 7)]
+    seed: u64,
+    #[arg(long = "out-dir", default_value = "runs")]
+    out: String,
+    plain: bool,
+}
+enum Mode { Fast, Slow }
+const N: usize = 3;
+static S: u8 = 0;
+type T = u8;
+trait Tr { fn m(&self); }
+impl Args { fn new() -> Self { todo!() } }
+macro_rules! mac { () => {} }
+fn collect_bc_demos() {}
+// --- endregion ---
+"#;
+        let regions = p("f.rs", src).unwrap();
+        let syms = &regions.regions[0].symbols;
+        let find = |kind, name: &str| {
+            syms.iter()
+                .find(|s| s.kind == kind && s.name == name)
+                .unwrap_or_else(|| panic!("{kind:?} {name} missing from {syms:#?}"))
+        };
+        assert_eq!(find(SymbolKind::Struct, "Args").line, 4);
+        assert_eq!(find(SymbolKind::Field, "seed").parent.as_deref(), Some("Args"));
+        let seed = find(SymbolKind::Flag, "--seed");
+        assert_eq!((seed.line, seed.default.as_deref()), (7, Some("7")));
+        assert_eq!(find(SymbolKind::Flag, "--out-dir").default.as_deref(), Some("runs"));
+        assert!(!syms.iter().any(|s| s.name == "--plain"));
+        find(SymbolKind::Enum, "Mode");
+        assert_eq!(find(SymbolKind::Variant, "Slow").parent.as_deref(), Some("Mode"));
+        find(SymbolKind::Const, "N");
+        find(SymbolKind::Static, "S");
+        find(SymbolKind::TypeAlias, "T");
+        find(SymbolKind::Trait, "Tr");
+        assert_eq!(find(SymbolKind::Method, "m").parent.as_deref(), Some("Tr"));
+        assert_eq!(find(SymbolKind::Method, "new").parent.as_deref(), Some("Args"));
+        find(SymbolKind::Macro, "mac");
+        assert_eq!(find(SymbolKind::Fn, "collect_bc_demos").line, 19);
+    }
+}
