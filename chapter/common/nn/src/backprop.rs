@@ -1,0 +1,166 @@
+//! Forward pass, MSE loss and its backward pass, on preallocated buffers.
+
+use crate::gemm::{matmul, View};
+use crate::Mlp;
+
+/// Runs the network on `n` rows of `x`; `acts[i]` (at least `n * sizes[i+1]`
+/// long) receives layer `i`'s output, after ReLU for all but the last layer.
+pub(crate) fn forward(mlp: &Mlp, x: &[f32], n: usize, acts: &mut [Vec<f32>]) {
+    let sizes = mlp.sizes();
+    let layers = mlp.num_layers();
+    for i in 0..layers {
+        let (fan_in, fan_out) = (sizes[i], sizes[i + 1]);
+        let (done, rest) = acts.split_at_mut(i);
+        let input = if i == 0 { x } else { &done[i - 1][..] };
+        let out = &mut rest[0][..n * fan_out];
+        // (n, fan_in) · (fan_in, fan_out) -> (n, fan_out); Wᵀ is a stride swap.
+        matmul(
+            &input[..n * fan_in],
+            View::rows(n, fan_in),
+            mlp.weight(i),
+            View::transposed(fan_out, fan_in),
+            out,
+        );
+        let bias = mlp.bias(i);
+        if i + 1 < layers {
+            for row in out.chunks_exact_mut(fan_out) {
+                for (v, &b) in row.iter_mut().zip(bias) {
+                    let z = *v + b;
+                    // Written so that NaN propagates, as torch.relu does.
+                    *v = if z < 0.0 { 0.0 } else { z };
+                }
+            }
+        } else {
+            for row in out.chunks_exact_mut(fan_out) {
+                for (v, &b) in row.iter_mut().zip(bias) {
+                    *v += b;
+                }
+            }
+        }
+    }
+}
+
+/// The buffers one forward + backward pass needs, sized for `max_batch` rows,
+/// so that a training step allocates nothing.
+#[derive(Clone, Debug)]
+pub(crate) struct Pass {
+    pub max_batch: usize,
+    /// Output of each layer, `(max_batch, sizes[i+1])`.
+    acts: Vec<Vec<f32>>,
+    /// ∂loss/∂(pre-activation output) of each layer, `(max_batch, sizes[i+1])`.
+    deltas: Vec<Vec<f32>>,
+    /// ∂loss/∂parameter, same order and shapes as `Mlp::params`.
+    pub grads: Vec<Vec<f32>>,
+}
+
+impl Pass {
+    pub fn new(sizes: &[usize], max_batch: usize) -> Pass {
+        let per_layer =
+            || -> Vec<Vec<f32>> { sizes[1..].iter().map(|&w| vec![0.0; max_batch * w]).collect() };
+        let grads =
+            sizes.windows(2).flat_map(|p| [vec![0.0; p[1] * p[0]], vec![0.0; p[1]]]).collect();
+        Pass { max_batch, acts: per_layer(), deltas: per_layer(), grads }
+    }
+
+    /// Forward, MSE loss (mean over `n × output_dim`, like PyTorch's
+    /// `MSELoss()`), and backward into `self.grads`. Returns the loss.
+    /// The caller has checked the slice lengths and `n <= max_batch`.
+    pub fn run(&mut self, mlp: &Mlp, x: &[f32], y: &[f32], n: usize) -> f32 {
+        let sizes = mlp.sizes();
+        let layers = mlp.num_layers();
+        forward(mlp, x, n, &mut self.acts);
+
+        // loss = Σ (ŷ − y)² / (n·out); ∂loss/∂ŷ = 2 (ŷ − y) / (n·out).
+        let count = n * mlp.output_dim();
+        let scale = 2.0 / count as f32;
+        let mut sum = 0.0f64;
+        let out_delta = &mut self.deltas[layers - 1][..count];
+        for ((d, &p), &t) in out_delta.iter_mut().zip(&self.acts[layers - 1]).zip(y) {
+            let e = p - t;
+            sum += f64::from(e) * f64::from(e);
+            *d = scale * e;
+        }
+        let loss = (sum / count as f64) as f32;
+
+        for i in (0..layers).rev() {
+            let (fan_in, fan_out) = (sizes[i], sizes[i + 1]);
+            let input = if i == 0 { x } else { &self.acts[i - 1][..] };
+            let input = &input[..n * fan_in];
+            let (below, here) = self.deltas.split_at_mut(i);
+            let delta = &here[0][..n * fan_out];
+
+            // ∂W = δᵀ · input: (fan_out, n) · (n, fan_in) -> (fan_out, fan_in)
+            matmul(
+                delta,
+                View::transposed(n, fan_out),
+                input,
+                View::rows(n, fan_in),
+                &mut self.grads[2 * i],
+            );
+            // ∂b = column sums of δ
+            let gb = &mut self.grads[2 * i + 1];
+            gb.fill(0.0);
+            for row in delta.chunks_exact(fan_out) {
+                for (g, &d) in gb.iter_mut().zip(row) {
+                    *g += d;
+                }
+            }
+            if i > 0 {
+                // δ of the layer below = (δ · W) masked by where its ReLU was active:
+                // (n, fan_out) · (fan_out, fan_in) -> (n, fan_in)
+                let below = &mut below[i - 1][..n * fan_in];
+                matmul(
+                    delta,
+                    View::rows(n, fan_out),
+                    mlp.weight(i),
+                    View::rows(fan_out, fan_in),
+                    below,
+                );
+                for (d, &a) in below.iter_mut().zip(input) {
+                    if a <= 0.0 {
+                        *d = 0.0;
+                    }
+                }
+            }
+        }
+        loss
+    }
+}
+
+/// Panics with a message naming `caller` unless `x`, `y` hold `n` rows.
+pub(crate) fn check_batch(caller: &str, mlp: &Mlp, x: &[f32], y: &[f32], n: usize) {
+    assert!(n > 0, "{caller}: the batch is empty (n = 0)");
+    assert_eq!(
+        x.len(),
+        n * mlp.input_dim(),
+        "{caller}: x has {} values, but n = {n} rows of {} inputs need {}",
+        x.len(),
+        mlp.input_dim(),
+        n * mlp.input_dim()
+    );
+    assert_eq!(
+        y.len(),
+        n * mlp.output_dim(),
+        "{caller}: y has {} values, but n = {n} rows of {} targets need {}",
+        y.len(),
+        mlp.output_dim(),
+        n * mlp.output_dim()
+    );
+}
+
+/// Loss and parameter gradients, exposed for finite-difference tests.
+///
+/// Returns the MSE of `mlp` on the batch (mean over `n × output_dim`, like
+/// PyTorch's `MSELoss()`) and its gradient with respect to every parameter,
+/// in the order and shapes of [`Mlp::params`] (`w0, b0, w1, b1, …`). This is
+/// the very computation `Trainer::step` runs, on freshly allocated buffers.
+///
+/// # Panics
+/// If `n == 0` or `x`, `y` do not hold `n` rows of the network's input and
+/// output widths.
+pub fn mse_grad(mlp: &Mlp, x: &[f32], y: &[f32], n: usize) -> (f32, Vec<Vec<f32>>) {
+    check_batch("mse_grad", mlp, x, y, n);
+    let mut pass = Pass::new(mlp.sizes(), n);
+    let loss = pass.run(mlp, x, y, n);
+    (loss, pass.grads)
+}
