@@ -5,5 +5,7 @@
 //! → [`snapshot`]; [`lock`], [`render`] and [`check`] sit on top, and [`finding`] is
 //! the gate's vocabulary.
 
+pub mod chapter;
 pub mod fingerprint;
+pub mod prose;
 pub mod region;

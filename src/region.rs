@@ -97,22 +97,25 @@ pub struct Symbol {
 
 /// A problem with the region markers of a file, or with a Rust region's syntax.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum RegionError {
-    /// The file is not valid UTF-8; `line` holds the first invalid byte.
-    #[error("{}:{line}: the file is not valid UTF-8; save it as UTF-8, then run `cargo xtask check`", path.display())]
-    NotUtf8 {
-        /// The file.
-        path: PathBuf,
-        /// Line of the first invalid byte.
-        line: usize,
-    },
+#[error("{}:{line}: {kind}", path.display())]
+pub struct RegionError {
+    /// The file, as given to [`parse`].
+    pub path: PathBuf,
+    /// The 1-based line the problem is on.
+    pub line: usize,
+    /// What is wrong.
+    pub kind: RegionErrorKind,
+}
+
+/// What is wrong with a file's regions. Each message ends with the fix.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum RegionErrorKind {
+    /// The file is not valid UTF-8; the error's line holds the first invalid byte.
+    #[error("the file is not valid UTF-8; save it as UTF-8, then run `cargo xtask check`")]
+    NotUtf8,
     /// A region marker appears while another region is still open.
-    #[error("{}:{line}: region `{name}` opens inside region `{outer}` (opened on line {outer_line}); regions do not nest: close `{outer}` with `--- endregion ---` first, then run `cargo xtask check`", path.display())]
+    #[error("region `{name}` opens inside region `{outer}` (opened on line {outer_line}); regions do not nest: close `{outer}` with `--- endregion ---` first, then run `cargo xtask check`")]
     Nested {
-        /// The file.
-        path: PathBuf,
-        /// Line of the inner marker.
-        line: usize,
         /// The inner region's name.
         name: String,
         /// The region that is still open.
@@ -121,54 +124,33 @@ pub enum RegionError {
         outer_line: usize,
     },
     /// Two regions in one file share a name.
-    #[error("{}:{line}: region `{name}` is defined twice (first on line {first_line}); rename one of them, then run `cargo xtask check`", path.display())]
+    #[error("region `{name}` is defined twice (first on line {first_line}); rename one of them, then run `cargo xtask check`")]
     Duplicate {
-        /// The file.
-        path: PathBuf,
-        /// Line of the second definition.
-        line: usize,
         /// The repeated name.
         name: String,
         /// Line of the first definition.
         first_line: usize,
     },
     /// A region opens and the file ends before its `endregion`.
-    #[error("{}:{line}: region `{name}` is never closed; add a `--- endregion ---` line after its last line, then run `cargo xtask check`", path.display())]
+    #[error("region `{name}` is never closed; add a `--- endregion ---` line after its last line, then run `cargo xtask check`")]
     Unclosed {
-        /// The file.
-        path: PathBuf,
-        /// Line of the opening marker.
-        line: usize,
         /// The unclosed region.
         name: String,
     },
     /// An `endregion` marker with no region open.
-    #[error("{}:{line}: `--- endregion ---` without an open region; remove it or add the missing `--- region: NAME ---` above, then run `cargo xtask check`", path.display())]
-    StrayEnd {
-        /// The file.
-        path: PathBuf,
-        /// Line of the stray marker.
-        line: usize,
-    },
+    #[error("`--- endregion ---` without an open region; remove it or add the missing `--- region: NAME ---` above it, then run `cargo xtask check`")]
+    StrayEnd,
     /// A region marker whose name is not `[A-Za-z0-9_.-]+`, or whose form is wrong.
-    #[error("{}:{line}: bad region marker `{marker}`: {reason}; write it as `--- region: NAME ---` with NAME made of A-Z a-z 0-9 _ . -, then run `cargo xtask check`", path.display())]
+    #[error("bad region marker `{marker}`: {reason}; write it as `--- region: NAME ---` with NAME made of A-Z a-z 0-9 _ . -, then run `cargo xtask check`")]
     BadName {
-        /// The file.
-        path: PathBuf,
-        /// Line of the marker.
-        line: usize,
         /// The marker line, trimmed.
         marker: String,
         /// What is wrong with it.
         reason: String,
     },
     /// A region of a `.rs` file is not a sequence of whole items or statements.
-    #[error("{}:{line}: region `{name}` is not a complete sequence of Rust items or statements ({detail}); move its markers so it holds whole items or whole statements, then run `cargo xtask check`", path.display())]
+    #[error("region `{name}` is not a complete sequence of Rust items or statements ({detail}); move its markers so it holds whole items or whole statements, then run `cargo xtask check`")]
     NotSyntax {
-        /// The file.
-        path: PathBuf,
-        /// Line where parsing failed.
-        line: usize,
         /// The region.
         name: String,
         /// The parser's message.
@@ -176,44 +158,34 @@ pub enum RegionError {
     },
 }
 
-impl RegionError {
+impl RegionErrorKind {
     /// The stable finding code of this error, e.g. `region-nested`.
     pub fn code(&self) -> &'static str {
         match self {
-            RegionError::NotUtf8 { .. } => "file-not-utf8",
-            RegionError::Nested { .. } => "region-nested",
-            RegionError::Duplicate { .. } => "region-duplicate",
-            RegionError::Unclosed { .. } => "region-unclosed",
-            RegionError::StrayEnd { .. } => "region-stray-end",
-            RegionError::BadName { .. } => "region-bad-name",
-            RegionError::NotSyntax { .. } => "region-not-syntax",
+            RegionErrorKind::NotUtf8 => "file-not-utf8",
+            RegionErrorKind::Nested { .. } => "region-nested",
+            RegionErrorKind::Duplicate { .. } => "region-duplicate",
+            RegionErrorKind::Unclosed { .. } => "region-unclosed",
+            RegionErrorKind::StrayEnd => "region-stray-end",
+            RegionErrorKind::BadName { .. } => "region-bad-name",
+            RegionErrorKind::NotSyntax { .. } => "region-not-syntax",
         }
     }
+}
 
-    /// The file the error is in.
-    pub fn path(&self) -> &Path {
-        match self {
-            RegionError::NotUtf8 { path, .. }
-            | RegionError::Nested { path, .. }
-            | RegionError::Duplicate { path, .. }
-            | RegionError::Unclosed { path, .. }
-            | RegionError::StrayEnd { path, .. }
-            | RegionError::BadName { path, .. }
-            | RegionError::NotSyntax { path, .. } => path,
-        }
+impl RegionError {
+    fn new(path: &Path, line: usize, kind: RegionErrorKind) -> RegionError {
+        RegionError { path: path.to_path_buf(), line, kind }
+    }
+
+    /// The stable finding code of this error, e.g. `region-nested`.
+    pub fn code(&self) -> &'static str {
+        self.kind.code()
     }
 
     /// The 1-based line the error points at.
     pub fn line(&self) -> usize {
-        match self {
-            RegionError::NotUtf8 { line, .. }
-            | RegionError::Nested { line, .. }
-            | RegionError::Duplicate { line, .. }
-            | RegionError::Unclosed { line, .. }
-            | RegionError::StrayEnd { line, .. }
-            | RegionError::BadName { line, .. }
-            | RegionError::NotSyntax { line, .. } => *line,
-        }
+        self.line
     }
 }
 
@@ -241,9 +213,8 @@ impl Region {
 /// `path` is used for messages and to decide whether the file is Rust (`.rs`); the file
 /// is not read again. Returns the first problem found.
 pub fn parse(path: &Path, bytes: &[u8]) -> Result<Regions, RegionError> {
-    let text = std::str::from_utf8(bytes).map_err(|e| RegionError::NotUtf8 {
-        path: path.to_path_buf(),
-        line: line_of(bytes, e.valid_up_to()),
+    let text = std::str::from_utf8(bytes).map_err(|e| {
+        RegionError::new(path, line_of(bytes, e.valid_up_to()), RegionErrorKind::NotUtf8)
     })?;
 
     let mut regions: Vec<Region> = Vec::new();
@@ -261,27 +232,28 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Regions, RegionError> {
             Marker::Start(raw) => {
                 let name = check_name(path, line_no, line, raw)?;
                 if let Some((outer, outer_line, _)) = &open {
-                    return Err(RegionError::Nested {
-                        path: path.to_path_buf(),
-                        line: line_no,
-                        name,
-                        outer: outer.clone(),
-                        outer_line: *outer_line,
-                    });
+                    return Err(RegionError::new(
+                        path,
+                        line_no,
+                        RegionErrorKind::Nested {
+                            name,
+                            outer: outer.clone(),
+                            outer_line: *outer_line,
+                        },
+                    ));
                 }
                 if let Some(first) = regions.iter().find(|r| r.name == name) {
-                    return Err(RegionError::Duplicate {
-                        path: path.to_path_buf(),
-                        line: line_no,
-                        name,
-                        first_line: first.start_line,
-                    });
+                    return Err(RegionError::new(
+                        path,
+                        line_no,
+                        RegionErrorKind::Duplicate { name, first_line: first.start_line },
+                    ));
                 }
                 open = Some((name, line_no, offset));
             }
             Marker::End => {
                 let Some((name, start_line, text_start)) = open.take() else {
-                    return Err(RegionError::StrayEnd { path: path.to_path_buf(), line: line_no });
+                    return Err(RegionError::new(path, line_no, RegionErrorKind::StrayEnd));
                 };
                 regions.push(Region {
                     name,
@@ -293,17 +265,19 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Regions, RegionError> {
                 });
             }
             Marker::Malformed(reason) => {
-                return Err(RegionError::BadName {
-                    path: path.to_path_buf(),
-                    line: line_no,
-                    marker: line.trim().to_string(),
-                    reason: reason.to_string(),
-                });
+                return Err(RegionError::new(
+                    path,
+                    line_no,
+                    RegionErrorKind::BadName {
+                        marker: line.trim().to_string(),
+                        reason: reason.to_string(),
+                    },
+                ));
             }
         }
     }
     if let Some((name, line, _)) = open {
-        return Err(RegionError::Unclosed { path: path.to_path_buf(), line, name });
+        return Err(RegionError::new(path, line, RegionErrorKind::Unclosed { name }));
     }
 
     if path.extension().is_some_and(|e| e == "rs") {
@@ -360,16 +334,18 @@ fn check_name(path: &Path, line_no: usize, line: &str, raw: &str) -> Result<Stri
     if valid {
         Ok(raw.to_string())
     } else {
-        Err(RegionError::BadName {
-            path: path.to_path_buf(),
-            line: line_no,
-            marker: line.trim().to_string(),
-            reason: if raw.is_empty() {
-                "the name is empty".to_string()
-            } else {
-                format!("`{raw}` is not a valid region name")
+        Err(RegionError::new(
+            path,
+            line_no,
+            RegionErrorKind::BadName {
+                marker: line.trim().to_string(),
+                reason: if raw.is_empty() {
+                    "the name is empty".to_string()
+                } else {
+                    format!("`{raw}` is not a valid region name")
+                },
             },
-        })
+        ))
     }
 }
 
@@ -398,12 +374,14 @@ fn check_rust(path: &Path, region: &mut Region) -> Result<(), RegionError> {
                     } else {
                         (item_err, item_line)
                     };
-                    return Err(RegionError::NotSyntax {
-                        path: path.to_path_buf(),
-                        line: base + line.max(1) - 1,
-                        name: region.name.clone(),
-                        detail: err.to_string(),
-                    });
+                    return Err(RegionError::new(
+                        path,
+                        base + line.max(1) - 1,
+                        RegionErrorKind::NotSyntax {
+                            name: region.name.clone(),
+                            detail: err.to_string(),
+                        },
+                    ));
                 }
             }
         }

@@ -1,0 +1,361 @@
+//! The chapter's prose: `prose/chapter.md`, CommonMark with include directives.
+//!
+//! An include directive is a fenced code block whose only line is
+//! `[include-by-region: FILE#REGION]`; it becomes a code panel. Directives are parsed into
+//! a typed model ([`Directive`]) with their byte span and line before anything uses them.
+//!
+//! The pipeline: [`parse`] reads the source and finds the directives (lines refer to the
+//! original file); [`Prose::expand`] renders the source through tera with a context the
+//! caller supplies (the seam for data bindings), leaving code blocks, inline code and
+//! directives untouched; [`to_html`] turns the expanded markdown into HTML, asking the
+//! caller for each directive's panel.
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use pulldown_cmark::{CodeBlockKind, Event, Options, Parser, Tag, TagEnd};
+
+/// Where the prose lives inside a chapter directory.
+pub const PROSE_FILE: &str = "prose/chapter.md";
+
+/// The include directive's opening text.
+const INCLUDE: &str = "[include-by-region:";
+
+/// Marks a protected range during the tera pass (private-use characters).
+const PROTECT_OPEN: char = '\u{E000}';
+const PROTECT_CLOSE: char = '\u{E001}';
+
+/// A parsed `prose/chapter.md`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Prose {
+    /// The file, as given to [`parse`].
+    pub path: PathBuf,
+    /// The original source.
+    pub source: String,
+    /// Every directive, in source order.
+    pub directives: Vec<Directive>,
+    /// Byte ranges the tera pass must not touch: code blocks and inline code.
+    protected: Vec<Range<usize>>,
+}
+
+/// One directive in the prose.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Directive {
+    /// What the directive asks for.
+    pub kind: DirectiveKind,
+    /// Byte span of the whole fenced block in the original source.
+    pub span: Range<usize>,
+    /// 1-based line of the directive text in the original source.
+    pub line: usize,
+}
+
+/// The kinds of directive.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum DirectiveKind {
+    /// `[include-by-region: FILE#REGION]`: show region REGION of FILE (relative to the
+    /// chapter directory) as a code panel. `region` is empty when the `#` is missing.
+    IncludeByRegion {
+        /// The file as written.
+        file: String,
+        /// The region name as written.
+        region: String,
+    },
+}
+
+/// A problem with the prose itself.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{}:{line}: {kind}", path.display())]
+pub struct ProseError {
+    /// The prose file.
+    pub path: PathBuf,
+    /// 1-based line in the original source.
+    pub line: usize,
+    /// What is wrong.
+    pub kind: ProseErrorKind,
+}
+
+/// What is wrong with the prose. Each message ends with the fix.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ProseErrorKind {
+    /// The file is not valid UTF-8.
+    #[error("the prose is not valid UTF-8; save it as UTF-8, then run `cargo xtask check`")]
+    NotUtf8,
+    /// The tera pass (data bindings) failed.
+    #[error("the prose's template expressions do not render: {message}; fix the `{{{{ }}}}` / `{{% %}}` expression, then run `cargo xtask check`")]
+    Template {
+        /// Tera's explanation, all causes joined.
+        message: String,
+    },
+}
+
+impl ProseErrorKind {
+    /// The stable finding code.
+    pub fn code(&self) -> &'static str {
+        match self {
+            ProseErrorKind::NotUtf8 => "file-not-utf8",
+            ProseErrorKind::Template { .. } => "prose-template",
+        }
+    }
+}
+
+/// The markdown extensions the chapter uses (both passes use the same set).
+fn options() -> Options {
+    Options::ENABLE_TABLES
+        | Options::ENABLE_FOOTNOTES
+        | Options::ENABLE_STRIKETHROUGH
+        | Options::ENABLE_HEADING_ATTRIBUTES
+}
+
+/// Parse the prose at `path` whose content is `bytes`: check it is UTF-8 and find its
+/// directives and code.
+pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
+    let source = std::str::from_utf8(bytes).map_err(|e| ProseError {
+        path: path.to_path_buf(),
+        line: line_of(bytes, e.valid_up_to()),
+        kind: ProseErrorKind::NotUtf8,
+    })?;
+    let mut directives = Vec::new();
+    let mut protected = Vec::new();
+    // The fenced block being read: (span, text, offset of its first text).
+    let mut block: Option<(Range<usize>, String, Option<usize>)> = None;
+    for (event, range) in Parser::new_ext(source, options()).into_offset_iter() {
+        match event {
+            Event::Start(Tag::CodeBlock(kind)) => {
+                protected.push(range.clone());
+                if matches!(kind, CodeBlockKind::Fenced(_)) {
+                    block = Some((range, String::new(), None));
+                }
+            }
+            Event::Text(text) => {
+                if let Some((_, body, first)) = &mut block {
+                    body.push_str(&text);
+                    first.get_or_insert(range.start);
+                }
+            }
+            Event::End(TagEnd::CodeBlock) => {
+                if let Some((span, body, first)) = block.take() {
+                    if let Some(kind) = directive_in(&body) {
+                        let at = first.unwrap_or(span.start);
+                        directives.push(Directive {
+                            kind,
+                            line: line_of(source.as_bytes(), at),
+                            span,
+                        });
+                    }
+                }
+            }
+            Event::Code(_) => protected.push(range),
+            _ => {}
+        }
+    }
+    protected.sort_by_key(|r| r.start);
+    Ok(Prose { path: path.to_path_buf(), source: source.to_string(), directives, protected })
+}
+
+/// The directive a fenced block's text holds, if its only line is one.
+fn directive_in(body: &str) -> Option<DirectiveKind> {
+    let line = body.trim();
+    if line.contains('\n') {
+        return None;
+    }
+    let inner = line.strip_prefix(INCLUDE)?.strip_suffix(']')?.trim();
+    let (file, region) = inner.split_once('#').unwrap_or((inner, ""));
+    Some(DirectiveKind::IncludeByRegion {
+        file: file.trim().to_string(),
+        region: region.trim().to_string(),
+    })
+}
+
+/// 1-based line number of byte `offset` in `bytes`.
+fn line_of(bytes: &[u8], offset: usize) -> usize {
+    bytes[..offset.min(bytes.len())].iter().filter(|&&b| b == b'\n').count() + 1
+}
+
+impl Prose {
+    /// Render the prose through tera (autoescape off: the output is markdown) with
+    /// `context`. Code blocks, inline code and directives pass through unchanged.
+    pub fn expand(&self, context: &tera::Context) -> Result<String, ProseError> {
+        let error = |line: usize, message: String| ProseError {
+            path: self.path.clone(),
+            line,
+            kind: ProseErrorKind::Template { message },
+        };
+        if let Some(at) = self.source.find([PROTECT_OPEN, PROTECT_CLOSE]) {
+            return Err(error(
+                line_of(self.source.as_bytes(), at),
+                "the characters U+E000 and U+E001 are reserved".to_string(),
+            ));
+        }
+        // Replace every protected range with a token that keeps its line count, so tera's
+        // line numbers are the original file's.
+        let mut template = String::with_capacity(self.source.len());
+        let mut tokens = Vec::with_capacity(self.protected.len());
+        let mut at = 0;
+        for (i, range) in self.protected.iter().enumerate() {
+            if range.start < at {
+                continue;
+            }
+            template.push_str(&self.source[at..range.start]);
+            let original = &self.source[range.clone()];
+            let token = format!(
+                "{PROTECT_OPEN}{i}{PROTECT_CLOSE}{}",
+                "\n".repeat(original.matches('\n').count())
+            );
+            template.push_str(&token);
+            tokens.push((token, original));
+            at = range.end;
+        }
+        template.push_str(&self.source[at..]);
+
+        let mut rendered = tera::Tera::one_off(&template, context, false).map_err(|e| {
+            let message = error_chain(&e);
+            error(tera_line(&message).unwrap_or(1), message)
+        })?;
+        // The close character makes every token unambiguous (`1` never matches in `12`).
+        for (token, original) in &tokens {
+            rendered = rendered.replace(token.as_str(), original);
+        }
+        Ok(rendered)
+    }
+}
+
+/// Tera's error and all its causes, joined.
+fn error_chain(e: &tera::Error) -> String {
+    let mut parts = vec![e.to_string()];
+    let mut source = std::error::Error::source(e);
+    while let Some(s) = source {
+        parts.push(s.to_string());
+        source = s.source();
+    }
+    parts.join(": ").replace('\n', " ").split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+/// The line in a tera parse error (`--> L:C`), if it has one.
+fn tera_line(message: &str) -> Option<usize> {
+    let after = &message[message.find("--> ")? + 4..];
+    let digits: String = after.chars().take_while(char::is_ascii_digit).collect();
+    digits.parse().ok()
+}
+
+/// Turn expanded markdown into HTML. Each include directive is replaced by the HTML that
+/// `panel` returns for it; everything else is CommonMark as usual.
+pub fn to_html<E>(
+    markdown: &str,
+    mut panel: impl FnMut(&DirectiveKind) -> Result<String, E>,
+) -> Result<String, E> {
+    let mut events: Vec<Event<'_>> = Vec::new();
+    // Events of the fenced block being read, held back until we know what it is.
+    let mut held: Option<(Vec<Event<'_>>, String)> = None;
+    for event in Parser::new_ext(markdown, options()) {
+        match event {
+            Event::Start(Tag::CodeBlock(CodeBlockKind::Fenced(info))) => {
+                held = Some((
+                    vec![Event::Start(Tag::CodeBlock(CodeBlockKind::Fenced(info)))],
+                    String::new(),
+                ));
+            }
+            Event::End(TagEnd::CodeBlock) if held.is_some() => {
+                let (mut block, body) = held.take().unwrap_or_default();
+                match directive_in(&body) {
+                    Some(kind) => events.push(Event::Html(panel(&kind)?.into())),
+                    None => {
+                        block.push(Event::End(TagEnd::CodeBlock));
+                        events.extend(block);
+                    }
+                }
+            }
+            other => match &mut held {
+                Some((block, body)) => {
+                    if let Event::Text(t) = &other {
+                        body.push_str(t);
+                    }
+                    block.push(other);
+                }
+                None => events.push(other),
+            },
+        }
+    }
+    let mut html = String::with_capacity(markdown.len() * 2);
+    pulldown_cmark::html::push_html(&mut html, events.into_iter());
+    Ok(html)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p(src: &str) -> Prose {
+        parse(Path::new("chapter.md"), src.as_bytes()).unwrap()
+    }
+
+    #[test]
+    fn finds_directives_with_original_lines() {
+        let src = "# T\n\nText.\n\n```\n[include-by-region: dagger.rs#policy]\n```\n\n~~~rust\n  [include-by-region: ../x.py#a-b.c]  \n~~~\n";
+        let prose = p(src);
+        let kinds: Vec<_> = prose.directives.iter().map(|d| (d.kind.clone(), d.line)).collect();
+        assert_eq!(
+            kinds,
+            vec![
+                (
+                    DirectiveKind::IncludeByRegion {
+                        file: "dagger.rs".into(),
+                        region: "policy".into()
+                    },
+                    6
+                ),
+                (
+                    DirectiveKind::IncludeByRegion {
+                        file: "../x.py".into(),
+                        region: "a-b.c".into()
+                    },
+                    10
+                ),
+            ]
+        );
+        assert_eq!(
+            &src[prose.directives[0].span.clone()],
+            "```\n[include-by-region: dagger.rs#policy]\n```"
+        );
+    }
+
+    #[test]
+    fn a_block_with_more_lines_is_ordinary_code() {
+        let prose = p("```\n[include-by-region: a.rs#x]\nmore\n```\n");
+        assert!(prose.directives.is_empty());
+    }
+
+    #[test]
+    fn expand_binds_text_but_not_code() {
+        let src = "Seed {{ meta.id }}.\n\n```rust\nformat!(\"{{}}\")\n```\n\nInline `{{x}}` stays.\n\n```\n[include-by-region: a.rs#r]\n```\n";
+        let mut ctx = tera::Context::new();
+        ctx.insert("meta", &serde_json::json!({"id": "ch-1"}));
+        let out = p(src).expand(&ctx).unwrap();
+        assert_eq!(out, src.replace("{{ meta.id }}", "ch-1"));
+    }
+
+    #[test]
+    fn template_errors_point_at_the_original_line() {
+        let src = "```\nmulti\nline\ncode\n```\n\nok\n\nbad {{ 1 + }} here\n\nmore text\n";
+        let err = p(src).expand(&tera::Context::new()).unwrap_err();
+        assert_eq!(err.kind.code(), "prose-template");
+        assert_eq!(err.line, 9, "{err}");
+    }
+
+    #[test]
+    fn to_html_replaces_directives_and_escapes_code() {
+        let md = "Hi\n\n```\n[include-by-region: a.rs#r]\n```\n\n```\n<b>\n```\n";
+        let html = to_html(md, |k| {
+            let DirectiveKind::IncludeByRegion { file, region } = k;
+            Ok::<_, ()>(format!("<figure>{file}#{region}</figure>"))
+        })
+        .unwrap();
+        assert!(html.contains("<figure>a.rs#r</figure>"), "{html}");
+        assert!(html.contains("&lt;b&gt;"), "{html}");
+    }
+
+    #[test]
+    fn not_utf8_is_an_error_with_a_line() {
+        let err = parse(Path::new("c.md"), b"a\n\xfe\n").unwrap_err();
+        assert_eq!((err.kind.code(), err.line), ("file-not-utf8", 2));
+    }
+}
