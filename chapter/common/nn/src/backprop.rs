@@ -117,9 +117,8 @@ impl Pass {
                     below,
                 );
                 for (d, &a) in below.iter_mut().zip(input) {
-                    if a <= 0.0 {
-                        *d = 0.0;
-                    }
+                    // A select, not a conditional store, so that it vectorises.
+                    *d = if a > 0.0 { *d } else { 0.0 };
                 }
             }
         }

@@ -5,12 +5,12 @@
 //! central difference with h = 1e-6 has truncation error O(h²) ≈ 1e-12 and
 //! rounding error ≈ 1e-16 / h = 1e-10, both far below f32 resolution. The
 //! remaining difference is the f32 rounding of the analytic gradient: each
-//! entry sums at most a few thousand products with relative error ≈ 2⁻²⁴, so
-//! it is good to ~1e-5 of the size of the gradients. A tolerance of 1e-3
-//! relative plus 1e-4 of the tensor's largest gradient therefore passes only
-//! if the backward pass is right; a wrong factor, a missing term or a
-//! transposed product misses it by orders of magnitude. The finite difference
-//! is only valid away from ReLU kinks, so each test first checks that no
+//! entry sums at most a few hundred products with relative error ≈ 2⁻²⁴, so
+//! it is good to ~1e-6 of the size of the gradients. A tolerance of 1e-4
+//! relative plus 1e-5 of the tensor's largest gradient leaves a wide margin
+//! (the worst entry used about 1 % of it when this was written), and still
+//! fails a gradient that is off by 0.1 %, let alone a wrong factor, a missing
+//! term or a transposed product. The finite difference is only valid away from ReLU kinks, so each test first checks that no
 //! hidden pre-activation lies within 1e-4 of zero.
 
 use nn::{mse_grad, Mlp};
@@ -93,7 +93,7 @@ fn check(sizes: &[usize], seed: u64, n: usize, pick: impl Fn(usize, usize) -> bo
             params[t][k] = saved;
             let numeric = (plus - minus) / (2.0 * h);
             let analytic = f64::from(grads[t][k]);
-            let tol = 1e-3 * numeric.abs() + 1e-4 * largest;
+            let tol = 1e-4 * numeric.abs() + 1e-5 * largest;
             assert!(
                 (analytic - numeric).abs() <= tol,
                 "tensor {t} (w0, b0, w1, …) index {k}: analytic {analytic:e}, finite difference {numeric:e}"
