@@ -2,10 +2,16 @@
 //! their artifacts, and checks that shown code, prose and lock never drift apart.
 //!
 //! Modules are layered one way: [`region`] → [`fingerprint`] → [`chapter`] → [`prose`]
-//! → [`snapshot`]; [`lock`], [`render`] and [`check`] sit on top, and [`finding`] is
-//! the gate's vocabulary.
+//! → [`snapshot`] (with [`finding`], the gate's vocabulary); [`lock`], [`render`] and
+//! [`check`] sit on top, and [`cli`] holds what the two binaries share.
 
 pub mod chapter;
+pub mod check;
+pub mod cli;
+pub mod finding;
 pub mod fingerprint;
+pub mod lock;
 pub mod prose;
 pub mod region;
+pub mod render;
+pub mod snapshot;

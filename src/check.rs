@@ -1,0 +1,175 @@
+//! The drift gate: walk every chapter and report what no longer matches.
+//!
+//! For each chapter: its `meta.yaml`, the region markers (and Rust syntax) of its artifact
+//! and of every file its prose includes from, the include directives, the tera pass, and
+//! the fingerprints against `chapter.lock`. The gate never highlights code or writes
+//! anything.
+//!
+//! Entry point: [`run`]; print the [`Report`] with [`Report::write`].
+
+use std::io::{self, Write};
+use std::path::Path;
+
+use crate::finding::Finding;
+use crate::lock::{self, Mode};
+use crate::snapshot::{self, Snapshot, SnapshotError};
+
+/// What the gate found.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Report {
+    /// The ids of the chapters checked (or their directories, when `meta.yaml` is
+    /// unreadable), in discovery order.
+    pub chapters: Vec<String>,
+    /// Every finding, sorted by file, line and code.
+    pub findings: Vec<Finding>,
+}
+
+/// Why the gate could not run at all (exit code 2).
+#[derive(Debug, thiserror::Error)]
+pub enum CheckError {
+    /// The chapters could not be read.
+    #[error(transparent)]
+    Read(#[from] SnapshotError),
+    /// A lock could not be read.
+    #[error(transparent)]
+    Lock(#[from] lock::LockError),
+}
+
+/// The gate's output formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// `file:line: error[code]: message`, then a summary line.
+    Human,
+    /// GitHub workflow annotations: `::error file=...,line=...,title=code::message`.
+    Github,
+    /// One JSON object: `{"chapters": [...], "findings": [{code, file, line, column, message}]}`.
+    Json,
+}
+
+/// Check one chapter's snapshot against its lock: the snapshot's findings plus the lock's.
+pub fn check_snapshot(snapshot: &Snapshot) -> Result<Vec<Finding>, CheckError> {
+    let mut findings = snapshot.findings.clone();
+    findings.extend(lock::sync(snapshot, Mode::Check)?);
+    Ok(findings)
+}
+
+/// Run the gate over every chapter under `root`.
+pub fn run(root: &Path) -> Result<Report, CheckError> {
+    let mut report = Report::default();
+    for loaded in snapshot::load_chapters(root)? {
+        match loaded {
+            Ok(ch) => {
+                report.chapters.push(ch.id().to_string());
+                let snap = snapshot::take(ch)?;
+                report.findings.extend(check_snapshot(&snap)?);
+            }
+            Err(finding) => {
+                let dir =
+                    finding.path.parent().map(|p| p.display().to_string()).unwrap_or_default();
+                report.chapters.push(dir);
+                report.findings.push(finding);
+            }
+        }
+    }
+    report.findings.sort_by(|a, b| {
+        (&a.path, a.line, a.code(), a.message()).cmp(&(&b.path, b.line, b.code(), b.message()))
+    });
+    report.findings.dedup();
+    Ok(report)
+}
+
+impl Report {
+    /// Whether nothing was found.
+    pub fn is_clean(&self) -> bool {
+        self.findings.is_empty()
+    }
+
+    /// Print the report in `format`.
+    pub fn write(&self, format: Format, out: &mut dyn Write) -> io::Result<()> {
+        match format {
+            Format::Human => {
+                for f in &self.findings {
+                    writeln!(out, "{f}")?;
+                }
+                writeln!(out, "{}", self.summary())
+            }
+            Format::Github => {
+                for f in &self.findings {
+                    let mut props = format!(
+                        "file={},line={}",
+                        escape_property(&f.path.display().to_string()),
+                        f.line
+                    );
+                    if let Some(col) = f.column {
+                        props.push_str(&format!(",col={col}"));
+                    }
+                    props.push_str(&format!(",title={}", escape_property(f.code())));
+                    writeln!(out, "::error {props}::{}", escape_data(&f.message()))?;
+                }
+                writeln!(out, "{}", self.summary())
+            }
+            Format::Json => {
+                let findings: Vec<serde_json::Value> = self
+                    .findings
+                    .iter()
+                    .map(|f| {
+                        serde_json::json!({
+                            "code": f.code(),
+                            "file": f.path.display().to_string(),
+                            "line": f.line,
+                            "column": f.column,
+                            "message": f.message(),
+                        })
+                    })
+                    .collect();
+                let value = serde_json::json!({ "chapters": self.chapters, "findings": findings });
+                writeln!(out, "{value}")
+            }
+        }
+    }
+
+    /// One line: how many chapters and findings.
+    pub fn summary(&self) -> String {
+        let n = self.chapters.len();
+        let chapters = if n == 1 { "1 chapter".to_string() } else { format!("{n} chapters") };
+        match self.findings.len() {
+            0 => format!("checked {chapters}: no drift"),
+            k => format!(
+                "checked {chapters}: {k} finding(s); fix them, then run `cargo xtask check` again"
+            ),
+        }
+    }
+}
+
+/// Escape workflow-command data (the message).
+fn escape_data(s: &str) -> String {
+    s.replace('%', "%25").replace('\r', "%0D").replace('\n', "%0A")
+}
+
+/// Escape a workflow-command property value.
+fn escape_property(s: &str) -> String {
+    escape_data(s).replace(':', "%3A").replace(',', "%2C")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn workflow_escaping() {
+        assert_eq!(escape_data("50%\nnext"), "50%25%0Anext");
+        assert_eq!(escape_property("a:b,c"), "a%3Ab%2Cc");
+    }
+
+    #[test]
+    fn missing_root_is_an_error_and_an_empty_tree_is_clean() {
+        assert!(matches!(
+            run(Path::new("/nonexistent/chapterkit-root")),
+            Err(CheckError::Read(SnapshotError::Root { .. }))
+        ));
+        let tmp = tempfile::tempdir().unwrap();
+        let report = run(tmp.path()).unwrap();
+        assert!(report.is_clean());
+        assert_eq!(report.summary(), "checked 0 chapters: no drift");
+    }
+}

@@ -1,0 +1,150 @@
+//! What the two binaries share: root discovery, the gate's and the renderer's command
+//! bodies, and exit codes (0 clean, 1 findings, 2 the tool could not run).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use crate::check::{self, Format};
+use crate::finding::Finding;
+use crate::render::{self, RenderContext, RenderError};
+use crate::snapshot::{self, SnapshotError};
+
+/// Why a command could not run (exit code 2), or a request for help/version output.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// Bad command-line usage, or `--help` / `--version` (printed by clap itself).
+    #[error("{0}")]
+    Usage(#[from] clap::Error),
+    /// The gate could not run.
+    #[error(transparent)]
+    Check(#[from] check::CheckError),
+    /// The chapters could not be read.
+    #[error(transparent)]
+    Read(#[from] SnapshotError),
+    /// Rendering failed for a reason other than the chapter's content.
+    #[error(transparent)]
+    Render(RenderError),
+    /// `render-chapter` was given an id no chapter has.
+    #[error("no chapter has id `{id}` (known: {known}); pass one of the known ids")]
+    UnknownId {
+        /// The id asked for.
+        id: String,
+        /// The ids that exist.
+        known: String,
+    },
+    /// The current directory cannot be read.
+    #[error("cannot read the current directory: {0}; pass --root DIR")]
+    Cwd(std::io::Error),
+    /// Standard output could not be written.
+    #[error("cannot write the report: {0}")]
+    Output(std::io::Error),
+}
+
+/// The repository root: `root` if given, otherwise found from the current directory.
+pub fn root(root: Option<PathBuf>) -> Result<PathBuf, Error> {
+    match root {
+        Some(root) => Ok(root),
+        None => Ok(crate::chapter::find_root(&std::env::current_dir().map_err(Error::Cwd)?)),
+    }
+}
+
+/// Run the gate and print its report to stdout: exit 0 when clean, 1 on findings.
+pub fn check(root_dir: Option<PathBuf>, format: Format) -> Result<ExitCode, Error> {
+    let report = check::run(&root(root_dir)?)?;
+    let mut out = std::io::stdout().lock();
+    report.write(format, &mut out).map_err(Error::Output)?;
+    out.flush().map_err(Error::Output)?;
+    Ok(if report.is_clean() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+/// Render the chapters named by `ids` (all when empty) into `out` (default
+/// `ROOT/target/site`). Exit 0 when all rendered, 1 when a chapter has problems.
+pub fn render(
+    root_dir: Option<PathBuf>,
+    ids: &[String],
+    out: Option<PathBuf>,
+) -> Result<ExitCode, Error> {
+    let root = root(root_dir)?;
+    let loaded = snapshot::load_chapters(&root)?;
+    let known: Vec<String> =
+        loaded.iter().filter_map(|c| c.as_ref().ok()).map(|c| c.id().to_string()).collect();
+    for id in ids {
+        if !known.contains(id) {
+            let known = if known.is_empty() { "none".to_string() } else { known.join(", ") };
+            return Err(Error::UnknownId { id: id.clone(), known });
+        }
+    }
+    let out_dir = out.unwrap_or_else(|| root.join("target").join("site"));
+    let mut problems: Vec<Finding> = Vec::new();
+    let mut rendered = 0usize;
+    let mut ctx: Option<RenderContext> = None;
+    for chapter in loaded {
+        let chapter = match chapter {
+            Ok(chapter) if ids.is_empty() || ids.iter().any(|id| id == chapter.id()) => chapter,
+            Ok(_) => continue,
+            // A broken meta.yaml only matters when rendering everything.
+            Err(finding) if ids.is_empty() => {
+                problems.push(finding);
+                continue;
+            }
+            Err(_) => continue,
+        };
+        let snap = snapshot::take(chapter)?;
+        let ctx = match &mut ctx {
+            Some(ctx) => ctx,
+            None => ctx.insert(RenderContext::new(&out_dir).map_err(Error::Render)?),
+        };
+        match render::render_chapter(ctx, &snap) {
+            Ok(done) => {
+                rendered += 1;
+                println!(
+                    "rendered {}: {} ({} panels), {} ({} regions)",
+                    snap.id(),
+                    display(&done.index),
+                    done.panels,
+                    done.lock.display(),
+                    done.regions
+                );
+            }
+            Err(RenderError::Findings { findings, .. }) => problems.extend(findings),
+            Err(e) => return Err(Error::Render(e)),
+        }
+    }
+    for finding in &problems {
+        eprintln!("{finding}");
+    }
+    if problems.is_empty() {
+        println!("rendered {rendered} chapter(s) into {}", display(&out_dir));
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!(
+            "{} problem(s); nothing was written for the chapters that have them: fix them, then run `cargo xtask render-chapter` again",
+            problems.len()
+        );
+        Ok(ExitCode::from(1))
+    }
+}
+
+fn display(path: &Path) -> String {
+    path.display().to_string()
+}
+
+/// Report `e` and give the exit code: 0 for `--help`/`--version` (clap prints them),
+/// 2 for everything else.
+pub fn fail(e: &Error) -> ExitCode {
+    match e {
+        Error::Usage(e) => {
+            let _ = e.print();
+            if e.use_stderr() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::SUCCESS
+            }
+        }
+        other => {
+            eprintln!("error: {other}");
+            ExitCode::from(2)
+        }
+    }
+}

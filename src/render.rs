@@ -1,0 +1,315 @@
+//! Render a chapter to `OUT/<id>/index.html` (with `style.css` and `chapter.js`), then
+//! write its `chapter.lock`.
+//!
+//! The templates, css and js in `templates/` are compiled into the binary with
+//! `include_str!`, so the tool works from any directory. Tera autoescapes every value;
+//! code is highlighted server-side by syntect into class-based spans (syntect escapes
+//! every character). The output has no timestamps and everything in it is sorted, so
+//! rendering twice gives the same bytes.
+//!
+//! Entry point: [`render_chapter`], with a [`RenderContext`] built once per run.
+
+use std::io;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+use syntect::html::{css_for_theme_with_class_style, ClassStyle, ClassedHTMLGenerator};
+use syntect::parsing::SyntaxSet;
+use syntect::util::LinesWithEndings;
+
+use crate::finding::{Finding, FindingKind};
+use crate::fingerprint::Fingerprint;
+use crate::lock::{self, Lock, Mode};
+use crate::prose::{self, DirectiveKind};
+use crate::region::Region;
+use crate::snapshot::Snapshot;
+
+const BASE_HTML: &str = include_str!("../templates/base.html");
+const CHAPTER_HTML: &str = include_str!("../templates/chapter.html");
+const PANEL_HTML: &str = include_str!("../templates/panel.html");
+const STYLE_CSS: &str = include_str!("../templates/style.css");
+const CHAPTER_JS: &str = include_str!("../templates/chapter.js");
+
+/// Class prefix for highlighted code, so theme classes cannot clash with the page's.
+const CLASS_STYLE: ClassStyle = ClassStyle::SpacedPrefixed { prefix: "hl-" };
+
+/// The syntect theme the page's code colours come from.
+const THEME: &str = "InspiredGitHub";
+
+/// Everything a render run loads once: templates, syntaxes, the stylesheet.
+pub struct RenderContext {
+    tera: tera::Tera,
+    syntaxes: SyntaxSet,
+    css: String,
+    /// The directory chapters are rendered into (`<id>/index.html` below it).
+    pub out_dir: PathBuf,
+}
+
+/// What rendering one chapter wrote.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Rendered {
+    /// The page.
+    pub index: PathBuf,
+    /// The lock, relative to the repository root.
+    pub lock: PathBuf,
+    /// How many code panels the page has.
+    pub panels: usize,
+    /// How many regions the lock lists.
+    pub regions: usize,
+}
+
+/// Why a chapter could not be rendered.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// The chapter has problems the gate reports; nothing was written.
+    #[error("chapter `{chapter}` has {} problem(s); fix them (see above), then run `cargo xtask render-chapter {chapter}` again", findings.len())]
+    Findings {
+        /// The chapter id.
+        chapter: String,
+        /// The problems.
+        findings: Vec<Finding>,
+    },
+    /// An output file could not be written.
+    #[error("{}: {source}; check that the directory is writable", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: io::Error,
+    },
+    /// A built-in template failed to render (a bug in `templates/`).
+    #[error("template `{name}` failed: {message}; fix templates/{name} and rebuild")]
+    Template {
+        /// The template.
+        name: String,
+        /// Tera's explanation.
+        message: String,
+    },
+    /// Syntax highlighting failed.
+    #[error("highlighting `{file}#{region}` failed: {message}; report it with the region's text")]
+    Highlight {
+        /// The file.
+        file: String,
+        /// The region.
+        region: String,
+        /// Syntect's explanation.
+        message: String,
+    },
+}
+
+impl RenderContext {
+    /// Load the templates, the syntax definitions and the theme, once per run.
+    pub fn new(out_dir: impl Into<PathBuf>) -> Result<RenderContext, RenderError> {
+        let template_error = |name: &str, e: tera::Error| RenderError::Template {
+            name: name.to_string(),
+            message: chain(&e),
+        };
+        let mut tera = tera::Tera::default();
+        // Autoescaping is on for `.html` templates (tera's default).
+        tera.add_raw_templates(vec![
+            ("base.html", BASE_HTML),
+            ("chapter.html", CHAPTER_HTML),
+            ("panel.html", PANEL_HTML),
+        ])
+        .map_err(|e| template_error("chapter.html", e))?;
+        let themes = syntect::highlighting::ThemeSet::load_defaults();
+        let theme_css = themes
+            .themes
+            .get(THEME)
+            .map(|theme| css_for_theme_with_class_style(theme, CLASS_STYLE))
+            .transpose()
+            .map_err(|e| RenderError::Template {
+                name: "style.css".into(),
+                message: e.to_string(),
+            })?
+            .unwrap_or_default();
+        let css = format!(
+            "{STYLE_CSS}\n/* Code colours: generated from the {THEME} syntect theme. */\n{theme_css}"
+        );
+        Ok(RenderContext {
+            tera,
+            syntaxes: SyntaxSet::load_defaults_newlines(),
+            css,
+            out_dir: out_dir.into(),
+        })
+    }
+
+    /// Highlight `text` (a region of `file`) as class-based HTML; every character escaped.
+    fn highlight(&self, file: &str, region: &Region) -> Result<String, RenderError> {
+        let ext = Path::new(file).extension().and_then(|e| e.to_str()).unwrap_or("");
+        let syntax = self
+            .syntaxes
+            .find_syntax_by_extension(ext)
+            .unwrap_or_else(|| self.syntaxes.find_syntax_plain_text());
+        let mut generator =
+            ClassedHTMLGenerator::new_with_class_style(syntax, &self.syntaxes, CLASS_STYLE);
+        for line in LinesWithEndings::from(&region.text) {
+            generator.parse_html_for_line_which_includes_newline(line).map_err(|e| {
+                RenderError::Highlight {
+                    file: file.to_string(),
+                    region: region.name.clone(),
+                    message: e.to_string(),
+                }
+            })?;
+        }
+        Ok(generator.finalize())
+    }
+
+    fn render_template(&self, name: &str, context: &tera::Context) -> Result<String, RenderError> {
+        self.tera
+            .render(name, context)
+            .map_err(|e| RenderError::Template { name: name.to_string(), message: chain(&e) })
+    }
+}
+
+fn chain(e: &dyn std::error::Error) -> String {
+    let mut parts = vec![e.to_string()];
+    let mut source = e.source();
+    while let Some(s) = source {
+        parts.push(s.to_string());
+        source = s.source();
+    }
+    parts.join(": ")
+}
+
+#[derive(Serialize)]
+struct Panel<'a> {
+    id: String,
+    file: &'a str,
+    region: &'a str,
+    first: usize,
+    last: usize,
+    hash: String,
+    short: String,
+    code: String,
+}
+
+#[derive(Serialize)]
+struct ColophonFile {
+    file: String,
+    artifact: bool,
+    regions: Vec<ColophonRegion>,
+}
+
+#[derive(Serialize)]
+struct ColophonRegion {
+    name: String,
+    first: usize,
+    last: usize,
+    hash: String,
+    /// The id of the first panel that shows the region, if any.
+    panel: Option<String>,
+}
+
+/// Render `snapshot`'s chapter into `ctx.out_dir/<id>/`, then write its `chapter.lock`.
+/// Refuses (writing nothing) when the snapshot has findings.
+pub fn render_chapter(ctx: &RenderContext, snapshot: &Snapshot) -> Result<Rendered, RenderError> {
+    let id = snapshot.id().to_string();
+    let refuse = |findings: Vec<Finding>| RenderError::Findings { chapter: id.clone(), findings };
+    if !snapshot.is_clean() {
+        return Err(refuse(snapshot.findings.clone()));
+    }
+    let (Some(expanded), Some(prose)) = (&snapshot.expanded, &snapshot.prose) else {
+        return Err(refuse(Vec::new()));
+    };
+
+    // Panels, in page order; `shown` remembers the first panel of each region.
+    let mut shown: std::collections::BTreeMap<(String, String), String> = Default::default();
+    let mut count = 0usize;
+    let body = prose::to_html(expanded, |kind| {
+        let DirectiveKind::IncludeByRegion { file, region } = kind;
+        // Directives were validated on the original source; one that only appears after
+        // the tera pass was produced by a template expression, which is not allowed.
+        let found = snapshot
+            .chapter
+            .resolve(file)
+            .ok()
+            .and_then(|r| snapshot.files.get(&r.key))
+            .and_then(|f| f.regions.get(region).map(|reg| (f, reg)));
+        let Some((source, reg)) = found else {
+            let known = Vec::new();
+            return Err(refuse(vec![Finding::new(
+                &prose.path,
+                1,
+                FindingKind::IncludeUnknownRegion {
+                    chapter: id.clone(),
+                    file: file.clone(),
+                    region: region.clone(),
+                    known,
+                },
+            )]));
+        };
+        count += 1;
+        let panel_id = format!("panel-{count}");
+        shown.entry((source.resolved.key.clone(), reg.name.clone())).or_insert(panel_id.clone());
+        let fp = Fingerprint::of(&reg.text);
+        let panel = Panel {
+            id: panel_id,
+            file: &source.resolved.key,
+            region: &reg.name,
+            first: reg.first_text_line(),
+            last: reg.end_line.saturating_sub(1).max(reg.first_text_line()),
+            hash: fp.hex(),
+            short: fp.short(),
+            code: ctx.highlight(&source.resolved.key, reg)?,
+        };
+        let context = tera::Context::from_serialize(&panel)
+            .map_err(|e| RenderError::Template { name: "panel.html".into(), message: chain(&e) })?;
+        ctx.render_template("panel.html", &context)
+    })?;
+
+    // The colophon: every region the lock records, shown or not.
+    let lock = Lock::compute(snapshot);
+    let mut colophon: Vec<ColophonFile> = snapshot
+        .files
+        .iter()
+        .map(|(key, file)| ColophonFile {
+            file: key.clone(),
+            artifact: snapshot.artifact.as_deref() == Some(key.as_str()),
+            regions: file
+                .regions
+                .regions
+                .iter()
+                .map(|r| ColophonRegion {
+                    name: r.name.clone(),
+                    first: r.first_text_line(),
+                    last: r.end_line.saturating_sub(1).max(r.first_text_line()),
+                    hash: Fingerprint::of(&r.text).hex(),
+                    panel: shown.get(&(key.clone(), r.name.clone())).cloned(),
+                })
+                .collect(),
+        })
+        .collect();
+    // The artifact first, then the other files in key order.
+    colophon.sort_by_key(|f| !f.artifact);
+
+    let mut context = tera::Context::new();
+    context.insert("meta", &snapshot.chapter.meta);
+    context.insert("body", &body);
+    context.insert("colophon", &colophon);
+    context.insert("version", env!("CARGO_PKG_VERSION"));
+    let html = ctx.render_template("chapter.html", &context)?;
+
+    let dir = ctx.out_dir.join(&id);
+    let io_error = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| RenderError::Io { path, source }
+    };
+    std::fs::create_dir_all(&dir).map_err(io_error(&dir))?;
+    let index = dir.join("index.html");
+    for (path, bytes) in [
+        (index.clone(), html.as_bytes()),
+        (dir.join("style.css"), ctx.css.as_bytes()),
+        (dir.join("chapter.js"), CHAPTER_JS.as_bytes()),
+    ] {
+        lock::write_atomic(&path, bytes).map_err(io_error(&path))?;
+    }
+    lock::sync(snapshot, Mode::Write)
+        .map_err(|e| RenderError::Io { path: e.path, source: e.source })?;
+    Ok(Rendered {
+        index,
+        lock: snapshot.chapter.dir.join(lock::LOCK_FILE),
+        panels: count,
+        regions: lock.regions.values().map(|r| r.len()).sum(),
+    })
+}

@@ -1,0 +1,49 @@
+// Copy buttons for code panels. The page is complete without this script: it only adds a
+// button to each panel's caption that copies the panel's code to the clipboard.
+(function () {
+  "use strict";
+
+  function copyText(text) {
+    if (navigator.clipboard && window.isSecureContext) {
+      return navigator.clipboard.writeText(text);
+    }
+    // Fallback for pages opened without a secure context.
+    return new Promise(function (resolve, reject) {
+      var area = document.createElement("textarea");
+      area.value = text;
+      area.setAttribute("readonly", "");
+      area.style.position = "fixed";
+      area.style.opacity = "0";
+      document.body.appendChild(area);
+      area.select();
+      var ok = false;
+      try { ok = document.execCommand("copy"); } catch (e) { ok = false; }
+      document.body.removeChild(area);
+      if (ok) { resolve(); } else { reject(new Error("copy failed")); }
+    });
+  }
+
+  function addButton(panel) {
+    var code = panel.querySelector("pre code");
+    var head = panel.querySelector(".panel-head");
+    if (!code || !head) { return; }
+    var button = document.createElement("button");
+    button.type = "button";
+    button.className = "copy";
+    button.textContent = "Copy";
+    var region = panel.getAttribute("data-region") || "";
+    button.setAttribute("aria-label", "Copy region " + region + " to the clipboard");
+    button.addEventListener("click", function () {
+      copyText(code.textContent).then(function () {
+        button.textContent = "Copied";
+      }, function () {
+        button.textContent = "Copy failed";
+      }).then(function () {
+        window.setTimeout(function () { button.textContent = "Copy"; }, 1500);
+      });
+    });
+    head.appendChild(button);
+  }
+
+  document.querySelectorAll("figure.panel").forEach(addButton);
+})();
