@@ -6,8 +6,9 @@
 //! `{"dtype": "F32", "shape": [...], "data_offsets": [begin, end]}` (offsets
 //! relative to the start of the data) and may hold a `"__metadata__"` map of
 //! strings to strings. Layer `i` is stored as `layers.{i}.weight`
-//! (`[out, in]`) and `layers.{i}.bias` (`[out]`), like a PyTorch
-//! `nn.Sequential` of `nn.Linear`s; callers may add their own f32 tensors.
+//! (`[out, in]`) and `layers.{i}.bias` (`[out]`), the names of a
+//! PyTorch `nn.ModuleList` called `layers` holding `nn.Linear`s; callers may
+//! add their own f32 tensors.
 
 use std::fs;
 use std::io::Write;
@@ -402,4 +403,56 @@ fn parse_entry(name: &str, info: &Value) -> Result<Entry, String> {
         ));
     }
     Ok(Entry { name: name.to_string(), shape, begin, end })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // Exhaustive damage to a valid file, decoded from memory (the file-based
+    // error messages are tested in tests/nn/safetensors_io.rs).
+    fn valid_file() -> Vec<u8> {
+        let mlp = Mlp::new(&[3, 4, 2], 0);
+        encode(&mlp, Path::new("p"), &[("norm", &[1.0, 2.0])], &[("k", "v")]).unwrap()
+    }
+
+    #[test]
+    fn every_truncation_is_an_error() {
+        let bytes = valid_file();
+        assert!(decode(&bytes, Path::new("p")).is_ok());
+        for len in 0..bytes.len() {
+            assert!(
+                decode(&bytes[..len], Path::new("p")).is_err(),
+                "cut to {len} bytes but loaded"
+            );
+        }
+    }
+
+    #[test]
+    fn byte_flips_never_panic() {
+        let bytes = valid_file();
+        let mut loaded = 0;
+        for i in 0..bytes.len() {
+            for flip in [0x01u8, 0x20, 0x80, 0xff] {
+                let mut bad = bytes.clone();
+                bad[i] ^= flip;
+                // A flipped data byte still makes a valid file; a flipped
+                // header byte may or may not. Either way: an answer, no panic.
+                loaded += usize::from(decode(&bad, Path::new("p")).is_ok());
+            }
+        }
+        assert!(loaded > 0, "flipping data bytes should still load");
+    }
+
+    #[test]
+    fn header_is_padded_to_eight_bytes() {
+        for extra_len in 0..8 {
+            let name = "x".repeat(extra_len + 1);
+            let mlp = Mlp::new(&[1, 1], 0);
+            let bytes = encode(&mlp, Path::new("p"), &[(&name, &[0.0])], &[]).unwrap();
+            let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+            assert_eq!(n % 8, 0);
+            assert_eq!(bytes.len(), 8 + n + 4 * 3);
+        }
+    }
 }

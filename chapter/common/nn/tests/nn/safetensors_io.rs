@@ -206,30 +206,6 @@ fn short_and_truncated_files_are_rejected() {
     longer.extend_from_slice(&[0; 4]);
     std::fs::write(&path, &longer).unwrap();
     assert_err(&load_err(&path), &path, "truncated or corrupt");
-
-    // Cut anywhere: always an error, never a panic.
-    for len in 0..bytes.len() {
-        std::fs::write(&path, &bytes[..len]).unwrap();
-        assert!(Mlp::load_safetensors(&path).is_err(), "truncated to {len} bytes but loaded");
-    }
-}
-
-#[test]
-fn corrupt_bytes_never_panic() {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("p.safetensors");
-    Mlp::new(&[2, 3, 1], 0).save_safetensors(&path, &[("n", &[1.0])], &[]).unwrap();
-    let bytes = std::fs::read(&path).unwrap();
-    for i in 0..bytes.len() {
-        for flip in [0x01u8, 0x80, 0xff] {
-            let mut bad = bytes.clone();
-            bad[i] ^= flip;
-            std::fs::write(&path, &bad).unwrap();
-            // Flipping a data byte still gives a valid file; anything else may
-            // or may not. Either way there is an answer, not a panic.
-            let _ = Mlp::load_safetensors(&path);
-        }
-    }
 }
 
 #[test]
