@@ -218,13 +218,38 @@ impl Prose {
 
         let mut rendered = tera::Tera::one_off(&template, context, false).map_err(|e| {
             let message = error_chain(&e);
-            error(tera_line(&message).unwrap_or(1), message)
+            let line = tera_line(&message)
+                .or_else(|| self.line_of_named(&template, &message))
+                .unwrap_or(1);
+            error(line, message)
         })?;
         // The close character makes every token unambiguous (`1` never matches in `12`).
         for (token, original) in &tokens {
             rendered = rendered.replace(token.as_str(), original);
         }
         Ok(rendered)
+    }
+}
+
+impl Prose {
+    /// For a render-time error such as "Variable `meta.x` not found", the line of the
+    /// first template expression that mentions the named thing.
+    fn line_of_named(&self, template: &str, message: &str) -> Option<usize> {
+        let start = message.find('`')? + 1;
+        let name = &message[start..start + message[start..].find('`')?];
+        let mut at = 0;
+        while let Some(found) = template[at..].find('{') {
+            let open = at + found;
+            let rest = &template[open..];
+            if rest.starts_with("{{") || rest.starts_with("{%") {
+                let close = rest.find('}').map_or(template.len(), |c| open + c);
+                if template[open..close].contains(name) {
+                    return Some(line_of(template.as_bytes(), open));
+                }
+            }
+            at = open + 1;
+        }
+        None
     }
 }
 
@@ -357,6 +382,16 @@ mod tests {
         let err = p(src).expand(&tera::Context::new()).unwrap_err();
         assert_eq!(err.kind.code(), "prose-template");
         assert_eq!(err.line, 9, "{err}");
+    }
+
+    #[test]
+    fn unknown_variables_point_at_the_expression() {
+        let src = "```\n{{ fine }}\n```\n\nA {{ meta.id }}.\n\nB {{ meta.nope }}.\n";
+        let mut ctx = tera::Context::new();
+        ctx.insert("meta", &serde_json::json!({"id": "ch-1"}));
+        let err = p(src).expand(&ctx).unwrap_err();
+        assert_eq!(err.line, 7, "{err}");
+        assert!(err.to_string().contains("meta.nope"), "{err}");
     }
 
     #[test]
