@@ -37,22 +37,15 @@ fn generated_tree(n: usize) -> tempfile::TempDir {
         let ch = chapters.join(format!("ch{i:03}"));
         copy_dir(&template, &ch);
         let meta = std::fs::read_to_string(ch.join("meta.yaml")).unwrap();
-        std::fs::write(
-            ch.join("meta.yaml"),
-            meta.replace("id: ch-demo", &format!("id: ch{i:03}")),
-        )
-        .unwrap();
+        std::fs::write(ch.join("meta.yaml"), meta.replace("id: ch-demo", &format!("id: ch{i:03}")))
+            .unwrap();
     }
     for chapter in snapshot::load_chapters(dir.path()).unwrap() {
         let snap = snapshot::take(chapter.unwrap()).unwrap();
         lock::sync(&snap, lock::Mode::Write).unwrap();
     }
     let report = check::run(dir.path()).unwrap();
-    assert!(
-        report.is_clean() && report.chapters.len() == n,
-        "{:?}",
-        report.findings
-    );
+    assert!(report.is_clean() && report.chapters.len() == n, "{:?}", report.findings);
     dir
 }
 
@@ -65,9 +58,7 @@ fn gate(c: &mut Criterion) {
     let mut group = c.benchmark_group("gate");
     group.bench_function("1 chapter", |b| b.iter(|| check::run(one.path()).unwrap()));
     group.sample_size(10);
-    group.bench_function("200 chapters", |b| {
-        b.iter(|| check::run(many.path()).unwrap())
-    });
+    group.bench_function("200 chapters", |b| b.iter(|| check::run(many.path()).unwrap()));
     group.finish();
 }
 

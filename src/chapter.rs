@@ -165,9 +165,7 @@ pub fn discover(root: &Path) -> Result<Vec<PathBuf>, ChapterError> {
     for entry in walker {
         let entry = entry.map_err(|e| ChapterError::Io {
             path: e.path().unwrap_or(&base).to_path_buf(),
-            source: e
-                .into_io_error()
-                .unwrap_or_else(|| io::Error::other("filesystem loop")),
+            source: e.into_io_error().unwrap_or_else(|| io::Error::other("filesystem loop")),
         })?;
         if entry.file_name() == META_FILE && entry.file_type().is_file() {
             let dir = entry.path().parent().unwrap_or(&base);
@@ -182,27 +180,17 @@ pub fn discover(root: &Path) -> Result<Vec<PathBuf>, ChapterError> {
 /// `root` must be canonical (see [`std::fs::canonicalize`]).
 pub fn load(root: &Path, dir: &Path) -> Result<Chapter, ChapterError> {
     let abs_dir = root.join(dir);
-    let real = abs_dir.canonicalize().map_err(|source| ChapterError::Io {
-        path: dir.to_path_buf(),
-        source,
-    })?;
+    let real = abs_dir
+        .canonicalize()
+        .map_err(|source| ChapterError::Io { path: dir.to_path_buf(), source })?;
     if !real.starts_with(root) {
-        return Err(ChapterError::OutsideRoot {
-            path: dir.to_path_buf(),
-            target: real,
-        });
+        return Err(ChapterError::OutsideRoot { path: dir.to_path_buf(), target: real });
     }
     let meta_path = dir.join(META_FILE);
-    let text = std::fs::read(abs_dir.join(META_FILE)).map_err(|source| ChapterError::Io {
-        path: meta_path.clone(),
-        source,
-    })?;
+    let text = std::fs::read(abs_dir.join(META_FILE))
+        .map_err(|source| ChapterError::Io { path: meta_path.clone(), source })?;
     let meta = parse_meta(&meta_path, &text)?;
-    Ok(Chapter {
-        root: root.to_path_buf(),
-        dir: dir.to_path_buf(),
-        meta,
-    })
+    Ok(Chapter { root: root.to_path_buf(), dir: dir.to_path_buf(), meta })
 }
 
 /// Parse the text of a `meta.yaml` (`path` is used for messages).
@@ -214,18 +202,11 @@ pub fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, ChapterError> {
         message,
     };
     let text = std::str::from_utf8(bytes).map_err(|e| {
-        let line = bytes[..e.valid_up_to()]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count()
-            + 1;
+        let line = bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count() + 1;
         meta_error(line, 1, "the file is not valid UTF-8".to_string())
     })?;
     let meta: Meta = serde_yaml::from_str(text).map_err(|e| {
-        let (line, column) = e
-            .location()
-            .map(|l| (l.line(), l.column()))
-            .unwrap_or((1, 1));
+        let (line, column) = e.location().map(|l| (l.line(), l.column())).unwrap_or((1, 1));
         // serde_yaml appends " at line L column C"; the location is reported separately.
         let message = e.to_string();
         let message = match message.find(" at line ") {
@@ -235,9 +216,7 @@ pub fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, ChapterError> {
         meta_error(line, column, message)
     })?;
     let key_line = |key: &str| {
-        text.lines()
-            .position(|l| l.starts_with(&format!("{key}:")))
-            .map_or(1, |i| i + 1)
+        text.lines().position(|l| l.starts_with(&format!("{key}:"))).map_or(1, |i| i + 1)
     };
     if !is_valid_id(&meta.id) {
         return Err(meta_error(
@@ -250,11 +229,7 @@ pub fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, ChapterError> {
         ));
     }
     if meta.artifact.trim().is_empty() {
-        return Err(meta_error(
-            key_line("artifact"),
-            1,
-            "artifact is empty".to_string(),
-        ));
+        return Err(meta_error(key_line("artifact"), 1, "artifact is empty".to_string()));
     }
     Ok(meta)
 }
@@ -262,9 +237,7 @@ pub fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, ChapterError> {
 fn is_valid_id(id: &str) -> bool {
     !id.is_empty()
         && !id.starts_with('.')
-        && id
-            .bytes()
-            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'.' | b'-'))
+        && id.bytes().all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'.' | b'-'))
 }
 
 impl Chapter {
@@ -297,9 +270,7 @@ impl Chapter {
     pub fn resolve(&self, file: &str) -> Result<Resolved, PathError> {
         let as_path = Path::new(file);
         if as_path.has_root() || file.starts_with('/') || file.starts_with('\\') {
-            return Err(PathError::Absolute {
-                path: file.to_string(),
-            });
+            return Err(PathError::Absolute { path: file.to_string() });
         }
         // The key: normalised relative to the chapter directory.
         let mut key: Vec<String> = Vec::new();
@@ -317,9 +288,7 @@ impl Chapter {
                 Component::CurDir => {}
                 Component::ParentDir => {
                     if repo.pop().is_none() {
-                        return Err(PathError::ParentEscape {
-                            path: file.to_string(),
-                        });
+                        return Err(PathError::ParentEscape { path: file.to_string() });
                     }
                     if key.last().is_some_and(|k| k != "..") {
                         key.pop();
@@ -333,37 +302,26 @@ impl Chapter {
                     key.push(s);
                 }
                 Component::RootDir | Component::Prefix(_) => {
-                    return Err(PathError::Absolute {
-                        path: file.to_string(),
-                    });
+                    return Err(PathError::Absolute { path: file.to_string() });
                 }
             }
         }
         let repo_path: PathBuf = repo.iter().collect();
         let abs = self.root.join(&repo_path);
-        let missing = || PathError::Missing {
-            path: file.to_string(),
-            repo_path: repo_path.clone(),
-        };
+        let missing =
+            || PathError::Missing { path: file.to_string(), repo_path: repo_path.clone() };
         if key.is_empty() || std::fs::symlink_metadata(&abs).is_err() {
             return Err(missing());
         }
         match abs.canonicalize() {
             Ok(real) if !real.starts_with(&self.root) => {
-                return Err(PathError::SymlinkEscape {
-                    path: file.to_string(),
-                    target: real,
-                });
+                return Err(PathError::SymlinkEscape { path: file.to_string(), target: real });
             }
             Ok(real) if real.is_file() => {}
             // A dangling symlink, a directory, or unreadable.
             _ => return Err(missing()),
         }
-        Ok(Resolved {
-            key: key.join("/"),
-            repo_path,
-            abs,
-        })
+        Ok(Resolved { key: key.join("/"), repo_path, abs })
     }
 }
 
@@ -384,14 +342,9 @@ mod tests {
 
     #[test]
     fn malformed_meta_reports_line_and_column() {
-        let err = parse_meta(
-            Path::new("m.yaml"),
-            b"id: x\ntitle: [unclosed\nartifact: a.rs\n",
-        )
-        .unwrap_err();
-        let ChapterError::Meta { line, column, .. } = err else {
-            panic!("{err}")
-        };
+        let err = parse_meta(Path::new("m.yaml"), b"id: x\ntitle: [unclosed\nartifact: a.rs\n")
+            .unwrap_err();
+        let ChapterError::Meta { line, column, .. } = err else { panic!("{err}") };
         assert!(line >= 2, "line {line}");
         assert!(column >= 1);
     }
@@ -406,9 +359,7 @@ mod tests {
             b"title: T\nid: ../up\nartifact: a.rs\nobjectives: []\n",
         )
         .unwrap_err();
-        let ChapterError::Meta { line, .. } = &err else {
-            panic!("{err}")
-        };
+        let ChapterError::Meta { line, .. } = &err else { panic!("{err}") };
         assert_eq!(*line, 2, "{err}");
     }
 
@@ -432,18 +383,9 @@ mod tests {
         let shared = ch.resolve("../shared.py").unwrap();
         assert_eq!(shared.key, "../shared.py");
         assert_eq!(shared.repo_path, PathBuf::from("chapter/shared.py"));
-        assert!(matches!(
-            ch.resolve("../../../etc/passwd"),
-            Err(PathError::ParentEscape { .. })
-        ));
-        assert!(matches!(
-            ch.resolve("/etc/passwd"),
-            Err(PathError::Absolute { .. })
-        ));
-        assert!(matches!(
-            ch.resolve("nope.rs"),
-            Err(PathError::Missing { .. })
-        ));
+        assert!(matches!(ch.resolve("../../../etc/passwd"), Err(PathError::ParentEscape { .. })));
+        assert!(matches!(ch.resolve("/etc/passwd"), Err(PathError::Absolute { .. })));
+        assert!(matches!(ch.resolve("nope.rs"), Err(PathError::Missing { .. })));
         assert!(matches!(ch.resolve("sub"), Err(PathError::Missing { .. })));
     }
 
@@ -454,15 +396,9 @@ mod tests {
         std::fs::write(outside.path().join("secret.py"), "x").unwrap();
         let tmp = tempfile::tempdir().unwrap();
         let ch = chapter_in(tmp.path());
-        std::os::unix::fs::symlink(
-            outside.path().join("secret.py"),
-            ch.abs_dir().join("link.py"),
-        )
-        .unwrap();
-        assert!(matches!(
-            ch.resolve("link.py"),
-            Err(PathError::SymlinkEscape { .. })
-        ));
+        std::os::unix::fs::symlink(outside.path().join("secret.py"), ch.abs_dir().join("link.py"))
+            .unwrap();
+        assert!(matches!(ch.resolve("link.py"), Err(PathError::SymlinkEscape { .. })));
     }
 
     #[test]

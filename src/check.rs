@@ -64,11 +64,8 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
                 report.findings.extend(check_snapshot(&snap)?);
             }
             Err(finding) => {
-                let dir = finding
-                    .path
-                    .parent()
-                    .map(|p| p.display().to_string())
-                    .unwrap_or_default();
+                let dir =
+                    finding.path.parent().map(|p| p.display().to_string()).unwrap_or_default();
                 report.chapters.push(dir);
                 report.findings.push(finding);
             }
@@ -134,11 +131,7 @@ impl Report {
     /// One line: how many chapters and findings.
     pub fn summary(&self) -> String {
         let n = self.chapters.len();
-        let chapters = if n == 1 {
-            "1 chapter".to_string()
-        } else {
-            format!("{n} chapters")
-        };
+        let chapters = if n == 1 { "1 chapter".to_string() } else { format!("{n} chapters") };
         match self.findings.len() {
             0 => format!("checked {chapters}: no drift"),
             k => format!(
@@ -150,9 +143,7 @@ impl Report {
 
 /// Escape workflow-command data (the message).
 fn escape_data(s: &str) -> String {
-    s.replace('%', "%25")
-        .replace('\r', "%0D")
-        .replace('\n', "%0A")
+    s.replace('%', "%25").replace('\r', "%0D").replace('\n', "%0A")
 }
 
 /// Escape a workflow-command property value.

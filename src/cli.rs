@@ -45,9 +45,7 @@ pub enum Error {
 pub fn root(root: Option<PathBuf>) -> Result<PathBuf, Error> {
     match root {
         Some(root) => Ok(root),
-        None => Ok(crate::chapter::find_root(
-            &std::env::current_dir().map_err(Error::Cwd)?,
-        )),
+        None => Ok(crate::chapter::find_root(&std::env::current_dir().map_err(Error::Cwd)?)),
     }
 }
 
@@ -57,11 +55,7 @@ pub fn check(root_dir: Option<PathBuf>, format: Format) -> Result<ExitCode, Erro
     let mut out = std::io::stdout().lock();
     report.write(format, &mut out).map_err(Error::Output)?;
     out.flush().map_err(Error::Output)?;
-    Ok(if report.is_clean() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    Ok(if report.is_clean() { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
 /// Render the chapters named by `ids` (all when empty) into `out` (default
@@ -73,22 +67,12 @@ pub fn render(
 ) -> Result<ExitCode, Error> {
     let root = root(root_dir)?;
     let loaded = snapshot::load_chapters(&root)?;
-    let known: Vec<String> = loaded
-        .iter()
-        .filter_map(|c| c.as_ref().ok())
-        .map(|c| c.id().to_string())
-        .collect();
+    let known: Vec<String> =
+        loaded.iter().filter_map(|c| c.as_ref().ok()).map(|c| c.id().to_string()).collect();
     for id in ids {
         if !known.contains(id) {
-            let known = if known.is_empty() {
-                "none".to_string()
-            } else {
-                known.join(", ")
-            };
-            return Err(Error::UnknownId {
-                id: id.clone(),
-                known,
-            });
+            let known = if known.is_empty() { "none".to_string() } else { known.join(", ") };
+            return Err(Error::UnknownId { id: id.clone(), known });
         }
     }
     let out_dir = out.unwrap_or_else(|| root.join("target").join("site"));

@@ -165,12 +165,7 @@ impl FindingKind {
             FindingKind::IncludeUnknownFile { chapter, error } => format!(
                 "include directive in chapter `{chapter}`: {error}, then run `cargo xtask check`"
             ),
-            FindingKind::IncludeUnknownRegion {
-                chapter,
-                file,
-                region,
-                known,
-            } => {
+            FindingKind::IncludeUnknownRegion { chapter, file, region, known } => {
                 let known = if known.is_empty() {
                     "it has no regions".to_string()
                 } else {
@@ -194,45 +189,24 @@ impl FindingKind {
                 format!("in chapter `{chapter}`: {error}, then run `cargo xtask check`")
             }
             FindingKind::LockMissing { chapter } => {
-                format!(
-                    "chapter `{chapter}` has no chapter.lock; {}",
-                    render(chapter)
-                )
+                format!("chapter `{chapter}` has no chapter.lock; {}", render(chapter))
             }
             FindingKind::LockInvalid { chapter, message } => {
-                format!(
-                    "chapter.lock of `{chapter}` is invalid: {message}; {}",
-                    render(chapter)
-                )
+                format!("chapter.lock of `{chapter}` is invalid: {message}; {}", render(chapter))
             }
-            FindingKind::RegionChanged {
-                chapter,
-                file,
-                region,
-                locked,
-                current,
-            } => format!(
+            FindingKind::RegionChanged { chapter, file, region, locked, current } => format!(
                 "region `{region}` of `{file}` differs from chapter.lock (locked {}, now {}); \
                  re-read the prose around its panel, then {}",
                 locked.short(),
                 current.short(),
                 render(chapter)
             ),
-            FindingKind::RegionUnlocked {
-                chapter,
-                file,
-                region,
-                current,
-            } => format!(
+            FindingKind::RegionUnlocked { chapter, file, region, current } => format!(
                 "region `{region}` of `{file}` ({}) is not in chapter.lock; {}",
                 current.short(),
                 render(chapter)
             ),
-            FindingKind::RegionLost {
-                chapter,
-                file,
-                region,
-            } => format!(
+            FindingKind::RegionLost { chapter, file, region } => format!(
                 "chapter.lock lists region `{region}` of `{file}`, which the chapter no longer \
                  has; fix any prose that showed it, then {}",
                 render(chapter)
@@ -244,12 +218,7 @@ impl FindingKind {
 impl Finding {
     /// A finding at `path:line`.
     pub fn new(path: impl Into<PathBuf>, line: usize, kind: FindingKind) -> Finding {
-        Finding {
-            path: path.into(),
-            line,
-            column: None,
-            kind,
-        }
+        Finding { path: path.into(), line, column: None, kind }
     }
 
     /// The stable code.
@@ -273,12 +242,6 @@ impl Finding {
 
 impl fmt::Display for Finding {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "{}: error[{}]: {}",
-            self.location(),
-            self.code(),
-            self.message()
-        )
+        write!(f, "{}: error[{}]: {}", self.location(), self.code(), self.message())
     }
 }

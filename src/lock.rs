@@ -85,11 +85,7 @@ impl Lock {
                 (key.clone(), fps)
             })
             .collect();
-        Lock {
-            chapter: snapshot.id().to_string(),
-            measured: BTreeMap::new(),
-            regions,
-        }
+        Lock { chapter: snapshot.id().to_string(), measured: BTreeMap::new(), regions }
     }
 
     /// The lock as file text: the header, then YAML with sorted keys.
@@ -149,10 +145,7 @@ fn entry_line(text: &str, file: &str, region: &str) -> usize {
 /// rename over the target.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
     let result = (|| {
         let mut file = std::fs::File::create(&tmp)?;
@@ -182,23 +175,12 @@ pub fn sync(snapshot: &Snapshot, mode: Mode) -> Result<Vec<Finding>, LockError> 
     let text = match std::fs::read(&abs) {
         Ok(bytes) => bytes,
         Err(e) if e.kind() == io::ErrorKind::NotFound => {
-            return Ok(vec![Finding::new(
-                rel,
-                1,
-                FindingKind::LockMissing { chapter: id },
-            )]);
+            return Ok(vec![Finding::new(rel, 1, FindingKind::LockMissing { chapter: id })]);
         }
         Err(source) => return Err(LockError { path: rel, source }),
     };
     let invalid = |line: usize, message: String| {
-        Finding::new(
-            &rel,
-            line,
-            FindingKind::LockInvalid {
-                chapter: id.clone(),
-                message,
-            },
-        )
+        Finding::new(&rel, line, FindingKind::LockInvalid { chapter: id.clone(), message })
     };
     let Ok(text) = String::from_utf8(text) else {
         return Ok(vec![invalid(1, "the file is not UTF-8".to_string())]);
@@ -209,14 +191,8 @@ pub fn sync(snapshot: &Snapshot, mode: Mode) -> Result<Vec<Finding>, LockError> 
     };
     let mut findings = Vec::new();
     if locked.chapter != id {
-        let line = text
-            .lines()
-            .position(|l| l.starts_with("chapter:"))
-            .map_or(1, |i| i + 1);
-        findings.push(invalid(
-            line,
-            format!("it is for chapter `{}`", locked.chapter),
-        ));
+        let line = text.lines().position(|l| l.starts_with("chapter:")).map_or(1, |i| i + 1);
+        findings.push(invalid(line, format!("it is for chapter `{}`", locked.chapter)));
     }
 
     // Every region now: changed, or unknown to the lock.
@@ -281,11 +257,7 @@ mod tests {
         let mut b = BTreeMap::new();
         b.insert("x".to_string(), Fingerprint::of("x").hex());
         regions.insert("../common/x.py".to_string(), b);
-        Lock {
-            chapter: "ch-1".to_string(),
-            measured: BTreeMap::new(),
-            regions,
-        }
+        Lock { chapter: "ch-1".to_string(), measured: BTreeMap::new(), regions }
     }
 
     #[test]
@@ -309,30 +281,14 @@ mod tests {
     fn entry_lines_point_into_the_file() {
         let text = sample().to_yaml();
         let line = entry_line(&text, "dagger.rs", "z");
-        assert!(
-            text.lines()
-                .nth(line - 1)
-                .unwrap()
-                .trim_start()
-                .starts_with("z: "),
-            "{text}"
-        );
+        assert!(text.lines().nth(line - 1).unwrap().trim_start().starts_with("z: "), "{text}");
         let line = entry_line(&text, "../common/x.py", "x");
-        assert!(
-            text.lines()
-                .nth(line - 1)
-                .unwrap()
-                .trim_start()
-                .starts_with("x: "),
-            "{text}"
-        );
+        assert!(text.lines().nth(line - 1).unwrap().trim_start().starts_with("x: "), "{text}");
     }
 
     #[test]
     fn bad_hashes_and_unknown_keys_are_rejected_with_lines() {
-        let text = sample()
-            .to_yaml()
-            .replace(&Fingerprint::of("z").hex(), "abc");
+        let text = sample().to_yaml().replace(&Fingerprint::of("z").hex(), "abc");
         let (line, message) = Lock::parse(&text).unwrap_err();
         assert_eq!(line, entry_line(&text, "dagger.rs", "z"));
         assert!(message.contains("sha256"), "{message}");

@@ -149,12 +149,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
         }
     }
     protected.sort_by_key(|r| r.start);
-    Ok(Prose {
-        path: path.to_path_buf(),
-        source: source.to_string(),
-        directives,
-        protected,
-    })
+    Ok(Prose { path: path.to_path_buf(), source: source.to_string(), directives, protected })
 }
 
 /// The directive a fenced block's text holds, if its only line is one.
@@ -173,11 +168,7 @@ fn directive_in(body: &str) -> Option<DirectiveKind> {
 
 /// 1-based line number of byte `offset` in `bytes`.
 fn line_of(bytes: &[u8], offset: usize) -> usize {
-    bytes[..offset.min(bytes.len())]
-        .iter()
-        .filter(|&&b| b == b'\n')
-        .count()
-        + 1
+    bytes[..offset.min(bytes.len())].iter().filter(|&&b| b == b'\n').count() + 1
 }
 
 impl Prose {
@@ -261,12 +252,7 @@ fn error_chain(e: &tera::Error) -> String {
         parts.push(s.to_string());
         source = s.source();
     }
-    parts
-        .join(": ")
-        .replace('\n', " ")
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ")
+    parts.join(": ").replace('\n', " ").split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
 /// The line in a tera parse error (`--> L:C`), if it has one.
@@ -331,11 +317,7 @@ mod tests {
     fn finds_directives_with_original_lines() {
         let src = "# T\n\nText.\n\n```\n[include-by-region: dagger.rs#policy]\n```\n\n~~~rust\n  [include-by-region: ../x.py#a-b.c]  \n~~~\n";
         let prose = p(src);
-        let kinds: Vec<_> = prose
-            .directives
-            .iter()
-            .map(|d| (d.kind.clone(), d.line))
-            .collect();
+        let kinds: Vec<_> = prose.directives.iter().map(|d| (d.kind.clone(), d.line)).collect();
         assert_eq!(
             kinds,
             vec![

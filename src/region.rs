@@ -175,11 +175,7 @@ impl RegionErrorKind {
 
 impl RegionError {
     fn new(path: &Path, line: usize, kind: RegionErrorKind) -> RegionError {
-        RegionError {
-            path: path.to_path_buf(),
-            line,
-            kind,
-        }
+        RegionError { path: path.to_path_buf(), line, kind }
     }
 
     /// The stable finding code of this error, e.g. `region-nested`.
@@ -218,11 +214,7 @@ impl Region {
 /// is not read again. Returns the first problem found.
 pub fn parse(path: &Path, bytes: &[u8]) -> Result<Regions, RegionError> {
     let text = std::str::from_utf8(bytes).map_err(|e| {
-        RegionError::new(
-            path,
-            line_of(bytes, e.valid_up_to()),
-            RegionErrorKind::NotUtf8,
-        )
+        RegionError::new(path, line_of(bytes, e.valid_up_to()), RegionErrorKind::NotUtf8)
     })?;
 
     let mut regions: Vec<Region> = Vec::new();
@@ -254,10 +246,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Regions, RegionError> {
                     return Err(RegionError::new(
                         path,
                         line_no,
-                        RegionErrorKind::Duplicate {
-                            name,
-                            first_line: first.start_line,
-                        },
+                        RegionErrorKind::Duplicate { name, first_line: first.start_line },
                     ));
                 }
                 open = Some((name, line_no, offset));
@@ -288,27 +277,18 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Regions, RegionError> {
         }
     }
     if let Some((name, line, _)) = open {
-        return Err(RegionError::new(
-            path,
-            line,
-            RegionErrorKind::Unclosed { name },
-        ));
+        return Err(RegionError::new(path, line, RegionErrorKind::Unclosed { name }));
     }
 
     if path.extension().is_some_and(|e| e == "rs") {
-        let result = regions
-            .iter_mut()
-            .try_for_each(|region| check_rust(path, region));
+        let result = regions.iter_mut().try_for_each(|region| check_rust(path, region));
         // proc-macro2 keeps the source of every parsed string in a thread-local map so
         // spans can report lines; nothing here keeps a span, so release that memory.
         proc_macro2::extra::invalidate_current_thread_spans();
         result?;
     }
 
-    Ok(Regions {
-        path: path.to_path_buf(),
-        regions,
-    })
+    Ok(Regions { path: path.to_path_buf(), regions })
 }
 
 /// A marker line, classified.
@@ -324,11 +304,7 @@ enum Marker<'a> {
 /// Classify one line (with its line ending). `first` strips a leading byte-order mark
 /// for the purpose of recognising a marker on the first line.
 fn classify(line: &str, first: bool) -> Option<Marker<'_>> {
-    let line = if first {
-        line.strip_prefix('\u{feff}').unwrap_or(line)
-    } else {
-        line
-    };
+    let line = if first { line.strip_prefix('\u{feff}').unwrap_or(line) } else { line };
     let t = line.trim();
     let rest = t.strip_prefix("//").or_else(|| t.strip_prefix('#'))?;
     let rest = rest.trim_start().strip_prefix("---")?.trim_start();
@@ -354,9 +330,7 @@ fn classify(line: &str, first: bool) -> Option<Marker<'_>> {
 
 fn check_name(path: &Path, line_no: usize, line: &str, raw: &str) -> Result<String, RegionError> {
     let valid = !raw.is_empty()
-        && raw
-            .bytes()
-            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'.' | b'-'));
+        && raw.bytes().all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'.' | b'-'));
     if valid {
         Ok(raw.to_string())
     } else {
@@ -377,22 +351,14 @@ fn check_name(path: &Path, line_no: usize, line: &str, raw: &str) -> Result<Stri
 
 /// 1-based line number of byte `offset` in `bytes`.
 fn line_of(bytes: &[u8], offset: usize) -> usize {
-    bytes[..offset.min(bytes.len())]
-        .iter()
-        .filter(|&&b| b == b'\n')
-        .count()
-        + 1
+    bytes[..offset.min(bytes.len())].iter().filter(|&&b| b == b'\n').count() + 1
 }
 
 /// Check that a Rust region is whole items or whole statements, and index its symbols.
 fn check_rust(path: &Path, region: &mut Region) -> Result<(), RegionError> {
     let base = region.first_text_line();
     let items = syn::parse_file(&region.text);
-    let mut indexer = Indexer {
-        base,
-        parents: Vec::new(),
-        symbols: Vec::new(),
-    };
+    let mut indexer = Indexer { base, parents: Vec::new(), symbols: Vec::new() };
     match items {
         Ok(file) => indexer.visit_file(&file),
         Err(item_err) => {
@@ -471,10 +437,7 @@ impl Indexer {
                     if meta.input.peek(syn::Token![=]) {
                         let expr: syn::Expr = meta.value()?.parse()?;
                         default = Some(match &expr {
-                            syn::Expr::Lit(syn::ExprLit {
-                                lit: syn::Lit::Str(s),
-                                ..
-                            }) => s.value(),
+                            syn::Expr::Lit(syn::ExprLit { lit: syn::Lit::Str(s), .. }) => s.value(),
                             _ => expr.span().source_text().unwrap_or_else(|| "?".to_string()),
                         });
                     }
@@ -626,11 +589,8 @@ mod tests {
 
     #[test]
     fn nested_is_an_error_at_the_inner_marker() {
-        let err = p(
-            "f.py",
-            "# --- region: a ---\n# --- region: b ---\n# --- endregion ---\n",
-        )
-        .unwrap_err();
+        let err = p("f.py", "# --- region: a ---\n# --- region: b ---\n# --- endregion ---\n")
+            .unwrap_err();
         assert_eq!(err.code(), "region-nested");
         assert_eq!(err.line(), 2);
         assert!(err.to_string().contains("f.py:2"), "{err}");
@@ -725,31 +685,19 @@ fn collect_bc_demos() {}
                 .unwrap_or_else(|| panic!("{kind:?} {name} missing from {syms:#?}"))
         };
         assert_eq!(find(SymbolKind::Struct, "Args").line, 4);
-        assert_eq!(
-            find(SymbolKind::Field, "seed").parent.as_deref(),
-            Some("Args")
-        );
+        assert_eq!(find(SymbolKind::Field, "seed").parent.as_deref(), Some("Args"));
         let seed = find(SymbolKind::Flag, "--seed");
         assert_eq!((seed.line, seed.default.as_deref()), (7, Some("7")));
-        assert_eq!(
-            find(SymbolKind::Flag, "--out-dir").default.as_deref(),
-            Some("runs")
-        );
+        assert_eq!(find(SymbolKind::Flag, "--out-dir").default.as_deref(), Some("runs"));
         assert!(!syms.iter().any(|s| s.name == "--plain"));
         find(SymbolKind::Enum, "Mode");
-        assert_eq!(
-            find(SymbolKind::Variant, "Slow").parent.as_deref(),
-            Some("Mode")
-        );
+        assert_eq!(find(SymbolKind::Variant, "Slow").parent.as_deref(), Some("Mode"));
         find(SymbolKind::Const, "N");
         find(SymbolKind::Static, "S");
         find(SymbolKind::TypeAlias, "T");
         find(SymbolKind::Trait, "Tr");
         assert_eq!(find(SymbolKind::Method, "m").parent.as_deref(), Some("Tr"));
-        assert_eq!(
-            find(SymbolKind::Method, "new").parent.as_deref(),
-            Some("Args")
-        );
+        assert_eq!(find(SymbolKind::Method, "new").parent.as_deref(), Some("Args"));
         find(SymbolKind::Macro, "mac");
         assert_eq!(find(SymbolKind::Fn, "collect_bc_demos").line, 19);
     }

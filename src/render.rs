@@ -136,10 +136,7 @@ impl RenderContext {
 
     /// Highlight `text` (a region of `file`) as class-based HTML; every character escaped.
     fn highlight(&self, file: &str, region: &Region) -> Result<String, RenderError> {
-        let ext = Path::new(file)
-            .extension()
-            .and_then(|e| e.to_str())
-            .unwrap_or("");
+        let ext = Path::new(file).extension().and_then(|e| e.to_str()).unwrap_or("");
         let syntax = self
             .syntaxes
             .find_syntax_by_extension(ext)
@@ -147,13 +144,13 @@ impl RenderContext {
         let mut generator =
             ClassedHTMLGenerator::new_with_class_style(syntax, &self.syntaxes, CLASS_STYLE);
         for line in LinesWithEndings::from(&region.text) {
-            generator
-                .parse_html_for_line_which_includes_newline(line)
-                .map_err(|e| RenderError::Highlight {
+            generator.parse_html_for_line_which_includes_newline(line).map_err(|e| {
+                RenderError::Highlight {
                     file: file.to_string(),
                     region: region.name.clone(),
                     message: e.to_string(),
-                })?;
+                }
+            })?;
         }
         Ok(generator.finalize())
     }
@@ -161,10 +158,7 @@ impl RenderContext {
     fn render_template(&self, name: &str, context: &tera::Context) -> Result<String, RenderError> {
         self.tera
             .render(name, context)
-            .map_err(|e| RenderError::Template {
-                name: name.to_string(),
-                message: chain(&e),
-            })
+            .map_err(|e| RenderError::Template { name: name.to_string(), message: chain(&e) })
     }
 }
 
@@ -211,10 +205,7 @@ struct ColophonRegion {
 /// Refuses (writing nothing) when the snapshot has findings.
 pub fn render_chapter(ctx: &RenderContext, snapshot: &Snapshot) -> Result<Rendered, RenderError> {
     let id = snapshot.id().to_string();
-    let refuse = |findings: Vec<Finding>| RenderError::Findings {
-        chapter: id.clone(),
-        findings,
-    };
+    let refuse = |findings: Vec<Finding>| RenderError::Findings { chapter: id.clone(), findings };
     if !snapshot.is_clean() {
         return Err(refuse(snapshot.findings.clone()));
     }
@@ -250,9 +241,7 @@ pub fn render_chapter(ctx: &RenderContext, snapshot: &Snapshot) -> Result<Render
         };
         count += 1;
         let panel_id = format!("panel-{count}");
-        shown
-            .entry((source.resolved.key.clone(), reg.name.clone()))
-            .or_insert(panel_id.clone());
+        shown.entry((source.resolved.key.clone(), reg.name.clone())).or_insert(panel_id.clone());
         let fp = Fingerprint::of(&reg.text);
         let panel = Panel {
             id: panel_id,
@@ -264,10 +253,8 @@ pub fn render_chapter(ctx: &RenderContext, snapshot: &Snapshot) -> Result<Render
             short: fp.short(),
             code: ctx.highlight(&source.resolved.key, reg)?,
         };
-        let context = tera::Context::from_serialize(&panel).map_err(|e| RenderError::Template {
-            name: "panel.html".into(),
-            message: chain(&e),
-        })?;
+        let context = tera::Context::from_serialize(&panel)
+            .map_err(|e| RenderError::Template { name: "panel.html".into(), message: chain(&e) })?;
         ctx.render_template("panel.html", &context)
     })?;
 
@@ -317,10 +304,8 @@ pub fn render_chapter(ctx: &RenderContext, snapshot: &Snapshot) -> Result<Render
     ] {
         lock::write_atomic(&path, bytes).map_err(io_error(&path))?;
     }
-    lock::sync(snapshot, Mode::Write).map_err(|e| RenderError::Io {
-        path: e.path,
-        source: e.source,
-    })?;
+    lock::sync(snapshot, Mode::Write)
+        .map_err(|e| RenderError::Io { path: e.path, source: e.source })?;
     Ok(Rendered {
         index,
         lock: snapshot.chapter.dir.join(lock::LOCK_FILE),

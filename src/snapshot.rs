@@ -66,18 +66,15 @@ pub enum SnapshotError {
 /// Load every chapter under `root`, in discovery order. A chapter whose `meta.yaml` cannot
 /// be used comes back as a finding, and so does a second chapter with an id already taken.
 pub fn load_chapters(root: &Path) -> Result<Vec<Result<Chapter, Finding>>, SnapshotError> {
-    let root = root.canonicalize().map_err(|_| SnapshotError::Root {
-        path: root.to_path_buf(),
-    })?;
+    let root = root.canonicalize().map_err(|_| SnapshotError::Root { path: root.to_path_buf() })?;
     if !root.is_dir() {
         return Err(SnapshotError::Root { path: root });
     }
     let io = |e: ChapterError| match e {
         ChapterError::Io { path, source } => SnapshotError::Io { path, source },
-        other => SnapshotError::Io {
-            path: PathBuf::new(),
-            source: io::Error::other(other.to_string()),
-        },
+        other => {
+            SnapshotError::Io { path: PathBuf::new(), source: io::Error::other(other.to_string()) }
+        }
     };
     let dirs = chapter::discover(&root).map_err(io)?;
     let mut seen: BTreeMap<String, PathBuf> = BTreeMap::new();
@@ -103,22 +100,14 @@ pub fn load_chapters(root: &Path) -> Result<Vec<Result<Chapter, Finding>>, Snaps
                     out.push(Ok(ch));
                 }
             }
-            Err(ChapterError::Meta {
-                path,
-                line,
-                column,
-                message,
-            }) => {
+            Err(ChapterError::Meta { path, line, column, message }) => {
                 let mut finding = Finding::new(path, line, FindingKind::MetaInvalid { message });
                 finding.column = Some(column);
                 out.push(Err(finding));
             }
             Err(ChapterError::OutsideRoot { path, target }) => {
                 let chapter = path.display().to_string();
-                let error = PathError::SymlinkEscape {
-                    path: chapter.clone(),
-                    target,
-                };
+                let error = PathError::SymlinkEscape { path: chapter.clone(), target };
                 out.push(Err(Finding::new(
                     meta_path,
                     1,
@@ -154,17 +143,12 @@ pub fn take(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
         Err(error) => {
             let line = snap.chapter.meta_line("artifact");
             let kind = match error {
-                PathError::Missing { .. } => FindingKind::ArtifactMissing {
-                    chapter: id.clone(),
-                    error,
-                },
-                _ => FindingKind::PathEscape {
-                    chapter: id.clone(),
-                    error,
-                },
+                PathError::Missing { .. } => {
+                    FindingKind::ArtifactMissing { chapter: id.clone(), error }
+                }
+                _ => FindingKind::PathEscape { chapter: id.clone(), error },
             };
-            snap.findings
-                .push(Finding::new(snap.chapter.meta_path(), line, kind));
+            snap.findings.push(Finding::new(snap.chapter.meta_path(), line, kind));
         }
     }
 
@@ -176,25 +160,17 @@ pub fn take(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
             snap.findings.push(Finding::new(
                 &prose_path,
                 1,
-                FindingKind::ProseMissing {
-                    chapter: id.clone(),
-                },
+                FindingKind::ProseMissing { chapter: id.clone() },
             ));
             None
         }
-        Err(source) => {
-            return Err(SnapshotError::Io {
-                path: prose_path,
-                source,
-            })
-        }
+        Err(source) => return Err(SnapshotError::Io { path: prose_path, source }),
     };
     let Some(bytes) = bytes else { return Ok(snap) };
     let prose = match prose::parse(&prose_path, &bytes) {
         Ok(prose) => prose,
         Err(e) => {
-            snap.findings
-                .push(Finding::new(&e.path, e.line, FindingKind::Prose(e.kind)));
+            snap.findings.push(Finding::new(&e.path, e.line, FindingKind::Prose(e.kind)));
             return Ok(snap);
         }
     };
@@ -204,17 +180,12 @@ pub fn take(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
         let resolved = match snap.chapter.resolve(file) {
             Ok(resolved) => resolved,
             Err(error @ PathError::Missing { .. }) => {
-                snap.findings.push(at(FindingKind::IncludeUnknownFile {
-                    chapter: id.clone(),
-                    error,
-                }));
+                snap.findings
+                    .push(at(FindingKind::IncludeUnknownFile { chapter: id.clone(), error }));
                 continue;
             }
             Err(error) => {
-                snap.findings.push(at(FindingKind::PathEscape {
-                    chapter: id.clone(),
-                    error,
-                }));
+                snap.findings.push(at(FindingKind::PathEscape { chapter: id.clone(), error }));
                 continue;
             }
         };
@@ -224,12 +195,7 @@ pub fn take(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
         }
         if let Some(source) = snap.files.get(&key) {
             if source.regions.get(region).is_none() {
-                let known = source
-                    .regions
-                    .names()
-                    .iter()
-                    .map(|s| s.to_string())
-                    .collect();
+                let known = source.regions.names().iter().map(|s| s.to_string()).collect();
                 snap.findings.push(at(FindingKind::IncludeUnknownRegion {
                     chapter: id.clone(),
                     file: file.clone(),
@@ -245,9 +211,7 @@ pub fn take(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
     context.insert("meta", &snap.chapter.meta);
     match prose.expand(&context) {
         Ok(expanded) => snap.expanded = Some(expanded),
-        Err(e) => snap
-            .findings
-            .push(Finding::new(&e.path, e.line, FindingKind::Prose(e.kind))),
+        Err(e) => snap.findings.push(Finding::new(&e.path, e.line, FindingKind::Prose(e.kind))),
     }
     snap.prose = Some(prose);
     Ok(snap)
@@ -256,18 +220,14 @@ pub fn take(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
 impl Snapshot {
     /// Read one file's regions, recording it as parsed or broken.
     fn read_file(&mut self, resolved: Resolved) -> Result<(), SnapshotError> {
-        let bytes = std::fs::read(&resolved.abs).map_err(|source| SnapshotError::Io {
-            path: resolved.repo_path.clone(),
-            source,
-        })?;
+        let bytes = std::fs::read(&resolved.abs)
+            .map_err(|source| SnapshotError::Io { path: resolved.repo_path.clone(), source })?;
         match region::parse(&resolved.repo_path, &bytes) {
             Ok(regions) => {
-                self.files
-                    .insert(resolved.key.clone(), SourceFile { resolved, regions });
+                self.files.insert(resolved.key.clone(), SourceFile { resolved, regions });
             }
             Err(e) => {
-                self.findings
-                    .push(Finding::new(&e.path, e.line, FindingKind::Region(e.kind)));
+                self.findings.push(Finding::new(&e.path, e.line, FindingKind::Region(e.kind)));
                 self.broken.insert(resolved.key);
             }
         }

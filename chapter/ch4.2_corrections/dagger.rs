@@ -1,1 +1,450 @@
-fn main() {}
+//! Chapter 4.2 — Corrections: DAgger on PushT.
+//!
+//! Behaviour cloning (BC) copies an expert from demonstrations. Here the demos all start
+//! with the block close to the goal (within `--r-max`), and the policy is then tested from
+//! anywhere in the full start annulus. It drifts into states the demos never showed and
+//! does not know how to come back: covariate shift. DAgger (Ross, Gordon & Bagnell, 2011)
+//! fixes the data, not the learner: roll the policy out, ask the expert what it would have
+//! done in every state the policy visited, add those labels, retrain, repeat.
+//!
+//! Run:   cargo run --release -p dagger -- --seed 0
+//! Smoke: cargo run --release -p dagger -- --smoke
+//!
+//! The environment, the scripted expert and the network arithmetic live in
+//! `chapter/common`; this file is the algorithm.
+
+use std::{io::IsTerminal, path::Path, path::PathBuf, process::ExitCode, time::Instant};
+
+use clap::Parser;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use nn::{Mlp, Trainer};
+use pusht::{Action, Expert, Obs, PushTEnv, ACT_DIM, OBS_DIM, SPAWN_R_MAX, SPAWN_R_MIN};
+use rand::{seq::SliceRandom, Rng, SeedableRng};
+use rand_pcg::Pcg64;
+use rayon::prelude::*;
+use serde::Serialize;
+use statrs::distribution::{ContinuousCDF, Normal};
+
+// --- region: setup ---
+/// DAgger vs behaviour cloning on PushT. Defaults are the chapter's configuration.
+#[derive(Parser, Debug, Clone, Serialize)]
+#[command(name = "dagger", about = "DAgger vs behaviour cloning on PushT")]
+struct Args {
+    /// Directory for metrics.json, timings.json and the best policy.
+    #[arg(long, default_value = "outputs/ch4.2-corrections")]
+    #[serde(skip)] // where results go is not part of the experiment
+    out: PathBuf,
+    /// Master seed: demos, network init, shuffles and rollouts all derive from it.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Expert demonstrations for behaviour cloning.
+    #[arg(long, default_value_t = 50, value_parser = at_least_one)]
+    bc_demos: usize,
+    /// Demos only start with the block within this distance (m) of the goal.
+    #[arg(long, default_value_t = 0.13, value_parser = in_annulus)]
+    r_max: f32,
+    /// DAgger rounds after BC.
+    #[arg(long, default_value_t = 4, value_parser = at_least_one)]
+    dagger_iters: usize,
+    /// Policy rollouts per DAgger round.
+    #[arg(long, default_value_t = 40, value_parser = at_least_one)]
+    rollouts: usize,
+    /// Round i executes the expert's action with probability beta_decay^(i-1).
+    #[arg(long, default_value_t = 0.7, value_parser = in_unit_interval)]
+    beta_decay: f32,
+    /// Width of both hidden layers.
+    #[arg(long, default_value_t = 256, value_parser = at_least_one)]
+    hidden_dim: usize,
+    /// Passes over the aggregated data set per training run.
+    #[arg(long, default_value_t = 300, value_parser = at_least_one)]
+    epochs: usize,
+    /// Episodes per evaluation suite.
+    #[arg(long, default_value_t = 10, value_parser = at_least_one)]
+    eval_episodes: usize,
+    /// Evaluation suites per split (pooled N = n_seeds x eval_episodes).
+    #[arg(long, default_value_t = 20, value_parser = at_least_one)]
+    n_seeds: usize,
+    /// A tiny configuration that runs in seconds (CI): overrides the sizes above.
+    #[arg(long)]
+    smoke: bool,
+}
+
+impl Args {
+    /// `--smoke` replaces the sizes with a configuration that runs in seconds.
+    fn resolve(mut self) -> Args {
+        if self.smoke {
+            (self.bc_demos, self.dagger_iters, self.rollouts) = (6, 1, 3);
+            (self.epochs, self.n_seeds, self.eval_episodes) = (3, 2, 3);
+        }
+        self
+    }
+}
+
+/// Counts of episodes, rounds, epochs and units: zero would make the experiment empty.
+fn at_least_one(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(0) => Err("must be at least 1".into()),
+        parsed => parsed.map_err(|e| e.to_string()),
+    }
+}
+
+/// Demos must come from a part of the spawn annulus, or there is nothing to learn from.
+fn in_annulus(text: &str) -> Result<f32, String> {
+    let r: f32 = text.parse().map_err(|e| format!("{e}"))?;
+    let ok = r > SPAWN_R_MIN && r <= SPAWN_R_MAX;
+    ok.then_some(r).ok_or(format!("must be in ({SPAWN_R_MIN}, {SPAWN_R_MAX}], the spawn annulus"))
+}
+
+/// beta_decay^(i-1) must be a probability that never reaches 0 for the first round.
+fn in_unit_interval(text: &str) -> Result<f32, String> {
+    let b: f32 = text.parse().map_err(|e| format!("{e}"))?;
+    (b > 0.0 && b <= 1.0).then_some(b).ok_or("must be in (0, 1]".into())
+}
+
+/// Start states come from `PushTEnv::reset(start_seed)`. Training, validation and test
+/// draw from disjoint seed ranges, so no evaluation start is ever trained on.
+const TRAIN_STARTS: u64 = 0; // + seed * 1_000_000 + round * 10_000 + episode
+const VAL_STARTS: u64 = 1 << 40; // + suite * 1_000 + episode, the same for every seed
+const TEST_STARTS: u64 = 2 << 40;
+
+fn train_start(seed: u64, round: u64, episode: u64) -> u64 {
+    TRAIN_STARTS + seed * 1_000_000 + round * 10_000 + episode
+}
+
+/// An episode's coin flips (expert or policy?) come from a stream of their own, derived
+/// from its start seed, which is unique per (seed, round, episode): whichever thread runs
+/// the episode, and in whatever order, it draws the same numbers.
+fn coin_stream(start: u64) -> Pcg64 {
+    let mut z = start ^ 0x9e37_79b9_7f4a_7c15; // splitmix64: not the env's own reset stream
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    Pcg64::seed_from_u64(z ^ (z >> 31))
+}
+// --- endregion ---
+
+// --- region: stats ---
+/// z for a two-sided 95% interval.
+const Z95: f64 = 1.959963985;
+
+/// Wilson score interval for k successes out of n. Unlike the normal approximation it
+/// stays inside [0, 1] and behaves at k = 0, which BC often hits.
+fn wilson(k: usize, n: usize, z: f64) -> [f64; 2] {
+    let (k, n) = (k as f64, n as f64);
+    let p = k / n;
+    let denom = 1.0 + z * z / n;
+    let centre = (p + z * z / (2.0 * n)) / denom;
+    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / denom;
+    [(centre - half).max(0.0), (centre + half).min(1.0)]
+}
+
+/// Newcombe's hybrid score interval for p_a - p_b (two independent proportions), built
+/// from the two Wilson intervals. It excludes 0 when the difference is significant.
+fn newcombe(ka: usize, na: usize, kb: usize, nb: usize, z: f64) -> [f64; 2] {
+    let (pa, pb) = (ka as f64 / na as f64, kb as f64 / nb as f64);
+    let ([la, ua], [lb, ub]) = (wilson(ka, na, z), wilson(kb, nb, z));
+    let d = pa - pb;
+    let lo = d - ((pa - la).powi(2) + (ub - pb).powi(2)).sqrt();
+    let hi = d + ((ua - pa).powi(2) + (pb - lb).powi(2)).sqrt();
+    [lo, hi]
+}
+
+/// z for m simultaneous two-sided 95% intervals (Bonferroni): comparing every round with
+/// BC is m tests, and picking the best of them is only fair at this stricter level.
+fn bonferroni_z(m: usize) -> f64 {
+    let normal = Normal::new(0.0, 1.0).expect("standard normal");
+    normal.inverse_cdf(1.0 - 0.05 / (2.0 * m as f64))
+}
+// --- endregion ---
+
+// --- region: policy ---
+/// Per-dimension min/max scaling to [-1, 1], fitted on the BC demos and then frozen: every
+/// round's network sees the same coordinates, so rounds differ only in their data.
+#[derive(Clone)]
+struct Normalizer {
+    lo: [f32; OBS_DIM],
+    range: [f32; OBS_DIM],
+}
+
+impl Normalizer {
+    fn fit(data: &Dataset) -> Normalizer {
+        let (mut lo, mut hi) = ([f32::INFINITY; OBS_DIM], [f32::NEG_INFINITY; OBS_DIM]);
+        for (o, _) in data {
+            for d in 0..OBS_DIM {
+                (lo[d], hi[d]) = (lo[d].min(o[d]), hi[d].max(o[d]));
+            }
+        }
+        // The goal entries never change: give them range 1 instead of dividing by zero.
+        let range = std::array::from_fn(|d| if hi[d] - lo[d] > 1e-6 { hi[d] - lo[d] } else { 1.0 });
+        Normalizer { lo, range }
+    }
+
+    fn apply(&self, o: &Obs) -> Obs {
+        std::array::from_fn(|d| 2.0 * (o[d] - self.lo[d]) / self.range[d] - 1.0)
+    }
+}
+
+/// The reactive policy: normalised observation -> MLP(10 -> 256 -> 256 -> 2, ReLU) ->
+/// pusher velocity. No memory, no history: it sees only the current state.
+#[derive(Clone)]
+struct Policy {
+    net: Mlp,
+    norm: Normalizer,
+}
+
+impl Policy {
+    fn act(&self, obs: &Obs) -> Action {
+        let y = self.net.forward(&self.norm.apply(obs), 1); // (1, 10) -> (1, 2)
+        [y[0], y[1]]
+    }
+}
+
+const LR: f32 = 1e-3;
+const BATCH: usize = 256;
+
+/// Plain behaviour cloning: MSE regression of the expert's action on the observation,
+/// Adam with a cosine learning-rate decay. Every round retrains from scratch with the
+/// same seed, so a round's policy depends only on the data it was given.
+fn train(data: &Dataset, norm: &Normalizer, args: &Args) -> Policy {
+    let sizes = [OBS_DIM, args.hidden_dim, args.hidden_dim, ACT_DIM];
+    let mut trainer = Trainer::new(Mlp::new(&sizes, args.seed), BATCH);
+    let x: Vec<Obs> = data.iter().map(|(o, _)| norm.apply(o)).collect();
+    let mut order: Vec<usize> = (0..data.len()).collect();
+    let mut rng = Pcg64::seed_from_u64(!args.seed); // a stream apart from the init's
+    let total = (args.epochs * data.len().div_ceil(BATCH)) as f32;
+    let mut step = 0.0;
+    for _epoch in 0..args.epochs {
+        order.shuffle(&mut rng);
+        for batch in order.chunks(BATCH) {
+            let bx: Vec<f32> = batch.iter().flat_map(|&i| x[i]).collect(); // (256, 10)
+            let by: Vec<f32> = batch.iter().flat_map(|&i| data[i].1).collect(); // (256, 2)
+            let lr = LR * 0.5 * (1.0 + (std::f32::consts::PI * step / total).cos());
+            trainer.step(&bx, &by, batch.len(), lr); // one Adam step on the batch's MSE
+            step += 1.0;
+        }
+    }
+    Policy { net: trainer.into_mlp(), norm: norm.clone() }
+}
+// --- endregion ---
+
+// --- region: data ---
+/// (state, expert action) pairs. DAgger only ever appends to it.
+type Dataset = Vec<(Obs, Action)>;
+
+/// Runs one episode from `start`. At every state the expert is asked for its action (the
+/// label); the executed action is the expert's with probability `beta`, else the policy's.
+/// Returns the labelled states and whether the episode succeeded.
+fn episode(start: u64, policy: Option<&Policy>, beta: f64) -> (Dataset, bool) {
+    let (mut env, mut expert, mut coin) = (PushTEnv::new(), Expert::new(), coin_stream(start));
+    let mut obs = env.reset(start);
+    let mut data = Dataset::new();
+    loop {
+        let label = expert.act(&obs).map(|a| a.clamp(-1.0, 1.0));
+        let action = match policy {
+            Some(p) if coin.gen::<f64>() >= beta => p.act(&obs),
+            _ => label,
+        };
+        data.push((obs, label));
+        let step = env.step(action);
+        if step.done {
+            return (data, step.success);
+        }
+        obs = step.obs;
+    }
+}
+
+/// Runs one episode per start in parallel (rayon) and returns them in start order, with a
+/// progress bar on a terminal and a plain line otherwise (CI logs).
+fn run_episodes(
+    what: &str,
+    starts: &[u64],
+    policy: Option<&Policy>,
+    beta: f64,
+) -> Vec<(Dataset, bool)> {
+    let style =
+        ProgressStyle::with_template("{msg:>20} [{bar:30}] {pos}/{len}").expect("valid template");
+    let bar =
+        ProgressBar::new(starts.len() as u64).with_style(style).with_message(what.to_string());
+    if !std::io::stderr().is_terminal() {
+        eprintln!("{what}: {} episodes", starts.len());
+        bar.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    let runs =
+        starts.par_iter().map(|&start| (episode(start, policy, beta), bar.inc(1)).0).collect();
+    bar.finish_and_clear();
+    runs
+}
+
+/// BC's demos: expert episodes whose block starts within `r_max` of the goal. Far starts
+/// are skipped, which is exactly what leaves BC blind to them.
+fn collect_bc_demos(args: &Args) -> Dataset {
+    let mut env = PushTEnv::new();
+    let mut near = |start: &u64| {
+        env.reset(*start);
+        let block = env.block_pose();
+        block.x.hypot(block.y) <= args.r_max
+    };
+    let starts: Vec<u64> =
+        (0..).map(|i| train_start(args.seed, 0, i)).filter(&mut near).take(args.bc_demos).collect();
+    concat(run_episodes("BC demos", &starts, None, 1.0))
+}
+
+/// DAgger's roll-out and relabel: `rollouts` episodes from full-annulus starts, the policy
+/// mixed with the expert at rate `beta`, every visited state labelled by the expert.
+fn dagger_rollout(policy: &Policy, round: u64, beta: f64, args: &Args) -> Dataset {
+    let starts: Vec<u64> =
+        (0..args.rollouts as u64).map(|e| train_start(args.seed, round, e)).collect();
+    concat(run_episodes(&format!("round {round} rollouts"), &starts, Some(policy), beta))
+}
+
+/// Successes over `n_seeds` suites of `eval_episodes` held-out starts from `split`, with
+/// the policy alone in control (beta = 0). Returns (k, n).
+fn eval_suites(policy: &Policy, split: u64, args: &Args) -> (usize, usize) {
+    let starts: Vec<u64> = (0..args.n_seeds as u64)
+        .flat_map(|suite| (0..args.eval_episodes as u64).map(move |e| split + suite * 1_000 + e))
+        .collect();
+    let runs = run_episodes("evaluation", &starts, Some(policy), 0.0);
+    (runs.iter().filter(|(_, success)| *success).count(), runs.len())
+}
+
+fn concat(runs: Vec<(Dataset, bool)>) -> Dataset {
+    runs.into_iter().flat_map(|(data, _)| data).collect()
+}
+
+// --- endregion ---
+
+/// One row of the results table: a policy on both held-out splits and, for DAgger rounds,
+/// its gain over BC with a 95% and a Bonferroni-adjusted interval (None for BC itself).
+#[derive(Serialize, Clone, Default)]
+struct Round {
+    label: String,
+    k: usize,
+    n: usize,
+    rate: f64,
+    wilson: [f64; 2],
+    val_k: usize,
+    val_n: usize,
+    frames: usize,
+    diff: Option<f64>,
+    diff_ci: Option<[f64; 2]>,
+    significant: Option<bool>,
+    bonferroni_ci: Option<[f64; 2]>,
+    bonferroni_significant: Option<bool>,
+}
+
+fn evaluate(label: &str, policy: &Policy, frames: usize, bc: Option<&Round>, args: &Args) -> Round {
+    let ((k, n), (val_k, val_n)) =
+        (eval_suites(policy, TEST_STARTS, args), eval_suites(policy, VAL_STARTS, args));
+    let (rate, wilson, label) = (k as f64 / n as f64, wilson(k, n, Z95), label.to_string());
+    let (test, val, [lo, hi]) = (format!("{k}/{n}"), format!("{val_k}/{val_n}"), wilson);
+    println!(
+        "{label:<9} {test:>9} {:>6.1}%  [{lo:.3}, {hi:.3}]  {val:>9}  {frames:>8}",
+        100.0 * rate
+    );
+    let mut row = Round { label, k, n, rate, wilson, val_k, val_n, frames, ..Round::default() };
+    if let Some(bc) = bc {
+        // The gain over BC is significant when its interval excludes 0.
+        let ci = newcombe(k, n, bc.k, bc.n, Z95);
+        let bonferroni = newcombe(k, n, bc.k, bc.n, bonferroni_z(args.dagger_iters));
+        (row.diff, row.diff_ci, row.significant) =
+            (Some(rate - bc.rate), Some(ci), Some(ci[0] > 0.0));
+        (row.bonferroni_ci, row.bonferroni_significant) =
+            (Some(bonferroni), Some(bonferroni[0] > 0.0));
+    }
+    row
+}
+
+#[derive(Serialize)]
+struct Metrics<'a> {
+    config: &'a Args,
+    rounds: &'a [Round],
+    bonferroni_z: f64,
+    best_on_test: usize,
+    best_on_val: usize,
+}
+
+fn write_json(path: &Path, value: &impl Serialize) -> Result<(), String> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| e.to_string())? + "\n";
+    let tmp = path.with_extension("json.tmp");
+    std::fs::write(&tmp, text)
+        .and_then(|_| std::fs::rename(&tmp, path))
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+fn main() -> ExitCode {
+    let result = run();
+    if let Err(message) = &result {
+        eprintln!("error: {message}");
+    }
+    ExitCode::from(if result.is_ok() { 0 } else { 2 })
+}
+
+fn run() -> Result<(), String> {
+    let args = Args::parse().resolve();
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| format!("cannot create --out {}: {e}", args.out.display()))?;
+    let mut timings = serde_json::Map::new();
+    let mut clock = Instant::now();
+    let mut lap = |name: &str| {
+        timings.insert(name.into(), clock.elapsed().as_secs_f64().into());
+        clock = Instant::now();
+    };
+
+    // --- region: loop ---
+    // BEHAVIOUR CLONING: expert demos from near starts only, one supervised fit.
+    let mut data = collect_bc_demos(&args);
+    let norm = Normalizer::fit(&data);
+    let mut policy = train(&data, &norm, &args);
+    println!("round      test k/n     rate   95% Wilson CI     val k/n    frames");
+    let mut rounds = vec![evaluate("BC", &policy, data.len(), None, &args)];
+    let mut policies = vec![policy.clone()];
+    lap("bc");
+
+    for i in 1..=args.dagger_iters {
+        // ROLL OUT the current policy (mixed with the expert at rate beta) from the full
+        // start annulus, and RELABEL every state it visited with the expert's action.
+        let beta = (args.beta_decay as f64).powi(i as i32 - 1);
+        let fresh = dagger_rollout(&policy, i as u64, beta, &args);
+        // AGGREGATE: keep every label ever collected; old states still matter.
+        data.extend(fresh);
+        // RETRAIN from scratch on the aggregate, and EVALUATE on both held-out splits.
+        policy = train(&data, &norm, &args);
+        rounds.push(evaluate(&format!("DAgger {i}"), &policy, data.len(), Some(&rounds[0]), &args));
+        policies.push(policy.clone());
+        lap(&format!("round{i}"));
+    }
+    // --- endregion ---
+
+    // --- region: verdict ---
+    // The best round on the test split is optimistic: selecting on the numbers you report
+    // is a winner's curse. Selecting on the validation split and reporting test is not.
+    // Ties go to the earlier round (less data, same result).
+    let best_by = |score: fn(&Round) -> usize| {
+        (1..rounds.len())
+            .max_by_key(|&r| (score(&rounds[r]), std::cmp::Reverse(r)))
+            .expect("one round")
+    };
+    let (best_on_test, best_on_val) = (best_by(|r| r.k), best_by(|r| r.val_k));
+    for (name, r) in
+        [("best on test", &rounds[best_on_test]), ("best on validation", &rounds[best_on_val])]
+    {
+        let (diff, [lo, hi]) = (r.diff.unwrap_or(0.0), r.diff_ci.unwrap_or_default());
+        let sig = |s: Option<bool>| if s == Some(true) { "excludes 0" } else { "includes 0" };
+        let (sig95, sig_bonferroni) = (sig(r.significant), sig(r.bonferroni_significant));
+        println!("{name}: {} {diff:+.3} vs BC, CI [{lo:+.3}, {hi:+.3}] {sig95}; Bonferroni {sig_bonferroni}", r.label);
+    }
+
+    // Keep the validation-selected policy: it was chosen without looking at test.
+    let best = &policies[best_on_val];
+    let norm = [("norm.lo", &best.norm.lo[..]), ("norm.range", &best.norm.range[..])];
+    let path = args.out.join("policy.safetensors");
+    best.net
+        .save_safetensors(&path, &norm, &[("round", &rounds[best_on_val].label)])
+        .map_err(|e| e.to_string())?;
+    let bonferroni_z = bonferroni_z(args.dagger_iters);
+    let metrics =
+        Metrics { config: &args, rounds: &rounds, bonferroni_z, best_on_test, best_on_val };
+    write_json(&args.out.join("metrics.json"), &metrics)?;
+    // --- endregion ---
+    lap("verdict");
+    write_json(&args.out.join("timings.json"), &timings)
+}

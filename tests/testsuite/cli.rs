@@ -35,11 +35,7 @@ fn xtask_check_is_the_same_gate() {
     let out = run(XTASK, &["check", "--root", root], tree.root());
     assert_eq!(out.code, 0, "{out:?}");
     tree.edit("chapter/ch-demo/demo.rs", "\"hello\"", "\"hellp\"");
-    let out = run(
-        XTASK,
-        &["check", "--root", root, "--format", "json"],
-        tree.root(),
-    );
+    let out = run(XTASK, &["check", "--root", root, "--format", "json"], tree.root());
     assert_eq!(out.code, 1);
     assert!(out.stdout.contains("region-changed"), "{out:?}");
 }
@@ -59,10 +55,7 @@ fn render_unknown_id_exits_2() {
     let tree = Tree::fixture("basic");
     let out = tree.render(&["ch-nope"]);
     assert_eq!(out.code, 2, "{out:?}");
-    assert!(
-        out.stderr.contains("ch-nope") && out.stderr.contains("ch-demo"),
-        "{out:?}"
-    );
+    assert!(out.stderr.contains("ch-nope") && out.stderr.contains("ch-demo"), "{out:?}");
 }
 
 #[test]

@@ -12,10 +12,7 @@ fn clean_fixture_passes() {
     let tree = Tree::fixture("basic");
     let out = tree.gate(&[]);
     assert_eq!(out.code, 0, "{out:?}");
-    assert!(
-        out.stdout.contains("checked 1 chapter: no drift"),
-        "{out:?}"
-    );
+    assert!(out.stdout.contains("checked 1 chapter: no drift"), "{out:?}");
     let (code, findings) = tree.findings();
     assert_eq!((code, findings.len()), (0, 0));
 }
@@ -23,11 +20,7 @@ fn clean_fixture_passes() {
 #[test]
 fn region_nested() {
     let tree = Tree::fixture("basic");
-    tree.edit(
-        DEMO,
-        "const GREETING",
-        "// --- region: inner ---\nconst GREETING",
-    );
+    tree.edit(DEMO, "const GREETING", "// --- region: inner ---\nconst GREETING");
     let line = tree.line_of(DEMO, "region: inner");
     assert_one(&tree, "region-nested", DEMO, line, &["inner", "setup"]);
 }
@@ -35,11 +28,7 @@ fn region_nested() {
 #[test]
 fn region_duplicate() {
     let tree = Tree::fixture("basic");
-    tree.edit(
-        DEMO,
-        "// --- region: unshown ---",
-        "// --- region: setup ---",
-    );
+    tree.edit(DEMO, "// --- region: unshown ---", "// --- region: setup ---");
     assert_one(&tree, "region-duplicate", DEMO, 33, &["setup", "line 4"]);
 }
 
@@ -80,24 +69,14 @@ fn file_not_utf8() {
 fn region_not_syntax() {
     let tree = Tree::fixture("basic");
     // Move the end marker into the middle of `tricky`, cutting the function in half.
-    tree.edit(
-        DEMO,
-        "    \"</script>",
-        "// --- endregion ---\n    \"</script>",
-    );
+    tree.edit(DEMO, "    \"</script>", "// --- endregion ---\n    \"</script>");
     tree.edit(DEMO, "}\n// --- endregion ---\n\nfn main", "}\n\nfn main");
     let (code, findings) = tree.findings();
     assert_eq!(code, 1);
-    let f = findings
-        .iter()
-        .find(|f| f["code"] == "region-not-syntax")
-        .expect("region-not-syntax");
+    let f = findings.iter().find(|f| f["code"] == "region-not-syntax").expect("region-not-syntax");
     assert_eq!(f["file"], DEMO);
     let line = f["line"].as_u64().unwrap() as usize;
-    assert!(
-        (16..=18).contains(&line),
-        "line {line} should be inside the region"
-    );
+    assert!((16..=18).contains(&line), "line {line} should be inside the region");
     assert!(f["message"].as_str().unwrap().contains("`html`"), "{f}");
 }
 
@@ -108,19 +87,12 @@ fn meta_invalid_names_line_and_column() {
     let (code, findings) = tree.findings();
     assert_eq!(code, 1);
     let f = &findings[0];
-    assert_eq!(
-        (f["code"].as_str(), f["file"].as_str()),
-        (Some("meta-invalid"), Some(META))
-    );
+    assert_eq!((f["code"].as_str(), f["file"].as_str()), (Some("meta-invalid"), Some(META)));
     assert!(f["line"].as_u64().unwrap() >= 2, "{f}");
     assert!(f["column"].as_u64().is_some(), "{f}");
     let human = tree.gate(&[]);
     let loc = format!("{META}:{}:{}:", f["line"], f["column"]);
-    assert!(
-        human.stdout.contains(&loc),
-        "human output should name {loc}: {}",
-        human.stdout
-    );
+    assert!(human.stdout.contains(&loc), "human output should name {loc}: {}", human.stdout);
 }
 
 #[test]
@@ -130,36 +102,20 @@ fn meta_missing_key() {
     let (code, findings) = tree.findings();
     assert_eq!(code, 1);
     assert_eq!(findings[0]["code"], "meta-invalid");
-    assert!(
-        findings[0]["message"]
-            .as_str()
-            .unwrap()
-            .contains("artifact"),
-        "{findings:#?}"
-    );
+    assert!(findings[0]["message"].as_str().unwrap().contains("artifact"), "{findings:#?}");
 }
 
 #[test]
 fn prose_missing() {
     let tree = Tree::fixture("basic");
     std::fs::remove_file(tree.path(PROSE)).unwrap();
-    assert_one(
-        &tree,
-        "prose-missing",
-        PROSE,
-        1,
-        &["ch-demo", "prose/chapter.md"],
-    );
+    assert_one(&tree, "prose-missing", PROSE, 1, &["ch-demo", "prose/chapter.md"]);
 }
 
 #[test]
 fn prose_template_error_points_at_the_prose_line() {
     let tree = Tree::fixture("basic");
-    tree.edit(
-        PROSE,
-        "{{ meta.default_seed }}",
-        "{{ meta.default_seed | }}",
-    );
+    tree.edit(PROSE, "{{ meta.default_seed }}", "{{ meta.default_seed | }}");
     assert_one(&tree, "prose-template", PROSE, 4, &[]);
 }
 
@@ -176,13 +132,7 @@ fn include_unknown_region() {
     let tree = Tree::fixture("basic");
     tree.edit(PROSE, "demo.rs#loop", "demo.rs#lop");
     let line = tree.line_of(PROSE, "demo.rs#lop");
-    assert_one(
-        &tree,
-        "include-unknown-region",
-        PROSE,
-        line,
-        &["lop", "demo.rs", "loop"],
-    );
+    assert_one(&tree, "include-unknown-region", PROSE, line, &["lop", "demo.rs", "loop"]);
 }
 
 #[test]
@@ -190,10 +140,7 @@ fn lock_missing() {
     let tree = Tree::fixture("basic");
     std::fs::remove_file(tree.path(LOCK)).unwrap();
     let message = assert_one(&tree, "lock-missing", LOCK, 1, &["ch-demo"]);
-    assert!(
-        message.contains("cargo xtask render-chapter ch-demo"),
-        "{message}"
-    );
+    assert!(message.contains("cargo xtask render-chapter ch-demo"), "{message}");
 }
 
 #[test]
@@ -212,20 +159,12 @@ fn region_changed_prints_both_fingerprints_and_rerender_fixes_it() {
         "region-changed",
         DEMO,
         4,
-        &[
-            "setup",
-            "sha256:646559fc62…",
-            "cargo xtask render-chapter ch-demo",
-        ],
+        &["setup", "sha256:646559fc62…", "cargo xtask render-chapter ch-demo"],
     );
     // The new short fingerprint is printed too: two `sha256:` forms in one message.
     assert_eq!(message.matches("sha256:").count(), 2, "{message}");
     let (_, findings) = tree.findings();
-    assert_eq!(
-        findings.len(),
-        1,
-        "only the edited region drifts: {findings:#?}"
-    );
+    assert_eq!(findings.len(), 1, "only the edited region drifts: {findings:#?}");
 
     let out = tree.render(&[]);
     assert_eq!(out.code, 0, "{out:?}");
@@ -240,13 +179,7 @@ fn region_unlocked() {
         tree.read(DEMO) + "\n// --- region: extra ---\nfn extra() {}\n// --- endregion ---\n",
     );
     let line = tree.line_of(DEMO, "region: extra");
-    assert_one(
-        &tree,
-        "region-unlocked",
-        DEMO,
-        line,
-        &["extra", "not in chapter.lock"],
-    );
+    assert_one(&tree, "region-unlocked", DEMO, line, &["extra", "not in chapter.lock"]);
 }
 
 #[test]
@@ -263,11 +196,7 @@ fn region_lost_points_at_the_lock_entry() {
 #[test]
 fn comment_outside_every_region_leaves_the_gate_green() {
     let tree = Tree::fixture("basic");
-    tree.edit(
-        DEMO,
-        "fn main() {\n",
-        "// A comment between regions.\nfn main() {\n",
-    );
+    tree.edit(DEMO, "fn main() {\n", "// A comment between regions.\nfn main() {\n");
     tree.edit(DEMO, "//! Run: cargo run", "//! Usage: cargo run");
     let out = tree.gate(&[]);
     assert_eq!(out.code, 0, "{out:?}");
@@ -281,9 +210,7 @@ fn github_format_emits_annotations() {
     assert_eq!(out.code, 1);
     let line = out.stdout.lines().next().unwrap();
     assert!(
-        line.starts_with(&format!(
-            "::error file={DEMO},line=4,title=region-changed::"
-        )),
+        line.starts_with(&format!("::error file={DEMO},line=4,title=region-changed::")),
         "{line}"
     );
 }
@@ -301,10 +228,7 @@ fn several_chapters_are_checked_in_order() {
     }
     let (code, findings) = tree.findings();
     assert_eq!(code, 1);
-    let codes: Vec<_> = findings
-        .iter()
-        .map(|f| f["code"].as_str().unwrap())
-        .collect();
+    let codes: Vec<_> = findings.iter().map(|f| f["code"].as_str().unwrap()).collect();
     // The copy includes `../common/helper.py` too, so it resolves; only the lock is missing.
     assert_eq!(codes, vec!["lock-missing"], "{findings:#?}");
     assert_eq!(findings[0]["file"], "chapter/ch-other/chapter.lock");
@@ -314,20 +238,11 @@ fn several_chapters_are_checked_in_order() {
 fn duplicate_chapter_ids_are_meta_errors() {
     let tree = Tree::fixture("basic");
     for file in ["meta.yaml", "demo.rs", "prose/chapter.md"] {
-        tree.write(
-            &format!("chapter/ch-twin/{file}"),
-            tree.read(&format!("{CH}/{file}")),
-        );
+        tree.write(&format!("chapter/ch-twin/{file}"), tree.read(&format!("{CH}/{file}")));
     }
     let (code, findings) = tree.findings();
     assert_eq!(code, 1);
-    let f = findings
-        .iter()
-        .find(|f| f["code"] == "meta-invalid")
-        .expect("meta-invalid");
+    let f = findings.iter().find(|f| f["code"] == "meta-invalid").expect("meta-invalid");
     assert_eq!(f["file"], "chapter/ch-twin/meta.yaml");
-    assert!(
-        f["message"].as_str().unwrap().contains("already used"),
-        "{f}"
-    );
+    assert!(f["message"].as_str().unwrap().contains("already used"), "{f}");
 }

@@ -12,14 +12,8 @@ fn page(tree: &Tree) -> String {
 fn script_and_comment_in_a_region_render_as_text() {
     let tree = Tree::fixture("basic");
     let html = page(&tree);
-    assert!(
-        html.contains("&lt;/script&gt;&lt;script&gt;alert(1)&lt;/script&gt;"),
-        "{html}"
-    );
-    assert!(
-        html.contains("&lt;!-- not a comment --&gt; &amp; done"),
-        "{html}"
-    );
+    assert!(html.contains("&lt;/script&gt;&lt;script&gt;alert(1)&lt;/script&gt;"), "{html}");
+    assert!(html.contains("&lt;!-- not a comment --&gt; &amp; done"), "{html}");
     assert!(!html.contains("<script>alert"), "raw markup leaked");
     assert!(!html.contains("<!-- not a comment"), "raw comment leaked");
     // The only script element is the page's own.
@@ -37,35 +31,15 @@ fn panels_show_file_region_and_fingerprint() {
         .find_map(|l| l.trim().strip_prefix("setup: "))
         .expect("setup in lock")
         .to_string();
-    assert!(
-        html.contains(&format!(r#"data-sha256="{setup}""#)),
-        "{html}"
-    );
-    assert!(
-        html.contains(&format!(r#"title="sha256:{setup}""#)),
-        "{html}"
-    );
-    assert!(
-        html.contains(&format!(">sha256:{}…<", &setup[..10])),
-        "{html}"
-    );
-    assert!(
-        html.contains(r#"<span class="panel-region">#setup</span>"#),
-        "{html}"
-    );
-    assert!(
-        html.contains(r#"<span class="panel-file">demo.rs</span>"#),
-        "{html}"
-    );
+    assert!(html.contains(&format!(r#"data-sha256="{setup}""#)), "{html}");
+    assert!(html.contains(&format!(r#"title="sha256:{setup}""#)), "{html}");
+    assert!(html.contains(&format!(">sha256:{}…<", &setup[..10])), "{html}");
+    assert!(html.contains(r#"<span class="panel-region">#setup</span>"#), "{html}");
+    assert!(html.contains(r#"<span class="panel-file">demo.rs</span>"#), "{html}");
     // Four directives, four panels; the copy button is added by chapter.js, not the HTML.
     assert_eq!(html.matches(r#"<figure class="panel""#).count(), 4);
-    assert!(
-        !html.contains("<button"),
-        "the page must be complete without JS"
-    );
-    assert!(tree
-        .read("site/ch-demo/chapter.js")
-        .contains("navigator.clipboard"));
+    assert!(!html.contains("<button"), "the page must be complete without JS");
+    assert!(tree.read("site/ch-demo/chapter.js").contains("navigator.clipboard"));
 }
 
 #[test]
@@ -90,10 +64,7 @@ fn header_and_colophon() {
     let lock = tree.read(&format!("{CH}/chapter.lock"));
     for line in lock.lines().filter(|l| l.starts_with("    ")) {
         let (region, hash) = line.trim().split_once(": ").unwrap();
-        assert!(
-            colophon.contains(&format!("<code>#{region}</code>")),
-            "{region} missing"
-        );
+        assert!(colophon.contains(&format!("<code>#{region}</code>")), "{region} missing");
         assert!(colophon.contains(hash), "{region}'s hash missing");
     }
     assert!(colophon.contains("not shown"), "`unshown` is not shown");
@@ -101,10 +72,7 @@ fn header_and_colophon() {
     assert!(html.contains("The chapter ch-demo starts"), "{html}");
     assert!(html.contains("default seed is 0."), "{html}");
     // Code in the prose is not a template.
-    assert!(
-        html.contains(r#"println!("{{}}", x); // {% not a tag %}"#),
-        "{html}"
-    );
+    assert!(html.contains(r#"println!("{{}}", x); // {% not a tag %}"#), "{html}");
 }
 
 #[test]
@@ -113,10 +81,7 @@ fn page_has_no_external_resources() {
     let html = page(&tree);
     let css = tree.read("site/ch-demo/style.css");
     for text in [&html, &css] {
-        assert!(
-            !text.contains("http://") && !text.contains("https://"),
-            "external URL found"
-        );
+        assert!(!text.contains("http://") && !text.contains("https://"), "external URL found");
     }
     assert!(css.contains("@media print"));
     assert!(css.contains(".hl-"), "syntax colours are in the stylesheet");
@@ -165,10 +130,7 @@ fn lock_is_written_atomically_with_a_header_and_sorted_keys() {
 fn crlf_regions_hash_their_crlf_bytes() {
     let tree = Tree::fixture("basic");
     let helper = std::fs::read(tree.path("chapter/common/helper.py")).unwrap();
-    assert!(
-        helper.windows(2).any(|w| w == b"\r\n"),
-        "the fixture must keep its CRLF lines"
-    );
+    assert!(helper.windows(2).any(|w| w == b"\r\n"), "the fixture must keep its CRLF lines");
     // Computed outside this code: `sed -n '3,4p' chapter/common/helper.py | sha256sum`.
     let expected = "6e0a8f5f73106a97f1e98b3c354c1081dfd8a06791dc006a37f4945751412646";
     page(&tree);
@@ -186,18 +148,11 @@ fn crlf_regions_hash_their_crlf_bytes() {
 fn render_refuses_a_chapter_with_problems_and_writes_nothing() {
     let tree = Tree::fixture("basic");
     std::fs::remove_file(tree.path(&format!("{CH}/chapter.lock"))).unwrap();
-    tree.edit(
-        &format!("{CH}/prose/chapter.md"),
-        "demo.rs#loop",
-        "demo.rs#nope",
-    );
+    tree.edit(&format!("{CH}/prose/chapter.md"), "demo.rs#loop", "demo.rs#nope");
     let out = tree.render(&[]);
     assert_eq!(out.code, 1, "{out:?}");
     assert!(out.stderr.contains("include-unknown-region"), "{out:?}");
-    assert!(
-        out.stderr.contains("chapter/ch-demo/prose/chapter.md:"),
-        "{out:?}"
-    );
+    assert!(out.stderr.contains("chapter/ch-demo/prose/chapter.md:"), "{out:?}");
     assert!(!tree.path("site/ch-demo/index.html").exists());
     assert!(!tree.path(&format!("{CH}/chapter.lock")).exists());
 }

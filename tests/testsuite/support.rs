@@ -36,17 +36,11 @@ fn copy_dir(from: &Path, to: &Path) {
 }
 
 pub fn fixture_dir(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/fixtures")
-        .join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name)
 }
 
 pub fn run(bin: &str, args: &[&str], cwd: &Path) -> Output {
-    let out = Command::new(bin)
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .unwrap();
+    let out = Command::new(bin).args(args).current_dir(cwd).output().unwrap();
     Output {
         code: out.status.code().unwrap_or(-1),
         stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -83,11 +77,7 @@ impl Tree {
     /// Replace the one occurrence of `from` in `rel` with `to`.
     pub fn edit(&self, rel: &str, from: &str, to: &str) {
         let text = self.read(rel);
-        assert_eq!(
-            text.matches(from).count(),
-            1,
-            "`{from}` must occur once in {rel}"
-        );
+        assert_eq!(text.matches(from).count(), 1, "`{from}` must occur once in {rel}");
         self.write(rel, text.replacen(from, to, 1));
     }
 
@@ -120,13 +110,7 @@ impl Tree {
     pub fn render(&self, ids: &[&str]) -> Output {
         let root = self.root().to_str().unwrap().to_string();
         let out = self.path("site").to_str().unwrap().to_string();
-        let mut args = vec![
-            "render-chapter",
-            "--root",
-            root.as_str(),
-            "--out",
-            out.as_str(),
-        ];
+        let mut args = vec!["render-chapter", "--root", root.as_str(), "--out", out.as_str()];
         args.extend_from_slice(ids);
         run(XTASK, &args, self.root())
     }
@@ -139,25 +123,15 @@ pub fn assert_one(tree: &Tree, code: &str, file: &str, line: usize, mentions: &[
     let (exit, findings) = tree.findings();
     assert_eq!(exit, 1, "gate should fail: {findings:#?}");
     let matching: Vec<_> = findings.iter().filter(|f| f["code"] == code).collect();
-    assert_eq!(
-        matching.len(),
-        1,
-        "one `{code}` finding expected: {findings:#?}"
-    );
+    assert_eq!(matching.len(), 1, "one `{code}` finding expected: {findings:#?}");
     let f = matching[0];
     assert_eq!(f["file"], file, "{f:#?}");
     assert_eq!(f["line"], line, "{f:#?}");
     let message = f["message"].as_str().unwrap().to_string();
     for m in mentions {
-        assert!(
-            message.contains(m),
-            "message should mention `{m}`: {message}"
-        );
+        assert!(message.contains(m), "message should mention `{m}`: {message}");
     }
-    assert!(
-        message.contains("cargo xtask"),
-        "message should give the fix command: {message}"
-    );
+    assert!(message.contains("cargo xtask"), "message should give the fix command: {message}");
 
     let human = tree.gate(&[]);
     assert_eq!(human.code, 1);
