@@ -1,0 +1,615 @@
+//! The scripted expert: a deterministic two-phase pushing controller that acts from the
+//! observation alone.
+//!
+//! Every control step it re-plans from the observation:
+//!
+//! - **Choose a stroke.** Far from the goal (position error above [`FAR_DIST`]) it pushes
+//!   the block's centre of friction (the bar's centre, where the block's axes are) straight
+//!   toward the goal, with the push line shifted sideways in proportion to the yaw error so
+//!   the translation also turns the block the right way. Close to the goal it pushes
+//!   perpendicular to the bar near one of its tips, which spins the block about the bar's
+//!   centre. Inside 90% of both tolerances it holds still.
+//! - **APPROACH**: go to a staging point a few centimetres behind the stroke's contact point,
+//!   going around a safety circle about the block's centre of mass when the straight way is
+//!   blocked, and never commanding the pusher into a wall.
+//! - **PUSH**: move along the stroke's line at a speed matched to the distance (or angle)
+//!   still to go, with a proportional correction back onto the line. A stroke ends after
+//!   [`STROKE_MAX_STEPS`] steps, when the pusher drifts [`STROKE_MAX_DRIFT`] off its line,
+//!   when the block has gone where the stroke was taking it, or when the block left the line.
+//!
+//! The only memory is the current stroke (and, while approaching, which tip was chosen), so
+//! the expert gives sensible labels in any state, including ones it would never reach itself:
+//! a stroke that no longer fits the observation is dropped and a new one planned.
+
+use core::f32::consts::{FRAC_PI_2, PI};
+
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+
+use crate::env::{clip_action, CONTROL_DT};
+use crate::geom::{self, BAR_HALF, BLOCK_COM, PUSHER_RADIUS, STEM_CENTER, STEM_HALF, WALL_INNER};
+use crate::{Action, Obs, Pose, ANG_TOL, POS_TOL};
+
+/// Above this position error (m) the expert translates the block toward the goal.
+pub const FAR_DIST: f32 = 0.045;
+/// A stroke ends after this many control steps.
+pub const STROKE_MAX_STEPS: usize = 22;
+/// A stroke ends when the pusher is this far (m) off the stroke's line.
+pub const STROKE_MAX_DRIFT: f32 = 0.035;
+/// Fastest commanded approach speed (m/s).
+const V_APPROACH: f32 = 0.9;
+/// Fastest commanded translating push (m/s).
+const V_PUSH_FAR: f32 = 0.4;
+/// Fastest commanded push close to the goal (m/s).
+const V_PUSH_CLOSE: f32 = 0.3;
+/// Radius of the safety circle about the block's centre of mass (m).
+const SAFETY_RADIUS: f32 = 0.11;
+/// How far behind the contact the approach stops (m).
+const STANDOFF: f32 = 0.025;
+/// Sideways shift of the translating push line per radian of yaw error (m/rad).
+const STEER_GAIN: f32 = 0.006;
+/// Largest sideways shift of the translating push line (m).
+const STEER_MAX: f32 = 0.012;
+/// Distance from the bar's centre to the rotating pushes' contact line (m).
+const TIP_LEVER: f32 = 0.045;
+/// The pusher is at the staging point when within this distance (m).
+const ARRIVE_TOL: f32 = 0.008;
+/// Keep the pusher's centre this far inside the walls' inner faces (m).
+const WALL_MARGIN: f32 = PUSHER_RADIUS + 0.008;
+/// Block axis friction (N) and damping (N·s/m), plus pusher damping: the quasi-static model
+/// the push speed is matched with (`force = 20 · (u − v)` must beat `1.2 + 4.5 v`).
+const BLOCK_FRICTION: f32 = 1.2;
+const PUSH_RESISTANCE: f32 = 4.5;
+const PUSHER_KV: f32 = 20.0;
+
+/// What a stroke does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    /// Push through the centre of friction toward the goal.
+    Translate,
+    /// Push near a bar tip to spin the block; `+1` turns counter-clockwise, `-1` clockwise.
+    Rotate(i8),
+}
+
+/// A planned push: where the pusher's centre touches the block, and which way it moves.
+#[derive(Clone, Copy, Debug)]
+struct Plan {
+    kind: Kind,
+    /// Pusher centre at first contact (world).
+    contact: [f32; 2],
+    /// Unit push direction (world).
+    dir: [f32; 2],
+    /// Which tip a rotating push uses (`+1` right, `-1` left); 0 for translation.
+    tip: i8,
+}
+
+/// The stroke being pushed.
+#[derive(Clone, Copy, Debug)]
+struct Stroke {
+    plan: Plan,
+    /// Control steps pushed so far.
+    age: usize,
+}
+
+/// What the expert remembers between steps.
+#[derive(Clone, Copy, Debug)]
+enum Memory {
+    /// Nothing: plan from scratch.
+    Idle,
+    /// Approaching the staging point of a stroke of this kind, using this tip.
+    Approach { kind: Kind, tip: i8 },
+    /// Pushing.
+    Push(Stroke),
+}
+
+/// The state the expert reads from an observation.
+#[derive(Clone, Copy, Debug)]
+struct View {
+    pusher: [f32; 2],
+    block: Pose,
+    goal: Pose,
+    /// Sine and cosine of the block's yaw, as observed.
+    sin: f32,
+    cos: f32,
+    pos_err: f32,
+    /// Wrapped yaw error, block minus goal.
+    yaw_err: f32,
+}
+
+impl View {
+    fn from_obs(obs: &Obs) -> Option<View> {
+        if obs.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let norm = (obs[4] * obs[4] + obs[5] * obs[5]).sqrt();
+        if norm < 1e-6 {
+            return None;
+        }
+        let (sin, cos) = (obs[4] / norm, obs[5] / norm);
+        let yaw = libm::atan2f(sin, cos);
+        let goal_yaw = libm::atan2f(obs[8], obs[9]);
+        let block = Pose { x: obs[2], y: obs[3], yaw };
+        let goal = Pose { x: obs[6], y: obs[7], yaw: goal_yaw };
+        let dx = goal.x - block.x;
+        let dy = goal.y - block.y;
+        Some(View {
+            pusher: [obs[0], obs[1]],
+            block,
+            goal,
+            sin,
+            cos,
+            pos_err: (dx * dx + dy * dy).sqrt(),
+            yaw_err: geom::wrap_angle(yaw - goal_yaw),
+        })
+    }
+
+    fn world_dir(&self, v: [f32; 2]) -> [f32; 2] {
+        geom::rotate(v, self.sin, self.cos)
+    }
+
+    fn world_point(&self, p: [f32; 2]) -> [f32; 2] {
+        let r = self.world_dir(p);
+        [self.block.x + r[0], self.block.y + r[1]]
+    }
+
+    fn local_point(&self, p: [f32; 2]) -> [f32; 2] {
+        geom::rotate([p[0] - self.block.x, p[1] - self.block.y], -self.sin, self.cos)
+    }
+
+    fn com(&self) -> [f32; 2] {
+        self.world_point(BLOCK_COM)
+    }
+
+    /// Distance from a world point to the block's surface.
+    fn clearance(&self, p: [f32; 2]) -> f32 {
+        local_distance(self.local_point(p))
+    }
+}
+
+/// The scripted expert. See the module docs for how it decides.
+#[derive(Clone, Debug)]
+pub struct Expert {
+    memory: Memory,
+    noise_std: f32,
+    rng: Pcg64,
+}
+
+impl Default for Expert {
+    fn default() -> Self {
+        Expert::new()
+    }
+}
+
+impl Expert {
+    /// An expert without action noise.
+    pub fn new() -> Expert {
+        Expert::with_noise(0.0, 0)
+    }
+
+    /// An expert whose actions get independent Gaussian noise of standard deviation `std`
+    /// (m/s) per axis, drawn from its own `Pcg64` seeded with `seed`. The noisy action is
+    /// clipped to the action range like any other.
+    pub fn with_noise(std: f32, seed: u64) -> Expert {
+        Expert {
+            memory: Memory::Idle,
+            noise_std: if std.is_finite() { std.max(0.0) } else { 0.0 },
+            rng: Pcg64::seed_from_u64(seed),
+        }
+    }
+
+    /// The phase the last action was chosen in: `"hold"` (idle, holding still),
+    /// `"approach"` or `"push"`.
+    pub fn phase(&self) -> &'static str {
+        match self.memory {
+            Memory::Idle => "hold",
+            Memory::Approach { .. } => "approach",
+            Memory::Push(_) => "push",
+        }
+    }
+
+    /// Forgets the current stroke. Call at the start of every episode.
+    pub fn reset(&mut self) {
+        self.memory = Memory::Idle;
+    }
+
+    /// The action for this observation (the pusher's target velocity, m/s).
+    ///
+    /// A non-finite observation gets the action `[0, 0]` (plus noise).
+    pub fn act(&mut self, obs: &Obs) -> Action {
+        let clean = match View::from_obs(obs) {
+            Some(view) => self.decide(&view),
+            None => {
+                self.memory = Memory::Idle;
+                [0.0, 0.0]
+            }
+        };
+        if self.noise_std > 0.0 {
+            let n = [self.gaussian(), self.gaussian()];
+            clip_action([clean[0] + self.noise_std * n[0], clean[1] + self.noise_std * n[1]])
+        } else {
+            clean
+        }
+    }
+
+    /// A standard normal draw (Box–Muller, through `libm`).
+    fn gaussian(&mut self) -> f32 {
+        // u1 in (0, 1] so the logarithm is finite.
+        let u1: f32 = 1.0 - self.rng.gen::<f32>();
+        let u2: f32 = self.rng.gen::<f32>();
+        libm::sqrtf(-2.0 * libm::logf(u1)) * libm::cosf(2.0 * PI * u2)
+    }
+
+    fn decide(&mut self, v: &View) -> Action {
+        if v.pos_err < 0.9 * POS_TOL && v.yaw_err.abs() < 0.9 * ANG_TOL {
+            self.memory = Memory::Idle;
+            return [0.0, 0.0];
+        }
+
+        // Keep pushing while the current stroke still fits the observation.
+        if let Memory::Push(stroke) = self.memory {
+            if stroke_continues(v, &stroke) {
+                let a = push_action(v, &stroke.plan);
+                self.memory = Memory::Push(Stroke { age: stroke.age + 1, ..stroke });
+                return guard_walls(v.pusher, a);
+            }
+            self.memory = Memory::Idle;
+        }
+
+        let kind = wanted_kind(v);
+        let sticky_tip = match self.memory {
+            Memory::Approach { kind: k, tip } if k == kind => tip,
+            _ => 0,
+        };
+        let Some(plan) = plan_stroke(v, kind, sticky_tip) else {
+            // No reachable stroke of that kind (block jammed against walls): try the other.
+            let other = match kind {
+                Kind::Translate => Kind::Rotate(if v.yaw_err > 0.0 { -1 } else { 1 }),
+                Kind::Rotate(_) => Kind::Translate,
+            };
+            return match plan_stroke(v, other, 0) {
+                Some(plan) => self.approach_or_push(v, plan),
+                None => {
+                    self.memory = Memory::Idle;
+                    [0.0, 0.0]
+                }
+            };
+        };
+        self.approach_or_push(v, plan)
+    }
+
+    fn approach_or_push(&mut self, v: &View, plan: Plan) -> Action {
+        if on_stroke_start(v, &plan) {
+            let stroke = Stroke { plan, age: 1 };
+            self.memory = Memory::Push(stroke);
+            return guard_walls(v.pusher, push_action(v, &plan));
+        }
+        self.memory = Memory::Approach { kind: plan.kind, tip: plan.tip };
+        guard_walls(v.pusher, approach_action(v, &plan))
+    }
+}
+
+/// Which kind of stroke the state calls for.
+fn wanted_kind(v: &View) -> Kind {
+    let turn = if v.yaw_err > 0.0 { -1 } else { 1 };
+    if v.pos_err > FAR_DIST {
+        Kind::Translate
+    } else if v.yaw_err.abs() > 0.9 * ANG_TOL {
+        Kind::Rotate(turn)
+    } else {
+        Kind::Translate
+    }
+}
+
+/// Plans a stroke of `kind`; `tip` (nonzero) keeps a rotating stroke on the tip chosen
+/// earlier. `None` when no stroke of this kind can be staged inside the walls.
+fn plan_stroke(v: &View, kind: Kind, tip: i8) -> Option<Plan> {
+    match kind {
+        Kind::Translate => plan_translate(v),
+        Kind::Rotate(turn) => {
+            let options: [i8; 2] = if tip != 0 { [tip, -tip] } else { [1, -1] };
+            let mut best: Option<(Plan, f32)> = None;
+            for (i, t) in options.into_iter().enumerate() {
+                let Some(plan) = plan_rotate(v, turn, t) else {
+                    continue;
+                };
+                // Cost: how far the pusher must go, plus a bonus for a push that also
+                // moves the block toward the goal; the sticky tip gets a head start.
+                let staging = staging_point(&plan);
+                let mut cost = dist(v.pusher, staging)
+                    + path_detour(v, staging)
+                    + 0.5 * dot(plan.dir, [v.block.x - v.goal.x, v.block.y - v.goal.y]);
+                if tip != 0 && i == 0 {
+                    cost -= 0.05;
+                }
+                if best.is_none_or(|(_, c)| cost < c) {
+                    best = Some((plan, cost));
+                }
+            }
+            best.map(|(p, _)| p)
+        }
+    }
+}
+
+/// A translating stroke: through the bar's centre toward the goal, shifted sideways by the
+/// yaw error. If the block is too near a wall to get behind it, directions up to 90° off
+/// the goal direction are tried.
+fn plan_translate(v: &View) -> Option<Plan> {
+    let to_goal = [v.goal.x - v.block.x, v.goal.y - v.block.y];
+    let n = norm(to_goal);
+    let base = if n > 1e-6 {
+        [to_goal[0] / n, to_goal[1] / n]
+    } else {
+        return None;
+    };
+    let shift = (STEER_GAIN * v.yaw_err).clamp(-STEER_MAX, STEER_MAX);
+    for off in [0.0f32, 0.5, -0.5, 1.0, -1.0, FRAC_PI_2, -FRAC_PI_2] {
+        let (s, c) = geom::sin_cos(off);
+        let dir = geom::rotate(base, s, c);
+        let side = [-dir[1], dir[0]];
+        let through = [v.block.x + shift * side[0], v.block.y + shift * side[1]];
+        let Some(contact) = contact_on_line(v, through, dir) else {
+            continue;
+        };
+        let plan = Plan { kind: Kind::Translate, contact, dir, tip: 0 };
+        if inside_walls(staging_point(&plan), WALL_MARGIN) {
+            return Some(plan);
+        }
+    }
+    None
+}
+
+/// A rotating stroke on one tip (`tip` = +1 right, -1 left) turning the block `turn`
+/// (+1 counter-clockwise).
+fn plan_rotate(v: &View, turn: i8, tip: i8) -> Option<Plan> {
+    // Torque about the bar's centre = x_contact · F_y (local): to turn counter-clockwise at
+    // the right tip push +y (from below the bar), at the left tip push −y (from above).
+    let x = f32::from(tip) * TIP_LEVER;
+    let push_y = f32::from(turn) * f32::from(tip);
+    let dir = v.world_dir([0.0, push_y]);
+    let through = v.world_point([x, 0.0]);
+    let contact = contact_on_line(v, through, dir)?;
+    let plan = Plan { kind: Kind::Rotate(turn), contact, dir, tip };
+    inside_walls(staging_point(&plan), WALL_MARGIN).then_some(plan)
+}
+
+/// The pusher's centre when, moving along `dir` on the line through `through`, it first
+/// touches the block. `None` if that line misses the block.
+fn contact_on_line(v: &View, through: [f32; 2], dir: [f32; 2]) -> Option<[f32; 2]> {
+    // March from well behind the block toward it, in the block's frame.
+    let o = v.local_point(through);
+    let d = geom::rotate(dir, -v.sin, v.cos);
+    let start = 0.2f32;
+    let step = 0.002f32;
+    let at = |t: f32| [o[0] + d[0] * t, o[1] + d[1] * t];
+    let mut t = -start;
+    if local_distance(at(t)) <= PUSHER_RADIUS {
+        return None;
+    }
+    while t < start {
+        let next = t + step;
+        if local_distance(at(next)) <= PUSHER_RADIUS {
+            // Bisect between t (free) and next (touching).
+            let (mut lo, mut hi) = (t, next);
+            for _ in 0..12 {
+                let mid = 0.5 * (lo + hi);
+                if local_distance(at(mid)) <= PUSHER_RADIUS {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            let p = at(lo);
+            let w = geom::rotate(p, v.sin, v.cos);
+            return Some([v.block.x + w[0], v.block.y + w[1]]);
+        }
+        t = next;
+    }
+    None
+}
+
+fn staging_point(plan: &Plan) -> [f32; 2] {
+    [plan.contact[0] - STANDOFF * plan.dir[0], plan.contact[1] - STANDOFF * plan.dir[1]]
+}
+
+/// The pusher is on the stroke's line, behind the contact and close enough to start.
+fn on_stroke_start(v: &View, plan: &Plan) -> bool {
+    let rel = [v.pusher[0] - plan.contact[0], v.pusher[1] - plan.contact[1]];
+    let along = dot(rel, plan.dir); // negative behind the contact
+    let side = [-plan.dir[1], plan.dir[0]];
+    let lateral = dot(rel, side).abs();
+    lateral < ARRIVE_TOL && along > -(STANDOFF + ARRIVE_TOL) && along < 0.004
+}
+
+/// Whether the stroke being pushed still fits the observation.
+fn stroke_continues(v: &View, stroke: &Stroke) -> bool {
+    let plan = &stroke.plan;
+    if stroke.age >= STROKE_MAX_STEPS {
+        return false;
+    }
+    let side = [-plan.dir[1], plan.dir[0]];
+    let rel = [v.pusher[0] - plan.contact[0], v.pusher[1] - plan.contact[1]];
+    if dot(rel, side).abs() > STROKE_MAX_DRIFT {
+        return false;
+    }
+    // The block must still be ahead of the pusher, close to its path.
+    let ahead = [v.pusher[0] + plan.dir[0] * 0.03, v.pusher[1] + plan.dir[1] * 0.03];
+    if v.clearance(ahead) > 0.0 && v.clearance(v.pusher) > PUSHER_RADIUS + 0.02 {
+        return false;
+    }
+    match plan.kind {
+        Kind::Translate => {
+            let to_goal = [v.goal.x - v.block.x, v.goal.y - v.block.y];
+            let remaining = dot(to_goal, plan.dir);
+            let aligned = remaining > 0.85 * v.pos_err;
+            let yaw_ok = v.yaw_err.abs() <= 0.9 * ANG_TOL;
+            remaining > 0.004 && aligned && (v.pos_err > FAR_DIST || yaw_ok)
+        }
+        Kind::Rotate(turn) => {
+            let still_needed = -f32::from(turn) * v.yaw_err > 0.04;
+            still_needed && v.pos_err < 1.6 * FAR_DIST
+        }
+    }
+}
+
+/// The command that pushes along the stroke.
+fn push_action(v: &View, plan: &Plan) -> Action {
+    let side = [-plan.dir[1], plan.dir[0]];
+    let rel = [v.pusher[0] - plan.contact[0], v.pusher[1] - plan.contact[1]];
+    let lateral = dot(rel, side);
+    // Gap still to close before touching the block (0 once in contact).
+    let gap = (v.clearance(v.pusher) - PUSHER_RADIUS).max(0.0);
+    let speed = match plan.kind {
+        Kind::Translate => {
+            let to_goal = [v.goal.x - v.block.x, v.goal.y - v.block.y];
+            let remaining = dot(to_goal, plan.dir).max(0.0);
+            // Command that moves the block `0.7 · remaining` in one control step.
+            let block_speed = 0.7 * remaining / CONTROL_DT;
+            let u = (PUSH_RESISTANCE * block_speed + BLOCK_FRICTION) / PUSHER_KV;
+            let cap = if v.pos_err > FAR_DIST { V_PUSH_FAR } else { V_PUSH_CLOSE };
+            (u + gap / CONTROL_DT).clamp(0.08, cap)
+        }
+        Kind::Rotate(_) => {
+            let local = v.local_point(v.pusher);
+            let lever = local[0].abs().max(0.02);
+            let u = 0.6 * lever * v.yaw_err.abs() / CONTROL_DT;
+            (u + gap / CONTROL_DT).clamp(0.04, V_PUSH_CLOSE)
+        }
+    };
+    let correction = -0.5 * lateral / CONTROL_DT;
+    [speed * plan.dir[0] + correction * side[0], speed * plan.dir[1] + correction * side[1]]
+}
+
+/// Extra path length when the straight way to `target` is blocked by the block.
+fn path_detour(v: &View, target: [f32; 2]) -> f32 {
+    if segment_clear(v, v.pusher, target) {
+        0.0
+    } else {
+        SAFETY_RADIUS
+    }
+}
+
+/// Whether a pusher moving straight from `a` to `b` stays clear of the block.
+fn segment_clear(v: &View, a: [f32; 2], b: [f32; 2]) -> bool {
+    let n = 24;
+    (0..=n).all(|i| {
+        let t = i as f32 / n as f32;
+        let p = [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t];
+        v.clearance(p) >= PUSHER_RADIUS + 0.004
+    })
+}
+
+/// The command that brings the pusher to the stroke's staging point.
+fn approach_action(v: &View, plan: &Plan) -> Action {
+    let staging = staging_point(plan);
+    let p = v.pusher;
+
+    // Touching (or nearly) the block: back off along the surface normal first.
+    let clearance = v.clearance(p);
+    if clearance < PUSHER_RADIUS + 0.006 {
+        let n = surface_normal(v, p);
+        return [0.2 * n[0], 0.2 * n[1]];
+    }
+
+    if segment_clear(v, p, staging) {
+        return toward(p, staging, V_APPROACH);
+    }
+
+    // Blocked: go around the safety circle toward where the stroke's line enters it.
+    let c = v.com();
+    let entry = line_circle_entry(plan, c, SAFETY_RADIUS).unwrap_or(staging);
+    let ap = libm::atan2f(p[1] - c[1], p[0] - c[0]);
+    let ae = libm::atan2f(entry[1] - c[1], entry[0] - c[0]);
+    let delta = geom::wrap_angle(ae - ap);
+    let step = delta.abs().min(0.6);
+    let a = ap + step.copysign(delta);
+    // Aim outside the circle far enough that the chord stays outside it.
+    let r = SAFETY_RADIUS / libm::cosf(0.5 * step);
+    let (s, co) = geom::sin_cos(a);
+    let target = [c[0] + r * co, c[1] + r * s];
+    toward(p, target, V_APPROACH)
+}
+
+/// Where the stroke's line, coming from behind, crosses the circle about `c` of radius `r`.
+fn line_circle_entry(plan: &Plan, c: [f32; 2], r: f32) -> Option<[f32; 2]> {
+    // Points contact - t·dir, t ≥ 0; solve |contact - t·dir - c| = r for the largest t.
+    let m = [plan.contact[0] - c[0], plan.contact[1] - c[1]];
+    let b = dot(m, plan.dir);
+    let disc = b * b - (dot(m, m) - r * r);
+    if disc < 0.0 {
+        return None;
+    }
+    let t = b + disc.sqrt();
+    (t >= 0.0).then(|| [plan.contact[0] - t * plan.dir[0], plan.contact[1] - t * plan.dir[1]])
+}
+
+/// The outward normal of the block's surface nearest to world point `p`.
+fn surface_normal(v: &View, p: [f32; 2]) -> [f32; 2] {
+    let l = v.local_point(p);
+    let q1 = nearest_on_box(l, [0.0, 0.0], BAR_HALF);
+    let q2 = nearest_on_box(l, STEM_CENTER, STEM_HALF);
+    let q = if dist(l, q1) <= dist(l, q2) { q1 } else { q2 };
+    let mut n = [l[0] - q[0], l[1] - q[1]];
+    let len = norm(n);
+    if len < 1e-6 {
+        // On (or inside) the surface: leave away from the centre of mass.
+        n = [l[0] - BLOCK_COM[0], l[1] - BLOCK_COM[1]];
+    }
+    let len = norm(n).max(1e-6);
+    v.world_dir([n[0] / len, n[1] / len])
+}
+
+fn nearest_on_box(p: [f32; 2], c: [f32; 2], h: [f32; 2]) -> [f32; 2] {
+    [p[0].clamp(c[0] - h[0], c[0] + h[0]), p[1].clamp(c[1] - h[1], c[1] + h[1])]
+}
+
+/// Distance from a block-frame point to the T (0 inside).
+fn local_distance(p: [f32; 2]) -> f32 {
+    let d1 = dist(p, nearest_on_box(p, [0.0, 0.0], BAR_HALF));
+    let d2 = dist(p, nearest_on_box(p, STEM_CENTER, STEM_HALF));
+    d1.min(d2)
+}
+
+/// Velocity that reaches `target` in one control step, capped at `vmax`.
+fn toward(p: [f32; 2], target: [f32; 2], vmax: f32) -> Action {
+    let d = [target[0] - p[0], target[1] - p[1]];
+    let speed = norm(d) / CONTROL_DT;
+    if speed <= vmax {
+        [d[0] / CONTROL_DT, d[1] / CONTROL_DT]
+    } else {
+        let k = vmax / speed;
+        [k * d[0] / CONTROL_DT, k * d[1] / CONTROL_DT]
+    }
+}
+
+/// Cuts the part of a command that would carry the pusher past the wall margin within one
+/// control step.
+fn guard_walls(p: [f32; 2], a: Action) -> Action {
+    let lim = WALL_INNER - WALL_MARGIN;
+    let mut out = a;
+    for i in 0..2 {
+        let next = p[i] + a[i] * CONTROL_DT;
+        if next > lim {
+            out[i] = ((lim - p[i]) / CONTROL_DT).min(a[i]).max(-1.0);
+        } else if next < -lim {
+            out[i] = ((-lim - p[i]) / CONTROL_DT).max(a[i]).min(1.0);
+        }
+    }
+    clip_action(out)
+}
+
+fn inside_walls(p: [f32; 2], margin: f32) -> bool {
+    let lim = WALL_INNER - margin;
+    p[0].abs() <= lim && p[1].abs() <= lim
+}
+
+fn dot(a: [f32; 2], b: [f32; 2]) -> f32 {
+    a[0] * b[0] + a[1] * b[1]
+}
+
+fn norm(a: [f32; 2]) -> f32 {
+    dot(a, a).sqrt()
+}
+
+fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {
+    norm([a[0] - b[0], a[1] - b[1]])
+}
