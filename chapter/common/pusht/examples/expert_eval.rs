@@ -1,17 +1,24 @@
 //! Measures the scripted expert: success rate and episode lengths over a range of seeds.
 //!
 //! ```text
-//! cargo run --release -p pusht --example expert_eval -- [--seeds N] [--noise STD] [--trace SEED]
+//! cargo run --release -p pusht --example expert_eval -- [--seeds N] [--noise STD]
+//!     [--random-prefix K] [--trace SEED]
 //! ```
 //!
-//! Episode `s` resets the env with seed `s`; a noisy expert is seeded with `s` too.
+//! Episode `s` resets the env with seed `s`; a noisy expert is seeded with `s` too. With
+//! `--random-prefix K` a uniformly random policy (seeded with `s`) drives the first `K`
+//! control steps and the expert takes over from wherever that left the block, as when
+//! DAgger asks the expert about a learner's states; the expert still sees those states.
 
 use pusht::{env, Expert, PushTEnv};
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
 
 fn main() {
     let mut seeds = 50u64;
     let mut noise = 0.0f32;
     let mut trace: Option<u64> = None;
+    let mut prefix = 0usize;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         let mut value =
@@ -23,6 +30,11 @@ fn main() {
             "--noise" => {
                 noise = value("--noise").parse().unwrap_or_else(|_| usage("--noise takes a number"))
             }
+            "--random-prefix" => {
+                prefix = value("--random-prefix")
+                    .parse()
+                    .unwrap_or_else(|_| usage("--random-prefix takes a step count"))
+            }
             "--trace" => {
                 trace =
                     Some(value("--trace").parse().unwrap_or_else(|_| usage("--trace takes a seed")))
@@ -31,7 +43,7 @@ fn main() {
         }
     }
     if let Some(seed) = trace {
-        run(seed, noise, true);
+        run(seed, noise, prefix, true);
         return;
     }
     let mut lengths = Vec::new();
@@ -40,7 +52,7 @@ fn main() {
     for seed in 0..seeds {
         let (start, _) = env::sample_start(seed);
         let near = (start.x * start.x + start.y * start.y).sqrt() <= 0.13;
-        let (success, len) = run(seed, noise, false);
+        let (success, len) = run(seed, noise, prefix, false);
         lengths.push(len);
         if near {
             near_n += 1;
@@ -66,13 +78,19 @@ fn main() {
     println!("failed seeds: {failed:?}");
 }
 
-fn run(seed: u64, noise: f32, trace: bool) -> (bool, usize) {
+fn run(seed: u64, noise: f32, prefix: usize, trace: bool) -> (bool, usize) {
     let mut env = PushTEnv::new();
     let mut expert = if noise > 0.0 { Expert::with_noise(noise, seed) } else { Expert::new() };
     let mut obs = env.reset(seed);
     expert.reset();
+    let mut random = Pcg64::seed_from_u64(seed);
     loop {
-        let a = expert.act(&obs);
+        let label = expert.act(&obs);
+        let a = if env.steps() < prefix {
+            [random.gen_range(-1.0..1.0), random.gen_range(-1.0..1.0)]
+        } else {
+            label
+        };
         let step = env.step(a);
         if trace {
             let b = env.block_pose();
@@ -89,6 +107,6 @@ fn run(seed: u64, noise: f32, trace: bool) -> (bool, usize) {
 }
 
 fn usage(msg: &str) -> ! {
-    eprintln!("error: {msg}\nusage: expert_eval [--seeds N] [--noise STD] [--trace SEED]");
+    eprintln!("error: {msg}\nusage: expert_eval [--seeds N] [--noise STD] [--random-prefix K] [--trace SEED]");
     std::process::exit(2)
 }

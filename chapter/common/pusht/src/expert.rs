@@ -81,6 +81,9 @@ struct Plan {
     dir: [f32; 2],
     /// Which tip a rotating push uses (`+1` right, `-1` left); 0 for translation.
     tip: i8,
+    /// A translating push away from the goal direction, used while walls leave no room
+    /// behind the block: it slides the block clear rather than toward the goal.
+    off_axis: bool,
 }
 
 /// The stroke being pushed.
@@ -250,7 +253,7 @@ impl Expert {
             if stroke_continues(v, &stroke) {
                 let a = push_action(v, &stroke.plan);
                 self.memory = Memory::Push(Stroke { age: stroke.age + 1, ..stroke });
-                return guard_walls(v.pusher, a);
+                return guard_walls(v.pusher, a, WALL_MARGIN);
             }
             self.memory = Memory::Idle;
         }
@@ -281,10 +284,10 @@ impl Expert {
         if on_stroke_start(v, &plan) {
             let stroke = Stroke { plan, age: 1 };
             self.memory = Memory::Push(stroke);
-            return guard_walls(v.pusher, push_action(v, &plan));
+            return guard_walls(v.pusher, push_action(v, &plan), WALL_MARGIN);
         }
         self.memory = Memory::Approach { kind: plan.kind, tip: plan.tip };
-        guard_walls(v.pusher, approach_action(v, &plan))
+        approach_action(v, &plan)
     }
 }
 
@@ -330,32 +333,33 @@ fn plan_stroke(v: &View, kind: Kind, tip: i8) -> Option<Plan> {
     }
 }
 
+/// Directions (rad, from the goal direction) a translating push may take: straight at the
+/// goal first; the others only when walls leave no room behind the block.
+const TRANSLATE_OFFSETS: [f32; 7] = [0.0, 0.5, -0.5, 1.0, -1.0, FRAC_PI_2, -FRAC_PI_2];
+
 /// A translating stroke: through the bar's centre toward the goal, shifted sideways by the
 /// yaw error. If the block is too near a wall to get behind it, directions up to 90° off
 /// the goal direction are tried.
 fn plan_translate(v: &View) -> Option<Plan> {
+    TRANSLATE_OFFSETS.iter().find_map(|&off| translate_at(v, off))
+}
+
+/// The translating stroke `off` radians from the goal direction, if it can be staged.
+fn translate_at(v: &View, off: f32) -> Option<Plan> {
     let to_goal = [v.goal.x - v.block.x, v.goal.y - v.block.y];
     let n = norm(to_goal);
-    let base = if n > 1e-6 {
-        [to_goal[0] / n, to_goal[1] / n]
-    } else {
+    if n < 1e-6 {
         return None;
-    };
-    let shift = (STEER_GAIN * v.yaw_err).clamp(-STEER_MAX, STEER_MAX);
-    for off in [0.0f32, 0.5, -0.5, 1.0, -1.0, FRAC_PI_2, -FRAC_PI_2] {
-        let (s, c) = geom::sin_cos(off);
-        let dir = geom::rotate(base, s, c);
-        let side = [-dir[1], dir[0]];
-        let through = [v.block.x + shift * side[0], v.block.y + shift * side[1]];
-        let Some(contact) = contact_on_line(v, through, dir) else {
-            continue;
-        };
-        let plan = Plan { kind: Kind::Translate, contact, dir, tip: 0 };
-        if inside_walls(staging_point(&plan), WALL_MARGIN) {
-            return Some(plan);
-        }
     }
-    None
+    let base = [to_goal[0] / n, to_goal[1] / n];
+    let shift = (STEER_GAIN * v.yaw_err).clamp(-STEER_MAX, STEER_MAX);
+    let (s, c) = geom::sin_cos(off);
+    let dir = geom::rotate(base, s, c);
+    let side = [-dir[1], dir[0]];
+    let through = [v.block.x + shift * side[0], v.block.y + shift * side[1]];
+    let contact = contact_on_line(v, through, dir)?;
+    let plan = Plan { kind: Kind::Translate, contact, dir, tip: 0, off_axis: off != 0.0 };
+    inside_walls(staging_point(&plan), WALL_MARGIN).then_some(plan)
 }
 
 /// A rotating stroke on one tip (`tip` = +1 right, -1 left) turning the block `turn`
@@ -368,7 +372,7 @@ fn plan_rotate(v: &View, turn: i8, tip: i8) -> Option<Plan> {
     let dir = v.world_dir([0.0, push_y]);
     let through = v.world_point([x, 0.0]);
     let contact = contact_on_line(v, through, dir)?;
-    let plan = Plan { kind: Kind::Rotate(turn), contact, dir, tip };
+    let plan = Plan { kind: Kind::Rotate(turn), contact, dir, tip, off_axis: false };
     inside_walls(staging_point(&plan), WALL_MARGIN).then_some(plan)
 }
 
@@ -437,6 +441,8 @@ fn stroke_continues(v: &View, stroke: &Stroke) -> bool {
         return false;
     }
     match plan.kind {
+        // Sliding the block clear of a wall: until a push straight at the goal fits.
+        Kind::Translate if plan.off_axis => translate_at(v, 0.0).is_none(),
         Kind::Translate => {
             let to_goal = [v.goal.x - v.block.x, v.goal.y - v.block.y];
             let remaining = dot(to_goal, plan.dir);
@@ -459,6 +465,7 @@ fn push_action(v: &View, plan: &Plan) -> Action {
     // Gap still to close before touching the block (0 once in contact).
     let gap = (v.clearance(v.pusher) - PUSHER_RADIUS).max(0.0);
     let speed = match plan.kind {
+        Kind::Translate if plan.off_axis => V_PUSH_CLOSE,
         Kind::Translate => {
             let to_goal = [v.goal.x - v.block.x, v.goal.y - v.block.y];
             let remaining = dot(to_goal, plan.dir).max(0.0);
@@ -503,15 +510,26 @@ fn approach_action(v: &View, plan: &Plan) -> Action {
     let staging = staging_point(plan);
     let p = v.pusher;
 
-    // Touching (or nearly) the block: back off along the surface normal first.
+    // Touching (or nearly) the block: back off along the surface normal, if need be into
+    // the last millimetres before a wall. Sliding along the surface would drag the block
+    // (the contact has friction), so only a pusher pinned between block and wall, which
+    // cannot back off, slides out sideways toward the staging point.
     let clearance = v.clearance(p);
     if clearance < PUSHER_RADIUS + 0.006 {
         let n = surface_normal(v, p);
-        return [0.2 * n[0], 0.2 * n[1]];
+        let back = guard_walls(p, [0.2 * n[0], 0.2 * n[1]], PUSHER_RADIUS + 0.001);
+        if dot(back, n) > 0.05 {
+            return back;
+        }
+        let mut t = [-n[1], n[0]];
+        if dot(t, [staging[0] - p[0], staging[1] - p[1]]) < 0.0 {
+            t = [-t[0], -t[1]];
+        }
+        return guard_walls(p, [0.2 * t[0], 0.2 * t[1]], PUSHER_RADIUS + 0.001);
     }
 
     if segment_clear(v, p, staging) {
-        return toward(p, staging, V_APPROACH);
+        return guard_walls(p, toward(p, staging, V_APPROACH), WALL_MARGIN);
     }
 
     // Blocked: go around the safety circle toward where the stroke's line enters it.
@@ -526,7 +544,7 @@ fn approach_action(v: &View, plan: &Plan) -> Action {
     let r = SAFETY_RADIUS / libm::cosf(0.5 * step);
     let (s, co) = geom::sin_cos(a);
     let target = [c[0] + r * co, c[1] + r * s];
-    toward(p, target, V_APPROACH)
+    guard_walls(p, toward(p, target, V_APPROACH), WALL_MARGIN)
 }
 
 /// Where the stroke's line, coming from behind, crosses the circle about `c` of radius `r`.
@@ -581,10 +599,10 @@ fn toward(p: [f32; 2], target: [f32; 2], vmax: f32) -> Action {
     }
 }
 
-/// Cuts the part of a command that would carry the pusher past the wall margin within one
-/// control step.
-fn guard_walls(p: [f32; 2], a: Action) -> Action {
-    let lim = WALL_INNER - WALL_MARGIN;
+/// Cuts the part of a command that would carry the pusher's centre closer than `margin` to a
+/// wall within one control step.
+fn guard_walls(p: [f32; 2], a: Action, margin: f32) -> Action {
+    let lim = WALL_INNER - margin;
     let mut out = a;
     for i in 0..2 {
         let next = p[i] + a[i] * CONTROL_DT;
