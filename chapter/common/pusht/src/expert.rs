@@ -210,7 +210,8 @@ impl Expert {
         }
     }
 
-    /// Forgets the current stroke. Call at the start of every episode.
+    /// Forgets the current stroke. Call at the start of every episode. (The noise stream
+    /// goes on: build a new expert with the same seed to replay the same noise.)
     pub fn reset(&mut self) {
         self.memory = Memory::Idle;
     }
