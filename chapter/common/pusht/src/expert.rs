@@ -81,9 +81,12 @@ struct Plan {
     dir: [f32; 2],
     /// Which tip a rotating push uses (`+1` right, `-1` left); 0 for translation.
     tip: i8,
-    /// A translating push away from the goal direction, used while walls leave no room
-    /// behind the block: it slides the block clear rather than toward the goal.
-    off_axis: bool,
+    /// A push used while walls leave no room behind the block for a straight push at the
+    /// goal: it works the block clear rather than toward the goal.
+    unjam: bool,
+    /// How far behind the contact the approach stops (m): [`STANDOFF`], or less where a
+    /// wall leaves less room.
+    standoff: f32,
 }
 
 /// The stroke being pushed.
@@ -254,7 +257,7 @@ impl Expert {
             if stroke_continues(v, &stroke) {
                 let a = push_action(v, &stroke.plan);
                 self.memory = Memory::Push(Stroke { age: stroke.age + 1, ..stroke });
-                return guard_walls(v.pusher, a, WALL_MARGIN);
+                return guard_walls(v.pusher, a, wall_margin_for(staging_point(&stroke.plan)));
             }
             self.memory = Memory::Idle;
         }
@@ -285,7 +288,8 @@ impl Expert {
         if on_stroke_start(v, &plan) {
             let stroke = Stroke { plan, age: 1 };
             self.memory = Memory::Push(stroke);
-            return guard_walls(v.pusher, push_action(v, &plan), WALL_MARGIN);
+            let margin = wall_margin_for(staging_point(&plan));
+            return guard_walls(v.pusher, push_action(v, &plan), margin);
         }
         self.memory = Memory::Approach { kind: plan.kind, tip: plan.tip };
         approach_action(v, &plan)
@@ -334,33 +338,85 @@ fn plan_stroke(v: &View, kind: Kind, tip: i8) -> Option<Plan> {
     }
 }
 
-/// Directions (rad, from the goal direction) a translating push may take: straight at the
-/// goal first; the others only when walls leave no room behind the block.
-const TRANSLATE_OFFSETS: [f32; 7] = [0.0, 0.5, -0.5, 1.0, -1.0, FRAC_PI_2, -FRAC_PI_2];
-
 /// A translating stroke: through the bar's centre toward the goal, shifted sideways by the
-/// yaw error. If the block is too near a wall to get behind it, directions up to 90° off
-/// the goal direction are tried.
+/// yaw error. When the block is against a wall and the pusher cannot get behind it, the
+/// best push that works it clear (see [`plan_unjam`]).
 fn plan_translate(v: &View) -> Option<Plan> {
-    TRANSLATE_OFFSETS.iter().find_map(|&off| translate_at(v, off))
+    translate_at(v, 0.0).or_else(|| plan_unjam(v))
 }
 
 /// The translating stroke `off` radians from the goal direction, if it can be staged.
 fn translate_at(v: &View, off: f32) -> Option<Plan> {
-    let to_goal = [v.goal.x - v.block.x, v.goal.y - v.block.y];
-    let n = norm(to_goal);
-    if n < 1e-6 {
-        return None;
-    }
-    let base = [to_goal[0] / n, to_goal[1] / n];
+    let base = goal_dir(v)?;
     let shift = (STEER_GAIN * v.yaw_err).clamp(-STEER_MAX, STEER_MAX);
     let (s, c) = geom::sin_cos(off);
     let dir = geom::rotate(base, s, c);
     let side = [-dir[1], dir[0]];
     let through = [v.block.x + shift * side[0], v.block.y + shift * side[1]];
     let contact = contact_on_line(v, through, dir)?;
-    let plan = Plan { kind: Kind::Translate, contact, dir, tip: 0, off_axis: off != 0.0 };
+    let plan =
+        Plan { kind: Kind::Translate, contact, dir, tip: 0, unjam: off != 0.0, standoff: STANDOFF };
     inside_walls(staging_point(&plan), WALL_MARGIN).then_some(plan)
+}
+
+/// Unit vector from the block's origin to the goal.
+fn goal_dir(v: &View) -> Option<[f32; 2]> {
+    let to_goal = [v.goal.x - v.block.x, v.goal.y - v.block.y];
+    let n = norm(to_goal);
+    (n > 1e-6).then(|| [to_goal[0] / n, to_goal[1] / n])
+}
+
+/// Pushes for a block the pusher cannot get behind (it lies against a wall). Candidates,
+/// each staged as far back as the walls allow: pushes through the bar's centre up to
+/// 1 rad off the goal direction; lever pushes on the stem's end and the bar's tips, which
+/// swing the block about its wall contact and so lift it off the wall; and slides along the
+/// wall. The one whose direction best agrees with the goal direction wins (through-centre
+/// pushes first, slides last on a tie); pushes toward the wall are never chosen.
+fn plan_unjam(v: &View) -> Option<Plan> {
+    let base = goal_dir(v)?;
+    let mut lines: [([f32; 2], [f32; 2], f32); 12] = [([0.0; 2], [0.0; 2], 0.0); 12];
+    // (point on the line, direction, preference bonus)
+    for (i, off) in [0.5f32, -0.5, 1.0, -1.0].into_iter().enumerate() {
+        let (s, c) = geom::sin_cos(off);
+        lines[i] = ([v.block.x, v.block.y], geom::rotate(base, s, c), 0.2);
+    }
+    let levers = [
+        ([0.0, -0.09], [1.0, 0.0]),
+        ([0.0, -0.09], [-1.0, 0.0]),
+        ([TIP_LEVER, 0.0], [0.0, 1.0]),
+        ([TIP_LEVER, 0.0], [0.0, -1.0]),
+        ([-TIP_LEVER, 0.0], [0.0, 1.0]),
+        ([-TIP_LEVER, 0.0], [0.0, -1.0]),
+    ];
+    for (i, (p, d)) in levers.into_iter().enumerate() {
+        lines[4 + i] = (v.world_point(p), v.world_dir(d), 0.1);
+    }
+    for (i, off) in [FRAC_PI_2, -FRAC_PI_2].into_iter().enumerate() {
+        let (s, c) = geom::sin_cos(off);
+        lines[10 + i] = ([v.block.x, v.block.y], geom::rotate(base, s, c), 0.0);
+    }
+    let mut best: Option<(Plan, f32)> = None;
+    for (through, dir, bonus) in lines {
+        let along = dot(dir, base);
+        if along < -0.2 {
+            continue;
+        }
+        let Some(contact) = contact_on_line(v, through, dir) else {
+            continue;
+        };
+        // The largest standoff (down to 4 mm) whose staging point fits inside the walls.
+        let Some(standoff) = [STANDOFF, 0.015, 0.008, 0.004].into_iter().find(|&d| {
+            inside_walls([contact[0] - d * dir[0], contact[1] - d * dir[1]], PUSHER_RADIUS + 0.004)
+        }) else {
+            continue;
+        };
+        let plan = Plan { kind: Kind::Translate, contact, dir, tip: 0, unjam: true, standoff };
+        let score = along + bonus;
+        if best.is_none_or(|(_, b)| score > b) {
+            best = Some((plan, score));
+        }
+    }
+    best.map(|(p, _)| p)
 }
 
 /// A rotating stroke on one tip (`tip` = +1 right, -1 left) turning the block `turn`
@@ -373,7 +429,8 @@ fn plan_rotate(v: &View, turn: i8, tip: i8) -> Option<Plan> {
     let dir = v.world_dir([0.0, push_y]);
     let through = v.world_point([x, 0.0]);
     let contact = contact_on_line(v, through, dir)?;
-    let plan = Plan { kind: Kind::Rotate(turn), contact, dir, tip, off_axis: false };
+    let plan =
+        Plan { kind: Kind::Rotate(turn), contact, dir, tip, unjam: false, standoff: STANDOFF };
     inside_walls(staging_point(&plan), WALL_MARGIN).then_some(plan)
 }
 
@@ -413,7 +470,7 @@ fn contact_on_line(v: &View, through: [f32; 2], dir: [f32; 2]) -> Option<[f32; 2
 }
 
 fn staging_point(plan: &Plan) -> [f32; 2] {
-    [plan.contact[0] - STANDOFF * plan.dir[0], plan.contact[1] - STANDOFF * plan.dir[1]]
+    [plan.contact[0] - plan.standoff * plan.dir[0], plan.contact[1] - plan.standoff * plan.dir[1]]
 }
 
 /// The pusher is on the stroke's line, behind the contact and close enough to start.
@@ -422,7 +479,7 @@ fn on_stroke_start(v: &View, plan: &Plan) -> bool {
     let along = dot(rel, plan.dir); // negative behind the contact
     let side = [-plan.dir[1], plan.dir[0]];
     let lateral = dot(rel, side).abs();
-    lateral < ARRIVE_TOL && along > -(STANDOFF + ARRIVE_TOL) && along < 0.004
+    lateral < ARRIVE_TOL && along > -(plan.standoff + ARRIVE_TOL) && along < 0.004
 }
 
 /// Whether the stroke being pushed still fits the observation.
@@ -443,7 +500,7 @@ fn stroke_continues(v: &View, stroke: &Stroke) -> bool {
     }
     match plan.kind {
         // Sliding the block clear of a wall: until a push straight at the goal fits.
-        Kind::Translate if plan.off_axis => translate_at(v, 0.0).is_none(),
+        Kind::Translate if plan.unjam => translate_at(v, 0.0).is_none(),
         Kind::Translate => {
             let to_goal = [v.goal.x - v.block.x, v.goal.y - v.block.y];
             let remaining = dot(to_goal, plan.dir);
@@ -466,7 +523,7 @@ fn push_action(v: &View, plan: &Plan) -> Action {
     // Gap still to close before touching the block (0 once in contact).
     let gap = (v.clearance(v.pusher) - PUSHER_RADIUS).max(0.0);
     let speed = match plan.kind {
-        Kind::Translate if plan.off_axis => V_PUSH_CLOSE,
+        Kind::Translate if plan.unjam => V_PUSH_CLOSE,
         Kind::Translate => {
             let to_goal = [v.goal.x - v.block.x, v.goal.y - v.block.y];
             let remaining = dot(to_goal, plan.dir).max(0.0);
@@ -496,13 +553,16 @@ fn path_detour(v: &View, target: [f32; 2]) -> f32 {
     }
 }
 
-/// Whether a pusher moving straight from `a` to `b` stays clear of the block.
+/// Whether a pusher moving straight from `a` to `b` stays clear of the block (by 4 mm, or
+/// by as much as `b` itself is clear when that is less: a staging point a wall crowds may
+/// lie closer).
 fn segment_clear(v: &View, a: [f32; 2], b: [f32; 2]) -> bool {
+    let need = (PUSHER_RADIUS + 0.004).min(v.clearance(b) - 0.0005);
     let n = 24;
     (0..=n).all(|i| {
         let t = i as f32 / n as f32;
         let p = [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t];
-        v.clearance(p) >= PUSHER_RADIUS + 0.004
+        v.clearance(p) >= need
     })
 }
 
@@ -510,6 +570,8 @@ fn segment_clear(v: &View, a: [f32; 2], b: [f32; 2]) -> bool {
 fn approach_action(v: &View, plan: &Plan) -> Action {
     let staging = staging_point(plan);
     let p = v.pusher;
+    // Keep off the walls, but let the pusher reach a staging point a wall crowds.
+    let margin = wall_margin_for(staging);
 
     // Touching (or nearly) the block: back off along the surface normal, if need be into
     // the last millimetres before a wall. Sliding along the surface would drag the block
@@ -530,7 +592,7 @@ fn approach_action(v: &View, plan: &Plan) -> Action {
     }
 
     if segment_clear(v, p, staging) {
-        return guard_walls(p, toward(p, staging, V_APPROACH), WALL_MARGIN);
+        return guard_walls(p, toward(p, staging, V_APPROACH), margin);
     }
 
     // Blocked: go around the safety circle toward where the stroke's line enters it.
@@ -538,14 +600,45 @@ fn approach_action(v: &View, plan: &Plan) -> Action {
     let entry = line_circle_entry(plan, c, SAFETY_RADIUS).unwrap_or(staging);
     let ap = libm::atan2f(p[1] - c[1], p[0] - c[0]);
     let ae = libm::atan2f(entry[1] - c[1], entry[0] - c[0]);
-    let delta = geom::wrap_angle(ae - ap);
+    let mut delta = geom::wrap_angle(ae - ap);
+    // The short way round may be shut where the block touches a wall: then go the long way.
+    if !arc_passable(v, c, ap, delta) {
+        let long = delta - (2.0 * PI).copysign(delta);
+        if arc_passable(v, c, ap, long) {
+            delta = long;
+        }
+    }
     let step = delta.abs().min(0.6);
     let a = ap + step.copysign(delta);
     // Aim outside the circle far enough that the chord stays outside it.
     let r = SAFETY_RADIUS / libm::cosf(0.5 * step);
     let (s, co) = geom::sin_cos(a);
     let target = [c[0] + r * co, c[1] + r * s];
-    guard_walls(p, toward(p, target, V_APPROACH), WALL_MARGIN)
+    guard_walls(p, toward(p, target, V_APPROACH), margin)
+}
+
+/// Whether a pusher can follow the safety circle about `c` from angle `from` through
+/// `delta` radians: where the circle runs past a wall the pusher is squeezed inside the
+/// walls, and that squeezed path must stay clear of the block.
+fn arc_passable(v: &View, c: [f32; 2], from: f32, delta: f32) -> bool {
+    let lim = WALL_INNER - WALL_MARGIN;
+    let n = (delta.abs() / 0.1) as usize + 1;
+    (1..=n).all(|i| {
+        let a = from + delta * (i as f32 / n as f32);
+        let (s, co) = geom::sin_cos(a);
+        let p = [
+            (c[0] + SAFETY_RADIUS * co).clamp(-lim, lim),
+            (c[1] + SAFETY_RADIUS * s).clamp(-lim, lim),
+        ];
+        v.clearance(p) >= PUSHER_RADIUS + 0.003
+    })
+}
+
+/// The wall margin that still lets the pusher reach `target`: [`WALL_MARGIN`], or the
+/// target's own distance from the nearest wall when that is smaller.
+fn wall_margin_for(target: [f32; 2]) -> f32 {
+    let room = WALL_INNER - target[0].abs().max(target[1].abs());
+    WALL_MARGIN.min(room - 0.001).max(PUSHER_RADIUS + 0.001)
 }
 
 /// Where the stroke's line, coming from behind, crosses the circle about `c` of radius `r`.
@@ -561,15 +654,22 @@ fn line_circle_entry(plan: &Plan, c: [f32; 2], r: f32) -> Option<[f32; 2]> {
     (t >= 0.0).then(|| [plan.contact[0] - t * plan.dir[0], plan.contact[1] - t * plan.dir[1]])
 }
 
-/// The outward normal of the block's surface nearest to world point `p`.
+/// The way out from the block's surface near world point `p`: the outward normal of the
+/// nearest face, or, in the notch between bar and stem where both faces are near, the sum
+/// of both normals (so the pusher leaves the notch instead of bouncing between its faces).
 fn surface_normal(v: &View, p: [f32; 2]) -> [f32; 2] {
     let l = v.local_point(p);
-    let q1 = nearest_on_box(l, [0.0, 0.0], BAR_HALF);
-    let q2 = nearest_on_box(l, STEM_CENTER, STEM_HALF);
-    let q = if dist(l, q1) <= dist(l, q2) { q1 } else { q2 };
-    let mut n = [l[0] - q[0], l[1] - q[1]];
-    let len = norm(n);
-    if len < 1e-6 {
+    let near = local_distance(l) + 0.006;
+    let mut n = [0.0f32; 2];
+    for (c, h) in [([0.0, 0.0], BAR_HALF), (STEM_CENTER, STEM_HALF)] {
+        let q = nearest_on_box(l, c, h);
+        let d = dist(l, q);
+        if d <= near && d > 1e-6 {
+            n[0] += (l[0] - q[0]) / d;
+            n[1] += (l[1] - q[1]) / d;
+        }
+    }
+    if norm(n) < 1e-6 {
         // On (or inside) the surface: leave away from the centre of mass.
         n = [l[0] - BLOCK_COM[0], l[1] - BLOCK_COM[1]];
     }

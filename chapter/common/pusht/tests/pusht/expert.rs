@@ -79,6 +79,43 @@ fn expert_recovers_from_states_a_random_policy_leads_to() {
     assert!(solved >= 8, "recovered {solved}/10");
 }
 
+/// Runs the expert from an explicit start; true if success latches within the episode.
+fn solves_from(block: Pose, pusher: [f32; 2]) -> bool {
+    let mut env = PushTEnv::new();
+    let mut expert = Expert::new();
+    let mut obs = env.reset_to(block, pusher);
+    loop {
+        let step = env.step(expert.act(&obs));
+        obs = step.obs;
+        if step.done {
+            return step.success;
+        }
+    }
+}
+
+#[test]
+fn expert_frees_a_block_lying_flat_against_each_wall() {
+    // The bar flush against a wall: no push through the bar's centre can be staged
+    // behind it, so the expert must lever it off the wall first.
+    let cases = [
+        (Pose { x: 0.0, y: 0.375, yaw: 0.0 }, [0.1, 0.1]),
+        (Pose { x: 0.2, y: 0.375, yaw: 0.0 }, [-0.1, 0.0]),
+        (Pose { x: -0.375, y: 0.0, yaw: -core::f32::consts::FRAC_PI_2 }, [0.0, 0.1]),
+        (Pose { x: 0.0, y: -0.375, yaw: core::f32::consts::PI }, [0.1, 0.0]),
+    ];
+    for (block, pusher) in cases {
+        assert!(solves_from(block, pusher), "stuck from {block:?}");
+    }
+}
+
+#[test]
+fn expert_leaves_the_notch_between_block_and_wall() {
+    // The pusher starts wedged between the T's bar and stem, next to a wall; backing off
+    // along one face's normal would bounce it between the two faces forever.
+    let block = Pose { x: 0.322_328_1, y: -0.303_026_5, yaw: 2.747_043 };
+    assert!(solves_from(block, [0.343_86, -0.281_557_7]));
+}
+
 #[test]
 fn expert_gives_bounded_finite_labels_from_arbitrary_states() {
     let mut rng = Pcg64::seed_from_u64(5);
