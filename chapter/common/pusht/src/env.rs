@@ -3,10 +3,11 @@
 //! The physical set-up reproduces the course's original MuJoCo scene:
 //!
 //! - The T-block's three planar degrees of freedom (x, y, yaw, about the bar's centre) carry
-//!   viscous damping and dry friction ("friction loss"). Both are rapier joint motors from
-//!   the ground to the block with target velocity 0: the damping joint's motors are soft
-//!   (force = damping × velocity), the friction joint's are stiff and bounded by the
-//!   friction force, so a block that is no longer pushed stops instead of coasting.
+//!   dry friction ("friction loss") and viscous damping. The friction is a rapier joint from
+//!   the ground to the block whose free axes carry stiff velocity-0 motors bounded by the
+//!   friction force, so a block that is no longer pushed stops instead of coasting (plain
+//!   damping alone would let it coast). The damping is a force against the velocity of the
+//!   bar's centre and a torque against the yaw rate, applied every physics step.
 //! - The pusher is a disc on two velocity-actuated axes: each physics step it gets the force
 //!   `20 · (commanded velocity − velocity)`, clamped to ±30 N, plus axis damping 0.5 N·s/m.
 //! - One control step is [`PHYSICS_STEPS_PER_CONTROL`] physics steps of [`PHYSICS_DT`] s.

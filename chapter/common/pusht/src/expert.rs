@@ -8,7 +8,9 @@
 //!   toward the goal, with the push line shifted sideways in proportion to the yaw error so
 //!   the translation also turns the block the right way. Close to the goal it pushes
 //!   perpendicular to the bar near one of its tips, which spins the block about the bar's
-//!   centre. Inside 90% of both tolerances it holds still.
+//!   centre. Inside 90% of both tolerances it holds still. When the block lies against a
+//!   wall so that no push at the goal can be staged behind it, it picks the push that best
+//!   works the block clear (see `plan_unjam`).
 //! - **APPROACH**: go to a staging point a few centimetres behind the stroke's contact point,
 //!   going around a safety circle about the block's centre of mass when the straight way is
 //!   blocked, and never commanding the pusher into a wall.
@@ -342,20 +344,18 @@ fn plan_stroke(v: &View, kind: Kind, tip: i8) -> Option<Plan> {
 /// yaw error. When the block is against a wall and the pusher cannot get behind it, the
 /// best push that works it clear (see [`plan_unjam`]).
 fn plan_translate(v: &View) -> Option<Plan> {
-    translate_at(v, 0.0).or_else(|| plan_unjam(v))
+    translate_to_goal(v).or_else(|| plan_unjam(v))
 }
 
-/// The translating stroke `off` radians from the goal direction, if it can be staged.
-fn translate_at(v: &View, off: f32) -> Option<Plan> {
-    let base = goal_dir(v)?;
+/// The translating stroke straight at the goal, if it can be staged inside the walls.
+fn translate_to_goal(v: &View) -> Option<Plan> {
+    let dir = goal_dir(v)?;
     let shift = (STEER_GAIN * v.yaw_err).clamp(-STEER_MAX, STEER_MAX);
-    let (s, c) = geom::sin_cos(off);
-    let dir = geom::rotate(base, s, c);
     let side = [-dir[1], dir[0]];
     let through = [v.block.x + shift * side[0], v.block.y + shift * side[1]];
     let contact = contact_on_line(v, through, dir)?;
     let plan =
-        Plan { kind: Kind::Translate, contact, dir, tip: 0, unjam: off != 0.0, standoff: STANDOFF };
+        Plan { kind: Kind::Translate, contact, dir, tip: 0, unjam: false, standoff: STANDOFF };
     inside_walls(staging_point(&plan), WALL_MARGIN).then_some(plan)
 }
 
@@ -500,7 +500,7 @@ fn stroke_continues(v: &View, stroke: &Stroke) -> bool {
     }
     match plan.kind {
         // Sliding the block clear of a wall: until a push straight at the goal fits.
-        Kind::Translate if plan.unjam => translate_at(v, 0.0).is_none(),
+        Kind::Translate if plan.unjam => translate_to_goal(v).is_none(),
         Kind::Translate => {
             let to_goal = [v.goal.x - v.block.x, v.goal.y - v.block.y];
             let remaining = dot(to_goal, plan.dir);
