@@ -62,7 +62,15 @@ pub fn render_svg(block: Pose, pusher: [f32; 2], opts: &SvgOptions) -> String {
     let block = Pose { x: finite(block.x), y: finite(block.y), yaw: finite(block.yaw) };
 
     let mut s = String::with_capacity(2048);
-    let id = "pusht";
+    // Element ids for aria-labelledby, unique per picture so several pictures can sit inline
+    // in one page: derived from what the picture shows.
+    let id = format!(
+        "pusht-{:016x}",
+        fnv1a(&format!(
+            "{}\u{0}{}\u{0}{:?}\u{0}{:?}\u{0}{:?}",
+            opts.title, opts.description, block, pusher, opts.start_circle
+        ))
+    );
     let _ = write!(
         s,
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{w}\" \
@@ -163,6 +171,16 @@ pub fn render_svg(block: Pose, pusher: [f32; 2], opts: &SvgOptions) -> String {
 
     s.push_str("</svg>");
     s
+}
+
+/// 64-bit FNV-1a: a stable, platform-independent hash for the element ids.
+fn fnv1a(text: &str) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
 }
 
 fn finite(v: f32) -> f32 {

@@ -127,7 +127,12 @@ fn render_svg_is_well_formed_accessible_svg() {
     assert!(svg.starts_with("<svg xmlns=\"http://www.w3.org/2000/svg\""));
     assert!(svg.contains("viewBox=\"0 0 400 400\""));
     assert!(svg.contains("role=\"img\""));
-    assert!(svg.contains("aria-labelledby=\"pusht-title pusht-desc\""));
+    // aria-labelledby names the title's and the description's ids.
+    let labelled = svg.split("aria-labelledby=\"").nth(1).and_then(|r| r.split('"').next());
+    let ids: Vec<&str> = labelled.expect("aria-labelledby").split(' ').collect();
+    assert_eq!(ids.len(), 2);
+    assert!(svg.contains(&format!("<title id=\"{}\">", ids[0])));
+    assert!(svg.contains(&format!("<desc id=\"{}\">", ids[1])));
     assert!(svg.contains("Start &lt;near&gt; &amp; &quot;far&quot;"));
     for label in ["pusher", "T-block", "target"] {
         assert!(svg.contains(&format!(">{label}</text>")), "legend lacks {label}");
@@ -135,6 +140,17 @@ fn render_svg_is_well_formed_accessible_svg() {
     assert!(svg.contains("stroke-dasharray=\"4 4\""), "start circle drawn");
     // Block, goal: two T polygons of 8 points each.
     assert_eq!(svg.matches("<polygon").count(), 2);
+}
+
+#[test]
+fn different_pictures_get_different_element_ids() {
+    let opts = SvgOptions::default();
+    let at = |x: f32| render_svg(Pose { x, y: 0.0, yaw: 0.0 }, [0.2, 0.2], &opts);
+    let id = |svg: &str| {
+        svg.split("<title id=\"").nth(1).unwrap().split('"').next().unwrap().to_string()
+    };
+    assert_ne!(id(&at(0.0)), id(&at(0.1)), "two pictures in one page must not share ids");
+    assert_eq!(at(0.1), at(0.1), "the same state renders the same text");
 }
 
 #[test]
