@@ -6,11 +6,13 @@
 //! [`check`] sit on top, and [`cli`] holds what the two binaries share.
 
 pub mod chapter;
+pub mod chart;
 pub mod check;
 pub mod cli;
 pub mod finding;
 pub mod fingerprint;
 pub mod lock;
+pub mod page;
 pub mod prose;
 pub mod region;
 pub mod render;

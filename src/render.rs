@@ -20,6 +20,7 @@ use syntect::util::LinesWithEndings;
 use crate::finding::{Finding, FindingKind};
 use crate::fingerprint::Fingerprint;
 use crate::lock::{self, Lock, Mode};
+use crate::page::{self, PageError};
 use crate::prose::{self, DirectiveKind};
 use crate::region::Region;
 use crate::snapshot::Snapshot;
@@ -27,6 +28,9 @@ use crate::snapshot::Snapshot;
 const BASE_HTML: &str = include_str!("../templates/base.html");
 const CHAPTER_HTML: &str = include_str!("../templates/chapter.html");
 const PANEL_HTML: &str = include_str!("../templates/panel.html");
+const SEE_IT_WORK_HTML: &str = include_str!("../templates/see_it_work.html");
+const WALLCLOCK_HTML: &str = include_str!("../templates/wallclock.html");
+const PRACTICE_HTML: &str = include_str!("../templates/practice.html");
 const STYLE_CSS: &str = include_str!("../templates/style.css");
 const CHAPTER_JS: &str = include_str!("../templates/chapter.js");
 
@@ -85,6 +89,9 @@ pub enum RenderError {
         /// Tera's explanation.
         message: String,
     },
+    /// The page's data (measured records, ledger, exercises, poster) could not be used.
+    #[error(transparent)]
+    Page(#[from] PageError),
     /// Syntax highlighting failed.
     #[error("highlighting `{file}#{region}` failed: {message}; report it with the region's text")]
     Highlight {
@@ -110,6 +117,9 @@ impl RenderContext {
             ("base.html", BASE_HTML),
             ("chapter.html", CHAPTER_HTML),
             ("panel.html", PANEL_HTML),
+            ("see_it_work.html", SEE_IT_WORK_HTML),
+            ("wallclock.html", WALLCLOCK_HTML),
+            ("practice.html", PRACTICE_HTML),
         ])
         .map_err(|e| template_error("chapter.html", e))?;
         let themes = syntect::highlighting::ThemeSet::load_defaults();
@@ -288,6 +298,7 @@ pub fn render_chapter(ctx: &RenderContext, snapshot: &Snapshot) -> Result<Render
     context.insert("body", &body);
     context.insert("colophon", &colophon);
     context.insert("version", env!("CARGO_PKG_VERSION"));
+    context.insert("page", &page::build(snapshot)?);
     let html = ctx.render_template("chapter.html", &context)?;
 
     let dir = ctx.out_dir.join(&id);

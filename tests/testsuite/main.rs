@@ -6,6 +6,7 @@ mod support;
 
 mod cli;
 mod gate;
+mod page;
 mod paths;
 mod properties;
 mod render;

@@ -1,0 +1,297 @@
+//! The chapter page as a reader gets it: every section, every number filled in from the
+//! measured records, the ledger, the exercises, the poster and the provenance; and the
+//! real chapter 4.2 rendered the same way.
+
+use std::path::Path;
+
+use crate::support::{run, Tree, XTASK};
+
+const PAGE: &str = "chapter/ch-page";
+
+/// Render and read the page, with tera's `&#x2F;` for `/` turned back into `/` so the
+/// assertions read like the page does in a browser.
+fn render_page(tree: &Tree, id: &str) -> String {
+    let out = tree.render(&[]);
+    assert_eq!(out.code, 0, "{out:?}");
+    tree.read(&format!("site/{id}/index.html")).replace("&#x2F;", "/")
+}
+
+/// The text between the element with `id="<id>"` and the next `</section>` (or the end).
+fn section<'a>(html: &'a str, id: &str) -> &'a str {
+    let start = html.find(&format!("id=\"{id}\"")).unwrap_or_else(|| panic!("no #{id}"));
+    let rest = &html[start..];
+    &rest[..rest.find("</section>").unwrap_or(rest.len())]
+}
+
+/// Every `data-sha256` of a code panel, with its region.
+fn panel_hashes(html: &str) -> Vec<(String, String)> {
+    html.match_indices("<figure class=\"panel\"")
+        .map(|(at, _)| {
+            let tag = &html[at..at + html[at..].find('>').unwrap()];
+            let attr = |name: &str| {
+                let start = tag.find(&format!("{name}=\"")).unwrap() + name.len() + 2;
+                tag[start..start + tag[start..].find('"').unwrap()].to_string()
+            };
+            (attr("data-region"), attr("data-sha256"))
+        })
+        .collect()
+}
+
+/// Assert what every finished page must satisfy, whatever the chapter.
+fn assert_complete(html: &str, lock: &str) {
+    for id in [
+        "see-it-work",
+        "the-task",
+        "chapter",
+        "wall-clock",
+        "rounds",
+        "read-the-code",
+        "colophon-title",
+    ] {
+        assert!(html.contains(&format!("id=\"{id}\"")), "section #{id} missing from the page");
+    }
+    assert!(!html.contains("{{") && !html.contains("{%"), "an unrendered template expression");
+    assert!(!html.to_lowercase().contains("missing"), "the page says something is missing");
+    assert!(!html.contains("NaN") && !html.contains("inf%"), "a number did not format");
+    let panels = panel_hashes(html);
+    assert!(!panels.is_empty());
+    for (region, hash) in panels {
+        assert!(
+            lock.contains(&format!("{region}: {hash}")),
+            "panel #{region}'s {hash} is not the lock's"
+        );
+    }
+}
+
+#[test]
+fn every_section_of_the_page_is_filled_from_the_records() {
+    let tree = Tree::fixture("page");
+    let html = render_page(&tree, "ch-page");
+    assert_complete(&html, &tree.read(&format!("{PAGE}/chapter.lock")));
+
+    // See it work: one chart per seed, the default shown, the others hidden until JS.
+    let see = section(&html, "see-it-work");
+    assert_eq!(see.matches("<svg").count(), 6, "three charts and three small multiples");
+    assert!(see.contains(r#"<div class="seed-view" data-seed="0">"#), "{see}");
+    assert!(see.contains(r#"<div class="seed-view" data-seed="1" hidden>"#), "{see}");
+    assert!(see.contains(r#"<fieldset class="seed-picker" hidden>"#), "no dead control without JS");
+    assert!(see.contains("best · selected"));
+    assert!(see.contains(">regressing</text>"));
+    // The readout of seed 0, from the record: BC 10/200, DAgger 2 selected on validation,
+    // DAgger 3 best on test (the winner's curse the readout warns about).
+    for text in [
+        "BC succeeds on 10 of 200 test episodes: 5.0%, 95% CI [2.7%, 9.0%]",
+        "The round selected on validation, DAgger 2, succeeds on 62 of",
+        "Its gain over BC is +26.0 points",
+        "which excludes 0: the recovery is significant",
+        "would have picked DAgger 3 and claimed\n      35.5%",
+        "significant on 3 of\n  3 measured seeds",
+    ] {
+        assert!(see.contains(text), "readout lacks `{text}`:\n{see}");
+    }
+    assert!(see.contains("peak: DAgger 3 35.5%") && see.contains("peak: DAgger 4 33.0%"));
+
+    // The poster is inlined as it is committed.
+    let poster = tree.read(&format!("{PAGE}/demo/poster.svg"));
+    assert!(section(&html, "the-task").contains(poster.trim()));
+
+    // The wall-clock table: this chapter's tiers only, the pending one said to be so.
+    let wall = section(&html, "wall-clock");
+    assert!(wall.contains("<th scope=\"row\">2-core laptop</th><td>31.5 min</td>"), "{wall}");
+    assert!(
+        wall.contains("8-core workstation</th><td colspan=\"4\">not yet measured</td>"),
+        "{wall}"
+    );
+    assert!(!wall.contains("12.0 min"), "another chapter's row leaked: {wall}");
+    assert!(wall.contains("fixture: written by hand for the page tests"), "the run-it command");
+
+    // The measured round table is the artifact's own printout format.
+    let rounds = section(&html, "rounds");
+    assert!(
+        rounds.contains("BC           10/200    5.0%  [0.027, 0.090]     12/200      5123\n"),
+        "{rounds}"
+    );
+    assert!(rounds.contains("best on validation: DAgger 2 +0.260 vs BC"), "{rounds}");
+
+    // The colophon: full record provenance and the gate line.
+    let colophon = &html[html.find("class=\"colophon\"").unwrap()..];
+    let record = tree.read(&format!("{PAGE}/measured/seed1.json"));
+    let record: serde_json::Value = serde_json::from_str(&record).unwrap();
+    let fingerprint = record["provenance"]["code"]["fingerprint"].as_str().unwrap();
+    assert!(colophon.contains(fingerprint), "seed 1's code fingerprint");
+    assert!(colophon.contains("2026-01-02") && colophon.contains("Fixture CPU @ 2.0GHz, 2 cores"));
+    assert!(colophon.contains("re-checks all of it on every\n  pull request"), "{colophon}");
+}
+
+#[test]
+fn exercises_hide_their_answer_behind_a_prediction() {
+    let tree = Tree::fixture("page");
+    let html = render_page(&tree, "ch-page");
+    let practice = section(&html, "practice");
+    assert_eq!(practice.matches("<article class=\"exercise\"").count(), 2);
+    assert_eq!(
+        practice.matches("<details class=\"answer\">").count(),
+        2,
+        "answers work without JS"
+    );
+    assert_eq!(practice.matches("<form class=\"prediction\" hidden").count(), 2, "forms need JS");
+    assert!(practice.contains("data-verdict=\"recovers\""));
+    assert!(practice.contains("cargo test --release -p ch-page --test ex1_predict -- --ignored"));
+    assert!(practice.contains("<code>bc_rate_max = 0.1</code>"), "thresholds from meta.yaml");
+    // ex2's answer from the records: peaks differ between seeds, seed 0 is not monotonic.
+    assert!(practice.contains("The peak moves between seeds"), "{practice}");
+    assert!(
+        practice.contains(
+            "<tr><th scope=\"row\">0</th><td>DAgger 3</td><td>no</td><td>+6.5 points</td></tr>"
+        ),
+        "{practice}"
+    );
+    // Markup in exercise text is shown as text.
+    tree.edit(
+        &format!("{PAGE}/exercises/exercises.yaml"),
+        "Tell a real recovery",
+        "<b>Tell</b> a real recovery",
+    );
+    let html = render_page(&tree, "ch-page");
+    assert!(!html.contains("<b>Tell</b>"));
+}
+
+#[test]
+fn rendering_the_page_twice_is_byte_identical() {
+    let tree = Tree::fixture("page");
+    let first = render_page(&tree, "ch-page");
+    let second = render_page(&tree, "ch-page");
+    assert_eq!(first, second);
+}
+
+#[test]
+fn a_chapter_without_records_renders_and_says_so() {
+    let tree = Tree::fixture("page");
+    for seed in 0..3 {
+        std::fs::remove_file(tree.path(&format!("{PAGE}/measured/seed{seed}.json"))).unwrap();
+    }
+    let html = render_page(&tree, "ch-page");
+    assert!(section(&html, "see-it-work").contains("No measured records yet"), "{html}");
+    assert!(section(&html, "rounds").contains("No measured rounds yet"));
+    assert!(
+        section(&html, "practice").contains("appears once the\n      chapter has measured records")
+    );
+    assert!(!html.contains("<svg class=\"chart"), "no chart without data");
+    assert!(html.contains("cargo xtask measure"));
+}
+
+#[test]
+fn unusable_inputs_fail_naming_the_file_and_the_fix() {
+    let cases: [(&str, &str, &str, &[&str]); 5] = [
+        (
+            "measured/seed1.json",
+            "\"best_on_val\": 3",
+            "\"best_on_val\": 9",
+            &["chapter/ch-page/measured/seed1.json", "best_on_val is 9", "cargo xtask measure"],
+        ),
+        (
+            "measured/seed2.json",
+            "\"chapter\": \"ch-page\"",
+            "\"chapter\": \"ch-other\"",
+            &["seed2.json", "for chapter `ch-other`"],
+        ),
+        (
+            "demo/poster.svg",
+            "</svg>",
+            "",
+            &[
+                "chapter/ch-page/demo/poster.svg",
+                "well-formed",
+                "cargo run -p pusht --example poster",
+            ],
+        ),
+        (
+            "exercises/exercises.yaml",
+            "id: ex2_investigate",
+            "id: ex3_nothing",
+            &["exercises.yaml:", "exercises/ex3_nothing.rs"],
+        ),
+        (
+            "../wallclock.csv",
+            "ch-page,8-core workstation,,,,,PENDING",
+            "ch-page,8-core workstation,,,,,LATER",
+            &["chapter/wallclock.csv:4:", "LATER"],
+        ),
+    ];
+    for (file, from, to, mentions) in cases {
+        let tree = Tree::fixture("page");
+        tree.edit(&format!("{PAGE}/{file}"), from, to);
+        let out = tree.render(&[]);
+        assert_eq!(out.code, 2, "{file}: {out:?}");
+        for m in mentions {
+            assert!(out.stderr.contains(m), "{file}: stderr should mention `{m}`: {}", out.stderr);
+        }
+        assert!(!tree.path("site/ch-page/index.html").exists(), "{file}: nothing is written");
+    }
+}
+
+/// Copy `from` into `to`, skipping build output.
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let name = entry.file_name();
+        if name == "target" || name == "outputs" {
+            continue;
+        }
+        let target = to.join(&name);
+        if entry.file_type().unwrap().is_dir() {
+            copy_tree(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), &target).unwrap();
+        }
+    }
+}
+
+#[test]
+fn the_real_chapter_renders_complete() {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let tmp = tempfile::tempdir().unwrap();
+    let root = tmp.path();
+    copy_tree(&repo.join("chapter/ch4.2_corrections"), &root.join("chapter/ch4.2_corrections"));
+    if repo.join("chapter/wallclock.csv").exists() {
+        std::fs::copy(repo.join("chapter/wallclock.csv"), root.join("chapter/wallclock.csv"))
+            .unwrap();
+    }
+    let measured = root.join("chapter/ch4.2_corrections/measured");
+    let measured_for_real = measured.join("seed0.json").exists();
+    if !measured_for_real {
+        // No records yet: render with the page fixture's (clearly fixture) records.
+        std::fs::create_dir_all(&measured).unwrap();
+        for seed in 0..3 {
+            let text = std::fs::read_to_string(
+                repo.join(format!("tests/fixtures/page/{PAGE}/measured/seed{seed}.json")),
+            )
+            .unwrap();
+            let text =
+                text.replace("\"chapter\": \"ch-page\"", "\"chapter\": \"ch4.2-corrections\"");
+            std::fs::write(measured.join(format!("seed{seed}.json")), text).unwrap();
+        }
+    }
+    let out_dir = root.join("site");
+    let out = run(
+        XTASK,
+        &["render-chapter", "--root", root.to_str().unwrap(), "--out", out_dir.to_str().unwrap()],
+        root,
+    );
+    assert_eq!(out.code, 0, "{out:?}");
+    let html = std::fs::read_to_string(out_dir.join("ch4.2-corrections/index.html"))
+        .unwrap()
+        .replace("&#x2F;", "/");
+    let lock =
+        std::fs::read_to_string(root.join("chapter/ch4.2_corrections/chapter.lock")).unwrap();
+    assert_complete(&html, &lock);
+    assert!(html.contains("<h1>Corrections: Human-in-the-Loop Data</h1>"));
+    assert!(section(&html, "practice").contains("--test ex1_predict -- --ignored"));
+    assert!(section(&html, "see-it-work").contains("best · selected"));
+    let poster = root.join("chapter/ch4.2_corrections/demo/poster.svg");
+    if poster.exists() {
+        let svg = std::fs::read_to_string(poster).unwrap();
+        assert!(section(&html, "the-task").contains(svg.trim()), "the poster is inlined");
+    }
+}
