@@ -172,7 +172,7 @@ pub fn recovery(chart: &Chart) -> String {
             s,
             "<text x=\"{}\" y=\"{}\" font-size=\"12\" fill=\"{INK}\">{}</text>",
             n(x + 9.0),
-            n(y + 4.0),
+            n(y - 6.0),
             pct(p.rate)
         );
         if selected {
@@ -200,10 +200,11 @@ pub fn recovery(chart: &Chart) -> String {
     s
 }
 
-/// One seed's curve, small: whiskers, the floor, and the peak round marked and named.
+/// One seed's curve, small: whiskers, the floor, and the peak round marked (the page names
+/// it in the caption under the picture).
 pub fn small_multiple(chart: &Chart) -> String {
-    let (w, h) = (220.0, 140.0);
-    let frame = Frame::new(chart, w, h, [30.0, 10.0, 30.0, 22.0]);
+    let (w, h) = (220.0, 120.0);
+    let frame = Frame::new(chart, w, h, [30.0, 10.0, 10.0, 22.0]);
     let mut s = String::with_capacity(4 * 1024);
     open_svg(&mut s, chart, "chart chart-small", w, h);
     let _ = write!(s, "<g font-size=\"11\" fill=\"{MUTED}\">");
@@ -263,16 +264,6 @@ pub fn small_multiple(chart: &Chart) -> String {
             escape(&point_text(p)),
             if peak { "4.5" } else { "2.5" },
             if peak { INK } else { CURVE },
-        );
-    }
-    if let Some(p) = chart.rounds.get(chart.peak) {
-        let x = frame.x(chart.peak).clamp(70.0, w - 70.0);
-        let _ = write!(
-            s,
-            "<text x=\"{}\" y=\"14\" text-anchor=\"middle\" font-size=\"12\" font-weight=\"600\" fill=\"{INK}\">peak: {} {}</text>",
-            n(x),
-            escape(&p.label),
-            pct(p.rate)
         );
     }
     s.push_str("</svg>");
@@ -528,8 +519,9 @@ mod tests {
     fn small_multiple_names_the_peak() {
         let rounds = rounds();
         let svg = small_multiple(&chart(&rounds));
-        assert!(svg.contains("peak: DAgger 2 31.0%"), "{svg}");
         assert_eq!(svg.matches("class=\"round peak\"").count(), 1);
+        assert!(svg.contains("<g class=\"round peak\" data-round=\"DAgger 2\""), "{svg}");
+        assert!(svg.contains("Peak on test: DAgger 2."), "the description names the peak");
     }
 
     #[test]

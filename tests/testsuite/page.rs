@@ -89,7 +89,10 @@ fn every_section_of_the_page_is_filled_from_the_records() {
     ] {
         assert!(see.contains(text), "readout lacks `{text}`:\n{see}");
     }
-    assert!(see.contains("peak: DAgger 3 35.5%") && see.contains("peak: DAgger 4 33.0%"));
+    assert!(
+        see.contains("Seed 0: peak DAgger 3, 35.5%")
+            && see.contains("Seed 1: peak DAgger 4, 33.0%")
+    );
 
     // The poster is inlined as it is committed.
     let poster = tree.read(&format!("{PAGE}/demo/poster.svg"));
@@ -119,7 +122,8 @@ fn every_section_of_the_page_is_filled_from_the_records() {
     let record: serde_json::Value = serde_json::from_str(&record).unwrap();
     let fingerprint = record["provenance"]["code"]["fingerprint"].as_str().unwrap();
     assert!(colophon.contains(fingerprint), "seed 1's code fingerprint");
-    assert!(colophon.contains("2026-01-02") && colophon.contains("Fixture CPU @ 2.0GHz, 2 cores"));
+    assert!(colophon.contains("measured 2026-01-02 at commit"), "{colophon}");
+    assert!(colophon.contains("on Fixture CPU @ 2.0GHz (2 cores) with rustc 1.85.0 (fixture)"));
     assert!(colophon.contains("re-checks all of it on every\n  pull request"), "{colophon}");
 }
 
