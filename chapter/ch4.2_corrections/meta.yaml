@@ -12,10 +12,16 @@ objectives:
   - Read a success rate with its Wilson interval, and decide whether a recovery is real from the interval of a difference.
   - Select a round without a winner's curse, using a validation split that the reported number never saw.
 # Thresholds the practice checks assert (exercises/*.rs); the page shows them with each exercise.
+# Provenance: set from `cargo test --release -p dagger --test ex2_investigate -- --ignored`
+# (seed 0, the chapter's configuration) and `dagger --seed 1|2`, release builds at commit
+# 373813c on 2026-12-12, 2-core x86_64. Seed 0, which the checks run, measured BC 6/200, the
+# validation-selected round DAgger 2 at 18/200 (gain 95% CI [+1.3, +11.0] points), and a peak
+# 2.5 points above the last round; seeds 1 and 2 measured BC 5/200 and 10/200. Each threshold
+# leaves about 2 points (4 episodes of 200) for another machine's floating point. Rerun both
+# commands and revise these when dagger.rs, pusht or nn change.
 exercise_checks:
-  # PROVISIONAL, not yet set from a measurement.
   ex1_predict:
-    bc_rate_max: 0.15
-    best_rate_min: 0.25
+    bc_rate_max: 0.05
+    best_rate_min: 0.07
   ex2_investigate:
-    peak_beats_last_min: 0.0
+    peak_beats_last_min: 0.01

@@ -290,6 +290,14 @@ fn the_real_chapter_renders_complete() {
     let lock =
         std::fs::read_to_string(root.join("chapter/ch4.2_corrections/chapter.lock")).unwrap();
     assert_complete(&html, &lock);
+    let again = run(
+        XTASK,
+        &["render-chapter", "--root", root.to_str().unwrap(), "--out", out_dir.to_str().unwrap()],
+        root,
+    );
+    assert_eq!(again.code, 0, "{again:?}");
+    let second = std::fs::read_to_string(out_dir.join("ch4.2-corrections/index.html")).unwrap();
+    assert_eq!(html, second.replace("&#x2F;", "/"), "rendering twice gives the same bytes");
     assert!(html.contains("<h1>Corrections: Human-in-the-Loop Data</h1>"));
     assert!(section(&html, "practice").contains("--test ex1_predict -- --ignored"));
     assert!(section(&html, "see-it-work").contains("best · selected"));

@@ -46,9 +46,9 @@
   data: peaks
   answer: |
     Each round retrains from scratch on everything collected so far, and each round's
-    rollouts start from the policy of the round before, with less and less help from the
-    expert (beta decays). A round can add labels from states that pull the fit away from
-    what mattered, and 200 test episodes per round leave intervals several points wide: a
-    curve with a peak in the middle, and a peak that moves between seeds, is what that
-    looks like. That is why the chapter selects the round on a validation split instead of
+    rollouts come from the policy of the round before, with less and less help from the
+    expert (beta decays). Nothing makes the curve rise every round: a round can add labels
+    from states that pull the fit away from what mattered, and with 200 test episodes a
+    round's interval is several points wide, so neighbouring rounds often cannot be told
+    apart at all. That is why the chapter selects the round on a validation split instead of
     taking the last one, or the best one on test.
