@@ -39,6 +39,9 @@ pub enum Error {
     /// Standard output could not be written.
     #[error("cannot write the report: {0}")]
     Output(std::io::Error),
+    /// A measure run failed; nothing was written.
+    #[error(transparent)]
+    Measure(#[from] crate::measure::MeasureError),
 }
 
 /// The repository root: `root` if given, otherwise found from the current directory.
@@ -130,6 +133,51 @@ fn display(path: &Path) -> String {
     path.display().to_string()
 }
 
+/// Measure a chapter (see [`crate::measure`]): exit 0 when the records were written or
+/// verified, 1 when `--verify` found differences.
+pub fn measure(
+    mut opts: crate::measure::Options,
+    root_dir: Option<PathBuf>,
+) -> Result<ExitCode, Error> {
+    use crate::measure::Outcome;
+    opts.root = root(root_dir)?;
+    match crate::measure::run(&opts)? {
+        Outcome::Written { records, row } => {
+            for r in &records {
+                println!("wrote {}", r.display());
+            }
+            println!(
+                "wrote {}: {} on {}: {} min (the longest seed), config {}…",
+                crate::ledger::LEDGER_FILE,
+                row.chapter,
+                row.tier,
+                row.wallclock_min,
+                &row.config_hash[..10]
+            );
+            println!(
+                "now run `cargo xtask render-chapter {}` and commit measured/, {} and chapter.lock",
+                row.chapter,
+                crate::ledger::LEDGER_FILE
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Outcome::Verified { records } => {
+            println!("verified {records} record(s): every field equals the committed record");
+            Ok(ExitCode::SUCCESS)
+        }
+        Outcome::Differs { differences } => {
+            for d in &differences {
+                println!("{d}");
+            }
+            println!(
+                "{} difference(s) from the committed records; the loop is not reproducing them: find out why before committing new numbers",
+                differences.len()
+            );
+            Ok(ExitCode::from(1))
+        }
+    }
+}
+
 /// Report `e` and give the exit code: 0 for `--help`/`--version` (clap prints them),
 /// 2 for everything else.
 pub fn fail(e: &Error) -> ExitCode {
@@ -141,6 +189,10 @@ pub fn fail(e: &Error) -> ExitCode {
             } else {
                 ExitCode::SUCCESS
             }
+        }
+        Error::Measure(m) => {
+            eprintln!("error: {m}");
+            ExitCode::from(m.exit_code())
         }
         other => {
             eprintln!("error: {other}");

@@ -123,6 +123,86 @@ pub enum FindingKind {
         /// The region.
         region: String,
     },
+    /// Measured records were measured on other code (or another configuration) than the
+    /// chapter has now.
+    StaleMeasurement {
+        /// The chapter id.
+        chapter: String,
+        /// The stale records, relative to the chapter directory.
+        records: Vec<String>,
+        /// What changed: files, regions, dependency versions, configuration.
+        changes: Vec<String>,
+    },
+    /// A measured record differs from the one the page was rendered from, or the lock
+    /// and the records disagree on which records exist.
+    RecordChanged {
+        /// The chapter id.
+        chapter: String,
+        /// The record, relative to the chapter directory.
+        record: String,
+        /// What differs.
+        detail: String,
+    },
+    /// A measured record cannot be read as one.
+    RecordInvalid {
+        /// The chapter id.
+        chapter: String,
+        /// The record, relative to the chapter directory.
+        record: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The code fingerprint of a measured chapter cannot be computed.
+    CodeUnreadable {
+        /// The chapter id.
+        chapter: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The prose binds to a seed or field that no record has.
+    MissingMeasurement {
+        /// The chapter id.
+        chapter: String,
+        /// The expression.
+        expression: String,
+        /// Why it has no value.
+        reason: String,
+    },
+    /// A number typed in the prose equals a measured value.
+    HandTypedNumber {
+        /// The chapter id.
+        chapter: String,
+        /// The number as typed.
+        typed: String,
+        /// Bindings that give it.
+        bindings: Vec<String>,
+        /// How many more bindings give it.
+        more: usize,
+    },
+    /// A checked claim is false for the current records.
+    FalseClaim {
+        /// The chapter id.
+        chapter: String,
+        /// The claim's text.
+        text: String,
+    },
+    /// Inline code names the chapter's code, and does not resolve.
+    UnresolvedCodeRef {
+        /// The chapter id.
+        chapter: String,
+        /// The inline code.
+        code: String,
+        /// Why it does not resolve.
+        reason: String,
+    },
+    /// The wall-clock ledger breaks a rule, is stale, lacks the chapter, or the prose
+    /// shows a wall-clock figure that does not come from it.
+    Wallclock {
+        /// The chapter id (empty for a problem with the file as a whole).
+        chapter: String,
+        /// What is wrong, ending with the fix.
+        message: String,
+    },
 }
 
 impl FindingKind {
@@ -141,6 +221,15 @@ impl FindingKind {
             FindingKind::RegionChanged { .. } => "region-changed",
             FindingKind::RegionUnlocked { .. } => "region-unlocked",
             FindingKind::RegionLost { .. } => "region-lost",
+            FindingKind::StaleMeasurement { .. } => "stale-measurement",
+            FindingKind::RecordChanged { .. } => "record-changed",
+            FindingKind::RecordInvalid { .. } => "record-invalid",
+            FindingKind::CodeUnreadable { .. } => "code-unreadable",
+            FindingKind::MissingMeasurement { .. } => "missing-measurement",
+            FindingKind::HandTypedNumber { .. } => "hand-typed-number",
+            FindingKind::FalseClaim { .. } => "false-claim",
+            FindingKind::UnresolvedCodeRef { .. } => "unresolved-code-ref",
+            FindingKind::Wallclock { .. } => "wallclock",
         }
     }
 
@@ -211,6 +300,52 @@ impl FindingKind {
                  has; fix any prose that showed it, then {}",
                 render(chapter)
             ),
+            FindingKind::StaleMeasurement { chapter, records, changes } => format!(
+                "{} {} measured on other code than the chapter has now: {}; rerun the loop with \
+                 `cargo xtask measure {chapter}`, then run `cargo xtask render-chapter {chapter}` \
+                 and commit measured/, chapter/wallclock.csv and chapter.lock",
+                records.join(", "),
+                if records.len() == 1 { "was" } else { "were" },
+                changes.join("; ")
+            ),
+            FindingKind::RecordChanged { chapter, record, detail } => format!(
+                "{record} {detail}; re-read the prose's numbers against it, then {}",
+                render(chapter)
+            ),
+            FindingKind::RecordInvalid { chapter, record, message } => format!(
+                "{record} is not a usable measured record: {message}; records are written only \
+                 by the tool: run `cargo xtask measure {chapter}`"
+            ),
+            FindingKind::CodeUnreadable { chapter, message } => format!(
+                "the code fingerprint of chapter `{chapter}` cannot be computed: {message}; fix \
+                 it, then run `cargo xtask check`"
+            ),
+            FindingKind::MissingMeasurement { chapter, expression, reason } => format!(
+                "`{{{{ {expression} }}}}` binds to a measurement that does not exist: {reason}; \
+                 bind to a recorded seed and field, or measure it with `cargo xtask measure \
+                 {chapter} --seeds ...`"
+            ),
+            FindingKind::HandTypedNumber { chapter, typed, bindings, more } => {
+                let more = match more {
+                    0 => String::new(),
+                    n => format!(" (or {n} more)"),
+                };
+                format!(
+                    "`{typed}` is typed by hand but is a measured value; write {}{more} instead, \
+                     so it follows the records, then run `cargo xtask render-chapter {chapter}`",
+                    bindings.join(" or ")
+                )
+            }
+            FindingKind::FalseClaim { chapter, text } => format!(
+                "the claim \"{text}\" is false for the current measured records; rewrite the \
+                 sentence and its `holds=` to what the data shows, then run \
+                 `cargo xtask render-chapter {chapter}`"
+            ),
+            FindingKind::UnresolvedCodeRef { chapter, code, reason } => format!(
+                "`{code}` {reason}; fix the reference (or take it out of backticks if it is not \
+                 code), then run `cargo xtask render-chapter {chapter}`"
+            ),
+            FindingKind::Wallclock { message, .. } => message.clone(),
         }
     }
 }

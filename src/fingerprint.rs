@@ -23,6 +23,11 @@ impl Fingerprint {
         Fingerprint(Sha256::digest(bytes.as_ref()).into())
     }
 
+    /// The fingerprint whose digest is `bytes` (a sha256 computed elsewhere).
+    pub fn from_digest(bytes: [u8; 32]) -> Fingerprint {
+        Fingerprint(bytes)
+    }
+
     /// Parse the full lowercase hex form (64 digits). Anything else gives `None`.
     pub fn from_hex(hex: &str) -> Option<Fingerprint> {
         if hex.len() != 64 {

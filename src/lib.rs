@@ -1,17 +1,29 @@
 //! chapterkit: renders course chapters from their prose and the real code regions of
-//! their artifacts, and checks that shown code, prose and lock never drift apart.
+//! their artifacts, measures their artifacts, and checks that shown code, prose, measured
+//! numbers and lock never drift apart.
 //!
 //! Modules are layered one way: [`region`] → [`fingerprint`] → [`chapter`] → [`prose`]
-//! → [`snapshot`] (with [`finding`], the gate's vocabulary); [`lock`], [`render`] and
-//! [`check`] sit on top, and [`cli`] holds what the two binaries share.
+//! → [`cargo`] → [`code`] (the code fingerprint) → [`measured`] (records) and [`ledger`]
+//! (wall-clock) → [`bindings`], [`numbers`] and [`coderef`] (the prose's data, typed
+//! numbers and code references) → [`snapshot`] (with [`finding`], the gate's
+//! vocabulary); [`lock`], [`render`], [`check`] and [`measure`] sit on top, and [`cli`]
+//! holds what the two binaries share.
 
+pub mod bindings;
+pub mod cargo;
 pub mod chapter;
 pub mod chart;
 pub mod check;
 pub mod cli;
+pub mod code;
+pub mod coderef;
 pub mod finding;
 pub mod fingerprint;
+pub mod ledger;
 pub mod lock;
+pub mod measure;
+pub mod measured;
+pub mod numbers;
 pub mod page;
 pub mod prose;
 pub mod region;

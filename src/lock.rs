@@ -85,7 +85,8 @@ impl Lock {
                 (key.clone(), fps)
             })
             .collect();
-        Lock { chapter: snapshot.id().to_string(), measured: BTreeMap::new(), regions }
+        let measured = snapshot.records.iter().map(|r| (r.key.clone(), r.hash.hex())).collect();
+        Lock { chapter: snapshot.id().to_string(), measured, regions }
     }
 
     /// The lock as file text: the header, then YAML with sorted keys.
@@ -106,6 +107,18 @@ impl Lock {
             };
             (line, message)
         })?;
+        for (record, hash) in &lock.measured {
+            if Fingerprint::from_hex(hash).is_none() {
+                let line = text
+                    .lines()
+                    .position(|l| l.trim_start().starts_with(&format!("{record}:")))
+                    .map_or(1, |i| i + 1);
+                return Err((
+                    line,
+                    format!("`{record}`: `{hash}` is not a 64-digit lowercase sha256"),
+                ));
+            }
+        }
         for (file, regions) in &lock.regions {
             for (region, hash) in regions {
                 if Fingerprint::from_hex(hash).is_none() {
@@ -240,6 +253,39 @@ pub fn sync(snapshot: &Snapshot, mode: Mode) -> Result<Vec<Finding>, LockError> 
                 },
             ));
         }
+    }
+    // Every measured record: the one the page was rendered from?
+    let record_changed = |record: &str, detail: String| FindingKind::RecordChanged {
+        chapter: id.clone(),
+        record: record.to_string(),
+        detail,
+    };
+    for r in &snapshot.records {
+        let current = r.hash.hex();
+        let detail = match locked.measured.get(&r.key) {
+            Some(hash) if *hash == current => continue,
+            Some(hash) => format!(
+                "differs from the record the page was rendered from (locked sha256:{}…, now sha256:{}…)",
+                &hash[..10],
+                &current[..10]
+            ),
+            None => "is not in chapter.lock: the page was rendered without it".to_string(),
+        };
+        findings.push(Finding::new(&r.repo_path, 1, record_changed(&r.key, detail)));
+    }
+    for record in locked.measured.keys() {
+        if snapshot.records.iter().any(|r| &r.key == record) {
+            continue;
+        }
+        let line = text
+            .lines()
+            .position(|l| l.trim_start().starts_with(&format!("{record}:")))
+            .map_or(1, |i| i + 1);
+        findings.push(Finding::new(
+            &rel,
+            line,
+            record_changed(record, "is listed in chapter.lock but no longer exists".to_string()),
+        ));
     }
     Ok(findings)
 }

@@ -13,7 +13,7 @@
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use pulldown_cmark::{CodeBlockKind, Event, Options, Parser, Tag, TagEnd};
+use pulldown_cmark::{CodeBlockKind, Event, LinkType, Options, Parser, Tag, TagEnd};
 
 /// Where the prose lives inside a chapter directory.
 pub const PROSE_FILE: &str = "prose/chapter.md";
@@ -36,6 +36,50 @@ pub struct Prose {
     pub directives: Vec<Directive>,
     /// Byte ranges the tera pass must not touch: code blocks and inline code.
     protected: Vec<Range<usize>>,
+    /// Every inline code span, in source order.
+    pub code_spans: Vec<CodeSpan>,
+    /// Byte ranges of the prose's own text: paragraphs, headings, list items and table
+    /// cells, outside code, HTML and autolinks (link destinations are never text).
+    pub text: Vec<Range<usize>>,
+}
+
+/// An inline code span of the prose.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CodeSpan {
+    /// The code, as pulldown-cmark reads it (backticks and padding removed).
+    pub code: String,
+    /// Byte span in the original source, backticks included.
+    pub span: Range<usize>,
+    /// 1-based line.
+    pub line: usize,
+    /// 1-based column (in characters).
+    pub column: usize,
+}
+
+/// A template expression of the prose: `{{ ... }}`, `{% ... %}` or `{# ... #}`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Expression {
+    /// Which of the three it is.
+    pub kind: ExpressionKind,
+    /// Byte span in the original source, delimiters included.
+    pub span: Range<usize>,
+    /// The text between the delimiters (without `-` whitespace control), trimmed.
+    pub inner: String,
+    /// 1-based line of its start.
+    pub line: usize,
+    /// 1-based column (in characters) of its start.
+    pub column: usize,
+}
+
+/// The kinds of template expression.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExpressionKind {
+    /// `{{ ... }}`: prints a value.
+    Print,
+    /// `{% ... %}`: a statement (`if`, `for`, `set`, ...).
+    Tag,
+    /// `{# ... #}`: a comment.
+    Comment,
 }
 
 /// One directive in the prose.
@@ -116,23 +160,36 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
     })?;
     let mut directives = Vec::new();
     let mut protected = Vec::new();
+    let mut code_spans = Vec::new();
+    let mut text_ranges = Vec::new();
+    // Inside a code block, or inside an autolink (whose text is its URL).
+    let (mut in_code, mut in_autolink) = (false, 0usize);
     // The fenced block being read: (span, text, offset of its first text).
     let mut block: Option<(Range<usize>, String, Option<usize>)> = None;
     for (event, range) in Parser::new_ext(source, options()).into_offset_iter() {
         match event {
             Event::Start(Tag::CodeBlock(kind)) => {
                 protected.push(range.clone());
+                in_code = true;
                 if matches!(kind, CodeBlockKind::Fenced(_)) {
                     block = Some((range, String::new(), None));
                 }
             }
+            Event::Start(Tag::Link { link_type: LinkType::Autolink | LinkType::Email, .. }) => {
+                in_autolink += 1;
+            }
+            Event::End(TagEnd::Link) if in_autolink > 0 => in_autolink -= 1,
             Event::Text(text) => {
                 if let Some((_, body, first)) = &mut block {
                     body.push_str(&text);
                     first.get_or_insert(range.start);
                 }
+                if !in_code && in_autolink == 0 {
+                    text_ranges.push(range);
+                }
             }
             Event::End(TagEnd::CodeBlock) => {
+                in_code = false;
                 if let Some((span, body, first)) = block.take() {
                     if let Some(kind) = directive_in(&body) {
                         let at = first.unwrap_or(span.start);
@@ -144,12 +201,36 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
                     }
                 }
             }
-            Event::Code(_) => protected.push(range),
+            Event::Code(code) => {
+                let (line, column) = line_col(source, range.start);
+                code_spans.push(CodeSpan {
+                    code: code.to_string(),
+                    span: range.clone(),
+                    line,
+                    column,
+                });
+                protected.push(range);
+            }
             _ => {}
         }
     }
     protected.sort_by_key(|r| r.start);
-    Ok(Prose { path: path.to_path_buf(), source: source.to_string(), directives, protected })
+    Ok(Prose {
+        path: path.to_path_buf(),
+        source: source.to_string(),
+        directives,
+        protected,
+        code_spans,
+        text: text_ranges,
+    })
+}
+
+/// 1-based line and column (in characters) of byte `offset` in `source`.
+pub fn line_col(source: &str, offset: usize) -> (usize, usize) {
+    let before = &source[..offset.min(source.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
 }
 
 /// The directive a fenced block's text holds, if its only line is one.
@@ -173,8 +254,19 @@ fn line_of(bytes: &[u8], offset: usize) -> usize {
 
 impl Prose {
     /// Render the prose through tera (autoescape off: the output is markdown) with
-    /// `context`. Code blocks, inline code and directives pass through unchanged.
+    /// `context` and a plain tera. Code blocks, inline code and directives pass through
+    /// unchanged.
     pub fn expand(&self, context: &tera::Context) -> Result<String, ProseError> {
+        self.expand_with(&mut tera::Tera::default(), context)
+    }
+
+    /// [`Prose::expand`] with `tera`, which brings its own filters and functions (it must
+    /// not autoescape the one-off template).
+    pub fn expand_with(
+        &self,
+        tera: &mut tera::Tera,
+        context: &tera::Context,
+    ) -> Result<String, ProseError> {
         let error = |line: usize, message: String| ProseError {
             path: self.path.clone(),
             line,
@@ -207,7 +299,7 @@ impl Prose {
         }
         template.push_str(&self.source[at..]);
 
-        let mut rendered = tera::Tera::one_off(&template, context, false).map_err(|e| {
+        let mut rendered = tera.render_str(&template, context).map_err(|e| {
             let message = error_chain(&e);
             let line = tera_line(&message)
                 .or_else(|| self.line_of_named(&template, &message))
@@ -223,6 +315,53 @@ impl Prose {
 }
 
 impl Prose {
+    /// Every template expression outside code, in source order. The body of a
+    /// `{% raw %}` block is not scanned.
+    pub fn expressions(&self) -> Vec<Expression> {
+        let src = self.source.as_str();
+        let mut out = Vec::new();
+        let mut at = 0;
+        let mut protected = self.protected.iter().peekable();
+        let mut raw = false;
+        while let Some(found) = src[at..].find('{') {
+            let open = at + found;
+            while protected.peek().is_some_and(|r| r.end <= open) {
+                protected.next();
+            }
+            if let Some(r) = protected.peek().filter(|r| r.start <= open) {
+                at = r.end;
+                continue;
+            }
+            let (kind, close) = match src[open..].get(..2) {
+                Some("{{") => (ExpressionKind::Print, "}}"),
+                Some("{%") => (ExpressionKind::Tag, "%}"),
+                Some("{#") => (ExpressionKind::Comment, "#}"),
+                _ => {
+                    at = open + 1;
+                    continue;
+                }
+            };
+            let Some(end) = find_close(src, open + 2, close) else { break };
+            let inner = src[open + 2..end - 2].trim_matches('-').trim().to_string();
+            if kind == ExpressionKind::Tag {
+                let word = inner.split_whitespace().next().unwrap_or("");
+                if raw {
+                    raw = word != "endraw";
+                    at = end;
+                    continue;
+                }
+                raw = word == "raw";
+            } else if raw {
+                at = end;
+                continue;
+            }
+            let (line, column) = line_col(src, open);
+            out.push(Expression { kind, span: open..end, inner, line, column });
+            at = end;
+        }
+        out
+    }
+
     /// For a render-time error such as "Variable `meta.x` not found", the line of the
     /// first template expression that mentions the named thing.
     fn line_of_named(&self, template: &str, message: &str) -> Option<usize> {
@@ -244,8 +383,28 @@ impl Prose {
     }
 }
 
+/// The end (exclusive) of the expression whose body starts at `from` and that `close`
+/// ends, skipping quoted strings.
+fn find_close(src: &str, from: usize, close: &str) -> Option<usize> {
+    let bytes = src.as_bytes();
+    let mut quote: Option<u8> = None;
+    let mut i = from;
+    while i < bytes.len() {
+        let b = bytes[i];
+        match quote {
+            Some(q) if b == q => quote = None,
+            Some(_) => {}
+            None if matches!(b, b'"' | b'\'' | b'`') => quote = Some(b),
+            None if src[i..].starts_with(close) => return Some(i + close.len()),
+            None => {}
+        }
+        i += 1;
+    }
+    None
+}
+
 /// Tera's error and all its causes, joined.
-fn error_chain(e: &tera::Error) -> String {
+pub fn error_chain(e: &tera::Error) -> String {
     let mut parts = vec![e.to_string()];
     let mut source = std::error::Error::source(e);
     while let Some(s) = source {
@@ -256,7 +415,7 @@ fn error_chain(e: &tera::Error) -> String {
 }
 
 /// The line in a tera parse error (`--> L:C`), if it has one.
-fn tera_line(message: &str) -> Option<usize> {
+pub fn tera_line(message: &str) -> Option<usize> {
     let after = &message[message.find("--> ")? + 4..];
     let digits: String = after.chars().take_while(char::is_ascii_digit).collect();
     digits.parse().ok()

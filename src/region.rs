@@ -78,6 +78,10 @@ pub enum SymbolKind {
     /// A clap command-line flag: a field with `#[arg(long)]`; `name` is `--the-flag`,
     /// `parent` the struct, and `default` the default value's source text, if any.
     Flag,
+    /// A name brought into scope by `use` (the last segment, or the `as` rename).
+    Import,
+    /// A binding: a `let`, a function parameter, a closure or its parameter.
+    Local,
 }
 
 /// A name a Rust region defines.
@@ -390,6 +394,22 @@ fn check_rust(path: &Path, region: &mut Region) -> Result<(), RegionError> {
     Ok(())
 }
 
+/// Every symbol a whole Rust source file defines, imports or binds, with the file's
+/// lines. An error is the parser's message and its 1-based line.
+pub fn symbols(text: &str) -> Result<Vec<Symbol>, (usize, String)> {
+    let result = syn::parse_file(text);
+    let out = match result {
+        Ok(file) => {
+            let mut indexer = Indexer { base: 1, parents: Vec::new(), symbols: Vec::new() };
+            indexer.visit_file(&file);
+            Ok(indexer.symbols)
+        }
+        Err(e) => Err((e.span().start().line.max(1), e.to_string())),
+    };
+    proc_macro2::extra::invalidate_current_thread_spans();
+    out
+}
+
 /// Collects the symbols of a parsed region.
 struct Indexer {
     /// File line of the region's first text line.
@@ -545,6 +565,19 @@ impl<'ast> Visit<'ast> for Indexer {
     fn visit_item_mod(&mut self, node: &'ast syn::ItemMod) {
         self.push(SymbolKind::Module, &node.ident);
         syn::visit::visit_item_mod(self, node);
+    }
+
+    fn visit_use_name(&mut self, node: &'ast syn::UseName) {
+        self.push(SymbolKind::Import, &node.ident);
+    }
+
+    fn visit_use_rename(&mut self, node: &'ast syn::UseRename) {
+        self.push(SymbolKind::Import, &node.rename);
+    }
+
+    fn visit_pat_ident(&mut self, node: &'ast syn::PatIdent) {
+        self.push(SymbolKind::Local, &node.ident);
+        syn::visit::visit_pat_ident(self, node);
     }
 }
 

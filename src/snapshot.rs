@@ -11,9 +11,17 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::io;
 use std::path::{Path, PathBuf};
 
+use serde_json::Value;
+
+use crate::bindings::{self, Data, Problem};
 use crate::chapter::{self, Chapter, ChapterError, PathError, Resolved};
+use crate::code::{self, Inputs};
+use crate::coderef;
 use crate::finding::{Finding, FindingKind};
-use crate::prose::{self, DirectiveKind, Prose};
+use crate::ledger::{self, Ledger, Row, Status};
+use crate::measured::{self, RecordFile};
+use crate::numbers::{self, Found};
+use crate::prose::{self, DirectiveKind, Prose, ProseErrorKind};
 use crate::region::{self, Regions};
 
 /// One file the chapter shows, with its regions.
@@ -40,6 +48,16 @@ pub struct Snapshot {
     pub files: BTreeMap<String, SourceFile>,
     /// Keys of files that exist but whose regions could not be read (already reported).
     pub broken: BTreeSet<String>,
+    /// Whether the chapter is measured (its directory holds a `Cargo.toml`).
+    pub measurable: bool,
+    /// Its measured records, by seed.
+    pub records: Vec<RecordFile>,
+    /// The views of the usable records (see [`bindings::view`]), by seed.
+    pub views: BTreeMap<u64, Value>,
+    /// What its code is now, when it is measured and that could be computed.
+    pub inputs: Option<Inputs>,
+    /// Its rows of the wall-clock ledger.
+    pub rows: Vec<Row>,
     /// Problems found while reading, in the order they were found.
     pub findings: Vec<Finding>,
 }
@@ -129,6 +147,11 @@ pub fn take(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
         expanded: None,
         files: BTreeMap::new(),
         broken: BTreeSet::new(),
+        measurable: false,
+        records: Vec::new(),
+        views: BTreeMap::new(),
+        inputs: None,
+        rows: Vec::new(),
         findings: Vec::new(),
     };
     let id = snap.chapter.id().to_string();
@@ -151,6 +174,11 @@ pub fn take(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
             snap.findings.push(Finding::new(snap.chapter.meta_path(), line, kind));
         }
     }
+
+    // What was measured, and from which code.
+    let ledger = ledger::load(&snap.chapter.root)
+        .map_err(|source| SnapshotError::Io { path: PathBuf::from(ledger::LEDGER_FILE), source })?;
+    let index = snap.measurements(&ledger)?;
 
     // The prose and its directives.
     let prose_path = snap.chapter.dir.join(prose::PROSE_FILE);
@@ -206,18 +234,309 @@ pub fn take(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
         }
     }
 
-    // The data-binding pass; today its context is the chapter's meta.
-    let mut context = tera::Context::new();
-    context.insert("meta", &snap.chapter.meta);
-    match prose.expand(&context) {
-        Ok(expanded) => snap.expanded = Some(expanded),
-        Err(e) => snap.findings.push(Finding::new(&e.path, e.line, FindingKind::Prose(e.kind))),
-    }
+    // The data bindings, typed numbers and code references.
+    let rows: Vec<&Row> = snap.rows.iter().collect();
+    let data = Data::new(&snap.chapter.meta, &snap.views, &rows);
+    snap.check_prose(&prose, &data, index.as_ref());
     snap.prose = Some(prose);
     Ok(snap)
 }
 
 impl Snapshot {
+    fn push(&mut self, path: impl Into<PathBuf>, line: usize, kind: FindingKind) {
+        self.findings.push(Finding::new(path, line, kind));
+    }
+
+    /// Read the records, the code now and the ledger rows; check the records against the
+    /// code and the rows against the records. Returns the code-reference index of the
+    /// artifact (None when it is not Rust or does not parse).
+    fn measurements(&mut self, ledger: &Ledger) -> Result<Option<coderef::Index>, SnapshotError> {
+        let id = self.id().to_string();
+        let dir = self.chapter.dir.clone();
+        self.measurable = code::is_measurable(&self.chapter);
+        self.records = measured::load(&self.chapter).map_err(|source| SnapshotError::Io {
+            path: dir.join(measured::MEASURED_DIR),
+            source,
+        })?;
+        for r in &self.records {
+            match &r.record {
+                Ok(record) => match bindings::view(record) {
+                    Ok(view) => {
+                        self.views.insert(r.seed, view);
+                    }
+                    Err(message) => {
+                        let line = line_in(&self.chapter, &r.repo_path, "\"metrics\":");
+                        self.findings.push(Finding::new(
+                            &r.repo_path,
+                            line,
+                            FindingKind::RecordInvalid {
+                                chapter: id.clone(),
+                                record: r.key.clone(),
+                                message,
+                            },
+                        ));
+                    }
+                },
+                Err((line, message)) => self.findings.push(Finding::new(
+                    &r.repo_path,
+                    *line,
+                    FindingKind::RecordInvalid {
+                        chapter: id.clone(),
+                        record: r.key.clone(),
+                        message: message.clone(),
+                    },
+                )),
+            }
+        }
+        if self.measurable {
+            match code::inputs(&self.chapter) {
+                Ok(inputs) => self.inputs = Some(inputs),
+                Err(e) => self.push(
+                    e.path.clone(),
+                    e.line,
+                    FindingKind::CodeUnreadable { chapter: id.clone(), message: e.message },
+                ),
+            }
+        }
+
+        // The symbols of the artifact and of the chapter/common sources it builds.
+        let index = self.index()?;
+        if self.measurable {
+            self.check_staleness(index.as_ref());
+            self.check_ledger(ledger, index.as_ref());
+        }
+        Ok(index)
+    }
+
+    fn index(&mut self) -> Result<Option<coderef::Index>, SnapshotError> {
+        let Some(key) = self.artifact.clone() else { return Ok(None) };
+        let Some(file) = self.files.get(&key) else { return Ok(None) };
+        if file.resolved.abs.extension().is_none_or(|e| e != "rs") {
+            return Ok(None);
+        }
+        let read = |path: &Path| {
+            std::fs::read_to_string(path)
+                .map_err(|source| SnapshotError::Io { path: path.to_path_buf(), source })
+        };
+        let artifact_path = file.resolved.repo_path.clone();
+        let artifact_text = read(&file.resolved.abs)?;
+        let artifact = slash(&artifact_path);
+        let mut sources = Vec::new();
+        let mut crates = Vec::new();
+        if let Some(inputs) = &self.inputs {
+            for path in inputs.files.keys().filter(|p| p.ends_with(".rs") && **p != artifact) {
+                sources.push((path.clone(), read(&self.chapter.root.join(path))?));
+            }
+            crates.push(inputs.package.clone());
+            crates.extend(inputs.dependencies.keys().cloned());
+        }
+        match coderef::Index::build(&artifact, &artifact_text, &sources, crates) {
+            Ok(index) => Ok(Some(index)),
+            Err((path, line, message)) => {
+                // A region's syntax is reported by its own finding; report the rest once.
+                if !self.findings.iter().any(|f| f.code() == "region-not-syntax") {
+                    let message = format!(
+                        "its symbols cannot be read for the prose's code references ({message})"
+                    );
+                    let id = self.id().to_string();
+                    self.push(path, line, FindingKind::CodeUnreadable { chapter: id, message });
+                }
+                Ok(None)
+            }
+        }
+    }
+
+    /// stale-measurement: each record's fingerprint against the code now, and its
+    /// configuration against the artifact's defaults.
+    fn check_staleness(&mut self, index: Option<&coderef::Index>) {
+        let Some(inputs) = &self.inputs else { return };
+        // Records with the same changes are reported together.
+        let mut groups: BTreeMap<Vec<String>, (Vec<String>, PathBuf, usize)> = BTreeMap::new();
+        for r in &self.records {
+            let Ok(record) = &r.record else { continue };
+            let recorded = &record.provenance.code;
+            let now = inputs.fingerprint(&recorded.config);
+            let changes = recorded.changes(&now);
+            let mut text: Vec<String> = changes.iter().map(ToString::to_string).collect();
+            let mut at = changes.first().map(|c| inputs.location(c));
+            let config = record.config().cloned().unwrap_or(Value::Null);
+            if measured::config_hash(&config) != recorded.config {
+                text.push(
+                    "its configuration hash is not the hash of its metrics' config".to_string(),
+                );
+            } else if now.fingerprint != recorded.fingerprint && changes.is_empty() {
+                text.push("its fingerprint does not match its own parts".to_string());
+            }
+            let flags = index.map(|i| i.flags.as_slice()).unwrap_or_default();
+            let mismatches = measured::config_mismatches(&config, flags);
+            if !mismatches.is_empty() {
+                if at.is_none() {
+                    let first = mismatches[0].split(' ').next().unwrap_or("").replace('_', "-");
+                    let line =
+                        flags.iter().find(|f| f.name == format!("--{first}")).map_or(1, |f| f.line);
+                    at = Some((inputs.artifact.clone(), line));
+                }
+                text.push(format!(
+                    "it ran with another configuration than the artifact's defaults ({})",
+                    mismatches.join(", ")
+                ));
+            }
+            if text.is_empty() {
+                continue;
+            }
+            let (path, line) = at.unwrap_or_else(|| (slash(&r.repo_path), 1));
+            let entry = groups.entry(text).or_insert((Vec::new(), PathBuf::from(path), line));
+            entry.0.push(r.key.clone());
+        }
+        let id = self.id().to_string();
+        for (changes, (records, path, line)) in groups {
+            self.push(
+                path,
+                line,
+                FindingKind::StaleMeasurement { chapter: id.clone(), records, changes },
+            );
+        }
+    }
+
+    /// wallclock: the chapter's rows follow the rules and match its records.
+    fn check_ledger(&mut self, ledger: &Ledger, index: Option<&coderef::Index>) {
+        let id = self.id().to_string();
+        let file = PathBuf::from(ledger::LEDGER_FILE);
+        let wallclock = |message: String| FindingKind::Wallclock { chapter: id.clone(), message };
+        let mut findings = Vec::new();
+        for p in &ledger.problems {
+            match &p.chapter {
+                Some(c) if *c == id => findings.push((p.line, wallclock(p.message.clone()))),
+                None => findings.push((
+                    p.line,
+                    FindingKind::Wallclock { chapter: String::new(), message: p.message.clone() },
+                )),
+                Some(_) => {}
+            }
+        }
+        self.rows = ledger.rows_of(&id).cloned().collect();
+        let has_problem_row =
+            ledger.problems.iter().any(|p| p.chapter.as_deref() == Some(id.as_str()));
+        if self.rows.is_empty() && !has_problem_row && ledger.problems.iter().all(|p| p.line != 1) {
+            let (line, what) = match &ledger.text {
+                None => (1, format!("{} does not exist", ledger::LEDGER_FILE)),
+                Some(text) => (
+                    text.lines().count().max(1),
+                    format!("{} has no row for it", ledger::LEDGER_FILE),
+                ),
+            };
+            findings.push((
+                line,
+                wallclock(format!(
+                    "chapter `{id}` is measured, but {what}; run `cargo xtask measure {id}` (it writes the row), or add `{id},{},,,,,PENDING` to record that it is still to be measured",
+                    ledger::default_tier()
+                )),
+            ));
+        }
+        // The configuration the records ran with.
+        let hashes: BTreeSet<&str> = self
+            .records
+            .iter()
+            .filter_map(|r| r.record.as_ref().ok())
+            .map(|r| r.provenance.code.config.as_str())
+            .collect();
+        let flags = index.map(|i| i.flags.as_slice()).unwrap_or_default();
+        let off_default = self.records.iter().filter_map(|r| r.record.as_ref().ok()).any(|r| {
+            !measured::config_mismatches(r.config().unwrap_or(&Value::Null), flags).is_empty()
+        });
+        for row in self.rows.iter().filter(|r| r.status == Status::Measured) {
+            let problem = if hashes.is_empty() {
+                Some("the chapter has no measured records".to_string())
+            } else if !hashes.contains(row.config_hash.as_str()) {
+                Some(format!(
+                    "its config_hash {}… is not the configuration of the measured records ({})",
+                    &row.config_hash[..row.config_hash.len().min(10)],
+                    hashes
+                        .iter()
+                        .map(|h| format!("{}…", &h[..h.len().min(10)]))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ))
+            } else if off_default {
+                Some("the records it comes from ran with another configuration than the artifact's defaults".to_string())
+            } else {
+                None
+            };
+            if let Some(problem) = problem {
+                findings.push((
+                    row.line,
+                    wallclock(format!(
+                        "the MEASURED row of `{id}` on tier `{}` no longer matches the artifact: {problem}; rerun `cargo xtask measure {id} --tier {}` and commit chapter/wallclock.csv",
+                        row.tier, row.tier
+                    )),
+                ));
+            }
+        }
+        for (line, kind) in findings {
+            self.push(file.clone(), line, kind);
+        }
+    }
+
+    /// The prose's bindings, claims, typed numbers and code references.
+    fn check_prose(&mut self, prose: &Prose, data: &Data, index: Option<&coderef::Index>) {
+        let id = self.id().to_string();
+        let path = prose.path.clone();
+        let (expanded, problems) = bindings::expand(prose, data);
+        for located in problems {
+            let kind = match located.problem {
+                Problem::Missing { expression, reason } => {
+                    FindingKind::MissingMeasurement { chapter: id.clone(), expression, reason }
+                }
+                Problem::FalseClaim { text } => FindingKind::FalseClaim { chapter: id.clone(), text },
+                Problem::Pending { expression } => FindingKind::Wallclock {
+                    chapter: id.clone(),
+                    message: format!(
+                        "`{{{{ {expression} }}}}` shows the wall-clock of a PENDING ledger row, which has no number yet; measure that tier with `cargo xtask measure {id} --tier TIER`, or bind a MEASURED row"
+                    ),
+                },
+                Problem::Template { message } => FindingKind::Prose(ProseErrorKind::Template { message }),
+            };
+            let mut finding = Finding::new(&path, located.line, kind);
+            finding.column = located.column;
+            self.findings.push(finding);
+        }
+        self.expanded = expanded;
+
+        for (line, column, found) in numbers::check(prose, &data.quantities) {
+            let kind = match found {
+                Found::Measured { typed, bindings, more } => {
+                    FindingKind::HandTypedNumber { chapter: id.clone(), typed, bindings, more }
+                }
+                Found::Duration { typed } if self.measurable => FindingKind::Wallclock {
+                    chapter: id.clone(),
+                    message: format!(
+                        "`{typed}` is a wall-clock figure typed by hand; take it from the ledger with `{{{{ wallclock[0].wallclock_min | minutes }}}}` (the longest seed's run, per tier), then run `cargo xtask render-chapter {id}`"
+                    ),
+                },
+                Found::Duration { .. } => continue,
+            };
+            let mut finding = Finding::new(&path, line, kind);
+            finding.column = Some(column);
+            self.findings.push(finding);
+        }
+
+        if let Some(index) = index {
+            for u in coderef::check(prose, &self.chapter, index) {
+                let mut finding = Finding::new(
+                    &path,
+                    u.line,
+                    FindingKind::UnresolvedCodeRef {
+                        chapter: id.clone(),
+                        code: u.code,
+                        reason: u.reason,
+                    },
+                );
+                finding.column = Some(u.column);
+                self.findings.push(finding);
+            }
+        }
+    }
+
     /// Read one file's regions, recording it as parsed or broken.
     fn read_file(&mut self, resolved: Resolved) -> Result<(), SnapshotError> {
         let bytes = std::fs::read(&resolved.abs)
@@ -243,4 +562,18 @@ impl Snapshot {
     pub fn is_clean(&self) -> bool {
         self.findings.is_empty()
     }
+}
+
+/// `path` with `/` separators.
+fn slash(path: &Path) -> String {
+    path.components().map(|c| c.as_os_str().to_string_lossy()).collect::<Vec<_>>().join("/")
+}
+
+/// The 1-based line of the first line of `rel` (relative to the root) containing
+/// `needle` (1 if none).
+fn line_in(chapter: &Chapter, rel: &Path, needle: &str) -> usize {
+    std::fs::read_to_string(chapter.root.join(rel))
+        .ok()
+        .and_then(|t| t.lines().position(|l| l.contains(needle)))
+        .map_or(1, |i| i + 1)
 }

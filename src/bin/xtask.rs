@@ -1,4 +1,5 @@
-//! The author's entry points: `cargo xtask render-chapter` and `cargo xtask check`.
+//! The author's entry points: `cargo xtask render-chapter`, `cargo xtask check` and
+//! `cargo xtask measure`.
 //!
 //! Exit codes: 0 success, 1 a chapter has problems (or drift was found), 2 usage or I/O
 //! error.
@@ -32,6 +33,30 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         root: Option<PathBuf>,
     },
+    /// Rerun a chapter's loop for every seed and write its measured records and its
+    /// wall-clock ledger row (or, with --verify, compare with the committed records).
+    Measure {
+        /// The chapter id [default: the only measured chapter].
+        chapter: Option<String>,
+        /// The seeds to run, comma-separated.
+        #[arg(long, value_name = "N,N,...", default_value = "0,1,2", value_parser = parse_seeds)]
+        seeds: Seeds,
+        /// Runs at a time [default: the number of cores].
+        #[arg(long, value_name = "N")]
+        jobs: Option<usize>,
+        /// The hardware tier the ledger row is for [default: <arch>-<cores>core].
+        #[arg(long, value_name = "NAME")]
+        tier: Option<String>,
+        /// Rerun and compare with the committed records field by field; write nothing.
+        #[arg(long)]
+        verify: bool,
+        /// Repository root [default: the workspace root above the current directory].
+        #[arg(long, value_name = "DIR")]
+        root: Option<PathBuf>,
+        /// Further arguments for the artifact (after `--`).
+        #[arg(last = true, value_name = "ARGS")]
+        args: Vec<String>,
+    },
     /// Check every chapter for drift (the same gate as `check_prose_code_drift`).
     Check {
         /// Repository root [default: the workspace root above the current directory].
@@ -41,6 +66,14 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Format::Human)]
         format: Format,
     },
+}
+
+/// The seeds, parsed.
+#[derive(Clone, Debug)]
+struct Seeds(Vec<u64>);
+
+fn parse_seeds(text: &str) -> Result<Seeds, String> {
+    chapterkit::measure::parse_seeds(text).map(Seeds)
 }
 
 fn main() -> ExitCode {
@@ -54,5 +87,17 @@ fn run() -> Result<ExitCode, cli::Error> {
     match Cli::try_parse()?.command {
         Command::RenderChapter { ids, out, root } => cli::render(root, &ids, out),
         Command::Check { root, format } => cli::check(root, format),
+        Command::Measure { chapter, seeds, jobs, tier, verify, root, args } => {
+            let opts = chapterkit::measure::Options {
+                root: PathBuf::new(),
+                chapter,
+                jobs: jobs.unwrap_or_else(chapterkit::measure::cores),
+                seeds: seeds.0,
+                tier,
+                verify,
+                args,
+            };
+            cli::measure(opts, root)
+        }
     }
 }

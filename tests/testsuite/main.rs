@@ -1,11 +1,13 @@
 //! chapterkit's integration tests: one binary, a module per feature. Every test copies a
-//! fixture tree from `tests/fixtures/` into a temporary directory and runs the real
-//! binaries (`check_prose_code_drift`, `xtask`) on it.
+//! fixture tree from `tests/fixtures/` (or the real chapter) into a temporary directory
+//! and runs the real binaries (`check_prose_code_drift`, `xtask`) on it.
 
 mod support;
 
 mod cli;
 mod gate;
+mod measure;
+mod measured;
 mod page;
 mod paths;
 mod properties;

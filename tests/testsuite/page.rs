@@ -2,8 +2,6 @@
 //! measured records, the ledger, the exercises, the poster and the provenance; and the
 //! real chapter 4.2 rendered the same way.
 
-use std::path::Path;
-
 use crate::support::{run, Tree, XTASK};
 
 const PAGE: &str = "chapter/ch-page";
@@ -100,11 +98,8 @@ fn every_section_of_the_page_is_filled_from_the_records() {
 
     // The wall-clock table: this chapter's tiers only, the pending one said to be so.
     let wall = section(&html, "wall-clock");
-    assert!(wall.contains("<th scope=\"row\">2-core laptop</th><td>31.5 min</td>"), "{wall}");
-    assert!(
-        wall.contains("8-core workstation</th><td colspan=\"4\">not yet measured</td>"),
-        "{wall}"
-    );
+    assert!(wall.contains("<th scope=\"row\">x86_64-2core</th><td>31.5 min</td>"), "{wall}");
+    assert!(wall.contains("aarch64-8core</th><td colspan=\"4\">not yet measured</td>"), "{wall}");
     assert!(!wall.contains("12.0 min"), "another chapter's row leaked: {wall}");
     assert!(wall.contains("fixture: written by hand for the page tests"), "the run-it command");
 
@@ -186,6 +181,8 @@ fn a_chapter_without_records_renders_and_says_so() {
 
 #[test]
 fn unusable_inputs_fail_naming_the_file_and_the_fix() {
+    // (file, from, to, what stderr mentions); a record the gate cannot use is a finding
+    // (exit 1), everything else only the page reads is an error (exit 2).
     let cases: [(&str, &str, &str, &[&str]); 5] = [
         (
             "measured/seed1.json",
@@ -217,8 +214,8 @@ fn unusable_inputs_fail_naming_the_file_and_the_fix() {
         ),
         (
             "../wallclock.csv",
-            "ch-page,8-core workstation,,,,,PENDING",
-            "ch-page,8-core workstation,,,,,LATER",
+            "ch-page,aarch64-8core,,,,,PENDING",
+            "ch-page,aarch64-8core,,,,,LATER",
             &["chapter/wallclock.csv:4:", "LATER"],
         ),
     ];
@@ -226,7 +223,8 @@ fn unusable_inputs_fail_naming_the_file_and_the_fix() {
         let tree = Tree::fixture("page");
         tree.edit(&format!("{PAGE}/{file}"), from, to);
         let out = tree.render(&[]);
-        assert_eq!(out.code, 2, "{file}: {out:?}");
+        let expected = if file.starts_with("measured/") { 1 } else { 2 };
+        assert_eq!(out.code, expected, "{file}: {out:?}");
         for m in mentions {
             assert!(out.stderr.contains(m), "{file}: stderr should mention `{m}`: {}", out.stderr);
         }
@@ -234,49 +232,11 @@ fn unusable_inputs_fail_naming_the_file_and_the_fix() {
     }
 }
 
-/// Copy `from` into `to`, skipping build output.
-fn copy_tree(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for entry in std::fs::read_dir(from).unwrap() {
-        let entry = entry.unwrap();
-        let name = entry.file_name();
-        if name == "target" || name == "outputs" {
-            continue;
-        }
-        let target = to.join(&name);
-        if entry.file_type().unwrap().is_dir() {
-            copy_tree(&entry.path(), &target);
-        } else {
-            std::fs::copy(entry.path(), &target).unwrap();
-        }
-    }
-}
-
 #[test]
 fn the_real_chapter_renders_complete() {
-    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let tmp = tempfile::tempdir().unwrap();
-    let root = tmp.path();
-    copy_tree(&repo.join("chapter/ch4.2_corrections"), &root.join("chapter/ch4.2_corrections"));
-    if repo.join("chapter/wallclock.csv").exists() {
-        std::fs::copy(repo.join("chapter/wallclock.csv"), root.join("chapter/wallclock.csv"))
-            .unwrap();
-    }
-    let measured = root.join("chapter/ch4.2_corrections/measured");
-    let measured_for_real = measured.join("seed0.json").exists();
-    if !measured_for_real {
-        // No records yet: render with the page fixture's (clearly fixture) records.
-        std::fs::create_dir_all(&measured).unwrap();
-        for seed in 0..3 {
-            let text = std::fs::read_to_string(
-                repo.join(format!("tests/fixtures/page/{PAGE}/measured/seed{seed}.json")),
-            )
-            .unwrap();
-            let text =
-                text.replace("\"chapter\": \"ch-page\"", "\"chapter\": \"ch4.2-corrections\"");
-            std::fs::write(measured.join(format!("seed{seed}.json")), text).unwrap();
-        }
-    }
+    // Records made from the page fixture's metrics when the chapter has none yet.
+    let (tree, _) = Tree::real_chapter();
+    let root = tree.root();
     let out_dir = root.join("site");
     let out = run(
         XTASK,

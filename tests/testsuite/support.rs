@@ -48,7 +48,118 @@ pub fn run(bin: &str, args: &[&str], cwd: &Path) -> Output {
     }
 }
 
+/// The repository this test suite belongs to.
+pub fn repo() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The real chapter's directory, relative to the repository root.
+pub const REAL: &str = "chapter/ch4.2_corrections";
+
+/// Copy `from` into `to`, skipping build output.
+pub fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let name = entry.file_name();
+        if name == "target" || name == "outputs" {
+            continue;
+        }
+        let target = to.join(&name);
+        if entry.file_type().unwrap().is_dir() {
+            copy_tree(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), &target).unwrap();
+        }
+    }
+}
+
 impl Tree {
+    /// An empty temporary tree.
+    pub fn empty() -> Tree {
+        Tree { dir: tempfile::tempdir().unwrap() }
+    }
+
+    /// A copy of the real chapter 4.2 with everything the gate reads: the chapter
+    /// directory, the manifests and sources of the chapter/common crates, Cargo.lock and
+    /// the ledger. When the chapter has no measured records yet, seeds 0, 1 and 2 get
+    /// records made from the page fixture's (hand-written, dagger-shaped) metrics, with
+    /// the artifact's default configuration and the code fingerprint of the code now,
+    /// and the copy is rendered so its lock lists them. The flag says whether the records
+    /// are the real ones.
+    pub fn real_chapter() -> (Tree, bool) {
+        let tree = Tree::empty();
+        let repo = repo();
+        copy_tree(&repo.join(REAL), &tree.path(REAL));
+        for entry in std::fs::read_dir(repo.join("chapter/common")).unwrap() {
+            let dir = entry.unwrap().path();
+            let rel = dir.strip_prefix(repo).unwrap();
+            if dir.join("Cargo.toml").exists() {
+                tree.write(
+                    &format!("{}/Cargo.toml", rel.display()),
+                    std::fs::read(dir.join("Cargo.toml")).unwrap(),
+                );
+                copy_tree(&dir.join("src"), &tree.path(&format!("{}/src", rel.display())));
+            }
+        }
+        for file in ["Cargo.lock", "chapter/wallclock.csv"] {
+            if repo.join(file).exists() {
+                tree.write(file, std::fs::read(repo.join(file)).unwrap());
+            }
+        }
+        let real = tree.path(&format!("{REAL}/measured/seed0.json")).exists();
+        if !real {
+            tree.synthesize_records();
+            let out = tree.render(&[]);
+            assert_eq!(
+                out.code, 0,
+                "the real chapter should render with synthesized records: {out:?}"
+            );
+        }
+        (tree, real)
+    }
+
+    /// Records for seeds 0..2 of the real chapter (see [`Tree::real_chapter`]).
+    fn synthesize_records(&self) {
+        use chapterkit::{code, coderef, measured, snapshot};
+        let chapter = snapshot::load_chapters(self.root())
+            .unwrap()
+            .into_iter()
+            .filter_map(Result::ok)
+            .find(|c| c.dir.as_path() == Path::new(REAL))
+            .expect("the real chapter loads");
+        let inputs = code::inputs(&chapter).unwrap();
+        let artifact = std::fs::read_to_string(self.root().join(&inputs.artifact)).unwrap();
+        let index = coderef::Index::build(&inputs.artifact, &artifact, &[], Vec::new()).unwrap();
+        std::fs::create_dir_all(self.path(&format!("{REAL}/measured"))).unwrap();
+        for seed in 0..3u64 {
+            let text = std::fs::read_to_string(
+                fixture_dir("page").join(format!("chapter/ch-page/measured/seed{seed}.json")),
+            )
+            .unwrap();
+            let mut record: measured::Record = serde_json::from_str(&text).unwrap();
+            record.chapter = chapter.id().to_string();
+            let config = record.metrics["config"].as_object_mut().unwrap();
+            for flag in index.flags.iter().filter(|f| f.name != "--out") {
+                let Some(default) = &flag.default else { continue };
+                let value = default
+                    .parse::<i64>()
+                    .map(serde_json::Value::from)
+                    .or_else(|_| default.parse::<f64>().map(serde_json::Value::from))
+                    .or_else(|_| default.parse::<bool>().map(serde_json::Value::from))
+                    .unwrap_or_else(|_| serde_json::Value::from(default.as_str()));
+                config.insert(flag.name.trim_start_matches('-').replace('-', "_"), value);
+            }
+            config.insert("seed".into(), seed.into());
+            let hash = measured::config_hash(&record.metrics["config"]);
+            record.provenance.code = inputs.fingerprint(&hash);
+            record.provenance.command = format!(
+                "synthesized by the chapterkit test suite from tests/fixtures/page (not measured), seed {seed}"
+            );
+            self.write(&format!("{REAL}/{}", measured::key_of(seed)), record.to_json());
+        }
+    }
+
     /// A fresh copy of `tests/fixtures/<name>`.
     pub fn fixture(name: &str) -> Tree {
         let dir = tempfile::tempdir().unwrap();

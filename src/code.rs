@@ -1,0 +1,615 @@
+//! The code fingerprint: are the measured numbers still from this code?
+//!
+//! Everything a measurement ran is hashed: the artifact and every Rust source of the
+//! `chapter/common` crates it depends on (transitively, read from their `Cargo.toml`),
+//! each as the sha256 of its **token stream** — comments, doc comments and formatting
+//! dropped, so a comment edit or `cargo fmt` leaves it unchanged, while a changed literal,
+//! operator or identifier changes it; each region of the artifact the same way; other
+//! files in those crates' `src/` by their bytes; the versions of every package the
+//! artifact builds (the transitive closure in `Cargo.lock`); and the run's configuration.
+//! The region hashes are what let the gate name the part of the file that changed.
+//!
+//! Entry points: [`inputs`] (what the code is now) and [`Inputs::fingerprint`] (the
+//! fingerprint of a run of it with a given configuration); [`token_hash`] hashes one
+//! source text.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Component, Path, PathBuf};
+
+use proc_macro2::{Delimiter, Spacing, TokenStream, TokenTree};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::cargo::{self, CargoError, Manifest};
+use crate::chapter::Chapter;
+use crate::fingerprint::Fingerprint;
+use crate::region;
+
+/// Where the shared crates a chapter may depend on live, under the repository root.
+pub const COMMON_DIR: &str = "chapter/common";
+
+/// A chapter's package manifest, in its directory.
+pub const MANIFEST: &str = "Cargo.toml";
+
+/// The code fingerprint as a measured record stores it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CodeFingerprint {
+    /// sha256 over everything below.
+    pub fingerprint: String,
+    /// Source file (relative to the repository root) → sha256 of its tokens (Rust) or
+    /// bytes (anything else).
+    pub files: BTreeMap<String, String>,
+    /// Region of the artifact → sha256 of its tokens.
+    pub regions: BTreeMap<String, String>,
+    /// Package → version, for every package the artifact builds.
+    pub dependencies: BTreeMap<String, String>,
+    /// sha256 of the run's configuration (see [`crate::measured::config_hash`]).
+    pub config: String,
+}
+
+/// What the code is now: everything of the fingerprint except the configuration.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Inputs {
+    /// The artifact's package (`[package] name` of the chapter's `Cargo.toml`).
+    pub package: String,
+    /// The binary built from the artifact.
+    pub bin: String,
+    /// The artifact, relative to the repository root.
+    pub artifact: String,
+    /// As [`CodeFingerprint::files`].
+    pub files: BTreeMap<String, String>,
+    /// As [`CodeFingerprint::regions`].
+    pub regions: BTreeMap<String, String>,
+    /// 1-based line of each region's start marker in the artifact.
+    pub region_lines: BTreeMap<String, usize>,
+    /// As [`CodeFingerprint::dependencies`].
+    pub dependencies: BTreeMap<String, String>,
+    /// Every file and directory the inputs came from, relative to the root (for the
+    /// record's dirty flag).
+    pub paths: Vec<String>,
+    /// The text of `Cargo.lock` (to point at a dependency's line).
+    pub lock_text: String,
+}
+
+/// Why the code fingerprint cannot be computed.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{}:{line}: {message}", path.display())]
+pub struct CodeError {
+    /// The file, relative to the repository root.
+    pub path: PathBuf,
+    /// 1-based line.
+    pub line: usize,
+    /// What is wrong, ending with what to do.
+    pub message: String,
+}
+
+impl CodeError {
+    fn at(path: impl Into<PathBuf>, line: usize, message: impl Into<String>) -> CodeError {
+        CodeError { path: path.into(), line, message: message.into() }
+    }
+}
+
+/// One difference between a recorded fingerprint and the code now.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Change {
+    /// A source file's hash differs, or the file was added or removed.
+    File {
+        /// Relative to the repository root.
+        path: String,
+        /// What happened to it.
+        what: &'static str,
+    },
+    /// A region of the artifact differs, or was added or removed.
+    Region {
+        /// The region.
+        name: String,
+        /// What happened to it.
+        what: &'static str,
+    },
+    /// A dependency's version differs, or it was added or removed.
+    Dependency {
+        /// The package.
+        name: String,
+        /// Its recorded version.
+        was: Option<String>,
+        /// Its version now.
+        now: Option<String>,
+    },
+}
+
+impl std::fmt::Display for Change {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Change::File { path, what } => write!(f, "`{path}` {what}"),
+            Change::Region { name, what } => write!(f, "region `{name}` {what}"),
+            Change::Dependency { name, was, now } => {
+                let v = |v: &Option<String>| v.clone().unwrap_or_else(|| "none".to_string());
+                write!(f, "{name} {} → {}", v(was), v(now))
+            }
+        }
+    }
+}
+
+/// Compare two maps of hashes: what changed, was added, was removed.
+fn map_changes<'a>(
+    was: &'a BTreeMap<String, String>,
+    now: &'a BTreeMap<String, String>,
+) -> impl Iterator<Item = (&'a str, &'static str)> {
+    let keys: BTreeSet<&String> = was.keys().chain(now.keys()).collect();
+    keys.into_iter().filter_map(move |k| match (was.get(k), now.get(k)) {
+        (Some(a), Some(b)) if a == b => None,
+        (Some(_), Some(_)) => Some((k.as_str(), "changed")),
+        (None, Some(_)) => Some((k.as_str(), "is new")),
+        (Some(_), None) => Some((k.as_str(), "is gone")),
+        (None, None) => None,
+    })
+}
+
+impl CodeFingerprint {
+    /// Everything that differs between this (recorded) fingerprint and `now`, regions
+    /// first, then files, then dependencies. The configuration is compared elsewhere.
+    pub fn changes(&self, now: &CodeFingerprint) -> Vec<Change> {
+        let mut out: Vec<Change> = map_changes(&self.regions, &now.regions)
+            .map(|(name, what)| Change::Region { name: name.to_string(), what })
+            .collect();
+        out.extend(
+            map_changes(&self.files, &now.files)
+                .map(|(path, what)| Change::File { path: path.to_string(), what }),
+        );
+        let names: BTreeSet<&String> =
+            self.dependencies.keys().chain(now.dependencies.keys()).collect();
+        for name in names {
+            let (was, is) = (self.dependencies.get(name), now.dependencies.get(name));
+            if was != is {
+                out.push(Change::Dependency {
+                    name: name.clone(),
+                    was: was.cloned(),
+                    now: is.cloned(),
+                });
+            }
+        }
+        out
+    }
+}
+
+impl Inputs {
+    /// The fingerprint of a run of this code with the configuration whose hash is
+    /// `config`.
+    pub fn fingerprint(&self, config: &str) -> CodeFingerprint {
+        let mut h = Sha256::new();
+        let mut line = |s: String| {
+            h.update(s.as_bytes());
+            h.update(b"\n");
+        };
+        line("chapterkit code fingerprint v1".to_string());
+        for (k, v) in &self.files {
+            line(format!("file {k} {v}"));
+        }
+        for (k, v) in &self.regions {
+            line(format!("region {k} {v}"));
+        }
+        for (k, v) in &self.dependencies {
+            line(format!("dependency {k} {v}"));
+        }
+        line(format!("config {config}"));
+        let digest: [u8; 32] = h.finalize().into();
+        CodeFingerprint {
+            fingerprint: hex(&digest),
+            files: self.files.clone(),
+            regions: self.regions.clone(),
+            dependencies: self.dependencies.clone(),
+            config: config.to_string(),
+        }
+    }
+
+    /// Where to point at a change: (file relative to the root, 1-based line).
+    pub fn location(&self, change: &Change) -> (String, usize) {
+        match change {
+            Change::Region { name, .. } => {
+                (self.artifact.clone(), self.region_lines.get(name).copied().unwrap_or(1))
+            }
+            Change::File { path, what } if *what != "is gone" => (path.clone(), 1),
+            Change::File { .. } => (self.artifact.clone(), 1),
+            Change::Dependency { name, now, .. } => {
+                let line = now
+                    .as_deref()
+                    .and_then(|v| v.split(", ").next())
+                    .map_or(1, |v| cargo::Lockfile::line_of(&self.lock_text, name, v));
+                ("Cargo.lock".to_string(), line)
+            }
+        }
+    }
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Whether `chapter` is measured: its directory holds a `Cargo.toml` (its artifact is a
+/// cargo binary that `cargo xtask measure` can build and run).
+pub fn is_measurable(chapter: &Chapter) -> bool {
+    chapter.abs_dir().join(MANIFEST).is_file()
+}
+
+/// sha256 of the token stream of Rust source `text`, with comments, doc comments
+/// (`#[doc = ...]` attributes) and whitespace dropped. An error gives the 1-based line
+/// of a lexing problem (an unclosed delimiter or string).
+pub fn token_hash(text: &str) -> Result<Fingerprint, (usize, String)> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    // A shebang line is not a token.
+    let text = match text.strip_prefix("#!") {
+        Some(rest) if !rest.trim_start().starts_with('[') => {
+            &text[text.find('\n').map_or(text.len(), |i| i)..]
+        }
+        _ => text,
+    };
+    let result = text.parse::<TokenStream>();
+    let out = match result {
+        Ok(stream) => {
+            let mut h = Sha256::new();
+            encode(stream, &mut h);
+            let digest: [u8; 32] = h.finalize().into();
+            Ok(Fingerprint::from_digest(digest))
+        }
+        Err(e) => Err((e.span().start().line.max(1), e.to_string())),
+    };
+    // proc-macro2 keeps every parsed source in a thread-local map for span lookups.
+    proc_macro2::extra::invalidate_current_thread_spans();
+    out
+}
+
+/// Rust's multi-character punctuation without `<` and `>`, longest first: a run of joint
+/// punctuation is split into these greedily, so `a+-b` and `a + -b` hash alike while
+/// `&&` and `& &` do not. `<` and `>` always stand alone (`Vec<Vec<u8>>` closes two
+/// generics; no valid program tells `>>` from `> >` otherwise).
+const OPERATORS: [&str; 16] = [
+    "...", "..=", "::", "==", "!=", "&&", "||", "+=", "-=", "*=", "/=", "%=", "^=", "&=", "|=",
+    "..",
+];
+
+fn encode(stream: TokenStream, h: &mut Sha256) {
+    let tokens: Vec<TokenTree> = stream.into_iter().collect();
+    let mut i = 0;
+    let mut run = String::new();
+    let flush = |run: &mut String, h: &mut Sha256| {
+        let mut rest = run.as_str();
+        while !rest.is_empty() {
+            let op = OPERATORS.iter().find(|op| rest.starts_with(**op)).copied();
+            let len = op.map_or_else(|| rest.chars().next().map_or(1, char::len_utf8), str::len);
+            h.update(b"p");
+            h.update(&rest.as_bytes()[..len]);
+            h.update([0]);
+            rest = &rest[len..];
+        }
+        run.clear();
+    };
+    while i < tokens.len() {
+        if let Some(skip) = doc_attribute(&tokens[i..]) {
+            flush(&mut run, h);
+            i += skip;
+            continue;
+        }
+        match &tokens[i] {
+            TokenTree::Punct(p) if matches!(p.as_char(), '<' | '>') => {
+                flush(&mut run, h);
+                h.update([b'p', p.as_char() as u8, 0]);
+            }
+            TokenTree::Punct(p) => {
+                run.push(p.as_char());
+                if p.spacing() == Spacing::Alone {
+                    flush(&mut run, h);
+                }
+            }
+            other => {
+                flush(&mut run, h);
+                match other {
+                    TokenTree::Ident(ident) => {
+                        h.update(b"i");
+                        h.update(ident.to_string().as_bytes());
+                        h.update([0]);
+                    }
+                    TokenTree::Literal(lit) => {
+                        h.update(b"l");
+                        h.update(lit.to_string().as_bytes());
+                        h.update([0]);
+                    }
+                    TokenTree::Group(group) => {
+                        let (open, close) = match group.delimiter() {
+                            Delimiter::Parenthesis => (b'(', b')'),
+                            Delimiter::Brace => (b'{', b'}'),
+                            Delimiter::Bracket => (b'[', b']'),
+                            Delimiter::None => (b'<', b'>'),
+                        };
+                        h.update([b'g', open]);
+                        encode(group.stream(), h);
+                        h.update([b'g', close]);
+                    }
+                    TokenTree::Punct(_) => {}
+                }
+            }
+        }
+        i += 1;
+    }
+    flush(&mut run, h);
+}
+
+/// If `tokens` start with a doc comment in token form (`#[doc = "..."]` or
+/// `#![doc = "..."]`), how many tokens it spans.
+fn doc_attribute(tokens: &[TokenTree]) -> Option<usize> {
+    let TokenTree::Punct(hash) = tokens.first()? else { return None };
+    if hash.as_char() != '#' {
+        return None;
+    }
+    let (bang, at) = match tokens.get(1)? {
+        TokenTree::Punct(p) if p.as_char() == '!' => (true, 2),
+        _ => (false, 1),
+    };
+    let TokenTree::Group(group) = tokens.get(at)? else { return None };
+    if group.delimiter() != Delimiter::Bracket {
+        return None;
+    }
+    let inner: Vec<TokenTree> = group.stream().into_iter().take(3).collect();
+    match inner.as_slice() {
+        [TokenTree::Ident(doc), TokenTree::Punct(eq), TokenTree::Literal(_)]
+            if doc == "doc" && eq.as_char() == '=' =>
+        {
+            Some(if bang { 3 } else { 2 })
+        }
+        _ => None,
+    }
+}
+
+/// Normalise `base/rel` lexically (no filesystem access); `None` if it climbs above the
+/// root of `base`.
+fn join_normal(base: &Path, rel: &str) -> Option<PathBuf> {
+    let mut parts: Vec<String> = base
+        .components()
+        .filter_map(|c| match c {
+            Component::Normal(s) => Some(s.to_string_lossy().into_owned()),
+            _ => None,
+        })
+        .collect();
+    for c in Path::new(rel).components() {
+        match c {
+            Component::Normal(s) => parts.push(s.to_string_lossy().into_owned()),
+            Component::ParentDir => {
+                parts.pop()?;
+            }
+            Component::CurDir => {}
+            Component::RootDir | Component::Prefix(_) => return None,
+        }
+    }
+    Some(parts.iter().collect())
+}
+
+fn slash(path: &Path) -> String {
+    path.components()
+        .map(|c| c.as_os_str().to_string_lossy().into_owned())
+        .collect::<Vec<_>>()
+        .join("/")
+}
+
+/// The chapter's manifest and the binary built from its artifact.
+pub fn package(chapter: &Chapter) -> Result<(Manifest, String), CodeError> {
+    let rel = chapter.dir.join(MANIFEST);
+    let manifest = cargo::manifest(&chapter.root.join(&rel)).map_err(|e| relative(chapter, e))?;
+    let artifact = Path::new(&chapter.meta.artifact);
+    let artifact = join_normal(Path::new(""), &chapter.meta.artifact)
+        .unwrap_or_else(|| artifact.to_path_buf());
+    let bin = manifest
+        .bins
+        .iter()
+        .find(|(_, p)| join_normal(Path::new(""), p).as_deref() == Some(artifact.as_path()))
+        .map(|(name, _)| name.clone())
+        .or_else(|| (artifact == Path::new("src/main.rs")).then(|| manifest.name.clone()));
+    let Some(bin) = bin else {
+        return Err(CodeError::at(
+            rel,
+            1,
+            format!(
+                "no `[[bin]]` builds the artifact `{}`; add `[[bin]] name = \"...\" path = \"{}\"`",
+                chapter.meta.artifact, chapter.meta.artifact
+            ),
+        ));
+    };
+    Ok((manifest, bin))
+}
+
+fn relative(chapter: &Chapter, e: CargoError) -> CodeError {
+    let path = e.path.strip_prefix(&chapter.root).map(Path::to_path_buf).unwrap_or(e.path);
+    CodeError { path, line: e.line, message: e.message }
+}
+
+/// What the code of `chapter` is now. The chapter must be measurable
+/// ([`is_measurable`]).
+pub fn inputs(chapter: &Chapter) -> Result<Inputs, CodeError> {
+    let root = &chapter.root;
+    let (manifest, bin) = package(chapter)?;
+    let artifact_rel = join_normal(&chapter.dir, &chapter.meta.artifact).ok_or_else(|| {
+        CodeError::at(chapter.meta_path(), 1, "the artifact path leaves the repository")
+    })?;
+    let artifact = slash(&artifact_rel);
+    let mut files = BTreeMap::new();
+    let mut paths = vec![artifact.clone(), slash(&chapter.dir.join(MANIFEST))];
+
+    let text = std::fs::read(root.join(&artifact_rel))
+        .map_err(|e| CodeError::at(&artifact_rel, 1, format!("cannot read it ({e})")))?;
+    let text = String::from_utf8(text)
+        .map_err(|_| CodeError::at(&artifact_rel, 1, "the artifact is not UTF-8"))?;
+    files.insert(artifact.clone(), rust_hash(&artifact_rel, &text)?);
+
+    // The artifact's regions, by their tokens.
+    let regions_parsed = region::parse(&artifact_rel, text.as_bytes())
+        .map_err(|e| CodeError::at(&artifact_rel, e.line, e.kind.to_string()))?;
+    let mut regions = BTreeMap::new();
+    let mut region_lines = BTreeMap::new();
+    for r in &regions_parsed.regions {
+        let hash = token_hash(&r.text).map_err(|(line, message)| {
+            CodeError::at(&artifact_rel, r.start_line + line, message)
+        })?;
+        regions.insert(r.name.clone(), hash.hex());
+        region_lines.insert(r.name.clone(), r.start_line);
+    }
+
+    // The chapter/common crates it depends on, transitively.
+    let mut direct: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    direct.insert(
+        manifest.name.clone(),
+        manifest.dependencies.iter().map(|d| d.package.clone()).collect(),
+    );
+    let mut queue: Vec<(PathBuf, Manifest)> = vec![(chapter.dir.clone(), manifest.clone())];
+    let mut visited: BTreeSet<PathBuf> = BTreeSet::new();
+    while let Some((dir, m)) = queue.pop() {
+        for dep in &m.dependencies {
+            let Some(p) = &dep.path else { continue };
+            let Some(dep_dir) = join_normal(&dir, p) else { continue };
+            if !dep_dir.starts_with(COMMON_DIR) || !visited.insert(dep_dir.clone()) {
+                continue;
+            }
+            let dep_manifest = cargo::manifest(&root.join(&dep_dir).join(MANIFEST))
+                .map_err(|e| relative(chapter, e))?;
+            direct.insert(
+                dep_manifest.name.clone(),
+                dep_manifest.dependencies.iter().map(|d| d.package.clone()).collect(),
+            );
+            paths.push(slash(&dep_dir));
+            hash_sources(root, &dep_dir.join("src"), &mut files)?;
+            queue.push((dep_dir, dep_manifest));
+        }
+    }
+
+    // Dependency versions: the closure in the workspace's Cargo.lock.
+    let lock_path = root.join("Cargo.lock");
+    let lock_text = std::fs::read_to_string(&lock_path).map_err(|e| {
+        CodeError::at(
+            "Cargo.lock",
+            1,
+            format!("cannot read it ({e}); run `cargo generate-lockfile` at the repository root"),
+        )
+    })?;
+    let lock = cargo::parse_lockfile(Path::new("Cargo.lock"), &lock_text)
+        .map_err(|e| CodeError { path: e.path, line: e.line, message: e.message })?;
+    if lock.find(&manifest.name).is_none() {
+        return Err(CodeError::at(
+            "Cargo.lock",
+            1,
+            format!(
+                "package `{}` is not in Cargo.lock; add the chapter to the workspace and run `cargo build`",
+                manifest.name
+            ),
+        ));
+    }
+    let dependencies = lock.closure(&manifest.name, |name| direct.get(name).cloned());
+    paths.push("Cargo.lock".to_string());
+
+    Ok(Inputs {
+        package: manifest.name,
+        bin,
+        artifact,
+        files,
+        regions,
+        region_lines,
+        dependencies,
+        paths,
+        lock_text,
+    })
+}
+
+fn rust_hash(rel: &Path, text: &str) -> Result<String, CodeError> {
+    token_hash(text).map(|f| f.hex()).map_err(|(line, message)| {
+        CodeError::at(rel, line, format!("cannot read its tokens: {message}; fix the Rust syntax"))
+    })
+}
+
+/// Hash every file under `dir` (relative to `root`) into `files`: Rust by tokens, the
+/// rest by bytes.
+fn hash_sources(
+    root: &Path,
+    dir: &Path,
+    files: &mut BTreeMap<String, String>,
+) -> Result<(), CodeError> {
+    let walker = walkdir::WalkDir::new(root.join(dir)).sort_by_file_name();
+    for entry in walker {
+        let entry = entry
+            .map_err(|e| CodeError::at(dir, 1, format!("cannot list the crate's sources ({e})")))?;
+        if !entry.file_type().is_file() {
+            continue;
+        }
+        let rel = entry.path().strip_prefix(root).unwrap_or(entry.path()).to_path_buf();
+        let bytes = std::fs::read(entry.path())
+            .map_err(|e| CodeError::at(&rel, 1, format!("cannot read it ({e})")))?;
+        let hash = if rel.extension().is_some_and(|e| e == "rs") {
+            let text = String::from_utf8(bytes)
+                .map_err(|_| CodeError::at(&rel, 1, "the source is not UTF-8"))?;
+            rust_hash(&rel, &text)?
+        } else {
+            Fingerprint::of(&bytes).hex()
+        };
+        files.insert(slash(&rel), hash);
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn h(text: &str) -> String {
+        token_hash(text).unwrap().hex()
+    }
+
+    const BASE: &str = "/// Doc.\nfn f(a: u32) -> u32 {\n    // why\n    a + 1\n}\n";
+
+    #[test]
+    fn comments_docs_and_formatting_do_not_count() {
+        let base = h(BASE);
+        assert_eq!(base, h("fn f(a:u32)->u32{a+1}"));
+        assert_eq!(base, h("/** Other doc. */\nfn f(a: u32) -> u32 { /* c */ a + 1 }\n"));
+        assert_eq!(base, h("//! Inner doc.\n#![doc = \"more\"]\nfn f(a: u32) -> u32 { a + 1 }"));
+        assert_eq!(h("let x = a+-b;"), h("let x = a + -b;"));
+        assert_eq!(h("Vec<Vec<u8>>"), h("Vec<Vec<u8> >"));
+    }
+
+    #[test]
+    fn literals_operators_and_identifiers_count() {
+        let base = h(BASE);
+        assert_ne!(base, h("fn f(a: u32) -> u32 { a + 2 }"));
+        assert_ne!(base, h("fn f(a: u32) -> u32 { a - 1 }"));
+        assert_ne!(base, h("fn g(a: u32) -> u32 { a + 1 }"));
+        assert_ne!(h("x && y"), h("x & &y"));
+        assert_ne!(h("#[doc(hidden)] fn f() {}"), h("fn f() {}"));
+        assert_ne!(h("let s = \"a\";"), h("let s = \"b\";"));
+    }
+
+    #[test]
+    fn lexing_errors_name_the_line() {
+        let (line, _) = token_hash("fn f() {\n    let s = 1;\n    (\n}\n").unwrap_err();
+        assert!((1..=4).contains(&line), "{line}");
+    }
+
+    #[test]
+    fn changes_are_listed_regions_first() {
+        let inputs = |file: &str, region: &str, dep: &str| Inputs {
+            package: "p".into(),
+            bin: "p".into(),
+            artifact: "a.rs".into(),
+            files: [("a.rs".to_string(), file.to_string())].into(),
+            regions: [("loop".to_string(), region.to_string())].into(),
+            region_lines: [("loop".to_string(), 7)].into(),
+            dependencies: [("rand".to_string(), dep.to_string())].into(),
+            paths: vec![],
+            lock_text: String::new(),
+        };
+        let was = inputs("1", "1", "0.8.5").fingerprint("c");
+        let now_inputs = inputs("2", "2", "0.8.6");
+        let now = now_inputs.fingerprint("c");
+        assert_ne!(was.fingerprint, now.fingerprint);
+        let changes = was.changes(&now);
+        let text: Vec<String> = changes.iter().map(ToString::to_string).collect();
+        assert_eq!(text, vec!["region `loop` changed", "`a.rs` changed", "rand 0.8.5 → 0.8.6"]);
+        assert_eq!(now_inputs.location(&changes[0]), ("a.rs".to_string(), 7));
+        assert_eq!(was.changes(&inputs("1", "1", "0.8.5").fingerprint("d")), vec![]);
+        assert_ne!(was.fingerprint, inputs("1", "1", "0.8.5").fingerprint("d").fingerprint);
+    }
+}

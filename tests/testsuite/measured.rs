@@ -1,0 +1,512 @@
+//! The gate on measured numbers: records against the code (stale-measurement), against
+//! the lock (record-changed), the prose's bindings (missing-measurement), typed numbers
+//! (hand-typed-number), claims (false-claim), code references (unresolved-code-ref) and
+//! the wall-clock ledger (wallclock). Most cases use `tests/fixtures/measure`, whose
+//! records were written by `cargo xtask measure`; the rest a copy of the real chapter.
+
+use crate::support::{assert_one, Tree, REAL};
+
+const TINY: &str = "chapter/ch-tiny/tiny.rs";
+const CORE: &str = "chapter/common/tinycore/src/lib.rs";
+const PROSE: &str = "chapter/ch-tiny/prose/chapter.md";
+const LEDGER: &str = "chapter/wallclock.csv";
+const SEED0: &str = "chapter/ch-tiny/measured/seed0.json";
+const LOCK: &str = "chapter/ch-tiny/chapter.lock";
+
+fn fixture() -> Tree {
+    Tree::fixture("measure")
+}
+
+/// The finding codes, sorted.
+fn codes(tree: &Tree) -> Vec<String> {
+    let (_, findings) = tree.findings();
+    let mut codes: Vec<String> =
+        findings.iter().map(|f| f["code"].as_str().unwrap().to_string()).collect();
+    codes.sort();
+    codes
+}
+
+/// Append a paragraph to the prose; its line.
+fn append(tree: &Tree, prose: &str, text: &str) -> usize {
+    let before = tree.read(prose);
+    let line = before.lines().count() + 2;
+    tree.write(prose, format!("{before}\n{text}\n"));
+    line
+}
+
+fn record(tree: &Tree, seed: u64) -> serde_json::Value {
+    serde_json::from_str(&tree.read(&format!("chapter/ch-tiny/measured/seed{seed}.json"))).unwrap()
+}
+
+#[test]
+fn the_measured_fixture_is_clean() {
+    let tree = fixture();
+    let out = tree.gate(&[]);
+    assert_eq!(out.code, 0, "{out:?}");
+    // Its page states the claim and shows bound numbers.
+    let out = tree.render(&[]);
+    assert_eq!(out.code, 0, "{out:?}");
+    let html = tree.read("site/ch-tiny/index.html");
+    assert!(html.contains("the recovery is significant on every seed"), "{html}");
+    let bc = &record(&tree, 0)["metrics"]["rounds"][0];
+    let kn = format!("{}/{}", bc["k"], bc["n"]);
+    assert!(html.contains(&format!("succeeds on {kn} test starts")), "{html}");
+}
+
+#[test]
+fn a_literal_edit_asks_to_remeasure_naming_the_region() {
+    let tree = fixture();
+    tree.edit(TINY, "let bc_k = n / 20 +", "let bc_k = n / 19 +");
+    assert_eq!(codes(&tree), vec!["region-changed", "stale-measurement"]);
+    let line = tree.line_of(TINY, "region: loop");
+    let message = assert_one(
+        &tree,
+        "stale-measurement",
+        TINY,
+        line,
+        &[
+            "measured/seed0.json, measured/seed1.json, measured/seed2.json",
+            "region `loop` changed",
+            "`chapter/ch-tiny/tiny.rs` changed",
+            "cargo xtask measure ch-tiny",
+        ],
+    );
+    assert!(!message.contains("region `setup`"), "only the loop changed: {message}");
+}
+
+#[test]
+fn comment_and_formatting_edits_ask_to_rerender_not_remeasure() {
+    let tree = fixture();
+    tree.edit(
+        TINY,
+        "    // --- region: loop ---\n",
+        "    // --- region: loop ---\n    // BC starts low.\n",
+    );
+    tree.edit(CORE, "/// Wilson score interval", "/// The Wilson score interval");
+    tree.edit(
+        CORE,
+        "    let (k, n) = (k as f64, n as f64);",
+        "    let (k, n) =\n        (k as f64,   n as f64); // floats",
+    );
+    let message =
+        assert_one(&tree, "region-changed", TINY, tree.line_of(TINY, "region: loop"), &["loop"]);
+    assert!(message.contains("cargo xtask render-chapter ch-tiny"), "{message}");
+    assert_eq!(codes(&tree), vec!["region-changed"], "a comment is not a re-measure");
+    assert_eq!(tree.render(&[]).code, 0);
+    assert_eq!(tree.gate(&[]).code, 0);
+}
+
+#[test]
+fn an_edit_to_a_common_crate_names_the_file() {
+    let tree = fixture();
+    tree.edit(CORE, "(centre - half).max(0.0)", "(centre - half).max(0.01)");
+    assert_one(
+        &tree,
+        "stale-measurement",
+        CORE,
+        1,
+        &["`chapter/common/tinycore/src/lib.rs` changed", "cargo xtask measure ch-tiny"],
+    );
+    assert_eq!(codes(&tree), vec!["stale-measurement"]);
+}
+
+#[test]
+fn a_dependency_version_is_part_of_the_fingerprint() {
+    let tree = fixture();
+    tree.edit(
+        "Cargo.lock",
+        "name = \"tinycore\"\nversion = \"0.1.0\"",
+        "name = \"tinycore\"\nversion = \"0.2.0\"",
+    );
+    let line = tree.line_of("Cargo.lock", "name = \"tinycore\"");
+    assert_one(&tree, "stale-measurement", "Cargo.lock", line, &["tinycore 0.1.0 → 0.2.0"]);
+}
+
+#[test]
+fn a_remeasure_without_a_rerender_is_record_changed() {
+    let tree = fixture();
+    let text = tree.read(SEED0);
+    let at = text.find("\"wall_seconds\": ").unwrap();
+    let end = at + text[at..].find(',').unwrap();
+    tree.write(SEED0, format!("{}\"wall_seconds\": 12.5{}", &text[..at], &text[end..]));
+    let message =
+        assert_one(&tree, "record-changed", SEED0, 1, &["measured/seed0.json", "locked sha256:"]);
+    assert!(message.contains("cargo xtask render-chapter ch-tiny"), "{message}");
+    assert_eq!(codes(&tree), vec!["record-changed"], "the numbers are still from this code");
+    assert_eq!(tree.render(&[]).code, 0);
+    assert_eq!(tree.gate(&[]).code, 0);
+}
+
+#[test]
+fn a_record_the_lock_lists_but_the_tree_lost_is_record_changed() {
+    let tree = fixture();
+    let copy = tree.read("chapter/ch-tiny/measured/seed2.json");
+    std::fs::remove_file(tree.path("chapter/ch-tiny/measured/seed2.json")).unwrap();
+    let line = tree.line_of(LOCK, "measured/seed2.json:");
+    assert_one(&tree, "record-changed", LOCK, line, &["measured/seed2.json", "no longer exists"]);
+    // And a record the lock does not know.
+    let tree = fixture();
+    tree.write("chapter/ch-tiny/measured/seed3.json", copy.replace("\"seed\": 2", "\"seed\": 3"));
+    assert_one(
+        &tree,
+        "record-changed",
+        "chapter/ch-tiny/measured/seed3.json",
+        1,
+        &["not in chapter.lock"],
+    );
+}
+
+#[test]
+fn a_broken_record_is_record_invalid() {
+    let tree = fixture();
+    tree.edit(SEED0, "\"schema\": 1", "\"schema\": 2");
+    assert_one(&tree, "record-invalid", SEED0, 2, &["schema 2", "cargo xtask measure ch-tiny"]);
+    let tree = fixture();
+    tree.write(SEED0, "{\n  \"schema\": 1,\n");
+    let (_, findings) = tree.findings();
+    assert!(
+        findings.iter().any(|f| f["code"] == "record-invalid" && f["file"] == SEED0),
+        "{findings:#?}"
+    );
+}
+
+#[test]
+fn binding_a_seed_or_field_no_record_has_is_missing_measurement() {
+    let tree = fixture();
+    let line = append(&tree, PROSE, "Seed 7 reaches {{ seed7.bc.rate | pct }}.");
+    assert_one(
+        &tree,
+        "missing-measurement",
+        PROSE,
+        line,
+        &["seed7", "0, 1, 2", "cargo xtask measure"],
+    );
+    let tree = fixture();
+    let line = append(&tree, PROSE, "And {{ default.bc.nope }}.");
+    assert_one(&tree, "missing-measurement", PROSE, line, &["default.bc.nope"]);
+    let tree = fixture();
+    let line = append(&tree, PROSE, "BC's gain over itself: {{ seed0.bc.diff | signed }}.");
+    assert_one(&tree, "missing-measurement", PROSE, line, &["seed0.bc.diff", "null"]);
+}
+
+#[test]
+fn a_number_typed_by_hand_names_its_binding() {
+    let bc = &record(&fixture(), 0)["metrics"]["rounds"][0];
+    let rate = bc["rate"].as_f64().unwrap();
+    let cases = [
+        (format!("{:.1}%", rate * 100.0), "{{ seed0.bc.rate | pct(digits=1) }}".to_string()),
+        (format!("{}/{}", bc["k"], bc["n"]), "{{ seed0.bc | kn }}".to_string()),
+        (
+            format!("{:.3}", bc["wilson"][1].as_f64().unwrap()),
+            "{{ seed0.bc.wilson | ci(digits=3) }}".to_string(),
+        ),
+    ];
+    for (typed, binding) in cases {
+        let tree = fixture();
+        let line = append(&tree, PROSE, &format!("On seed 0, BC gets {typed} here."));
+        assert_one(&tree, "hand-typed-number", PROSE, line, &[&format!("`{typed}`"), &binding]);
+    }
+    // Inside a claim's text too.
+    let tree = fixture();
+    let typed = format!("{:.1}%", rate * 100.0);
+    let line =
+        append(&tree, PROSE, &format!("{{{{ claim(text=\"BC gets {typed}\", holds=true) }}}}"));
+    assert_one(&tree, "hand-typed-number", PROSE, line, &[&typed]);
+}
+
+#[test]
+fn numbers_that_are_not_measurements_pass() {
+    let tree = fixture();
+    let rate = record(&tree, 0)["metrics"]["rounds"][0]["rate"].as_f64().unwrap();
+    append(
+        &tree,
+        PROSE,
+        &format!(
+            "Chapter 4.2 (2026) reports the 95% Wilson interval of 200 episodes; the code says \
+             `{rate}`, and so does [a link](https://example.com/{rate})."
+        ),
+    );
+    let out = tree.gate(&[]);
+    assert_eq!(out.code, 0, "{out:?}");
+}
+
+#[test]
+fn a_claim_the_data_no_longer_supports_is_false_claim() {
+    let tree = fixture();
+    tree.edit(PROSE, "holds=all_significant", "holds=bands.bc_rate.min > 0.5");
+    let line = tree.line_of(PROSE, "claim(text=");
+    assert_one(
+        &tree,
+        "false-claim",
+        PROSE,
+        line,
+        &["\"the recovery is significant on every seed\""],
+    );
+    let out = tree.render(&[]);
+    assert_eq!(out.code, 1, "{out:?}");
+    assert!(
+        out.stderr.contains("false-claim") && out.stderr.contains("significant on every seed"),
+        "{out:?}"
+    );
+}
+
+#[test]
+fn ledger_rows_that_break_the_rules_are_wallclock_findings() {
+    let row = fixture().read(LEDGER).lines().nth(1).unwrap().to_string();
+    let fields: Vec<&str> = row.split(',').collect();
+    let with = |i: usize, v: &str| {
+        let mut f = fields.clone();
+        f[i] = v;
+        f.join(",")
+    };
+    let cases = [
+        (with(2, "soon"), "wallclock_min `soon`"),
+        (with(2, "2"), "wallclock_min `2`"),
+        (with(5, "2026-13-01"), "date"),
+        (with(6, "DONE"), "neither MEASURED nor PENDING"),
+        (format!("{},{},3.0,,,,PENDING", fields[0], fields[1]), "PENDING row carries no numbers"),
+        (format!("{row},extra"), "8 fields"),
+    ];
+    for (bad, mention) in cases {
+        let tree = fixture();
+        tree.edit(LEDGER, &row, &bad);
+        assert_one(&tree, "wallclock", LEDGER, 2, &[mention]);
+    }
+    let tree = fixture();
+    tree.write(LEDGER, format!("{}{row}\n", tree.read(LEDGER)));
+    assert_one(&tree, "wallclock", LEDGER, 3, &["second row", "line 2"]);
+    let tree = fixture();
+    tree.edit(LEDGER, "chapter,tier,wallclock_min", "chapter,tier,minutes");
+    assert_one(&tree, "wallclock", LEDGER, 1, &["header"]);
+}
+
+#[test]
+fn a_measured_row_must_match_the_records_configuration() {
+    let tree = fixture();
+    let row = tree.read(LEDGER).lines().nth(1).unwrap().to_string();
+    let hash = row.split(',').nth(3).unwrap().to_string();
+    tree.edit(LEDGER, &hash, &"0".repeat(64));
+    assert_one(
+        &tree,
+        "wallclock",
+        LEDGER,
+        2,
+        &[
+            "no longer matches the artifact",
+            "config_hash 0000000000…",
+            "cargo xtask measure ch-tiny",
+        ],
+    );
+}
+
+#[test]
+fn a_measured_chapter_without_a_ledger_row_is_a_wallclock_finding() {
+    let tree = fixture();
+    tree.write(LEDGER, "chapter,tier,wallclock_min,config_hash,commit,date,status\n");
+    // The prose's wall-clock binding has no row either.
+    let (_, findings) = tree.findings();
+    let f = findings.iter().find(|f| f["file"] == LEDGER).expect("a ledger finding");
+    assert_eq!((f["code"].as_str(), f["line"].as_u64()), (Some("wallclock"), Some(1)));
+    assert!(f["message"].as_str().unwrap().contains("has no row for it"), "{f}");
+    let tree = fixture();
+    std::fs::remove_file(tree.path(LEDGER)).unwrap();
+    let (_, findings) = tree.findings();
+    assert!(
+        findings
+            .iter()
+            .any(|f| f["message"].as_str().unwrap().contains("wallclock.csv does not exist")),
+        "{findings:#?}"
+    );
+}
+
+#[test]
+fn a_pending_row_has_no_figure_to_show() {
+    let tree = fixture();
+    let row = tree.read(LEDGER).lines().nth(1).unwrap().to_string();
+    let tier = row.split(',').nth(1).unwrap().to_string();
+    tree.edit(LEDGER, &row, &format!("ch-tiny,{tier},,,,,PENDING"));
+    let line = tree.line_of(PROSE, "wallclock[0].wallclock_min");
+    assert_one(&tree, "wallclock", PROSE, line, &["PENDING", "cargo xtask measure ch-tiny"]);
+}
+
+#[test]
+fn a_wall_clock_figure_typed_in_the_prose_is_a_wallclock_finding() {
+    let tree = fixture();
+    let line = append(&tree, PROSE, "A full run takes about 3 min on a laptop.");
+    assert_one(
+        &tree,
+        "wallclock",
+        PROSE,
+        line,
+        &["`3 min`", "wallclock[0].wallclock_min | minutes"],
+    );
+}
+
+#[test]
+fn inline_code_that_names_missing_code_is_unresolved() {
+    let cases = [
+        ("`collect_stuff()` gathers them.", "names no function", ""),
+        ("`Lcgg` draws them.", "names no type", "did you mean `Lcg`?"),
+        ("`NO_SUCH_CONST` sets it.", "names no constant", ""),
+        ("`round_jsn` formats it.", "names no item", "did you mean `round_json`?"),
+        ("It writes `results.json`.", "neither in the chapter directory", ""),
+        ("See `tiny.rs#nope`.", "does not have (its regions: setup, loop, verdict)", ""),
+        ("Run it with `--rounds 3`.", "is not a flag", ""),
+    ];
+    for (text, reason, suggestion) in cases {
+        let tree = fixture();
+        let line = append(&tree, PROSE, text);
+        assert_one(&tree, "unresolved-code-ref", PROSE, line, &[reason, suggestion]);
+    }
+}
+
+#[test]
+fn inline_code_that_names_real_code_resolves() {
+    let tree = fixture();
+    append(
+        &tree,
+        PROSE,
+        "`wilson()`, `newcombe()`, `Lcg`, `Lcg::below()`, `Z95`, `DEFAULT_EPISODES`, `parse_args()`, \
+         `round_json`, `sleep_ms`, `tinycore`, `tiny.rs#verdict`, `measured/seed1.json`, \
+         `Cargo.toml`, `chapter/common/tinycore`, `outputs/ch-tiny`, `policy.safetensors`, \
+         `target/release/tiny`, `std::fs::write()`, `cargo xtask measure`, `k/n`, `Vec<u64>`.",
+    );
+    let out = tree.gate(&[]);
+    assert_eq!(out.code, 0, "{out:?}");
+}
+
+// ---------------------------------------------------------------------------------------
+// The real chapter.
+
+const DAGGER: &str = "chapter/ch4.2_corrections/dagger.rs";
+const REAL_PROSE: &str = "chapter/ch4.2_corrections/prose/chapter.md";
+
+/// The codes of the findings about `file`.
+fn codes_in(tree: &Tree, file: &str) -> Vec<String> {
+    let (_, findings) = tree.findings();
+    let mut codes: Vec<String> = findings
+        .iter()
+        .filter(|f| f["file"] == file)
+        .map(|f| f["code"].as_str().unwrap().to_string())
+        .collect();
+    codes.sort();
+    codes
+}
+
+/// The byte range of region `name`'s text in `text`.
+fn region_text(text: &str, name: &str) -> std::ops::Range<usize> {
+    let start = text.find(&format!("// --- region: {name} ---")).unwrap();
+    let start = start + text[start..].find('\n').unwrap() + 1;
+    let end = start + text[start..].find("// --- endregion ---").unwrap();
+    start..end
+}
+
+#[test]
+fn the_real_chapter_comment_edit_asks_to_rerender_and_literal_edit_to_remeasure() {
+    let (tree, _) = Tree::real_chapter();
+    assert_eq!(
+        codes_in(&tree, DAGGER),
+        Vec::<String>::new(),
+        "the real chapter's code should be clean"
+    );
+    let original = tree.read(DAGGER);
+    let range = region_text(&original, "loop");
+
+    // A comment inside the `loop` region: the text fingerprint changes, the tokens do not.
+    let mut text = original.clone();
+    text.insert_str(range.start, "    // A note for the reader.\n");
+    tree.write(DAGGER, &text);
+    assert_eq!(codes_in(&tree, DAGGER), vec!["region-changed"]);
+
+    // A literal inside it: re-measure.
+    let body = &original[range.clone()];
+    let (at, len) = body
+        .match_indices(|c: char| c.is_ascii_digit())
+        .map(|(i, _)| i)
+        .find(|&i| {
+            let line_start = body[..i].rfind('\n').map_or(0, |n| n + 1);
+            let line = &body[line_start..i];
+            let prev = body[..i].chars().last().unwrap_or(' ');
+            !line.contains("//") && !prev.is_alphanumeric() && prev != '_' && prev != '.'
+        })
+        .map(|i| (i, body[i..].chars().take_while(|c| c.is_ascii_digit()).count()))
+        .expect("an integer literal in the loop region");
+    let literal: u64 = body[at..at + len].parse().unwrap();
+    let mut text = original.clone();
+    text.replace_range(range.start + at..range.start + at + len, &(literal + 1).to_string());
+    tree.write(DAGGER, &text);
+    assert_eq!(codes_in(&tree, DAGGER), vec!["region-changed", "stale-measurement"]);
+    let (_, findings) = tree.findings();
+    let stale = findings.iter().find(|f| f["code"] == "stale-measurement").unwrap();
+    let message = stale["message"].as_str().unwrap();
+    assert!(message.contains("region `loop` changed"), "{message}");
+    assert!(message.contains("cargo xtask measure ch4.2-corrections"), "{message}");
+    assert_eq!(
+        stale["line"].as_u64().unwrap() as usize,
+        tree.line_of(DAGGER, "// --- region: loop ---")
+    );
+}
+
+#[test]
+fn the_real_chapter_flags_resolve_with_their_defaults() {
+    let (tree, _) = Tree::real_chapter();
+    assert_eq!(codes_in(&tree, REAL_PROSE), Vec::<String>::new(), "the real prose should be clean");
+    let text = tree.read(DAGGER);
+    let index = chapterkit::coderef::Index::build(DAGGER, &text, &[], Vec::new()).unwrap();
+    let flag = index
+        .flags
+        .iter()
+        .find(|f| f.default.as_deref().is_some_and(|d| d.parse::<u64>().is_ok()))
+        .expect("a flag with a whole-number default");
+    let default: u64 = flag.default.as_deref().unwrap().parse().unwrap();
+    let name = flag.name.clone();
+
+    let with = |code: &str| {
+        let (tree, _) = Tree::real_chapter();
+        let line = append(&tree, REAL_PROSE, &format!("Run it with `{code}`."));
+        (tree, line)
+    };
+    let (good, _) = with(&format!("{name} {default}"));
+    assert_eq!(codes_in(&good, REAL_PROSE), Vec::<String>::new());
+    let (bad, line) = with(&format!("{name} {}", default + 1));
+    assert_one(
+        &bad,
+        "unresolved-code-ref",
+        REAL_PROSE,
+        line,
+        &[&format!("`{name}` defaults to `{default}`")],
+    );
+    let (unknown, line) = with("--no-such-flag");
+    assert_one(&unknown, "unresolved-code-ref", REAL_PROSE, line, &["is not a flag", &name]);
+}
+
+#[test]
+fn the_real_chapter_records_of_another_configuration_are_stale() {
+    use chapterkit::measured;
+    let (tree, _) = Tree::real_chapter();
+    let path = format!("{REAL}/measured/seed0.json");
+    let mut record: measured::Record = serde_json::from_str(&tree.read(&path)).unwrap();
+    let config = record.metrics["config"].as_object_mut().unwrap();
+    let (key, value) = config
+        .iter()
+        .find(|(k, v)| *k != "seed" && v.as_u64().is_some_and(|n| n > 1))
+        .map(|(k, v)| (k.clone(), v.as_u64().unwrap()))
+        .expect("a whole-number setting");
+    config.insert(key.clone(), (value - 1).into());
+    // Its hash is consistent: the record says honestly what it ran.
+    let hash = measured::config_hash(&record.metrics["config"]);
+    let chapter = chapterkit::snapshot::load_chapters(tree.root())
+        .unwrap()
+        .into_iter()
+        .filter_map(Result::ok)
+        .next()
+        .unwrap();
+    record.provenance.code = chapterkit::code::inputs(&chapter).unwrap().fingerprint(&hash);
+    tree.write(&path, record.to_json());
+    let (_, findings) = tree.findings();
+    let stale =
+        findings.iter().find(|f| f["code"] == "stale-measurement").expect("stale-measurement");
+    let message = stale["message"].as_str().unwrap();
+    assert!(message.contains(&format!("{key} = {} (default {value})", value - 1)), "{message}");
+    assert!(message.contains("measured/seed0.json was measured"), "{message}");
+}
