@@ -1,8 +1,11 @@
 //! The drift gate's speed: `cargo bench -p chapterkit --bench gate`.
 //!
-//! Two cases: the fixture chapter (`tests/fixtures/basic`), and a generated tree of 200
-//! copies of it (each with its own id and a freshly written lock), both in temporary
-//! directories. Targets on a 2-core machine: ≤ 50 ms for one chapter, ≤ 1 s for 200.
+//! Four cases: the fixture chapter (`tests/fixtures/basic`); the measured fixture chapter
+//! (`tests/fixtures/measure`: three records, their code fingerprint, the ledger, the
+//! bindings, typed numbers and code references); a generated tree of 200 copies of the
+//! basic chapter (each with its own id and a freshly written lock), all in temporary
+//! directories; and the repository's own chapters, read in place. Targets on a 2-core
+//! machine: ≤ 50 ms for one chapter, ≤ 1 s for 200.
 
 use std::path::Path;
 
@@ -54,9 +57,15 @@ fn gate(c: &mut Criterion) {
     copy_dir(fixture(), one.path());
     assert!(check::run(one.path()).unwrap().is_clean());
     let many = generated_tree(200);
+    let measured = tempfile::tempdir().unwrap();
+    copy_dir(&fixture().parent().unwrap().join("measure"), measured.path());
+    assert!(check::run(measured.path()).unwrap().is_clean());
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
 
     let mut group = c.benchmark_group("gate");
     group.bench_function("1 chapter", |b| b.iter(|| check::run(one.path()).unwrap()));
+    group.bench_function("1 measured chapter", |b| b.iter(|| check::run(measured.path()).unwrap()));
+    group.bench_function("the repository", |b| b.iter(|| check::run(repo).unwrap()));
     group.sample_size(10);
     group.bench_function("200 chapters", |b| b.iter(|| check::run(many.path()).unwrap()));
     group.finish();

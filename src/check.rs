@@ -10,7 +10,8 @@
 use std::io::{self, Write};
 use std::path::Path;
 
-use crate::finding::Finding;
+use crate::finding::{Finding, FindingKind};
+use crate::ledger;
 use crate::lock::{self, Mode};
 use crate::snapshot::{self, Snapshot, SnapshotError};
 
@@ -71,11 +72,48 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
             }
         }
     }
+    report.findings.extend(ledger_rows_of_no_chapter(root, &report.chapters)?);
     report.findings.sort_by(|a, b| {
         (&a.path, a.line, a.code(), a.message()).cmp(&(&b.path, b.line, b.code(), b.message()))
     });
     report.findings.dedup();
     Ok(report)
+}
+
+/// The ledger's rows that belong to no chapter of the tree (the chapters report their
+/// own rows): a broken row, or a row for an id no chapter has.
+fn ledger_rows_of_no_chapter(root: &Path, known: &[String]) -> Result<Vec<Finding>, CheckError> {
+    let ledger = ledger::load(root).map_err(|source| SnapshotError::Io {
+        path: std::path::PathBuf::from(ledger::LEDGER_FILE),
+        source,
+    })?;
+    let unknown = |c: &str| !known.iter().any(|k| k == c);
+    let finding = |line: usize, message: String| {
+        Finding::new(
+            ledger::LEDGER_FILE,
+            line,
+            FindingKind::Wallclock { chapter: String::new(), message },
+        )
+    };
+    let mut out = Vec::new();
+    for p in &ledger.problems {
+        match &p.chapter {
+            Some(c) if unknown(c) => out.push(finding(p.line, p.message.clone())),
+            // The header is reported by every measured chapter; report it here when none is.
+            None if known.is_empty() => out.push(finding(p.line, p.message.clone())),
+            _ => {}
+        }
+    }
+    for row in ledger.rows.iter().filter(|r| unknown(&r.chapter)) {
+        out.push(finding(
+            row.line,
+            format!(
+                "no chapter has id `{}`; fix the id or remove the row, then run `cargo xtask check`",
+                row.chapter
+            ),
+        ));
+    }
+    Ok(out)
 }
 
 impl Report {

@@ -142,9 +142,12 @@ pub fn measure(
     use crate::measure::Outcome;
     opts.root = root(root_dir)?;
     match crate::measure::run(&opts)? {
-        Outcome::Written { records, row } => {
+        Outcome::Written { records, untouched, row } => {
             for r in &records {
                 println!("wrote {}", r.display());
+            }
+            for r in &untouched {
+                println!("note: {} was not rerun; remove it or measure its seed too", r.display());
             }
             println!(
                 "wrote {}: {} on {}: {} min (the longest seed), config {}…",

@@ -57,6 +57,8 @@ pub enum Outcome {
     Written {
         /// The records, relative to the root.
         records: Vec<PathBuf>,
+        /// Records of other seeds that were not rerun (the gate reports them if stale).
+        untouched: Vec<PathBuf>,
         /// The ledger row.
         row: Row,
     },
@@ -449,7 +451,7 @@ fn run_seeds(
             ));
             last_draw = Instant::now();
         }
-        std::thread::sleep(Duration::from_millis(50));
+        std::thread::sleep(Duration::from_millis(20));
     }
     progress.finish();
     Ok(done)
@@ -738,7 +740,13 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
     let ledger_path = root.join(ledger::LEDGER_FILE);
     write_atomic(&ledger_path, ledger_text.as_bytes()).map_err(io(&ledger_path))?;
     let _ = std::fs::remove_dir_all(&run_dir);
-    Ok(Outcome::Written { records: written, row })
+    let untouched = measured::load(&chapter)
+        .map_err(io(&dir))?
+        .into_iter()
+        .filter(|r| !records.contains_key(&r.seed))
+        .map(|r| r.repo_path)
+        .collect();
+    Ok(Outcome::Written { records: written, untouched, row })
 }
 
 #[cfg(test)]

@@ -281,6 +281,27 @@ fn ledger_rows_that_break_the_rules_are_wallclock_findings() {
 }
 
 #[test]
+fn a_ledger_row_of_no_chapter_is_a_wallclock_finding() {
+    let tree = fixture();
+    tree.write(
+        LEDGER,
+        format!("{}ch-gone,x86_64-2core,,,,,PENDING\nch-gone,t,x,,,,MEASURED\n", tree.read(LEDGER)),
+    );
+    let (_, findings) = tree.findings();
+    let lines: Vec<(u64, bool)> = findings
+        .iter()
+        .filter(|f| f["code"] == "wallclock")
+        .map(|f| {
+            (
+                f["line"].as_u64().unwrap(),
+                f["message"].as_str().unwrap().contains("no chapter has id `ch-gone`"),
+            )
+        })
+        .collect();
+    assert_eq!(lines, vec![(3, true), (4, false)], "{findings:#?}");
+}
+
+#[test]
 fn a_measured_row_must_match_the_records_configuration() {
     let tree = fixture();
     let row = tree.read(LEDGER).lines().nth(1).unwrap().to_string();
