@@ -168,14 +168,20 @@ pub fn measure(
             println!("verified {records} record(s): every field equals the committed record");
             Ok(ExitCode::SUCCESS)
         }
-        Outcome::Differs { differences } => {
+        Outcome::Differs { differences, missing } => {
             for d in &differences {
                 println!("{d}");
             }
-            println!(
-                "{} difference(s) from the committed records; the loop is not reproducing them: find out why before committing new numbers",
-                differences.len()
-            );
+            if missing.len() == differences.len() {
+                println!(
+                    "nothing to compare with: run `cargo xtask measure` without --verify to write the records first"
+                );
+            } else {
+                println!(
+                    "{} difference(s) from the committed records; the loop is not reproducing them: find out why before committing new numbers",
+                    differences.len() - missing.len()
+                );
+            }
             Ok(ExitCode::from(1))
         }
     }

@@ -71,6 +71,8 @@ pub enum Outcome {
     Differs {
         /// One line per difference: `seed0: metrics.rounds[2].k: committed 43, now 44`.
         differences: Vec<String>,
+        /// Seeds that have no committed record to compare with.
+        missing: Vec<u64>,
     },
 }
 
@@ -660,6 +662,7 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
 
     if opts.verify {
         let mut differences = Vec::new();
+        let mut missing = Vec::new();
         for (seed, fresh) in &records {
             let rel = chapter.dir.join(measured::key_of(*seed));
             let bytes = match std::fs::read(root.join(&rel)) {
@@ -667,6 +670,7 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
                 Err(_) => {
                     differences
                         .push(format!("seed{seed}: there is no committed {}", rel.display()));
+                    missing.push(*seed);
                     continue;
                 }
             };
@@ -689,7 +693,7 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
         return Ok(if differences.is_empty() {
             Outcome::Verified { records: records.len() }
         } else {
-            Outcome::Differs { differences }
+            Outcome::Differs { differences, missing }
         });
     }
 

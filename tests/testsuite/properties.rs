@@ -1,8 +1,9 @@
-//! Property tests: fingerprints are sha256 of the exact bytes, and the parser never
-//! panics, whatever the input.
+//! Property tests: fingerprints are sha256 of the exact bytes, the parser never panics,
+//! whatever the input, and the code fingerprint sees tokens, not layout.
 
 use std::path::Path;
 
+use chapterkit::code;
 use chapterkit::fingerprint::Fingerprint;
 use chapterkit::region;
 use proptest::prelude::*;
@@ -71,4 +72,39 @@ proptest! {
             }
         }
     }
+
+    #[test]
+    fn token_hash_ignores_whitespace_and_comments_between_tokens(
+        separators in prop::collection::vec(
+            prop_oneof![
+                Just(" "), Just("\n"), Just("\t"), Just("\r\n"), Just("  "),
+                Just(" /* a note */ "), Just(" // a note\n"), Just("\n/// a doc line\n"),
+            ],
+            SAMPLE_TOKENS.len(),
+        ),
+    ) {
+        let original: String = SAMPLE_TOKENS.join(" ");
+        let mut edited = String::new();
+        for (token, sep) in SAMPLE_TOKENS.iter().zip(&separators) {
+            edited.push_str(token);
+            edited.push_str(sep);
+        }
+        prop_assert_eq!(code::token_hash(&original).unwrap(), code::token_hash(&edited).unwrap());
+    }
+
+    #[test]
+    fn token_hash_sees_every_token(at in 0..SAMPLE_TOKENS.len(), replacement in "[a-z]{1,6}|[0-9]{1,4}") {
+        let original = SAMPLE_TOKENS.join(" ");
+        let mut tokens = SAMPLE_TOKENS.to_vec();
+        prop_assume!(tokens[at] != replacement && !"(){}".contains(tokens[at]));
+        tokens[at] = &replacement;
+        let edited = tokens.join(" ");
+        prop_assert_ne!(code::token_hash(&original).unwrap(), code::token_hash(&edited).unwrap());
+    }
 }
+
+/// A small Rust source as its tokens (separated by at least one space in the original).
+const SAMPLE_TOKENS: [&str; 31] = [
+    "fn", "rate", "(", "k", ":", "u64", ",", "n", ":", "u64", ")", "->", "f64", "{", "let", "x",
+    "=", "k", "as", "f64", "*", "0.5", ";", "x", "/", "(", "n", "as", "f64", ")", "}",
+];
