@@ -1,7 +1,8 @@
 //! The code fingerprint: are the measured numbers still from this code?
 //!
 //! Everything a measurement ran is hashed: the artifact and every Rust source of the
-//! `chapter/common` crates it depends on (transitively, read from their `Cargo.toml`),
+//! `chapter/common` crates it depends on (transitively, read from their `Cargo.toml`;
+//! everything under `src/`, and `build.rs`),
 //! each as the sha256 of its **token stream** — comments, doc comments and formatting
 //! dropped, so a comment edit or `cargo fmt` leaves it unchanged, while a changed literal,
 //! operator or identifier changes it; each region of the artifact the same way; other
@@ -475,6 +476,13 @@ pub fn inputs(chapter: &Chapter) -> Result<Inputs, CodeError> {
             );
             paths.push(slash(&dep_dir));
             hash_sources(root, &dep_dir.join("src"), &mut files)?;
+            let build_script = dep_dir.join("build.rs");
+            if root.join(&build_script).is_file() {
+                let text = std::fs::read_to_string(root.join(&build_script)).map_err(|e| {
+                    CodeError::at(&build_script, 1, format!("cannot read it ({e})"))
+                })?;
+                files.insert(slash(&build_script), rust_hash(&build_script, &text)?);
+            }
             queue.push((dep_dir, dep_manifest));
         }
     }
