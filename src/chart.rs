@@ -57,10 +57,10 @@ const FLOOR: &str = "#7a4a00";
 const CEILING: &str = "#1d6b34";
 const REGRESS: &str = "#b3261e";
 
-/// The full chart: 600 × 340 user units, scaled to the page's width by CSS.
+/// The full chart: 600 × 360 user units, scaled to the page's width by CSS.
 pub fn recovery(chart: &Chart) -> String {
-    let (w, h) = (600.0, 340.0);
-    let (left, right, top, bottom) = (56.0, 96.0, 40.0, 52.0);
+    let (w, h) = (600.0, 360.0);
+    let (left, right, top, bottom) = (56.0, 96.0, 40.0, 72.0);
     let frame = Frame::new(chart, w, h, [left, right, top, bottom]);
     let mut s = String::with_capacity(8 * 1024);
     open_svg(&mut s, chart, "chart chart-recovery", w, h);
@@ -187,11 +187,12 @@ pub fn recovery(chart: &Chart) -> String {
             );
         }
         if regressing {
+            // Under the round's name, where no line or label of the plot can cross it.
             let _ = write!(
                 s,
                 "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\" font-size=\"12\" fill=\"{REGRESS}\">regressing</text>",
                 n(x),
-                n(lo + 16.0)
+                n(h - bottom + 36.0)
             );
         }
         s.push_str("</g>");
@@ -506,7 +507,7 @@ mod tests {
     fn higher_rates_plot_higher_and_coordinates_are_short() {
         let rounds = rounds();
         let c = chart(&rounds);
-        let frame = Frame::new(&c, 600.0, 340.0, [56.0, 96.0, 40.0, 52.0]);
+        let frame = Frame::new(&c, 600.0, 360.0, [56.0, 96.0, 40.0, 72.0]);
         assert!(frame.y(0.31) < frame.y(0.05));
         assert_eq!(frame.y_max, 0.4);
         assert_eq!(frame.ticks(), vec![0.0, 0.1, 0.2, 0.3, 0.4]);
