@@ -107,6 +107,10 @@
           : " The measured data says: " + verdict + ". Read the answer to see why.";
       }
       status.textContent = message;
+      // Committed is committed: the prediction stays as it was made.
+      form.querySelectorAll("input, textarea, button").forEach(function (el) { el.disabled = true; });
+      var summary = answer.querySelector("summary");
+      if (summary) { summary.textContent = "The answer"; }
       answer.hidden = false;
     }
 

@@ -157,6 +157,8 @@ test("JS on: an answer opens only after a prediction is committed, and the predi
   assert.ok(await answer.evaluate((d) => d.open), "and open");
   assert.match(await ex.locator(".committed").innerText(), /recovers\. It matches the measured data/);
   assert.match(await answer.innerText(), /The data says: RECOVERS/i);
+  assert.ok(await ex.locator('input[value="worse"]').isDisabled(), "a committed prediction stays");
+  assert.equal(await answer.locator("summary").innerText(), "The answer");
 
   await page.reload({ waitUntil: "load" });
   assert.ok(await page.locator("#ex1_predict details.answer").isVisible(), "kept across a reload");
