@@ -11,6 +11,11 @@ objectives:
   - Implement DAgger's loop (roll out, relabel with the expert, aggregate, retrain) and say what it needs from the expert.
   - Read a success rate with its Wilson interval, and decide whether a recovery is real from the interval of a difference.
   - Select a round without a winner's curse, using a validation split that the reported number never saw.
+# Read the real thing, and what comes next (shown at the end of the page).
+reading:
+  - "Stéphane Ross, Geoffrey J. Gordon and J. Andrew Bagnell (2011), A Reduction of Imitation Learning and Structured Prediction to No-Regret Online Learning, AISTATS. The DAgger paper: why BC's error can grow with the square of the horizon, and why aggregating relabelled rollouts brings it back to linear."
+  - "Michael Kelly, Chelsea Sidrane, Katherine Driggs-Campbell and Mykel J. Kochenderfer (2019), HG-DAgger: Interactive Imitation Learning with Human Experts, ICRA. A human cannot label every state at the robot's control rate; HG-DAgger lets the human take over only when the policy goes wrong, and learns from those corrections."
+next: "Chapter 4.3 gives the policy what this chapter showed it lacks: action chunks and a short history, so that it can follow a plan the way the expert does. Before you go, change one knob (the number of rollouts per round, say, or the beta decay), measure again, and see whether the curve moves the way you predicted."
 # Thresholds the practice checks assert (exercises/*.rs); the page shows them with each exercise.
 # Provenance: set from `cargo test --release -p dagger --test ex2_investigate -- --ignored`
 # (seed 0, the chapter's configuration) and `dagger --seed 1|2`, release builds at commit
