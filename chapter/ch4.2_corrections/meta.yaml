@@ -17,13 +17,15 @@ reading:
   - "Michael Kelly, Chelsea Sidrane, Katherine Driggs-Campbell and Mykel J. Kochenderfer (2019), HG-DAgger: Interactive Imitation Learning with Human Experts, ICRA. A human cannot label every state at the robot's control rate; HG-DAgger lets the human take over only when the policy goes wrong, and learns from those corrections."
 next: "Chapter 4.3 gives the policy what this chapter showed it lacks: action chunks and a short history, so that it can follow a plan the way the expert does. Before you go, change one knob (the number of rollouts per round, say, or the beta decay), measure again, and see whether the curve moves the way you predicted."
 # Thresholds the practice checks assert (exercises/*.rs); the page shows them with each exercise.
-# Provenance: set from `cargo test --release -p dagger --test ex2_investigate -- --ignored`
-# (seed 0, the chapter's configuration) and `dagger --seed 1|2`, release builds at commit
-# 373813c on 2026-12-12, 2-core x86_64. Seed 0, which the checks run, measured BC 6/200, the
-# validation-selected round DAgger 2 at 18/200 (gain 95% CI [+1.3, +11.0] points), and a peak
-# 2.5 points above the last round; seeds 1 and 2 measured BC 5/200 and 10/200. Each threshold
-# leaves about 2 points (4 episodes of 200) for another machine's floating point. Rerun both
-# commands and revise these when dagger.rs, pusht or nn change.
+# Provenance: the measured records measured/seed0..2.json (cargo xtask measure at commit
+# cebf244, 2026-12-12, 2-core x86_64), and the checks' own run of seed 0 (release build),
+# which reproduced seed0.json exactly. Seed 0, which the checks run: BC 6/200; the
+# validation-selected round, DAgger 2, 18/200 (gain 95% CI [+1.3, +11.0] points); its peak
+# 2.5 points above the last round. Across the three seeds: BC 1 to 9 of 200, selected round
+# 17 or 18 of 200, peak 2.5 to 6.0 points above the last round. Each threshold leaves about
+# 2 points (4 episodes of 200) for another machine's floating point. Rerun
+# `cargo test --release -p dagger --test ex1_predict --test ex2_investigate -- --ignored`
+# and revise these whenever the records are measured again.
 exercise_checks:
   ex1_predict:
     bc_rate_max: 0.05
