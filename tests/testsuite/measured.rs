@@ -531,3 +531,38 @@ fn the_real_chapter_records_of_another_configuration_are_stale() {
     assert!(message.contains(&format!("{key} = {} (default {value})", value - 1)), "{message}");
     assert!(message.contains("measured/seed0.json was measured"), "{message}");
 }
+
+#[test]
+fn the_real_chapter_numbers_cannot_be_typed_or_edited_by_hand() {
+    let (tree, _) = Tree::real_chapter();
+    let path = format!("{REAL}/measured/seed0.json");
+    let record: serde_json::Value = serde_json::from_str(&tree.read(&path)).unwrap();
+    let bc = &record["metrics"]["rounds"][0];
+    // A number from the record typed into the prose.
+    let typed = chapterkit::bindings::pct(bc["rate"].as_f64().unwrap(), 1);
+    let line = append(&tree, REAL_PROSE, &format!("Behaviour cloning managed {typed} on seed 0."));
+    assert_one(
+        &tree,
+        "hand-typed-number",
+        REAL_PROSE,
+        line,
+        &["{{ seed0.bc.rate | pct(digits=1) }}"],
+    );
+
+    // A record edited by hand: the page no longer shows what was rendered.
+    let (tree, _) = Tree::real_chapter();
+    let mut edited = record.clone();
+    edited["metrics"]["rounds"][0]["k"] = (bc["k"].as_u64().unwrap() + 1).into();
+    tree.write(&path, serde_json::to_string_pretty(&edited).unwrap() + "\n");
+    let (_, findings) = tree.findings();
+    assert!(
+        findings.iter().any(|f| f["code"] == "record-changed" && f["file"] == path.as_str()),
+        "{findings:#?}"
+    );
+
+    // A claim the records do not support.
+    let (tree, _) = Tree::real_chapter();
+    let line =
+        append(&tree, REAL_PROSE, "{{ claim(text=\"BC never fails\", holds=seed0.bc.rate == 1) }}");
+    assert_one(&tree, "false-claim", REAL_PROSE, line, &["\"BC never fails\""]);
+}
