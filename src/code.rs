@@ -363,7 +363,7 @@ fn doc_attribute(tokens: &[TokenTree]) -> Option<usize> {
 
 /// Normalise `base/rel` lexically (no filesystem access); `None` if it climbs above the
 /// root of `base`.
-fn join_normal(base: &Path, rel: &str) -> Option<PathBuf> {
+pub(crate) fn join_normal(base: &Path, rel: &str) -> Option<PathBuf> {
     let mut parts: Vec<String> = base
         .components()
         .filter_map(|c| match c {

@@ -22,9 +22,10 @@
 //! Entry points: [`Index::build`] and [`check`].
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::{Component, Path, PathBuf};
+use std::path::Path;
 
 use crate::chapter::Chapter;
+use crate::code::join_normal;
 use crate::prose::Prose;
 use crate::region::{self, Symbol, SymbolKind};
 
@@ -281,28 +282,6 @@ fn collect_literals(stream: proc_macro2::TokenStream, out: &mut BTreeSet<String>
     }
 }
 
-/// `rel` joined to `base` lexically; `None` if it climbs above the root.
-fn inside(base: &Path, rel: &str) -> Option<PathBuf> {
-    let mut parts: Vec<String> = base
-        .components()
-        .filter_map(|c| match c {
-            Component::Normal(s) => Some(s.to_string_lossy().into_owned()),
-            _ => None,
-        })
-        .collect();
-    for c in Path::new(rel).components() {
-        match c {
-            Component::Normal(s) => parts.push(s.to_string_lossy().into_owned()),
-            Component::ParentDir => {
-                parts.pop()?;
-            }
-            Component::CurDir => {}
-            _ => return None,
-        }
-    }
-    Some(parts.iter().collect())
-}
-
 fn numbers_equal(a: &str, b: &str) -> bool {
     match (a.parse::<f64>(), b.parse::<f64>()) {
         (Ok(x), Ok(y)) => x == y,
@@ -368,7 +347,7 @@ fn resolve(reference: &Reference, chapter: &Chapter, index: &Index) -> Option<St
             if index.out_default().is_some_and(under) || under("target") {
                 return None;
             }
-            let candidates = [inside(&chapter.dir, file), inside(Path::new(""), file)];
+            let candidates = [join_normal(&chapter.dir, file), join_normal(Path::new(""), file)];
             let found = candidates.into_iter().flatten().find(|p| chapter.root.join(p).exists());
             let named = index.literals.contains(file)
                 || index
