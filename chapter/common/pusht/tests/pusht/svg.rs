@@ -1,5 +1,9 @@
 use pusht::{render_svg, Pose, SvgOptions};
 
+/// The poster example, included for its `poster_svg`.
+#[path = "../../examples/poster.rs"]
+mod poster_example;
+
 /// A small XML well-formedness check: one root element, properly nested and closed tags,
 /// well-formed attributes (quoted, unique per element), known entity references only, no
 /// stray `<` or `&` in text. Returns the element names in document order.
@@ -173,4 +177,24 @@ fn render_svg_places_the_goal_at_the_centre_and_y_up() {
     // 430 px over 0.86 m: 500 px per metre, the origin at (215, 215); y = 0.3 is 65 px from
     // the top.
     assert!(svg.contains("cx=\"215\" cy=\"65\""), "{svg}");
+}
+
+#[test]
+fn committed_chapter_poster_is_current_and_well_formed() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../ch4.2_corrections/demo/poster.svg");
+    let committed = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let fresh = poster_example::poster_svg();
+    assert!(
+        committed == fresh,
+        "{} is stale: regenerate it with \
+         `cargo run -p pusht --example poster > chapter/ch4.2_corrections/demo/poster.svg`",
+        path.display()
+    );
+    check_well_formed(&committed).unwrap_or_else(|e| panic!("{e}\n{committed}"));
+    assert!(committed.contains("stroke-dasharray"), "the demos' start circle is drawn dashed");
+    for label in ["pusher", "T-block", "target"] {
+        assert!(committed.contains(&format!(">{label}</text>")), "legend names the {label}");
+    }
 }
