@@ -219,13 +219,7 @@ fn github_format_emits_annotations() {
 fn several_chapters_are_checked_in_order() {
     let tree = Tree::fixture("basic");
     // A second chapter that is a copy of the first under another id, without a lock.
-    for file in ["meta.yaml", "demo.rs", "prose/chapter.md"] {
-        let text = tree.read(&format!("{CH}/{file}"));
-        tree.write(
-            &format!("chapter/ch-other/{file}"),
-            text.replace("id: ch-demo", "id: ch-other"),
-        );
-    }
+    tree.add_copy_of_demo("ch-other");
     let (code, findings) = tree.findings();
     assert_eq!(code, 1);
     let codes: Vec<_> = findings.iter().map(|f| f["code"].as_str().unwrap()).collect();

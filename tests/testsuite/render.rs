@@ -160,13 +160,7 @@ fn render_refuses_a_chapter_with_problems_and_writes_nothing() {
 #[test]
 fn render_by_id_renders_only_that_chapter() {
     let tree = Tree::fixture("basic");
-    for file in ["meta.yaml", "demo.rs", "prose/chapter.md"] {
-        let text = tree.read(&format!("{CH}/{file}"));
-        tree.write(
-            &format!("chapter/ch-other/{file}"),
-            text.replace("id: ch-demo", "id: ch-other"),
-        );
-    }
+    tree.add_copy_of_demo("ch-other");
     let out = tree.render(&["ch-other"]);
     assert_eq!(out.code, 0, "{out:?}");
     assert!(tree.path("site/ch-other/index.html").exists());

@@ -185,6 +185,18 @@ impl Tree {
         std::fs::write(path, content).unwrap();
     }
 
+    /// Add `chapter/<id>/`: a copy of the `basic` fixture's chapter (meta, artifact, prose)
+    /// under another id, without a lock.
+    pub fn add_copy_of_demo(&self, id: &str) {
+        for file in ["meta.yaml", "demo.rs", "prose/chapter.md"] {
+            let text = self.read(&format!("{CH}/{file}"));
+            self.write(
+                &format!("chapter/{id}/{file}"),
+                text.replace("id: ch-demo", &format!("id: {id}")),
+            );
+        }
+    }
+
     /// Replace the one occurrence of `from` in `rel` with `to`.
     pub fn edit(&self, rel: &str, from: &str, to: &str) {
         let text = self.read(rel);
