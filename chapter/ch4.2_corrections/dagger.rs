@@ -16,9 +16,10 @@
 use std::{io::IsTerminal, path::Path, path::PathBuf, process::ExitCode, time::Instant};
 
 use clap::Parser;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::{ProgressBar, ProgressStyle};
 use nn::{Mlp, Trainer};
-use pusht::{Action, Expert, Obs, PushTEnv, ACT_DIM, OBS_DIM, SPAWN_R_MAX, SPAWN_R_MIN};
+use pusht::{env::sample_start, Action, Expert, Obs, PushTEnv, ACT_DIM, OBS_DIM};
+use pusht::{SPAWN_R_MAX, SPAWN_R_MIN};
 use rand::{seq::SliceRandom, Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use rayon::prelude::*;
@@ -70,7 +71,6 @@ struct Args {
 }
 
 impl Args {
-    /// `--smoke` replaces the sizes with a configuration that runs in seconds.
     fn resolve(mut self) -> Args {
         if self.smoke {
             (self.bc_demos, self.dagger_iters, self.rollouts) = (6, 1, 3);
@@ -192,9 +192,11 @@ struct Policy {
 }
 
 impl Policy {
-    fn act(&self, obs: &Obs) -> Action {
-        let y = self.net.forward(&self.norm.apply(obs), 1); // (1, 10) -> (1, 2)
-        [y[0], y[1]]
+    /// One forward pass for n observations: (n, 10) -> (n, 2). A row's action does not
+    /// depend on the other rows, so batching changes the speed, not the policy.
+    fn act(&self, obs: &[Obs]) -> Vec<Action> {
+        let x: Vec<f32> = obs.iter().flat_map(|o| self.norm.apply(o)).collect();
+        self.net.forward(&x, obs.len()).chunks_exact(ACT_DIM).map(|a| [a[0], a[1]]).collect()
     }
 }
 
@@ -232,60 +234,53 @@ type Dataset = Vec<(Obs, Action)>;
 
 /// Runs one episode from `start`. At every state the expert is asked for its action (the
 /// label); the executed action is the expert's with probability `beta`, else the policy's.
-/// Returns the labelled states and whether the episode succeeded.
-fn episode(start: u64, policy: Option<&Policy>, beta: f64) -> (Dataset, bool) {
+fn episode(start: u64, policy: Option<&Policy>, beta: f64) -> Dataset {
     let (mut env, mut expert, mut coin) = (PushTEnv::new(), Expert::new(), coin_stream(start));
-    let mut obs = env.reset(start);
-    let mut data = Dataset::new();
+    let (mut obs, mut data) = (env.reset(start), Dataset::new());
     loop {
         let label = expert.act(&obs).map(|a| a.clamp(-1.0, 1.0));
         let action = match policy {
-            Some(p) if coin.gen::<f64>() >= beta => p.act(&obs),
+            Some(p) if coin.gen::<f64>() >= beta => p.act(&[obs])[0],
             _ => label,
         };
         data.push((obs, label));
         let step = env.step(action);
         if step.done {
-            return (data, step.success);
+            return data;
         }
         obs = step.obs;
     }
 }
 
-/// Runs one episode per start in parallel (rayon) and returns them in start order, with a
-/// progress bar on a terminal and a plain line otherwise (CI logs).
-fn run_episodes(
-    what: &str,
-    starts: &[u64],
-    policy: Option<&Policy>,
-    beta: f64,
-) -> Vec<(Dataset, bool)> {
-    let style =
-        ProgressStyle::with_template("{msg:>20} [{bar:30}] {pos}/{len}").expect("valid template");
-    let bar =
-        ProgressBar::new(starts.len() as u64).with_style(style).with_message(what.to_string());
-    if !std::io::stderr().is_terminal() {
-        eprintln!("{what}: {} episodes", starts.len());
-        bar.set_draw_target(ProgressDrawTarget::hidden());
-    }
-    let runs =
+/// Runs one episode per start in parallel (rayon); their data in start order, joined.
+fn run_episodes(what: &str, starts: &[u64], policy: Option<&Policy>, beta: f64) -> Dataset {
+    let bar = progress(what, starts.len());
+    let runs: Vec<Dataset> =
         starts.par_iter().map(|&start| (episode(start, policy, beta), bar.inc(1)).0).collect();
     bar.finish_and_clear();
-    runs
+    runs.concat()
+}
+
+/// A progress bar over `len` episodes on a terminal, and a plain line otherwise (CI logs).
+fn progress(what: &str, len: usize) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        eprintln!("{what}: {len} episodes");
+        return ProgressBar::hidden();
+    }
+    let style = ProgressStyle::with_template("{msg:>20} [{bar:30}] {pos}/{len}").expect("valid");
+    ProgressBar::new(len as u64).with_style(style).with_message(what.to_string())
 }
 
 /// BC's demos: expert episodes whose block starts within `r_max` of the goal. Far starts
 /// are skipped, which is exactly what leaves BC blind to them.
 fn collect_bc_demos(args: &Args) -> Dataset {
-    let mut env = PushTEnv::new();
-    let mut near = |start: &u64| {
-        env.reset(*start);
-        let block = env.block_pose();
+    let near = |start: &u64| {
+        let (block, _) = sample_start(*start); // the start state, without the physics
         block.x.hypot(block.y) <= args.r_max
     };
     let starts: Vec<u64> =
-        (0..).map(|i| train_start(args.seed, 0, i)).filter(&mut near).take(args.bc_demos).collect();
-    concat(run_episodes("BC demos", &starts, None, 1.0))
+        (0..).map(|i| train_start(args.seed, 0, i)).filter(near).take(args.bc_demos).collect();
+    run_episodes("BC demos", &starts, None, 1.0)
 }
 
 /// DAgger's roll-out and relabel: `rollouts` episodes from full-annulus starts, the policy
@@ -293,23 +288,30 @@ fn collect_bc_demos(args: &Args) -> Dataset {
 fn dagger_rollout(policy: &Policy, round: u64, beta: f64, args: &Args) -> Dataset {
     let starts: Vec<u64> =
         (0..args.rollouts as u64).map(|e| train_start(args.seed, round, e)).collect();
-    concat(run_episodes(&format!("round {round} rollouts"), &starts, Some(policy), beta))
+    run_episodes(&format!("round {round} rollouts"), &starts, Some(policy), beta)
 }
 
 /// Successes over `n_seeds` suites of `eval_episodes` held-out starts from `split`, with
-/// the policy alone in control (beta = 0). Returns (k, n).
-fn eval_suites(policy: &Policy, split: u64, args: &Args) -> (usize, usize) {
+/// the policy alone in control (no expert, nothing kept). Returns (k, n). The episodes run
+/// in lock step, so each control step is one batched forward pass over those still going.
+fn eval_suites(policy: &Policy, split: u64, what: &str, args: &Args) -> (usize, usize) {
     let starts: Vec<u64> = (0..args.n_seeds as u64)
         .flat_map(|suite| (0..args.eval_episodes as u64).map(move |e| split + suite * 1_000 + e))
         .collect();
-    let runs = run_episodes("evaluation", &starts, Some(policy), 0.0);
-    (runs.iter().filter(|(_, success)| *success).count(), runs.len())
+    let mut live: Vec<PushTEnv> = starts.iter().map(|_| PushTEnv::new()).collect();
+    live.iter_mut().zip(&starts).for_each(|(env, &start)| _ = env.reset(start));
+    let (bar, mut wins) = (progress(what, starts.len()), 0);
+    while !live.is_empty() {
+        let actions = policy.act(&live.iter().map(PushTEnv::obs).collect::<Vec<_>>());
+        let steps: Vec<_> = live.par_iter_mut().zip(actions).map(|(env, a)| env.step(a)).collect();
+        wins += steps.iter().filter(|step| step.done && step.success).count();
+        bar.inc(steps.iter().filter(|step| step.done).count() as u64);
+        let mut going = steps.iter().map(|step| !step.done); // retain visits in order
+        live.retain(|_| going.next() == Some(true));
+    }
+    bar.finish_and_clear();
+    (wins, starts.len())
 }
-
-fn concat(runs: Vec<(Dataset, bool)>) -> Dataset {
-    runs.into_iter().flat_map(|(data, _)| data).collect()
-}
-
 // --- endregion ---
 
 /// One row of the results table: a policy on both held-out splits and, for DAgger rounds,
@@ -332,14 +334,14 @@ struct Round {
 }
 
 fn evaluate(label: &str, policy: &Policy, frames: usize, bc: Option<&Round>, args: &Args) -> Round {
-    let ((k, n), (val_k, val_n)) =
-        (eval_suites(policy, TEST_STARTS, args), eval_suites(policy, VAL_STARTS, args));
+    let ((k, n), (val_k, val_n)) = rayon::join(
+        || eval_suites(policy, TEST_STARTS, "test", args),
+        || eval_suites(policy, VAL_STARTS, "validation", args),
+    );
     let (rate, wilson, label) = (k as f64 / n as f64, wilson(k, n, Z95), label.to_string());
     let (test, val, [lo, hi]) = (format!("{k}/{n}"), format!("{val_k}/{val_n}"), wilson);
-    println!(
-        "{label:<9} {test:>9} {:>6.1}%  [{lo:.3}, {hi:.3}]  {val:>9}  {frames:>8}",
-        100.0 * rate
-    );
+    let pct = 100.0 * rate;
+    println!("{label:<9} {test:>9} {pct:>6.1}%  [{lo:.3}, {hi:.3}]  {val:>9}  {frames:>8}");
     let mut row = Round { label, k, n, rate, wilson, val_k, val_n, frames, ..Round::default() };
     if let Some(bc) = bc {
         // The gain over BC is significant when its interval excludes 0.
@@ -371,11 +373,9 @@ fn write_json(path: &Path, value: &impl Serialize) -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    let result = run();
-    if let Err(message) = &result {
-        eprintln!("error: {message}");
-    }
-    ExitCode::from(if result.is_ok() { 0 } else { 2 })
+    let Err(message) = run() else { return ExitCode::SUCCESS };
+    eprintln!("error: {message}");
+    ExitCode::from(2)
 }
 
 fn run() -> Result<(), String> {

@@ -43,44 +43,42 @@ pub(crate) fn forward(mlp: &Mlp, x: &[f32], n: usize, acts: &mut [Vec<f32>]) {
 /// The buffers one forward + backward pass needs, sized for `max_batch` rows,
 /// so that a training step allocates nothing.
 #[derive(Clone, Debug)]
-pub(crate) struct Pass {
-    pub max_batch: usize,
+struct Pass {
     /// Output of each layer, `(max_batch, sizes[i+1])`.
     acts: Vec<Vec<f32>>,
     /// ∂loss/∂(pre-activation output) of each layer, `(max_batch, sizes[i+1])`.
     deltas: Vec<Vec<f32>>,
     /// ∂loss/∂parameter, same order and shapes as `Mlp::params`.
-    pub grads: Vec<Vec<f32>>,
+    grads: Vec<Vec<f32>>,
 }
 
 impl Pass {
-    pub fn new(sizes: &[usize], max_batch: usize) -> Pass {
+    fn new(sizes: &[usize], max_batch: usize) -> Pass {
         let per_layer =
             || -> Vec<Vec<f32>> { sizes[1..].iter().map(|&w| vec![0.0; max_batch * w]).collect() };
         let grads =
             sizes.windows(2).flat_map(|p| [vec![0.0; p[1] * p[0]], vec![0.0; p[1]]]).collect();
-        Pass { max_batch, acts: per_layer(), deltas: per_layer(), grads }
+        Pass { acts: per_layer(), deltas: per_layer(), grads }
     }
 
-    /// Forward, MSE loss (mean over `n × output_dim`, like PyTorch's
-    /// `MSELoss()`), and backward into `self.grads`. Returns the loss.
+    /// Forward, squared error and backward into `self.grads` for `n` rows that are
+    /// part of a batch of `count` values: the loss is the MSE over the whole batch
+    /// (`Σ (ŷ − y)² / count`, like PyTorch's `MSELoss()`), so these rows contribute
+    /// `2 (ŷ − y) / count` to ∂loss/∂ŷ. Returns this part's `Σ (ŷ − y)²`.
     /// The caller has checked the slice lengths and `n <= max_batch`.
-    pub fn run(&mut self, mlp: &Mlp, x: &[f32], y: &[f32], n: usize) -> f32 {
+    fn run(&mut self, mlp: &Mlp, x: &[f32], y: &[f32], n: usize, count: usize) -> f64 {
         let sizes = mlp.sizes();
         let layers = mlp.num_layers();
         forward(mlp, x, n, &mut self.acts);
 
-        // loss = Σ (ŷ − y)² / (n·out); ∂loss/∂ŷ = 2 (ŷ − y) / (n·out).
-        let count = n * mlp.output_dim();
         let scale = 2.0 / count as f32;
         let mut sum = 0.0f64;
-        let out_delta = &mut self.deltas[layers - 1][..count];
+        let out_delta = &mut self.deltas[layers - 1][..n * mlp.output_dim()];
         for ((d, &p), &t) in out_delta.iter_mut().zip(&self.acts[layers - 1]).zip(y) {
             let e = p - t;
             sum += f64::from(e) * f64::from(e);
             *d = scale * e;
         }
-        let loss = (sum / count as f64) as f32;
 
         for i in (0..layers).rev() {
             let (fan_in, fan_out) = (sizes[i], sizes[i + 1]);
@@ -122,7 +120,55 @@ impl Pass {
                 }
             }
         }
-        loss
+        sum
+    }
+}
+
+/// A batch's forward and backward pass, split into two fixed halves that run on
+/// two threads when rayon has them. The batch's gradient is the halves' sum in a
+/// fixed order (first + second), so it does not depend on the thread count.
+#[derive(Clone, Debug)]
+pub(crate) struct HalvedPass {
+    pub max_batch: usize,
+    halves: [Pass; 2],
+    /// The last run used both halves.
+    both: bool,
+}
+
+impl HalvedPass {
+    pub fn new(sizes: &[usize], max_batch: usize) -> HalvedPass {
+        let half = max_batch.div_ceil(2);
+        let halves = [Pass::new(sizes, half), Pass::new(sizes, half)];
+        HalvedPass { max_batch, halves, both: false }
+    }
+
+    /// Forward, MSE loss and backward over `n` rows; returns the loss and leaves
+    /// the halves' ∂loss/∂parameter in [`HalvedPass::grads`]. The caller has checked the
+    /// slice lengths and `n <= max_batch`.
+    pub fn run(&mut self, mlp: &Mlp, x: &[f32], y: &[f32], n: usize) -> f32 {
+        let count = n * mlp.output_dim();
+        let first = n.div_ceil(2); // rows [0, first) and [first, n)
+        let (xa, xb) = x.split_at(first * mlp.input_dim());
+        let (ya, yb) = y.split_at(first * mlp.output_dim());
+        let [a, b] = &mut self.halves;
+        let sum = if first == n {
+            a.run(mlp, xa, ya, first, count)
+        } else {
+            let (sa, sb) = rayon::join(
+                || a.run(mlp, xa, ya, first, count),
+                || b.run(mlp, xb, yb, n - first, count),
+            );
+            sa + sb
+        };
+        self.both = first < n;
+        (sum / count as f64) as f32
+    }
+
+    /// The two halves' ∂loss/∂parameter of the last [`HalvedPass::run`], in the order
+    /// of `Mlp::params`; their sum (first + second) is the batch's. The second is
+    /// `None` when the batch had one row.
+    pub fn grads(&self) -> (&[Vec<f32>], Option<&[Vec<f32>]>) {
+        (&self.halves[0].grads, self.both.then_some(&self.halves[1].grads[..]))
     }
 }
 
@@ -159,7 +205,14 @@ pub(crate) fn check_batch(caller: &str, mlp: &Mlp, x: &[f32], y: &[f32], n: usiz
 /// output widths.
 pub fn mse_grad(mlp: &Mlp, x: &[f32], y: &[f32], n: usize) -> (f32, Vec<Vec<f32>>) {
     check_batch("mse_grad", mlp, x, y, n);
-    let mut pass = Pass::new(mlp.sizes(), n);
+    let mut pass = HalvedPass::new(mlp.sizes(), n);
     let loss = pass.run(mlp, x, y, n);
-    (loss, pass.grads)
+    let (first, second) = pass.grads();
+    let mut grads = first.to_vec();
+    for (g, g2) in grads.iter_mut().zip(second.unwrap_or_default()) {
+        for (g, &g2) in g.iter_mut().zip(g2) {
+            *g += g2;
+        }
+    }
+    (loss, grads)
 }

@@ -2,9 +2,11 @@
 //! hand-written backprop, MSE loss, Adam, PyTorch-style initialisation and
 //! safetensors save/load.
 //!
-//! Every matrix product goes through `matrixmultiply::sgemm`, single-threaded,
-//! so the same seed gives bit-identical weights and bit-identical training on
-//! the same machine.
+//! Every matrix product goes through `matrixmultiply::sgemm`. A training step
+//! splits its batch into two fixed halves (run on two threads when rayon has
+//! them, their gradients added in a fixed order), so the same seed gives
+//! bit-identical weights and bit-identical training on the same machine,
+//! whatever the thread count.
 //!
 //! ```
 //! use nn::{Mlp, Trainer};

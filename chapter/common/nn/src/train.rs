@@ -1,6 +1,6 @@
 //! Behaviour-cloning training: MSE loss, backprop, Adam.
 
-use crate::backprop::{check_batch, Pass};
+use crate::backprop::{check_batch, HalvedPass};
 use crate::Mlp;
 
 /// Adam's first-moment decay (PyTorch's default).
@@ -14,13 +14,15 @@ pub const ADAM_EPS: f32 = 1e-8;
 ///
 /// It owns the network, Adam's moment estimates and every buffer a step
 /// needs, sized once for `max_batch` rows: a step allocates nothing itself
-/// (the `sgemm` calls allocate their own packing buffers). Arithmetic is
-/// single-threaded and in a fixed order, so the same network, batches and
-/// learning rates give bit-identical results on the same machine.
+/// (the `sgemm` calls allocate their own packing buffers). Each batch is split
+/// into two fixed halves whose passes run on two threads when rayon has them;
+/// their gradients are added in a fixed order. So the same network, batches
+/// and learning rates give bit-identical results on the same machine, with
+/// any number of threads.
 #[derive(Clone, Debug)]
 pub struct Trainer {
     mlp: Mlp,
-    pass: Pass,
+    pass: HalvedPass,
     /// Adam's first and second moments, shaped like `mlp.params()`.
     m: Vec<Vec<f32>>,
     v: Vec<Vec<f32>>,
@@ -36,7 +38,13 @@ impl Trainer {
     pub fn new(mlp: Mlp, max_batch: usize) -> Trainer {
         assert!(max_batch > 0, "Trainer::new: max_batch must be at least 1");
         let zeros: Vec<Vec<f32>> = mlp.params().iter().map(|p| vec![0.0; p.len()]).collect();
-        Trainer { pass: Pass::new(mlp.sizes(), max_batch), m: zeros.clone(), v: zeros, mlp, t: 0 }
+        Trainer {
+            pass: HalvedPass::new(mlp.sizes(), max_batch),
+            m: zeros.clone(),
+            v: zeros,
+            mlp,
+            t: 0,
+        }
     }
 
     /// One Adam step on the MSE of this batch (`x`: `(n, input_dim)`,
@@ -47,7 +55,8 @@ impl Trainer {
     /// bias-corrected, no weight decay), per parameter `p` with gradient `g`
     /// at step `t`:
     /// `m ← m + (1−β1)(g − m)`, `v ← β2·v + (1−β2)·g²`,
-    /// `p ← p − (lr / (1−β1ᵗ)) · m / (√v / √(1−β2ᵗ) + ε)`.
+    /// `p ← p − (lr / (1−β1ᵗ)) · m / (√v / √(1−β2ᵗ) + ε)`,
+    /// except that a moment below f32's normal range is set to 0 (see `flush`).
     ///
     /// # Panics
     /// If `n == 0`, `n > max_batch`, or `x`, `y` do not hold `n` rows.
@@ -65,22 +74,30 @@ impl Trainer {
         let t = self.t as f64;
         let bias1 = 1.0 - f64::from(ADAM_BETA1).powf(t);
         let bias2 = 1.0 - f64::from(ADAM_BETA2).powf(t);
-        let step_size = (f64::from(lr) / bias1) as f32;
-        let bias2_sqrt = bias2.sqrt() as f32;
-        let (b1, b2) = ((1.0 - f64::from(ADAM_BETA1)) as f32, ADAM_BETA2);
-        let one_minus_b2 = (1.0 - f64::from(ADAM_BETA2)) as f32;
+        let adam = Adam {
+            step_size: (f64::from(lr) / bias1) as f32,
+            bias2_sqrt: bias2.sqrt() as f32,
+            one_minus_b1: (1.0 - f64::from(ADAM_BETA1)) as f32,
+            one_minus_b2: (1.0 - f64::from(ADAM_BETA2)) as f32,
+        };
 
-        let params = self.mlp.params_mut();
-        for (((p, g), m), v) in
-            params.iter_mut().zip(&self.pass.grads).zip(&mut self.m).zip(&mut self.v)
-        {
-            for (((p, &g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
-                *m += b1 * (g - *m);
-                *v = b2 * *v + one_minus_b2 * g * g;
-                let denom = v.sqrt() / bias2_sqrt + ADAM_EPS;
-                *p -= step_size * (*m / denom);
-            }
+        // Every parameter's update is independent of the others, so the two threads
+        // take the first and the second half of each tensor: same bits either way.
+        // (Splitting keeps both threads busy, so neither falls asleep between steps.)
+        let (grads_a, grads_b) = self.pass.grads();
+        let (mut first, mut second) = (Vec::new(), Vec::new());
+        let tensors = self.mlp.params_mut().iter_mut().zip(&mut self.m).zip(&mut self.v);
+        for (i, ((p, m), v)) in tensors.enumerate() {
+            let mid = p.len() / 2;
+            let (p, m, v) = (p.split_at_mut(mid), m.split_at_mut(mid), v.split_at_mut(mid));
+            let (ga, gb) = (grads_a[i].split_at(mid), grads_b.map(|g| g[i].split_at(mid)));
+            first.push((p.0, ga.0, gb.map(|g| g.0), m.0, v.0));
+            second.push((p.1, ga.1, gb.map(|g| g.1), m.1, v.1));
         }
+        let run = |part: Vec<Part>| {
+            part.into_iter().for_each(|(p, ga, gb, m, v)| adam.update(p, ga, gb, m, v))
+        };
+        rayon::join(|| run(first), || run(second));
         loss
     }
 
@@ -102,5 +119,61 @@ impl Trainer {
     /// Ends training and hands back the network.
     pub fn into_mlp(self) -> Mlp {
         self.mlp
+    }
+}
+
+/// Zero for a value below f32's normal range. A dead ReLU unit's gradient is exactly 0, so
+/// its first moment decays by β1 every step and turns subnormal after a few hundred steps;
+/// x86 computes on subnormals through a slow microcode path, which made such moments a
+/// third of a training step. Flushing them changes the update by less than f32 resolves.
+fn flush(x: f32) -> f32 {
+    if x.abs() < f32::MIN_POSITIVE {
+        0.0
+    } else {
+        x
+    }
+}
+
+/// One slice of a tensor's Adam update: parameters, the two halves' gradients (the second
+/// absent for a one-row batch), first and second moments.
+type Part<'a> = (&'a mut [f32], &'a [f32], Option<&'a [f32]>, &'a mut [f32], &'a mut [f32]);
+
+/// The scalars of one Adam step.
+#[derive(Clone, Copy)]
+struct Adam {
+    step_size: f32,
+    bias2_sqrt: f32,
+    one_minus_b1: f32,
+    one_minus_b2: f32,
+}
+
+impl Adam {
+    /// Updates `p` with the gradient `ga + gb`.
+    fn update(&self, p: &mut [f32], ga: &[f32], gb: Option<&[f32]>, m: &mut [f32], v: &mut [f32]) {
+        // Equal lengths, stated up front, let the compiler drop the bounds checks and
+        // vectorise the square root and the divisions.
+        let len = p.len();
+        let (ga, m, v) = (&ga[..len], &mut m[..len], &mut v[..len]);
+        match gb {
+            Some(gb) => {
+                let gb = &gb[..len];
+                for i in 0..len {
+                    self.one(&mut p[i], ga[i] + gb[i], &mut m[i], &mut v[i]);
+                }
+            }
+            None => {
+                for i in 0..len {
+                    self.one(&mut p[i], ga[i], &mut m[i], &mut v[i]);
+                }
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn one(&self, p: &mut f32, g: f32, m: &mut f32, v: &mut f32) {
+        *m = flush(*m + self.one_minus_b1 * (g - *m));
+        *v = flush(ADAM_BETA2 * *v + self.one_minus_b2 * g * g);
+        let denom = v.sqrt() / self.bias2_sqrt + ADAM_EPS;
+        *p -= self.step_size * (*m / denom);
     }
 }

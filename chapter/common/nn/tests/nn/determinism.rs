@@ -52,6 +52,26 @@ fn training_on_another_thread_gives_the_same_bits() {
 }
 
 #[test]
+fn training_bits_do_not_depend_on_the_thread_count() {
+    // Each batch is split into two fixed halves; with one thread they run one
+    // after the other, with two side by side. An odd batch has unequal halves.
+    let in_pool = |threads: usize, n: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let x = uniform(n * 10, -1.0, 1.0, 21);
+            let y = uniform(n * 2, -1.0, 1.0, 22);
+            let mut trainer = Trainer::new(Mlp::new(&SIZES, 3), n);
+            let losses: Vec<u32> =
+                (0..5).map(|_| trainer.step(&x, &y, n, 1e-3).to_bits()).collect();
+            (losses, bits(trainer.mlp()))
+        })
+    };
+    for n in [1, 2, 37, 256] {
+        assert_eq!(in_pool(1, n), in_pool(2, n), "batch of {n}");
+    }
+}
+
+#[test]
 fn a_row_gets_the_same_output_alone_or_in_a_batch() {
     // Rollouts run one observation at a time; training and evaluation run
     // batches. Both must see the same policy, bit for bit.
