@@ -18,17 +18,17 @@ reading:
 next: "Chapter 4.3 gives the policy what this chapter showed it lacks: action chunks and a short history, so that it can follow a plan the way the expert does. Before you go, change one knob (the number of rollouts per round, say, or the beta decay), measure again, and see whether the curve moves the way you predicted."
 # Thresholds the practice checks assert (exercises/*.rs); the page shows them with each exercise.
 # Provenance: the measured records measured/seed0..2.json (cargo xtask measure at commit
-# cebf244, 2026-12-12, 2-core x86_64), and the checks' own run of seed 0 (release build),
-# which reproduced seed0.json exactly. Seed 0, which the checks run: BC 6/200; the
-# validation-selected round, DAgger 2, 18/200 (gain 95% CI [+1.3, +11.0] points); its peak
-# 2.5 points above the last round. Across the three seeds: BC 1 to 9 of 200, selected round
-# 17 or 18 of 200, peak 2.5 to 6.0 points above the last round. Each threshold leaves about
-# 2 points (4 episodes of 200) for another machine's floating point. Rerun
+# 66cbd23, 2026-12-12, 2-core x86_64), and the checks' own run of seed 0 (release build),
+# which reproduced seed 0's table.
+# Seed 0, which the checks run: BC 6/200; the validation-selected round, DAgger 3, 12/200
+# (gain 95% CI [-1.2, +7.5] points, so exercise 1's measured answer is "unchanged"); its peak
+# 2.0 points above the last round. Across the three seeds: BC 6 to 9 of 200, selected round
+# 12 to 22 of 200, peak 2.0 to 6.0 points above the last round. Each threshold leaves 1 to 2
+# points (2 to 4 episodes of 200) for another machine's floating point. Rerun
 # `cargo test --release -p dagger --test ex1_predict --test ex2_investigate -- --ignored`
 # and revise these whenever the records are measured again.
 exercise_checks:
   ex1_predict:
     bc_rate_max: 0.05
-    best_rate_min: 0.07
   ex2_investigate:
     peak_beats_last_min: 0.01

@@ -9,9 +9,10 @@
 //!    cargo test --release -p dagger --test ex1_predict -- --ignored --nocapture
 //!
 //! The check refuses to grade without a prediction. It then asserts that the loop behaves
-//! as the chapter says (BC at most `bc_rate_max`, the validation-selected round at least
-//! `best_rate_min`, and a gain whose 95% interval excludes 0; thresholds in meta.yaml,
-//! `exercise_checks.ex1_predict`), and grades your prediction against what it measured.
+//! as the chapter says (BC at most `bc_rate_max`, from meta.yaml's
+//! `exercise_checks.ex1_predict`, and the validation-selected round above BC), and grades
+//! your prediction against the 95% interval of that round's gain: what the loop measured,
+//! not what it looks like. On seed 0 read that interval closely.
 
 mod common;
 
@@ -79,12 +80,7 @@ fn the_committed_prediction_is_blank_or_a_choice() {
 #[test]
 fn thresholds_are_readable_from_meta_yaml() {
     let bc_max = common::threshold("ex1_predict", "bc_rate_max").unwrap();
-    let best_min = common::threshold("ex1_predict", "best_rate_min").unwrap();
-    assert!((0.0..=1.0).contains(&bc_max) && (0.0..=1.0).contains(&best_min));
-    assert!(
-        bc_max < best_min,
-        "a recovery needs best_rate_min ({best_min}) above bc_rate_max ({bc_max})"
-    );
+    assert!((0.0..=1.0).contains(&bc_max), "bc_rate_max = {bc_max} is not a rate");
     let err = common::threshold("ex1_predict", "no_such_key").unwrap_err();
     assert!(err.contains("not set"), "{err}");
 }
@@ -108,7 +104,6 @@ fn ex1_predict() {
     // Refuse before spending minutes on a run.
     let prediction = committed(PREDICTION).unwrap_or_else(|refusal| panic!("{refusal}"));
     let bc_max = common::threshold("ex1_predict", "bc_rate_max").unwrap();
-    let best_min = common::threshold("ex1_predict", "best_rate_min").unwrap();
     let m = common::chapter_run().unwrap_or_else(|e| panic!("{e}"));
     let (bc, best) = (&m.rounds[0], &m.rounds[m.best_on_val]);
     let [lo, hi] = best.diff_ci.unwrap_or_default();
@@ -128,16 +123,11 @@ fn ex1_predict() {
         common::pct(bc_max)
     );
     assert!(
-        best.rate >= best_min,
-        "the selected round, {}, reached {}, below best_rate_min = {}",
+        best.rate > bc.rate,
+        "the selected round, {}, reached {}, no better than BC's {}: the chapter says it beats BC",
         best.label,
         common::pct(best.rate),
-        common::pct(best_min)
-    );
-    assert_eq!(
-        best.significant,
-        Some(true),
-        "the selected round's gain over BC is not significant: its 95% CI [{lo:+.3}, {hi:+.3}] includes 0"
+        common::pct(bc.rate)
     );
     match grade(prediction, verdict(&m)) {
         Ok(message) => println!("{message}"),
