@@ -13,7 +13,9 @@
 //!   works the block clear (see `plan_unjam`).
 //! - **APPROACH**: go to a staging point a few centimetres behind the stroke's contact point,
 //!   going around a safety circle about the block's centre of mass when the straight way is
-//!   blocked, and never commanding the pusher into a wall.
+//!   blocked (counter-clockwise unless a wall shuts that way: always the same way round, so
+//!   that nearly equal states never get opposite commands), and never commanding the pusher
+//!   into a wall.
 //! - **PUSH**: move along the stroke's line at a speed matched to the distance (or angle)
 //!   still to go, with a proportional correction back onto the line. A stroke ends after
 //!   [`STROKE_MAX_STEPS`] steps, when the pusher drifts [`STROKE_MAX_DRIFT`] off its line,
@@ -601,7 +603,14 @@ fn approach_action(v: &View, plan: &Plan) -> Action {
     let ap = libm::atan2f(p[1] - c[1], p[0] - c[0]);
     let ae = libm::atan2f(entry[1] - c[1], entry[0] - c[0]);
     let mut delta = geom::wrap_angle(ae - ap);
-    // The short way round may be shut where the block touches a wall: then go the long way.
+    // Counter-clockwise, even when clockwise is shorter. Taking the short way flips the
+    // direction where both ways are equal, opposite the entry point: two nearly equal
+    // states get opposite commands there, and a network imitating the expert averages
+    // them into standing still. One way round has no such flip.
+    if delta < 0.0 && arc_passable(v, c, ap, delta + 2.0 * PI) {
+        delta += 2.0 * PI;
+    }
+    // The way round may be shut where the block touches a wall: then go the other way.
     if !arc_passable(v, c, ap, delta) {
         let long = delta - (2.0 * PI).copysign(delta);
         if arc_passable(v, c, ap, long) {
