@@ -18,17 +18,18 @@ reading:
 next: "Chapter 4.3 gives the policy what this chapter showed it lacks: action chunks and a short history, so that it can follow a plan the way the expert does. Before you go, change one knob (the number of rollouts per round, say, or the beta decay), measure again, and see whether the curve moves the way you predicted."
 # Thresholds the practice checks assert (exercises/*.rs); the page shows them with each exercise.
 # Provenance: the measured records measured/seed0..2.json (cargo xtask measure at commit
-# 66cbd23, 2026-12-12, 2-core x86_64), and the checks' own run of seed 0 (release build),
+# 0ff7d1e, 2026-12-12, 2-core x86_64), and the checks' own run of seed 0 (release build),
 # which reproduced seed 0's table.
-# Seed 0, which the checks run: BC 6/200; the validation-selected round, DAgger 3, 12/200
-# (gain 95% CI [-1.2, +7.5] points, so exercise 1's measured answer is "unchanged"); its peak
-# 2.0 points above the last round. Across the three seeds: BC 6 to 9 of 200, selected round
-# 12 to 22 of 200, peak 2.0 to 6.0 points above the last round. Each threshold leaves 1 to 2
-# points (2 to 4 episodes of 200) for another machine's floating point. Rerun
+# Seed 0, which the checks run: BC 5/200; the validation-selected round, DAgger 2, 14/200
+# (gain 95% CI [+0.2, +9.1] points, so exercise 1's measured answer is "recovers"); its peak
+# 1.0 point above the last round. Across the three seeds: BC 5 to 9 of 200, selected round
+# 14 to 25 of 200, peak 1.0 to 4.5 points above the last round. bc_rate_max leaves 2.5 points
+# (5 episodes of 200) for another machine's floating point; peak_beats_last_min asks for one
+# episode of 200, half of seed 0's margin. Rerun
 # `cargo test --release -p dagger --test ex1_predict --test ex2_investigate -- --ignored`
 # and revise these whenever the records are measured again.
 exercise_checks:
   ex1_predict:
     bc_rate_max: 0.05
   ex2_investigate:
-    peak_beats_last_min: 0.01
+    peak_beats_last_min: 0.005
