@@ -13,12 +13,13 @@ pub const ADAM_EPS: f32 = 1e-8;
 /// Trains an [`Mlp`] with Adam on the MSE loss, one batch per [`Trainer::step`].
 ///
 /// It owns the network, Adam's moment estimates and every buffer a step
-/// needs, sized once for `max_batch` rows: a step allocates nothing itself
-/// (the `sgemm` calls allocate their own packing buffers). Each batch is split
-/// into two fixed halves whose passes run on two threads when rayon has them;
-/// their gradients are added in a fixed order. So the same network, batches
-/// and learning rates give bit-identical results on the same machine, with
-/// any number of threads.
+/// needs, sized once for `max_batch` rows: a step allocates only the two short
+/// lists of slices that split Adam's update between the threads (the `sgemm`
+/// calls allocate their own packing buffers). Each batch is split into two
+/// fixed halves whose passes run on two threads when rayon has them; their
+/// gradients are added in a fixed order. So the same network, batches and
+/// learning rates give bit-identical results on the same machine, with any
+/// number of threads.
 #[derive(Clone, Debug)]
 pub struct Trainer {
     mlp: Mlp,
