@@ -217,10 +217,10 @@ fn train(data: &Dataset, norm: &Normalizer, args: &Args) -> Policy {
     for _epoch in 0..args.epochs {
         order.shuffle(&mut rng);
         for batch in order.chunks(BATCH) {
-            let bx: Vec<f32> = batch.iter().flat_map(|&i| x[i]).collect(); // (256, 10)
-            let by: Vec<f32> = batch.iter().flat_map(|&i| data[i].1).collect(); // (256, 2)
+            let bx: Vec<Obs> = batch.iter().map(|&i| x[i]).collect(); // (256, 10)
+            let by: Vec<Action> = batch.iter().map(|&i| data[i].1).collect(); // (256, 2)
             let lr = LR * 0.5 * (1.0 + (std::f32::consts::PI * step / total).cos());
-            trainer.step(&bx, &by, batch.len(), lr); // one Adam step on the batch's MSE
+            trainer.step(bx.as_flattened(), by.as_flattened(), batch.len(), lr); // one Adam step
             step += 1.0;
         }
     }
@@ -373,7 +373,8 @@ fn write_json(path: &Path, value: &impl Serialize) -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    let Err(message) = run() else { return ExitCode::SUCCESS };
+    // On a rayon worker, each training step hands half its batch to the other one directly.
+    let Err(message) = rayon::scope(|_| run()) else { return ExitCode::SUCCESS };
     eprintln!("error: {message}");
     ExitCode::from(2)
 }
@@ -382,8 +383,7 @@ fn run() -> Result<(), String> {
     let args = Args::parse().resolve();
     std::fs::create_dir_all(&args.out)
         .map_err(|e| format!("cannot create --out {}: {e}", args.out.display()))?;
-    let mut timings = serde_json::Map::new();
-    let mut clock = Instant::now();
+    let (mut timings, mut clock) = (serde_json::Map::new(), Instant::now());
     let mut lap = |name: &str| {
         timings.insert(name.into(), clock.elapsed().as_secs_f64().into());
         clock = Instant::now();
