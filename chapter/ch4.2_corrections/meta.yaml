@@ -18,7 +18,7 @@ reading:
 next: "Chapter 4.3 gives the policy what this chapter showed it lacks: action chunks and a short history, so that it can follow a plan the way the expert does. Before you go, change one knob (the number of rollouts per round, say, or the beta decay), measure again, and see whether the curve moves the way you predicted."
 # Thresholds the practice checks assert (exercises/*.rs); the page shows them with each exercise.
 # Provenance: the measured records measured/seed0..2.json (cargo xtask measure at commit
-# 0ff7d1e, 2026-12-12, 2-core x86_64), and the checks' own run of seed 0 (release build),
+# 3bab8a2, 2026-12-12, 2-core x86_64), and the checks' own run of seed 0 (release build),
 # which reproduced seed 0's table.
 # Seed 0, which the checks run: BC 5/200; the validation-selected round, DAgger 2, 14/200
 # (gain 95% CI [+0.2, +9.1] points, so exercise 1's measured answer is "recovers"); its peak
