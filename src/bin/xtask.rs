@@ -41,7 +41,8 @@ enum Command {
         /// The seeds to run, comma-separated.
         #[arg(long, value_name = "N,N,...", default_value = "0,1,2", value_parser = parse_seeds)]
         seeds: Seeds,
-        /// Runs at a time [default: the number of cores].
+        /// Runs at a time [default: 1, so each run has every core and the ledger records
+        /// the wall time a reader sees; more finish sooner, sharing the cores].
         #[arg(long, value_name = "N")]
         jobs: Option<usize>,
         /// The hardware tier the ledger row is for [default: <arch>-<cores>core].
@@ -91,7 +92,7 @@ fn run() -> Result<ExitCode, cli::Error> {
             let opts = chapterkit::measure::Options {
                 root: PathBuf::new(),
                 chapter,
-                jobs: jobs.unwrap_or_else(chapterkit::measure::cores),
+                jobs: jobs.unwrap_or(1),
                 seeds: seeds.0,
                 tier,
                 verify,
