@@ -84,7 +84,6 @@ impl Trainer {
 
         // Every parameter's update is independent of the others, so the two threads
         // take the first and the second half of each tensor: same bits either way.
-        // (Splitting keeps both threads busy, so neither falls asleep between steps.)
         let (grads_a, grads_b) = self.pass.grads();
         let (mut first, mut second) = (Vec::new(), Vec::new());
         let tensors = self.mlp.params_mut().iter_mut().zip(&mut self.m).zip(&mut self.v);
