@@ -1,27 +1,26 @@
 //! Data bindings: the prose's tera context, built from the chapter's measured records and
-//! its rows of the wall-clock ledger, with the number filters and the checked-claim
-//! function; and the prose's expressions evaluated one at a time, so every problem has
-//! its own line.
+//! its rows of the wall-clock ledger, with the number filters, the generic filters over
+//! lists and the checked-claim function; and the prose's expressions evaluated one at a
+//! time, so every problem has its own line.
 //!
 //! The context (names are part of the prose's contract):
 //!
 //! - `seeds`: every record's *view*, sorted by seed; `seed0`, `seed1`, …: each seed's
-//!   view; `default`: the view of `meta.default_seed` (0 when unset).
-//! - A view is the record's metrics plus `seed`, `rounds` (each round also has `index`
-//!   and `regressing`: its test rate is below the best of the rounds before it), `bc`
-//!   (round 0), `best` (round `best_on_test`), `best_val` (round `best_on_val`), `peak`
-//!   (index of the DAgger round with the most test successes; ties go to the earlier),
-//!   `last`, `peak_beats_last` (peak's rate minus last's), `config`, `provenance`.
-//! - `bands`: `{bc_rate, best_rate, best_val_rate, diff, peak}`, each `{min, max}` across
-//!   seeds (`diff` is the validation-selected round's gain over BC);
-//!   `all_significant` (every seed's `best_val` is significant),
-//!   `all_bonferroni_significant` (every seed's `best`), `n_records`.
+//!   view; `default`: the view of `meta.default_seed` (0 when unset); `n_records`.
+//! - A view is the record's `metrics` (whatever object the artifact wrote) plus `seed`
+//!   and `provenance`. The tool derives nothing from metrics: a chapter computes what it
+//!   needs with the filters below, or has its artifact write it.
 //! - `wallclock`: this chapter's ledger rows `{tier, wallclock_min, config_hash, commit,
 //!   date, status}` (`wallclock_min` is a number, empty for PENDING rows); `meta`.
 //!
-//! Filters: `pct`, `num`, `signed`, `ci`, `ci_pct`, `signed_ci` (each with `digits`),
-//! `kn`, `minutes`. The function `claim(text=..., holds=...)` renders `text` when `holds`
-//! is true and fails naming the claim when it is false.
+//! Number filters: `pct`, `num`, `signed`, `ci`, `ci_pct`, `signed_ci` (each with
+//! `digits`, and `scale` to multiply first, e.g. `scale=100` for percentage points),
+//! `kn`, `minutes`. List filters: `min`, `max`, `sum`, `argmax`, `argmin` (ties go to the
+//! earlier element), `all`, `any` (of booleans), `drops` (for each element, whether it is
+//! below the largest element before it), each with an optional `attribute` to read from
+//! every element first; `pad(width, right=false)`. The function `claim(text=...,
+//! holds=...)` renders `text` when `holds` is true and fails naming the claim when it is
+//! false.
 //!
 //! Entry points: [`view`] (one record), [`Data::new`] (the context), [`expand`].
 
@@ -43,16 +42,7 @@ const PENDING: &str = "\u{1}pending\u{1}";
 
 /// The context's names that hold measured data (an undefined one is a missing
 /// measurement, not a template error).
-const DATA_NAMES: [&str; 8] = [
-    "seeds",
-    "default",
-    "bands",
-    "all_significant",
-    "all_bonferroni_significant",
-    "n_records",
-    "wallclock",
-    "seed",
-];
+const DATA_NAMES: [&str; 5] = ["seeds", "default", "n_records", "wallclock", "seed"];
 
 /// A measured number the prose could show, and the binding that shows it.
 #[derive(Debug, Clone, PartialEq)]
@@ -67,21 +57,22 @@ pub struct Quantity {
 }
 
 /// The kinds of measured number.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum QuantityValue {
     /// A rate, an interval bound or a difference of rates: shown as a decimal or a
     /// percentage.
     Fraction(f64),
     /// Any other measured decimal (e.g. the Bonferroni z).
     Number(f64),
-    /// Successes out of trials: `k/n`. `test` is false for the validation split.
+    /// Successes out of trials: `k/n`, from an object's fields `k` and `n` (`fields` is
+    /// None: the binding is `| kn`) or two other fields such as `val_k` and `val_n`.
     Count {
         /// Successes.
         k: u64,
         /// Trials.
         n: u64,
-        /// Test split (true) or validation split (false).
-        test: bool,
+        /// The two fields' names, when they are not `k` and `n`.
+        fields: Option<(String, String)>,
     },
 }
 
@@ -131,100 +122,100 @@ fn get<'a>(v: &'a Value, key: &str) -> Option<&'a Value> {
     v.as_object().and_then(|m| m.get(key))
 }
 
-/// The view of one record (see the module docs), or what is missing from its metrics.
-pub fn view(record: &Record) -> Result<Value, String> {
-    let Value::Object(metrics) = &record.metrics else {
-        return Err("`metrics` is not an object".to_string());
+/// The view of one record: its metrics (an object, see [`measured::parse`]) plus `seed`
+/// and `provenance`. Nothing is derived: what a chapter needs beyond its metrics, it
+/// computes with the generic filters or writes into its own `metrics.json`.
+///
+/// [`measured::parse`]: crate::measured::parse
+pub fn view(record: &Record) -> Value {
+    let mut out = match &record.metrics {
+        Value::Object(metrics) => metrics.clone(),
+        _ => Map::new(),
     };
-    let mut out: Map<String, Value> = metrics.clone();
-    let rounds = metrics
-        .get("rounds")
-        .and_then(Value::as_array)
-        .filter(|r| !r.is_empty())
-        .ok_or("`metrics.rounds` is missing or empty")?;
-    let mut best_before = f64::NEG_INFINITY;
-    let mut views = Vec::with_capacity(rounds.len());
-    for (i, round) in rounds.iter().enumerate() {
-        let Value::Object(fields) = round else {
-            return Err(format!("`metrics.rounds[{i}]` is not an object"));
-        };
-        for key in ["k", "n"] {
-            if fields.get(key).and_then(Value::as_u64).is_none() {
-                return Err(format!("`metrics.rounds[{i}].{key}` is not a whole number"));
-            }
-        }
-        let rate = fields
-            .get("rate")
-            .and_then(number)
-            .ok_or(format!("`metrics.rounds[{i}].rate` is not a number"))?;
-        let mut view = fields.clone();
-        view.insert("index".into(), json!(i));
-        view.insert("regressing".into(), json!(i > 0 && rate < best_before));
-        best_before = best_before.max(rate);
-        views.push(Value::Object(view));
-    }
-    let index = |key: &str| -> Result<usize, String> {
-        let i = metrics
-            .get(key)
-            .and_then(Value::as_u64)
-            .ok_or(format!("`metrics.{key}` is not a round index"))?;
-        let i = usize::try_from(i).unwrap_or(usize::MAX);
-        if i >= views.len() {
-            return Err(format!("{key} is {i}, but the record has {} rounds", views.len()));
-        }
-        Ok(i)
-    };
-    let (best, best_val) = (index("best_on_test")?, index("best_on_val")?);
-    let k = |i: usize| views[i].get("k").and_then(Value::as_u64).unwrap_or(0);
-    let rate = |i: usize| views[i].get("rate").and_then(number).unwrap_or(0.0);
-    // The DAgger round with the most test successes; ties go to the earlier round.
-    let peak = (1..views.len()).fold(None, |acc: Option<usize>, i| match acc {
-        Some(p) if k(p) >= k(i) => Some(p),
-        _ => Some(i),
-    });
-    let peak = peak.unwrap_or(0);
-    let last = views.len() - 1;
     out.insert("seed".into(), json!(record.seed));
-    out.insert("bc".into(), views[0].clone());
-    out.insert("best".into(), views[best].clone());
-    out.insert("best_val".into(), views[best_val].clone());
-    out.insert("peak".into(), json!(peak));
-    out.insert("last".into(), views[last].clone());
-    out.insert("peak_beats_last".into(), json!(rate(peak) - rate(last)));
-    out.insert("rounds".into(), Value::Array(views));
     out.insert(
         "provenance".into(),
         serde_json::to_value(&record.provenance).unwrap_or(Value::Null),
     );
-    Ok(Value::Object(out))
+    Value::Object(out)
 }
 
-/// `{min, max}` of `values` (None when there are none).
-fn band(values: impl IntoIterator<Item = f64>) -> Option<Value> {
-    let values: Vec<f64> = values.into_iter().collect();
-    if values.is_empty() {
-        return None;
+/// Every measured number of `value` (a view's metrics), named by its binding under `path`.
+///
+/// - a non-integer number: a [`QuantityValue::Fraction`] when it lies in [-1, 1] (a rate,
+///   an interval bound, a difference of rates), else a [`QuantityValue::Number`];
+/// - an array of exactly two numbers: an interval, each bound a quantity of the interval;
+/// - an object with whole-number fields `k` and `n` (or `<p>k` and `<p>n`, e.g. `val_k`
+///   and `val_n`): a count `k/n`.
+///
+/// Whole numbers on their own are not measurements (counts, indices, sizes). `provenance`
+/// is not walked.
+fn quantities_of(value: &Value, path: &str, out: &mut Vec<Quantity>) {
+    let fraction = |v: f64| {
+        if (-1.0..=1.0).contains(&v) {
+            QuantityValue::Fraction(v)
+        } else {
+            QuantityValue::Number(v)
+        }
+    };
+    match value {
+        Value::Number(n) if n.is_f64() => {
+            if let Some(v) = n.as_f64().filter(|v| v.fract() != 0.0) {
+                out.push(Quantity { value: fraction(v), path: path.to_string(), interval: false });
+            }
+        }
+        Value::Array(items) => {
+            let bounds: Vec<f64> = items.iter().filter_map(Value::as_f64).collect();
+            if items.len() == 2 && bounds.len() == 2 {
+                for v in bounds.into_iter().filter(|v| v.fract() != 0.0) {
+                    out.push(Quantity {
+                        value: fraction(v),
+                        path: path.to_string(),
+                        interval: true,
+                    });
+                }
+                return;
+            }
+            for (i, item) in items.iter().enumerate() {
+                quantities_of(item, &format!("{path}[{i}]"), out);
+            }
+        }
+        Value::Object(fields) => {
+            for (key, k) in fields {
+                let Some(prefix) = key.strip_suffix('k') else { continue };
+                let n = fields.get(&format!("{prefix}n")).and_then(Value::as_u64);
+                if let (Some(k), Some(n)) = (k.as_u64(), n) {
+                    let count = if prefix.is_empty() {
+                        None
+                    } else {
+                        Some((format!("{prefix}k"), format!("{prefix}n")))
+                    };
+                    out.push(Quantity {
+                        value: QuantityValue::Count { k, n, fields: count },
+                        path: path.to_string(),
+                        interval: false,
+                    });
+                }
+            }
+            for (key, item) in fields {
+                if path.split('.').count() == 1 && key == "provenance" {
+                    continue;
+                }
+                let child = if is_identifier(key) {
+                    format!("{path}.{key}")
+                } else {
+                    format!("{path}[{}]", Value::String(key.clone()))
+                };
+                quantities_of(item, &child, out);
+            }
+        }
+        _ => {}
     }
-    let min = values.iter().copied().fold(f64::INFINITY, f64::min);
-    let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    Some(json!({"min": min, "max": max}))
 }
 
-/// The round's name in a binding: `bc`, `best_val`, `best`, `last`, or `rounds[i]`.
-fn round_path(view: &Value, i: usize) -> String {
-    let idx = |key: &str| view.get(key).and_then(Value::as_u64).map(|v| v as usize);
-    let len = view.get("rounds").and_then(Value::as_array).map_or(0, Vec::len);
-    if i == 0 {
-        "bc".to_string()
-    } else if idx("best_on_val") == Some(i) {
-        "best_val".to_string()
-    } else if idx("best_on_test") == Some(i) {
-        "best".to_string()
-    } else if i + 1 == len {
-        "last".to_string()
-    } else {
-        format!("rounds[{i}]")
-    }
+fn is_identifier(key: &str) -> bool {
+    key.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && key.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
 }
 
 impl Data {
@@ -238,42 +229,10 @@ impl Data {
         for (seed, view) in views {
             context.insert(format!("seed{seed}"), view);
         }
-        let default_seed = meta.extra.get("default_seed").and_then(|v| v.as_u64()).unwrap_or(0);
-        if let Some(view) = views.get(&default_seed) {
+        if let Some(view) = views.get(&meta.default_seed.unwrap_or(0)) {
             context.insert("default", view);
         }
         context.insert("n_records", &views.len());
-        if !views.is_empty() {
-            let field = |round: &str, key: &str| {
-                views.values().filter_map(|v| v.get(round)?.get(key).and_then(number)).collect()
-            };
-            let fields: Vec<(&str, Vec<f64>)> = vec![
-                ("bc_rate", field("bc", "rate")),
-                ("best_rate", field("best", "rate")),
-                ("best_val_rate", field("best_val", "rate")),
-                ("diff", field("best_val", "diff")),
-            ];
-            let mut bands = Map::new();
-            for (name, values) in fields {
-                if let Some(b) = band(values) {
-                    bands.insert(name.to_string(), b);
-                }
-            }
-            // Round indices stay whole numbers.
-            let peaks: Vec<u64> =
-                views.values().filter_map(|v| v.get("peak").and_then(Value::as_u64)).collect();
-            if let (Some(min), Some(max)) = (peaks.iter().min(), peaks.iter().max()) {
-                bands.insert("peak".to_string(), json!({"min": min, "max": max}));
-            }
-            context.insert("bands", &bands);
-            let all = |round: &str, key: &str| {
-                views.values().all(|v| {
-                    v.get(round).and_then(|r| r.get(key)).and_then(Value::as_bool) == Some(true)
-                })
-            };
-            context.insert("all_significant", &all("best_val", "significant"));
-            context.insert("all_bonferroni_significant", &all("best", "bonferroni_significant"));
-        }
         let wallclock: Vec<Value> = rows
             .iter()
             .map(|r| {
@@ -297,62 +256,7 @@ impl Data {
 
         let mut quantities = Vec::new();
         for (seed, view) in views {
-            let rounds = view.get("rounds").and_then(Value::as_array).cloned().unwrap_or_default();
-            for (i, round) in rounds.iter().enumerate() {
-                let base = format!("seed{seed}.{}", round_path(view, i));
-                let mut fraction = |key: &str| {
-                    if let Some(v) = round.get(key).and_then(number) {
-                        quantities.push(Quantity {
-                            value: QuantityValue::Fraction(v),
-                            path: format!("{base}.{key}"),
-                            interval: false,
-                        });
-                    }
-                };
-                fraction("rate");
-                fraction("diff");
-                for key in ["wilson", "diff_ci", "bonferroni_ci"] {
-                    for bound in round.get(key).and_then(Value::as_array).into_iter().flatten() {
-                        if let Some(v) = number(bound) {
-                            quantities.push(Quantity {
-                                value: QuantityValue::Fraction(v),
-                                path: format!("{base}.{key}"),
-                                interval: true,
-                            });
-                        }
-                    }
-                }
-                let count =
-                    |k: &str, n: &str| Some((round.get(k)?.as_u64()?, round.get(n)?.as_u64()?));
-                if let Some((k, n)) = count("k", "n") {
-                    quantities.push(Quantity {
-                        value: QuantityValue::Count { k, n, test: true },
-                        path: base.clone(),
-                        interval: false,
-                    });
-                }
-                if let Some((k, n)) = count("val_k", "val_n") {
-                    quantities.push(Quantity {
-                        value: QuantityValue::Count { k, n, test: false },
-                        path: base.clone(),
-                        interval: false,
-                    });
-                }
-            }
-            if let Some(v) = view.get("peak_beats_last").and_then(number) {
-                quantities.push(Quantity {
-                    value: QuantityValue::Fraction(v),
-                    path: format!("seed{seed}.peak_beats_last"),
-                    interval: false,
-                });
-            }
-            if let Some(v) = view.get("bonferroni_z").and_then(number) {
-                quantities.push(Quantity {
-                    value: QuantityValue::Number(v),
-                    path: format!("seed{seed}.bonferroni_z"),
-                    interval: false,
-                });
-            }
+            quantities_of(view, &format!("seed{seed}"), &mut quantities);
         }
         Data { context, quantities, seeds }
     }
@@ -411,30 +315,144 @@ fn want_pair(filter: &str, v: &Value) -> tera::Result<[f64; 2]> {
     }
 }
 
+fn scale(args: &Args) -> tera::Result<f64> {
+    match args.get("scale") {
+        None => Ok(1.0),
+        Some(v) => v
+            .as_f64()
+            .filter(|s| s.is_finite())
+            .ok_or_else(|| tera::Error::msg(format!("`scale` must be a number, not {v}"))),
+    }
+}
+
+/// The list a list filter works on: `v` itself, or each element's `attribute` (a dotted
+/// path) when one is given.
+fn list_of(filter: &str, v: &Value, args: &Args) -> tera::Result<Vec<Value>> {
+    let items = v.as_array().ok_or_else(|| {
+        tera::Error::msg(format!("{MISSING}`{filter}` needs a list, and the value is {v}"))
+    })?;
+    let Some(attribute) = args.get("attribute") else { return Ok(items.clone()) };
+    let attribute = attribute.as_str().ok_or_else(|| {
+        tera::Error::msg(format!("`{filter}`: `attribute` must be a string, not {attribute}"))
+    })?;
+    items
+        .iter()
+        .enumerate()
+        .map(|(i, item)| {
+            attribute.split('.').try_fold(item, |v, key| v.get(key)).cloned().ok_or_else(|| {
+                tera::Error::msg(format!("{MISSING}`{filter}`: element {i} has no `{attribute}`"))
+            })
+        })
+        .collect()
+}
+
+fn numbers_of(filter: &str, v: &Value, args: &Args) -> tera::Result<Vec<f64>> {
+    let items = list_of(filter, v, args)?;
+    if items.is_empty() {
+        return Err(tera::Error::msg(format!("{MISSING}`{filter}` needs a non-empty list")));
+    }
+    items.iter().map(|item| want_number(filter, item)).collect()
+}
+
+fn bools_of(filter: &str, v: &Value, args: &Args) -> tera::Result<Vec<bool>> {
+    list_of(filter, v, args)?
+        .iter()
+        .map(|item| {
+            item.as_bool().ok_or_else(|| {
+                tera::Error::msg(format!(
+                    "{MISSING}`{filter}` needs true-or-false values, and one is {item}"
+                ))
+            })
+        })
+        .collect()
+}
+
+/// The index of the first element that `better` prefers to every earlier one.
+fn arg_best(values: &[f64], better: fn(f64, f64) -> bool) -> usize {
+    let mut best = 0;
+    for (i, &v) in values.iter().enumerate() {
+        if better(v, values[best]) {
+            best = i;
+        }
+    }
+    best
+}
+
+/// Whether each value is below the largest value before it (false for the first).
+pub fn drops(values: &[f64]) -> Vec<bool> {
+    let mut max_before = f64::NEG_INFINITY;
+    values
+        .iter()
+        .map(|&v| {
+            let drop = v < max_before;
+            max_before = max_before.max(v);
+            drop
+        })
+        .collect()
+}
+
 /// A tera instance with the bindings' filters and the `claim` function.
 pub fn tera() -> tera::Tera {
     let mut tera = tera::Tera::default();
     tera.autoescape_on(vec![]);
     tera.register_filter("pct", |v: &Value, a: &Args| {
-        Ok(Value::String(pct(want_number("pct", v)?, digits(a, 1)?)))
+        Ok(Value::String(pct(want_number("pct", v)? * scale(a)?, digits(a, 1)?)))
     });
     tera.register_filter("num", |v: &Value, a: &Args| {
-        Ok(Value::String(fixed(want_number("num", v)?, digits(a, 3)?)))
+        Ok(Value::String(fixed(want_number("num", v)? * scale(a)?, digits(a, 3)?)))
     });
     tera.register_filter("signed", |v: &Value, a: &Args| {
-        Ok(Value::String(signed(want_number("signed", v)?, digits(a, 3)?)))
+        Ok(Value::String(signed(want_number("signed", v)? * scale(a)?, digits(a, 3)?)))
     });
     tera.register_filter("ci", |v: &Value, a: &Args| {
-        let ([lo, hi], d) = (want_pair("ci", v)?, digits(a, 3)?);
-        Ok(Value::String(format!("[{}, {}]", fixed(lo, d), fixed(hi, d))))
+        let ([lo, hi], d, s) = (want_pair("ci", v)?, digits(a, 3)?, scale(a)?);
+        Ok(Value::String(format!("[{}, {}]", fixed(lo * s, d), fixed(hi * s, d))))
     });
     tera.register_filter("ci_pct", |v: &Value, a: &Args| {
         let ([lo, hi], d) = (want_pair("ci_pct", v)?, digits(a, 1)?);
         Ok(Value::String(format!("[{}, {}]", pct(lo, d), pct(hi, d))))
     });
     tera.register_filter("signed_ci", |v: &Value, a: &Args| {
-        let ([lo, hi], d) = (want_pair("signed_ci", v)?, digits(a, 3)?);
-        Ok(Value::String(format!("[{}, {}]", signed(lo, d), signed(hi, d))))
+        let ([lo, hi], d, s) = (want_pair("signed_ci", v)?, digits(a, 3)?, scale(a)?);
+        Ok(Value::String(format!("[{}, {}]", signed(lo * s, d), signed(hi * s, d))))
+    });
+    tera.register_filter("min", |v: &Value, a: &Args| {
+        let values = numbers_of("min", v, a)?;
+        Ok(json!(values[arg_best(&values, |x, best| x < best)]))
+    });
+    tera.register_filter("max", |v: &Value, a: &Args| {
+        let values = numbers_of("max", v, a)?;
+        Ok(json!(values[arg_best(&values, |x, best| x > best)]))
+    });
+    tera.register_filter("sum", |v: &Value, a: &Args| {
+        Ok(json!(numbers_of("sum", v, a)?.iter().sum::<f64>()))
+    });
+    tera.register_filter("argmax", |v: &Value, a: &Args| {
+        Ok(json!(arg_best(&numbers_of("argmax", v, a)?, |x, best| x > best)))
+    });
+    tera.register_filter("argmin", |v: &Value, a: &Args| {
+        Ok(json!(arg_best(&numbers_of("argmin", v, a)?, |x, best| x < best)))
+    });
+    tera.register_filter("all", |v: &Value, a: &Args| {
+        Ok(json!(bools_of("all", v, a)?.iter().all(|&b| b)))
+    });
+    tera.register_filter("any", |v: &Value, a: &Args| {
+        Ok(json!(bools_of("any", v, a)?.iter().any(|&b| b)))
+    });
+    tera.register_filter("drops", |v: &Value, a: &Args| {
+        Ok(json!(drops(&numbers_of("drops", v, a)?)))
+    });
+    tera.register_filter("pad", |v: &Value, a: &Args| {
+        let text = match v {
+            Value::String(s) => s.clone(),
+            other => other.to_string(),
+        };
+        let width =
+            a.get("width").and_then(Value::as_u64).ok_or_else(|| {
+                tera::Error::msg("`pad` needs `width=` a whole number of characters")
+            })? as usize;
+        let right = a.get("right").and_then(Value::as_bool).unwrap_or(false);
+        Ok(Value::String(if right { format!("{text:>width$}") } else { format!("{text:<width$}") }))
     });
     tera.register_filter("kn", |v: &Value, _: &Args| {
         let (k, n) = (get(v, "k").and_then(Value::as_u64), get(v, "n").and_then(Value::as_u64));
@@ -492,7 +510,7 @@ fn is_data_name(root: &str) -> bool {
 
 /// Classify tera's error for `expression`; `None` when the expression only has a value
 /// inside its block (it names a loop or `set` variable).
-fn classify(message: &str, expression: &str, data: &Data) -> Option<Problem> {
+pub fn classify(message: &str, expression: &str, data: &Data) -> Option<Problem> {
     let strip = |m: &str| m.replace('\u{1}', "");
     if let Some(at) = message.find(FALSE_CLAIM) {
         let rest = &message[at + FALSE_CLAIM.len()..];
@@ -547,22 +565,35 @@ pub struct Located {
 /// Render `prose` with `data`: the expanded markdown when every expression renders, and
 /// every problem found. Each `{{ ... }}` is first evaluated on its own, so each problem
 /// carries its expression's line; then the whole prose is rendered (blocks included).
-pub fn expand(prose: &Prose, data: &Data) -> (Option<String>, Vec<Located>) {
-    let mut tera = tera();
+pub fn expand(prose: &Prose, data: &Data, tera: &mut tera::Tera) -> (Option<String>, Vec<Located>) {
     let mut problems = Vec::new();
+    // The `set`s at the top level before an expression are evaluated with it, so a name
+    // the prose sets once has its value in every later expression.
+    let mut sets = String::new();
+    let mut depth = 0usize;
     for expr in prose.expressions() {
+        let text = &prose.source[expr.span.clone()];
+        if expr.kind == ExpressionKind::Tag {
+            let word = expr.inner.split_whitespace().next().unwrap_or("");
+            match word {
+                "for" | "if" | "macro" | "block" | "filter" | "raw" => depth += 1,
+                w if w.starts_with("end") => depth = depth.saturating_sub(1),
+                "set" | "set_global" if depth == 0 => sets.push_str(text),
+                _ => {}
+            }
+            continue;
+        }
         if expr.kind != ExpressionKind::Print {
             continue;
         }
-        let text = &prose.source[expr.span.clone()];
-        if let Err(e) = tera.render_str(text, &data.context) {
+        if let Err(e) = tera.render_str(&format!("{sets}{text}"), &data.context) {
             let message = prose::error_chain(&e);
             if let Some(problem) = classify(&message, &expr.inner, data) {
                 problems.push(Located { line: expr.line, column: Some(expr.column), problem });
             }
         }
     }
-    match prose.expand_with(&mut tera, &data.context) {
+    match prose.expand_with(tera, &data.context) {
         Ok(text) if problems.is_empty() => (Some(text), problems),
         Ok(_) => (None, problems),
         Err(e) => {
@@ -639,14 +670,14 @@ mod tests {
         .unwrap();
         let views: BTreeMap<u64, Value> = [(0, &[10, 40, 60, 50][..]), (1, &[12, 30, 70, 70][..])]
             .iter()
-            .map(|(s, ks)| (*s, view(&record(*s, ks)).unwrap()))
+            .map(|(s, ks)| (*s, view(&record(*s, ks))))
             .collect();
         Data::new(&meta, &views, &[])
     }
 
     fn render(src: &str) -> (Option<String>, Vec<Located>) {
         let prose = prose::parse(Path::new("chapter.md"), src.as_bytes()).unwrap();
-        expand(&prose, &data())
+        expand(&prose, &data(), &mut tera())
     }
 
     fn one(src: &str) -> String {
@@ -654,23 +685,48 @@ mod tests {
     }
 
     #[test]
-    fn views_derive_peak_regressions_and_aliases() {
-        assert_eq!(one("{{ seed0.peak }} {{ seed1.peak }}"), "2 2");
-        assert_eq!(
-            one("{{ seed0.rounds[3].regressing }} {{ seed0.rounds[2].regressing }}"),
-            "true false"
-        );
+    fn a_view_is_the_metrics_with_seed_and_provenance_and_nothing_derived() {
+        assert_eq!(one("{{ seed0.best_on_val }} {{ seed1.rounds | length }}"), "2 4");
         assert_eq!(one("{{ default.seed }} {{ seeds | length }} {{ n_records }}"), "1 2 2");
-        assert_eq!(one("{{ seed0.peak_beats_last | signed(digits=3) }}"), "+0.050");
+        assert_eq!(one("{{ seed0.provenance.date }}"), "2026-01-01");
+        let (_, problems) = render("{{ seed0.peak }}\n");
+        assert!(matches!(problems[0].problem, Problem::Missing { .. }), "{problems:?}");
+    }
+
+    #[test]
+    fn list_filters_compute_what_a_chapter_derives() {
+        assert_eq!(one("{{ seed0.rounds | argmax(attribute=\"k\") }}"), "2");
         assert_eq!(
-            one("{{ seed0.bc | kn }} {{ seed0.best.label }} {{ seed0.last.index }}"),
-            "10/200 DAgger 2 3"
+            one("{{ seed1.rounds | argmax(attribute=\"k\") }}"),
+            "2",
+            "ties go to the earlier"
+        );
+        assert_eq!(one("{{ seed0.rounds | argmin(attribute=\"rate\") }}"), "0");
+        assert_eq!(
+            one("{{ seed0.rounds | drops(attribute=\"rate\") | join(sep=\",\") }}"),
+            "false,false,false,true"
+        );
+        assert_eq!(one("{{ seeds | map(attribute=\"rounds\") | length }}"), "2");
+        assert_eq!(
+            one("{% set r = [seed0.rounds.0.rate, seed1.rounds.0.rate] %}{{ r | min }} {{ r | max }} {{ r | sum | num(digits=2) }}"),
+            "0.05 0.06 0.11"
         );
         assert_eq!(
-            one("{{ bands.bc_rate.min }}–{{ bands.bc_rate.max }} {{ bands.peak.max }}"),
-            "0.05–0.06 2"
+            one("{{ [true, true] | all }} {{ [false, true] | any }} {{ [false] | any }}"),
+            "true true false"
         );
-        assert_eq!(one("{{ all_significant }}"), "true");
+        assert_eq!(
+            one("{{ \"ab\" | pad(width=4) }}|{{ 7 | pad(width=3, right=true) }}"),
+            "ab  |  7"
+        );
+        let (_, problems) = render("{{ seed0.rounds | max(attribute=\"nope\") }}\n");
+        assert!(matches!(problems[0].problem, Problem::Missing { .. }), "{problems:?}");
+    }
+
+    #[test]
+    fn top_level_sets_are_seen_by_later_expressions() {
+        let src = "{% set bc = seed0.rounds | first %}\n\n{{ claim(text=\"BC is low\", holds=bc.rate < 0.5) }}\n";
+        assert_eq!(one(src).trim(), "BC is low");
     }
 
     #[test]
@@ -681,6 +737,8 @@ mod tests {
         assert_eq!(one("{{ [0.027, 0.09] | ci }}"), "[0.027, 0.090]");
         assert_eq!(one("{{ [0.027, 0.09] | ci_pct }}"), "[2.7%, 9.0%]");
         assert_eq!(one("{{ [0.064, 0.188] | signed_ci }}"), "[+0.064, +0.188]");
+        assert_eq!(one("{{ 0.26 | signed(digits=1, scale=100) }}"), "+26.0");
+        assert_eq!(one("{{ [0.188, -0.0001] | signed_ci(digits=1, scale=100) }}"), "[+18.8, +0.0]");
         assert_eq!(one("{{ 2.345 | minutes }}"), "2.3 min");
         assert_eq!(fixed(-0.0001, 3), "0.000");
         assert_eq!(signed(-0.0001, 3), "+0.000");
@@ -689,11 +747,11 @@ mod tests {
     #[test]
     fn claims_render_when_true_and_fail_naming_the_text_when_false() {
         assert_eq!(
-            one("{{ claim(text=\"the gain is **real**\", holds=bands.diff.min > 0) }}"),
+            one("{{ claim(text=\"the gain is **real**\", holds=seed0.rounds.2.significant) }}"),
             "the gain is **real**"
         );
         let (out, problems) =
-            render("Fine.\n\n{{ claim(text=\"BC beats DAgger\", holds=seed0.bc.rate > seed0.best.rate) }}\n");
+            render("Fine.\n\n{{ claim(text=\"BC beats DAgger\", holds=seed0.rounds.0.rate > seed0.rounds.2.rate) }}\n");
         assert!(out.is_none());
         assert_eq!(problems.len(), 1);
         assert_eq!(problems[0].line, 3);
@@ -702,7 +760,7 @@ mod tests {
 
     #[test]
     fn missing_seeds_and_fields_are_missing_measurements_at_their_line() {
-        let (_, problems) = render("a {{ seed0.bc.rate }}\n\nb {{ seed7.bc.rate | pct }}\n\nc {{ seed0.bc.nope }}\n\nd {{ seed0.bc.diff | signed }}\n");
+        let (_, problems) = render("a {{ seed0.rounds.0.rate }}\n\nb {{ seed7.rounds.0.rate | pct }}\n\nc {{ seed0.rounds.0.nope }}\n\nd {{ seed0.rounds.0.diff | signed }}\n");
         let lines: Vec<usize> = problems.iter().map(|p| p.line).collect();
         assert_eq!(lines, vec![3, 5, 7], "{problems:?}");
         assert!(
@@ -715,7 +773,7 @@ mod tests {
 
     #[test]
     fn loop_variables_are_evaluated_in_their_block() {
-        let src = "{% for s in seeds %}{{ s.seed }}:{{ s.bc | kn }} {% endfor %}\n";
+        let src = "{% for s in seeds %}{{ s.seed }}:{{ s.rounds.0 | kn }} {% endfor %}\n";
         assert_eq!(one(src), "0:10/200 1:12/200 \n");
         let (_, problems) = render("{% for s in seeds %}{{ s.nope | pct }}{% endfor %}\n");
         assert_eq!(problems.len(), 1, "{problems:?}");
@@ -732,9 +790,16 @@ mod tests {
     fn quantities_name_their_bindings() {
         let data = data();
         let paths: Vec<&str> = data.quantities.iter().map(|q| q.path.as_str()).collect();
-        assert!(paths.contains(&"seed0.bc.rate"), "{paths:?}");
-        assert!(paths.contains(&"seed0.best_val.wilson"), "{paths:?}");
-        assert!(paths.contains(&"seed0.rounds[1].rate"), "{paths:?}");
+        assert!(paths.contains(&"seed0.rounds[0].rate"), "{paths:?}");
+        assert!(paths.contains(&"seed0.rounds[0].wilson"), "{paths:?}");
         assert!(paths.contains(&"seed1.bonferroni_z"), "{paths:?}");
+        assert!(!paths.iter().any(|p| p.contains("provenance")), "{paths:?}");
+        let count = data
+            .quantities
+            .iter()
+            .find(|q| matches!(&q.value, QuantityValue::Count { k: 11, n: 200, fields: Some(_) }));
+        assert_eq!(count.map(|q| q.path.as_str()), Some("seed0.rounds[0]"), "val_k/val_n");
+        let bz = data.quantities.iter().find(|q| q.path == "seed1.bonferroni_z");
+        assert!(matches!(bz.map(|q| &q.value), Some(QuantityValue::Number(_))));
     }
 }

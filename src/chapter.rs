@@ -16,8 +16,10 @@ pub const META_FILE: &str = "meta.yaml";
 /// Directory, under the repository root, that holds one directory per chapter.
 pub const CHAPTERS_DIR: &str = "chapter";
 
-/// The contents of `meta.yaml`.
+/// The contents of `meta.yaml`. Unknown keys are errors (with a did-you-mean); free keys
+/// for a chapter's own templates live under `extra:`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Meta {
     /// Stable chapter id, e.g. `ch4.2`; names the output directory and the lock.
     pub id: String,
@@ -37,8 +39,11 @@ pub struct Meta {
     /// Optional course phase, e.g. `Phase 4: data`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub phase: Option<String>,
-    /// Every further key, kept for templates and later checks.
-    #[serde(flatten)]
+    /// The seed the page shows first (0 when unset).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub default_seed: Option<u64>,
+    /// Free keys for the chapter's own templates (`meta.extra.KEY`).
+    #[serde(default)]
     pub extra: BTreeMap<String, serde_yaml::Value>,
 }
 
@@ -213,7 +218,7 @@ pub fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, ChapterError> {
             Some(i) => message[..i].to_string(),
             None => message,
         };
-        meta_error(line, column, message)
+        meta_error(line, column, did_you_mean(&message))
     })?;
     let key_line = |key: &str| {
         text.lines().position(|l| l.starts_with(&format!("{key}:"))).map_or(1, |i| i + 1)
@@ -232,6 +237,45 @@ pub fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, ChapterError> {
         return Err(meta_error(key_line("artifact"), 1, "artifact is empty".to_string()));
     }
     Ok(meta)
+}
+
+/// serde's "unknown field `subtitel`, expected one of `id`, ..." with the closest known
+/// key suggested, and where free keys go.
+fn did_you_mean(message: &str) -> String {
+    let Some(rest) = message.strip_prefix("unknown field `") else {
+        return message.to_string();
+    };
+    let Some((unknown, expected)) = rest.split_once('`') else { return message.to_string() };
+    let known: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
+    let closest = known
+        .iter()
+        .map(|k| (edit_distance(unknown, k), *k))
+        .filter(|(d, k)| *d <= 2.max(k.len() / 3))
+        .min();
+    let hint = match closest {
+        Some((_, k)) => format!("did you mean `{k}`? "),
+        None => String::new(),
+    };
+    format!(
+        "unknown key `{unknown}`; {hint}the keys are {}; put keys of your own under `extra:`",
+        known.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")
+    )
+}
+
+/// Levenshtein distance, in characters.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let cur = row[j + 1];
+            row[j + 1] = (prev + usize::from(ca != cb)).min(row[j] + 1).min(cur + 1);
+            prev = cur;
+        }
+    }
+    row[b.len()]
 }
 
 fn is_valid_id(id: &str) -> bool {
@@ -329,7 +373,7 @@ impl Chapter {
 mod tests {
     use super::*;
 
-    const GOOD: &str = "id: ch-demo\ntitle: Demo\nartifact: demo.rs\nobjectives:\n  - one\nsubtitle: Sub\nexercise_checks:\n  a: 1\n";
+    const GOOD: &str = "id: ch-demo\ntitle: Demo\nartifact: demo.rs\nobjectives:\n  - one\nsubtitle: Sub\nextra:\n  exercise_checks:\n    a: 1\n";
 
     #[test]
     fn meta_keeps_typed_and_extra_keys() {
@@ -338,6 +382,19 @@ mod tests {
         assert_eq!(meta.subtitle.as_deref(), Some("Sub"));
         assert_eq!(meta.course, None);
         assert!(meta.extra.contains_key("exercise_checks"));
+    }
+
+    #[test]
+    fn unknown_keys_are_errors_with_a_did_you_mean() {
+        let text = "id: x\ntitle: T\nartifact: a.rs\nobjectives: []\nsubtitel: S\n";
+        let err = parse_meta(Path::new("m.yaml"), text.as_bytes()).unwrap_err();
+        let ChapterError::Meta { line, message, .. } = err else { panic!("{err}") };
+        assert_eq!(line, 5);
+        assert!(message.contains("unknown key `subtitel`; did you mean `subtitle`?"), "{message}");
+        assert!(message.contains("under `extra:`"), "{message}");
+        let far = "id: x\ntitle: T\nartifact: a.rs\nobjectives: []\nzzzzzz: S\n";
+        let err = parse_meta(Path::new("m.yaml"), far.as_bytes()).unwrap_err().to_string();
+        assert!(!err.contains("did you mean"), "{err}");
     }
 
     #[test]

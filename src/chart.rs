@@ -1,50 +1,73 @@
-//! Server-side SVG charts for the chapter page: the recovery chart (success rate per round
-//! with Wilson whiskers) and its small multiple (one seed's curve and its peak).
+//! Server-side SVG interval charts: a list of proportions (rates in [0, 1]), each with its
+//! interval, drawn as points with whiskers along a curve; and a small version of the same
+//! picture for small multiples.
 //!
 //! Every chart is a complete `<svg>` element with `role="img"`, a `<title>` and a `<desc>`
 //! that spells out every plotted value, so a screen reader (and a reader without the
-//! picture) gets the same numbers. Each plotted round carries `data-round`, `data-rate`
-//! and `data-ci` attributes holding the values it was drawn from. Coordinates are printed
+//! picture) gets the same numbers. Each point carries `data-label`, `data-rate` and
+//! `data-ci` attributes holding the values it was drawn from. Coordinates are printed
 //! with two decimals and everything is drawn in a fixed order, so the same data gives the
-//! same bytes.
+//! same bytes. Every word on the chart comes from its [`Labels`].
 //!
-//! Entry points: [`recovery`] and [`small_multiple`], both over a [`Chart`].
+//! Entry points: [`full`] and [`small`], both over a [`Chart`].
 
 use std::fmt::Write;
 
-/// One plotted round: a success rate with its 95% Wilson interval.
+/// One plotted point: a proportion with its interval.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Point {
-    /// The round's name, e.g. `BC` or `DAgger 2`.
+    /// The point's name on the x axis.
     pub label: String,
-    /// Successes.
-    pub k: usize,
-    /// Episodes.
-    pub n: usize,
-    /// k / n.
+    /// Successes and trials, when the value is a count's rate (for the description).
+    pub count: Option<(u64, u64)>,
+    /// The value, in [0, 1].
     pub rate: f64,
-    /// The 95% Wilson interval of the rate.
+    /// Its interval.
     pub ci: [f64; 2],
 }
 
-/// What a chart of one seed shows. `rounds[0]` is the baseline (BC): its rate is drawn as
-/// the floor.
+/// The words a chart shows; each mark is drawn only when the chart has it.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Labels {
+    /// The y axis.
+    pub y: String,
+    /// The x axis.
+    pub x: String,
+    /// The interval's name in descriptions, e.g. `95% Wilson CI`.
+    pub ci: String,
+    /// The baseline's line, e.g. `floor` (its value is appended).
+    pub baseline: String,
+    /// The selected point's mark.
+    pub selected: String,
+    /// The flagged points' mark.
+    pub flagged: String,
+    /// The peak's name in the description.
+    pub peak: String,
+    /// The ceiling line's name.
+    pub ceiling: String,
+}
+
+/// What one chart shows.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Chart<'a> {
     /// Prefix for the element ids inside the SVG; unique on the page.
     pub id: &'a str,
     /// The chart's accessible name.
     pub title: &'a str,
-    /// The rounds, in order.
-    pub rounds: &'a [Point],
-    /// The round marked "best · selected" (chosen on the validation split).
-    pub selected: usize,
-    /// Rounds after the selected one that are marked as regressing.
-    pub regressing: &'a [usize],
-    /// The round with the highest test rate (ties: the earliest).
-    pub peak: usize,
-    /// A measured ceiling to draw as a line, when the data has one.
+    /// The points, in order.
+    pub points: &'a [Point],
+    /// The point whose value is drawn as a dashed reference line.
+    pub baseline: Option<usize>,
+    /// The point marked with `labels.selected`.
+    pub selected: Option<usize>,
+    /// The points marked with `labels.flagged`.
+    pub flagged: &'a [usize],
+    /// The point drawn larger in the small chart.
+    pub peak: Option<usize>,
+    /// A reference value to draw as a dotted line.
     pub ceiling: Option<&'a Point>,
+    /// The words.
+    pub labels: &'a Labels,
 }
 
 /// Colours: a blue curve, text and rules in near-black and grey, and a red that is only
@@ -58,12 +81,12 @@ const CEILING: &str = "#1d6b34";
 const REGRESS: &str = "#b3261e";
 
 /// The full chart: 600 × 360 user units, scaled to the page's width by CSS.
-pub fn recovery(chart: &Chart) -> String {
+pub fn full(chart: &Chart) -> String {
     let (w, h) = (600.0, 360.0);
     let (left, right, top, bottom) = (56.0, 96.0, 40.0, 72.0);
     let frame = Frame::new(chart, w, h, [left, right, top, bottom]);
     let mut s = String::with_capacity(8 * 1024);
-    open_svg(&mut s, chart, "chart chart-recovery", w, h);
+    open_svg(&mut s, chart, "chart chart-intervals", w, h);
 
     // Grid and y axis.
     let _ = write!(s, "<g class=\"axis\" font-size=\"13\" fill=\"{MUTED}\">");
@@ -82,11 +105,12 @@ pub fn recovery(chart: &Chart) -> String {
     }
     let _ = write!(
         s,
-        "<text x=\"16\" y=\"{}\" text-anchor=\"middle\" transform=\"rotate(-90 16 {})\">test success rate</text>",
+        "<text x=\"16\" y=\"{}\" text-anchor=\"middle\" transform=\"rotate(-90 16 {})\">{}</text>",
         n(top + frame.plot_h / 2.0),
-        n(top + frame.plot_h / 2.0)
+        n(top + frame.plot_h / 2.0),
+        escape(&chart.labels.y)
     );
-    for (i, p) in chart.rounds.iter().enumerate() {
+    for (i, p) in chart.points.iter().enumerate() {
         let _ = write!(
             s,
             "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\" fill=\"{INK}\">{}</text>",
@@ -97,54 +121,50 @@ pub fn recovery(chart: &Chart) -> String {
     }
     let _ = write!(
         s,
-        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">round</text></g>",
+        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text></g>",
         n(left + frame.plot_w / 2.0),
-        n(h - 10.0)
+        n(h - 10.0),
+        escape(&chart.labels.x)
     );
 
-    // The floor and the ceiling, labelled at the right edge.
-    if let Some(bc) = chart.rounds.first() {
-        reference_line(
-            &mut s,
-            &frame,
-            bc.rate,
-            FLOOR,
-            "6 4",
-            &format!("BC floor {}", pct(bc.rate)),
-        );
+    // The baseline and the ceiling, labelled at the right edge.
+    if let Some(base) = chart.baseline.and_then(|i| chart.points.get(i)) {
+        let label = format!("{} {}", chart.labels.baseline, pct(base.rate));
+        reference_line(&mut s, &frame, base.rate, FLOOR, "6 4", &label);
     }
     if let Some(c) = chart.ceiling {
-        reference_line(&mut s, &frame, c.rate, CEILING, "2 3", &format!("ceiling {}", pct(c.rate)));
+        let label = format!("{} {}", chart.labels.ceiling, pct(c.rate));
+        reference_line(&mut s, &frame, c.rate, CEILING, "2 3", &label);
     }
 
-    // The curve, then each round on top of it.
+    // The curve, then each point on top of it.
     let _ = write!(
         s,
         "<polyline class=\"curve\" fill=\"none\" stroke=\"{CURVE}\" stroke-width=\"2\" points=\"{}\"/>",
         frame.polyline()
     );
-    for (i, p) in chart.rounds.iter().enumerate() {
-        let regressing = chart.regressing.contains(&i);
-        let selected = i == chart.selected;
+    for (i, p) in chart.points.iter().enumerate() {
+        let flagged = chart.flagged.contains(&i);
+        let selected = chart.selected == Some(i);
         let (x, y, lo, hi) = (frame.x(i), frame.y(p.rate), frame.y(p.ci[0]), frame.y(p.ci[1]));
-        let mut class = String::from("round");
+        let mut class = String::from("point");
         if selected {
             class.push_str(" selected");
         }
-        if regressing {
-            class.push_str(" regressing");
+        if flagged {
+            class.push_str(" flagged");
         }
         let _ = write!(
             s,
-            "<g class=\"{class}\" data-round=\"{}\" data-rate=\"{}\" data-ci=\"{} {}\">\
+            "<g class=\"{class}\" data-label=\"{}\" data-rate=\"{}\" data-ci=\"{} {}\">\
              <title>{}</title>",
             escape(&p.label),
             p.rate,
             p.ci[0],
             p.ci[1],
-            escape(&point_text(p))
+            escape(&point_text(p, &chart.labels.ci))
         );
-        let colour = if regressing { REGRESS } else { CURVE };
+        let colour = if flagged { REGRESS } else { CURVE };
         let _ = write!(
             s,
             "<line x1=\"{x}\" y1=\"{lo}\" x2=\"{x}\" y2=\"{hi}\" stroke=\"{colour}\" stroke-width=\"1.5\"/>\
@@ -158,7 +178,7 @@ pub fn recovery(chart: &Chart) -> String {
             lo = n(lo),
             hi = n(hi),
         );
-        if regressing {
+        if flagged {
             let _ = write!(
                 s,
                 "<circle cx=\"{}\" cy=\"{}\" r=\"5\" fill=\"#ffffff\" stroke=\"{REGRESS}\" stroke-width=\"2\"/>",
@@ -179,20 +199,22 @@ pub fn recovery(chart: &Chart) -> String {
             let _ = write!(
                 s,
                 "<circle cx=\"{}\" cy=\"{}\" r=\"9.5\" fill=\"none\" stroke=\"{INK}\" stroke-width=\"1.5\"/>\
-                 <text x=\"{}\" y=\"{}\" text-anchor=\"middle\" font-size=\"13\" font-weight=\"600\" fill=\"{INK}\">best · selected</text>",
+                 <text x=\"{}\" y=\"{}\" text-anchor=\"middle\" font-size=\"13\" font-weight=\"600\" fill=\"{INK}\">{}</text>",
                 n(x),
                 n(y),
                 n(x),
-                n(hi - 8.0)
+                n(hi - 8.0),
+                escape(&chart.labels.selected)
             );
         }
-        if regressing {
-            // Under the round's name, where no line or label of the plot can cross it.
+        if flagged {
+            // Under the point's name, where no line or label of the plot can cross it.
             let _ = write!(
                 s,
-                "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\" font-size=\"12\" fill=\"{REGRESS}\">regressing</text>",
+                "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\" font-size=\"12\" fill=\"{REGRESS}\">{}</text>",
                 n(x),
-                n(h - bottom + 36.0)
+                n(h - bottom + 36.0),
+                escape(&chart.labels.flagged)
             );
         }
         s.push_str("</g>");
@@ -201,9 +223,9 @@ pub fn recovery(chart: &Chart) -> String {
     s
 }
 
-/// One seed's curve, small: whiskers, the floor, and the peak round marked (the page names
+/// The same curve, small: whiskers, the baseline, and the peak drawn larger (the page names
 /// it in the caption under the picture).
-pub fn small_multiple(chart: &Chart) -> String {
+pub fn small(chart: &Chart) -> String {
     let (w, h) = (220.0, 120.0);
     let frame = Frame::new(chart, w, h, [30.0, 10.0, 10.0, 22.0]);
     let mut s = String::with_capacity(4 * 1024);
@@ -221,10 +243,10 @@ pub fn small_multiple(chart: &Chart) -> String {
             y = n(frame.y_raw(tick)),
         );
     }
-    // Name the first and the last round under the axis.
-    let last = chart.rounds.len().saturating_sub(1);
+    // Name the first and the last point under the axis.
+    let last = chart.points.len().saturating_sub(1);
     for i in if last > 0 { vec![0, last] } else { vec![0] } {
-        if let Some(p) = chart.rounds.get(i) {
+        if let Some(p) = chart.points.get(i) {
             let _ = write!(
                 s,
                 "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
@@ -235,8 +257,8 @@ pub fn small_multiple(chart: &Chart) -> String {
         }
     }
     s.push_str("</g>");
-    if let Some(bc) = chart.rounds.first() {
-        let y = n(frame.y(bc.rate));
+    if let Some(base) = chart.baseline.and_then(|i| chart.points.get(i)) {
+        let y = n(frame.y(base.rate));
         let _ = write!(
             s,
             "<line x1=\"30\" y1=\"{y}\" x2=\"{}\" y2=\"{y}\" stroke=\"{FLOOR}\" stroke-dasharray=\"4 3\"/>",
@@ -248,13 +270,13 @@ pub fn small_multiple(chart: &Chart) -> String {
         "<polyline fill=\"none\" stroke=\"{CURVE}\" stroke-width=\"1.5\" points=\"{}\"/>",
         frame.polyline()
     );
-    for (i, p) in chart.rounds.iter().enumerate() {
+    for (i, p) in chart.points.iter().enumerate() {
         let (x, y) = (n(frame.x(i)), n(frame.y(p.rate)));
         let (lo, hi) = (n(frame.y(p.ci[0])), n(frame.y(p.ci[1])));
-        let peak = i == chart.peak;
+        let peak = chart.peak == Some(i);
         let _ = write!(
             s,
-            "<g class=\"round{}\" data-round=\"{}\" data-rate=\"{}\" data-ci=\"{} {}\"><title>{}</title>\
+            "<g class=\"point{}\" data-label=\"{}\" data-rate=\"{}\" data-ci=\"{} {}\"><title>{}</title>\
              <line x1=\"{x}\" y1=\"{lo}\" x2=\"{x}\" y2=\"{hi}\" stroke=\"{CURVE}\" stroke-width=\"1\"/>\
              <circle cx=\"{x}\" cy=\"{y}\" r=\"{}\" fill=\"{}\" stroke=\"{CURVE}\" stroke-width=\"1.5\"/></g>",
             if peak { " peak" } else { "" },
@@ -262,7 +284,7 @@ pub fn small_multiple(chart: &Chart) -> String {
             p.rate,
             p.ci[0],
             p.ci[1],
-            escape(&point_text(p)),
+            escape(&point_text(p, &chart.labels.ci)),
             if peak { "4.5" } else { "2.5" },
             if peak { INK } else { CURVE },
         );
@@ -285,7 +307,7 @@ struct Frame<'a> {
 impl<'a> Frame<'a> {
     fn new(chart: &'a Chart<'a>, w: f64, h: f64, [left, right, top, bottom]: [f64; 4]) -> Self {
         let highest = chart
-            .rounds
+            .points
             .iter()
             .chain(chart.ceiling)
             .map(|p| p.ci[1].max(p.rate))
@@ -300,9 +322,9 @@ impl<'a> Frame<'a> {
         Frame { chart, left, top, plot_w: w - left - right, plot_h: h - top - bottom, y_max }
     }
 
-    /// Centre of round `i`'s band.
+    /// Centre of point `i`'s band.
     fn x(&self, i: usize) -> f64 {
-        let band = self.plot_w / self.chart.rounds.len().max(1) as f64;
+        let band = self.plot_w / self.chart.points.len().max(1) as f64;
         self.left + (i as f64 + 0.5) * band
     }
 
@@ -324,8 +346,8 @@ impl<'a> Frame<'a> {
     }
 
     fn polyline(&self) -> String {
-        let points: Vec<String> = (0..self.chart.rounds.len())
-            .map(|i| format!("{},{}", n(self.x(i)), n(self.y(self.chart.rounds[i].rate))))
+        let points: Vec<String> = (0..self.chart.points.len())
+            .map(|i| format!("{},{}", n(self.x(i)), n(self.y(self.chart.points[i].rate))))
             .collect();
         points.join(" ")
     }
@@ -348,42 +370,35 @@ fn open_svg(s: &mut String, chart: &Chart, class: &str, w: f64, h: f64) {
 
 /// The chart in words: every plotted value, the marks, and the reference lines.
 fn describe(chart: &Chart) -> String {
-    let mut parts: Vec<String> = chart.rounds.iter().map(point_text).collect();
-    if let Some(p) = chart.rounds.get(chart.selected) {
-        parts.push(format!("Marked best and selected (on the validation split): {}", p.label));
+    let labels = chart.labels;
+    let mut parts: Vec<String> = chart.points.iter().map(|p| point_text(p, &labels.ci)).collect();
+    if let Some(p) = chart.selected.and_then(|i| chart.points.get(i)) {
+        parts.push(format!("Marked {}: {}", labels.selected, p.label));
     }
-    let regressing: Vec<&str> = chart
-        .regressing
+    let flagged: Vec<&str> = chart
+        .flagged
         .iter()
-        .filter_map(|&i| chart.rounds.get(i).map(|p| p.label.as_str()))
+        .filter_map(|&i| chart.points.get(i).map(|p| p.label.as_str()))
         .collect();
-    if !regressing.is_empty() {
-        parts.push(format!("Regressing after it: {}", regressing.join(", ")));
+    if !flagged.is_empty() {
+        parts.push(format!("Marked {}: {}", labels.flagged, flagged.join(", ")));
     }
-    if let Some(p) = chart.rounds.get(chart.peak) {
-        parts.push(format!("Peak on test: {}", p.label));
+    if let Some(p) = chart.peak.and_then(|i| chart.points.get(i)) {
+        parts.push(format!("{}: {}", labels.peak, p.label));
     }
-    if let Some(bc) = chart.rounds.first() {
-        parts.push(format!("Dashed line: the BC floor at {}", pct(bc.rate)));
+    if let Some(base) = chart.baseline.and_then(|i| chart.points.get(i)) {
+        parts.push(format!("Dashed line: {} at {}", labels.baseline, pct(base.rate)));
     }
-    match chart.ceiling {
-        Some(c) => parts.push(format!("Dotted line: the ceiling, {}", point_text(c))),
-        None => parts.push("No ceiling line: the records measure none".to_string()),
+    if let Some(c) = chart.ceiling {
+        parts.push(format!("Dotted line: {}, {}", labels.ceiling, point_text(c, &labels.ci)));
     }
     parts.join(". ") + "."
 }
 
-/// `DAgger 1: 35/200 = 17.5%, 95% Wilson CI [13.0%, 23.5%]`.
-fn point_text(p: &Point) -> String {
-    format!(
-        "{}: {}/{} = {}, 95% Wilson CI [{}, {}]",
-        p.label,
-        p.k,
-        p.n,
-        pct(p.rate),
-        pct(p.ci[0]),
-        pct(p.ci[1])
-    )
+/// `DAgger 1: 35/200 = 17.5%, 95% Wilson CI [13.0%, 23.5%]` (the count when there is one).
+fn point_text(p: &Point, ci: &str) -> String {
+    let count = p.count.map_or(String::new(), |(k, n)| format!("{k}/{n} = "));
+    format!("{}: {count}{}, {ci} [{}, {}]", p.label, pct(p.rate), pct(p.ci[0]), pct(p.ci[1]))
 }
 
 /// A rate as a percentage with one decimal: `0.175` → `17.5%`.
@@ -441,93 +456,71 @@ fn escape(text: &str) -> String {
 mod tests {
     use super::*;
 
-    fn point(label: &str, k: usize) -> Point {
+    fn point(label: &str, k: u64) -> Point {
         let rate = k as f64 / 200.0;
-        Point { label: label.into(), k, n: 200, rate, ci: [rate - 0.03, rate + 0.04] }
+        Point { label: label.into(), count: Some((k, 200)), rate, ci: [rate - 0.03, rate + 0.03] }
     }
 
-    fn rounds() -> Vec<Point> {
-        vec![point("BC", 10), point("DAgger 1", 35), point("DAgger 2", 62), point("D<3>", 50)]
+    fn labels() -> Labels {
+        Labels {
+            y: "success rate".into(),
+            x: "step".into(),
+            ci: "95% CI".into(),
+            baseline: "floor".into(),
+            selected: "chosen".into(),
+            flagged: "worse".into(),
+            peak: "Peak".into(),
+            ceiling: "ceiling".into(),
+        }
     }
 
-    fn chart(rounds: &[Point]) -> Chart<'_> {
-        Chart {
-            id: "t",
-            title: "Seed 0",
-            rounds,
-            selected: 2,
-            regressing: &[3],
-            peak: 2,
+    #[test]
+    fn full_marks_selected_flagged_and_baseline_with_the_given_words() {
+        let points = vec![point("A", 10), point("B", 40), point("C", 60), point("D<3>", 50)];
+        let labels = labels();
+        let chart = Chart {
+            id: "c",
+            title: "T",
+            points: &points,
+            baseline: Some(0),
+            selected: Some(2),
+            flagged: &[3],
+            peak: Some(2),
             ceiling: None,
-        }
+            labels: &labels,
+        };
+        let svg = full(&chart);
+        assert!(svg.starts_with("<svg"), "{svg}");
+        assert!(svg.contains("<g class=\"point selected\" data-label=\"C\""), "{svg}");
+        assert!(svg.contains("<g class=\"point flagged\" data-label=\"D&lt;3&gt;\""), "{svg}");
+        assert!(svg.contains(">worse</text>") && svg.contains(">chosen</text>"), "{svg}");
+        assert!(svg.contains(">floor 5.0%</text>"), "{svg}");
+        assert!(svg.contains("B: 40/200 = 20.0%, 95% CI [17.0%, 23.0%]"), "{svg}");
+        assert!(!svg.contains("Dotted line"), "no ceiling, no line: {svg}");
+        assert_eq!(full(&chart), svg, "the same data gives the same bytes");
     }
 
     #[test]
-    fn recovery_marks_selected_regressing_and_floor() {
-        let rounds = rounds();
-        let svg = recovery(&chart(&rounds));
-        assert!(svg.starts_with("<svg xmlns=\"http://www.w3.org/2000/svg\""), "{svg}");
-        assert!(svg.ends_with("</svg>"));
-        assert_eq!(svg.matches("<g class=\"round").count(), 4);
-        assert_eq!(svg.matches("best · selected").count(), 1);
-        assert!(
-            svg.contains("<g class=\"round selected\" data-round=\"DAgger 2\" data-rate=\"0.31\"")
-        );
-        assert!(svg.contains("<g class=\"round regressing\" data-round=\"D&lt;3&gt;\""), "{svg}");
-        assert!(svg.contains(">regressing</text>"));
-        assert!(svg.contains(">BC floor 5.0%</text>"));
-        assert!(svg.contains("No ceiling line"), "the description says there is no ceiling");
-        assert!(!svg.contains("D<3>"), "labels are escaped");
-    }
-
-    #[test]
-    fn description_lists_every_value() {
-        let rounds = rounds();
-        let svg = recovery(&chart(&rounds));
-        let desc = &svg[svg.find("<desc").unwrap()..svg.find("</desc>").unwrap()];
-        for text in ["BC: 10/200 = 5.0%", "DAgger 1: 35/200 = 17.5%", "DAgger 2: 62/200 = 31.0%"] {
-            assert!(desc.contains(text), "{desc}");
-        }
-        assert!(desc.contains("Regressing after it: D&lt;3&gt;"), "{desc}");
-    }
-
-    #[test]
-    fn a_ceiling_is_drawn_when_given() {
-        let rounds = rounds();
-        let ceiling = point("expert-coverage MLP", 120);
-        let mut c = chart(&rounds);
-        c.ceiling = Some(&ceiling);
-        let svg = recovery(&c);
+    fn marks_are_drawn_only_when_given() {
+        let points = vec![point("A", 10), point("B", 40)];
+        let labels = labels();
+        let ceiling = point("top", 120);
+        let chart = Chart {
+            id: "c",
+            title: "T",
+            points: &points,
+            baseline: None,
+            selected: None,
+            flagged: &[],
+            peak: None,
+            ceiling: Some(&ceiling),
+            labels: &labels,
+        };
+        let svg = full(&chart);
+        assert!(!svg.contains("selected") && !svg.contains("flagged"), "{svg}");
+        assert!(!svg.contains("Dashed line"), "{svg}");
         assert!(svg.contains(">ceiling 60.0%</text>"), "{svg}");
-        // The axis grows to hold the ceiling's interval (64% -> 80%, the grid being 20%).
-        assert!(svg.contains(">80%</text>"), "{svg}");
-    }
-
-    #[test]
-    fn higher_rates_plot_higher_and_coordinates_are_short() {
-        let rounds = rounds();
-        let c = chart(&rounds);
-        let frame = Frame::new(&c, 600.0, 360.0, [56.0, 96.0, 40.0, 72.0]);
-        assert!(frame.y(0.31) < frame.y(0.05));
-        assert_eq!(frame.y_max, 0.4);
-        assert_eq!(frame.ticks(), vec![0.0, 0.1, 0.2, 0.3, 0.4]);
-        assert_eq!(n(1.0 / 3.0), "0.33");
-        assert_eq!(n(-0.001), "0");
-        assert_eq!(n(f64::NAN), "0");
-    }
-
-    #[test]
-    fn small_multiple_names_the_peak() {
-        let rounds = rounds();
-        let svg = small_multiple(&chart(&rounds));
-        assert_eq!(svg.matches("class=\"round peak\"").count(), 1);
-        assert!(svg.contains("<g class=\"round peak\" data-round=\"DAgger 2\""), "{svg}");
-        assert!(svg.contains("Peak on test: DAgger 2."), "the description names the peak");
-    }
-
-    #[test]
-    fn same_data_same_bytes() {
-        let rounds = rounds();
-        assert_eq!(recovery(&chart(&rounds)), recovery(&chart(&rounds)));
+        let small_svg = small(&Chart { peak: Some(1), ..chart });
+        assert!(small_svg.contains("<g class=\"point peak\" data-label=\"B\""), "{small_svg}");
     }
 }

@@ -74,6 +74,18 @@ pub fn render(
         loaded.iter().filter_map(|c| c.as_ref().ok()).map(|c| c.id().to_string()).collect();
     for id in ids {
         if !known.contains(id) {
+            // A chapter whose meta.yaml is broken has no id: show why, not "no chapter".
+            let broken: Vec<&Finding> = loaded.iter().filter_map(|c| c.as_ref().err()).collect();
+            if !broken.is_empty() {
+                for finding in &broken {
+                    eprintln!("{finding}");
+                }
+                eprintln!(
+                    "no chapter has id `{id}`, and {} chapter(s) could not be read (above); fix them, then run `cargo xtask render-chapter {id}` again",
+                    broken.len()
+                );
+                return Ok(ExitCode::from(1));
+            }
             let known = if known.is_empty() { "none".to_string() } else { known.join(", ") };
             return Err(Error::UnknownId { id: id.clone(), known });
         }
@@ -96,7 +108,7 @@ pub fn render(
         let snap = snapshot::take(chapter)?;
         let ctx = match &mut ctx {
             Some(ctx) => ctx,
-            None => ctx.insert(RenderContext::new(&out_dir).map_err(Error::Render)?),
+            None => ctx.insert(RenderContext::new(&out_dir, &root).map_err(Error::Render)?),
         };
         match render::render_chapter(ctx, &snap) {
             Ok(done) => {

@@ -28,4 +28,6 @@ pub mod page;
 pub mod prose;
 pub mod region;
 pub mod render;
+pub mod shortcodes;
 pub mod snapshot;
+pub mod toc;

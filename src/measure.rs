@@ -23,7 +23,6 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use serde_json::Value;
 
-use crate::bindings;
 use crate::chapter::Chapter;
 use crate::code::{self, CodeError, Inputs};
 use crate::ledger::{self, Row, Status};
@@ -653,9 +652,9 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
             },
             metrics,
         };
-        bindings::view(&record).map_err(|message| MeasureError::Output {
+        measured::check_metrics(&record.metrics).map_err(|message| MeasureError::Output {
             seed,
-            message: format!("metrics.json cannot be shown: {message}"),
+            message: format!("metrics.json cannot be a record: {message}"),
         })?;
         records.insert(seed, record);
     }

@@ -218,10 +218,22 @@ pub fn parse(bytes: &[u8], chapter: &str, seed: u64) -> Result<Record, (usize, S
     if record.seed != seed {
         return Err((line_of("seed"), format!("it is the record of seed {}", record.seed)));
     }
-    if record.config().is_none() {
-        return Err((line_of("metrics"), "its metrics have no `config`".to_string()));
-    }
+    check_metrics(&record.metrics).map_err(|m| (line_of("metrics"), m))?;
     Ok(record)
+}
+
+/// Whether `metrics` can be a record's: an object with a `config` object. Anything else
+/// in it is the artifact's own. `measure` and the gate both ask this, so whatever
+/// `measure` writes, `render` can show.
+pub fn check_metrics(metrics: &Value) -> Result<(), String> {
+    let Value::Object(fields) = metrics else {
+        return Err("its metrics are not a JSON object".to_string());
+    };
+    match fields.get("config") {
+        Some(Value::Object(_)) => Ok(()),
+        Some(_) => Err("its metrics' `config` is not an object".to_string()),
+        None => Err("its metrics have no `config`".to_string()),
+    }
 }
 
 /// How a record's configuration differs from the artifact's clap defaults (`flags`, as

@@ -8,7 +8,7 @@
 //!   bound and difference ×100 at the precision shown;
 //! - decimals `0.215` (and `+0.064`), compared with the same values, and other measured
 //!   decimals, at the precision shown;
-//! - fractions `43/200`, compared with every round's test and validation k/n;
+//! - fractions `43/200`, compared with every measured count (`k`/`n` fields);
 //! - durations `3 min`, `45 s`, `1.5 hours`: a wall-clock figure must come from the
 //!   ledger, so every typed duration is reported.
 //!
@@ -246,13 +246,14 @@ fn bindings_for(form: &Form, quantities: &[Quantity]) -> Vec<String> {
                 };
                 format!("{{{{ {} | {filter}(digits={digits}) }}}}", q.path)
             }
-            (Form::Fraction { k, n }, QuantityValue::Count { k: qk, n: qn, test })
+            (Form::Fraction { k, n }, QuantityValue::Count { k: qk, n: qn, fields })
                 if k == qk && n == qn =>
             {
-                if *test {
-                    format!("{{{{ {} | kn }}}}", q.path)
-                } else {
-                    format!("{{{{ {p}.val_k }}}}/{{{{ {p}.val_n }}}}", p = q.path)
+                match fields {
+                    None => format!("{{{{ {} | kn }}}}", q.path),
+                    Some((fk, fn_)) => {
+                        format!("{{{{ {p}.{fk} }}}}/{{{{ {p}.{fn_} }}}}", p = q.path)
+                    }
                 }
             }
             _ => continue,
@@ -369,7 +370,7 @@ mod tests {
             q(0.0644, "seed0.best.diff", false),
             q(0.027, "seed0.bc.wilson", true),
             Quantity {
-                value: QuantityValue::Count { k: 43, n: 200, test: true },
+                value: QuantityValue::Count { k: 43, n: 200, fields: None },
                 path: "seed0.bc".into(),
                 interval: false,
             },

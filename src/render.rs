@@ -2,7 +2,12 @@
 //! write its `chapter.lock`.
 //!
 //! The templates, css and js in `templates/` are compiled into the binary with
-//! `include_str!`, so the tool works from any directory. Tera autoescapes every value;
+//! `include_str!`, so the tool works from any directory; a course overrides any of them
+//! by name from `chapter/templates/` (as a Zola theme's templates are overridden). A
+//! chapter's own templates are rendered by the snapshot (see [`shortcodes`]), so the gate
+//! sees their problems; this module places their output.
+//!
+//! [`shortcodes`]: crate::shortcodes Tera autoescapes every value;
 //! code is highlighted server-side by syntect into class-based spans (syntect escapes
 //! every character). The output has no timestamps and everything in it is sorted, so
 //! rendering twice gives the same bytes.
@@ -20,19 +25,22 @@ use syntect::util::LinesWithEndings;
 use crate::finding::{Finding, FindingKind};
 use crate::fingerprint::Fingerprint;
 use crate::lock::{self, Lock, Mode};
-use crate::page::{self, PageError};
 use crate::prose::{self, DirectiveKind};
 use crate::region::Region;
+use crate::shortcodes;
 use crate::snapshot::Snapshot;
+use crate::toc;
 
 const BASE_HTML: &str = include_str!("../templates/base.html");
 const CHAPTER_HTML: &str = include_str!("../templates/chapter.html");
 const PANEL_HTML: &str = include_str!("../templates/panel.html");
-const SEE_IT_WORK_HTML: &str = include_str!("../templates/see_it_work.html");
 const WALLCLOCK_HTML: &str = include_str!("../templates/wallclock.html");
-const PRACTICE_HTML: &str = include_str!("../templates/practice.html");
 const STYLE_CSS: &str = include_str!("../templates/style.css");
 const CHAPTER_JS: &str = include_str!("../templates/chapter.js");
+
+/// Ids the built-in page uses itself, which a heading of the prose may not take.
+const RESERVED_IDS: &[&str] =
+    &["content", "chapter", "objectives-title", "wall-clock", "read-the-code", "colophon-title"];
 
 /// Class prefix for highlighted code, so theme classes cannot clash with the page's.
 const CLASS_STYLE: ClassStyle = ClassStyle::SpacedPrefixed { prefix: "hl-" };
@@ -89,9 +97,6 @@ pub enum RenderError {
         /// Tera's explanation.
         message: String,
     },
-    /// The page's data (measured records, ledger, exercises, poster) could not be used.
-    #[error(transparent)]
-    Page(#[from] PageError),
     /// Syntax highlighting failed.
     #[error("highlighting `{file}#{region}` failed: {message}; report it with the region's text")]
     Highlight {
@@ -104,24 +109,39 @@ pub enum RenderError {
     },
 }
 
+/// The built-in templates, by name.
+pub const BUILT_IN: [(&str, &str); 4] = [
+    ("base.html", BASE_HTML),
+    ("chapter.html", CHAPTER_HTML),
+    ("panel.html", PANEL_HTML),
+    ("wallclock.html", WALLCLOCK_HTML),
+];
+
+/// Where a course overrides built-in templates, under the repository root.
+pub const OVERRIDES_DIR: &str = "chapter/templates";
+
 impl RenderContext {
-    /// Load the templates, the syntax definitions and the theme, once per run.
-    pub fn new(out_dir: impl Into<PathBuf>) -> Result<RenderContext, RenderError> {
+    /// Load the templates (the built-in ones, with `root`'s overrides), the syntax
+    /// definitions and the theme, once per run.
+    pub fn new(out_dir: impl Into<PathBuf>, root: &Path) -> Result<RenderContext, RenderError> {
         let template_error = |name: &str, e: tera::Error| RenderError::Template {
             name: name.to_string(),
             message: chain(&e),
         };
+        let mut templates: Vec<(String, String)> =
+            BUILT_IN.iter().map(|(n, t)| (n.to_string(), t.to_string())).collect();
+        for (name, text) in &mut templates {
+            let path = root.join(OVERRIDES_DIR).join(name.as_str());
+            match std::fs::read_to_string(&path) {
+                Ok(own) => *text = own,
+                Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+                Err(source) => return Err(RenderError::Io { path, source }),
+            }
+        }
         let mut tera = tera::Tera::default();
         // Autoescaping is on for `.html` templates (tera's default).
-        tera.add_raw_templates(vec![
-            ("base.html", BASE_HTML),
-            ("chapter.html", CHAPTER_HTML),
-            ("panel.html", PANEL_HTML),
-            ("see_it_work.html", SEE_IT_WORK_HTML),
-            ("wallclock.html", WALLCLOCK_HTML),
-            ("practice.html", PRACTICE_HTML),
-        ])
-        .map_err(|e| template_error("chapter.html", e))?;
+        tera.add_raw_templates(templates.iter().map(|(n, t)| (n.as_str(), t.as_str())))
+            .map_err(|e| template_error("chapter.html", e))?;
         let themes = syntect::highlighting::ThemeSet::load_defaults();
         let theme_css = themes
             .themes
@@ -268,6 +288,10 @@ pub fn render_chapter(ctx: &RenderContext, snapshot: &Snapshot) -> Result<Render
         ctx.render_template("panel.html", &context)
     })?;
 
+    // The chapter's sections in their places, then an id on every heading.
+    let body = shortcodes::place_sections(&body, &snapshot.sections);
+    let (body, toc) = toc::anchor_headings(&body, RESERVED_IDS);
+
     // The colophon: every region the lock records, shown or not.
     let lock = Lock::compute(snapshot);
     let mut colophon: Vec<ColophonFile> = snapshot
@@ -298,7 +322,9 @@ pub fn render_chapter(ctx: &RenderContext, snapshot: &Snapshot) -> Result<Render
     context.insert("body", &body);
     context.insert("colophon", &colophon);
     context.insert("version", env!("CARGO_PKG_VERSION"));
-    context.insert("page", &page::build(snapshot)?);
+    context.insert("toc", &toc);
+    let Some(page) = &snapshot.page else { return Err(refuse(Vec::new())) };
+    context.insert("page", page);
     let html = ctx.render_template("chapter.html", &context)?;
 
     let dir = ctx.out_dir.join(&id);

@@ -21,8 +21,10 @@ use crate::finding::{Finding, FindingKind};
 use crate::ledger::{self, Ledger, Row, Status};
 use crate::measured::{self, RecordFile};
 use crate::numbers::{self, Found};
+use crate::page::{self, Page, PageError};
 use crate::prose::{self, DirectiveKind, Prose, ProseErrorKind};
 use crate::region::{self, Regions};
+use crate::shortcodes::{self, TemplateError, Templates};
 
 /// One file the chapter shows, with its regions.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -58,6 +60,10 @@ pub struct Snapshot {
     pub inputs: Option<Inputs>,
     /// Its rows of the wall-clock ledger.
     pub rows: Vec<Row>,
+    /// The chapter's own templates' output for each section the prose places, by name.
+    pub sections: BTreeMap<String, String>,
+    /// The built-in page's data, when it could be built.
+    pub page: Option<Page>,
     /// Problems found while reading, in the order they were found.
     pub findings: Vec<Finding>,
 }
@@ -152,6 +158,8 @@ pub fn take(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
         views: BTreeMap::new(),
         inputs: None,
         rows: Vec::new(),
+        sections: BTreeMap::new(),
+        page: None,
         findings: Vec::new(),
     };
     let id = snap.chapter.id().to_string();
@@ -234,10 +242,37 @@ pub fn take(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
         }
     }
 
-    // The data bindings, typed numbers and code references.
+    // The page's data.
+    match page::build(&snap) {
+        Ok(page) => snap.page = Some(page),
+        Err(PageError::Io { path, source }) => return Err(SnapshotError::Io { path, source }),
+        Err(PageError::Meta { path, line, message }) => {
+            snap.push(path, line, FindingKind::MetaInvalid { message })
+        }
+    }
+
+    // The chapter's templates, the data bindings, typed numbers and code references.
+    let templates = match Templates::load(&snap.chapter) {
+        Ok(templates) => templates,
+        Err(TemplateError::Io { path, source }) => return Err(SnapshotError::Io { path, source }),
+        Err(TemplateError::Unusable { path, message }) => {
+            snap.push(path, 1, FindingKind::Prose(ProseErrorKind::Template { message }));
+            snap.prose = Some(prose);
+            return Ok(snap);
+        }
+    };
+    let mut tera = match shortcodes::tera(&snap.chapter, &templates) {
+        Ok(tera) => tera,
+        Err((path, message)) => {
+            snap.push(path, 1, FindingKind::Prose(ProseErrorKind::Template { message }));
+            snap.prose = Some(prose);
+            return Ok(snap);
+        }
+    };
     let rows: Vec<&Row> = snap.rows.iter().collect();
     let data = Data::new(&snap.chapter.meta, &snap.views, &rows);
-    snap.check_prose(&prose, &data, index.as_ref());
+    snap.check_prose(&prose, &data, &mut tera, index.as_ref());
+    snap.render_sections(&prose, &data, &templates, &tera);
     snap.prose = Some(prose);
     Ok(snap)
 }
@@ -260,23 +295,9 @@ impl Snapshot {
         })?;
         for r in &self.records {
             match &r.record {
-                Ok(record) => match bindings::view(record) {
-                    Ok(view) => {
-                        self.views.insert(r.seed, view);
-                    }
-                    Err(message) => {
-                        let line = line_in(&self.chapter, &r.repo_path, "\"metrics\":");
-                        self.findings.push(Finding::new(
-                            &r.repo_path,
-                            line,
-                            FindingKind::RecordInvalid {
-                                chapter: id.clone(),
-                                record: r.key.clone(),
-                                message,
-                            },
-                        ));
-                    }
-                },
+                Ok(record) => {
+                    self.views.insert(r.seed, bindings::view(record));
+                }
                 Err((line, message)) => self.findings.push(Finding::new(
                     &r.repo_path,
                     *line,
@@ -303,8 +324,8 @@ impl Snapshot {
         let index = self.index()?;
         if self.measurable {
             self.check_staleness(index.as_ref());
-            self.check_ledger(ledger, index.as_ref());
         }
+        self.check_ledger(ledger, index.as_ref());
         Ok(index)
     }
 
@@ -398,7 +419,8 @@ impl Snapshot {
         }
     }
 
-    /// wallclock: the chapter's rows follow the rules and match its records.
+    /// wallclock: the chapter's rows follow the rules and, for a measured chapter, match
+    /// its records (and a measured chapter has at least one).
     fn check_ledger(&mut self, ledger: &Ledger, index: Option<&coderef::Index>) {
         let id = self.id().to_string();
         let file = PathBuf::from(ledger::LEDGER_FILE);
@@ -415,6 +437,12 @@ impl Snapshot {
             }
         }
         self.rows = ledger.rows_of(&id).cloned().collect();
+        if !self.measurable {
+            for (line, kind) in findings {
+                self.push(file.clone(), line, kind);
+            }
+            return;
+        }
         let has_problem_row =
             ledger.problems.iter().any(|p| p.chapter.as_deref() == Some(id.as_str()));
         if self.rows.is_empty() && !has_problem_row && ledger.problems.iter().all(|p| p.line != 1) {
@@ -478,12 +506,28 @@ impl Snapshot {
     }
 
     /// The prose's bindings, claims, typed numbers and code references.
-    fn check_prose(&mut self, prose: &Prose, data: &Data, index: Option<&coderef::Index>) {
-        let id = self.id().to_string();
+    fn check_prose(
+        &mut self,
+        prose: &Prose,
+        data: &Data,
+        tera: &mut tera::Tera,
+        index: Option<&coderef::Index>,
+    ) {
         let path = prose.path.clone();
-        let (expanded, problems) = bindings::expand(prose, data);
+        let (expanded, problems) = bindings::expand(prose, data, tera);
         for located in problems {
-            let kind = match located.problem {
+            let mut finding = Finding::new(&path, located.line, self.problem_kind(located.problem));
+            finding.column = located.column;
+            self.findings.push(finding);
+        }
+        self.expanded = expanded;
+        self.check_numbers_and_code(prose, data, index);
+    }
+
+    /// The finding for a problem of the prose's (or a section's) expressions.
+    fn problem_kind(&self, problem: Problem) -> FindingKind {
+        let id = self.id().to_string();
+        match problem {
                 Problem::Missing { expression, reason } => {
                     FindingKind::MissingMeasurement { chapter: id.clone(), expression, reason }
                 }
@@ -495,13 +539,54 @@ impl Snapshot {
                     ),
                 },
                 Problem::Template { message } => FindingKind::Prose(ProseErrorKind::Template { message }),
-            };
-            let mut finding = Finding::new(&path, located.line, kind);
-            finding.column = located.column;
-            self.findings.push(finding);
         }
-        self.expanded = expanded;
+    }
 
+    /// Render each section the expanded prose places, with the prose's context; a
+    /// section's problems are findings at its template.
+    fn render_sections(
+        &mut self,
+        prose: &Prose,
+        data: &Data,
+        templates: &Templates,
+        tera: &tera::Tera,
+    ) {
+        let Some(expanded) = &self.expanded else { return };
+        for name in shortcodes::sections_in(expanded) {
+            match tera.render(&name, &data.context) {
+                Ok(html) => {
+                    self.sections.insert(name, html);
+                }
+                Err(e) => {
+                    let message = prose::error_chain(&e);
+                    let path =
+                        templates.files.get(&name).map_or(prose.path.clone(), |f| f.0.clone());
+                    let line = template_line(&message);
+                    let problem = bindings::classify(&message, "", data)
+                        .unwrap_or(Problem::Template { message: message.replace('\u{1}', "") });
+                    let kind = self.problem_kind(problem);
+                    self.push(path, line, kind);
+                }
+            }
+        }
+        if self
+            .findings
+            .iter()
+            .any(|f| f.path.starts_with(self.chapter.dir.join(shortcodes::TEMPLATES_DIR)))
+        {
+            self.expanded = None;
+        }
+    }
+
+    /// The typed numbers and the code references of the prose.
+    fn check_numbers_and_code(
+        &mut self,
+        prose: &Prose,
+        data: &Data,
+        index: Option<&coderef::Index>,
+    ) {
+        let id = self.id().to_string();
+        let path = prose.path.clone();
         for (line, column, found) in numbers::check(prose, &data.quantities) {
             let kind = match found {
                 Found::Measured { typed, bindings, more } => {
@@ -564,16 +649,19 @@ impl Snapshot {
     }
 }
 
+/// The line tera names in a template error (`--> 3:5`), or 1.
+fn template_line(message: &str) -> usize {
+    message
+        .find("--> ")
+        .and_then(|at| {
+            let digits: String =
+                message[at + 4..].chars().take_while(|c| c.is_ascii_digit()).collect();
+            digits.parse().ok()
+        })
+        .unwrap_or(1)
+}
+
 /// `path` with `/` separators.
 fn slash(path: &Path) -> String {
     path.components().map(|c| c.as_os_str().to_string_lossy()).collect::<Vec<_>>().join("/")
-}
-
-/// The 1-based line of the first line of `rel` (relative to the root) containing
-/// `needle` (1 if none).
-fn line_in(chapter: &Chapter, rel: &Path, needle: &str) -> usize {
-    std::fs::read_to_string(chapter.root.join(rel))
-        .ok()
-        .and_then(|t| t.lines().position(|l| l.contains(needle)))
-        .map_or(1, |i| i + 1)
 }

@@ -11,11 +11,8 @@ objectives:
   - Implement DAgger's loop (roll out, relabel with the expert, aggregate, retrain) and say what it needs from the expert.
   - Read a success rate with its Wilson interval, and decide whether a recovery is real from the interval of a difference.
   - Select a round without a winner's curse, using a validation split that the reported number never saw.
-# Read the real thing, and what comes next (shown at the end of the page).
-reading:
-  - "Stéphane Ross, Geoffrey J. Gordon and J. Andrew Bagnell (2011), A Reduction of Imitation Learning and Structured Prediction to No-Regret Online Learning, AISTATS. The DAgger paper: why BC's error can grow with the square of the horizon, and why aggregating relabelled rollouts brings it back to linear."
-  - "Michael Kelly, Chelsea Sidrane, Katherine Driggs-Campbell and Mykel J. Kochenderfer (2019), HG-DAgger: Interactive Imitation Learning with Human Experts, ICRA. A human cannot label every state at the robot's control rate; HG-DAgger lets the human take over only when the policy goes wrong, and learns from those corrections."
-next: "Chapter 4.3 gives the policy what this chapter showed it lacks: action chunks and a short history, so that it can follow a plan the way the expert does. Before you go, change one knob (the number of rollouts per round, say, or the beta decay), measure again, and see whether the curve moves the way you predicted."
+# Keys of the chapter's own (its templates and exercise checks read them as `extra.KEY`).
+extra:
 # Thresholds the practice checks assert (exercises/*.rs); the page shows them with each exercise.
 # Provenance: the measured records measured/seed0..2.json (cargo xtask measure at commit
 # 3bab8a2, 2026-12-12, 2-core x86_64), and the checks' own run of seed 0 (release build),
@@ -28,8 +25,8 @@ next: "Chapter 4.3 gives the policy what this chapter showed it lacks: action ch
 # episode of 200, half of seed 0's margin. Rerun
 # `cargo test --release -p dagger --test ex1_predict --test ex2_investigate -- --ignored`
 # and revise these whenever the records are measured again.
-exercise_checks:
-  ex1_predict:
-    bc_rate_max: 0.05
-  ex2_investigate:
-    peak_beats_last_min: 0.005
+  exercise_checks:
+    ex1_predict:
+      bc_rate_max: 0.05
+    ex2_investigate:
+      peak_beats_last_min: 0.005

@@ -185,8 +185,8 @@ fn binding_a_seed_or_field_no_record_has_is_missing_measurement() {
     let line = append(&tree, PROSE, "And {{ default.bc.nope }}.");
     assert_one(&tree, "missing-measurement", PROSE, line, &["default.bc.nope"]);
     let tree = fixture();
-    let line = append(&tree, PROSE, "BC's gain over itself: {{ seed0.bc.diff | signed }}.");
-    assert_one(&tree, "missing-measurement", PROSE, line, &["seed0.bc.diff", "null"]);
+    let line = append(&tree, PROSE, "BC's gain over itself: {{ seed0.rounds.0.diff | signed }}.");
+    assert_one(&tree, "missing-measurement", PROSE, line, &["seed0.rounds.0.diff", "null"]);
 }
 
 #[test]
@@ -194,11 +194,11 @@ fn a_number_typed_by_hand_names_its_binding() {
     let bc = &record(&fixture(), 0)["metrics"]["rounds"][0];
     let rate = bc["rate"].as_f64().unwrap();
     let cases = [
-        (format!("{:.1}%", rate * 100.0), "{{ seed0.bc.rate | pct(digits=1) }}".to_string()),
-        (format!("{}/{}", bc["k"], bc["n"]), "{{ seed0.bc | kn }}".to_string()),
+        (format!("{:.1}%", rate * 100.0), "{{ seed0.rounds[0].rate | pct(digits=1) }}".to_string()),
+        (format!("{}/{}", bc["k"], bc["n"]), "{{ seed0.rounds[0] | kn }}".to_string()),
         (
             format!("{:.3}", bc["wilson"][1].as_f64().unwrap()),
-            "{{ seed0.bc.wilson | ci(digits=3) }}".to_string(),
+            "{{ seed0.rounds[0].wilson | ci(digits=3) }}".to_string(),
         ),
     ];
     for (typed, binding) in cases {
@@ -233,7 +233,11 @@ fn numbers_that_are_not_measurements_pass() {
 #[test]
 fn a_claim_the_data_no_longer_supports_is_false_claim() {
     let tree = fixture();
-    tree.edit(PROSE, "holds=all_significant", "holds=bands.bc_rate.min > 0.5");
+    tree.edit(
+        PROSE,
+        "holds=seed0.rounds[seed0.best_on_val].significant and",
+        "holds=seed0.rounds[0].rate > 0.5 and",
+    );
     let line = tree.line_of(PROSE, "claim(text=");
     assert_one(
         &tree,
@@ -546,7 +550,7 @@ fn the_real_chapter_numbers_cannot_be_typed_or_edited_by_hand() {
         "hand-typed-number",
         REAL_PROSE,
         line,
-        &["{{ seed0.bc.rate | pct(digits=1) }}"],
+        &["{{ seed0.rounds[0].rate | pct(digits=1) }}"],
     );
 
     // A record edited by hand: the page no longer shows what was rendered.
@@ -562,7 +566,10 @@ fn the_real_chapter_numbers_cannot_be_typed_or_edited_by_hand() {
 
     // A claim the records do not support.
     let (tree, _) = Tree::real_chapter();
-    let line =
-        append(&tree, REAL_PROSE, "{{ claim(text=\"BC never fails\", holds=seed0.bc.rate == 1) }}");
+    let line = append(
+        &tree,
+        REAL_PROSE,
+        "{{ claim(text=\"BC never fails\", holds=seed0.rounds.0.rate == 1) }}",
+    );
     assert_one(&tree, "false-claim", REAL_PROSE, line, &["\"BC never fails\""]);
 }

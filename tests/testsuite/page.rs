@@ -181,14 +181,14 @@ fn a_chapter_without_records_renders_and_says_so() {
 
 #[test]
 fn unusable_inputs_fail_naming_the_file_and_the_fix() {
-    // (file, from, to, what stderr mentions); a record the gate cannot use is a finding
-    // (exit 1), everything else only the page reads is an error (exit 2).
+    // (file, from, to, what stderr mentions): every input of the page is the gate's, so
+    // each problem is a finding (exit 1) that `check` reports too.
     let cases: [(&str, &str, &str, &[&str]); 5] = [
         (
             "measured/seed1.json",
             "\"best_on_val\": 3",
             "\"best_on_val\": 9",
-            &["chapter/ch-page/measured/seed1.json", "best_on_val is 9", "cargo xtask measure"],
+            &["chapter/ch-page/templates/see_it_work.html", "prose-template", "sel.label"],
         ),
         (
             "measured/seed2.json",
@@ -200,17 +200,13 @@ fn unusable_inputs_fail_naming_the_file_and_the_fix() {
             "demo/poster.svg",
             "</svg>",
             "",
-            &[
-                "chapter/ch-page/demo/poster.svg",
-                "well-formed",
-                "cargo run -p pusht --example poster",
-            ],
+            &["task.html", "inline_svg", "demo/poster.svg", "well-formed"],
         ),
         (
             "exercises/exercises.yaml",
             "id: ex2_investigate",
             "id: ex3_nothing",
-            &["exercises.yaml:", "exercises/ex3_nothing.rs"],
+            &["practice.html", "chapter_file", "exercises/ex3_nothing.rs"],
         ),
         (
             "../wallclock.csv",
@@ -223,12 +219,15 @@ fn unusable_inputs_fail_naming_the_file_and_the_fix() {
         let tree = Tree::fixture("page");
         tree.edit(&format!("{PAGE}/{file}"), from, to);
         let out = tree.render(&[]);
-        let expected = if file.starts_with("measured/") { 1 } else { 2 };
-        assert_eq!(out.code, expected, "{file}: {out:?}");
+        assert_eq!(out.code, 1, "{file}: {out:?}");
         for m in mentions {
             assert!(out.stderr.contains(m), "{file}: stderr should mention `{m}`: {}", out.stderr);
         }
         assert!(!tree.path("site/ch-page/index.html").exists(), "{file}: nothing is written");
+        let check = tree.gate(&[]);
+        let said = format!("{}{}", check.stdout, check.stderr);
+        assert_eq!(check.code, 1, "{file}: {check:?}");
+        assert!(said.contains(mentions[0]), "{file}: the gate reports it too: {said}");
     }
 }
 

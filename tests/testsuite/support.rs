@@ -22,19 +22,6 @@ pub struct Tree {
     dir: tempfile::TempDir,
 }
 
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for entry in std::fs::read_dir(from).unwrap() {
-        let entry = entry.unwrap();
-        let target = to.join(entry.file_name());
-        if entry.file_type().unwrap().is_dir() {
-            copy_dir(&entry.path(), &target);
-        } else {
-            std::fs::copy(entry.path(), &target).unwrap();
-        }
-    }
-}
-
 pub fn fixture_dir(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name)
 }
@@ -55,6 +42,9 @@ pub fn repo() -> &'static Path {
 
 /// The real chapter's directory, relative to the repository root.
 pub const REAL: &str = "chapter/ch4.2_corrections";
+
+/// Where the page fixture's chapter takes the real chapter's templates.
+pub const PAGE_TEMPLATES: &str = "chapter/ch-page/templates";
 
 /// Copy `from` into `to`, skipping build output.
 pub fn copy_tree(from: &Path, to: &Path) {
@@ -160,10 +150,14 @@ impl Tree {
         }
     }
 
-    /// A fresh copy of `tests/fixtures/<name>`.
+    /// A fresh copy of `tests/fixtures/<name>`. The `page` fixture's chapter is shaped
+    /// like the real one and borrows its templates (see tests/fixtures/page/README.md).
     pub fn fixture(name: &str) -> Tree {
         let dir = tempfile::tempdir().unwrap();
-        copy_dir(&fixture_dir(name), dir.path());
+        copy_tree(&fixture_dir(name), dir.path());
+        if name == "page" {
+            copy_tree(&repo().join(REAL).join("templates"), &dir.path().join(PAGE_TEMPLATES));
+        }
         Tree { dir }
     }
 

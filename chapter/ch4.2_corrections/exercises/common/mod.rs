@@ -58,10 +58,10 @@ pub fn threshold(exercise: &str, key: &str) -> Result<f64, String> {
         .map_err(|e| format!("{}: {e}; run the check from the repository", path.display()))?;
     let meta: serde_yaml::Value = serde_yaml::from_str(&text)
         .map_err(|e| format!("{}: {e}; fix meta.yaml", path.display()))?;
-    let value = &meta["exercise_checks"][exercise][key];
+    let value = &meta["extra"]["exercise_checks"][exercise][key];
     value.as_f64().ok_or_else(|| {
         format!(
-            "{}: `exercise_checks.{exercise}.{key}` is {}; set it to a number (a rate in [0, 1])",
+            "{}: `extra.exercise_checks.{exercise}.{key}` is {}; set it to a number (a rate in [0, 1])",
             path.display(),
             if value.is_null() { "not set".to_string() } else { format!("`{value:?}`") }
         )

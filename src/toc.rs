@@ -1,0 +1,125 @@
+//! The page's table of contents: every `<h2>` of the chapter's HTML gets a stable id (a
+//! slug of its text, unless it has one), and the list of them.
+//!
+//! Entry point: [`anchor_headings`].
+
+use serde::Serialize;
+
+/// One entry of the table of contents.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Heading {
+    /// The `id` attribute.
+    pub id: String,
+    /// The heading's text, tags removed (still HTML-escaped).
+    pub text: String,
+}
+
+/// `text` as an id: lowercase letters and digits, every other run of characters one `-`.
+pub fn slug(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars().flat_map(char::to_lowercase) {
+        if c.is_alphanumeric() {
+            out.push(c);
+        } else if !out.ends_with('-') && !out.is_empty() {
+            out.push('-');
+        }
+    }
+    let out = out.trim_end_matches('-').to_string();
+    if out.is_empty() {
+        "section".to_string()
+    } else {
+        out
+    }
+}
+
+/// `html` with text stripped of tags and of the character references a slug cannot use.
+fn plain(html: &str) -> String {
+    let mut out = String::with_capacity(html.len());
+    let mut in_tag = false;
+    for c in html.chars() {
+        match c {
+            '<' => in_tag = true,
+            '>' => in_tag = false,
+            c if !in_tag => out.push(c),
+            _ => {}
+        }
+    }
+    out
+}
+
+/// `html` with an id on every `<h2>` that has none (`taken` ids are not reused: a second
+/// "Results" becomes `results-1`), and the page's `<h2>` headings in order.
+pub fn anchor_headings(html: &str, taken: &[&str]) -> (String, Vec<Heading>) {
+    let mut used: Vec<String> = taken.iter().map(|s| s.to_string()).collect();
+    let mut out = String::with_capacity(html.len() + 256);
+    let mut headings = Vec::new();
+    let mut rest = html;
+    while let Some(at) = rest.find("<h2") {
+        let after = &rest[at + 3..];
+        let Some(close) = after.find('>') else { break };
+        let attrs = &after[..close];
+        if !(attrs.is_empty() || attrs.starts_with(' ')) {
+            out.push_str(&rest[..at + 3]);
+            rest = after;
+            continue;
+        }
+        let body_start = close + 1;
+        let Some(end) = after[body_start..].find("</h2>") else { break };
+        let inner = &after[body_start..body_start + end];
+        let text = plain(inner).replace("&amp;", "&").trim().to_string();
+        out.push_str(&rest[..at]);
+        let id = match attrs.find("id=\"") {
+            Some(i) => attrs[i + 4..].split('"').next().unwrap_or_default().to_string(),
+            None => {
+                let base = slug(&text);
+                let mut id = base.clone();
+                let mut n = 1;
+                while used.contains(&id) {
+                    id = format!("{base}-{n}");
+                    n += 1;
+                }
+                id
+            }
+        };
+        if attrs.contains("id=\"") {
+            out.push_str(&format!("<h2{attrs}>"));
+        } else {
+            out.push_str(&format!("<h2 id=\"{id}\"{attrs}>"));
+        }
+        out.push_str(inner);
+        out.push_str("</h2>");
+        used.push(id.clone());
+        headings.push(Heading { id, text: plain(inner).trim().to_string() });
+        rest = &after[body_start + end + 5..];
+    }
+    out.push_str(rest);
+    (out, headings)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slugs_are_lowercase_words_joined_by_dashes() {
+        assert_eq!(
+            slug("Why behaviour cloning dies of covariate shift"),
+            "why-behaviour-cloning-dies-of-covariate-shift"
+        );
+        assert_eq!(slug("DAgger: ask the expert!"), "dagger-ask-the-expert");
+        assert_eq!(slug("  ***  "), "section");
+    }
+
+    #[test]
+    fn headings_get_ids_and_keep_theirs() {
+        let html = "<h2>Results</h2><p>x</p><h2 id=\"mine\">Mine</h2><h3>Deep</h3><h2>Results</h2><h2>Run <code>it</code></h2>";
+        let (out, toc) = anchor_headings(html, &["run-it"]);
+        assert_eq!(
+            out,
+            "<h2 id=\"results\">Results</h2><p>x</p><h2 id=\"mine\">Mine</h2><h3>Deep</h3><h2 id=\"results-1\">Results</h2><h2 id=\"run-it-1\">Run <code>it</code></h2>"
+        );
+        let ids: Vec<&str> = toc.iter().map(|h| h.id.as_str()).collect();
+        assert_eq!(ids, vec!["results", "mine", "results-1", "run-it-1"]);
+        assert_eq!(toc[3].text, "Run it");
+    }
+}
