@@ -42,6 +42,9 @@ pub enum Error {
     /// A measure run failed; nothing was written.
     #[error(transparent)]
     Measure(#[from] crate::measure::MeasureError),
+    /// The matrix cannot be listed.
+    #[error(transparent)]
+    Matrix(Box<crate::shard::ShardError>),
 }
 
 /// The repository root: `root` if given, otherwise found from the current directory.
@@ -133,8 +136,39 @@ fn display(path: &Path) -> String {
     path.display().to_string()
 }
 
-/// Measure a chapter (see [`crate::measure`]): exit 0 when the records were written or
-/// verified, 1 when `--verify` found differences.
+/// Print what was written: the records, the untouched records, the ledger rows, and
+/// what to do next.
+fn print_written(
+    records: &[PathBuf],
+    untouched: &[PathBuf],
+    rows: &[crate::ledger::Row],
+    chapters: &[String],
+) {
+    for r in records {
+        println!("wrote {}", r.display());
+    }
+    for r in untouched {
+        println!("note: {} was not rerun; remove it or measure its seed too", r.display());
+    }
+    for row in rows {
+        println!(
+            "wrote {}: {} on {}: {} min (the longest seed), config {}…",
+            crate::ledger::LEDGER_FILE,
+            row.chapter,
+            row.tier,
+            row.wallclock_min,
+            &row.config_hash[..row.config_hash.len().min(10)]
+        );
+    }
+    println!(
+        "now run `cargo xtask render-chapter {}` and commit measured/, {} and chapter.lock",
+        chapters.join(" "),
+        crate::ledger::LEDGER_FILE
+    );
+}
+
+/// Measure a chapter (see [`crate::measure`]): exit 0 when the records (or the shard)
+/// were written or verified, 1 when `--verify` found differences.
 pub fn measure(
     mut opts: crate::measure::Options,
     root_dir: Option<PathBuf>,
@@ -142,25 +176,18 @@ pub fn measure(
     use crate::measure::Outcome;
     opts.root = root(root_dir)?;
     match crate::measure::run(&opts)? {
-        Outcome::Written { records, untouched, row } => {
-            for r in &records {
-                println!("wrote {}", r.display());
-            }
-            for r in &untouched {
-                println!("note: {} was not rerun; remove it or measure its seed too", r.display());
-            }
+        Outcome::Written { records, untouched, rows, chapters } => {
+            print_written(&records, &untouched, &rows, &chapters);
+            Ok(ExitCode::SUCCESS)
+        }
+        Outcome::Sharded { dir, manifest } => {
+            let seeds: Vec<String> = manifest.seeds.keys().map(u64::to_string).collect();
             println!(
-                "wrote {}: {} on {}: {} min (the longest seed), config {}…",
-                crate::ledger::LEDGER_FILE,
-                row.chapter,
-                row.tier,
-                row.wallclock_min,
-                &row.config_hash[..10]
-            );
-            println!(
-                "now run `cargo xtask render-chapter {}` and commit measured/, {} and chapter.lock",
-                row.chapter,
-                crate::ledger::LEDGER_FILE
+                "wrote shard {}: {} seed(s) {} on tier {}; merge it with `cargo xtask measure --merge DIR...`",
+                dir.display(),
+                manifest.chapter,
+                seeds.join(","),
+                manifest.tier
             );
             Ok(ExitCode::SUCCESS)
         }
@@ -187,6 +214,34 @@ pub fn measure(
     }
 }
 
+/// Merge shards into the tree (see [`crate::shard::merge`]): exit 0 when written, 1 when
+/// the shards are broken or disagree (nothing is written then).
+pub fn merge(
+    mut opts: crate::shard::MergeOptions,
+    root_dir: Option<PathBuf>,
+) -> Result<ExitCode, Error> {
+    opts.root = root(root_dir)?;
+    let merged = crate::shard::merge(&opts).map_err(crate::measure::MeasureError::from)?;
+    println!("merged {} shard(s)", opts.shards.len());
+    print_written(&merged.records, &merged.untouched, &merged.rows, &merged.chapters);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Print the matrix of shards as one line of JSON, `{"include":[{"chapter": ..., "seed":
+/// ..., "tier": ..., "runner": ...}, ...]}` (see [`crate::shard::matrix`]).
+pub fn list_matrix(
+    mut opts: crate::shard::MatrixOptions,
+    root_dir: Option<PathBuf>,
+) -> Result<ExitCode, Error> {
+    opts.root = root(root_dir)?;
+    let jobs = crate::shard::matrix(&opts).map_err(|e| Error::Matrix(Box::new(e)))?;
+    let text = serde_json::json!({ "include": jobs }).to_string();
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "{text}").map_err(Error::Output)?;
+    out.flush().map_err(Error::Output)?;
+    Ok(ExitCode::SUCCESS)
+}
+
 /// Report `e` and give the exit code: 0 for `--help`/`--version` (clap prints them),
 /// 2 for everything else.
 pub fn fail(e: &Error) -> ExitCode {
@@ -200,6 +255,10 @@ pub fn fail(e: &Error) -> ExitCode {
             }
         }
         Error::Measure(m) => {
+            eprintln!("error: {m}");
+            ExitCode::from(m.exit_code())
+        }
+        Error::Matrix(m) => {
             eprintln!("error: {m}");
             ExitCode::from(m.exit_code())
         }

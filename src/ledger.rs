@@ -279,6 +279,28 @@ pub fn default_tier() -> String {
     format!("{}-{cores}core", std::env::consts::ARCH)
 }
 
+/// Whether `tier` can be a tier name in the ledger: not empty, no comma, no line break.
+pub fn is_tier(tier: &str) -> bool {
+    !tier.trim().is_empty() && !tier.contains([',', '\n', '\r'])
+}
+
+/// The machine a tier named `<arch>-<N>core` names: (`arch`, N). Other names (`ci-big`)
+/// name no particular machine.
+pub fn tier_machine(tier: &str) -> Option<(&str, u64)> {
+    let (arch, cores) = tier.rsplit_once('-')?;
+    let digits = cores.strip_suffix("core")?;
+    if arch.is_empty() || digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    Some((arch, digits.parse().ok().filter(|&n| n > 0)?))
+}
+
+/// A wall time as the ledger writes it: minutes, rounded up to the hundredth (never 0,
+/// never an understatement).
+pub fn minutes(seconds: f64) -> String {
+    format!("{:.2}", (seconds / 60.0 * 100.0).ceil().max(1.0) / 100.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -353,5 +375,21 @@ mod tests {
     fn tier_names_the_machine() {
         let tier = default_tier();
         assert!(tier.starts_with(std::env::consts::ARCH) && tier.ends_with("core"), "{tier}");
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get()) as u64;
+        assert_eq!(tier_machine(&tier), Some((std::env::consts::ARCH, cores)));
+        assert_eq!(tier_machine("x86_64-8core"), Some(("x86_64", 8)));
+        assert_eq!(tier_machine("aarch64-4core"), Some(("aarch64", 4)));
+        assert_eq!(tier_machine("test-tier"), None);
+        assert_eq!(tier_machine("x86_64-0core"), None);
+        assert_eq!(tier_machine("-2core"), None);
+        assert!(is_tier("x86_64-2core") && !is_tier("") && !is_tier("a,b"));
+    }
+
+    #[test]
+    fn minutes_round_up_to_the_hundredth() {
+        assert_eq!(minutes(0.001), "0.01");
+        assert_eq!(minutes(46.0), "0.77");
+        assert_eq!(minutes(60.0), "1.00");
+        assert_eq!(minutes(60.1), "1.01");
     }
 }

@@ -6,8 +6,9 @@
 //! → [`cargo`] → [`code`] (the code fingerprint) → [`measured`] (records) and [`ledger`]
 //! (wall-clock) → [`bindings`], [`numbers`] and [`coderef`] (the prose's data, typed
 //! numbers and code references) → [`snapshot`] (with [`finding`], the gate's
-//! vocabulary); [`lock`], [`render`], [`check`] and [`measure`] sit on top, and [`cli`]
-//! holds what the two binaries share.
+//! vocabulary); [`lock`], [`render`], [`check`], [`measure`] and [`shard`] (measured
+//! records from many machines, merged) sit on top, and [`cli`] holds what the two
+//! binaries share.
 
 pub mod bindings;
 pub mod cargo;
@@ -28,4 +29,5 @@ pub mod page;
 pub mod prose;
 pub mod region;
 pub mod render;
+pub mod shard;
 pub mod snapshot;

@@ -6,10 +6,13 @@
 //! 3. Run it once per seed (`BIN --seed N --out DIR`), up to `jobs` at a time, each with
 //!    `RAYON_NUM_THREADS` = cores / jobs so the runs share the machine's cores; a progress
 //!    display on stderr.
-//! 4. Check the code did not change while it ran, then write every
-//!    `measured/seed<N>.json` atomically (all temporary files first, then the renames)
-//!    and update this tier's row of `chapter/wallclock.csv`. With `verify`, compare the
-//!    fresh records with the committed ones field by field instead, and write nothing.
+//! 4. Check the code did not change while it ran, then make the records. With
+//!    `records_out`, write them as a shard there ([`shard::write`]) and touch nothing in
+//!    the tree. Otherwise write them as shards (one per job) in the run's directory under
+//!    `target/measure/` and merge those ([`shard::merge`]: every `measured/seed<N>.json`
+//!    and this tier's row of `chapter/wallclock.csv`, atomically), the path the CI
+//!    matrix's merge takes. With `verify`, compare the fresh records with the committed
+//!    ones field by field instead, and write nothing.
 //!
 //! A failed or interrupted run writes nothing: the committed records stay as they are.
 //!
@@ -26,9 +29,9 @@ use serde_json::Value;
 use crate::bindings;
 use crate::chapter::Chapter;
 use crate::code::{self, CodeError, Inputs};
-use crate::ledger::{self, Row, Status};
-use crate::lock::write_atomic;
+use crate::ledger::{self, Row};
 use crate::measured::{self, Provenance, Record, SCHEMA};
+use crate::shard::{self, Manifest, MergeOptions, ShardError};
 use crate::snapshot::{self, SnapshotError};
 
 /// What to measure, and how.
@@ -46,6 +49,8 @@ pub struct Options {
     pub tier: Option<String>,
     /// Compare with the committed records instead of writing.
     pub verify: bool,
+    /// Write the records as a shard in this directory instead of the tree.
+    pub records_out: Option<PathBuf>,
     /// Further arguments for the artifact (after `--`).
     pub args: Vec<String>,
 }
@@ -53,14 +58,23 @@ pub struct Options {
 /// What a measure run did.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Outcome {
-    /// The records and the ledger row were written.
+    /// The records and the ledger rows were written.
     Written {
         /// The records, relative to the root.
         records: Vec<PathBuf>,
         /// Records of other seeds that were not rerun (the gate reports them if stale).
         untouched: Vec<PathBuf>,
-        /// The ledger row.
-        row: Row,
+        /// The ledger rows.
+        rows: Vec<Row>,
+        /// The chapters written.
+        chapters: Vec<String>,
+    },
+    /// `records_out`: the shard was written.
+    Sharded {
+        /// The shard directory.
+        dir: PathBuf,
+        /// Its manifest.
+        manifest: Manifest,
     },
     /// `verify`: every fresh record equals the committed one.
     Verified {
@@ -160,6 +174,15 @@ pub enum MeasureError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// Shards could not be written, or do not merge; nothing was written.
+    #[error("{0}; nothing was written")]
+    Shard(Box<ShardError>),
+}
+
+impl From<ShardError> for MeasureError {
+    fn from(e: ShardError) -> MeasureError {
+        MeasureError::Shard(Box::new(e))
+    }
 }
 
 impl MeasureError {
@@ -174,6 +197,7 @@ impl MeasureError {
             | MeasureError::Usage(_)
             | MeasureError::Spawn { .. }
             | MeasureError::Io { .. } => 2,
+            MeasureError::Shard(e) => e.exit_code(),
             _ => 1,
         }
     }
@@ -578,8 +602,26 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
     let id = chapter.id().to_string();
     let inputs = code::inputs(&chapter)?;
     let tier = opts.tier.clone().unwrap_or_else(ledger::default_tier);
-    if tier.is_empty() || tier.contains([',', '\n']) {
+    if !ledger::is_tier(&tier) {
         return Err(MeasureError::Usage(format!("`{tier}` cannot be a tier name")));
+    }
+    if let Some((arch, n)) = ledger::tier_machine(&tier) {
+        if arch != std::env::consts::ARCH || n != cores() as u64 {
+            return Err(MeasureError::Usage(format!(
+                "tier `{tier}` names a {n}-core {arch} machine, and this one is a {}-core {} machine: measure that tier on its hardware, or pass --tier {}",
+                cores(),
+                std::env::consts::ARCH,
+                ledger::default_tier()
+            )));
+        }
+    }
+    if let Some(dir) = &opts.records_out {
+        if opts.verify {
+            return Err(MeasureError::Usage(
+                "--verify writes nothing; it cannot be given with --records-out".to_string(),
+            ));
+        }
+        shard::check_empty(dir)?;
     }
     let ledger = ledger::load(&root).map_err(io(Path::new(ledger::LEDGER_FILE)))?;
     if let Some(p) = ledger.problems.iter().find(|p| p.chapter.is_none()) {
@@ -697,60 +739,40 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
         });
     }
 
-    // The ledger row: the longest seed is one reader's run.
-    let configs: std::collections::BTreeSet<&str> =
-        records.values().map(|r| r.provenance.code.config.as_str()).collect();
-    if configs.len() != 1 {
-        return Err(MeasureError::Output {
-            seed: *records.keys().next().unwrap_or(&0),
-            message: "the seeds ran with different configurations".to_string(),
-        });
+    if let Some(dir) = &opts.records_out {
+        let manifest = shard::write(dir, &tier, &records)?;
+        let _ = std::fs::remove_dir_all(&run_dir);
+        return Ok(Outcome::Sharded { dir: dir.clone(), manifest });
     }
-    let longest = records.values().map(|r| r.provenance.wall_seconds).fold(0.0, f64::max);
-    let row = Row {
-        line: 0,
-        chapter: id.clone(),
-        tier,
-        // Rounded up to the hundredth of a minute: never 0, never an understatement.
-        wallclock_min: format!("{:.2}", (longest / 60.0 * 100.0).ceil().max(1.0) / 100.0),
-        config_hash: configs.into_iter().next().unwrap_or_default().to_string(),
-        commit: machine.commit.clone(),
-        date: machine.date.clone(),
-        status: Status::Measured,
-    };
-    let ledger_text = ledger.upsert(&row);
 
-    // Write: every temporary file first, then the renames.
-    let dir = chapter.abs_dir().join(measured::MEASURED_DIR);
-    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
-    let mut staged = Vec::new();
-    for (seed, record) in &records {
-        let target = chapter.abs_dir().join(measured::key_of(*seed));
-        let tmp = dir.join(format!(".seed{seed}.json.tmp{}", std::process::id()));
-        if let Err(source) = std::fs::write(&tmp, record.to_json()) {
-            for (t, _) in &staged {
-                let _ = std::fs::remove_file(t);
-            }
-            let _ = std::fs::remove_file(&tmp);
-            return Err(MeasureError::Io { path: tmp, source });
-        }
-        staged.push((tmp, target));
+    // One shard per job, merged as the CI matrix's shards are.
+    let n = opts.jobs.min(records.len()).max(1);
+    let mut dirs = Vec::new();
+    for k in 0..n {
+        let part: BTreeMap<u64, Record> = records
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| i % n == k)
+            .map(|(_, (seed, r))| (*seed, r.clone()))
+            .collect();
+        let dir = run_dir.join("shards").join(format!("shard{k}"));
+        shard::write(&dir, &tier, &part)?;
+        dirs.push(dir);
     }
-    let mut written = Vec::new();
-    for (tmp, target) in staged {
-        std::fs::rename(&tmp, &target).map_err(io(&target))?;
-        written.push(target.strip_prefix(&root).unwrap_or(&target).to_path_buf());
-    }
-    let ledger_path = root.join(ledger::LEDGER_FILE);
-    write_atomic(&ledger_path, ledger_text.as_bytes()).map_err(io(&ledger_path))?;
+    progress.line(&format!("merging {n} shard(s) into the tree"));
+    let merged = shard::merge(&MergeOptions {
+        root: root.clone(),
+        shards: dirs,
+        seeds: Some(opts.seeds.clone()),
+        records_tier: Some(tier),
+    })?;
     let _ = std::fs::remove_dir_all(&run_dir);
-    let untouched = measured::load(&chapter)
-        .map_err(io(&dir))?
-        .into_iter()
-        .filter(|r| !records.contains_key(&r.seed))
-        .map(|r| r.repo_path)
-        .collect();
-    Ok(Outcome::Written { records: written, untouched, row })
+    Ok(Outcome::Written {
+        records: merged.records,
+        untouched: merged.untouched,
+        rows: merged.rows,
+        chapters: merged.chapters,
+    })
 }
 
 #[cfg(test)]

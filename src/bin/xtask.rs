@@ -20,6 +20,8 @@ struct Cli {
     command: Command,
 }
 
+// Parsed once per process: the size of the largest variant costs nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
     /// Render chapters to OUT/<id>/index.html and write each chapter's chapter.lock.
@@ -34,23 +36,58 @@ enum Command {
         root: Option<PathBuf>,
     },
     /// Rerun a chapter's loop for every seed and write its measured records and its
-    /// wall-clock ledger row (or, with --verify, compare with the committed records).
+    /// wall-clock ledger row (or, with --verify, compare with the committed records;
+    /// with --records-out, write a shard; with --merge, merge shards into the tree; with
+    /// --list-matrix, print the shards to measure as a GitHub Actions matrix).
     Measure {
         /// The chapter id [default: the only measured chapter].
         chapter: Option<String>,
-        /// The seeds to run, comma-separated.
-        #[arg(long, value_name = "N,N,...", default_value = "0,1,2", value_parser = parse_seeds)]
-        seeds: Seeds,
+        /// The seeds to run, comma-separated [default: 0,1,2]. With --merge and
+        /// --list-matrix: the seeds every chapter needs [default, or when empty: the seeds
+        /// of its committed records, else 0,1,2].
+        #[arg(long, value_name = "N,N,...", value_parser = parse_seeds)]
+        seeds: Option<Seeds>,
         /// Runs at a time [default: 1, so each run has every core and the ledger records
-        /// the wall time a reader sees; more finish sooner, sharing the cores].
+        /// the wall time a reader sees; more finish sooner, sharing the cores]. Each job
+        /// writes a shard, and the shards are merged as with --merge.
         #[arg(long, value_name = "N")]
         jobs: Option<usize>,
-        /// The hardware tier the ledger row is for [default: <arch>-<cores>core].
+        /// The hardware tier the ledger row is for [default: <arch>-<cores>core]. A tier
+        /// named <arch>-<N>core must be this machine.
         #[arg(long, value_name = "NAME")]
         tier: Option<String>,
         /// Rerun and compare with the committed records field by field; write nothing.
         #[arg(long)]
         verify: bool,
+        /// Write the records and their manifest as a shard in DIR (new or empty) instead
+        /// of the tree: DIR/shard.json and DIR/<chapter-id>/seed<N>.json.
+        #[arg(long, value_name = "DIR", conflicts_with = "verify")]
+        records_out: Option<PathBuf>,
+        /// Check that these shards agree, then write their records and ledger rows into
+        /// the tree; any disagreement writes nothing.
+        #[arg(long, value_name = "DIR", num_args = 1..,
+              conflicts_with_all = ["chapter", "jobs", "tier", "verify", "records_out", "args"])]
+        merge: Vec<PathBuf>,
+        /// With --merge: the tier whose records go to measured/ [default: the tier of the
+        /// chapter's first ledger row, else the only tier of its shards].
+        #[arg(long, value_name = "NAME", requires = "merge")]
+        records_tier: Option<String>,
+        /// Print the shards to measure, one (chapter, seed, tier) each, as the JSON of a
+        /// GitHub Actions matrix: {"include":[{"chapter","seed","tier","runner"},...]}.
+        #[arg(long, conflicts_with_all = ["chapter", "jobs", "tier", "verify", "records_out", "merge", "args"])]
+        list_matrix: bool,
+        /// With --list-matrix: the chapters, comma-separated [default, or when empty:
+        /// every measured chapter].
+        #[arg(long, value_name = "ID,ID,...", requires = "list_matrix")]
+        chapters: Option<String>,
+        /// With --list-matrix: the tiers, comma-separated [default, or when empty: the
+        /// tiers of each chapter's ledger rows].
+        #[arg(long, value_name = "NAME,NAME,...", requires = "list_matrix")]
+        tiers: Option<String>,
+        /// With --list-matrix: the runner label of each tier, TIER=LABEL,... (every tier
+        /// listed needs one).
+        #[arg(long, value_name = "TIER=LABEL,...", requires = "list_matrix")]
+        runners: Option<String>,
         /// Repository root [default: the workspace root above the current directory].
         #[arg(long, value_name = "DIR")]
         root: Option<PathBuf>,
@@ -69,12 +106,26 @@ enum Command {
     },
 }
 
-/// The seeds, parsed.
+/// The seeds, parsed (empty when the text is empty).
 #[derive(Clone, Debug)]
 struct Seeds(Vec<u64>);
 
 fn parse_seeds(text: &str) -> Result<Seeds, String> {
+    if text.trim().is_empty() {
+        return Ok(Seeds(Vec::new()));
+    }
     chapterkit::measure::parse_seeds(text).map(Seeds)
+}
+
+/// `a,b` → `["a", "b"]`; an empty text is no list.
+fn list(text: Option<String>) -> Vec<String> {
+    let text = text.unwrap_or_default();
+    text.split(',').map(str::trim).filter(|s| !s.is_empty()).map(str::to_string).collect()
+}
+
+fn usage(message: &str) -> cli::Error {
+    use clap::CommandFactory;
+    cli::Error::Usage(Cli::command().error(clap::error::ErrorKind::ValueValidation, message))
 }
 
 fn main() -> ExitCode {
@@ -88,14 +139,58 @@ fn run() -> Result<ExitCode, cli::Error> {
     match Cli::try_parse()?.command {
         Command::RenderChapter { ids, out, root } => cli::render(root, &ids, out),
         Command::Check { root, format } => cli::check(root, format),
-        Command::Measure { chapter, seeds, jobs, tier, verify, root, args } => {
+        Command::Measure {
+            chapter,
+            seeds,
+            jobs,
+            tier,
+            verify,
+            records_out,
+            merge,
+            records_tier,
+            list_matrix,
+            chapters,
+            tiers,
+            runners,
+            root,
+            args,
+        } => {
+            // Empty means each chapter's default.
+            let needed = seeds.clone().map(|s| s.0).filter(|s| !s.is_empty());
+            if list_matrix {
+                let runners = match runners {
+                    Some(text) => Some(
+                        chapterkit::shard::parse_runners(&text)
+                            .map_err(|e| usage(&format!("--runners: {e}")))?,
+                    ),
+                    None => None,
+                };
+                let opts = chapterkit::shard::MatrixOptions {
+                    root: PathBuf::new(),
+                    chapters: list(chapters),
+                    seeds: needed,
+                    tiers: list(tiers),
+                    runners,
+                };
+                return cli::list_matrix(opts, root);
+            }
+            if !merge.is_empty() {
+                let opts = chapterkit::shard::MergeOptions {
+                    root: PathBuf::new(),
+                    shards: merge,
+                    seeds: needed,
+                    records_tier,
+                };
+                return cli::merge(opts, root);
+            }
             let opts = chapterkit::measure::Options {
                 root: PathBuf::new(),
                 chapter,
                 jobs: jobs.unwrap_or(1),
-                seeds: seeds.0,
+                seeds: seeds.map_or_else(|| vec![0, 1, 2], |s| s.0),
                 tier,
                 verify,
+                records_out,
                 args,
             };
             cli::measure(opts, root)
