@@ -608,9 +608,9 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
     if let Some((arch, n)) = ledger::tier_machine(&tier) {
         if arch != std::env::consts::ARCH || n != cores() as u64 {
             return Err(MeasureError::Usage(format!(
-                "tier `{tier}` names a {n}-core {arch} machine, and this one is a {}-core {} machine: measure that tier on its hardware, or pass --tier {}",
-                cores(),
+                "tier `{tier}` is for {arch} machines with {n} cores, and this one is {} with {}: measure that tier on its hardware, or pass --tier {}",
                 std::env::consts::ARCH,
+                cores(),
                 ledger::default_tier()
             )));
         }

@@ -248,7 +248,7 @@ pub enum ShardError {
         problem: String,
     },
     /// A shard's tier names other hardware than it ran on.
-    #[error("shard {}: tier `{tier}` names a {cores}-core {arch} machine, but it ran on a {ran_cores}-core {target} machine; run the tier on its hardware, or name the tier after the machine", shard.display())]
+    #[error("shard {}: tier `{tier}` is for {arch} machines with {cores} cores, but it ran on {target} with {ran_cores}; run the tier on its hardware, or name the tier after the machine", shard.display())]
     Machine {
         /// The shard.
         shard: PathBuf,
@@ -426,7 +426,12 @@ pub fn read(dir: &Path) -> Result<Shard, ShardError> {
         )
     })?;
     let manifest: Manifest = serde_json::from_slice(&bytes).map_err(|e| {
-        corrupt(&path, format!("line {}: {e}: the manifest is truncated or corrupt", e.line()))
+        let message = e.to_string();
+        let message = message.split(" at line ").next().unwrap_or_default().to_string();
+        corrupt(
+            &path,
+            format!("line {}: {message}: the manifest is truncated or corrupt", e.line()),
+        )
     })?;
     if manifest.layout != LAYOUT {
         return Err(corrupt(
