@@ -70,6 +70,12 @@ pub const DEFAULT_SEEDS: [u64; 3] = [0, 1, 2];
 /// The most jobs one GitHub Actions matrix may have.
 pub const MAX_JOBS: usize = 256;
 
+/// The largest manifest a merge reads (a real one is a few hundred bytes per seed).
+pub const MAX_MANIFEST_BYTES: u64 = 1 << 20;
+
+/// The largest record a merge reads (a real one is tens of kilobytes).
+pub const MAX_RECORD_BYTES: u64 = 16 << 20;
+
 /// A shard's manifest, `DIR/shard.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -309,6 +315,19 @@ fn corrupt(path: impl Into<PathBuf>, message: impl Into<String>) -> ShardError {
     ShardError::Corrupt { path: path.into(), message: message.into() }
 }
 
+/// The bytes of `path`, at most `limit` of them (a larger file, or an endless one, is an
+/// error rather than a long read).
+fn read_bounded(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
+    use std::io::Read;
+    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let mut bytes = Vec::new();
+    file.take(limit + 1).read_to_end(&mut bytes).map_err(|e| e.to_string())?;
+    if bytes.len() as u64 > limit {
+        return Err(format!("it is larger than {limit} bytes, more than a shard's files ever are"));
+    }
+    Ok(bytes)
+}
+
 fn list_seeds<'a>(seeds: impl IntoIterator<Item = &'a u64>) -> String {
     seeds.into_iter().map(u64::to_string).collect::<Vec<_>>().join(",")
 }
@@ -417,7 +436,7 @@ pub fn write(
 /// Read the shard `dir` and check it is whole (see the module docs).
 pub fn read(dir: &Path) -> Result<Shard, ShardError> {
     let path = dir.join(MANIFEST_FILE);
-    let bytes = std::fs::read(&path).map_err(|e| {
+    let bytes = read_bounded(&path, MAX_MANIFEST_BYTES).map_err(|e| {
         corrupt(
             &path,
             format!(
@@ -473,7 +492,7 @@ pub fn read(dir: &Path) -> Result<Shard, ShardError> {
     let mut records = BTreeMap::new();
     for (&seed, entry) in &manifest.seeds {
         let path = records_dir.join(format!("seed{seed}.json"));
-        let bytes = std::fs::read(&path).map_err(|e| {
+        let bytes = read_bounded(&path, MAX_RECORD_BYTES).map_err(|e| {
             corrupt(&path, format!("cannot be read ({e}): the shard is incomplete"))
         })?;
         let record = measured::parse(&bytes, chapter, seed).map_err(|(line, message)| {
@@ -887,6 +906,17 @@ pub fn matrix(opts: &MatrixOptions) -> Result<Vec<Job>, ShardError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn reads_are_bounded() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("f");
+        std::fs::write(&path, b"0123456789").unwrap();
+        assert_eq!(read_bounded(&path, 10).unwrap().len(), 10);
+        assert!(read_bounded(&path, 9).unwrap_err().contains("larger than 9 bytes"));
+        #[cfg(unix)]
+        assert!(read_bounded(Path::new("/dev/zero"), 1024).is_err());
+    }
 
     #[test]
     fn runners_parse() {

@@ -32,8 +32,9 @@ fn tiny() -> Tree {
 
 fn xtask(tree: &Tree, args: &[&str]) -> Output {
     let root = tree.root().to_str().unwrap().to_string();
+    // Right after the subcommand: before any `--` and the artifact's arguments.
     let mut all: Vec<&str> = args.to_vec();
-    all.extend(["--root", root.as_str()]);
+    all.splice(1..1, ["--root", root.as_str()]);
     run(XTASK, &all, tree.root())
 }
 
@@ -181,6 +182,7 @@ fn broken_or_disagreeing_shards_are_refused_and_the_tree_is_untouched() {
     shard(&tree, "0,1", &at("a"), &[]);
     shard(&tree, "1,2", &at("b"), &[]);
     shard(&tree, "2", &at("c"), &[]);
+    shard(&tree, "2", &at("c-two-rounds"), &["--", "--rounds", "2"]);
     // Other code: a literal of the loop changed.
     let changed = tiny();
     changed.edit("chapter/ch-tiny/tiny.rs", "let bc_k = n / 20", "let bc_k = n / 19");
@@ -231,6 +233,14 @@ fn broken_or_disagreeing_shards_are_refused_and_the_tree_is_untouched() {
         (
             vec!["a"],
             vec!["needs seeds 0,1,2".into(), "lack seed 2".into(), at("a").display().to_string()],
+        ),
+        (
+            vec!["a", "c-two-rounds"],
+            vec![
+                "the shards of `ch-tiny` ran with different configurations".into(),
+                at("a").display().to_string(),
+                at("c-two-rounds").display().to_string(),
+            ],
         ),
         (
             vec!["other-code"],
@@ -564,4 +574,47 @@ fn the_workflows_list_shard_and_merge_steps_run_in_sequence_on_the_fixture() {
         assert_eq!(text, &std::fs::read_to_string(shard.join("ch-tiny").join(name)).unwrap());
     }
     assert!(tree.path("target/site/ch-tiny/index.html").is_file(), "the merge job renders");
+}
+
+fn git(tree: &Tree, args: &[&str]) {
+    let out = Command::new("git")
+        .args(["-c", "user.name=chapterkit", "-c", "user.email=dev@chapterkit.invalid"])
+        .args(args)
+        .current_dir(tree.root())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "git {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+}
+
+#[test]
+fn shards_of_two_commits_are_refused() {
+    let tree = tiny();
+    git(&tree, &["init", "-q"]);
+    git(&tree, &["add", "-A"]);
+    git(&tree, &["commit", "-q", "-m", "fixture"]);
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    shard(&tree, "0,1", &a, &[]);
+    git(&tree, &["commit", "-q", "--allow-empty", "-m", "another commit, the same code"]);
+    shard(&tree, "2", &b, &[]);
+    let before = hashes(&tree);
+    let out = merge(&tree, &[a.clone(), b.clone()]);
+    assert_eq!(out.code, 1, "{out:?}");
+    assert!(out.stderr.contains("the shards were measured at different commits"), "{out:?}");
+    for dir in [&a, &b] {
+        assert!(
+            out.stderr.contains(&dir.display().to_string()),
+            "names {}: {out:?}",
+            dir.display()
+        );
+    }
+    assert_eq!(hashes(&tree), before);
+    // The same code at one commit merges, and its records say which commit.
+    let c = dir.path().join("c");
+    shard(&tree, "0,1", &c, &[]);
+    assert_eq!(merge(&tree, &[c, b]).code, 0);
+    let record: serde_json::Value =
+        serde_json::from_str(&tree.read(&format!("{MEASURED}/seed0.json"))).unwrap();
+    assert_eq!(record["provenance"]["dirty"], false, "{record}");
+    assert_eq!(record["provenance"]["commit"].as_str().unwrap().len(), 40, "{record}");
 }
