@@ -21,7 +21,9 @@
 //!   "config": "<the records' provenance.code.config>",
 //!   "target": "x86_64-unknown-linux-gnu",
 //!   "cores": 2,
-//!   "seeds": { "0": { "wall_seconds": 46.1, "sha256": "<sha256 of the record file>" } }
+//!   "seeds": {
+//!     "0": { "wall_seconds": <seconds of the run>, "sha256": "<sha256 of the record file>" }
+//!   }
 //! }
 //! ```
 //!

@@ -618,3 +618,36 @@ fn shards_of_two_commits_are_refused() {
     assert_eq!(record["provenance"]["dirty"], false, "{record}");
     assert_eq!(record["provenance"]["commit"].as_str().unwrap().len(), 40, "{record}");
 }
+
+#[test]
+fn the_matrix_defaults_to_the_committed_seeds_and_the_ledgers_tiers() {
+    let tree = tiny();
+    let jobs = |args: &[&str]| {
+        let mut all = vec!["measure", "--list-matrix"];
+        all.extend_from_slice(args);
+        let out = xtask(&tree, &all);
+        assert_eq!(out.code, 0, "{out:?}");
+        let matrix: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
+        matrix["include"].as_array().unwrap().clone()
+    };
+    let tier = machine_tier();
+    let default = jobs(&[]);
+    let seeds: Vec<u64> = default.iter().map(|j| j["seed"].as_u64().unwrap()).collect();
+    assert_eq!(seeds, [0, 1, 2]);
+    assert!(default.iter().all(|j| j["tier"] == tier.as_str() && j["runner"].is_null()));
+    // Empty inputs are the defaults, as the workflow passes them.
+    assert_eq!(jobs(&["--chapters", "", "--seeds", "", "--tiers", ""]), default);
+    let some = jobs(&["--seeds", "7", "--tiers", "a,b", "--runners", "a=one,b=two"]);
+    let runners: Vec<&str> = some.iter().map(|j| j["runner"].as_str().unwrap()).collect();
+    assert_eq!(runners, ["one", "two"]);
+    // Refusals.
+    let out = xtask(&tree, &["measure", "--list-matrix", "--tiers", "a,b", "--runners", "a=one"]);
+    assert_eq!(out.code, 2, "{out:?}");
+    assert!(out.stderr.contains("tier `b` has no runner"), "{out:?}");
+    let out = xtask(&tree, &["measure", "--list-matrix", "--chapters", "ch-nope"]);
+    assert_eq!(out.code, 2, "{out:?}");
+    assert!(out.stderr.contains("no measured chapter has id `ch-nope`"), "{out:?}");
+    let out =
+        xtask(&tree, &["measure", "--list-matrix", "--seeds", "0", "--tiers", "a", "--verify"]);
+    assert_eq!(out.code, 2, "--list-matrix measures nothing: {out:?}");
+}
