@@ -157,7 +157,7 @@ fn print_written(
             row.chapter,
             row.tier,
             row.wallclock_min,
-            &row.config_hash[..row.config_hash.len().min(10)]
+            row.config_hash.chars().take(10).collect::<String>()
         );
     }
     println!(

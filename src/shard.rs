@@ -467,6 +467,9 @@ pub fn read(dir: &Path) -> Result<Shard, ShardError> {
     if chapter.is_empty() || chapter.contains(['/', '\\']) || chapter.starts_with('.') {
         return Err(corrupt(&path, format!("`{chapter}` is not a chapter id")));
     }
+    if !ledger::is_tier(&manifest.tier) {
+        return Err(corrupt(&path, format!("`{}` cannot be a tier name", manifest.tier)));
+    }
     for entry in std::fs::read_dir(dir).map_err(io(dir))? {
         let entry = entry.map_err(io(dir))?;
         let name = entry.file_name().to_string_lossy().into_owned();
@@ -665,7 +668,8 @@ fn plan(root: &Path, opts: &MergeOptions) -> Result<Plan, ShardError> {
             let list = configs
                 .iter()
                 .map(|(c, dirs)| {
-                    format!("{}… ({})", &c[..c.len().min(10)], list_dirs(dirs.iter().copied()))
+                    let short: String = c.chars().take(10).collect();
+                    format!("{short}… ({})", list_dirs(dirs.iter().copied()))
                 })
                 .collect::<Vec<_>>()
                 .join("; ");
@@ -759,7 +763,18 @@ fn plan(root: &Path, opts: &MergeOptions) -> Result<Plan, ShardError> {
                 date: date.to_string(),
                 status: Status::Measured,
             };
-            updated = ledger::parse(&updated.upsert(&row));
+            let next = ledger::parse(&updated.upsert(&row));
+            if let Some(p) = next.problems.iter().find(|p| !updated.problems.contains(p)) {
+                return Err(corrupt(
+                    tier_shards[tier][0],
+                    format!(
+                        "its records make the ledger row `{}`, which breaks the ledger's rules: {}",
+                        row.to_csv(),
+                        p.message
+                    ),
+                ));
+            }
+            updated = next;
             plan.rows.push(row);
         }
         plan.chapters.push(id.to_string());

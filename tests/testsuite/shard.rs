@@ -213,6 +213,18 @@ fn broken_or_disagreeing_shards_are_refused_and_the_tree_is_untouched() {
     };
     cut(at("truncated-record").join("ch-tiny/seed1.json"));
     cut(at("truncated-manifest").join("shard.json"));
+    // A record, rewritten whole (its manifest's sha256 too), whose date would add a row.
+    copy_tree(&at("whole"), &at("bad-date"));
+    let path = at("bad-date").join("ch-tiny/seed0.json");
+    let mut record: chapterkit::measured::Record =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    record.provenance.date = "2026-12-15\nch-evil,t,1.00,,,,MEASURED".into();
+    std::fs::write(&path, record.to_json()).unwrap();
+    let manifest = at("bad-date").join("shard.json");
+    let mut m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&manifest).unwrap()).unwrap();
+    m["seeds"]["0"]["sha256"] = Fingerprint::of(record.to_json()).hex().into();
+    std::fs::write(&manifest, serde_json::to_string_pretty(&m).unwrap() + "\n").unwrap();
     // A shard whose manifest claims a tier of other hardware.
     copy_tree(&at("whole"), &at("other-machine"));
     let manifest = at("other-machine").join("shard.json");
@@ -262,6 +274,10 @@ fn broken_or_disagreeing_shards_are_refused_and_the_tree_is_untouched() {
                 at("truncated-manifest").join("shard.json").display().to_string(),
                 "the manifest is truncated or corrupt".into(),
             ],
+        ),
+        (
+            vec!["bad-date"],
+            vec![at("bad-date").display().to_string(), "breaks the ledger's rules".into()],
         ),
         (
             vec!["other-machine"],
