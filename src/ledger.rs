@@ -10,8 +10,9 @@
 //! longest single seed's wall-clock run in minutes (each seed is one reader's run of the
 //! artifact), `config_hash` the configuration's hash from the records' code fingerprint,
 //! the commit and the day it was measured. A `PENDING` row names a tier still to be
-//! measured and carries no numbers. `cargo xtask measure` updates its tier's row and never
-//! duplicates it.
+//! measured and carries no numbers. `cargo xtask measure` updates its tier's row, and
+//! `cargo xtask measure --merge` the row of every tier its shards have; neither ever
+//! duplicates a row.
 //!
 //! Entry points: [`load`] / [`parse`] read and check it; [`Ledger::upsert`] gives the text
 //! with one row replaced or added.
