@@ -37,6 +37,10 @@ pub struct Meta {
     /// Optional course phase, e.g. `Phase 4: data`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub phase: Option<String>,
+    /// Modules this chapter may import although the course forbids them
+    /// (`rules.forbidden_imports` in `chapter/course.yaml`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub allow_imports: Vec<String>,
     /// Every further key, kept for templates and later checks.
     #[serde(flatten)]
     pub extra: BTreeMap<String, serde_yaml::Value>,
@@ -226,6 +230,13 @@ pub fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, ChapterError> {
                 "id `{}` must be made of A-Z a-z 0-9 _ . - (it names the output directory)",
                 meta.id
             ),
+        ));
+    }
+    if let Some(bad) = meta.allow_imports.iter().find(|m| !crate::course::is_module_name(m)) {
+        return Err(meta_error(
+            key_line("allow_imports"),
+            1,
+            format!("`{bad}` in allow_imports is not a module name (names like `transformers`)"),
         ));
     }
     if meta.artifact.trim().is_empty() {

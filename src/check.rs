@@ -43,7 +43,8 @@ pub enum Format {
     Human,
     /// GitHub workflow annotations: `::error file=...,line=...,title=code::message`.
     Github,
-    /// One JSON object: `{"chapters": [...], "findings": [{code, file, line, column, message}]}`.
+    /// One JSON object:
+    /// `{"chapters": [...], "findings": [{severity, code, file, line, column, message}]}`.
     Json,
 }
 
@@ -73,6 +74,13 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
         }
     }
     report.findings.extend(ledger_rows_of_no_chapter(root, &report.chapters)?);
+    // Every chapter reports a broken course file; report it here when there is none.
+    if report.chapters.is_empty() {
+        let root = root.canonicalize().map_err(|_| SnapshotError::Root { path: root.into() })?;
+        if let Err(finding) = crate::rules::declared(&root)? {
+            report.findings.push(finding);
+        }
+    }
     report.findings.sort_by(|a, b| {
         (&a.path, a.line, a.code(), a.message()).cmp(&(&b.path, b.line, b.code(), b.message()))
     });
@@ -117,9 +125,14 @@ fn ledger_rows_of_no_chapter(root: &Path, known: &[String]) -> Result<Vec<Findin
 }
 
 impl Report {
-    /// Whether nothing was found.
+    /// Whether nothing but warnings was found (the gate passes).
     pub fn is_clean(&self) -> bool {
-        self.findings.is_empty()
+        self.errors() == 0
+    }
+
+    /// How many findings fail the gate.
+    pub fn errors(&self) -> usize {
+        self.findings.iter().filter(|f| f.is_error()).count()
     }
 
     /// Print the report in `format`.
@@ -142,7 +155,8 @@ impl Report {
                         props.push_str(&format!(",col={col}"));
                     }
                     props.push_str(&format!(",title={}", escape_property(f.code())));
-                    writeln!(out, "::error {props}::{}", escape_data(&f.message()))?;
+                    let command = f.severity().as_str();
+                    writeln!(out, "::{command} {props}::{}", escape_data(&f.message()))?;
                 }
                 writeln!(out, "{}", self.summary())
             }
@@ -152,6 +166,7 @@ impl Report {
                     .iter()
                     .map(|f| {
                         serde_json::json!({
+                            "severity": f.severity().as_str(),
                             "code": f.code(),
                             "file": f.path.display().to_string(),
                             "line": f.line,
@@ -166,14 +181,19 @@ impl Report {
         }
     }
 
-    /// One line: how many chapters and findings.
+    /// One line: how many chapters, findings and warnings.
     pub fn summary(&self) -> String {
         let n = self.chapters.len();
         let chapters = if n == 1 { "1 chapter".to_string() } else { format!("{n} chapters") };
-        match self.findings.len() {
-            0 => format!("checked {chapters}: no drift"),
+        let warnings = match self.findings.len() - self.errors() {
+            0 => String::new(),
+            w => format!(" and {w} warning(s)"),
+        };
+        match self.errors() {
+            0 if warnings.is_empty() => format!("checked {chapters}: no drift"),
+            0 => format!("checked {chapters}: no drift{warnings} (warnings do not fail the gate)"),
             k => format!(
-                "checked {chapters}: {k} finding(s); fix them, then run `cargo xtask check` again"
+                "checked {chapters}: {k} finding(s){warnings}; fix them, then run `cargo xtask check` again"
             ),
         }
     }

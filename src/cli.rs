@@ -94,6 +94,10 @@ pub fn render(
             Err(_) => continue,
         };
         let snap = snapshot::take(chapter)?;
+        // Warnings do not stop rendering; show them all the same.
+        for warning in snap.findings.iter().filter(|f| !f.is_error()) {
+            eprintln!("{warning}");
+        }
         let ctx = match &mut ctx {
             Some(ctx) => ctx,
             None => ctx.insert(RenderContext::new(&out_dir).map_err(Error::Render)?),

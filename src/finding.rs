@@ -26,6 +26,25 @@ pub struct Finding {
     pub kind: FindingKind,
 }
 
+/// How much a finding matters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Severity {
+    /// The gate fails and rendering refuses the chapter.
+    Error,
+    /// Printed, but neither the gate nor rendering fails on it.
+    Warning,
+}
+
+impl Severity {
+    /// `error` or `warning`, as the output formats spell it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Severity::Error => "error",
+            Severity::Warning => "warning",
+        }
+    }
+}
+
 /// The kinds of problem. Each has a stable code ([`FindingKind::code`]).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum FindingKind {
@@ -203,9 +222,19 @@ pub enum FindingKind {
         /// What is wrong, ending with the fix.
         message: String,
     },
+    /// A course rule of `chapter/course.yaml` is broken (see [`crate::rules`]).
+    Rule(crate::rules::RuleKind),
 }
 
 impl FindingKind {
+    /// Whether the finding fails the gate or only warns.
+    pub fn severity(&self) -> Severity {
+        match self {
+            FindingKind::Rule(kind) => kind.severity(),
+            _ => Severity::Error,
+        }
+    }
+
     /// The stable, kebab-case code of this kind of finding.
     pub fn code(&self) -> &'static str {
         match self {
@@ -230,6 +259,7 @@ impl FindingKind {
             FindingKind::FalseClaim { .. } => "false-claim",
             FindingKind::UnresolvedCodeRef { .. } => "unresolved-code-ref",
             FindingKind::Wallclock { .. } => "wallclock",
+            FindingKind::Rule(kind) => kind.code(),
         }
     }
 
@@ -346,6 +376,7 @@ impl FindingKind {
                  code), then run `cargo xtask render-chapter {chapter}`"
             ),
             FindingKind::Wallclock { message, .. } => message.clone(),
+            FindingKind::Rule(kind) => kind.message(),
         }
     }
 }
@@ -366,6 +397,16 @@ impl Finding {
         self.kind.message()
     }
 
+    /// Whether it fails the gate or only warns.
+    pub fn severity(&self) -> Severity {
+        self.kind.severity()
+    }
+
+    /// Whether it fails the gate (and stops rendering).
+    pub fn is_error(&self) -> bool {
+        self.severity() == Severity::Error
+    }
+
     /// `path:line` or `path:line:column`.
     pub fn location(&self) -> String {
         match self.column {
@@ -377,6 +418,7 @@ impl Finding {
 
 impl fmt::Display for Finding {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}: error[{}]: {}", self.location(), self.code(), self.message())
+        let severity = self.severity().as_str();
+        write!(f, "{}: {severity}[{}]: {}", self.location(), self.code(), self.message())
     }
 }

@@ -6,7 +6,8 @@
 //! → [`cargo`] → [`code`] (the code fingerprint) → [`measured`] (records) and [`ledger`]
 //! (wall-clock) → [`bindings`], [`numbers`] and [`coderef`] (the prose's data, typed
 //! numbers and code references) → [`snapshot`] (with [`finding`], the gate's
-//! vocabulary); [`lock`], [`render`], [`check`] and [`measure`] sit on top, and [`cli`]
+//! vocabulary, and [`rules`], the course's rules from [`course`], reading Python with
+//! [`python`]); [`lock`], [`render`], [`check`] and [`measure`] sit on top, and [`cli`]
 //! holds what the two binaries share.
 
 pub mod bindings;
@@ -17,6 +18,7 @@ pub mod check;
 pub mod cli;
 pub mod code;
 pub mod coderef;
+pub mod course;
 pub mod finding;
 pub mod fingerprint;
 pub mod ledger;
@@ -26,6 +28,8 @@ pub mod measured;
 pub mod numbers;
 pub mod page;
 pub mod prose;
+pub mod python;
 pub mod region;
 pub mod render;
+pub mod rules;
 pub mod snapshot;

@@ -212,12 +212,12 @@ struct ColophonRegion {
 }
 
 /// Render `snapshot`'s chapter into `ctx.out_dir/<id>/`, then write its `chapter.lock`.
-/// Refuses (writing nothing) when the snapshot has findings.
+/// Refuses (writing nothing) when the snapshot has findings other than warnings.
 pub fn render_chapter(ctx: &RenderContext, snapshot: &Snapshot) -> Result<Rendered, RenderError> {
     let id = snapshot.id().to_string();
     let refuse = |findings: Vec<Finding>| RenderError::Findings { chapter: id.clone(), findings };
     if !snapshot.is_clean() {
-        return Err(refuse(snapshot.findings.clone()));
+        return Err(refuse(snapshot.findings.iter().filter(|f| f.is_error()).cloned().collect()));
     }
     let (Some(expanded), Some(prose)) = (&snapshot.expanded, &snapshot.prose) else {
         return Err(refuse(Vec::new()));

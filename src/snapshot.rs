@@ -23,6 +23,7 @@ use crate::measured::{self, RecordFile};
 use crate::numbers::{self, Found};
 use crate::prose::{self, DirectiveKind, Prose, ProseErrorKind};
 use crate::region::{self, Regions};
+use crate::rules;
 
 /// One file the chapter shows, with its regions.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -138,8 +139,21 @@ pub fn load_chapters(root: &Path) -> Result<Vec<Result<Chapter, Finding>>, Snaps
     Ok(out)
 }
 
-/// Read `chapter`'s artifact, prose and included files from the tree.
+/// Read `chapter`'s artifact, prose and included files from the tree, and check the
+/// course's rules on them.
 pub fn take(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
+    let mut snap = read(chapter)?;
+    match rules::declared(&snap.chapter.root)? {
+        Ok(declared) => {
+            let found = rules::check(&snap, &declared)?;
+            snap.findings.extend(found);
+        }
+        Err(finding) => snap.findings.push(finding),
+    }
+    Ok(snap)
+}
+
+fn read(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
     let mut snap = Snapshot {
         chapter,
         artifact: None,
@@ -558,9 +572,9 @@ impl Snapshot {
         self.chapter.id()
     }
 
-    /// Whether the snapshot found no problems.
+    /// Whether the snapshot found no problems but warnings.
     pub fn is_clean(&self) -> bool {
-        self.findings.is_empty()
+        self.findings.iter().all(|f| !f.is_error())
     }
 }
 
