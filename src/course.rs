@@ -271,6 +271,16 @@ mod tests {
     }
 
     #[test]
+    fn the_readme_example_is_a_course_file_with_the_declared_doctrine() {
+        let readme = include_str!("../README.md");
+        let section = &readme[readme.find("## Course rules").unwrap()..];
+        let block = section.split("```yaml\n").nth(1).unwrap().split("```").next().unwrap();
+        let example = parse(block.as_bytes()).unwrap();
+        let ours = std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join(COURSE_FILE)).unwrap();
+        assert_eq!(example.rules, parse(&ours).unwrap().rules);
+    }
+
+    #[test]
     fn module_names() {
         assert!(is_module_name("gym") && is_module_name("torch.distributed"));
         assert!(is_module_name("pytorch-lightning") && is_module_name("_x"));

@@ -12,3 +12,4 @@ mod page;
 mod paths;
 mod properties;
 mod render;
+mod rules;
