@@ -118,6 +118,9 @@ pub fn render(
             Err(e) => return Err(Error::Render(e)),
         }
     }
+    // A problem of the whole course (its course file) is found by every chapter; say it once.
+    let mut seen = std::collections::BTreeSet::new();
+    problems.retain(|f| seen.insert((f.location(), f.code(), f.message())));
     for finding in &problems {
         eprintln!("{finding}");
     }

@@ -105,6 +105,15 @@ impl Rules {
 /// Read `root/chapter/course.yaml`; `Ok(None)` when there is none.
 pub fn load(root: &Path) -> Result<Option<Course>, CourseError> {
     let path = root.join(COURSE_FILE);
+    if let (Ok(real), Ok(root)) = (path.canonicalize(), root.canonicalize()) {
+        if !real.starts_with(&root) {
+            let message = format!(
+                "it resolves through a symlink to {}, outside the repository; keep the course file in the repository",
+                real.display()
+            );
+            return Err(CourseError::Invalid { line: 1, column: 1, message });
+        }
+    }
     let file = match std::fs::File::open(&path) {
         Ok(file) => file,
         Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(None),
@@ -268,6 +277,22 @@ mod tests {
         std::fs::write(tmp.path().join(COURSE_FILE), big).unwrap();
         let err = load(tmp.path()).unwrap_err();
         assert!(err.to_string().contains("larger than"), "{err}");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_course_file_outside_the_repository_is_refused() {
+        let outside = tempfile::tempdir().unwrap();
+        std::fs::write(outside.path().join("course.yaml"), "rules: {}\n").unwrap();
+        let tmp = tempfile::tempdir().unwrap();
+        std::fs::create_dir_all(tmp.path().join("chapter")).unwrap();
+        std::os::unix::fs::symlink(
+            outside.path().join("course.yaml"),
+            tmp.path().join(COURSE_FILE),
+        )
+        .unwrap();
+        let err = load(tmp.path()).unwrap_err();
+        assert!(err.to_string().contains("outside the repository"), "{err}");
     }
 
     #[test]

@@ -26,8 +26,8 @@ use crate::prose::PROSE_FILE;
 use crate::python;
 use crate::snapshot::{Snapshot, SnapshotError};
 
-/// The largest file the rules read besides those the snapshot already read (16 MiB);
-/// only that much of a larger one is looked at.
+/// How much of a file the rules look at for imports and residue (16 MiB); the line cap
+/// counts every line, however long the file.
 pub const MAX_BYTES: u64 = 16 << 20;
 
 /// Placeholder tags that drafting leaves in text (matched in any case).
@@ -190,9 +190,7 @@ pub fn check(snapshot: &Snapshot, rules: &Rules) -> Result<Vec<Finding>, Snapsho
     }
 
     if let (Some(cap), Some(a)) = (rules.line_cap, &artifact) {
-        if let Some(text) = texts.get(&a.repo_path) {
-            out.extend(line_cap(a, text, cap, &chapter.meta.artifact));
-        }
+        out.extend(line_cap(a, cap, &chapter.meta.artifact)?);
     }
     if !rules.forbidden_imports.is_empty() {
         let ban = Ban { forbidden: &rules.forbidden_imports, allowed: &chapter.meta.allow_imports };
@@ -220,16 +218,45 @@ pub fn check(snapshot: &Snapshot, rules: &Rules) -> Result<Vec<Finding>, Snapsho
 /// A file's text, at most [`MAX_BYTES`] of it; `None` when it does not exist or is not
 /// UTF-8 (which the region or prose readers already report).
 fn read_text(abs: &Path) -> Result<Option<String>, SnapshotError> {
+    let io = |source| SnapshotError::Io { path: abs.to_path_buf(), source };
     let file = match std::fs::File::open(abs) {
         Ok(file) => file,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(source) => return Err(SnapshotError::Io { path: abs.to_path_buf(), source }),
+        Err(source) => return Err(io(source)),
     };
     let mut bytes = Vec::new();
-    file.take(MAX_BYTES)
-        .read_to_end(&mut bytes)
-        .map_err(|source| SnapshotError::Io { path: abs.to_path_buf(), source })?;
-    Ok(String::from_utf8(bytes).ok())
+    file.take(MAX_BYTES + 1).read_to_end(&mut bytes).map_err(io)?;
+    let truncated = bytes.len() as u64 > MAX_BYTES;
+    bytes.truncate(MAX_BYTES as usize);
+    Ok(match String::from_utf8(bytes) {
+        Ok(text) => Some(text),
+        // The cut fell inside a character: keep what comes before it.
+        Err(e) if truncated && e.utf8_error().error_len().is_none() => {
+            let valid = e.utf8_error().valid_up_to();
+            let mut bytes = e.into_bytes();
+            bytes.truncate(valid);
+            String::from_utf8(bytes).ok()
+        }
+        Err(_) => None,
+    })
+}
+
+/// The total number of lines of the file at `abs`, however long it is (a last line
+/// without a newline counts), read in blocks.
+fn count_lines(abs: &Path) -> Result<usize, SnapshotError> {
+    let io = |source| SnapshotError::Io { path: abs.to_path_buf(), source };
+    let mut file = std::fs::File::open(abs).map_err(io)?;
+    let mut block = vec![0u8; 64 * 1024];
+    let (mut newlines, mut last) = (0usize, b'\n');
+    loop {
+        let n = file.read(&mut block).map_err(io)?;
+        if n == 0 {
+            break;
+        }
+        newlines += block[..n].iter().filter(|&&b| b == b'\n').count();
+        last = block[n - 1];
+    }
+    Ok(newlines + usize::from(last != b'\n'))
 }
 
 fn rule(path: &Path, line: usize, column: Option<usize>, kind: RuleKind) -> Finding {
@@ -238,21 +265,20 @@ fn rule(path: &Path, line: usize, column: Option<usize>, kind: RuleKind) -> Find
     finding
 }
 
-/// The total number of lines of `text` (a last line without a newline counts).
-pub fn count_lines(text: &str) -> usize {
-    text.lines().count()
-}
-
-fn line_cap(artifact: &Resolved, text: &str, cap: course::LineCap, name: &str) -> Option<Finding> {
-    let lines = count_lines(text);
-    let artifact_name = name.to_string();
+fn line_cap(
+    artifact: &Resolved,
+    cap: course::LineCap,
+    name: &str,
+) -> Result<Option<Finding>, SnapshotError> {
+    let lines = count_lines(&artifact.abs)?;
+    let name = name.to_string();
     if let Some(hard) = cap.hard.filter(|&h| lines > h) {
-        let kind = RuleKind::LineCap { artifact: artifact_name, lines, cap: hard };
-        return Some(rule(&artifact.repo_path, hard + 1, None, kind));
+        let kind = RuleKind::LineCap { artifact: name, lines, cap: hard };
+        return Ok(Some(rule(&artifact.repo_path, hard + 1, None, kind)));
     }
-    let soft = cap.soft.filter(|&s| lines > s)?;
-    let kind = RuleKind::LineCapSoft { artifact: artifact_name, lines, cap: soft, hard: cap.hard };
-    Some(rule(&artifact.repo_path, soft + 1, None, kind))
+    let Some(soft) = cap.soft.filter(|&s| lines > s) else { return Ok(None) };
+    let kind = RuleKind::LineCapSoft { artifact: name, lines, cap: soft, hard: cap.hard };
+    Ok(Some(rule(&artifact.repo_path, soft + 1, None, kind)))
 }
 
 /// The course's forbidden modules and the chapter's exceptions.
@@ -694,10 +720,23 @@ mod tests {
     }
 
     #[test]
-    fn line_counts() {
-        assert_eq!(count_lines(""), 0);
-        assert_eq!(count_lines("a\nb\n"), 2);
-        assert_eq!(count_lines("a\nb"), 2);
+    fn line_counts_and_long_files() {
+        let tmp = tempfile::tempdir().unwrap();
+        let file = tmp.path().join("a.rs");
+        for (text, lines) in [("", 0), ("a\nb\n", 2), ("a\nb", 2), ("a\r\nb\r\n", 2)] {
+            std::fs::write(&file, text).unwrap();
+            assert_eq!(count_lines(&file).unwrap(), lines, "{text:?}");
+        }
+        // Past MAX_BYTES, every line is still counted, and the text is cut at a character.
+        let lines = MAX_BYTES as usize / 3 + 10;
+        let long = "é\n".repeat(lines);
+        std::fs::write(&file, &long).unwrap();
+        assert_eq!(count_lines(&file).unwrap(), lines);
+        let text = read_text(&file).unwrap().unwrap();
+        assert!(text.len() as u64 <= MAX_BYTES && long.starts_with(&text));
+        std::fs::write(&file, b"\xff\xfe").unwrap();
+        assert_eq!(read_text(&file).unwrap(), None);
+        assert_eq!(read_text(&tmp.path().join("none")).unwrap(), None);
     }
 
     #[test]

@@ -397,10 +397,11 @@ fn a_broken_course_file_is_reported_where_it_is_broken() {
     tree.add_copy_of_demo("ch-two");
     let (_, findings) = tree.findings();
     assert_eq!(findings.iter().filter(|f| f["code"] == "course-invalid").count(), 1);
-    // Rendering refuses.
-    let out = tree.render(&["ch-demo"]);
+    // Rendering refuses, and says so once.
+    let out = tree.render(&[]);
     assert_eq!(out.code, 1, "{out:?}");
-    assert!(out.stderr.contains("error[course-invalid]"), "{}", out.stderr);
+    assert_eq!(out.stderr.matches("error[course-invalid]").count(), 1, "{}", out.stderr);
+    assert!(!tree.path("site/ch-demo/index.html").exists());
 
     // Without chapters it is still reported; an oversized file is refused unread.
     let empty = Tree::empty();
