@@ -435,3 +435,36 @@ fn the_real_chapter_keeps_the_course_doctrine() {
     tree.write(&artifact, text);
     assert_one(&tree, "line-cap", &artifact, 451, &["451 lines", "hard cap of 450"]);
 }
+
+#[test]
+fn a_python_chapter_is_held_to_the_same_rules() {
+    let tree = Tree::empty();
+    let ch = "chapter/ch-py";
+    tree.write(
+        &format!("{ch}/meta.yaml"),
+        "id: ch-py\ntitle: A Python chapter\nartifact: lesson.py\nobjectives:\n  - train a policy\n",
+    );
+    tree.write(
+        &format!("{ch}/lesson.py"),
+        "import numpy as np\n\n# --- region: train ---\ndef train(x):\n    import gym; return np.mean(x)\n# --- endregion ---\n",
+    );
+    tree.write(
+        &format!("{ch}/prose/chapter.md"),
+        "# Training\n\n```\n[include-by-region: lesson.py#train]\n```\n",
+    );
+    assert_eq!(tree.render(&[]).code, 0);
+    let (code, findings) = tree.findings();
+    assert_eq!((code, findings.len()), (0, 0), "{findings:#?}");
+
+    tree.write(COURSE, "rules:\n  line_cap: {hard: 5}\n  forbidden_imports: [gym]\n");
+    let artifact = format!("{ch}/lesson.py");
+    let (code, findings) = tree.findings();
+    assert_eq!(code, 1);
+    let codes: Vec<(&str, u64)> = findings
+        .iter()
+        .map(|f| (f["code"].as_str().unwrap(), f["line"].as_u64().unwrap()))
+        .collect();
+    assert_eq!(codes, [("forbidden-import", 5), ("line-cap", 6)], "{findings:#?}");
+    assert!(findings.iter().all(|f| f["file"] == artifact.as_str()));
+    assert_eq!(findings[0]["column"], 12);
+}
