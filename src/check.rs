@@ -39,9 +39,11 @@ pub enum CheckError {
 /// The gate's output formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Format {
-    /// `file:line: error[code]: message`, then a summary line.
+    /// `file:line: error[code]: message` (`warning[code]` for a warning), then a summary
+    /// line.
     Human,
-    /// GitHub workflow annotations: `::error file=...,line=...,title=code::message`.
+    /// GitHub workflow annotations: `::error file=...,line=...,title=code::message`
+    /// (`::warning ...` for a warning).
     Github,
     /// One JSON object:
     /// `{"chapters": [...], "findings": [{severity, code, file, line, column, message}]}`.

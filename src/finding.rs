@@ -3,7 +3,10 @@
 //!
 //! To add a kind of finding: add a variant (with a doc line) to [`FindingKind`], give it
 //! a code in [`FindingKind::code`] and a message in [`FindingKind::message`], produce it
-//! where the problem is detected, and add a test under `tests/testsuite/`.
+//! where the problem is detected, and add a test under `tests/testsuite/`. Every finding
+//! is an error unless [`FindingKind::severity`] says it is a warning (printed, but the gate
+//! passes and rendering goes on). The course's rules have their kinds in
+//! [`crate::rules::RuleKind`].
 
 use std::fmt;
 use std::path::PathBuf;
