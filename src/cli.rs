@@ -109,6 +109,10 @@ pub fn render(
             Err(_) => continue,
         };
         let snap = snapshot::take(chapter)?;
+        // Warnings do not stop rendering; show them all the same.
+        for warning in snap.findings.iter().filter(|f| !f.is_error()) {
+            eprintln!("{warning}");
+        }
         let ctx = match &mut ctx {
             Some(ctx) => ctx,
             None => ctx.insert(RenderContext::new(&out_dir, &root).map_err(Error::Render)?),
@@ -129,6 +133,9 @@ pub fn render(
             Err(e) => return Err(Error::Render(e)),
         }
     }
+    // A problem of the whole course (its course file) is found by every chapter; say it once.
+    let mut seen = std::collections::BTreeSet::new();
+    problems.retain(|f| seen.insert((f.location(), f.code(), f.message())));
     for finding in &problems {
         eprintln!("{finding}");
     }

@@ -6,7 +6,8 @@
 //! → [`cargo`] → [`code`] (the code fingerprint) → [`measured`] (records) and [`ledger`]
 //! (wall-clock) → [`bindings`], [`numbers`] and [`coderef`] (the prose's data, typed
 //! numbers and code references) → [`snapshot`] (with [`finding`], the gate's
-//! vocabulary); [`lock`], [`render`], [`check`], [`measure`] and [`shard`] (measured
+//! vocabulary, and [`rules`], the course's rules from [`course`], reading Python with
+//! [`python`]); [`lock`], [`render`], [`check`], [`measure`] and [`shard`] (measured
 //! records from many machines, merged) sit on top, and [`cli`] holds what the two
 //! binaries share.
 
@@ -18,6 +19,7 @@ pub mod check;
 pub mod cli;
 pub mod code;
 pub mod coderef;
+pub mod course;
 pub mod finding;
 pub mod fingerprint;
 pub mod ledger;
@@ -27,8 +29,10 @@ pub mod measured;
 pub mod numbers;
 pub mod page;
 pub mod prose;
+pub mod python;
 pub mod region;
 pub mod render;
+pub mod rules;
 pub mod shard;
 pub mod shortcodes;
 pub mod snapshot;

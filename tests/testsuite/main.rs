@@ -12,4 +12,5 @@ mod page;
 mod paths;
 mod properties;
 mod render;
+mod rules;
 mod shard;
