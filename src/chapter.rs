@@ -43,12 +43,30 @@ pub struct Meta {
     /// (`rules.forbidden_imports` in `chapter/course.yaml`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub allow_imports: Vec<String>,
+    /// How to measure a chapter whose artifact is not a cargo binary.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub measure: Option<MeasureSpec>,
     /// The seed the page shows first (0 when unset).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub default_seed: Option<u64>,
     /// Free keys for the chapter's own templates (`meta.extra.KEY`).
     #[serde(default)]
     pub extra: BTreeMap<String, serde_yaml::Value>,
+}
+
+/// `measure:` in meta.yaml: the command that runs one seed, and the files its numbers
+/// depend on.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeasureSpec {
+    /// The argv, run in the chapter directory; `{seed}` and `{out}` are replaced by the
+    /// seed and by the directory the run must write `metrics.json` (and optionally
+    /// `timings.json`) into.
+    pub command: Vec<String>,
+    /// Globs, relative to the chapter directory, of the files whose code the numbers
+    /// depend on (the artifact is always one).
+    #[serde(default)]
+    pub sources: Vec<String>,
 }
 
 /// One chapter: its description and where it lives.
@@ -246,6 +264,26 @@ pub fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, ChapterError> {
     }
     if meta.artifact.trim().is_empty() {
         return Err(meta_error(key_line("artifact"), 1, "artifact is empty".to_string()));
+    }
+    if let Some(spec) = &meta.measure {
+        let line = key_line("measure");
+        if spec.command.is_empty() {
+            return Err(meta_error(line, 1, "measure.command is empty; give the argv that runs one seed, e.g. [\"python3\", \"coin.py\", \"--seed\", \"{seed}\", \"--out\", \"{out}\"]".to_string()));
+        }
+        if !spec.command.iter().any(|a| a.contains("{out}")) {
+            return Err(meta_error(line, 1, "measure.command never names `{out}`, the directory the run writes metrics.json into; add it to the argv".to_string()));
+        }
+        if let Some(bad) =
+            spec.sources.iter().find(|g| g.starts_with('/') || g.split('/').any(|c| c == ".."))
+        {
+            return Err(meta_error(
+                line,
+                1,
+                format!(
+                    "measure.sources `{bad}` leaves the chapter directory; name files inside it"
+                ),
+            ));
+        }
     }
     Ok(meta)
 }

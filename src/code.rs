@@ -22,8 +22,9 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use crate::cargo::{self, CargoError, Manifest};
-use crate::chapter::Chapter;
+use crate::chapter::{Chapter, MeasureSpec};
 use crate::fingerprint::Fingerprint;
+use crate::python;
 use crate::region;
 
 /// Where the shared crates a chapter may depend on live, under the repository root.
@@ -52,10 +53,14 @@ pub struct CodeFingerprint {
 /// What the code is now: everything of the fingerprint except the configuration.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Inputs {
-    /// The artifact's package (`[package] name` of the chapter's `Cargo.toml`).
+    /// The artifact's package (`[package] name` of the chapter's `Cargo.toml`; the
+    /// chapter id for a `measure: command` chapter).
     pub package: String,
-    /// The binary built from the artifact.
+    /// The binary built from the artifact (empty for a `measure: command` chapter).
     pub bin: String,
+    /// The argv of a `measure: command` chapter (None: a cargo binary, built and run
+    /// with `--seed N --out DIR`).
+    pub command: Option<Vec<String>>,
     /// The artifact, relative to the repository root.
     pub artifact: String,
     /// As [`CodeFingerprint::files`].
@@ -210,7 +215,9 @@ impl Inputs {
             Change::Region { name, .. } => {
                 (self.artifact.clone(), self.region_lines.get(name).copied().unwrap_or(1))
             }
-            Change::File { path, what } if *what != "is gone" => (path.clone(), 1),
+            Change::File { path, what } if *what != "is gone" => {
+                (path.split('#').next().unwrap_or(path).to_string(), 1)
+            }
             Change::File { .. } => (self.artifact.clone(), 1),
             Change::Dependency { name, now, .. } => {
                 let line = now
@@ -227,10 +234,118 @@ fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// Whether `chapter` is measured: its directory holds a `Cargo.toml` (its artifact is a
-/// cargo binary that `cargo xtask measure` can build and run).
+/// Whether `chapter` is measured: its meta.yaml declares `measure:`, or its directory
+/// holds a `Cargo.toml` (its artifact is a cargo binary that `cargo xtask measure` can
+/// build and run).
 pub fn is_measurable(chapter: &Chapter) -> bool {
-    chapter.abs_dir().join(MANIFEST).is_file()
+    chapter.meta.measure.is_some() || chapter.abs_dir().join(MANIFEST).is_file()
+}
+
+/// The hash of a source of the measurement, by its language: Rust and Python by their
+/// tokens (comments and layout dropped), anything else by its bytes.
+pub fn source_hash(rel: &Path, bytes: &[u8]) -> Result<String, CodeError> {
+    let ext = rel.extension().and_then(|e| e.to_str()).unwrap_or("");
+    if ext != "rs" && ext != "py" {
+        return Ok(Fingerprint::of(bytes).hex());
+    }
+    let text =
+        std::str::from_utf8(bytes).map_err(|_| CodeError::at(rel, 1, "the source is not UTF-8"))?;
+    if ext == "rs" {
+        return rust_hash(rel, text);
+    }
+    python::token_hash(text).map(|f| f.hex()).map_err(|(line, message)| {
+        CodeError::at(
+            rel,
+            line,
+            format!("cannot read its tokens: {message}; fix the Python syntax"),
+        )
+    })
+}
+
+/// A region's hash, by the language of its file (see [`source_hash`]).
+fn region_hash(rel: &Path, r: &region::Region) -> Result<String, CodeError> {
+    source_hash(rel, r.text.as_bytes()).map_err(|e| CodeError {
+        path: e.path,
+        line: r.start_line + e.line,
+        message: e.message,
+    })
+}
+
+/// What the code of a `measure: command` chapter is now: the artifact, every file its
+/// `sources` globs match, the artifact's regions, and the measure spec itself.
+fn command_inputs(chapter: &Chapter, spec: &MeasureSpec) -> Result<Inputs, CodeError> {
+    let root = &chapter.root;
+    let meta_path = chapter.meta_path();
+    let line = chapter.meta_line("measure");
+    let mut globs = globset::GlobSetBuilder::new();
+    for pattern in &spec.sources {
+        let glob = globset::Glob::new(pattern).map_err(|e| {
+            CodeError::at(
+                &meta_path,
+                line,
+                format!("measure.sources `{pattern}`: {e}; fix the glob"),
+            )
+        })?;
+        globs.add(glob);
+    }
+    let globs = globs
+        .build()
+        .map_err(|e| CodeError::at(&meta_path, line, format!("measure.sources: {e}")))?;
+    let artifact_rel = join_normal(&chapter.dir, &chapter.meta.artifact)
+        .ok_or_else(|| CodeError::at(&meta_path, 1, "the artifact path leaves the repository"))?;
+    let artifact = slash(&artifact_rel);
+    let mut files = BTreeMap::new();
+    let mut paths = vec![artifact.clone(), slash(&meta_path)];
+    let walker = walkdir::WalkDir::new(chapter.abs_dir()).sort_by_file_name();
+    for entry in walker {
+        let entry = entry.map_err(|e| {
+            CodeError::at(&chapter.dir, 1, format!("cannot list the chapter's files ({e})"))
+        })?;
+        let Ok(inner) = entry.path().strip_prefix(chapter.abs_dir()) else { continue };
+        let rel = chapter.dir.join(inner);
+        let is_artifact = rel == artifact_rel;
+        if !entry.file_type().is_file() || !(is_artifact || globs.is_match(inner)) {
+            continue;
+        }
+        let bytes = std::fs::read(entry.path())
+            .map_err(|e| CodeError::at(&rel, 1, format!("cannot read it ({e})")))?;
+        files.insert(slash(&rel), source_hash(&rel, &bytes)?);
+        if !is_artifact {
+            paths.push(slash(&rel));
+        }
+    }
+    if !files.contains_key(&artifact) {
+        return Err(CodeError::at(
+            &artifact_rel,
+            1,
+            "the artifact does not exist; fix `artifact` in meta.yaml",
+        ));
+    }
+    let text = std::fs::read(root.join(&artifact_rel))
+        .map_err(|e| CodeError::at(&artifact_rel, 1, format!("cannot read it ({e})")))?;
+    let parsed = region::parse(&artifact_rel, &text)
+        .map_err(|e| CodeError::at(&artifact_rel, e.line, e.kind.to_string()))?;
+    let mut regions = BTreeMap::new();
+    let mut region_lines = BTreeMap::new();
+    for r in &parsed.regions {
+        regions.insert(r.name.clone(), region_hash(&artifact_rel, r)?);
+        region_lines.insert(r.name.clone(), r.start_line);
+    }
+    // The command and the globs are part of what was measured.
+    let spec_text = serde_json::to_string(spec).unwrap_or_default();
+    files.insert(format!("{}#measure", slash(&meta_path)), Fingerprint::of(spec_text).hex());
+    Ok(Inputs {
+        package: chapter.id().to_string(),
+        bin: String::new(),
+        command: Some(spec.command.clone()),
+        artifact,
+        files,
+        regions,
+        region_lines,
+        dependencies: BTreeMap::new(),
+        paths,
+        lock_text: String::new(),
+    })
 }
 
 /// sha256 of the token stream of Rust source `text`, with comments, doc comments
@@ -425,6 +540,9 @@ fn relative(chapter: &Chapter, e: CargoError) -> CodeError {
 /// What the code of `chapter` is now. The chapter must be measurable
 /// ([`is_measurable`]).
 pub fn inputs(chapter: &Chapter) -> Result<Inputs, CodeError> {
+    if let Some(spec) = &chapter.meta.measure {
+        return command_inputs(chapter, spec);
+    }
     let root = &chapter.root;
     let (manifest, bin) = package(chapter)?;
     let artifact_rel = join_normal(&chapter.dir, &chapter.meta.artifact).ok_or_else(|| {
@@ -514,6 +632,7 @@ pub fn inputs(chapter: &Chapter) -> Result<Inputs, CodeError> {
     Ok(Inputs {
         package: manifest.name,
         bin,
+        command: None,
         artifact,
         files,
         regions,
@@ -601,6 +720,7 @@ mod tests {
         let inputs = |file: &str, region: &str, dep: &str| Inputs {
             package: "p".into(),
             bin: "p".into(),
+            command: None,
             artifact: "a.rs".into(),
             files: [("a.rs".to_string(), file.to_string())].into(),
             regions: [("loop".to_string(), region.to_string())].into(),

@@ -56,6 +56,8 @@ pub struct Index {
     symbols: BTreeMap<String, BTreeSet<SymbolKind>>,
     /// The artifact's clap flags.
     pub flags: Vec<Symbol>,
+    /// Constants → their value's source text, when known.
+    constants: BTreeMap<String, Option<String>>,
     /// String literals in the artifact.
     literals: BTreeSet<String>,
     /// Names of the chapter's own crates (the artifact's package and chapter/common).
@@ -216,11 +218,43 @@ impl Index {
             index.add(symbols);
         }
         index.literals = string_literals(artifact_text);
+        index.resolve_constant_defaults();
         Ok(index)
+    }
+
+    /// Index a Python artifact (`artifact`, relative to the root, and its text): its
+    /// defs, classes, assigned names and parameters, argparse flags with their defaults,
+    /// and its string literals. tree-sitter reads broken code too, so this cannot fail.
+    pub fn build_python(artifact: &str, artifact_text: &str) -> Index {
+        let symbols = crate::python::symbols(artifact_text);
+        let mut index = Index { artifact: artifact.to_string(), ..Index::default() };
+        index.flags = symbols.iter().filter(|s| s.kind == SymbolKind::Flag).cloned().collect();
+        index.add(symbols);
+        index.literals = crate::python::string_literals(artifact_text);
+        index.resolve_constant_defaults();
+        index
+    }
+
+    /// A flag whose default is a constant's name (`default_value_t = EPOCHS`, `default=
+    /// EPOCHS`) has that constant's value as its default.
+    fn resolve_constant_defaults(&mut self) {
+        let values: BTreeMap<String, String> = self
+            .constants
+            .iter()
+            .filter_map(|(name, value)| Some((name.clone(), value.clone()?)))
+            .collect();
+        for flag in &mut self.flags {
+            if let Some(value) = flag.default.as_ref().and_then(|d| values.get(d.trim())) {
+                flag.default = Some(value.trim_matches('"').to_string());
+            }
+        }
     }
 
     fn add(&mut self, symbols: Vec<Symbol>) {
         for s in symbols {
+            if s.kind == SymbolKind::Const {
+                self.constants.insert(s.name.clone(), s.default.clone());
+            }
             if s.kind != SymbolKind::Flag {
                 self.symbols.entry(s.name).or_default().insert(s.kind);
             }

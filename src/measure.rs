@@ -386,10 +386,52 @@ fn tail(path: &Path, lines: usize) -> String {
     }
 }
 
-/// Run `exe` for every seed, `jobs` at a time. Stops (killing the other runs) at the
-/// first failure.
+/// What runs one seed.
+enum Runner {
+    /// A cargo binary, run as `BIN --seed N --out DIR [ARGS...]`.
+    Binary(PathBuf),
+    /// A `measure: command` argv, run in `dir` with `{seed}` and `{out}` replaced.
+    Command {
+        /// The argv as meta.yaml gives it.
+        argv: Vec<String>,
+        /// The chapter directory.
+        dir: PathBuf,
+    },
+}
+
+impl Runner {
+    fn command(&self, seed: u64, out: &Path) -> Command {
+        match self {
+            Runner::Binary(exe) => {
+                let mut command = Command::new(exe);
+                command.args(["--seed", &seed.to_string(), "--out"]).arg(out);
+                command
+            }
+            Runner::Command { argv, dir } => {
+                let out = out.display().to_string();
+                let args: Vec<String> = argv
+                    .iter()
+                    .map(|a| a.replace("{seed}", &seed.to_string()).replace("{out}", &out))
+                    .collect();
+                let mut command = Command::new(&args[0]);
+                command.args(&args[1..]).current_dir(dir);
+                command
+            }
+        }
+    }
+
+    fn program(&self) -> String {
+        match self {
+            Runner::Binary(exe) => exe.display().to_string(),
+            Runner::Command { argv, .. } => argv.first().cloned().unwrap_or_default(),
+        }
+    }
+}
+
+/// Run every seed, `jobs` at a time. Stops (killing the other runs) at the first
+/// failure.
 fn run_seeds(
-    exe: &Path,
+    runner: &Runner,
     opts: &Options,
     run_dir: &Path,
     progress: &mut Progress,
@@ -413,12 +455,10 @@ fn run_seeds(
             std::fs::create_dir_all(&dir).map_err(io(&dir))?;
             let stdout = std::fs::File::create(dir.join("stdout.log")).map_err(io(&dir))?;
             let stderr = std::fs::File::create(dir.join("stderr.log")).map_err(io(&dir))?;
-            let seed_text = seed.to_string();
-            let out_text = dir.join("out");
-            let mut command = Command::new(exe);
+            let out_dir = dir.join("out");
+            std::fs::create_dir_all(&out_dir).map_err(io(&out_dir))?;
+            let mut command = runner.command(seed, &out_dir);
             command
-                .args(["--seed", &seed_text, "--out"])
-                .arg(&out_text)
                 .args(&opts.args)
                 .env("RAYON_NUM_THREADS", threads.to_string())
                 .stdin(Stdio::null())
@@ -426,7 +466,7 @@ fn run_seeds(
                 .stderr(stderr);
             let child = command.spawn().map_err(|source| {
                 kill_all(&mut running);
-                MeasureError::Spawn { program: exe.display().to_string(), source }
+                MeasureError::Spawn { program: runner.program(), source }
             })?;
             progress.line(&format!(
                 "seed {seed}: started (pid {}, RAYON_NUM_THREADS={threads})",
@@ -636,9 +676,12 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
         cores(),
         opts.jobs
     ));
-    let exe = build(&root, &inputs, &mut progress)?;
+    let runner = match &inputs.command {
+        Some(argv) => Runner::Command { argv: argv.clone(), dir: chapter.abs_dir() },
+        None => Runner::Binary(build(&root, &inputs, &mut progress)?),
+    };
     let run_dir = root.join("target").join("measure").join(format!("{id}-{}", std::process::id()));
-    let ran = run_seeds(&exe, opts, &run_dir, &mut progress)?;
+    let ran = run_seeds(&runner, opts, &run_dir, &mut progress)?;
 
     // The code must be what it was when the run started.
     let after = code::inputs(&chapter)?;
@@ -654,10 +697,15 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
     if inputs.bin != inputs.package {
         command_prefix.push_str(&format!(" --bin {}", inputs.bin));
     }
+    command_prefix.push_str(" --");
     let mut records: BTreeMap<u64, Record> = BTreeMap::new();
     for (&seed, r) in &ran {
         let metrics = read_json(&r.dir.join("metrics.json"), seed)?;
-        let timings = read_json(&r.dir.join("timings.json"), seed)?;
+        let timings = match inputs.command {
+            // timings.json is optional for an artifact of any language.
+            Some(_) if !r.dir.join("timings.json").exists() => Value::Object(Default::default()),
+            _ => read_json(&r.dir.join("timings.json"), seed)?,
+        };
         let Some(config) = metrics.get("config") else {
             return Err(MeasureError::Output {
                 seed,
@@ -670,7 +718,17 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
                 message: format!("metrics.json says it ran seed {}", config["seed"]),
             });
         }
-        let mut command = format!("{command_prefix} -- --seed {seed}");
+        let mut command = match &inputs.command {
+            Some(argv) => format!(
+                "cd {} && {}",
+                chapter.dir.display(),
+                argv.iter()
+                    .map(|a| a.replace("{seed}", &seed.to_string()))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            ),
+            None => format!("{command_prefix} --seed {seed}"),
+        };
         for a in &opts.args {
             command.push(' ');
             command.push_str(a);

@@ -1,8 +1,9 @@
 //! Reading Python code: the syntax tree from tree-sitter's Python grammar (which keeps
 //! comments, strings and every token with its position), and what the rules need from it.
 //!
-//! Entry points: [`parse`] (the tree, for any reader of Python) and [`imports`] (every
-//! module a file imports).
+//! Entry points: [`parse`] (the tree, for any reader of Python), [`imports`] (every
+//! module a file imports), [`token_hash`] (the code fingerprint of a Python source) and
+//! [`symbols`] (what the prose's code references can name).
 
 /// One module a Python file imports.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -77,6 +78,265 @@ pub fn imports(source: &str) -> Vec<Import> {
                 }
             }
             _ => {}
+        }
+        if cursor.goto_first_child() {
+            continue;
+        }
+        loop {
+            if cursor.goto_next_sibling() {
+                break;
+            }
+            if !cursor.goto_parent() {
+                return out;
+            }
+        }
+    }
+}
+
+/// Whether `node` is a docstring: a lone string statement first in a module, class or
+/// function body. Like a Rust doc comment, it documents the code and does not run it.
+fn is_docstring(node: tree_sitter::Node<'_>) -> bool {
+    if node.kind() != "expression_statement" || node.named_child_count() != 1 {
+        return false;
+    }
+    if node.named_child(0).is_none_or(|c| c.kind() != "string") {
+        return false;
+    }
+    let Some(parent) = node.parent() else { return false };
+    let body = match parent.kind() {
+        "module" => true,
+        "block" => parent
+            .parent()
+            .is_some_and(|p| matches!(p.kind(), "function_definition" | "class_definition")),
+        _ => false,
+    };
+    let mut walk = parent.walk();
+    let first = parent.named_children(&mut walk).find(|c| c.kind() != "comment");
+    body && first == Some(node)
+}
+
+/// sha256 of the syntax tree of Python source `text`, with comments and docstrings
+/// dropped: every named node's kind with its children in brackets, every token's text.
+/// Layout that does not change the tree (spacing, line breaks inside brackets, blank
+/// lines) leaves it unchanged; a changed literal, operator, name or block structure
+/// changes it. A syntax error gives its 1-based line.
+pub fn token_hash(text: &str) -> Result<crate::fingerprint::Fingerprint, (usize, String)> {
+    use sha2::{Digest, Sha256};
+    let tree = parse(text);
+    let bytes = text.as_bytes();
+    let mut h = Sha256::new();
+    h.update(b"python tree v1\n");
+    let mut cursor = tree.walk();
+    loop {
+        let node = cursor.node();
+        if node.is_error() || node.is_missing() {
+            let what = if node.is_missing() { "something is missing" } else { "a syntax error" };
+            return Err((node.start_position().row + 1, format!("{what} here")));
+        }
+        let skip = node.kind() == "comment" || is_docstring(node);
+        if !skip {
+            if node.child_count() == 0 {
+                h.update(node.utf8_text(bytes).unwrap_or_default().as_bytes());
+                h.update([0]);
+            } else if node.is_named() {
+                h.update(node.kind().as_bytes());
+                h.update(b"(");
+            }
+            if node.child_count() > 0 && cursor.goto_first_child() {
+                continue;
+            }
+        }
+        loop {
+            if cursor.goto_next_sibling() {
+                break;
+            }
+            if !cursor.goto_parent() {
+                let digest: [u8; 32] = h.finalize().into();
+                return Ok(crate::fingerprint::Fingerprint::from_digest(digest));
+            }
+            if cursor.node().is_named() {
+                h.update(b")");
+            }
+        }
+    }
+}
+
+/// What a Python source defines, as the prose's code references see it: every `def`
+/// (a method when inside a class), every `class`, every name assigned (a constant when
+/// it is SCREAMING_CASE at the top level), every parameter, and every argparse flag
+/// (`add_argument("--name", ..., default=VALUE)`) with its default's source text.
+pub fn symbols(text: &str) -> Vec<crate::region::Symbol> {
+    use crate::region::{Symbol, SymbolKind};
+    let tree = parse(text);
+    let bytes = text.as_bytes();
+    let mut out = Vec::new();
+    let mut cursor = tree.walk();
+    let symbol = |kind, name: &str, parent: Option<String>, node: tree_sitter::Node<'_>| Symbol {
+        kind,
+        name: name.to_string(),
+        parent,
+        line: node.start_position().row + 1,
+        default: None,
+    };
+    let class_of = |node: tree_sitter::Node<'_>| {
+        let mut up = node.parent();
+        while let Some(p) = up {
+            if p.kind() == "class_definition" {
+                return p
+                    .child_by_field_name("name")
+                    .and_then(|n| n.utf8_text(bytes).ok())
+                    .map(str::to_string);
+            }
+            if p.kind() == "function_definition" {
+                return None;
+            }
+            up = p.parent();
+        }
+        None
+    };
+    loop {
+        let node = cursor.node();
+        let name_of = |field: &str| {
+            node.child_by_field_name(field).and_then(|n| n.utf8_text(bytes).ok().map(|t| (n, t)))
+        };
+        match node.kind() {
+            "function_definition" => {
+                if let Some((n, name)) = name_of("name") {
+                    let parent = class_of(node);
+                    let kind = if parent.is_some() { SymbolKind::Method } else { SymbolKind::Fn };
+                    out.push(symbol(kind, name, parent, n));
+                }
+            }
+            "class_definition" => {
+                if let Some((n, name)) = name_of("name") {
+                    out.push(symbol(SymbolKind::Struct, name, None, n));
+                }
+            }
+            "assignment" | "augmented_assignment" => {
+                if let Some((n, name)) = name_of("left").filter(|(n, _)| n.kind() == "identifier") {
+                    let top = node
+                        .parent()
+                        .and_then(|p| p.parent())
+                        .is_some_and(|m| m.kind() == "module");
+                    let screaming = name.chars().any(|c| c.is_ascii_uppercase())
+                        && !name.chars().any(|c| c.is_ascii_lowercase());
+                    let kind = if top && screaming { SymbolKind::Const } else { SymbolKind::Local };
+                    out.push(symbol(kind, name, None, n));
+                }
+            }
+            "identifier" if node.parent().is_some_and(|p| p.kind() == "parameters") => {
+                if let Ok(name) = node.utf8_text(bytes) {
+                    out.push(symbol(SymbolKind::Local, name, None, node));
+                }
+            }
+            "typed_parameter" | "default_parameter" | "typed_default_parameter" => {
+                let name = node
+                    .child_by_field_name("name")
+                    .or_else(|| node.named_child(0))
+                    .filter(|n| n.kind() == "identifier");
+                if let Some(n) = name {
+                    if let Ok(text) = n.utf8_text(bytes) {
+                        out.push(symbol(SymbolKind::Local, text, None, n));
+                    }
+                }
+            }
+            "call" => {
+                if let Some(flag) = argparse_flag(node, bytes) {
+                    out.push(flag);
+                }
+            }
+            _ => {}
+        }
+        if cursor.goto_first_child() {
+            continue;
+        }
+        loop {
+            if cursor.goto_next_sibling() {
+                break;
+            }
+            if !cursor.goto_parent() {
+                return out;
+            }
+        }
+    }
+}
+
+/// `….add_argument("--name", ..., default=VALUE)`: the flag, with `VALUE`'s source text
+/// as its default (a string literal without its quotes).
+fn argparse_flag(call: tree_sitter::Node<'_>, bytes: &[u8]) -> Option<crate::region::Symbol> {
+    let function = call.child_by_field_name("function")?;
+    if function.kind() != "attribute"
+        || function.child_by_field_name("attribute")?.utf8_text(bytes).ok()? != "add_argument"
+    {
+        return None;
+    }
+    let arguments = call.child_by_field_name("arguments")?;
+    let mut walk = arguments.walk();
+    let mut name = None;
+    let mut default = None;
+    for arg in arguments.named_children(&mut walk) {
+        match arg.kind() {
+            "string" => {
+                let text = string_value(arg, bytes)?;
+                if text.starts_with("--") && name.is_none() {
+                    name = Some((text, arg));
+                }
+            }
+            "keyword_argument" => {
+                let key = arg.child_by_field_name("name")?.utf8_text(bytes).ok()?;
+                let value = arg.child_by_field_name("value")?;
+                if key == "default" {
+                    default = Some(match value.kind() {
+                        "string" => string_value(value, bytes)?,
+                        _ => value.utf8_text(bytes).ok()?.to_string(),
+                    });
+                }
+            }
+            _ => {}
+        }
+    }
+    let (name, node) = name?;
+    Some(crate::region::Symbol {
+        kind: crate::region::SymbolKind::Flag,
+        name,
+        parent: None,
+        line: node.start_position().row + 1,
+        default,
+    })
+}
+
+/// A plain string literal's value (no interpolation or escapes), or None.
+fn string_value(node: tree_sitter::Node<'_>, bytes: &[u8]) -> Option<String> {
+    let mut walk = node.walk();
+    let parts: Vec<_> = node.named_children(&mut walk).collect();
+    match parts.as_slice() {
+        [start, content, end]
+            if start.kind() == "string_start"
+                && content.kind() == "string_content"
+                && end.kind() == "string_end" =>
+        {
+            content.utf8_text(bytes).ok().map(str::to_string)
+        }
+        [start, end] if start.kind() == "string_start" && end.kind() == "string_end" => {
+            Some(String::new())
+        }
+        _ => None,
+    }
+}
+
+/// Every plain string literal's value in Python source `text` (file names it reads or
+/// writes, for the prose's path references).
+pub fn string_literals(text: &str) -> std::collections::BTreeSet<String> {
+    let tree = parse(text);
+    let bytes = text.as_bytes();
+    let mut out = std::collections::BTreeSet::new();
+    let mut cursor = tree.walk();
+    loop {
+        let node = cursor.node();
+        if node.kind() == "string" {
+            if let Some(v) = string_value(node, bytes) {
+                out.insert(v);
+            }
         }
         if cursor.goto_first_child() {
             continue;
@@ -222,6 +482,54 @@ mod tests {
         let found = modules(source);
         assert!(found.contains(&("gym".to_string(), 1)), "{found:?}");
         assert!(found.contains(&("hydra".to_string(), 4)), "{found:?}");
+    }
+
+    #[test]
+    fn token_hash_ignores_comments_docstrings_and_layout_but_not_code() {
+        let base =
+            "\"\"\"Doc.\"\"\"\nX = 1\n\ndef f(a, b):\n    \"\"\"Add.\"\"\"\n    return a + b\n";
+        let h = |s: &str| token_hash(s).unwrap();
+        let same = [
+            "\"\"\"Another doc.\"\"\"\nX = 1  # one\n\n\n\ndef f(a,\n      b):\n    # add them\n    return a+b\n",
+            "X = 1\ndef f(a, b):\n    return (a + b)\n",
+        ];
+        assert_eq!(h(same[0]), h(base), "comments, docstrings and spacing");
+        assert_ne!(h(same[1]), h(base), "added brackets are code");
+        for changed in [
+            base.replace("X = 1", "X = 2"),
+            base.replace("a + b", "a - b"),
+            base.replace("def f", "def g"),
+        ] {
+            assert_ne!(h(&changed), h(base), "{changed}");
+        }
+        let moved = "for i in range(3):\n    x = i\n    y = x\n";
+        let out_of_loop = "for i in range(3):\n    x = i\ny = x\n";
+        assert_ne!(h(moved), h(out_of_loop), "indentation is block structure");
+        let err = token_hash("def f(:\n    pass\n").unwrap_err();
+        assert_eq!(err.0, 1, "{err:?}");
+    }
+
+    #[test]
+    fn symbols_name_defs_classes_constants_and_argparse_flags() {
+        let source = "ROLLS = 10\nrate = 0.5\nclass Coin:\n    def flip(self, n):\n        heads = 0\n        return heads\n\ndef main(seed: int = 0):\n    p.add_argument(\"--flips\", type=int, default=400)\n    p.add_argument(\"--out\", default=\"out\")\n    p.add_argument(\"-v\", \"--verbose\", action=\"store_true\")\n";
+        let found: Vec<(String, crate::region::SymbolKind, Option<String>)> =
+            symbols(source).into_iter().map(|s| (s.name, s.kind, s.default)).collect();
+        use crate::region::SymbolKind as K;
+        for want in [
+            ("ROLLS".to_string(), K::Const, None),
+            ("rate".to_string(), K::Local, None),
+            ("Coin".to_string(), K::Struct, None),
+            ("flip".to_string(), K::Method, None),
+            ("heads".to_string(), K::Local, None),
+            ("main".to_string(), K::Fn, None),
+            ("seed".to_string(), K::Local, None),
+            ("--flips".to_string(), K::Flag, Some("400".to_string())),
+            ("--out".to_string(), K::Flag, Some("out".to_string())),
+            ("--verbose".to_string(), K::Flag, None),
+        ] {
+            assert!(found.contains(&want), "{want:?} in {found:?}");
+        }
+        assert!(string_literals(source).contains("out"));
     }
 
     #[test]

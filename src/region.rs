@@ -95,7 +95,8 @@ pub struct Symbol {
     pub parent: Option<String>,
     /// 1-based line in the file where the name appears.
     pub line: usize,
-    /// For flags, the default value's source text (`default_value_t = 8` gives `8`).
+    /// For flags, the default value's source text (`default_value_t = 8` gives `8`); for
+    /// constants, their value's.
     pub default: Option<String>,
 }
 
@@ -524,6 +525,10 @@ impl<'ast> Visit<'ast> for Indexer {
 
     fn visit_item_const(&mut self, node: &'ast syn::ItemConst) {
         self.push(SymbolKind::Const, &node.ident);
+        // A constant's value, so a flag whose default names it can be checked.
+        if let Some(symbol) = self.symbols.last_mut() {
+            symbol.default = node.expr.span().source_text();
+        }
         syn::visit::visit_item_const(self, node);
     }
 

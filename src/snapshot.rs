@@ -346,6 +346,12 @@ impl Snapshot {
     fn index(&mut self) -> Result<Option<coderef::Index>, SnapshotError> {
         let Some(key) = self.artifact.clone() else { return Ok(None) };
         let Some(file) = self.files.get(&key) else { return Ok(None) };
+        if file.resolved.abs.extension().is_some_and(|e| e == "py") {
+            let text = std::fs::read_to_string(&file.resolved.abs).map_err(|source| {
+                SnapshotError::Io { path: file.resolved.repo_path.clone(), source }
+            })?;
+            return Ok(Some(coderef::Index::build_python(&slash(&file.resolved.repo_path), &text)));
+        }
         if file.resolved.abs.extension().is_none_or(|e| e != "rs") {
             return Ok(None);
         }

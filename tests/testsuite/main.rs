@@ -5,6 +5,7 @@
 mod support;
 
 mod cli;
+mod course;
 mod gate;
 mod measure;
 mod measured;

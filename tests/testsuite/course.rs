@@ -1,0 +1,192 @@
+//! A course of chapters that are not ch4.2: an unmeasured Python chapter (`py-hello`), a
+//! measured Python chapter run by `measure: command` (`py-coin`, stdlib only), and a
+//! measured Rust chapter with metrics of another shape (`rs-mean`). Each renders with
+//! only the generic page, passes the gate, and each kind of drift is caught.
+
+use crate::support::*;
+
+const HELLO: &str = "chapter/py-hello";
+const COIN: &str = "chapter/py-coin";
+const MEAN: &str = "chapter/rs-mean";
+
+fn course() -> Tree {
+    Tree::fixture("course")
+}
+
+/// Append `text` as a paragraph of `rel`; its line.
+fn append(tree: &Tree, rel: &str, text: &str) -> usize {
+    let mut prose = tree.read(rel);
+    prose.push_str(&format!("\n{text}\n"));
+    tree.write(rel, &prose);
+    prose.lines().count()
+}
+
+#[test]
+fn every_chapter_renders_with_the_generic_page_and_the_gate_is_clean() {
+    let tree = course();
+    let gate = tree.gate(&[]);
+    assert_eq!(gate.code, 0, "{gate:?}");
+    assert!(gate.stdout.contains("checked 3 chapters: no drift"), "{}", gate.stdout);
+    let out = tree.render(&[]);
+    assert_eq!(out.code, 0, "{out:?}");
+    for id in ["py-hello", "py-coin", "rs-mean"] {
+        let html = tree.read(&format!("site/{id}/index.html"));
+        for absent in ["PushT", "poster", "See it work", "measured rounds", "Bonferroni"] {
+            assert!(!html.contains(absent), "{id}: `{absent}` is ch4.2's, not the tool's");
+        }
+        assert!(html.contains("class=\"toc\""), "{id}: a table of contents");
+        assert!(html.contains("id=\"colophon-title\""), "{id}: a colophon");
+    }
+    let hello = tree.read("site/py-hello/index.html");
+    assert!(!hello.contains("How long it takes"), "no ledger rows, no wall-clock table");
+    assert!(!hello.contains("Where the numbers come from"), "no records, no provenance");
+    assert!(hello.contains("<a href=\"#saying-hello\">Saying hello</a>"), "{hello}");
+    assert!(hello.contains("<h2 id=\"saying-hello\">"), "headings get their slug");
+    let coin = tree.read("site/py-coin/index.html");
+    let record: serde_json::Value =
+        serde_json::from_str(&tree.read(&format!("{COIN}/measured/seed0.json"))).unwrap();
+    let heads = &record["metrics"]["heads"];
+    assert!(coin.contains(&format!("{}/{}", heads["k"], heads["n"])), "the bound count");
+    assert!(coin.contains("How long it takes"), "ledger rows, a wall-clock table");
+    assert!(coin.contains("Where the numbers come from"));
+    let mean = tree.read("site/rs-mean/index.html");
+    let record: serde_json::Value =
+        serde_json::from_str(&tree.read(&format!("{MEAN}/measured/seed0.json"))).unwrap();
+    let shown = format!("{:.3}", record["metrics"]["mean"].as_f64().unwrap());
+    assert!(mean.contains(&shown), "the bound mean {shown}");
+}
+
+#[test]
+fn a_region_edit_is_region_changed_in_python_and_rust() {
+    for (dir, file, from, to, region) in [
+        (HELLO, "hello.py", "    # Say hello to someone.", "    # Greet someone.", "greet"),
+        (
+            COIN,
+            "coin.py",
+            "    rng = random.Random(seed)",
+            "    rng = random.Random(seed)  # own stream",
+            "estimate",
+        ),
+        (
+            MEAN,
+            "mean.rs",
+            "/// The mean of `rolls` die rolls",
+            "/// The average of `rolls` die rolls",
+            "estimate",
+        ),
+    ] {
+        let tree = course();
+        let rel = format!("{dir}/{file}");
+        tree.edit(&rel, from, to);
+        let line = tree.line_of(&rel, &format!("region: {region}"));
+        assert_one(&tree, "region-changed", &rel, line, &[&format!("region `{region}`")]);
+        let (_, findings) = tree.findings();
+        assert!(
+            findings.iter().all(|f| f["code"] != "stale-measurement"),
+            "{rel}: a comment is not code: {findings:#?}"
+        );
+    }
+}
+
+#[test]
+fn a_literal_edit_is_stale_and_a_comment_edit_outside_regions_is_not() {
+    for (dir, file, literal, comment) in [
+        (
+            COIN,
+            "coin.py",
+            ("Z95 = 1.959964", "Z95 = 1.96"),
+            ("import argparse", "import argparse  # flags"),
+        ),
+        (
+            MEAN,
+            "mean.rs",
+            ("const ROLLS: u64 = 1000;", "const ROLLS: u64 = 999;"),
+            ("/// Rolls per run.", "/// How many rolls."),
+        ),
+    ] {
+        let rel = format!("{dir}/{file}");
+        let tree = course();
+        tree.edit(&rel, literal.0, literal.1);
+        let (code, findings) = tree.findings();
+        assert_eq!(code, 1, "{rel}: {findings:#?}");
+        let stale: Vec<_> = findings.iter().filter(|f| f["code"] == "stale-measurement").collect();
+        assert_eq!(stale.len(), 1, "{rel}: {findings:#?}");
+        assert!(stale[0]["message"].as_str().unwrap().contains(&format!("`{rel}` changed")));
+
+        let tree = course();
+        tree.edit(&rel, comment.0, comment.1);
+        let gate = tree.gate(&[]);
+        assert_eq!(gate.code, 0, "{rel}: a comment edit is not stale: {gate:?}");
+    }
+}
+
+#[test]
+fn a_typed_number_is_hand_typed_in_every_kind_of_chapter() {
+    let tree = course();
+    let record: serde_json::Value =
+        serde_json::from_str(&tree.read(&format!("{COIN}/measured/seed0.json"))).unwrap();
+    let estimate = record["metrics"]["estimate"].as_f64().unwrap();
+    let typed = format!("{:.1}%", estimate * 100.0);
+    let prose = format!("{COIN}/prose/chapter.md");
+    let line = append(&tree, &prose, &format!("So the coin lands heads {typed} of the time."));
+    assert_one(
+        &tree,
+        "hand-typed-number",
+        &prose,
+        line,
+        &[&format!("`{typed}`"), "{{ seed0.estimate | pct(digits=1) }}"],
+    );
+
+    let tree = course();
+    let record: serde_json::Value =
+        serde_json::from_str(&tree.read(&format!("{MEAN}/measured/seed0.json"))).unwrap();
+    let typed = format!("{:.2}", record["metrics"]["mean"].as_f64().unwrap());
+    let prose = format!("{MEAN}/prose/chapter.md");
+    let line = append(&tree, &prose, &format!("About {typed} per roll."));
+    assert_one(&tree, "hand-typed-number", &prose, line, &["{{ seed0.mean | num(digits=2) }}"]);
+}
+
+#[test]
+fn bad_code_references_are_unresolved_in_python_and_rust() {
+    for (dir, text, mentions) in [
+        (HELLO, "It calls `does_not_exist()`.", vec!["does_not_exist()", "hello.py"]),
+        (COIN, "Run it with `--loud`.", vec!["--loud", "--flips"]),
+        (COIN, "It flips `--flips 500` times.", vec!["--flips 500", "`400`"]),
+        (MEAN, "It rolls `ROLLZ` times.", vec!["ROLLZ", "did you mean `ROLLS`?"]),
+    ] {
+        let tree = course();
+        let prose = format!("{dir}/prose/chapter.md");
+        let line = append(&tree, &prose, text);
+        assert_one(&tree, "unresolved-code-ref", &prose, line, &mentions);
+    }
+    // What the artifacts do have resolves: defs, argparse flags with their defaults, file
+    // names the code spells out.
+    let tree = course();
+    let prose = format!("{COIN}/prose/chapter.md");
+    append(&tree, &prose, "`wilson()` and `flip()`, `Z95`, `--bias 0.3`, `--out`, `metrics.json`.");
+    let gate = tree.gate(&[]);
+    assert_eq!(gate.code, 0, "{gate:?}");
+}
+
+#[test]
+fn measuring_a_python_chapter_runs_its_command_and_verify_reproduces_it() {
+    let tree = course();
+    let root = tree.root().to_str().unwrap().to_string();
+    let out = run(XTASK, &["measure", "py-coin", "--root", &root, "--verify"], tree.root());
+    assert_eq!(out.code, 0, "{out:?}");
+    assert!(
+        out.stdout.contains("verified 3 record(s)") || out.stderr.contains("verified"),
+        "{out:?}"
+    );
+    tree.edit(
+        &format!("{COIN}/coin.py"),
+        "add_argument(\"--bias\", type=float, default=0.3)",
+        "add_argument(\n        \"--bias\", type=float, default=0.3  # the coin's truth\n    )",
+    );
+    let out = run(
+        XTASK,
+        &["measure", "py-coin", "--root", &root, "--seeds", "0", "--verify"],
+        tree.root(),
+    );
+    assert_eq!(out.code, 0, "layout is not code: {out:?}");
+}
