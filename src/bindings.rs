@@ -49,7 +49,7 @@ const DATA_NAMES: [&str; 5] = ["seeds", "default", "n_records", "wallclock", "se
 pub struct Quantity {
     /// The number.
     pub value: QuantityValue,
-    /// The tera expression of the value, e.g. `seed0.bc.rate` or `seed0.bc.wilson` (for
+    /// The tera expression of the value, e.g. `seed0.points[0].rate` or `seed0.points[0].ci` (for
     /// a bound of an interval, the interval).
     pub path: String,
     /// Whether `path` is an interval (`[lo, hi]`) of which the value is one bound.
@@ -62,7 +62,7 @@ pub enum QuantityValue {
     /// A rate, an interval bound or a difference of rates: shown as a decimal or a
     /// percentage.
     Fraction(f64),
-    /// Any other measured decimal (e.g. the Bonferroni z).
+    /// Any other measured decimal (e.g. a z value).
     Number(f64),
     /// Successes out of trials: `k/n`, from an object's fields `k` and `n` (`fields` is
     /// None: the binding is `| kn`) or two other fields such as `val_k` and `val_n`.
@@ -459,7 +459,7 @@ pub fn tera() -> tera::Tera {
         match (k, n) {
             (Some(k), Some(n)) => Ok(Value::String(format!("{k}/{n}"))),
             _ => Err(tera::Error::msg(format!(
-                "{MISSING}`kn` needs a round (with `k` and `n`), and the value is {v}"
+                "{MISSING}`kn` needs an object with `k` and `n`, and the value is {v}"
             ))),
         }
     });
@@ -496,7 +496,7 @@ fn undefined_name(message: &str) -> Option<String> {
     rest[rest.find('`')?..].contains("not found").then(|| name.to_string())
 }
 
-/// The first segment of a dotted / indexed name: `seed0` of `seed0.bc[1]`.
+/// The first segment of a dotted / indexed name: `seed0` of `seed0.points[1]`.
 fn root_of(name: &str) -> &str {
     name.split(['.', '[']).next().unwrap_or(name)
 }
@@ -617,22 +617,22 @@ mod tests {
     use std::path::Path;
 
     fn record(seed: u64, ks: &[u64]) -> Record {
-        let rounds: Vec<Value> = ks
+        let points: Vec<Value> = ks
             .iter()
             .enumerate()
             .map(|(i, &k)| {
                 let rate = k as f64 / 200.0;
                 let diff = (i > 0).then(|| rate - ks[0] as f64 / 200.0);
-                json!({"label": if i == 0 { "BC".to_string() } else { format!("DAgger {i}") },
+                json!({"label": if i == 0 { "base".to_string() } else { format!("step {i}") },
                        "k": k, "n": 200, "rate": rate, "wilson": [rate - 0.01, rate + 0.01],
                        "val_k": k + 1, "val_n": 200, "frames": 1000 * (i + 1),
                        "diff": diff, "diff_ci": diff.map(|d| [d - 0.05, d + 0.05]),
                        "significant": diff.map(|d| d - 0.05 > 0.0),
-                       "bonferroni_ci": diff.map(|d| [d - 0.07, d + 0.07]),
-                       "bonferroni_significant": diff.map(|d| d - 0.07 > 0.0)})
+                       "adjusted_ci": diff.map(|d| [d - 0.07, d + 0.07]),
+                       "adjusted_significant": diff.map(|d| d - 0.07 > 0.0)})
             })
             .collect();
-        let metrics = json!({"config": {"seed": seed}, "rounds": rounds, "bonferroni_z": 2.4977,
+        let metrics = json!({"config": {"seed": seed}, "points": points, "z_value": 2.4977,
                              "best_on_test": 2, "best_on_val": 2});
         let code = crate::code::CodeFingerprint {
             fingerprint: String::new(),
@@ -686,7 +686,7 @@ mod tests {
 
     #[test]
     fn a_view_is_the_metrics_with_seed_and_provenance_and_nothing_derived() {
-        assert_eq!(one("{{ seed0.best_on_val }} {{ seed1.rounds | length }}"), "2 4");
+        assert_eq!(one("{{ seed0.best_on_val }} {{ seed1.points | length }}"), "2 4");
         assert_eq!(one("{{ default.seed }} {{ seeds | length }} {{ n_records }}"), "1 2 2");
         assert_eq!(one("{{ seed0.provenance.date }}"), "2026-01-01");
         let (_, problems) = render("{{ seed0.peak }}\n");
@@ -695,20 +695,20 @@ mod tests {
 
     #[test]
     fn list_filters_compute_what_a_chapter_derives() {
-        assert_eq!(one("{{ seed0.rounds | argmax(attribute=\"k\") }}"), "2");
+        assert_eq!(one("{{ seed0.points | argmax(attribute=\"k\") }}"), "2");
         assert_eq!(
-            one("{{ seed1.rounds | argmax(attribute=\"k\") }}"),
+            one("{{ seed1.points | argmax(attribute=\"k\") }}"),
             "2",
             "ties go to the earlier"
         );
-        assert_eq!(one("{{ seed0.rounds | argmin(attribute=\"rate\") }}"), "0");
+        assert_eq!(one("{{ seed0.points | argmin(attribute=\"rate\") }}"), "0");
         assert_eq!(
-            one("{{ seed0.rounds | drops(attribute=\"rate\") | join(sep=\",\") }}"),
+            one("{{ seed0.points | drops(attribute=\"rate\") | join(sep=\",\") }}"),
             "false,false,false,true"
         );
-        assert_eq!(one("{{ seeds | map(attribute=\"rounds\") | length }}"), "2");
+        assert_eq!(one("{{ seeds | map(attribute=\"points\") | length }}"), "2");
         assert_eq!(
-            one("{% set r = [seed0.rounds.0.rate, seed1.rounds.0.rate] %}{{ r | min }} {{ r | max }} {{ r | sum | num(digits=2) }}"),
+            one("{% set r = [seed0.points.0.rate, seed1.points.0.rate] %}{{ r | min }} {{ r | max }} {{ r | sum | num(digits=2) }}"),
             "0.05 0.06 0.11"
         );
         assert_eq!(
@@ -719,14 +719,14 @@ mod tests {
             one("{{ \"ab\" | pad(width=4) }}|{{ 7 | pad(width=3, right=true) }}"),
             "ab  |  7"
         );
-        let (_, problems) = render("{{ seed0.rounds | max(attribute=\"nope\") }}\n");
+        let (_, problems) = render("{{ seed0.points | max(attribute=\"nope\") }}\n");
         assert!(matches!(problems[0].problem, Problem::Missing { .. }), "{problems:?}");
     }
 
     #[test]
     fn top_level_sets_are_seen_by_later_expressions() {
-        let src = "{% set bc = seed0.rounds | first %}\n\n{{ claim(text=\"BC is low\", holds=bc.rate < 0.5) }}\n";
-        assert_eq!(one(src).trim(), "BC is low");
+        let src = "{% set base = seed0.points | first %}\n\n{{ claim(text=\"the base is low\", holds=base.rate < 0.5) }}\n";
+        assert_eq!(one(src).trim(), "the base is low");
     }
 
     #[test]
@@ -747,20 +747,23 @@ mod tests {
     #[test]
     fn claims_render_when_true_and_fail_naming_the_text_when_false() {
         assert_eq!(
-            one("{{ claim(text=\"the gain is **real**\", holds=seed0.rounds.2.significant) }}"),
+            one("{{ claim(text=\"the gain is **real**\", holds=seed0.points.2.significant) }}"),
             "the gain is **real**"
         );
         let (out, problems) =
-            render("Fine.\n\n{{ claim(text=\"BC beats DAgger\", holds=seed0.rounds.0.rate > seed0.rounds.2.rate) }}\n");
+            render("Fine.\n\n{{ claim(text=\"the base beats step 2\", holds=seed0.points.0.rate > seed0.points.2.rate) }}\n");
         assert!(out.is_none());
         assert_eq!(problems.len(), 1);
         assert_eq!(problems[0].line, 3);
-        assert_eq!(problems[0].problem, Problem::FalseClaim { text: "BC beats DAgger".into() });
+        assert_eq!(
+            problems[0].problem,
+            Problem::FalseClaim { text: "the base beats step 2".into() }
+        );
     }
 
     #[test]
     fn missing_seeds_and_fields_are_missing_measurements_at_their_line() {
-        let (_, problems) = render("a {{ seed0.rounds.0.rate }}\n\nb {{ seed7.rounds.0.rate | pct }}\n\nc {{ seed0.rounds.0.nope }}\n\nd {{ seed0.rounds.0.diff | signed }}\n");
+        let (_, problems) = render("a {{ seed0.points.0.rate }}\n\nb {{ seed7.points.0.rate | pct }}\n\nc {{ seed0.points.0.nope }}\n\nd {{ seed0.points.0.diff | signed }}\n");
         let lines: Vec<usize> = problems.iter().map(|p| p.line).collect();
         assert_eq!(lines, vec![3, 5, 7], "{problems:?}");
         assert!(
@@ -773,7 +776,7 @@ mod tests {
 
     #[test]
     fn loop_variables_are_evaluated_in_their_block() {
-        let src = "{% for s in seeds %}{{ s.seed }}:{{ s.rounds.0 | kn }} {% endfor %}\n";
+        let src = "{% for s in seeds %}{{ s.seed }}:{{ s.points.0 | kn }} {% endfor %}\n";
         assert_eq!(one(src), "0:10/200 1:12/200 \n");
         let (_, problems) = render("{% for s in seeds %}{{ s.nope | pct }}{% endfor %}\n");
         assert_eq!(problems.len(), 1, "{problems:?}");
@@ -790,16 +793,16 @@ mod tests {
     fn quantities_name_their_bindings() {
         let data = data();
         let paths: Vec<&str> = data.quantities.iter().map(|q| q.path.as_str()).collect();
-        assert!(paths.contains(&"seed0.rounds[0].rate"), "{paths:?}");
-        assert!(paths.contains(&"seed0.rounds[0].wilson"), "{paths:?}");
-        assert!(paths.contains(&"seed1.bonferroni_z"), "{paths:?}");
+        assert!(paths.contains(&"seed0.points[0].rate"), "{paths:?}");
+        assert!(paths.contains(&"seed0.points[0].wilson"), "{paths:?}");
+        assert!(paths.contains(&"seed1.z_value"), "{paths:?}");
         assert!(!paths.iter().any(|p| p.contains("provenance")), "{paths:?}");
         let count = data
             .quantities
             .iter()
             .find(|q| matches!(&q.value, QuantityValue::Count { k: 11, n: 200, fields: Some(_) }));
-        assert_eq!(count.map(|q| q.path.as_str()), Some("seed0.rounds[0]"), "val_k/val_n");
-        let bz = data.quantities.iter().find(|q| q.path == "seed1.bonferroni_z");
+        assert_eq!(count.map(|q| q.path.as_str()), Some("seed0.points[0]"), "val_k/val_n");
+        let bz = data.quantities.iter().find(|q| q.path == "seed1.z_value");
         assert!(matches!(bz.map(|q| &q.value), Some(QuantityValue::Number(_))));
     }
 }

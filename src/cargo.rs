@@ -438,16 +438,16 @@ mod tests {
     use super::*;
 
     const MANIFEST: &str = r#"[package]
-name = "dagger" # the chapter
+name = "walk" # the chapter
 version = "0.1.0"
 description = "a # in a string"
 
 [[bin]]
-name = "dagger"
-path = "dagger.rs"
+name = "walk"
+path = "walk.rs"
 
 [dependencies]
-pusht = { path = "../common/pusht" }
+geom = { path = "../common/geom" }
 clap.workspace = true
 rayon = "1"
 renamed = { package = "real-name", version = "2" }
@@ -472,14 +472,14 @@ tempfile = "3"
     #[test]
     fn manifest_dependencies_bins_and_name() {
         let m = parse_manifest(Path::new("Cargo.toml"), MANIFEST).unwrap();
-        assert_eq!(m.name, "dagger");
-        assert_eq!(m.bins, vec![("dagger".to_string(), "dagger.rs".to_string())]);
+        assert_eq!(m.name, "walk");
+        assert_eq!(m.bins, vec![("walk".to_string(), "walk.rs".to_string())]);
         let names: Vec<&str> = m.dependencies.iter().map(|d| d.package.as_str()).collect();
         assert_eq!(
             names,
-            vec!["pusht", "clap", "rayon", "real-name", "features", "libc", "cc", "sub"]
+            vec!["geom", "clap", "rayon", "real-name", "features", "libc", "cc", "sub"]
         );
-        assert_eq!(m.dependencies[0].path.as_deref(), Some("../common/pusht"));
+        assert_eq!(m.dependencies[0].path.as_deref(), Some("../common/geom"));
         assert_eq!(m.dependencies[7].path.as_deref(), Some("../sub"));
     }
 

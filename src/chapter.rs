@@ -26,7 +26,7 @@ pub struct Meta {
     /// Chapter title.
     pub title: String,
     /// The chapter's artifact: the code file the chapter teaches, relative to the
-    /// chapter directory (e.g. `dagger.rs`).
+    /// chapter directory (e.g. `walk.py`).
     pub artifact: String,
     /// "By the end you can" objectives.
     pub objectives: Vec<String>,

@@ -395,7 +395,7 @@ fn describe(chart: &Chart) -> String {
     parts.join(". ") + "."
 }
 
-/// `DAgger 1: 35/200 = 17.5%, 95% Wilson CI [13.0%, 23.5%]` (the count when there is one).
+/// `step 1: 35/200 = 17.5%, 95% CI [13.0%, 23.5%]` (the count when there is one).
 fn point_text(p: &Point, ci: &str) -> String {
     let count = p.count.map_or(String::new(), |(k, n)| format!("{k}/{n} = "));
     format!("{}: {count}{}, {ci} [{}, {}]", p.label, pct(p.rate), pct(p.ci[0]), pct(p.ci[1]))

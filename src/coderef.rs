@@ -438,7 +438,7 @@ mod tests {
         assert_eq!(c("collect_bc_demos"), Some(Reference::Symbol("collect_bc_demos".into())));
         assert_eq!(c("train()"), Some(Reference::Function("train".into())));
         assert_eq!(c("Policy::act(&obs)"), Some(Reference::Function("act".into())));
-        assert_eq!(c("PushTEnv"), Some(Reference::Type("PushTEnv".into())));
+        assert_eq!(c("WalkEnv"), Some(Reference::Type("WalkEnv".into())));
         assert_eq!(c("Z95"), Some(Reference::Constant("Z95".into())));
         assert_eq!(
             c("Normalizer::fit"),
@@ -451,9 +451,9 @@ mod tests {
         assert_eq!(c("--smoke"), Some(Reference::Flag { name: "--smoke".into(), value: None }));
         assert_eq!(c("metrics.json"), Some(Reference::Path("metrics.json".into())));
         assert_eq!(c("chapter/common"), Some(Reference::Path("chapter/common".into())));
-        assert_eq!(c("dagger.rs#policy"), Some(Reference::Path("dagger.rs#policy".into())));
+        assert_eq!(c("walk.rs#policy"), Some(Reference::Path("walk.rs#policy".into())));
         for not_code in [
-            "pusht",
+            "geom",
             "cargo xtask measure",
             "k/n",
             "0.13",

@@ -8,7 +8,7 @@
 //! chapter: ch4.2
 //! measured: {}
 //! regions:
-//!   dagger.rs:
+//!   walk.rs:
 //!     policy: 3f5c…(64 hex digits)
 //! ```
 //!
@@ -299,7 +299,7 @@ mod tests {
         let mut a = BTreeMap::new();
         a.insert("z".to_string(), Fingerprint::of("z").hex());
         a.insert("a".to_string(), Fingerprint::of("a").hex());
-        regions.insert("dagger.rs".to_string(), a);
+        regions.insert("walk.rs".to_string(), a);
         let mut b = BTreeMap::new();
         b.insert("x".to_string(), Fingerprint::of("x").hex());
         regions.insert("../common/x.py".to_string(), b);
@@ -326,7 +326,7 @@ mod tests {
     #[test]
     fn entry_lines_point_into_the_file() {
         let text = sample().to_yaml();
-        let line = entry_line(&text, "dagger.rs", "z");
+        let line = entry_line(&text, "walk.rs", "z");
         assert!(text.lines().nth(line - 1).unwrap().trim_start().starts_with("z: "), "{text}");
         let line = entry_line(&text, "../common/x.py", "x");
         assert!(text.lines().nth(line - 1).unwrap().trim_start().starts_with("x: "), "{text}");
@@ -336,7 +336,7 @@ mod tests {
     fn bad_hashes_and_unknown_keys_are_rejected_with_lines() {
         let text = sample().to_yaml().replace(&Fingerprint::of("z").hex(), "abc");
         let (line, message) = Lock::parse(&text).unwrap_err();
-        assert_eq!(line, entry_line(&text, "dagger.rs", "z"));
+        assert_eq!(line, entry_line(&text, "walk.rs", "z"));
         assert!(message.contains("sha256"), "{message}");
         let (line, _) = Lock::parse("chapter: a\nregions: {}\nextra: 1\n").unwrap_err();
         assert_eq!(line, 3);

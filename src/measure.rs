@@ -82,7 +82,7 @@ pub enum Outcome {
     },
     /// `verify`: some fields differ.
     Differs {
-        /// One line per difference: `seed0: metrics.rounds[2].k: committed 43, now 44`.
+        /// One line per difference: `seed0: metrics.points[2].k: committed 43, now 44`.
         differences: Vec<String>,
         /// Seeds that have no committed record to compare with.
         missing: Vec<u64>,
@@ -854,14 +854,14 @@ mod tests {
 
     #[test]
     fn diffs_name_every_field() {
-        let a = serde_json::json!({"rounds": [{"k": 43, "rate": 0.215}], "x": 1});
-        let b = serde_json::json!({"rounds": [{"k": 44, "rate": 0.215}], "y": 1});
+        let a = serde_json::json!({"points": [{"k": 43, "rate": 0.215}], "x": 1});
+        let b = serde_json::json!({"points": [{"k": 44, "rate": 0.215}], "y": 1});
         let mut out = Vec::new();
         diff("metrics", &a, &b, &mut out);
         assert_eq!(
             out,
             vec![
-                "metrics.rounds[0].k: committed 43, now 44",
+                "metrics.points[0].k: committed 43, now 44",
                 "metrics.x: committed 1, now absent",
                 "metrics.y: committed absent, now 1",
             ]

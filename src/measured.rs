@@ -4,13 +4,13 @@
 //! ```json
 //! {
 //!   "schema": 1,
-//!   "chapter": "ch4.2-corrections",
+//!   "chapter": "ch-walk",
 //!   "seed": 0,
-//!   "metrics": { "config": {...}, "rounds": [...], ... },
+//!   "metrics": { "config": {...}, ... whatever the artifact wrote },
 //!   "provenance": {
 //!     "code": { "fingerprint": "…", "files": {...}, "regions": {...},
 //!               "dependencies": {...}, "config": "…" },
-//!     "command": "cargo run --release -p dagger -- --seed 0",
+//!     "command": "cargo run --release -p walk -- --seed 0",
 //!     "rustc": "rustc 1.85.0 (…)", "target": "x86_64-unknown-linux-gnu",
 //!     "cpu": "…", "cores": 2, "date": "YYYY-MM-DD", "commit": "…", "dirty": false,
 //!     "wall_seconds": 61.2, "timings": {...}

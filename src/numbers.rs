@@ -72,7 +72,7 @@ pub enum Found {
     Measured {
         /// As typed.
         typed: String,
-        /// Bindings that print it, e.g. `{{ seed0.bc.rate | pct(digits=1) }}`.
+        /// Bindings that print it, e.g. `{{ seed0.points[0].rate | pct(digits=1) }}`.
         bindings: Vec<String>,
         /// How many further bindings give the same text.
         more: usize,
@@ -344,7 +344,7 @@ mod tests {
     #[test]
     fn finds_percentages_decimals_fractions_and_durations() {
         assert_eq!(
-            forms("BC reaches 21.5% (43/200), DAgger +0.064 over it in 3.2 min; 45 s more."),
+            forms("The base reaches 21.5% (43/200), step 2 +0.064 over it in 3.2 min; 45 s more."),
             vec!["21.5%", "43/200", "+0.064", "3.2 min", "45 s"]
         );
     }

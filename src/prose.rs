@@ -474,7 +474,7 @@ mod tests {
 
     #[test]
     fn finds_directives_with_original_lines() {
-        let src = "# T\n\nText.\n\n```\n[include-by-region: dagger.rs#policy]\n```\n\n~~~rust\n  [include-by-region: ../x.py#a-b.c]  \n~~~\n";
+        let src = "# T\n\nText.\n\n```\n[include-by-region: walk.rs#policy]\n```\n\n~~~rust\n  [include-by-region: ../x.py#a-b.c]  \n~~~\n";
         let prose = p(src);
         let kinds: Vec<_> = prose.directives.iter().map(|d| (d.kind.clone(), d.line)).collect();
         assert_eq!(
@@ -482,7 +482,7 @@ mod tests {
             vec![
                 (
                     DirectiveKind::IncludeByRegion {
-                        file: "dagger.rs".into(),
+                        file: "walk.rs".into(),
                         region: "policy".into()
                     },
                     6
@@ -498,7 +498,7 @@ mod tests {
         );
         assert_eq!(
             &src[prose.directives[0].span.clone()],
-            "```\n[include-by-region: dagger.rs#policy]\n```"
+            "```\n[include-by-region: walk.rs#policy]\n```"
         );
     }
 

@@ -106,7 +106,7 @@ mod tests {
             slug("Why behaviour cloning dies of covariate shift"),
             "why-behaviour-cloning-dies-of-covariate-shift"
         );
-        assert_eq!(slug("DAgger: ask the expert!"), "dagger-ask-the-expert");
+        assert_eq!(slug("Walks: ask the oracle!"), "walks-ask-the-oracle");
         assert_eq!(slug("  ***  "), "section");
     }
 

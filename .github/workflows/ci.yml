@@ -1,5 +1,8 @@
 name: ci
 
+# One CI definition: .ci/run (formatting, clippy, the tests, the drift gate and the browser
+# test), the same script that runs locally.
+
 on:
   push:
   pull_request:
@@ -16,11 +19,8 @@ jobs:
         with:
           components: rustfmt, clippy
       - uses: Swatinem/rust-cache@v2
-      - name: Format
-        run: cargo fmt --all -- --check
-      - name: Clippy
-        run: cargo clippy --workspace --all-targets -- -D warnings
-      - name: Tests
-        run: cargo test --workspace
-      - name: Drift gate
-        run: cargo run --quiet --package chapterkit --bin check_prose_code_drift -- --format github
+      - uses: actions/setup-node@v4
+        with:
+          node-version: 20
+      - name: .ci/run
+        run: sudo -E env "PATH=$PATH" bash .ci/run

@@ -12,6 +12,7 @@ mod measured;
 mod page;
 mod paths;
 mod properties;
+mod quickstart;
 mod render;
 mod rules;
 mod shard;
