@@ -245,8 +245,11 @@ pub fn token_hash(text: &str) -> Result<Fingerprint, (usize, String)> {
         }
         _ => text,
     };
-    let result = text.parse::<TokenStream>();
-    let out = match result {
+    crate::nesting::rust_depth(text).map_err(|deep| {
+        (deep.line, region::RegionErrorKind::TooDeep { limit: deep.limit }.to_string())
+    })?;
+    // `encode` recurses once per nested group; the thread's span map dies with it.
+    crate::nesting::on_parse_stack(|| match text.parse::<TokenStream>() {
         Ok(stream) => {
             let mut h = Sha256::new();
             encode(stream, &mut h);
@@ -254,10 +257,7 @@ pub fn token_hash(text: &str) -> Result<Fingerprint, (usize, String)> {
             Ok(Fingerprint::from_digest(digest))
         }
         Err(e) => Err((e.span().start().line.max(1), e.to_string())),
-    };
-    // proc-macro2 keeps every parsed source in a thread-local map for span lookups.
-    proc_macro2::extra::invalidate_current_thread_spans();
-    out
+    })
 }
 
 /// Rust's multi-character punctuation without `<` and `>`, longest first: a run of joint

@@ -260,12 +260,15 @@ impl Index {
 
 /// Every string literal's value in Rust source `text`.
 fn string_literals(text: &str) -> BTreeSet<String> {
-    let mut out = BTreeSet::new();
-    if let Ok(stream) = text.parse::<proc_macro2::TokenStream>() {
-        collect_literals(stream, &mut out);
-    }
-    proc_macro2::extra::invalidate_current_thread_spans();
-    out
+    // `collect_literals` recurses once per nested group: on the parse stack, whose span
+    // map dies with its thread.
+    crate::nesting::on_parse_stack(|| {
+        let mut out = BTreeSet::new();
+        if let Ok(stream) = text.parse::<proc_macro2::TokenStream>() {
+            collect_literals(stream, &mut out);
+        }
+        out
+    })
 }
 
 fn collect_literals(stream: proc_macro2::TokenStream, out: &mut BTreeSet<String>) {

@@ -23,6 +23,7 @@ pub mod ledger;
 pub mod lock;
 pub mod measure;
 pub mod measured;
+pub mod nesting;
 pub mod numbers;
 pub mod page;
 pub mod prose;

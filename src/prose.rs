@@ -15,6 +15,8 @@ use std::path::{Path, PathBuf};
 
 use pulldown_cmark::{CodeBlockKind, Event, LinkType, Options, Parser, Tag, TagEnd};
 
+use crate::nesting;
+
 /// Where the prose lives inside a chapter directory.
 pub const PROSE_FILE: &str = "prose/chapter.md";
 
@@ -124,6 +126,15 @@ pub enum ProseErrorKind {
     /// The file is not valid UTF-8.
     #[error("the prose is not valid UTF-8; save it as UTF-8, then run `cargo xtask check`")]
     NotUtf8,
+    /// A template expression, or the nesting of template blocks, is larger than the
+    /// template parser may read (see [`crate::nesting`]).
+    #[error("{what} than chapterkit reads ({limit}); the template parser recurses on each, so split it: compute the value in the artifact or bind a part with `{{% set %}}`, then run `cargo xtask check`")]
+    TooDeep {
+        /// What is too large, e.g. "this expression has more tokens".
+        what: &'static str,
+        /// The limit.
+        limit: usize,
+    },
     /// The tera pass (data bindings) failed.
     #[error("the prose's template expressions do not render: {message}; fix the `{{{{ }}}}` / `{{% %}}` expression, then run `cargo xtask check`")]
     Template {
@@ -138,6 +149,7 @@ impl ProseErrorKind {
         match self {
             ProseErrorKind::NotUtf8 => "file-not-utf8",
             ProseErrorKind::Template { .. } => "prose-template",
+            ProseErrorKind::TooDeep { .. } => "prose-too-deep",
         }
     }
 }
@@ -215,14 +227,55 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
         }
     }
     protected.sort_by_key(|r| r.start);
-    Ok(Prose {
+    let prose = Prose {
         path: path.to_path_buf(),
         source: source.to_string(),
         directives,
         protected,
         code_spans,
         text: text_ranges,
-    })
+    };
+    prose.check_nesting()?;
+    Ok(prose)
+}
+
+/// Tags that open a block, and the tags that close one.
+const BLOCK_OPEN: [&str; 5] = ["if", "for", "macro", "block", "filter"];
+const BLOCK_CLOSE: [&str; 5] = ["endif", "endfor", "endmacro", "endblock", "endfilter"];
+
+impl Prose {
+    /// Every template expression within [`nesting::TEMPLATE_TOKENS`] tokens, and template
+    /// blocks nested at most [`nesting::TEMPLATE_BLOCKS`] deep.
+    fn check_nesting(&self) -> Result<(), ProseError> {
+        let too_deep = |line: usize, what: &'static str, limit: usize| ProseError {
+            path: self.path.clone(),
+            line,
+            kind: ProseErrorKind::TooDeep { what, limit },
+        };
+        let mut open = 0usize;
+        for e in self.expressions() {
+            if e.kind == ExpressionKind::Comment {
+                continue;
+            }
+            if let Err(limit) = nesting::template_tokens(&e.inner) {
+                return Err(too_deep(e.line, "this template expression has more tokens", limit));
+            }
+            let word = e.inner.split_whitespace().next().unwrap_or("");
+            if e.kind == ExpressionKind::Tag && BLOCK_OPEN.contains(&word) {
+                open += 1;
+                if open > nesting::TEMPLATE_BLOCKS {
+                    return Err(too_deep(
+                        e.line,
+                        "template blocks (`{% if %}`, `{% for %}`, ...) nest deeper",
+                        nesting::TEMPLATE_BLOCKS,
+                    ));
+                }
+            } else if e.kind == ExpressionKind::Tag && BLOCK_CLOSE.contains(&word) {
+                open = open.saturating_sub(1);
+            }
+        }
+        Ok(())
+    }
 }
 
 /// 1-based line and column (in characters) of byte `offset` in `source`.

@@ -12,7 +12,8 @@
 //! regions do not nest. The text is taken byte for byte (line endings are kept as they
 //! are), so its fingerprint is stable across platforms. In a `.rs` file every region must
 //! also be a complete sequence of Rust items or statements, and the symbols it defines are
-//! indexed for later cross-checks of the prose.
+//! indexed for later cross-checks of the prose. Rust is parsed on
+//! [`nesting::on_parse_stack`], after [`nesting::rust_depth`] has bounded how deep it nests.
 //!
 //! Entry point: [`parse`].
 
@@ -20,6 +21,8 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use syn::spanned::Spanned;
+
+use crate::nesting;
 use syn::visit::Visit;
 
 /// Every region of one file, in file order.
@@ -152,6 +155,12 @@ pub enum RegionErrorKind {
         /// What is wrong with it.
         reason: String,
     },
+    /// A `.rs` file nests deeper than the parser may read (see [`crate::nesting`]).
+    #[error("the code nests deeper than chapterkit's parser reads ({limit} levels): a long chain of operators or calls, or deeply nested brackets or types; split the expression with `let` bindings, named constants or type aliases, then run `cargo xtask check`")]
+    TooDeep {
+        /// The limit, in [`crate::nesting::rust_depth`]'s units.
+        limit: usize,
+    },
     /// A region of a `.rs` file is not a sequence of whole items or statements.
     #[error("region `{name}` is not a complete sequence of Rust items or statements ({detail}); move its markers so it holds whole items or whole statements, then run `cargo xtask check`")]
     NotSyntax {
@@ -173,6 +182,7 @@ impl RegionErrorKind {
             RegionErrorKind::StrayEnd => "region-stray-end",
             RegionErrorKind::BadName { .. } => "region-bad-name",
             RegionErrorKind::NotSyntax { .. } => "region-not-syntax",
+            RegionErrorKind::TooDeep { .. } => "code-too-deep",
         }
     }
 }
@@ -285,11 +295,13 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Regions, RegionError> {
     }
 
     if path.extension().is_some_and(|e| e == "rs") {
-        let result = regions.iter_mut().try_for_each(|region| check_rust(path, region));
-        // proc-macro2 keeps the source of every parsed string in a thread-local map so
-        // spans can report lines; nothing here keeps a span, so release that memory.
-        proc_macro2::extra::invalidate_current_thread_spans();
-        result?;
+        // The whole file: every other reader of it (symbols, token hashes) parses it too.
+        nesting::rust_depth(text).map_err(|deep| {
+            RegionError::new(path, deep.line, RegionErrorKind::TooDeep { limit: deep.limit })
+        })?;
+        nesting::on_parse_stack(|| {
+            regions.iter_mut().try_for_each(|region| check_rust(path, region))
+        })?;
     }
 
     Ok(Regions { path: path.to_path_buf(), regions })
@@ -397,17 +409,16 @@ fn check_rust(path: &Path, region: &mut Region) -> Result<(), RegionError> {
 /// Every symbol a whole Rust source file defines, imports or binds, with the file's
 /// lines. An error is the parser's message and its 1-based line.
 pub fn symbols(text: &str) -> Result<Vec<Symbol>, (usize, String)> {
-    let result = syn::parse_file(text);
-    let out = match result {
+    nesting::rust_depth(text)
+        .map_err(|deep| (deep.line, RegionErrorKind::TooDeep { limit: deep.limit }.to_string()))?;
+    nesting::on_parse_stack(|| match syn::parse_file(text) {
         Ok(file) => {
             let mut indexer = Indexer { base: 1, parents: Vec::new(), symbols: Vec::new() };
             indexer.visit_file(&file);
             Ok(indexer.symbols)
         }
         Err(e) => Err((e.span().start().line.max(1), e.to_string())),
-    };
-    proc_macro2::extra::invalidate_current_thread_spans();
-    out
+    })
 }
 
 /// Collects the symbols of a parsed region.

@@ -288,7 +288,9 @@ impl Snapshot {
                 )),
             }
         }
-        if self.measurable {
+        // An artifact whose regions cannot be read is reported once, by its own finding.
+        let artifact_broken = self.artifact.as_ref().is_some_and(|k| self.broken.contains(k));
+        if self.measurable && !artifact_broken {
             match code::inputs(&self.chapter) {
                 Ok(inputs) => self.inputs = Some(inputs),
                 Err(e) => self.push(
@@ -481,7 +483,8 @@ impl Snapshot {
     fn check_prose(&mut self, prose: &Prose, data: &Data, index: Option<&coderef::Index>) {
         let id = self.id().to_string();
         let path = prose.path.clone();
-        let (expanded, problems) = bindings::expand(prose, data);
+        // tera parses and renders recursively: give it the parse stack.
+        let (expanded, problems) = crate::nesting::on_parse_stack(|| bindings::expand(prose, data));
         for located in problems {
             let kind = match located.problem {
                 Problem::Missing { expression, reason } => {

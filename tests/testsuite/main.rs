@@ -9,6 +9,7 @@ mod gate;
 mod measure;
 mod measured;
 mod page;
+mod parsing;
 mod paths;
 mod properties;
 mod render;
