@@ -1,17 +1,22 @@
 //! The drift gate's speed: `cargo bench -p chapterkit --bench gate`.
 //!
-//! Four cases: the fixture chapter (`tests/fixtures/basic`); the measured fixture chapter
+//! The gate, four cases: the fixture chapter (`tests/fixtures/basic`); the measured fixture chapter
 //! (`tests/fixtures/measure`: three records, their code fingerprint, the ledger, the
 //! bindings, typed numbers and code references); a generated tree of 200 copies of the
 //! basic chapter (each with its own id and a freshly written lock), all in temporary
 //! directories; and the repository's own chapters, read in place. Targets on a 2-core
 //! machine: ≤ 50 ms for one chapter, ≤ 1 s for 200.
+//!
+//! The prose scan, two sizes: parsing 256 KB and 1 MB of generated prose and scanning it
+//! for typed numbers, which must grow linearly with the prose (target: ≤ 1 s per MB in a
+//! release build).
 
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 
-use chapterkit::{check, lock, snapshot};
+use chapterkit::bindings::{Quantity, QuantityValue};
+use chapterkit::{check, lock, numbers, prose, snapshot};
 
 fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
@@ -71,5 +76,40 @@ fn gate(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, gate);
+/// About `bytes` of chapter-like prose: typed numbers of every form, inline code, template
+/// expressions (a claim among them), links with titles, headings and code blocks.
+fn big_prose(bytes: usize) -> String {
+    let section = "## Round {{ n_records }}\n\n\
+        BC reaches 21.5% (43/200) with `collect_bc_demos()`, and DAgger gains +0.064 over it \
+        ({{ seed0.bc.rate | pct }}, 95% Wilson interval); see [the loop](https://example.com/a.json \
+        \"title 0.5\") for the 3 seeds of 200 starts, rand 0.8.5 and 1,000 frames in 45 s.\n\n\
+        {{ claim(text=\"the gain of 0.064 is significant\", holds=all_significant) }} at 7.0%.\n\n\
+        ```rust\nlet rate = 0.215; // 21.5%\n```\n\n";
+    section.repeat(bytes / section.len() + 1)
+}
+
+fn prose_scan(c: &mut Criterion) {
+    let quantities: Vec<Quantity> = [0.215, 0.064, 0.07, 0.5]
+        .iter()
+        .map(|&v| Quantity {
+            value: QuantityValue::Fraction(v),
+            path: "seed0.bc.rate".to_string(),
+            interval: false,
+        })
+        .collect();
+    let mut group = c.benchmark_group("prose scan");
+    group.sample_size(10);
+    for (name, bytes) in [("256 KB", 256 << 10), ("1 MB", 1 << 20)] {
+        let text = big_prose(bytes);
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let parsed = prose::parse(Path::new("chapter.md"), text.as_bytes()).unwrap();
+                numbers::check(&parsed, &quantities)
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, gate, prose_scan);
 criterion_main!(benches);

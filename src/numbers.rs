@@ -177,7 +177,13 @@ pub fn scan(text: &str) -> Vec<Typed> {
             j += 1;
         }
         if at(j) == Some('%') {
-            let after = text[byte(j + 1)..].split_whitespace().take(3).any(|w| {
+            // The next three words, within a short window (a word longer than the window
+            // is none of the confidence words, and the window keeps the scan linear).
+            let (from, mut to) = (byte(j + 1), (byte(j + 1) + 64).min(text.len()));
+            while !text.is_char_boundary(to) {
+                to -= 1;
+            }
+            let after = text[from..to].split_whitespace().take(3).any(|w| {
                 let w: String = w.chars().filter(|c| c.is_alphanumeric()).collect();
                 CONFIDENCE.contains(&w.to_lowercase().as_str())
             });
@@ -213,9 +219,15 @@ pub fn scan(text: &str) -> Vec<Typed> {
     out
 }
 
-/// The word (letters only) starting at char index `i`.
+/// The word (letters only) starting at char index `i`, cut after 8 letters (longer than
+/// any unit, so a longer word never equals one, and a long word is not read again).
 fn word_at(chars: &[(usize, char)], i: usize) -> String {
-    chars[i.min(chars.len())..].iter().map(|&(_, c)| c).take_while(|c| c.is_alphabetic()).collect()
+    chars[i.min(chars.len())..]
+        .iter()
+        .map(|&(_, c)| c)
+        .take_while(|c| c.is_alphabetic())
+        .take(8)
+        .collect()
 }
 
 /// The bindings that print `typed`'s text from `quantities`.
@@ -267,8 +279,12 @@ fn bindings_for(form: &Form, quantities: &[Quantity]) -> Vec<String> {
 /// Every hand-typed measured number and wall-clock figure in `prose`, with its 1-based
 /// line and column.
 pub fn check(prose: &Prose, quantities: &[Quantity]) -> Vec<(usize, usize, Found)> {
+    // In source order and disjoint, so the one that may hold an offset is found by search.
     let expressions = prose.expressions();
-    let in_expression = |offset: usize| expressions.iter().any(|e| e.span.contains(&offset));
+    let in_expression = |offset: usize| {
+        let i = expressions.partition_point(|e| e.span.end <= offset);
+        expressions.get(i).is_some_and(|e| e.span.contains(&offset))
+    };
     let mut typed: Vec<Typed> = Vec::new();
     for range in &prose.text {
         let text = &prose.source[range.clone()];
@@ -289,6 +305,7 @@ pub fn check(prose: &Prose, quantities: &[Quantity]) -> Vec<(usize, usize, Found
     typed.sort_by_key(|t| t.offset);
     typed.dedup_by_key(|t| t.offset);
     let mut out = Vec::new();
+    let mut lines = prose::Locator::new(&prose.source);
     for t in typed {
         let found = match &t.form {
             Form::Duration => Found::Duration { typed: t.text.clone() },
@@ -305,7 +322,7 @@ pub fn check(prose: &Prose, quantities: &[Quantity]) -> Vec<(usize, usize, Found
                 }
             }
         };
-        let (line, column) = prose::line_col(&prose.source, t.offset);
+        let (line, column) = lines.locate(t.offset);
         out.push((line, column, found));
     }
     out

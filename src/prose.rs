@@ -171,6 +171,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
         kind: ProseErrorKind::NotUtf8,
     })?;
     let mut directives = Vec::new();
+    let (mut directive_lines, mut span_lines) = (Locator::new(source), Locator::new(source));
     let mut protected = Vec::new();
     let mut code_spans = Vec::new();
     let mut text_ranges = Vec::new();
@@ -205,16 +206,12 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
                 if let Some((span, body, first)) = block.take() {
                     if let Some(kind) = directive_in(&body) {
                         let at = first.unwrap_or(span.start);
-                        directives.push(Directive {
-                            kind,
-                            line: line_of(source.as_bytes(), at),
-                            span,
-                        });
+                        directives.push(Directive { kind, line: directive_lines.line(at), span });
                     }
                 }
             }
             Event::Code(code) => {
-                let (line, column) = line_col(source, range.start);
+                let (line, column) = span_lines.locate(range.start);
                 code_spans.push(CodeSpan {
                     code: code.to_string(),
                     span: range.clone(),
@@ -278,12 +275,57 @@ impl Prose {
     }
 }
 
-/// 1-based line and column (in characters) of byte `offset` in `source`.
+/// 1-based line and column (in characters) of byte `offset` in `source`. To locate many
+/// offsets of one source, use a [`Locator`].
 pub fn line_col(source: &str, offset: usize) -> (usize, usize) {
-    let before = &source[..offset.min(source.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    (line, column)
+    Locator::new(source).locate(offset)
+}
+
+/// Turns byte offsets of one source into 1-based lines and columns (in characters). Asked
+/// in increasing order, it reads the source once in all; an offset before the last one
+/// asked starts again from the top.
+#[derive(Debug, Clone)]
+pub struct Locator<'a> {
+    source: &'a str,
+    /// The byte offset reached, and its line and column.
+    at: usize,
+    line: usize,
+    column: usize,
+}
+
+impl<'a> Locator<'a> {
+    /// A locator at the start of `source`.
+    pub fn new(source: &'a str) -> Locator<'a> {
+        Locator { source, at: 0, line: 1, column: 1 }
+    }
+
+    /// The line and column of byte `offset` (clamped to the source, and down to a
+    /// character boundary).
+    pub fn locate(&mut self, offset: usize) -> (usize, usize) {
+        let mut offset = offset.min(self.source.len());
+        while !self.source.is_char_boundary(offset) {
+            offset -= 1;
+        }
+        if offset < self.at {
+            *self = Locator::new(self.source);
+        }
+        for &b in &self.source.as_bytes()[self.at..offset] {
+            if b == b'\n' {
+                self.line += 1;
+                self.column = 1;
+            } else if b & 0xC0 != 0x80 {
+                // Not a UTF-8 continuation byte: a new character.
+                self.column += 1;
+            }
+        }
+        self.at = offset;
+        (self.line, self.column)
+    }
+
+    /// The line of byte `offset`.
+    pub fn line(&mut self, offset: usize) -> usize {
+        self.locate(offset).0
+    }
 }
 
 /// The directive a fenced block's text holds, if its only line is one.
@@ -331,39 +373,35 @@ impl Prose {
                 "the characters U+E000 and U+E001 are reserved".to_string(),
             ));
         }
-        // Replace every protected range with a token that keeps its line count, so tera's
-        // line numbers are the original file's.
+        // Replace every protected range with a token (its number between the two reserved
+        // characters) followed by as many newlines as it has, so tera's line numbers are
+        // the original file's.
         let mut template = String::with_capacity(self.source.len());
-        let mut tokens = Vec::with_capacity(self.protected.len());
+        let mut originals: Vec<&str> = Vec::with_capacity(self.protected.len());
         let mut at = 0;
-        for (i, range) in self.protected.iter().enumerate() {
+        for range in &self.protected {
             if range.start < at {
                 continue;
             }
             template.push_str(&self.source[at..range.start]);
             let original = &self.source[range.clone()];
-            let token = format!(
-                "{PROTECT_OPEN}{i}{PROTECT_CLOSE}{}",
-                "\n".repeat(original.matches('\n').count())
-            );
-            template.push_str(&token);
-            tokens.push((token, original));
+            template.push(PROTECT_OPEN);
+            template.push_str(&originals.len().to_string());
+            template.push(PROTECT_CLOSE);
+            template.extend(std::iter::repeat_n('\n', original.matches('\n').count()));
+            originals.push(original);
             at = range.end;
         }
         template.push_str(&self.source[at..]);
 
-        let mut rendered = tera.render_str(&template, context).map_err(|e| {
+        let rendered = tera.render_str(&template, context).map_err(|e| {
             let message = error_chain(&e);
             let line = tera_line(&message)
                 .or_else(|| self.line_of_named(&template, &message))
                 .unwrap_or(1);
             error(line, message)
         })?;
-        // The close character makes every token unambiguous (`1` never matches in `12`).
-        for (token, original) in &tokens {
-            rendered = rendered.replace(token.as_str(), original);
-        }
-        Ok(rendered)
+        Ok(restore(&rendered, &originals))
     }
 }
 
@@ -376,6 +414,7 @@ impl Prose {
         let mut at = 0;
         let mut protected = self.protected.iter().peekable();
         let mut raw = false;
+        let mut lines = Locator::new(src);
         while let Some(found) = src[at..].find('{') {
             let open = at + found;
             while protected.peek().is_some_and(|r| r.end <= open) {
@@ -408,7 +447,7 @@ impl Prose {
                 at = end;
                 continue;
             }
-            let (line, column) = line_col(src, open);
+            let (line, column) = lines.locate(open);
             out.push(Expression { kind, span: open..end, inner, line, column });
             at = end;
         }
@@ -434,6 +473,38 @@ impl Prose {
         }
         None
     }
+}
+
+/// `rendered` with every protection token put back to its original text, in one pass (a
+/// token may appear any number of times: a loop repeats it, a false `if` drops it).
+fn restore(rendered: &str, originals: &[&str]) -> String {
+    let mut out = String::with_capacity(rendered.len());
+    let mut rest = rendered;
+    while let Some(open) = rest.find(PROTECT_OPEN) {
+        out.push_str(&rest[..open]);
+        let after = &rest[open + PROTECT_OPEN.len_utf8()..];
+        let token = after
+            .find(PROTECT_CLOSE)
+            .and_then(|close| Some((close, originals.get(after[..close].parse::<usize>().ok()?)?)));
+        let Some((close, original)) = token else {
+            // Not a token of ours (the source has none of these characters): keep it.
+            out.push(PROTECT_OPEN);
+            rest = after;
+            continue;
+        };
+        out.push_str(original);
+        // The newlines that stood in for the original's own.
+        let mut tail = &after[close + PROTECT_CLOSE.len_utf8()..];
+        for _ in 0..original.matches('\n').count() {
+            match tail.strip_prefix('\n') {
+                Some(t) => tail = t,
+                None => break,
+            }
+        }
+        rest = tail;
+    }
+    out.push_str(rest);
+    out
 }
 
 /// The end (exclusive) of the expression whose body starts at `from` and that `close`
@@ -598,6 +669,29 @@ mod tests {
         .unwrap();
         assert!(html.contains("<figure>a.rs#r</figure>"), "{html}");
         assert!(html.contains("&lt;b&gt;"), "{html}");
+    }
+
+    #[test]
+    fn protected_code_comes_back_however_often_the_template_prints_it() {
+        let src = "{% for i in [1, 2] %}- `a{{i}}`\n{% endfor %}{% if false %}`gone`{% endif %}\n\n```\nx\ny\n```\n";
+        let out = p(src).expand(&tera::Context::new()).unwrap();
+        assert_eq!(out, "- `a{{i}}`\n- `a{{i}}`\n\n\n```\nx\ny\n```\n");
+    }
+
+    #[test]
+    fn the_locator_agrees_with_counting_from_the_top() {
+        let src = "ab\n\u{e9}t\u{e9}\n\nxyz";
+        let mut locator = Locator::new(src);
+        for offset in (0..=src.len()).chain([3, 0, 9, 100]) {
+            let offset = offset.min(src.len());
+            if !src.is_char_boundary(offset) {
+                continue;
+            }
+            let before = &src[..offset];
+            let line = before.matches('\n').count() + 1;
+            let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+            assert_eq!(locator.locate(offset), (line, column), "offset {offset}");
+        }
     }
 
     #[test]
