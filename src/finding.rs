@@ -59,6 +59,18 @@ pub enum FindingKind {
         /// Why the path does not resolve.
         error: PathError,
     },
+    /// A line of the prose is almost an include directive, and would be printed as it
+    /// stands instead of becoming a code panel.
+    IncludeNearMiss {
+        /// The chapter id.
+        chapter: String,
+        /// The line as written.
+        written: String,
+        /// The directive to write.
+        write: String,
+        /// Why it is not a directive.
+        why: &'static str,
+    },
     /// An include directive names a region the file does not have.
     IncludeUnknownRegion {
         /// The chapter id.
@@ -215,6 +227,7 @@ impl FindingKind {
             FindingKind::Prose(kind) => kind.code(),
             FindingKind::IncludeUnknownFile { .. } => "include-unknown-file",
             FindingKind::IncludeUnknownRegion { .. } => "include-unknown-region",
+            FindingKind::IncludeNearMiss { .. } => "include-near-miss",
             FindingKind::PathEscape { .. } => "include-path-escape",
             FindingKind::LockMissing { .. } => "lock-missing",
             FindingKind::LockInvalid { .. } => "lock-invalid",
@@ -253,6 +266,11 @@ impl FindingKind {
             FindingKind::Prose(kind) => kind.to_string(),
             FindingKind::IncludeUnknownFile { chapter, error } => format!(
                 "include directive in chapter `{chapter}`: {error}, then run `cargo xtask check`"
+            ),
+            FindingKind::IncludeNearMiss { chapter, written, write, why } => format!(
+                "`{written}` in chapter `{chapter}` is almost an include directive, but {why}; \
+                 write `{write}` alone in a fenced block (a line of three backticks above and \
+                 below it), then run `cargo xtask check`"
             ),
             FindingKind::IncludeUnknownRegion { chapter, file, region, known } => {
                 let known = if known.is_empty() {

@@ -43,6 +43,24 @@ pub struct Prose {
     /// Byte ranges of the prose's own text: paragraphs, headings, list items and table
     /// cells, outside code, HTML and autolinks (link destinations are never text).
     pub text: Vec<Range<usize>>,
+    /// Lines that are almost include directives, and would be printed as they stand.
+    pub near_misses: Vec<NearMiss>,
+}
+
+/// A line of the prose that is almost an include directive: misspelt (a stray space, no
+/// colon, another case, `_` for `-`, a missing bracket), or right but where it does not
+/// make a panel (in an indented code block, in a fenced block with other lines, or in a
+/// paragraph).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NearMiss {
+    /// 1-based line.
+    pub line: usize,
+    /// The line as written, trimmed.
+    pub written: String,
+    /// The directive to write instead.
+    pub write: String,
+    /// Why it is not a directive.
+    pub why: &'static str,
 }
 
 /// An inline code span of the prose.
@@ -177,23 +195,28 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
     let mut text_ranges = Vec::new();
     // Inside a code block, or inside an autolink (whose text is its URL).
     let (mut in_code, mut in_autolink) = (false, 0usize);
-    // The fenced block being read: (span, text, offset of its first text).
-    let mut block: Option<(Range<usize>, String, Option<usize>)> = None;
+    // The code block being read: (span, whether fenced, text, offset of its first text).
+    let mut block: Option<(Range<usize>, bool, String, Option<usize>)> = None;
+    let mut near_misses = Vec::new();
+    let mut near_lines = Locator::new(source);
     for (event, range) in Parser::new_ext(source, options()).into_offset_iter() {
         match event {
             Event::Start(Tag::CodeBlock(kind)) => {
                 protected.push(range.clone());
                 in_code = true;
-                if matches!(kind, CodeBlockKind::Fenced(_)) {
-                    block = Some((range, String::new(), None));
-                }
+                let fenced = matches!(kind, CodeBlockKind::Fenced(_));
+                block = Some((range, fenced, String::new(), None));
+            }
+            Event::Start(Tag::Paragraph) => {
+                let why = "outside a fenced block it is printed as text";
+                near_misses.extend(near_misses_in(source, range, &mut near_lines, why));
             }
             Event::Start(Tag::Link { link_type: LinkType::Autolink | LinkType::Email, .. }) => {
                 in_autolink += 1;
             }
             Event::End(TagEnd::Link) if in_autolink > 0 => in_autolink -= 1,
             Event::Text(text) => {
-                if let Some((_, body, first)) = &mut block {
+                if let Some((_, _, body, first)) = &mut block {
                     body.push_str(&text);
                     first.get_or_insert(range.start);
                 }
@@ -203,10 +226,23 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
             }
             Event::End(TagEnd::CodeBlock) => {
                 in_code = false;
-                if let Some((span, body, first)) = block.take() {
-                    if let Some(kind) = directive_in(&body) {
-                        let at = first.unwrap_or(span.start);
-                        directives.push(Directive { kind, line: directive_lines.line(at), span });
+                if let Some((span, fenced, body, first)) = block.take() {
+                    match directive_in(&body) {
+                        Some(kind) if fenced => {
+                            let at = first.unwrap_or(span.start);
+                            let line = directive_lines.line(at);
+                            directives.push(Directive { kind, line, span });
+                        }
+                        _ => {
+                            let why = if !fenced {
+                                "an indented code block prints it as code"
+                            } else if body.lines().filter(|l| !l.trim().is_empty()).count() > 1 {
+                                "it shares its fenced block with other lines, so the block is printed as code"
+                            } else {
+                                "it is not written exactly, so the block is printed as code"
+                            };
+                            near_misses.extend(near_misses_in(source, span, &mut near_lines, why));
+                        }
                     }
                 }
             }
@@ -231,6 +267,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
         protected,
         code_spans,
         text: text_ranges,
+        near_misses,
     };
     prose.check_nesting()?;
     Ok(prose)
@@ -326,6 +363,60 @@ impl<'a> Locator<'a> {
     pub fn line(&mut self, offset: usize) -> usize {
         self.locate(offset).0
     }
+}
+
+/// The lines of `source[range]` that look like an include directive, each with the
+/// directive to write and `why` it is not one.
+fn near_misses_in(
+    source: &str,
+    range: Range<usize>,
+    lines: &mut Locator<'_>,
+    why: &'static str,
+) -> Vec<NearMiss> {
+    let mut out = Vec::new();
+    let mut at = range.start;
+    for line in source[range].split_inclusive('\n') {
+        let written = line.trim().trim_start_matches(|c: char| c == '>' || c.is_whitespace());
+        if let Some(write) = directive_to_write(written) {
+            let line = lines.line(at);
+            out.push(NearMiss { line, written: written.to_string(), write, why });
+        }
+        at += line.len();
+    }
+    out
+}
+
+/// If `line` (trimmed) looks like an include directive, the directive it means: the words
+/// `include by region` in any case, with `-`, `_` or spaces between them, then `:` (or
+/// a `[` before them), then the target.
+fn directive_to_write(line: &str) -> Option<String> {
+    let bracket = line.starts_with('[');
+    let mut letters = 0usize;
+    let mut end = None;
+    // Match "includebyregion" over the letters, skipping separators.
+    let word = b"includebyregion";
+    for (i, c) in line.char_indices().skip(usize::from(bracket)) {
+        if c.is_whitespace() || c == '-' || c == '_' {
+            continue;
+        }
+        if letters < word.len() && c.eq_ignore_ascii_case(&char::from(word[letters])) {
+            letters += 1;
+            if letters == word.len() {
+                end = Some(i + c.len_utf8());
+                break;
+            }
+            continue;
+        }
+        return None;
+    }
+    let rest = &line[end?..];
+    if !bracket && !rest.trim_start().starts_with(':') {
+        return None;
+    }
+    let target = rest.trim_start().trim_start_matches(':').trim();
+    let target = target.split(']').next().unwrap_or("").trim();
+    let target = if target.is_empty() { "FILE#REGION" } else { target };
+    Some(format!("{INCLUDE} {target}]"))
 }
 
 /// The directive a fenced block's text holds, if its only line is one.
@@ -627,9 +718,34 @@ mod tests {
     }
 
     #[test]
-    fn a_block_with_more_lines_is_ordinary_code() {
+    fn a_block_with_more_lines_is_ordinary_code_and_a_near_miss() {
         let prose = p("```\n[include-by-region: a.rs#x]\nmore\n```\n");
         assert!(prose.directives.is_empty());
+        assert_eq!(prose.near_misses.len(), 1);
+        assert_eq!(prose.near_misses[0].line, 2);
+    }
+
+    #[test]
+    fn near_misses_give_the_directive_to_write() {
+        for (written, write) in [
+            ("[ include-by-region: a.rs#x]", "[include-by-region: a.rs#x]"),
+            ("[include-by-region a.rs#x]", "[include-by-region: a.rs#x]"),
+            ("[INCLUDE_BY_REGION: a.rs#x]", "[include-by-region: a.rs#x]"),
+            ("[include by region: a.rs#x", "[include-by-region: a.rs#x]"),
+            ("include-by-region: a.rs#x", "[include-by-region: a.rs#x]"),
+            ("[include-by-region:]", "[include-by-region: FILE#REGION]"),
+        ] {
+            assert_eq!(directive_to_write(written).as_deref(), Some(write), "{written}");
+        }
+        for not_one in ["Include by region is the way.", "[include] x", "[link](include-by-region)"]
+        {
+            assert_eq!(directive_to_write(not_one), None, "{not_one}");
+        }
+        let src = "Text.\n\n    [include-by-region: a.rs#x]\n\n> [include-by-region: b.rs#y]\n\n```\n[include-by-region: c.rs#z]\n```\n";
+        let prose = p(src);
+        let lines: Vec<usize> = prose.near_misses.iter().map(|n| n.line).collect();
+        assert_eq!(lines, vec![3, 5]);
+        assert_eq!(prose.directives.len(), 1);
     }
 
     #[test]

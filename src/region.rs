@@ -147,7 +147,25 @@ pub enum RegionErrorKind {
     /// An `endregion` marker with no region open.
     #[error("`--- endregion ---` without an open region; remove it or add the missing `--- region: NAME ---` above it, then run `cargo xtask check`")]
     StrayEnd,
-    /// A region marker whose name is not `[A-Za-z0-9_.-]+`, or whose form is wrong.
+    /// A comment line that is almost a region marker: another spelling (VS Code's
+    /// `#region`), case, a missing colon or missing dashes.
+    #[error("`{marker}` looks like a region marker but is not one, so it marks nothing; write `{write}` (lower case, three dashes on each side, a colon after `region`), then run `cargo xtask check`")]
+    NearMiss {
+        /// The line, trimmed.
+        marker: String,
+        /// The marker to write instead.
+        write: String,
+    },
+    /// A region that is not code of its file: a marker lies inside a block comment or a
+    /// string, or the region holds nothing but comments.
+    #[error("region `{name}` is not code of the file: {why}; the page would show text that is never compiled or run, so move its markers around real code, then run `cargo xtask check`")]
+    NotCode {
+        /// The region.
+        name: String,
+        /// Where it lies.
+        why: String,
+    },
+    /// A region marker whose name is not `[A-Za-z0-9_.-]+`.
     #[error("bad region marker `{marker}`: {reason}; write it as `--- region: NAME ---` with NAME made of A-Z a-z 0-9 _ . -, then run `cargo xtask check`")]
     BadName {
         /// The marker line, trimmed.
@@ -181,6 +199,8 @@ impl RegionErrorKind {
             RegionErrorKind::Unclosed { .. } => "region-unclosed",
             RegionErrorKind::StrayEnd => "region-stray-end",
             RegionErrorKind::BadName { .. } => "region-bad-name",
+            RegionErrorKind::NearMiss { .. } => "region-near-miss",
+            RegionErrorKind::NotCode { .. } => "region-not-code",
             RegionErrorKind::NotSyntax { .. } => "region-not-syntax",
             RegionErrorKind::TooDeep { .. } => "code-too-deep",
         }
@@ -232,8 +252,10 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Regions, RegionError> {
     })?;
 
     let mut regions: Vec<Region> = Vec::new();
-    // (name, marker line, byte offset where the text starts)
-    let mut open: Option<(String, usize, usize)> = None;
+    // Byte offsets of each region's two marker lines.
+    let mut markers: Vec<(usize, usize)> = Vec::new();
+    // (name, marker line, byte offset where the text starts, offset of the marker line)
+    let mut open: Option<(String, usize, usize, usize)> = None;
     let mut offset = 0usize;
     for (index, line) in text.split_inclusive('\n').enumerate() {
         let line_no = index + 1;
@@ -245,7 +267,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Regions, RegionError> {
         match marker {
             Marker::Start(raw) => {
                 let name = check_name(path, line_no, line, raw)?;
-                if let Some((outer, outer_line, _)) = &open {
+                if let Some((outer, outer_line, _, _)) = &open {
                     return Err(RegionError::new(
                         path,
                         line_no,
@@ -263,12 +285,13 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Regions, RegionError> {
                         RegionErrorKind::Duplicate { name, first_line: first.start_line },
                     ));
                 }
-                open = Some((name, line_no, offset));
+                open = Some((name, line_no, offset, line_start));
             }
             Marker::End => {
-                let Some((name, start_line, text_start)) = open.take() else {
+                let Some((name, start_line, text_start, marker_start)) = open.take() else {
                     return Err(RegionError::new(path, line_no, RegionErrorKind::StrayEnd));
                 };
+                markers.push((marker_start, line_start));
                 regions.push(Region {
                     name,
                     start_line,
@@ -278,21 +301,19 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Regions, RegionError> {
                     symbols: Vec::new(),
                 });
             }
-            Marker::Malformed(reason) => {
+            Marker::NearMiss(write) => {
                 return Err(RegionError::new(
                     path,
                     line_no,
-                    RegionErrorKind::BadName {
-                        marker: line.trim().to_string(),
-                        reason: reason.to_string(),
-                    },
+                    RegionErrorKind::NearMiss { marker: line.trim().to_string(), write },
                 ));
             }
         }
     }
-    if let Some((name, line, _)) = open {
+    if let Some((name, line, _, _)) = open {
         return Err(RegionError::new(path, line, RegionErrorKind::Unclosed { name }));
     }
+    check_code(path, text, &regions, &markers)?;
 
     if path.extension().is_some_and(|e| e == "rs") {
         // The whole file: every other reader of it (symbols, token hashes) parses it too.
@@ -313,8 +334,8 @@ enum Marker<'a> {
     Start(&'a str),
     /// `--- endregion ---`.
     End,
-    /// Looks like a marker but is not one; the reason says why.
-    Malformed(&'static str),
+    /// Almost a marker; the marker to write instead.
+    NearMiss(String),
 }
 
 /// Classify one line (with its line ending). `first` strips a leading byte-order mark
@@ -322,26 +343,52 @@ enum Marker<'a> {
 fn classify(line: &str, first: bool) -> Option<Marker<'_>> {
     let line = if first { line.strip_prefix('\u{feff}').unwrap_or(line) } else { line };
     let t = line.trim();
-    let rest = t.strip_prefix("//").or_else(|| t.strip_prefix('#'))?;
-    let rest = rest.trim_start().strip_prefix("---")?.trim_start();
-    if let Some(after) = rest.strip_prefix("region:") {
-        return Some(match after.strip_suffix("---") {
-            Some(name) => Marker::Start(name.trim()),
-            None => Marker::Malformed("a region marker must end with ` ---`"),
-        });
+    let (prefix, rest) = match t.strip_prefix("//") {
+        Some(rest) => ("//", rest),
+        None => ("#", t.strip_prefix('#')?),
+    };
+    if let Some(body) = rest.trim_start().strip_prefix("---") {
+        let body = body.trim_start();
+        if let Some(name) = body.strip_prefix("region:").and_then(|b| b.strip_suffix("---")) {
+            return Some(Marker::Start(name.trim()));
+        }
+        if body.strip_prefix("endregion").is_some_and(|b| b.trim() == "---") {
+            return Some(Marker::End);
+        }
     }
-    if let Some(after) = rest.strip_prefix("endregion") {
-        let after = after.trim();
-        return Some(if after == "---" || after.is_empty() {
-            Marker::End
-        } else {
-            Marker::Malformed("an endregion marker takes no name")
-        });
+    near_miss(prefix, rest).map(Marker::NearMiss)
+}
+
+/// The marker a comment (`rest`, after its `//` or `#`) almost is, if it is one: it says
+/// `region` or `endregion` in any case, and either has dashes around it, VS Code's `#`
+/// before it (`#region x`, `// #region x`), or is `region: NAME` or `endregion` alone.
+/// Comments that only mention regions (`regions of interest`) are not markers.
+fn near_miss(prefix: &str, rest: &str) -> Option<String> {
+    let body = rest.trim();
+    let dashes = body.starts_with('-');
+    let vscode = body.starts_with('#') || (prefix == "#" && rest.starts_with(['r', 'R', 'e', 'E']));
+    let core = body.trim_start_matches(|c: char| c == '-' || c == '#' || c.is_whitespace());
+    let word_len = core.find(|c: char| !c.is_ascii_alphabetic()).unwrap_or(core.len());
+    let (word, tail) = core.split_at(word_len);
+    let fix = |marker: &str| format!("{prefix} --- {marker} ---");
+    if word.eq_ignore_ascii_case("endregion") {
+        let alone = tail.trim().trim_matches('-').trim().is_empty();
+        return (dashes || vscode || alone).then(|| fix("endregion"));
     }
-    if rest.starts_with("region") {
-        return Some(Marker::Malformed("expected `region: NAME ---`"));
+    if !word.eq_ignore_ascii_case("region") {
+        return None;
     }
-    None
+    let colon = tail.trim_start().starts_with(':');
+    let name = tail.trim_start().trim_start_matches(':').trim().trim_end_matches('-').trim();
+    if !(dashes || vscode || (colon && !name.contains(char::is_whitespace))) {
+        return None;
+    }
+    let name = if name.is_empty() {
+        "NAME".to_string()
+    } else {
+        name.split_whitespace().collect::<Vec<_>>().join("-")
+    };
+    Some(fix(&format!("region: {name}")))
 }
 
 fn check_name(path: &Path, line_no: usize, line: &str, raw: &str) -> Result<String, RegionError> {
@@ -368,6 +415,233 @@ fn check_name(path: &Path, line_no: usize, line: &str, raw: &str) -> Result<Stri
 /// 1-based line number of byte `offset` in `bytes`.
 fn line_of(bytes: &[u8], offset: usize) -> usize {
     bytes[..offset.min(bytes.len())].iter().filter(|&&b| b == b'\n').count() + 1
+}
+
+/// Text of a source file that is not code.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum NotCode {
+    /// `// ...` or `# ...`, to the end of the line.
+    LineComment,
+    /// `/* ... */` (nested).
+    BlockComment,
+    /// A string or character literal (Rust), or a string (Python, triple-quoted ones too).
+    Literal,
+}
+
+/// Every region of a Rust or Python file is code of the file: neither of its markers lies
+/// inside a block comment or a string, and (Rust) it holds something besides comments.
+/// Other languages are not checked.
+fn check_code(
+    path: &Path,
+    text: &str,
+    regions: &[Region],
+    markers: &[(usize, usize)],
+) -> Result<(), RegionError> {
+    let spans = match path.extension().and_then(|e| e.to_str()) {
+        Some("rs") => rust_not_code(text),
+        Some("py") => python_not_code(text),
+        _ => return Ok(()),
+    };
+    let bytes = text.as_bytes();
+    let enclosing = |at: usize| {
+        let i = spans.partition_point(|(r, _)| r.end <= at);
+        spans.get(i).filter(|(r, kind)| r.contains(&at) && *kind != NotCode::LineComment)
+    };
+    for (region, &(start, end)) in regions.iter().zip(markers) {
+        let not_code = |line: usize, why: String| {
+            RegionError::new(
+                path,
+                line,
+                RegionErrorKind::NotCode { name: region.name.clone(), why },
+            )
+        };
+        for (at, which) in [(start, "region"), (end, "endregion")] {
+            // The marker's own comment characters, after the indentation.
+            let at = at + bytes[at..].iter().take_while(|b| matches!(b, b' ' | b'\t')).count();
+            if let Some((range, kind)) = enclosing(at) {
+                let what = match kind {
+                    NotCode::BlockComment => "a `/* */` comment",
+                    _ => "a string",
+                };
+                let why = format!(
+                    "its `{which}` marker lies inside {what} opened on line {}",
+                    line_of(bytes, range.start)
+                );
+                return Err(not_code(region.start_line, why));
+            }
+        }
+        // (In Python a string alone is still a statement.)
+        let rust = path.extension().is_some_and(|e| e == "rs");
+        if rust && !region.text.trim().is_empty() && !has_code(bytes, region.span.clone(), &spans) {
+            let why = "it holds no code, only comments".to_string();
+            return Err(not_code(region.start_line, why));
+        }
+    }
+    Ok(())
+}
+
+/// Whether `span` of `bytes` has a non-blank byte outside every range of `spans`.
+fn has_code(bytes: &[u8], span: Range<usize>, spans: &[(Range<usize>, NotCode)]) -> bool {
+    let mut at = span.start;
+    let mut i = spans.partition_point(|(r, _)| r.end <= at);
+    while at < span.end {
+        let next = spans.get(i).map_or(span.end, |(r, _)| r.start.clamp(at, span.end));
+        if bytes[at..next].iter().any(|b| !b.is_ascii_whitespace()) {
+            return true;
+        }
+        match spans.get(i) {
+            Some((r, _)) if r.start < span.end => {
+                at = r.end.max(next);
+                i += 1;
+            }
+            _ => break,
+        }
+    }
+    false
+}
+
+fn is_ident_byte(b: u8) -> bool {
+    b.is_ascii_alphanumeric() || b == b'_' || b >= 0x80
+}
+
+/// The comments and literals of Rust source, in order: line and (nested) block comments,
+/// strings (raw, byte and C strings too) and character literals, told from lifetimes.
+fn rust_not_code(text: &str) -> Vec<(Range<usize>, NotCode)> {
+    let b = text.as_bytes();
+    let n = b.len();
+    let to_eol = |i: usize| b[i..].iter().position(|&c| c == b'\n').map_or(n, |p| i + p);
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < n {
+        let start = i;
+        match b[i] {
+            b'/' if b.get(i + 1) == Some(&b'/') => {
+                i = to_eol(i);
+                out.push((start..i, NotCode::LineComment));
+            }
+            b'/' if b.get(i + 1) == Some(&b'*') => {
+                let (mut depth, mut j) = (1usize, i + 2);
+                while j < n && depth > 0 {
+                    match (b[j], b.get(j + 1)) {
+                        (b'/', Some(b'*')) => (depth, j) = (depth + 1, j + 2),
+                        (b'*', Some(b'/')) => (depth, j) = (depth - 1, j + 2),
+                        _ => j += 1,
+                    }
+                }
+                i = j.min(n);
+                out.push((start..i, NotCode::BlockComment));
+            }
+            b'"' => {
+                let mut j = i + 1;
+                while j < n && b[j] != b'"' {
+                    j += if b[j] == b'\\' { 2 } else { 1 };
+                }
+                i = (j + 1).min(n);
+                out.push((start..i, NotCode::Literal));
+            }
+            b'r' if raw_string_at(b, i).is_some() => {
+                let hashes = raw_string_at(b, i).unwrap_or(0);
+                let body = i + 1 + hashes + 1;
+                let mut close = vec![b'"'];
+                close.extend(std::iter::repeat_n(b'#', hashes));
+                i = b[body.min(n)..]
+                    .windows(close.len())
+                    .position(|w| w == close.as_slice())
+                    .map_or(n, |p| body + p + close.len());
+                out.push((start..i, NotCode::Literal));
+            }
+            b'\'' => {
+                // 'x', '\n', '\'' and '\u{..}' are characters; 'a (no closing quote
+                // right after one character) is a lifetime or a label.
+                if b.get(i + 1) == Some(&b'\\') {
+                    let close = b[(i + 3).min(n)..].iter().position(|&c| c == b'\'' || c == b'\n');
+                    i = close.map_or(n, |p| i + 3 + p + 1).min(n);
+                    out.push((start..i, NotCode::Literal));
+                } else {
+                    let width = text[i + 1..].chars().next().map_or(0, char::len_utf8);
+                    if width > 0 && b.get(i + 1 + width) == Some(&b'\'') {
+                        i += width + 2;
+                        out.push((start..i, NotCode::Literal));
+                    } else {
+                        i += 1;
+                    }
+                }
+            }
+            c if is_ident_byte(c) => {
+                // A whole identifier, so a `b"`, `r"` or `'` inside one is not misread.
+                while i < n
+                    && is_ident_byte(b[i])
+                    && !(b[i] == b'r' && raw_string_at(b, i).is_some())
+                {
+                    i += 1;
+                }
+                if i == start {
+                    i += 1;
+                }
+            }
+            _ => i += 1,
+        }
+    }
+    out
+}
+
+/// If a raw string starts at the `r` at `i` (`r"`, `r#"`, also after `b` or `c`), how
+/// many `#` it has.
+fn raw_string_at(b: &[u8], i: usize) -> Option<usize> {
+    let prefix_ok = match i.checked_sub(1).map(|p| b[p]) {
+        None => true,
+        Some(b'b' | b'c') => i < 2 || !is_ident_byte(b[i - 2]),
+        Some(p) => !is_ident_byte(p),
+    };
+    if !prefix_ok || b.get(i) != Some(&b'r') {
+        return None;
+    }
+    let hashes = b[i + 1..].iter().take_while(|&&c| c == b'#').count();
+    (b.get(i + 1 + hashes) == Some(&b'"')).then_some(hashes)
+}
+
+/// The comments and strings of Python source, in order (`'...'`, `"..."`, and the
+/// triple-quoted forms, whatever their prefix).
+fn python_not_code(text: &str) -> Vec<(Range<usize>, NotCode)> {
+    let b = text.as_bytes();
+    let n = b.len();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < n {
+        let start = i;
+        match b[i] {
+            b'#' => {
+                i = b[i..].iter().position(|&c| c == b'\n').map_or(n, |p| i + p);
+                out.push((start..i, NotCode::LineComment));
+            }
+            q @ (b'"' | b'\'') => {
+                let triple = b.get(i + 1) == Some(&q) && b.get(i + 2) == Some(&q);
+                let mut j = if triple { i + 3 } else { i + 1 };
+                loop {
+                    match b.get(j) {
+                        None => break,
+                        Some(b'\\') => j += 2,
+                        Some(b'\n') if !triple => break,
+                        Some(&c) if c == q && !triple => {
+                            j += 1;
+                            break;
+                        }
+                        Some(&c)
+                            if c == q && b.get(j + 1) == Some(&q) && b.get(j + 2) == Some(&q) =>
+                        {
+                            j += 3;
+                            break;
+                        }
+                        Some(_) => j += 1,
+                    }
+                }
+                i = j.min(n);
+                out.push((start..i, NotCode::Literal));
+            }
+            _ => i += 1,
+        }
+    }
+    out
 }
 
 /// Check that a Rust region is whole items or whole statements, and index its symbols.
@@ -662,7 +936,64 @@ mod tests {
         assert_eq!((empty.code(), empty.line()), ("region-bad-name", 2));
 
         let unterminated = p("f.py", "# --- region: a\n").unwrap_err();
-        assert_eq!(unterminated.code(), "region-bad-name");
+        assert_eq!(unterminated.code(), "region-near-miss");
+    }
+
+    #[test]
+    fn near_misses_name_the_marker_to_write() {
+        for (line, write) in [
+            ("#region loop", "# --- region: loop ---"),
+            ("// #region loop", "// --- region: loop ---"),
+            ("// #endregion", "// --- endregion ---"),
+            ("# region: loop", "# --- region: loop ---"),
+            ("// --- region loop ---", "// --- region: loop ---"),
+            ("// --- REGION: loop ---", "// --- region: loop ---"),
+            ("// --- endregion", "// --- endregion ---"),
+            ("// --- endregion loop ---", "// --- endregion ---"),
+            ("# endregion", "# --- endregion ---"),
+            ("// -- region: loop --", "// --- region: loop ---"),
+        ] {
+            let err = p("f.py", &format!("x\n{line}\n")).unwrap_err();
+            assert_eq!((err.code(), err.line()), ("region-near-miss", 2), "{line}");
+            assert!(err.to_string().contains(&format!("write `{write}`")), "{line}: {err}");
+        }
+        for not_a_marker in [
+            "# regions of interest",
+            "# Region of interest: the block",
+            "// region: where the block sits",
+            "// endregion of the map",
+            "#!/usr/bin/env python3",
+            "#[derive(Debug)]",
+            "// the #region of interest",
+        ] {
+            assert!(p("f.py", &format!("{not_a_marker}\n")).unwrap().regions.is_empty());
+        }
+    }
+
+    #[test]
+    fn regions_in_comments_and_strings_are_not_code() {
+        let ghost = "// --- region: g ---\nfn g() {}\n// --- endregion ---\n";
+        for (src, why) in [
+            (format!("/*\n{ghost}*/\n"), "comment opened on line 1"),
+            (format!("fn f() {{}}\n/* a /* b */\n{ghost}*/\n"), "comment opened on line 2"),
+            (format!("const S: &str = \"\n{ghost}\";\n"), "string opened on line 1"),
+            (format!("const S: &[u8] = br##\"\"#\n{ghost}\"##;\n"), "string"),
+            (
+                "// --- region: g ---\n/* fn g() {} */\n// only\n// --- endregion ---\n".into(),
+                "no code",
+            ),
+        ] {
+            let err = p("f.rs", &src).unwrap_err();
+            assert_eq!(err.code(), "region-not-code", "{src}");
+            assert!(err.to_string().contains(why), "{src}: {err}");
+        }
+        let py = "def f():\n    \"\"\"Doc.\n    # --- region: g ---\n    # --- endregion ---\n    \"\"\"\n";
+        assert_eq!(p("f.py", py).unwrap_err().code(), "region-not-code");
+        let fine = "fn q<'a>(s: &'a str) -> char { let _ = (b'\"', '\\'', \"/*\", r\"x\"); '\"' }\n// --- region: g ---\nfn g() { /* a note */ }\n// --- endregion ---\n";
+        assert_eq!(p("f.rs", fine).unwrap().names(), vec!["g"]);
+        let fine_py =
+            "s = 'it''s'  # \"\"\"\n# --- region: g ---\nx = \"#\"\n# --- endregion ---\n";
+        assert_eq!(p("f.py", fine_py).unwrap().names(), vec!["g"]);
     }
 
     #[test]

@@ -234,6 +234,16 @@ pub fn take(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
         }
     }
 
+    for near in &prose.near_misses {
+        let kind = FindingKind::IncludeNearMiss {
+            chapter: id.clone(),
+            written: near.written.clone(),
+            write: near.write.clone(),
+            why: near.why,
+        };
+        snap.findings.push(Finding::new(&prose_path, near.line, kind));
+    }
+
     // The data bindings, typed numbers and code references.
     let rows: Vec<&Row> = snap.rows.iter().collect();
     let data = Data::new(&snap.chapter.meta, &snap.views, &rows);

@@ -8,6 +8,7 @@ mod cli;
 mod gate;
 mod measure;
 mod measured;
+mod near_miss;
 mod page;
 mod parsing;
 mod paths;

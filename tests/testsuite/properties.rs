@@ -32,7 +32,8 @@ proptest! {
     #[test]
     fn fingerprint_is_sha256_of_the_exact_region_bytes(body in body(), name in "[A-Za-z0-9_.-]{1,12}") {
         let file = format!("before\n# --- region: {name} ---\n{body}# --- endregion ---\nafter\n");
-        let regions = region::parse(Path::new("f.py"), file.as_bytes()).unwrap();
+        // Not `.py`: in Python, random text may open a string that holds the end marker.
+        let regions = region::parse(Path::new("f.txt"), file.as_bytes()).unwrap();
         let r = regions.get(&name).unwrap();
         prop_assert_eq!(&r.text, &body);
         prop_assert_eq!(Fingerprint::of(&r.text).hex(), sha256_hex(body.as_bytes()));
