@@ -610,7 +610,7 @@ fn find_close(src: &str, from: usize, close: &str) -> Option<usize> {
             Some(q) if b == q => quote = None,
             Some(_) => {}
             None if matches!(b, b'"' | b'\'' | b'`') => quote = Some(b),
-            None if src[i..].starts_with(close) => return Some(i + close.len()),
+            None if bytes[i..].starts_with(close.as_bytes()) => return Some(i + close.len()),
             None => {}
         }
         i += 1;
@@ -792,6 +792,12 @@ mod tests {
         let src = "{% for i in [1, 2] %}- `a{{i}}`\n{% endfor %}{% if false %}`gone`{% endif %}\n\n```\nx\ny\n```\n";
         let out = p(src).expand(&tera::Context::new()).unwrap();
         assert_eq!(out, "- `a{{i}}`\n- `a{{i}}`\n\n\n```\nx\ny\n```\n");
+    }
+
+    #[test]
+    fn an_unclosed_expression_before_non_ascii_text_is_no_panic() {
+        assert!(p("{% x \u{e9} and more").expressions().is_empty());
+        assert_eq!(p("{{ \"\u{e9}\" }} \u{e9}").expressions().len(), 1);
     }
 
     #[test]

@@ -1,11 +1,12 @@
-//! Property tests: fingerprints are sha256 of the exact bytes, the parser never panics,
-//! whatever the input, and the code fingerprint sees tokens, not layout.
+//! Property tests: fingerprints are sha256 of the exact bytes, the region parser and the
+//! prose scanner never panic nor overflow the stack, whatever the input (nested as deep as
+//! you like), and the code fingerprint sees tokens, not layout.
 
 use std::path::Path;
 
 use chapterkit::code;
 use chapterkit::fingerprint::Fingerprint;
-use chapterkit::region;
+use chapterkit::{nesting, numbers, prose, region};
 use proptest::prelude::*;
 use sha2::{Digest, Sha256};
 
@@ -109,3 +110,150 @@ const SAMPLE_TOKENS: [&str; 31] = [
     "fn", "rate", "(", "k", ":", "u64", ",", "n", ":", "u64", ")", "->", "f64", "{", "let", "x",
     "=", "k", "as", "f64", "*", "0.5", ";", "x", "/", "(", "n", "as", "f64", ")", "}",
 ];
+
+/// Pieces of markdown, template syntax, directives and numbers, to be glued at random.
+fn prose_piece() -> impl Strategy<Value = String> {
+    prop_oneof![
+        Just("{{".to_string()),
+        Just("}}".to_string()),
+        Just("{%".to_string()),
+        Just("%}".to_string()),
+        Just("{% if true %}".to_string()),
+        Just("{% endif %}".to_string()),
+        Just("{% raw %}".to_string()),
+        Just("{#".to_string()),
+        Just("`".to_string()),
+        Just("```\n".to_string()),
+        Just("\n    ".to_string()),
+        Just("\n\n".to_string()),
+        Just("> ".to_string()),
+        Just("- ".to_string()),
+        Just("[include-by-region: a.rs#x]".to_string()),
+        Just("[ Include_by region a.rs".to_string()),
+        Just("(".to_string()),
+        Just(")".to_string()),
+        Just("[".to_string()),
+        Just("](".to_string()),
+        Just("\"".to_string()),
+        Just("'".to_string()),
+        Just("21.5%".to_string()),
+        Just("+0.064".to_string()),
+        Just("43/200".to_string()),
+        Just("3 min".to_string()),
+        Just("1.2.3".to_string()),
+        Just("\u{e9}\u{a0}\u{2212}".to_string()),
+        Just("\u{e000}".to_string()),
+        Just("claim(text=\"7.0%\", holds=x)".to_string()),
+        "[ -~]{0,12}",
+    ]
+}
+
+/// Parse `text` as prose and run every scan the gate runs on it, the tera pass included
+/// (on the parse stack, as the gate does).
+fn scan_prose(text: &str) -> Result<(), TestCaseError> {
+    match prose::parse(Path::new("chapter.md"), text.as_bytes()) {
+        Ok(parsed) => {
+            for e in parsed.expressions() {
+                prop_assert!(parsed.source.get(e.span.clone()).is_some());
+            }
+            for n in &parsed.near_misses {
+                prop_assert!(n.write.starts_with("[include-by-region: ") && n.write.ends_with(']'));
+            }
+            let _ = numbers::check(&parsed, &[]);
+            let _ = nesting::on_parse_stack(|| parsed.expand(&tera::Context::new()));
+        }
+        Err(e) => prop_assert!(
+            matches!(e.kind.code(), "file-not-utf8" | "prose-too-deep" | "prose-template"),
+            "{e}"
+        ),
+    }
+    for found in numbers::scan(text) {
+        prop_assert!(text[found.offset..].starts_with(&found.text));
+    }
+    Ok(())
+}
+
+/// Rust source that nests `depth` deep in one of several ways.
+fn nested_rust(kind: usize, depth: usize) -> String {
+    match kind {
+        0 => format!("{}1{}", "(".repeat(depth), ")".repeat(depth)),
+        1 => vec!["1"; depth.max(1)].join(" + "),
+        2 => format!("{{ {}0 }}", "- ".repeat(depth)),
+        3 => format!("{}1{}", "[".repeat(depth), "]".repeat(depth)),
+        4 => format!("{{ let _x: {}u8{} = 0; 1 }}", "Vec<".repeat(depth), ">".repeat(depth)),
+        5 => format!("{}1{}", "{".repeat(depth), "}".repeat(depth)),
+        _ => format!("{{ let f = {}1; 1 }}", "|x| ".repeat(depth)),
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn prose_scanner_never_panics(pieces in prop::collection::vec(prose_piece(), 0..60)) {
+        scan_prose(&pieces.concat())?;
+    }
+
+    #[test]
+    fn prose_scanner_survives_any_nesting(kind in 0..6usize, depth in 0..5000usize) {
+        let text = match kind {
+            0 => format!("x {{{{ {}1{} }}}} y", "(".repeat(depth), ")".repeat(depth)),
+            1 => format!("{}x{}", "{% if true %}".repeat(depth), "{% endif %}".repeat(depth)),
+            2 => format!("{}x{}", "[".repeat(depth), "]".repeat(depth)),
+            3 => format!("{}21.5%\n", "> ".repeat(depth)),
+            // (Each item indents further: keep the text's size linear in the depth.)
+            4 => (0..depth / 20).map(|i| format!("{}- 0.5\n", "  ".repeat(i))).collect(),
+            _ => format!("{}0.5{}", "*_".repeat(depth), "_*".repeat(depth)),
+        };
+        scan_prose(&text)?;
+    }
+
+    #[test]
+    fn region_parser_survives_any_nesting(kind in 0..7usize, depth in 0..20_000usize) {
+        let text = format!(
+            "fn main() {{\n// --- region: deep ---\nlet _v = {};\n// --- endregion ---\n}}\n",
+            nested_rust(kind, depth)
+        );
+        // Each reader either reads it or refuses it; none may crash.
+        let _ = region::symbols(&text);
+        let _ = code::token_hash(&text);
+        if let Err(e) = region::parse(Path::new("f.rs"), text.as_bytes()) {
+            prop_assert!(matches!(e.code(), "code-too-deep" | "region-not-syntax"), "{e}");
+        }
+    }
+
+    #[test]
+    fn region_parser_never_panics_on_comment_and_string_soup(
+        lines in prop::collection::vec(
+            prop_oneof![
+                Just("// --- region: a ---".to_string()),
+                Just("# --- region: b ---".to_string()),
+                Just("// --- endregion ---".to_string()),
+                Just("# --- endregion ---".to_string()),
+                Just("#region c".to_string()),
+                Just("// --- Region d".to_string()),
+                Just("/*".to_string()),
+                Just("*/".to_string()),
+                Just("\"".to_string()),
+                Just("r#\"".to_string()),
+                Just("\"#".to_string()),
+                Just("'".to_string()),
+                Just("'\\'".to_string()),
+                Just("\"\"\"".to_string()),
+                Just("'''".to_string()),
+                Just("fn f<'a>() {}".to_string()),
+                "[ -~]{0,20}",
+            ],
+            0..24,
+        ),
+    ) {
+        let text = lines.join("\n");
+        for path in ["f.rs", "f.py"] {
+            if let Ok(regions) = region::parse(Path::new(path), text.as_bytes()) {
+                for r in &regions.regions {
+                    prop_assert_eq!(&text[r.span.clone()], r.text.as_str());
+                }
+            }
+        }
+    }
+}
