@@ -15,6 +15,8 @@ use std::path::{Path, PathBuf};
 
 use pulldown_cmark::{CodeBlockKind, Event, LinkType, Options, Parser, Tag, TagEnd};
 
+use crate::nesting;
+
 /// Where the prose lives inside a chapter directory.
 pub const PROSE_FILE: &str = "prose/chapter.md";
 
@@ -41,6 +43,24 @@ pub struct Prose {
     /// Byte ranges of the prose's own text: paragraphs, headings, list items and table
     /// cells, outside code, HTML and autolinks (link destinations are never text).
     pub text: Vec<Range<usize>>,
+    /// Lines that are almost include directives, and would be printed as they stand.
+    pub near_misses: Vec<NearMiss>,
+}
+
+/// A line of the prose that is almost an include directive: misspelt (a stray space, no
+/// colon, another case, `_` for `-`, a missing bracket), or right but where it does not
+/// make a panel (in an indented code block, in a fenced block with other lines, or in a
+/// paragraph).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NearMiss {
+    /// 1-based line.
+    pub line: usize,
+    /// The line as written, trimmed.
+    pub written: String,
+    /// The directive to write instead.
+    pub write: String,
+    /// Why it is not a directive.
+    pub why: &'static str,
 }
 
 /// An inline code span of the prose.
@@ -124,6 +144,15 @@ pub enum ProseErrorKind {
     /// The file is not valid UTF-8.
     #[error("the prose is not valid UTF-8; save it as UTF-8, then run `cargo xtask check`")]
     NotUtf8,
+    /// A template expression, or the nesting of template blocks, is larger than the
+    /// template parser may read (see [`crate::nesting`]).
+    #[error("{what} than chapterkit reads ({limit}); the template parser recurses on each, so split it: compute the value in the artifact or bind a part with `{{% set %}}`, then run `cargo xtask check`")]
+    TooDeep {
+        /// What is too large, e.g. "this expression has more tokens".
+        what: &'static str,
+        /// The limit.
+        limit: usize,
+    },
     /// The tera pass (data bindings) failed.
     #[error("the prose's template expressions do not render: {message}; fix the `{{{{ }}}}` / `{{% %}}` expression, then run `cargo xtask check`")]
     Template {
@@ -138,6 +167,7 @@ impl ProseErrorKind {
         match self {
             ProseErrorKind::NotUtf8 => "file-not-utf8",
             ProseErrorKind::Template { .. } => "prose-template",
+            ProseErrorKind::TooDeep { .. } => "prose-too-deep",
         }
     }
 }
@@ -159,28 +189,34 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
         kind: ProseErrorKind::NotUtf8,
     })?;
     let mut directives = Vec::new();
+    let (mut directive_lines, mut span_lines) = (Locator::new(source), Locator::new(source));
     let mut protected = Vec::new();
     let mut code_spans = Vec::new();
     let mut text_ranges = Vec::new();
     // Inside a code block, or inside an autolink (whose text is its URL).
     let (mut in_code, mut in_autolink) = (false, 0usize);
-    // The fenced block being read: (span, text, offset of its first text).
-    let mut block: Option<(Range<usize>, String, Option<usize>)> = None;
+    // The code block being read: (span, whether fenced, text, offset of its first text).
+    let mut block: Option<(Range<usize>, bool, String, Option<usize>)> = None;
+    let mut near_misses = Vec::new();
+    let mut near_lines = Locator::new(source);
     for (event, range) in Parser::new_ext(source, options()).into_offset_iter() {
         match event {
             Event::Start(Tag::CodeBlock(kind)) => {
                 protected.push(range.clone());
                 in_code = true;
-                if matches!(kind, CodeBlockKind::Fenced(_)) {
-                    block = Some((range, String::new(), None));
-                }
+                let fenced = matches!(kind, CodeBlockKind::Fenced(_));
+                block = Some((range, fenced, String::new(), None));
+            }
+            Event::Start(Tag::Paragraph) => {
+                let why = "outside a fenced block it is printed as text";
+                near_misses.extend(near_misses_in(source, range, &mut near_lines, why));
             }
             Event::Start(Tag::Link { link_type: LinkType::Autolink | LinkType::Email, .. }) => {
                 in_autolink += 1;
             }
             Event::End(TagEnd::Link) if in_autolink > 0 => in_autolink -= 1,
             Event::Text(text) => {
-                if let Some((_, body, first)) = &mut block {
+                if let Some((_, _, body, first)) = &mut block {
                     body.push_str(&text);
                     first.get_or_insert(range.start);
                 }
@@ -190,19 +226,28 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
             }
             Event::End(TagEnd::CodeBlock) => {
                 in_code = false;
-                if let Some((span, body, first)) = block.take() {
-                    if let Some(kind) = directive_in(&body) {
-                        let at = first.unwrap_or(span.start);
-                        directives.push(Directive {
-                            kind,
-                            line: line_of(source.as_bytes(), at),
-                            span,
-                        });
+                if let Some((span, fenced, body, first)) = block.take() {
+                    match directive_in(&body) {
+                        Some(kind) if fenced => {
+                            let at = first.unwrap_or(span.start);
+                            let line = directive_lines.line(at);
+                            directives.push(Directive { kind, line, span });
+                        }
+                        _ => {
+                            let why = if !fenced {
+                                "an indented code block prints it as code"
+                            } else if body.lines().filter(|l| !l.trim().is_empty()).count() > 1 {
+                                "it shares its fenced block with other lines, so the block is printed as code"
+                            } else {
+                                "it is not written exactly, so the block is printed as code"
+                            };
+                            near_misses.extend(near_misses_in(source, span, &mut near_lines, why));
+                        }
                     }
                 }
             }
             Event::Code(code) => {
-                let (line, column) = line_col(source, range.start);
+                let (line, column) = span_lines.locate(range.start);
                 code_spans.push(CodeSpan {
                     code: code.to_string(),
                     span: range.clone(),
@@ -215,22 +260,163 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
         }
     }
     protected.sort_by_key(|r| r.start);
-    Ok(Prose {
+    let prose = Prose {
         path: path.to_path_buf(),
         source: source.to_string(),
         directives,
         protected,
         code_spans,
         text: text_ranges,
-    })
+        near_misses,
+    };
+    prose.check_nesting()?;
+    Ok(prose)
 }
 
-/// 1-based line and column (in characters) of byte `offset` in `source`.
+/// Tags that open a block, and the tags that close one.
+const BLOCK_OPEN: [&str; 5] = ["if", "for", "macro", "block", "filter"];
+const BLOCK_CLOSE: [&str; 5] = ["endif", "endfor", "endmacro", "endblock", "endfilter"];
+
+impl Prose {
+    /// Every template expression within [`nesting::TEMPLATE_TOKENS`] tokens, and template
+    /// blocks nested at most [`nesting::TEMPLATE_BLOCKS`] deep.
+    fn check_nesting(&self) -> Result<(), ProseError> {
+        let too_deep = |line: usize, what: &'static str, limit: usize| ProseError {
+            path: self.path.clone(),
+            line,
+            kind: ProseErrorKind::TooDeep { what, limit },
+        };
+        let mut open = 0usize;
+        for e in self.expressions() {
+            if e.kind == ExpressionKind::Comment {
+                continue;
+            }
+            if let Err(limit) = nesting::template_tokens(&e.inner) {
+                return Err(too_deep(e.line, "this template expression has more tokens", limit));
+            }
+            let word = e.inner.split_whitespace().next().unwrap_or("");
+            if e.kind == ExpressionKind::Tag && BLOCK_OPEN.contains(&word) {
+                open += 1;
+                if open > nesting::TEMPLATE_BLOCKS {
+                    return Err(too_deep(
+                        e.line,
+                        "template blocks (`{% if %}`, `{% for %}`, ...) nest deeper",
+                        nesting::TEMPLATE_BLOCKS,
+                    ));
+                }
+            } else if e.kind == ExpressionKind::Tag && BLOCK_CLOSE.contains(&word) {
+                open = open.saturating_sub(1);
+            }
+        }
+        Ok(())
+    }
+}
+
+/// 1-based line and column (in characters) of byte `offset` in `source`. To locate many
+/// offsets of one source, use a [`Locator`].
 pub fn line_col(source: &str, offset: usize) -> (usize, usize) {
-    let before = &source[..offset.min(source.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    (line, column)
+    Locator::new(source).locate(offset)
+}
+
+/// Turns byte offsets of one source into 1-based lines and columns (in characters). Asked
+/// in increasing order, it reads the source once in all; an offset before the last one
+/// asked starts again from the top.
+#[derive(Debug, Clone)]
+pub struct Locator<'a> {
+    source: &'a str,
+    /// The byte offset reached, and its line and column.
+    at: usize,
+    line: usize,
+    column: usize,
+}
+
+impl<'a> Locator<'a> {
+    /// A locator at the start of `source`.
+    pub fn new(source: &'a str) -> Locator<'a> {
+        Locator { source, at: 0, line: 1, column: 1 }
+    }
+
+    /// The line and column of byte `offset` (clamped to the source, and down to a
+    /// character boundary).
+    pub fn locate(&mut self, offset: usize) -> (usize, usize) {
+        let mut offset = offset.min(self.source.len());
+        while !self.source.is_char_boundary(offset) {
+            offset -= 1;
+        }
+        if offset < self.at {
+            *self = Locator::new(self.source);
+        }
+        for &b in &self.source.as_bytes()[self.at..offset] {
+            if b == b'\n' {
+                self.line += 1;
+                self.column = 1;
+            } else if b & 0xC0 != 0x80 {
+                // Not a UTF-8 continuation byte: a new character.
+                self.column += 1;
+            }
+        }
+        self.at = offset;
+        (self.line, self.column)
+    }
+
+    /// The line of byte `offset`.
+    pub fn line(&mut self, offset: usize) -> usize {
+        self.locate(offset).0
+    }
+}
+
+/// The lines of `source[range]` that look like an include directive, each with the
+/// directive to write and `why` it is not one.
+fn near_misses_in(
+    source: &str,
+    range: Range<usize>,
+    lines: &mut Locator<'_>,
+    why: &'static str,
+) -> Vec<NearMiss> {
+    let mut out = Vec::new();
+    let mut at = range.start;
+    for line in source[range].split_inclusive('\n') {
+        let written = line.trim().trim_start_matches(|c: char| c == '>' || c.is_whitespace());
+        if let Some(write) = directive_to_write(written) {
+            let line = lines.line(at);
+            out.push(NearMiss { line, written: written.to_string(), write, why });
+        }
+        at += line.len();
+    }
+    out
+}
+
+/// If `line` (trimmed) looks like an include directive, the directive it means: the words
+/// `include by region` in any case, with `-`, `_` or spaces between them, then `:` (or
+/// a `[` before them), then the target.
+fn directive_to_write(line: &str) -> Option<String> {
+    let bracket = line.starts_with('[');
+    let mut letters = 0usize;
+    let mut end = None;
+    // Match "includebyregion" over the letters, skipping separators.
+    let word = b"includebyregion";
+    for (i, c) in line.char_indices().skip(usize::from(bracket)) {
+        if c.is_whitespace() || c == '-' || c == '_' {
+            continue;
+        }
+        if letters < word.len() && c.eq_ignore_ascii_case(&char::from(word[letters])) {
+            letters += 1;
+            if letters == word.len() {
+                end = Some(i + c.len_utf8());
+                break;
+            }
+            continue;
+        }
+        return None;
+    }
+    let rest = &line[end?..];
+    if !bracket && !rest.trim_start().starts_with(':') {
+        return None;
+    }
+    let target = rest.trim_start().trim_start_matches(':').trim();
+    let target = target.split(']').next().unwrap_or("").trim();
+    let target = if target.is_empty() { "FILE#REGION" } else { target };
+    Some(format!("{INCLUDE} {target}]"))
 }
 
 /// The directive a fenced block's text holds, if its only line is one.
@@ -278,39 +464,35 @@ impl Prose {
                 "the characters U+E000 and U+E001 are reserved".to_string(),
             ));
         }
-        // Replace every protected range with a token that keeps its line count, so tera's
-        // line numbers are the original file's.
+        // Replace every protected range with a token (its number between the two reserved
+        // characters) followed by as many newlines as it has, so tera's line numbers are
+        // the original file's.
         let mut template = String::with_capacity(self.source.len());
-        let mut tokens = Vec::with_capacity(self.protected.len());
+        let mut originals: Vec<&str> = Vec::with_capacity(self.protected.len());
         let mut at = 0;
-        for (i, range) in self.protected.iter().enumerate() {
+        for range in &self.protected {
             if range.start < at {
                 continue;
             }
             template.push_str(&self.source[at..range.start]);
             let original = &self.source[range.clone()];
-            let token = format!(
-                "{PROTECT_OPEN}{i}{PROTECT_CLOSE}{}",
-                "\n".repeat(original.matches('\n').count())
-            );
-            template.push_str(&token);
-            tokens.push((token, original));
+            template.push(PROTECT_OPEN);
+            template.push_str(&originals.len().to_string());
+            template.push(PROTECT_CLOSE);
+            template.extend(std::iter::repeat_n('\n', original.matches('\n').count()));
+            originals.push(original);
             at = range.end;
         }
         template.push_str(&self.source[at..]);
 
-        let mut rendered = tera.render_str(&template, context).map_err(|e| {
+        let rendered = tera.render_str(&template, context).map_err(|e| {
             let message = error_chain(&e);
             let line = tera_line(&message)
                 .or_else(|| self.line_of_named(&template, &message))
                 .unwrap_or(1);
             error(line, message)
         })?;
-        // The close character makes every token unambiguous (`1` never matches in `12`).
-        for (token, original) in &tokens {
-            rendered = rendered.replace(token.as_str(), original);
-        }
-        Ok(rendered)
+        Ok(restore(&rendered, &originals))
     }
 }
 
@@ -323,6 +505,7 @@ impl Prose {
         let mut at = 0;
         let mut protected = self.protected.iter().peekable();
         let mut raw = false;
+        let mut lines = Locator::new(src);
         while let Some(found) = src[at..].find('{') {
             let open = at + found;
             while protected.peek().is_some_and(|r| r.end <= open) {
@@ -355,7 +538,7 @@ impl Prose {
                 at = end;
                 continue;
             }
-            let (line, column) = line_col(src, open);
+            let (line, column) = lines.locate(open);
             out.push(Expression { kind, span: open..end, inner, line, column });
             at = end;
         }
@@ -383,6 +566,38 @@ impl Prose {
     }
 }
 
+/// `rendered` with every protection token put back to its original text, in one pass (a
+/// token may appear any number of times: a loop repeats it, a false `if` drops it).
+fn restore(rendered: &str, originals: &[&str]) -> String {
+    let mut out = String::with_capacity(rendered.len());
+    let mut rest = rendered;
+    while let Some(open) = rest.find(PROTECT_OPEN) {
+        out.push_str(&rest[..open]);
+        let after = &rest[open + PROTECT_OPEN.len_utf8()..];
+        let token = after
+            .find(PROTECT_CLOSE)
+            .and_then(|close| Some((close, originals.get(after[..close].parse::<usize>().ok()?)?)));
+        let Some((close, original)) = token else {
+            // Not a token of ours (the source has none of these characters): keep it.
+            out.push(PROTECT_OPEN);
+            rest = after;
+            continue;
+        };
+        out.push_str(original);
+        // The newlines that stood in for the original's own.
+        let mut tail = &after[close + PROTECT_CLOSE.len_utf8()..];
+        for _ in 0..original.matches('\n').count() {
+            match tail.strip_prefix('\n') {
+                Some(t) => tail = t,
+                None => break,
+            }
+        }
+        rest = tail;
+    }
+    out.push_str(rest);
+    out
+}
+
 /// The end (exclusive) of the expression whose body starts at `from` and that `close`
 /// ends, skipping quoted strings.
 fn find_close(src: &str, from: usize, close: &str) -> Option<usize> {
@@ -395,7 +610,7 @@ fn find_close(src: &str, from: usize, close: &str) -> Option<usize> {
             Some(q) if b == q => quote = None,
             Some(_) => {}
             None if matches!(b, b'"' | b'\'' | b'`') => quote = Some(b),
-            None if src[i..].starts_with(close) => return Some(i + close.len()),
+            None if bytes[i..].starts_with(close.as_bytes()) => return Some(i + close.len()),
             None => {}
         }
         i += 1;
@@ -503,9 +718,34 @@ mod tests {
     }
 
     #[test]
-    fn a_block_with_more_lines_is_ordinary_code() {
+    fn a_block_with_more_lines_is_ordinary_code_and_a_near_miss() {
         let prose = p("```\n[include-by-region: a.rs#x]\nmore\n```\n");
         assert!(prose.directives.is_empty());
+        assert_eq!(prose.near_misses.len(), 1);
+        assert_eq!(prose.near_misses[0].line, 2);
+    }
+
+    #[test]
+    fn near_misses_give_the_directive_to_write() {
+        for (written, write) in [
+            ("[ include-by-region: a.rs#x]", "[include-by-region: a.rs#x]"),
+            ("[include-by-region a.rs#x]", "[include-by-region: a.rs#x]"),
+            ("[INCLUDE_BY_REGION: a.rs#x]", "[include-by-region: a.rs#x]"),
+            ("[include by region: a.rs#x", "[include-by-region: a.rs#x]"),
+            ("include-by-region: a.rs#x", "[include-by-region: a.rs#x]"),
+            ("[include-by-region:]", "[include-by-region: FILE#REGION]"),
+        ] {
+            assert_eq!(directive_to_write(written).as_deref(), Some(write), "{written}");
+        }
+        for not_one in ["Include by region is the way.", "[include] x", "[link](include-by-region)"]
+        {
+            assert_eq!(directive_to_write(not_one), None, "{not_one}");
+        }
+        let src = "Text.\n\n    [include-by-region: a.rs#x]\n\n> [include-by-region: b.rs#y]\n\n```\n[include-by-region: c.rs#z]\n```\n";
+        let prose = p(src);
+        let lines: Vec<usize> = prose.near_misses.iter().map(|n| n.line).collect();
+        assert_eq!(lines, vec![3, 5]);
+        assert_eq!(prose.directives.len(), 1);
     }
 
     #[test]
@@ -545,6 +785,35 @@ mod tests {
         .unwrap();
         assert!(html.contains("<figure>a.rs#r</figure>"), "{html}");
         assert!(html.contains("&lt;b&gt;"), "{html}");
+    }
+
+    #[test]
+    fn protected_code_comes_back_however_often_the_template_prints_it() {
+        let src = "{% for i in [1, 2] %}- `a{{i}}`\n{% endfor %}{% if false %}`gone`{% endif %}\n\n```\nx\ny\n```\n";
+        let out = p(src).expand(&tera::Context::new()).unwrap();
+        assert_eq!(out, "- `a{{i}}`\n- `a{{i}}`\n\n\n```\nx\ny\n```\n");
+    }
+
+    #[test]
+    fn an_unclosed_expression_before_non_ascii_text_is_no_panic() {
+        assert!(p("{% x \u{e9} and more").expressions().is_empty());
+        assert_eq!(p("{{ \"\u{e9}\" }} \u{e9}").expressions().len(), 1);
+    }
+
+    #[test]
+    fn the_locator_agrees_with_counting_from_the_top() {
+        let src = "ab\n\u{e9}t\u{e9}\n\nxyz";
+        let mut locator = Locator::new(src);
+        for offset in (0..=src.len()).chain([3, 0, 9, 100]) {
+            let offset = offset.min(src.len());
+            if !src.is_char_boundary(offset) {
+                continue;
+            }
+            let before = &src[..offset];
+            let line = before.matches('\n').count() + 1;
+            let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+            assert_eq!(locator.locate(offset), (line, column), "offset {offset}");
+        }
     }
 
     #[test]

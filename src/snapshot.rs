@@ -256,6 +256,16 @@ fn read(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
         }
     }
 
+    for near in &prose.near_misses {
+        let kind = FindingKind::IncludeNearMiss {
+            chapter: id.clone(),
+            written: near.written.clone(),
+            write: near.write.clone(),
+            why: near.why,
+        };
+        snap.findings.push(Finding::new(&prose_path, near.line, kind));
+    }
+
     // The page's data.
     match page::build(&snap) {
         Ok(page) => snap.page = Some(page),
@@ -275,7 +285,8 @@ fn read(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
             return Ok(snap);
         }
     };
-    let mut tera = match shortcodes::tera(&snap.chapter, &templates) {
+    let built = crate::nesting::on_parse_stack(|| shortcodes::tera(&snap.chapter, &templates));
+    let mut tera = match built {
         Ok(tera) => tera,
         Err((path, message)) => {
             snap.push(path, 1, FindingKind::Prose(ProseErrorKind::Template { message }));
@@ -323,7 +334,9 @@ impl Snapshot {
                 )),
             }
         }
-        if self.measurable {
+        // An artifact whose regions cannot be read is reported once, by its own finding.
+        let artifact_broken = self.artifact.as_ref().is_some_and(|k| self.broken.contains(k));
+        if self.measurable && !artifact_broken {
             match code::inputs(&self.chapter) {
                 Ok(inputs) => self.inputs = Some(inputs),
                 Err(e) => self.push(
@@ -534,7 +547,9 @@ impl Snapshot {
         index: Option<&coderef::Index>,
     ) {
         let path = prose.path.clone();
-        let (expanded, problems) = bindings::expand(prose, data, tera);
+        // tera parses and renders recursively: give it the parse stack.
+        let (expanded, problems) =
+            crate::nesting::on_parse_stack(|| bindings::expand(prose, data, tera));
         for located in problems {
             let mut finding = Finding::new(&path, located.line, self.problem_kind(located.problem));
             finding.column = located.column;
@@ -573,7 +588,8 @@ impl Snapshot {
     ) {
         let Some(expanded) = &self.expanded else { return };
         for name in shortcodes::sections_in(expanded) {
-            match tera.render(&name, &data.context) {
+            let rendered = crate::nesting::on_parse_stack(|| tera.render(&name, &data.context));
+            match rendered {
                 Ok(html) => {
                     self.sections.insert(name, html);
                 }
