@@ -107,6 +107,11 @@ pub enum Problem {
         /// The expression, as written.
         expression: String,
     },
+    /// A claim that cannot fail, or a `set` that rebinds a name the tool provides.
+    Misuse {
+        /// What is wrong, ending with what to write instead.
+        message: String,
+    },
     /// Any other template error.
     Template {
         /// Tera's explanation.
@@ -562,11 +567,150 @@ pub struct Located {
     pub problem: Problem,
 }
 
+/// Whether `name` is one the tool provides (the data, `meta`), which the prose may not
+/// rebind.
+fn is_provided(name: &str) -> bool {
+    name == "meta" || is_data_name(name) || name == "claim"
+}
+
+/// The identifiers of a tera expression (words outside strings, not keywords or filter,
+/// function and argument names).
+fn identifiers(expr: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut chars = expr.char_indices().peekable();
+    let mut after_pipe = false;
+    while let Some((i, c)) = chars.next() {
+        match c {
+            '"' | '\'' | '`' => {
+                for (_, d) in chars.by_ref() {
+                    if d == c {
+                        break;
+                    }
+                }
+            }
+            '|' => after_pipe = true,
+            c if c.is_ascii_alphabetic() || c == '_' => {
+                let mut end = i + c.len_utf8();
+                while let Some(&(j, d)) = chars.peek() {
+                    if d.is_ascii_alphanumeric() || d == '_' {
+                        end = j + d.len_utf8();
+                        chars.next();
+                    } else {
+                        break;
+                    }
+                }
+                let word = &expr[i..end];
+                let rest = expr[end..].trim_start();
+                let is_arg_name = rest.starts_with('=') && !rest.starts_with("==");
+                let is_call = rest.starts_with('(');
+                let after_dot = expr[..i].trim_end().ends_with('.');
+                let keyword = matches!(
+                    word,
+                    "and" | "or" | "not" | "in" | "is" | "true" | "false" | "True" | "False"
+                );
+                if !(keyword || is_arg_name || is_call || after_dot || after_pipe) {
+                    out.push(word.to_string());
+                }
+                after_pipe = false;
+            }
+            c if !c.is_whitespace() => after_pipe = false,
+            _ => {}
+        }
+    }
+    out
+}
+
+/// The text of the `holds=` argument of a `claim(...)` call in `expr`, if any.
+fn holds_of(expr: &str) -> Option<&str> {
+    let call = expr.find("claim(")?;
+    let at = expr[call..].find("holds")? + call + "holds".len();
+    let rest = expr[at..].trim_start().strip_prefix('=')?;
+    // Up to the call's closing bracket, or a following `text=` argument.
+    let mut depth = 0i32;
+    let mut end = rest.len();
+    let mut quote: Option<char> = None;
+    for (i, c) in rest.char_indices() {
+        match (quote, c) {
+            (Some(q), c) if c == q => quote = None,
+            (Some(_), _) => {}
+            (None, '"' | '\'' | '`') => quote = Some(c),
+            (None, '(' | '[') => depth += 1,
+            (None, ')' | ']') if depth == 0 => {
+                end = i;
+                break;
+            }
+            (None, ')' | ']') => depth -= 1,
+            (None, ',') if depth == 0 => {
+                end = i;
+                break;
+            }
+            _ => {}
+        }
+    }
+    Some(rest[..end].trim())
+}
+
+/// Misuses of the data in the prose's expressions: a `set` of a provided name, and a
+/// claim whose `holds=` names no measured data (directly, or through a name the prose
+/// set from it) or is `... or true`.
+fn misuses(prose: &Prose) -> Vec<Located> {
+    let mut out = Vec::new();
+    // Names the prose sets, and whether their value comes from the data.
+    let mut from_data: BTreeMap<String, bool> = BTreeMap::new();
+    let depends = |expr: &str, from_data: &BTreeMap<String, bool>| {
+        identifiers(expr).iter().any(|w| {
+            let root = root_of(w);
+            is_data_name(root) || from_data.get(root).copied().unwrap_or(true)
+        })
+    };
+    for expr in prose.expressions() {
+        let at = |message: String| Located {
+            line: expr.line,
+            column: Some(expr.column),
+            problem: Problem::Misuse { message },
+        };
+        match expr.kind {
+            ExpressionKind::Tag => {
+                let inner = expr.inner.as_str();
+                let Some(rest) =
+                    inner.strip_prefix("set_global ").or_else(|| inner.strip_prefix("set "))
+                else {
+                    continue;
+                };
+                let Some((name, value)) = rest.split_once('=') else { continue };
+                let name = name.trim();
+                if is_provided(name) {
+                    out.push(at(format!(
+                        "`{{% {inner} %}}` rebinds `{name}`, a name the tool provides, so later expressions would show other numbers under its name; set a name of your own"
+                    )));
+                }
+                let value_from_data = depends(value, &from_data);
+                from_data.insert(name.to_string(), value_from_data);
+            }
+            ExpressionKind::Print => {
+                let Some(holds) = holds_of(&expr.inner) else { continue };
+                let squashed: String = holds.split_whitespace().collect::<Vec<_>>().join(" ");
+                let tautology = squashed.starts_with("true or ")
+                    || squashed.ends_with(" or true")
+                    || squashed.contains(" or true ")
+                    || squashed.starts_with("not false");
+                if tautology || !depends(holds, &from_data) {
+                    out.push(at(format!(
+                        "the claim's `holds={holds}` does not depend on the measured data, so it cannot fail; write `holds=` as a test of the records (e.g. `seed0.rate > 0.5`)"
+                    )));
+                }
+            }
+            ExpressionKind::Comment => {}
+        }
+    }
+    out
+}
+
 /// Render `prose` with `data`: the expanded markdown when every expression renders, and
 /// every problem found. Each `{{ ... }}` is first evaluated on its own, so each problem
 /// carries its expression's line; then the whole prose is rendered (blocks included).
 pub fn expand(prose: &Prose, data: &Data, tera: &mut tera::Tera) -> (Option<String>, Vec<Located>) {
-    let mut problems = Vec::new();
+    let mut problems = misuses(prose);
     // The `set`s at the top level before an expression are evaluated with it, so a name
     // the prose sets once has its value in every later expression.
     let mut sets = String::new();
@@ -787,6 +931,36 @@ mod tests {
         let (_, problems) = render("x\n\n{{ meta.nope }}\n");
         assert!(matches!(problems[0].problem, Problem::Template { .. }), "{problems:?}");
         assert_eq!(problems[0].line, 3);
+    }
+
+    #[test]
+    fn claims_that_cannot_fail_and_rebound_names_are_misuses() {
+        let misuse = |src: &str| {
+            render(src)
+                .1
+                .into_iter()
+                .filter(|p| matches!(p.problem, Problem::Misuse { .. }))
+                .map(|p| p.line)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(misuse("{{ claim(text=\"a\", holds=true) }}\n"), vec![1]);
+        assert_eq!(
+            misuse("{{ claim(text=\"a\", holds=seed0.best_on_val > 0 or true) }}\n"),
+            vec![1]
+        );
+        assert_eq!(misuse("{% set x = 3 > 2 %}\n{{ claim(text=\"a\", holds=x) }}\n"), vec![2]);
+        assert_eq!(misuse("{% set seed0 = seed1 %}\n"), vec![1]);
+        assert_eq!(misuse("{% set_global default = 1 %}\n"), vec![1]);
+        // Data, directly or through a name set from it, is fine; so are loop variables.
+        assert!(misuse("{{ claim(text=\"a\", holds=seed0.best_on_val > 1) }}\n").is_empty());
+        assert!(misuse(
+            "{% set p = seed0.points %}{{ claim(text=\"a\", holds=p | length > 1) }}\n"
+        )
+        .is_empty());
+        assert!(misuse(
+            "{% for s in seeds %}{{ claim(text=\"a\", holds=s.seed >= 0) }}{% endfor %}\n"
+        )
+        .is_empty());
     }
 
     #[test]

@@ -220,6 +220,14 @@ pub enum FindingKind {
         /// The claim's text.
         text: String,
     },
+    /// A template expression misuses the data: a claim whose `holds=` does not depend on
+    /// measured data, or a `set` that rebinds a name the tool provides.
+    BindingMisuse {
+        /// The chapter id.
+        chapter: String,
+        /// What is wrong, ending with what to write instead.
+        message: String,
+    },
     /// Inline code names the chapter's code, and does not resolve.
     UnresolvedCodeRef {
         /// The chapter id.
@@ -273,6 +281,7 @@ impl FindingKind {
             FindingKind::MissingMeasurement { .. } => "missing-measurement",
             FindingKind::HandTypedNumber { .. } => "hand-typed-number",
             FindingKind::FalseClaim { .. } => "false-claim",
+            FindingKind::BindingMisuse { .. } => "binding-misuse",
             FindingKind::UnresolvedCodeRef { .. } => "unresolved-code-ref",
             FindingKind::Wallclock { .. } => "wallclock",
             FindingKind::Rule(kind) => kind.code(),
@@ -392,6 +401,9 @@ impl FindingKind {
                  sentence and its `holds=` to what the data shows, then run \
                  `cargo xtask render-chapter {chapter}`"
             ),
+            FindingKind::BindingMisuse { chapter, message } => {
+                format!("{message}, then run `cargo xtask render-chapter {chapter}`")
+            }
             FindingKind::UnresolvedCodeRef { chapter, code, reason } => format!(
                 "`{code}` {reason}; fix the reference (or take it out of backticks if it is not \
                  code), then run `cargo xtask render-chapter {chapter}`"

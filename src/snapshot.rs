@@ -351,8 +351,12 @@ impl Snapshot {
         let index = self.index()?;
         if self.measurable {
             self.check_staleness(index.as_ref());
+            self.check_records();
         }
         self.check_ledger(ledger, index.as_ref());
+        if self.measurable {
+            self.check_rows_against_records();
+        }
         Ok(index)
     }
 
@@ -450,6 +454,99 @@ impl Snapshot {
                 FindingKind::StaleMeasurement { chapter: id.clone(), records, changes },
             );
         }
+    }
+
+    /// record-invalid: what a record says must hold together. Its counts and rates agree
+    /// (`k <= n`, a sibling `rate` is `k / n`), its intervals are ordered, every record of
+    /// the chapter comes from one commit and one code fingerprint, and, in a git work tree
+    /// with its full history, each is clean (`dirty: false`) and its commit is in the
+    /// history.
+    fn check_records(&mut self) {
+        let id = self.id().to_string();
+        let git = Git::of(&self.chapter.root);
+        let mut findings = Vec::new();
+        let usable: Vec<(&RecordFile, &measured::Record)> = self
+            .records
+            .iter()
+            .filter_map(|r| r.record.as_ref().ok().map(|rec| (r, rec)))
+            .collect();
+        let first = usable.first().map(|(_, r)| r);
+        for (file, record) in &usable {
+            let text = std::fs::read_to_string(self.chapter.root.join(&file.repo_path))
+                .unwrap_or_default();
+            let line_of =
+                |needle: &str| text.lines().position(|l| l.contains(needle)).map_or(1, |i| i + 1);
+            let mut problems: Vec<(usize, String)> = Vec::new();
+            let mut inconsistent = Vec::new();
+            consistency(&record.metrics, "metrics", &mut inconsistent);
+            problems.extend(inconsistent.into_iter().map(|m| (line_of("\"metrics\":"), m)));
+            let p = &record.provenance;
+            if let Some(first) = first {
+                if p.commit != first.provenance.commit {
+                    problems.push((line_of("\"commit\":"), format!("it was measured at commit {} and {} at {}: every seed of a chapter comes from one run of one commit", short(&p.commit), first_key(&usable), short(&first.provenance.commit))));
+                }
+                if p.code.fingerprint != first.provenance.code.fingerprint {
+                    problems.push((line_of("\"fingerprint\":"), format!("its code fingerprint differs from {}'s: every seed of a chapter is measured on the same code", first_key(&usable))));
+                }
+            }
+            if let Some(git) = &git {
+                if p.dirty {
+                    problems.push((line_of("\"dirty\":"), "it was measured with uncommitted changes to the measured inputs (`dirty: true`); commit them, then measure again".to_string()));
+                }
+                if !git.has_commit(&p.commit) {
+                    problems.push((
+                        line_of("\"commit\":"),
+                        format!(
+                            "its commit {} is not in this repository's history",
+                            short(&p.commit)
+                        ),
+                    ));
+                }
+            }
+            for (line, message) in problems {
+                findings.push(Finding::new(
+                    &file.repo_path,
+                    line,
+                    FindingKind::RecordInvalid {
+                        chapter: id.clone(),
+                        record: file.key.clone(),
+                        message,
+                    },
+                ));
+            }
+        }
+        self.findings.extend(findings);
+    }
+
+    /// wallclock: the records were written with a MEASURED row (`cargo xtask measure`
+    /// writes both), so one MEASURED row says what they say: their commit, their date and
+    /// the longest seed's wall time in minutes. Rows of other tiers come from other runs.
+    fn check_rows_against_records(&mut self) {
+        let id = self.id().to_string();
+        let records: Vec<&measured::Record> =
+            self.records.iter().filter_map(|r| r.record.as_ref().ok()).collect();
+        let Some(first) = records.first() else { return };
+        let longest = records.iter().map(|r| r.provenance.wall_seconds).fold(0.0, f64::max);
+        let minutes = ledger::minutes(longest);
+        let p = &first.provenance;
+        let measured: Vec<&Row> =
+            self.rows.iter().filter(|r| r.status == Status::Measured).collect();
+        let agrees =
+            |r: &&Row| r.commit == p.commit && r.date == p.date && r.wallclock_min == minutes;
+        if measured.is_empty() || measured.iter().any(agrees) {
+            return;
+        }
+        let row = measured[0];
+        let message = format!(
+            "no MEASURED row of `{id}` says what its records say (commit {}, date {}, the longest seed {minutes} min; the row of tier `{}` says {}, {}, {} min); the ledger is written by `cargo xtask measure {id}`, never by hand",
+            short(&p.commit),
+            p.date,
+            row.tier,
+            short(&row.commit),
+            row.date,
+            row.wallclock_min
+        );
+        self.push(ledger::LEDGER_FILE, row.line, FindingKind::Wallclock { chapter: id, message });
     }
 
     /// wallclock: the chapter's rows follow the rules and, for a measured chapter, match
@@ -573,6 +670,7 @@ impl Snapshot {
                         "`{{{{ {expression} }}}}` shows the wall-clock of a PENDING ledger row, which has no number yet; measure that tier with `cargo xtask measure {id} --tier TIER`, or bind a MEASURED row"
                     ),
                 },
+                Problem::Misuse { message } => FindingKind::BindingMisuse { chapter: id.clone(), message },
                 Problem::Template { message } => FindingKind::Prose(ProseErrorKind::Template { message }),
         }
     }
@@ -682,6 +780,94 @@ impl Snapshot {
     /// Whether the snapshot found no problems but warnings.
     pub fn is_clean(&self) -> bool {
         self.findings.iter().all(|f| !f.is_error())
+    }
+}
+
+/// The first 10 digits of a commit.
+fn short(commit: &str) -> &str {
+    &commit[..commit.len().min(10)]
+}
+
+/// The key of the first usable record, for messages.
+fn first_key(usable: &[(&RecordFile, &measured::Record)]) -> String {
+    usable.first().map_or_else(String::new, |(f, _)| f.key.clone())
+}
+
+/// Problems inside a record's metrics that no run could write: a count's `k` above its
+/// `n`, a `rate` beside them that is not `k / n`, an interval whose bounds are reversed.
+fn consistency(value: &Value, path: &str, out: &mut Vec<String>) {
+    match value {
+        Value::Object(fields) => {
+            let k = fields.get("k").and_then(Value::as_u64);
+            let n = fields.get("n").and_then(Value::as_u64);
+            if let (Some(k), Some(n)) = (k, n) {
+                if k > n {
+                    out.push(format!("{path} has k = {k} above n = {n}"));
+                }
+                let rate = fields.get("rate").and_then(Value::as_f64);
+                if let Some(rate) = rate.filter(|_| n > 0) {
+                    if (rate - k as f64 / n as f64).abs() > 1e-9 {
+                        out.push(format!("{path}.rate is {rate}, but k / n is {k}/{n}"));
+                    }
+                }
+            }
+            for (key, item) in fields {
+                consistency(item, &format!("{path}.{key}"), out);
+            }
+        }
+        Value::Array(items) => {
+            if let [Some(lo), Some(hi)] =
+                [items.first(), items.get(1)].map(|v| v.and_then(Value::as_f64))
+            {
+                if items.len() == 2 && lo > hi {
+                    out.push(format!(
+                        "{path} is an interval [{lo}, {hi}] with its bounds reversed"
+                    ));
+                }
+            }
+            for (i, item) in items.iter().enumerate() {
+                consistency(item, &format!("{path}[{i}]"), out);
+            }
+        }
+        _ => {}
+    }
+}
+
+/// The repository's git history, when the root is a git work tree with all of it.
+struct Git {
+    root: PathBuf,
+}
+
+impl Git {
+    fn of(root: &Path) -> Option<Git> {
+        let ask = |args: &[&str]| {
+            std::process::Command::new("git")
+                .args(args)
+                .current_dir(root)
+                .stdin(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .output()
+                .ok()
+                .filter(|o| o.status.success())
+                .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        };
+        let top = ask(&["rev-parse", "--show-toplevel"])?;
+        // Only the repository the root is: a tree copied inside another is not its history.
+        let same = Path::new(&top).canonicalize().ok()? == root.canonicalize().ok()?;
+        let shallow = ask(&["rev-parse", "--is-shallow-repository"]).as_deref() == Some("true");
+        (same && !shallow).then(|| Git { root: root.to_path_buf() })
+    }
+
+    fn has_commit(&self, commit: &str) -> bool {
+        commit.len() >= 7
+            && commit.bytes().all(|b| b.is_ascii_hexdigit())
+            && std::process::Command::new("git")
+                .args(["cat-file", "-e", &format!("{commit}^{{commit}}")])
+                .current_dir(&self.root)
+                .stdin(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .status()
+                .is_ok_and(|s| s.success())
     }
 }
 

@@ -15,6 +15,8 @@ jobs:
     runs-on: ubuntu-latest
     steps:
       - uses: actions/checkout@v4
+        with:
+          fetch-depth: 0 # the gate checks that every record's commit is in the history
       - uses: dtolnay/rust-toolchain@stable
         with:
           components: rustfmt, clippy

@@ -190,3 +190,76 @@ fn measuring_a_python_chapter_runs_its_command_and_verify_reproduces_it() {
     );
     assert_eq!(out.code, 0, "layout is not code: {out:?}");
 }
+
+#[test]
+fn a_record_that_does_not_hold_together_is_record_invalid() {
+    let tree = Tree::fixture("measure");
+    let rel = "chapter/ch-tiny/measured/seed1.json";
+    let text = tree.read(rel);
+    let mut record: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let k = record["metrics"]["rounds"][0]["k"].as_u64().unwrap();
+    record["metrics"]["rounds"][0]["k"] = (k + 1).into();
+    tree.write(rel, serde_json::to_string_pretty(&record).unwrap() + "\n");
+    let (code, findings) = tree.findings();
+    assert_eq!(code, 1);
+    let invalid: Vec<_> = findings.iter().filter(|f| f["code"] == "record-invalid").collect();
+    assert_eq!(invalid.len(), 1, "{findings:#?}");
+    let message = invalid[0]["message"].as_str().unwrap();
+    assert!(message.contains("metrics.rounds[0].rate") && message.contains("k / n"), "{message}");
+
+    // Reversed interval bounds.
+    let tree = Tree::fixture("measure");
+    let mut record: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let ci = record["metrics"]["rounds"][0]["wilson"].clone();
+    record["metrics"]["rounds"][0]["wilson"] = serde_json::json!([ci[1], ci[0]]);
+    tree.write(rel, serde_json::to_string_pretty(&record).unwrap() + "\n");
+    let (_, findings) = tree.findings();
+    assert!(
+        findings.iter().any(|f| f["code"] == "record-invalid"
+            && f["message"].as_str().unwrap().contains("bounds reversed")),
+        "{findings:#?}"
+    );
+}
+
+#[test]
+fn a_ledger_row_that_does_not_say_what_its_records_say_is_wallclock() {
+    let tree = course();
+    let ledger = "chapter/wallclock.csv";
+    let text = tree.read(ledger);
+    let row = text.lines().find(|l| l.starts_with("py-coin,")).unwrap().to_string();
+    let fields: Vec<&str> = row.split(',').collect();
+    let edited = format!("{},{},9.99,{}", fields[0], fields[1], fields[3..].join(","));
+    tree.edit(ledger, &row, &edited);
+    let line = tree.line_of(ledger, "py-coin,");
+    assert_one(&tree, "wallclock", ledger, line, &["9.99 min", "longest seed", "never by hand"]);
+}
+
+#[test]
+fn in_a_git_repository_records_must_be_clean_and_from_its_history() {
+    let tree = course();
+    let git = |args: &[&str]| {
+        let out = std::process::Command::new("git")
+            .args(["-c", "user.name=t", "-c", "user.email=t@t.invalid"])
+            .args(args)
+            .current_dir(tree.root())
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "git {args:?}: {out:?}");
+    };
+    git(&["init", "-q"]);
+    git(&["add", "-A"]);
+    git(&["commit", "-q", "-m", "a course"]);
+    // The fixture's records were measured outside any repository: dirty, commit unknown.
+    let (code, findings) = tree.findings();
+    assert_eq!(code, 1, "{findings:#?}");
+    let seed0 = format!("{COIN}/measured/seed0.json");
+    let about = |what: &str| {
+        findings.iter().any(|f| {
+            f["code"] == "record-invalid"
+                && f["file"] == seed0.as_str()
+                && f["message"].as_str().unwrap().contains(what)
+        })
+    };
+    assert!(about("dirty: true"), "{findings:#?}");
+    assert!(about("not in this repository's history"), "{findings:#?}");
+}

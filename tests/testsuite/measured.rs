@@ -126,9 +126,10 @@ fn a_dependency_version_is_part_of_the_fingerprint() {
 fn a_remeasure_without_a_rerender_is_record_changed() {
     let tree = fixture();
     let text = tree.read(SEED0);
-    let at = text.find("\"wall_seconds\": ").unwrap();
+    // What a rerun on another machine changes without touching the ledger's figures.
+    let at = text.find("\"cpu\": ").unwrap();
     let end = at + text[at..].find(',').unwrap();
-    tree.write(SEED0, format!("{}\"wall_seconds\": 12.5{}", &text[..at], &text[end..]));
+    tree.write(SEED0, format!("{}\"cpu\": \"another CPU\"{}", &text[..at], &text[end..]));
     let message =
         assert_one(&tree, "record-changed", SEED0, 1, &["measured/seed0.json", "locked sha256:"]);
     assert!(message.contains("cargo xtask render-chapter ch-tiny"), "{message}");
