@@ -320,9 +320,11 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Regions, RegionError> {
         nesting::rust_depth(text).map_err(|deep| {
             RegionError::new(path, deep.line, RegionErrorKind::TooDeep { limit: deep.limit })
         })?;
-        nesting::on_parse_stack(|| {
-            regions.iter_mut().try_for_each(|region| check_rust(path, region))
-        })?;
+        if !regions.is_empty() {
+            nesting::on_parse_stack(|| {
+                regions.iter_mut().try_for_each(|region| check_rust(path, region))
+            })?;
+        }
     }
 
     Ok(Regions { path: path.to_path_buf(), regions })

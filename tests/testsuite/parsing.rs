@@ -23,12 +23,21 @@ fn sum(terms: usize) -> String {
 }
 
 #[test]
-fn seven_hundred_parentheses_in_the_artifact_are_read() {
+fn seven_hundred_parentheses_in_a_shown_region_are_read_and_rendered() {
     let tree = Tree::fixture("basic");
-    let deep = format!("\n#[allow(dead_code)]\nconst DEEP: u32 = {};\n", parens(700));
-    tree.write(DEMO, tree.read(DEMO) + &deep);
+    tree.edit(
+        DEMO,
+        "const GREETING: &str = \"hello\";",
+        &format!(
+            "const GREETING: &str = \"hello\";\n#[allow(dead_code)]\nconst DEEP: u32 = {};\n#[allow(dead_code)]\nconst SUM: u32 = {};",
+            parens(700),
+            sum(1500)
+        ),
+    );
+    let render = tree.render(&[]);
+    assert_eq!(render.code, 0, "700 parentheses are ordinary (if odd) Rust: {render:?}");
     let out = tree.gate(&[]);
-    assert_eq!(out.code, 0, "700 parentheses are ordinary (if odd) Rust: {out:?}");
+    assert_eq!(out.code, 0, "{out:?}");
 }
 
 #[test]
