@@ -153,6 +153,9 @@ pub enum ProseErrorKind {
         /// The limit.
         limit: usize,
     },
+    /// The prose defines a template macro: a macro may call itself without end.
+    #[error("the prose defines a `{{% macro %}}`, and a macro may call itself without end; write the text out, or compute it in the artifact, then run `cargo xtask check`")]
+    Macro,
     /// The tera pass (data bindings) failed.
     #[error("the prose's template expressions do not render: {message}; fix the `{{{{ }}}}` / `{{% %}}` expression, then run `cargo xtask check`")]
     Template {
@@ -168,6 +171,7 @@ impl ProseErrorKind {
             ProseErrorKind::NotUtf8 => "file-not-utf8",
             ProseErrorKind::Template { .. } => "prose-template",
             ProseErrorKind::TooDeep { .. } => "prose-too-deep",
+            ProseErrorKind::Macro => "prose-template",
         }
     }
 }
@@ -278,8 +282,9 @@ const BLOCK_OPEN: [&str; 5] = ["if", "for", "macro", "block", "filter"];
 const BLOCK_CLOSE: [&str; 5] = ["endif", "endfor", "endmacro", "endblock", "endfilter"];
 
 impl Prose {
-    /// Every template expression within [`nesting::TEMPLATE_TOKENS`] tokens, and template
-    /// blocks nested at most [`nesting::TEMPLATE_BLOCKS`] deep.
+    /// Every template expression within [`nesting::TEMPLATE_TOKENS`] tokens, template
+    /// blocks nested at most [`nesting::TEMPLATE_BLOCKS`] deep, and no macro (whose calls
+    /// could recurse without end).
     fn check_nesting(&self) -> Result<(), ProseError> {
         let too_deep = |line: usize, what: &'static str, limit: usize| ProseError {
             path: self.path.clone(),
@@ -295,6 +300,13 @@ impl Prose {
                 return Err(too_deep(e.line, "this template expression has more tokens", limit));
             }
             let word = e.inner.split_whitespace().next().unwrap_or("");
+            if e.kind == ExpressionKind::Tag && word == "macro" {
+                return Err(ProseError {
+                    path: self.path.clone(),
+                    line: e.line,
+                    kind: ProseErrorKind::Macro,
+                });
+            }
             if e.kind == ExpressionKind::Tag && BLOCK_OPEN.contains(&word) {
                 open += 1;
                 if open > nesting::TEMPLATE_BLOCKS {

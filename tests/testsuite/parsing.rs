@@ -100,3 +100,15 @@ fn deep_template_expressions_are_a_finding() {
     let out = tree.render(&[]);
     assert_eq!(out.code, 0, "{out:?}");
 }
+
+#[test]
+fn a_macro_in_the_prose_is_refused_before_it_can_recurse() {
+    let tree = Tree::fixture("basic");
+    let recursive = "{% macro m(n) %}{{ self::m(n=n) }}{% endmacro m %}";
+    tree.write(PROSE, tree.read(PROSE) + "\n" + recursive + "\n\nX {{ self::m(n=1) }}\n");
+    let line = tree.line_of(PROSE, "{% macro");
+    let found = findings_of(&tree, "prose-template");
+    assert_eq!(found.len(), 1, "{found:#?}");
+    assert_eq!(found[0]["line"], line);
+    assert!(found[0]["message"].as_str().unwrap().contains("macro"), "{found:#?}");
+}
