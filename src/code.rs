@@ -245,18 +245,18 @@ pub fn token_hash(text: &str) -> Result<Fingerprint, (usize, String)> {
         }
         _ => text,
     };
-    crate::nesting::rust_depth(text).map_err(|deep| {
-        (deep.line, region::RegionErrorKind::TooDeep { limit: deep.limit }.to_string())
-    })?;
     // `encode` recurses once per nested group; the thread's span map dies with it.
-    crate::nesting::on_parse_stack(|| match text.parse::<TokenStream>() {
-        Ok(stream) => {
-            let mut h = Sha256::new();
-            encode(stream, &mut h);
-            let digest: [u8; 32] = h.finalize().into();
-            Ok(Fingerprint::from_digest(digest))
-        }
-        Err(e) => Err((e.span().start().line.max(1), e.to_string())),
+    crate::nesting::on_parse_stack(|| {
+        let stream = text
+            .parse::<TokenStream>()
+            .map_err(|e| (e.span().start().line.max(1), e.to_string()))?;
+        crate::nesting::stream_depth(stream.clone()).map_err(|deep| {
+            (deep.line, region::RegionErrorKind::TooDeep { limit: deep.limit }.to_string())
+        })?;
+        let mut h = Sha256::new();
+        encode(stream, &mut h);
+        let digest: [u8; 32] = h.finalize().into();
+        Ok(Fingerprint::from_digest(digest))
     })
 }
 

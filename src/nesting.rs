@@ -35,11 +35,23 @@ pub struct TooDeep {
     pub limit: usize,
 }
 
-/// Run `f` on a thread with a [`PARSE_STACK`] stack and return its result. A panic in
-/// `f` is resumed on the caller's thread.
+thread_local! {
+    /// Whether this thread is a parse thread (so nested calls need no thread of their own).
+    static PARSE_THREAD: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Run `f` on a thread with a [`PARSE_STACK`] stack and return its result; on such a
+/// thread already, run it in place. A panic in `f` is resumed on the caller's thread.
 pub fn on_parse_stack<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+    if PARSE_THREAD.with(std::cell::Cell::get) {
+        return f();
+    }
     std::thread::scope(|scope| {
-        let spawned = std::thread::Builder::new().stack_size(PARSE_STACK).spawn_scoped(scope, f);
+        let spawned =
+            std::thread::Builder::new().stack_size(PARSE_STACK).spawn_scoped(scope, || {
+                PARSE_THREAD.with(|p| p.set(true));
+                f()
+            });
         match spawned {
             Ok(handle) => match handle.join() {
                 Ok(value) => value,
@@ -64,9 +76,15 @@ pub fn on_parse_stack<T: Send>(f: impl FnOnce() -> T + Send) -> T {
 /// `#`). The bound is computed with an explicit stack, so it never recurses.
 pub fn rust_depth(text: &str) -> Result<usize, TooDeep> {
     let Ok(stream) = text.parse::<TokenStream>() else { return Ok(0) };
-    let result = token_depth(stream);
+    let result = stream_depth(stream);
     proc_macro2::extra::invalidate_current_thread_spans();
     result
+}
+
+/// [`rust_depth`] of a source already lexed (a clone of a stream is cheap), for readers
+/// that lex it anyway.
+pub fn stream_depth(stream: TokenStream) -> Result<usize, TooDeep> {
+    token_depth(stream)
 }
 
 /// One group being walked by [`token_depth`].

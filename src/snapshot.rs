@@ -138,8 +138,13 @@ pub fn load_chapters(root: &Path) -> Result<Vec<Result<Chapter, Finding>>, Snaps
     Ok(out)
 }
 
-/// Read `chapter`'s artifact, prose and included files from the tree.
+/// Read `chapter`'s artifact, prose and included files from the tree. It runs on one
+/// parse thread ([`crate::nesting::on_parse_stack`]), which every parser inside shares.
 pub fn take(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
+    crate::nesting::on_parse_stack(|| take_here(chapter))
+}
+
+fn take_here(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
     let mut snap = Snapshot {
         chapter,
         artifact: None,
