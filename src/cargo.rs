@@ -2,10 +2,8 @@
 //! binaries, its normal and build dependencies) and the workspace's `Cargo.lock` (every
 //! resolved package with its version and dependencies).
 //!
-//! Both are read by small line-oriented parsers that understand exactly the TOML that
-//! cargo writes and that manifests use in practice (tables, arrays of tables, strings,
-//! inline tables, multi-line arrays). Anything they cannot read is an error naming
-//! `file:line`.
+//! Both are read with the `toml` crate into the few fields the fingerprint needs.
+//! Anything that is not TOML is an error naming `file:line`.
 //!
 //! Entry points: [`manifest`] and [`lockfile`].
 
@@ -41,6 +39,8 @@ pub struct LockedPackage {
     pub version: String,
     /// `source`, absent for workspace and path packages.
     pub source: Option<String>,
+    /// `checksum`, for registry packages.
+    pub checksum: Option<String>,
     /// Its dependencies as cargo writes them: `name`, `name version` or
     /// `name version (source)`.
     pub dependencies: Vec<String>,
@@ -65,170 +65,77 @@ pub struct CargoError {
     pub message: String,
 }
 
-/// A `key = value` line (or the lines of one multi-line value), with its table.
-struct Entry {
-    /// The current table header, e.g. `dependencies` or `target.'cfg(unix)'.dependencies`.
-    table: String,
-    /// Whether the header was `[[...]]`, and which occurrence of it this is.
-    array_index: Option<usize>,
-    key: String,
-    value: String,
-    line: usize,
-}
+/// A cargo file as TOML, with only what the fingerprint needs (other keys are ignored).
+mod raw {
+    use std::collections::BTreeMap;
 
-/// Read `key = value` entries of TOML text, joining multi-line arrays.
-fn entries(path: &Path, text: &str) -> Result<Vec<Entry>, CargoError> {
-    let error =
-        |line: usize, message: String| CargoError { path: path.to_path_buf(), line, message };
-    let mut out = Vec::new();
-    let mut table = String::new();
-    let mut array_index: Option<usize> = None;
-    let mut arrays: BTreeMap<String, usize> = BTreeMap::new();
-    let mut lines = text.lines().enumerate();
-    while let Some((i, raw)) = lines.next() {
-        let line_no = i + 1;
-        let line = strip_comment(raw).trim();
-        if line.is_empty() {
-            continue;
-        }
-        if let Some(rest) = line.strip_prefix("[[") {
-            let name = rest.strip_suffix("]]").ok_or_else(|| {
-                error(line_no, format!("malformed table header `{line}`; write it as `[[name]]`"))
-            })?;
-            table = name.trim().to_string();
-            let n = arrays.entry(table.clone()).or_insert(0);
-            array_index = Some(*n);
-            *n += 1;
-            continue;
-        }
-        if let Some(rest) = line.strip_prefix('[') {
-            let name = rest.strip_suffix(']').ok_or_else(|| {
-                error(line_no, format!("malformed table header `{line}`; write it as `[name]`"))
-            })?;
-            table = name.trim().to_string();
-            array_index = None;
-            continue;
-        }
-        let Some((key, value)) = split_key_value(line) else {
-            return Err(error(
-                line_no,
-                format!("cannot read `{}`; expected `key = value`", line.trim()),
-            ));
-        };
-        let mut value = value.to_string();
-        // Multi-line arrays and triple-quoted strings continue until they close.
-        while open_brackets(&value) > 0 || value.matches("\"\"\"").count() % 2 == 1 {
-            let Some((_, next)) = lines.next() else {
-                return Err(error(line_no, format!("the value of `{key}` is never closed")));
-            };
-            value.push('\n');
-            value.push_str(strip_comment(next));
-        }
-        out.push(Entry {
-            table: table.clone(),
-            array_index,
-            key: key.to_string(),
-            value: value.trim().to_string(),
-            line: line_no,
-        });
+    use serde::Deserialize;
+
+    #[derive(Deserialize, Default)]
+    pub struct Manifest {
+        pub package: Option<Package>,
+        #[serde(default)]
+        pub bin: Vec<Bin>,
+        #[serde(flatten)]
+        pub dependencies: DependencyTables,
+        #[serde(default)]
+        pub target: BTreeMap<String, DependencyTables>,
     }
-    Ok(out)
-}
 
-/// The line without a `#` comment (a `#` inside a string is kept).
-fn strip_comment(line: &str) -> &str {
-    let mut in_string = false;
-    let mut escaped = false;
-    for (i, c) in line.char_indices() {
-        match c {
-            '\\' if in_string => escaped = !escaped,
-            '"' if !escaped => in_string = !in_string,
-            '#' if !in_string => return &line[..i],
-            _ => escaped = false,
-        }
-        if c != '\\' {
-            escaped = false;
-        }
+    #[derive(Deserialize, Default)]
+    pub struct DependencyTables {
+        #[serde(default)]
+        pub dependencies: BTreeMap<String, Dependency>,
+        #[serde(default, rename = "build-dependencies")]
+        pub build_dependencies: BTreeMap<String, Dependency>,
     }
-    line
-}
 
-/// Split `key = value` at the first `=` outside quotes.
-fn split_key_value(line: &str) -> Option<(&str, &str)> {
-    let mut in_string = false;
-    for (i, c) in line.char_indices() {
-        match c {
-            '"' | '\'' => in_string = !in_string,
-            '=' if !in_string => {
-                let key = line[..i].trim();
-                return (!key.is_empty()).then(|| (key, line[i + 1..].trim()));
-            }
-            _ => {}
-        }
+    #[derive(Deserialize)]
+    pub struct Package {
+        pub name: Option<toml::Value>,
     }
-    None
-}
 
-/// `[` minus `]` outside strings.
-fn open_brackets(value: &str) -> i64 {
-    let mut depth = 0i64;
-    let mut in_string = false;
-    for c in value.chars() {
-        match c {
-            '"' => in_string = !in_string,
-            '[' if !in_string => depth += 1,
-            ']' if !in_string => depth -= 1,
-            _ => {}
-        }
+    #[derive(Deserialize)]
+    pub struct Bin {
+        pub name: Option<String>,
+        pub path: Option<String>,
     }
-    depth
-}
 
-/// The contents of a basic string value `"..."` (no escapes beyond `\"` and `\\`).
-fn string_value(value: &str) -> Option<String> {
-    let inner = value.trim().strip_prefix('"')?.strip_suffix('"')?;
-    Some(inner.replace("\\\"", "\"").replace("\\\\", "\\"))
-}
-
-/// Every string in an array value `["a", "b"]`.
-fn string_array(value: &str) -> Option<Vec<String>> {
-    let inner = value.trim().strip_prefix('[')?.strip_suffix(']')?;
-    let mut out = Vec::new();
-    for part in inner.split(',') {
-        let part = part.trim();
-        if part.is_empty() {
-            continue;
-        }
-        out.push(string_value(part)?);
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    pub enum Dependency {
+        Version(#[allow(dead_code)] String),
+        Table { package: Option<String>, path: Option<String> },
     }
-    Some(out)
-}
 
-/// The string value of `key` in an inline table `{ a = "x", b = 1 }`.
-fn inline_string(value: &str, key: &str) -> Option<String> {
-    let inner = value.trim().strip_prefix('{')?.strip_suffix('}')?;
-    for part in inner.split(',') {
-        if let Some((k, v)) = split_key_value(part.trim()) {
-            if k == key {
-                return string_value(v);
-            }
-        }
+    #[derive(Deserialize)]
+    pub struct Lockfile {
+        #[serde(default)]
+        pub package: Vec<Package1>,
     }
-    None
+
+    #[derive(Deserialize)]
+    pub struct Package1 {
+        pub name: Option<String>,
+        pub version: Option<String>,
+        pub source: Option<String>,
+        pub checksum: Option<String>,
+        #[serde(default)]
+        pub dependencies: Vec<String>,
+    }
 }
 
-/// Whether a table name holds dependencies that are part of a normal build.
-fn dependency_table(table: &str) -> Option<Option<&str>> {
-    // `dependencies`, `build-dependencies`, `target.X.dependencies`, and the sub-table
-    // forms `dependencies.NAME` / `target.X.dependencies.NAME` (the Some(name) case).
-    let parts: Vec<&str> = table.split('.').collect();
-    let kinds = ["dependencies", "build-dependencies"];
-    match parts.as_slice() {
-        [kind] if kinds.contains(kind) => Some(None),
-        [kind, name] if kinds.contains(kind) => Some(Some(name)),
-        ["target", .., kind] if kinds.contains(kind) => Some(None),
-        ["target", .., kind, name] if kinds.contains(kind) => Some(Some(name)),
-        _ => None,
+/// A TOML error as a [`CargoError`] at its line.
+fn toml_error(path: &Path, text: &str, e: &toml::de::Error, fix: &str) -> CargoError {
+    let line = e.span().map_or(1, |span| text[..span.start.min(text.len())].lines().count().max(1));
+    let line = match e.span() {
+        Some(span) if text[..span.start.min(text.len())].ends_with('\n') => line + 1,
+        _ => line,
+    };
+    CargoError {
+        path: path.to_path_buf(),
+        line,
+        message: format!("{}; {fix}", e.message().trim_end_matches('\n')),
     }
 }
 
@@ -244,55 +151,39 @@ pub fn manifest(path: &Path) -> Result<Manifest, CargoError> {
 
 /// Parse `Cargo.toml` text (`path` is used for messages).
 pub fn parse_manifest(path: &Path, text: &str) -> Result<Manifest, CargoError> {
-    let mut manifest = Manifest::default();
-    let mut bins: BTreeMap<usize, (String, String)> = BTreeMap::new();
-    // Sub-table dependencies: name -> (package, path).
-    let mut sub: BTreeMap<String, (Option<String>, Option<String>)> = BTreeMap::new();
-    for entry in entries(path, text)? {
-        match (entry.table.as_str(), entry.key.as_str()) {
-            ("package", "name") => {
-                manifest.name = string_value(&entry.value).ok_or_else(|| CargoError {
-                    path: path.to_path_buf(),
-                    line: entry.line,
-                    message: "`name` must be a string".to_string(),
-                })?;
-            }
-            ("bin", key @ ("name" | "path")) => {
-                let slot = bins.entry(entry.array_index.unwrap_or(0)).or_default();
-                let value = string_value(&entry.value).unwrap_or_default();
-                if key == "name" {
-                    slot.0 = value;
-                } else {
-                    slot.1 = value;
-                }
-            }
-            (table, key) => match dependency_table(table) {
-                Some(None) => {
-                    // `name = "1"`, `name = { ... }` or `name.workspace = true`.
-                    let name = key.split('.').next().unwrap_or(key).trim_matches('"');
-                    let package = inline_string(&entry.value, "package");
-                    let dep_path = inline_string(&entry.value, "path");
-                    manifest.dependencies.push(Dependency {
-                        package: package.unwrap_or_else(|| name.to_string()),
-                        path: dep_path,
-                    });
-                }
-                Some(Some(name)) => {
-                    let slot = sub.entry(name.trim_matches('"').to_string()).or_default();
-                    match key {
-                        "package" => slot.0 = string_value(&entry.value),
-                        "path" => slot.1 = string_value(&entry.value),
-                        _ => {}
-                    }
-                }
-                None => {}
-            },
+    let raw: raw::Manifest =
+        toml::from_str(text).map_err(|e| toml_error(path, text, &e, "fix the manifest's TOML"))?;
+    let name = match raw.package.and_then(|p| p.name) {
+        Some(toml::Value::String(name)) => name,
+        Some(_) => {
+            let line =
+                text.lines().position(|l| l.trim_start().starts_with("name")).map_or(1, |i| i + 1);
+            return Err(CargoError {
+                path: path.to_path_buf(),
+                line,
+                message: "`name` must be a string".to_string(),
+            });
+        }
+        None => String::new(),
+    };
+    let bins = raw
+        .bin
+        .into_iter()
+        .map(|b| (b.name.unwrap_or_default(), b.path.unwrap_or_default()))
+        .collect();
+    let mut manifest = Manifest { name, bins, dependencies: Vec::new() };
+    let tables = std::iter::once(raw.dependencies).chain(raw.target.into_values());
+    for t in tables {
+        for (name, dep) in t.dependencies.into_iter().chain(t.build_dependencies) {
+            let (package, dep_path) = match dep {
+                raw::Dependency::Version(_) => (None, None),
+                raw::Dependency::Table { package, path } => (package, path),
+            };
+            manifest
+                .dependencies
+                .push(Dependency { package: package.unwrap_or(name), path: dep_path });
         }
     }
-    for (name, (package, dep_path)) in sub {
-        manifest.dependencies.push(Dependency { package: package.unwrap_or(name), path: dep_path });
-    }
-    manifest.bins = bins.into_values().collect();
     if manifest.name.is_empty() {
         return Err(CargoError {
             path: path.to_path_buf(),
@@ -318,53 +209,32 @@ pub fn lockfile(path: &Path) -> Result<Lockfile, CargoError> {
 
 /// Parse `Cargo.lock` text (`path` is used for messages).
 pub fn parse_lockfile(path: &Path, text: &str) -> Result<Lockfile, CargoError> {
-    let mut packages: BTreeMap<usize, (LockedPackage, usize)> = BTreeMap::new();
-    for entry in entries(path, text)? {
-        if entry.table != "package" {
-            continue;
-        }
-        let index = entry.array_index.unwrap_or(0);
-        let (pkg, _) = packages.entry(index).or_insert_with(|| {
-            (
-                LockedPackage {
-                    name: String::new(),
-                    version: String::new(),
-                    source: None,
-                    dependencies: Vec::new(),
-                },
-                entry.line,
-            )
-        });
-        let bad = || CargoError {
-            path: path.to_path_buf(),
-            line: entry.line,
-            message: format!(
-                "cannot read `{}`; regenerate the file with `cargo generate-lockfile`",
-                entry.key
-            ),
-        };
-        match entry.key.as_str() {
-            "name" => pkg.name = string_value(&entry.value).ok_or_else(bad)?,
-            "version" => pkg.version = string_value(&entry.value).ok_or_else(bad)?,
-            "source" => pkg.source = Some(string_value(&entry.value).ok_or_else(bad)?),
-            "dependencies" => pkg.dependencies = string_array(&entry.value).ok_or_else(bad)?,
-            _ => {}
-        }
-    }
-    let mut out = Vec::with_capacity(packages.len());
-    for (pkg, line) in packages.into_values() {
-        if pkg.name.is_empty() || pkg.version.is_empty() {
+    let fix = "regenerate the file with `cargo generate-lockfile`";
+    let raw: raw::Lockfile = toml::from_str(text).map_err(|e| toml_error(path, text, &e, fix))?;
+    let mut packages = Vec::with_capacity(raw.package.len());
+    for (i, pkg) in raw.package.into_iter().enumerate() {
+        let (Some(name), Some(version)) = (pkg.name, pkg.version) else {
+            let line = text
+                .lines()
+                .enumerate()
+                .filter(|(_, l)| l.trim() == "[[package]]")
+                .nth(i)
+                .map_or(1, |(n, _)| n + 1);
             return Err(CargoError {
                 path: path.to_path_buf(),
                 line,
-                message: "a `[[package]]` without name or version; regenerate the file with \
-                          `cargo generate-lockfile`"
-                    .to_string(),
+                message: format!("a `[[package]]` without name or version; {fix}"),
             });
-        }
-        out.push(pkg);
+        };
+        packages.push(LockedPackage {
+            name,
+            version,
+            source: pkg.source,
+            checksum: pkg.checksum,
+            dependencies: pkg.dependencies,
+        });
     }
-    Ok(Lockfile { packages: out })
+    Ok(Lockfile { packages })
 }
 
 impl Lockfile {
@@ -474,13 +344,17 @@ tempfile = "3"
         let m = parse_manifest(Path::new("Cargo.toml"), MANIFEST).unwrap();
         assert_eq!(m.name, "walk");
         assert_eq!(m.bins, vec![("walk".to_string(), "walk.rs".to_string())]);
-        let names: Vec<&str> = m.dependencies.iter().map(|d| d.package.as_str()).collect();
+        let mut names: Vec<&str> = m.dependencies.iter().map(|d| d.package.as_str()).collect();
+        names.sort();
         assert_eq!(
             names,
-            vec!["geom", "clap", "rayon", "real-name", "features", "libc", "cc", "sub"]
+            vec!["cc", "clap", "features", "geom", "libc", "rayon", "real-name", "sub"]
         );
-        assert_eq!(m.dependencies[0].path.as_deref(), Some("../common/geom"));
-        assert_eq!(m.dependencies[7].path.as_deref(), Some("../sub"));
+        let path_of =
+            |p: &str| m.dependencies.iter().find(|d| d.package == p).unwrap().path.clone();
+        assert_eq!(path_of("geom").as_deref(), Some("../common/geom"));
+        assert_eq!(path_of("sub").as_deref(), Some("../sub"));
+        assert_eq!(path_of("rayon"), None);
     }
 
     #[test]
@@ -556,10 +430,11 @@ source = "registry+https://github.com/rust-lang/crates.io-index"
     fn lock_errors_name_the_line() {
         let err =
             parse_lockfile(Path::new("Cargo.lock"), "[[package]]\nname = \"a\"\n").unwrap_err();
-        assert_eq!(err.line, 2, "{err}");
+        assert_eq!(err.line, 1, "the package's header: {err}");
         let err =
             parse_lockfile(Path::new("Cargo.lock"), "[[package]]\ndependencies = [\n \"a\",\n")
                 .unwrap_err();
-        assert_eq!(err.line, 2, "{err}");
+        assert_eq!(err.line, 3, "where the `]` is missing: {err}");
+        assert!(err.message.contains("unclosed array"), "{err}");
     }
 }

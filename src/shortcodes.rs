@@ -104,10 +104,37 @@ impl Templates {
                 path: path.clone(),
                 message: "it is not valid UTF-8; save it as UTF-8".to_string(),
             })?;
+            if let Some((line, tag)) = recursive_tag(&text) {
+                return Err(TemplateError::Unusable {
+                    path,
+                    message: format!(
+                        "line {line}: `{{% {tag} %}}`: a chapter template is one section, placed by the prose; it does not include, extend, import or define templates (which can recurse without end); place each section with `section(name=...)` instead"
+                    ),
+                });
+            }
             files.insert(name, (path, text));
         }
         Ok(Templates { files })
     }
+}
+
+/// The first `{% include %}`, `{% extends %}`, `{% import %}` or `{% macro %}` tag of a
+/// template: its line and its keyword.
+fn recursive_tag(text: &str) -> Option<(usize, &'static str)> {
+    let mut rest = text;
+    let mut offset = 0;
+    while let Some(at) = rest.find("{%") {
+        let inner = rest[at + 2..].trim_start_matches(['-', ' ', '\t', '\n', '\r']);
+        for tag in ["include", "extends", "import", "macro"] {
+            if inner.starts_with(tag) {
+                let line = text[..offset + at].matches('\n').count() + 1;
+                return Some((line, tag));
+            }
+        }
+        offset += at + 2;
+        rest = &rest[at + 2..];
+    }
+    None
 }
 
 type Args = HashMap<String, Value>;
@@ -386,6 +413,16 @@ mod tests {
         let placed =
             place_sections(&html, &[("x.html".into(), "<section>X</section>".into())].into());
         assert_eq!(placed, "<section>X</section>\n");
+    }
+
+    #[test]
+    fn templates_that_could_recurse_are_found() {
+        assert_eq!(
+            recursive_tag("<p>{{ x }}</p>\n{%- include \"self.html\" %}"),
+            Some((2, "include"))
+        );
+        assert_eq!(recursive_tag("{% macro m() %}{% endmacro %}"), Some((1, "macro")));
+        assert_eq!(recursive_tag("{% if x %}{% for y in z %}{% endfor %}{% endif %}"), None);
     }
 
     #[test]

@@ -146,17 +146,20 @@ pub fn load_chapters(root: &Path) -> Result<Vec<Result<Chapter, Finding>>, Snaps
 }
 
 /// Read `chapter`'s artifact, prose and included files from the tree, and check the
-/// course's rules on them.
+/// course's rules on them. It runs on one parse thread
+/// ([`crate::nesting::on_parse_stack`]), which every parser inside shares.
 pub fn take(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
-    let mut snap = read(chapter)?;
-    match rules::declared(&snap.chapter.root)? {
-        Ok(declared) => {
-            let found = rules::check(&snap, &declared)?;
-            snap.findings.extend(found);
+    crate::nesting::on_parse_stack(|| {
+        let mut snap = read(chapter)?;
+        match rules::declared(&snap.chapter.root)? {
+            Ok(declared) => {
+                let found = rules::check(&snap, &declared)?;
+                snap.findings.extend(found);
+            }
+            Err(finding) => snap.findings.push(finding),
         }
-        Err(finding) => snap.findings.push(finding),
-    }
-    Ok(snap)
+        Ok(snap)
+    })
 }
 
 fn read(chapter: Chapter) -> Result<Snapshot, SnapshotError> {

@@ -23,12 +23,21 @@ fn sum(terms: usize) -> String {
 }
 
 #[test]
-fn seven_hundred_parentheses_in_the_artifact_are_read() {
+fn seven_hundred_parentheses_in_a_shown_region_are_read_and_rendered() {
     let tree = Tree::fixture("basic");
-    let deep = format!("\n#[allow(dead_code)]\nconst DEEP: u32 = {};\n", parens(700));
-    tree.write(DEMO, tree.read(DEMO) + &deep);
+    tree.edit(
+        DEMO,
+        "const GREETING: &str = \"hello\";",
+        &format!(
+            "const GREETING: &str = \"hello\";\n#[allow(dead_code)]\nconst DEEP: u32 = {};\n#[allow(dead_code)]\nconst SUM: u32 = {};",
+            parens(700),
+            sum(1500)
+        ),
+    );
+    let render = tree.render(&[]);
+    assert_eq!(render.code, 0, "700 parentheses are ordinary (if odd) Rust: {render:?}");
     let out = tree.gate(&[]);
-    assert_eq!(out.code, 0, "700 parentheses are ordinary (if odd) Rust: {out:?}");
+    assert_eq!(out.code, 0, "{out:?}");
 }
 
 #[test]
@@ -90,4 +99,16 @@ fn deep_template_expressions_are_a_finding() {
     tree.write(PROSE, tree.read(PROSE) + "\nSmall {{ (((1 + 2) * 3)) }}.\n");
     let out = tree.render(&[]);
     assert_eq!(out.code, 0, "{out:?}");
+}
+
+#[test]
+fn a_macro_in_the_prose_is_refused_before_it_can_recurse() {
+    let tree = Tree::fixture("basic");
+    let recursive = "{% macro m(n) %}{{ self::m(n=n) }}{% endmacro m %}";
+    tree.write(PROSE, tree.read(PROSE) + "\n" + recursive + "\n\nX {{ self::m(n=1) }}\n");
+    let line = tree.line_of(PROSE, "{% macro");
+    let found = findings_of(&tree, "prose-template");
+    assert_eq!(found.len(), 1, "{found:#?}");
+    assert_eq!(found[0]["line"], line);
+    assert!(found[0]["message"].as_str().unwrap().contains("macro"), "{found:#?}");
 }
