@@ -45,6 +45,46 @@ pub enum Error {
     /// The matrix cannot be listed.
     #[error(transparent)]
     Matrix(Box<crate::shard::ShardError>),
+    /// git could not say what changed since a revision.
+    #[error("git diff against `{rev}` failed: {message}; pass a revision this repository has (with its history fetched)")]
+    Git {
+        /// The revision.
+        rev: String,
+        /// git's explanation.
+        message: String,
+    },
+}
+
+/// Print the ids of the measured chapters whose measured inputs or records differ
+/// between `since` and the working tree, one per line (what CI re-verifies).
+pub fn changed(root_dir: Option<PathBuf>, since: &str) -> Result<ExitCode, Error> {
+    let root = root(root_dir)?;
+    for chapter in snapshot::load_chapters(&root)?.into_iter().filter_map(Result::ok) {
+        if !crate::code::is_measurable(&chapter) {
+            continue;
+        }
+        let mut paths = match crate::code::inputs(&chapter) {
+            Ok(inputs) => inputs.paths,
+            // The gate reports it; verifying it is what CI should do.
+            Err(_) => vec![chapter.dir.display().to_string()],
+        };
+        paths.push(chapter.dir.join(crate::measured::MEASURED_DIR).display().to_string());
+        let out = std::process::Command::new("git")
+            .args(["diff", "--name-only", since, "--"])
+            .args(&paths)
+            .current_dir(&root)
+            .stdin(std::process::Stdio::null())
+            .output()
+            .map_err(|e| Error::Git { rev: since.to_string(), message: e.to_string() })?;
+        if !out.status.success() {
+            let message = String::from_utf8_lossy(&out.stderr).trim().to_string();
+            return Err(Error::Git { rev: since.to_string(), message });
+        }
+        if !out.stdout.is_empty() {
+            println!("{}", chapter.id());
+        }
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// The repository root: `root` if given, otherwise found from the current directory.

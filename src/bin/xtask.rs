@@ -95,6 +95,16 @@ enum Command {
         #[arg(last = true, value_name = "ARGS")]
         args: Vec<String>,
     },
+    /// Print the measured chapters whose measured inputs or records differ from a revision
+    /// (one id per line): the chapters CI re-measures with --verify.
+    Changed {
+        /// The revision to compare the working tree with, e.g. the main branch.
+        #[arg(long, value_name = "REV")]
+        since: String,
+        /// Repository root [default: the workspace root above the current directory].
+        #[arg(long, value_name = "DIR")]
+        root: Option<PathBuf>,
+    },
     /// Check every chapter for drift (the same gate as `check_prose_code_drift`).
     Check {
         /// Repository root [default: the workspace root above the current directory].
@@ -139,6 +149,7 @@ fn run() -> Result<ExitCode, cli::Error> {
     match Cli::try_parse()?.command {
         Command::RenderChapter { ids, out, root } => cli::render(root, &ids, out),
         Command::Check { root, format } => cli::check(root, format),
+        Command::Changed { since, root } => cli::changed(root, &since),
         Command::Measure {
             chapter,
             seeds,

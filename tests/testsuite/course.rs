@@ -263,3 +263,33 @@ fn in_a_git_repository_records_must_be_clean_and_from_its_history() {
     assert!(about("dirty: true"), "{findings:#?}");
     assert!(about("not in this repository's history"), "{findings:#?}");
 }
+
+#[test]
+fn changed_lists_the_measured_chapters_whose_inputs_or_records_differ() {
+    let tree = course();
+    let git = |args: &[&str]| {
+        let out = std::process::Command::new("git")
+            .args(["-c", "user.name=t", "-c", "user.email=t@t.invalid"])
+            .args(args)
+            .current_dir(tree.root())
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "git {args:?}: {out:?}");
+    };
+    git(&["init", "-q"]);
+    git(&["add", "-A"]);
+    git(&["commit", "-q", "-m", "a course"]);
+    let changed = || {
+        let root = tree.root().to_str().unwrap().to_string();
+        let out = run(XTASK, &["changed", "--since", "HEAD", "--root", &root], tree.root());
+        assert_eq!(out.code, 0, "{out:?}");
+        out.stdout.lines().map(str::to_string).collect::<Vec<_>>()
+    };
+    assert!(changed().is_empty(), "nothing changed");
+    tree.edit(&format!("{HELLO}/prose/chapter.md"), "Saying hello", "Saying hi");
+    assert!(changed().is_empty(), "prose is not a measured input");
+    tree.edit(&format!("{COIN}/coin.py"), "Z95 = 1.959964", "Z95 = 1.96");
+    assert_eq!(changed(), vec!["py-coin"]);
+    tree.write(&format!("{MEAN}/measured/seed1.json"), "{}\n");
+    assert_eq!(changed(), vec!["py-coin", "rs-mean"]);
+}
