@@ -75,7 +75,8 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
             }
         }
     }
-    report.findings.extend(ledger_rows_of_no_chapter(root, &report.chapters)?);
+    let broken = report.findings.iter().any(|f| f.code() == "meta-invalid");
+    report.findings.extend(ledger_rows_of_no_chapter(root, &report.chapters, broken)?);
     // Every chapter reports a broken course file; report it here when there is none.
     if report.chapters.is_empty() {
         let root = root.canonicalize().map_err(|_| SnapshotError::Root { path: root.into() })?;
@@ -92,7 +93,12 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
 
 /// The ledger's rows that belong to no chapter of the tree (the chapters report their
 /// own rows): a broken row, or a row for an id no chapter has.
-fn ledger_rows_of_no_chapter(root: &Path, known: &[String]) -> Result<Vec<Finding>, CheckError> {
+/// `broken`: a chapter's meta.yaml could not be read, so its id is not known.
+fn ledger_rows_of_no_chapter(
+    root: &Path,
+    known: &[String],
+    broken: bool,
+) -> Result<Vec<Finding>, CheckError> {
     let ledger = ledger::load(root).map_err(|source| SnapshotError::Io {
         path: std::path::PathBuf::from(ledger::LEDGER_FILE),
         source,
@@ -115,13 +121,18 @@ fn ledger_rows_of_no_chapter(root: &Path, known: &[String]) -> Result<Vec<Findin
         }
     }
     for row in ledger.rows.iter().filter(|r| unknown(&r.chapter)) {
-        out.push(finding(
-            row.line,
+        let message = if broken {
+            format!(
+                "no chapter has id `{}`, and a chapter's meta.yaml cannot be read (reported above): fix that meta.yaml first, then run `cargo xtask check`",
+                row.chapter
+            )
+        } else {
             format!(
                 "no chapter has id `{}`; fix the id or remove the row, then run `cargo xtask check`",
                 row.chapter
-            ),
-        ));
+            )
+        };
+        out.push(finding(row.line, message));
     }
     Ok(out)
 }

@@ -232,7 +232,7 @@ fn word_at(chars: &[(usize, char)], i: usize) -> String {
 
 /// The bindings that print `typed`'s text from `quantities`.
 fn bindings_for(form: &Form, quantities: &[Quantity]) -> Vec<String> {
-    let mut out: Vec<String> = Vec::new();
+    let mut out: Vec<(bool, String)> = Vec::new();
     let sign_ok = |sign: Option<char>, v: f64| match sign {
         Some('+') => v >= 0.0,
         Some(_) => v < 0.0,
@@ -270,11 +270,14 @@ fn bindings_for(form: &Form, quantities: &[Quantity]) -> Vec<String> {
             }
             _ => continue,
         };
-        if !out.contains(&binding) {
-            out.push(binding);
+        if !out.iter().any(|(_, b)| *b == binding) {
+            out.push((q.interval, binding));
         }
     }
-    out
+    // The same kind of value first: a single value before an interval's bound (a stable
+    // sort keeps the records' seed order within each kind).
+    out.sort_by_key(|(interval, _)| *interval);
+    out.into_iter().map(|(_, b)| b).collect()
 }
 
 /// Every hand-typed measured number and wall-clock figure in `prose`, with its 1-based

@@ -293,3 +293,14 @@ fn changed_lists_the_measured_chapters_whose_inputs_or_records_differ() {
     tree.write(&format!("{MEAN}/measured/seed1.json"), "{}\n");
     assert_eq!(changed(), vec!["py-coin", "rs-mean"]);
 }
+
+#[test]
+fn a_ledger_row_of_a_chapter_whose_meta_is_broken_says_to_fix_the_meta() {
+    let tree = course();
+    tree.edit(&format!("{COIN}/meta.yaml"), "title: A coin's bias", "title: [broken");
+    let (_, findings) = tree.findings();
+    let row = findings.iter().find(|f| f["code"] == "wallclock").expect("the row is reported");
+    let message = row["message"].as_str().unwrap();
+    assert!(message.contains("fix that meta.yaml first"), "{message}");
+    assert!(findings.iter().any(|f| f["code"] == "meta-invalid"), "{findings:#?}");
+}
