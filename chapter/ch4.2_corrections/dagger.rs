@@ -1,25 +1,24 @@
 //! Chapter 4.2 — Corrections: DAgger on PushT.
 //!
 //! Behaviour cloning (BC) copies an expert from demonstrations. Here the demos all start
-//! with the block close to the goal (within `--r-max`), and the policy is then tested from
-//! anywhere in the full start annulus. It drifts into states the demos never showed and
-//! does not know how to come back: covariate shift. DAgger (Ross, Gordon & Bagnell, 2011)
-//! fixes the data, not the learner: roll the policy out, ask the expert what it would have
-//! done in every state the policy visited, add those labels, retrain, repeat.
+//! with the block near the goal (within `--r-max`), and the policy is tested from anywhere
+//! in the start annulus: it drifts into states the demos never showed and does not know how
+//! to come back (covariate shift). DAgger (Ross, Gordon & Bagnell, 2011) fixes the data, not
+//! the learner: roll the policy out, ask the expert what it would have done in every state
+//! it visited, add those labels, retrain, repeat. The environment, the expert, the network
+//! and the plumbing are in `chapter/common`.
 //!
 //! Run:   cargo run --release -p dagger -- --seed 0
 //! Smoke: cargo run --release -p dagger -- --smoke
-//!
-//! The environment, the scripted expert and the network arithmetic live in
-//! `chapter/common`; this file is the algorithm.
 
-use std::{io::IsTerminal, path::Path, path::PathBuf, process::ExitCode, time::Instant};
+use std::{path::PathBuf, process::ExitCode, time::Instant};
 
 use clap::Parser;
-use indicatif::{ProgressBar, ProgressStyle};
 use nn::{Mlp, Trainer};
-use pusht::{env::sample_start, Action, Expert, Obs, PushTEnv, ACT_DIM, OBS_DIM};
-use pusht::{SPAWN_R_MAX, SPAWN_R_MIN};
+use plumbing::ParallelProgressIterator;
+use plumbing::{at_least_one, in_range, in_unit_interval, progress, write_json};
+use pusht::env::{sample_start, side_stream};
+use pusht::{Action, Expert, Obs, PushTEnv, Step, ACT_DIM, OBS_DIM, SPAWN_R_MAX, SPAWN_R_MIN};
 use rand::{seq::SliceRandom, Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use rayon::prelude::*;
@@ -27,9 +26,8 @@ use serde::Serialize;
 use statrs::distribution::{ContinuousCDF, Normal};
 
 // --- region: setup ---
-/// DAgger vs behaviour cloning on PushT. Defaults are the chapter's configuration.
+/// DAgger vs behaviour cloning on PushT.
 #[derive(Parser, Debug, Clone, Serialize)]
-#[command(name = "dagger", about = "DAgger vs behaviour cloning on PushT")]
 struct Args {
     /// Directory for metrics.json, timings.json and the best policy.
     #[arg(long, default_value = "outputs/ch4.2-corrections")]
@@ -41,8 +39,10 @@ struct Args {
     /// Expert demonstrations for behaviour cloning.
     #[arg(long, default_value_t = 50, value_parser = at_least_one)]
     bc_demos: usize,
-    /// Demos only start with the block within this distance (m) of the goal.
-    #[arg(long, default_value_t = 0.13, value_parser = in_annulus)]
+    /// Demos only start with the block within this distance (m) of the goal. It must lie in
+    /// the spawn annulus, or the demos cover nothing.
+    #[arg(long, default_value_t = 0.13)]
+    #[arg(value_parser = in_range(SPAWN_R_MIN, SPAWN_R_MAX, ", the spawn annulus"))]
     r_max: f32,
     /// DAgger rounds after BC.
     #[arg(long, default_value_t = 4, value_parser = at_least_one)]
@@ -80,45 +80,20 @@ impl Args {
     }
 }
 
-/// Counts of episodes, rounds, epochs and units: zero would make the experiment empty.
-fn at_least_one(text: &str) -> Result<usize, String> {
-    match text.parse::<usize>() {
-        Ok(0) => Err("must be at least 1".into()),
-        parsed => parsed.map_err(|e| e.to_string()),
-    }
-}
-
-/// Demos must come from a part of the spawn annulus, or there is nothing to learn from.
-fn in_annulus(text: &str) -> Result<f32, String> {
-    let r: f32 = text.parse().map_err(|e| format!("{e}"))?;
-    let ok = r > SPAWN_R_MIN && r <= SPAWN_R_MAX;
-    ok.then_some(r).ok_or(format!("must be in ({SPAWN_R_MIN}, {SPAWN_R_MAX}], the spawn annulus"))
-}
-
-/// beta_decay^(i-1) must be a probability that never reaches 0 for the first round.
-fn in_unit_interval(text: &str) -> Result<f32, String> {
-    let b: f32 = text.parse().map_err(|e| format!("{e}"))?;
-    (b > 0.0 && b <= 1.0).then_some(b).ok_or("must be in (0, 1]".into())
-}
-
 /// Start states come from `PushTEnv::reset(start_seed)`. Training, validation and test
 /// draw from disjoint seed ranges, so no evaluation start is ever trained on.
-const TRAIN_STARTS: u64 = 0; // + seed * 1_000_000 + round * 10_000 + episode
-const VAL_STARTS: u64 = 1 << 40; // + suite * 1_000 + episode, the same for every seed
+const TRAIN_STARTS: u64 = 0;
+const VAL_STARTS: u64 = 1 << 40;
 const TEST_STARTS: u64 = 2 << 40;
 
+/// Round 0 is BC's demos. Every seed trains on starts of its own.
 fn train_start(seed: u64, round: u64, episode: u64) -> u64 {
     TRAIN_STARTS + seed * 1_000_000 + round * 10_000 + episode
 }
 
-/// An episode's coin flips (expert or policy?) come from a stream of their own, derived
-/// from its start seed, which is unique per (seed, round, episode): whichever thread runs
-/// the episode, and in whatever order, it draws the same numbers.
-fn coin_stream(start: u64) -> Pcg64 {
-    let mut z = start ^ 0x9e37_79b9_7f4a_7c15; // splitmix64: not the env's own reset stream
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    Pcg64::seed_from_u64(z ^ (z >> 31))
+/// `split` is `VAL_STARTS` or `TEST_STARTS`. Every seed is evaluated on the same starts.
+fn eval_start(split: u64, suite: u64, episode: u64) -> u64 {
+    split + suite * 1_000 + episode
 }
 // --- endregion ---
 
@@ -157,9 +132,12 @@ fn bonferroni_z(m: usize) -> f64 {
 // --- endregion ---
 
 // --- region: policy ---
+/// (state, expert action) pairs: what the policy is trained on. DAgger only ever appends.
+type Dataset = Vec<(Obs, Action)>;
+
 /// Per-dimension min/max scaling to [-1, 1], fitted on the BC demos and then frozen: every
 /// round's network sees the same coordinates, so rounds differ only in their data.
-#[derive(Clone)]
+#[derive(Clone, Copy)]
 struct Normalizer {
     lo: [f32; OBS_DIM],
     range: [f32; OBS_DIM],
@@ -174,7 +152,10 @@ impl Normalizer {
             }
         }
         // The goal entries never change: give them range 1 instead of dividing by zero.
-        let range = std::array::from_fn(|d| if hi[d] - lo[d] > 1e-6 { hi[d] - lo[d] } else { 1.0 });
+        let range = std::array::from_fn(|d| match hi[d] - lo[d] {
+            span if span > 1e-6 => span,
+            _ => 1.0,
+        });
         Normalizer { lo, range }
     }
 
@@ -196,17 +177,21 @@ impl Policy {
     /// depend on the other rows, so batching changes the speed, not the policy.
     fn act(&self, obs: &[Obs]) -> Vec<Action> {
         let x: Vec<f32> = obs.iter().flat_map(|o| self.norm.apply(o)).collect();
-        self.net.forward(&x, obs.len()).chunks_exact(ACT_DIM).map(|a| [a[0], a[1]]).collect()
+        let y = self.net.forward(&x, obs.len()); // (n, 2), row-major
+        y.chunks_exact(ACT_DIM).map(|a| [a[0], a[1]]).collect()
     }
 }
 
+/// Adam's learning rate at the start of training (it decays to 0): higher fits faster
+/// until the updates overshoot and the loss stops falling.
 const LR: f32 = 1e-3;
+/// Rows per Adam step: larger gives smoother gradients but fewer steps per epoch.
 const BATCH: usize = 256;
 
 /// Plain behaviour cloning: MSE regression of the expert's action on the observation,
 /// Adam with a cosine learning-rate decay. Every round retrains from scratch with the
 /// same seed, so a round's policy depends only on the data it was given.
-fn train(data: &Dataset, norm: &Normalizer, args: &Args) -> Policy {
+fn train(data: &Dataset, norm: Normalizer, args: &Args) -> Policy {
     let sizes = [OBS_DIM, args.hidden_dim, args.hidden_dim, ACT_DIM];
     let mut trainer = Trainer::new(Mlp::new(&sizes, args.seed), BATCH);
     let x: Vec<Obs> = data.iter().map(|(o, _)| norm.apply(o)).collect();
@@ -220,22 +205,21 @@ fn train(data: &Dataset, norm: &Normalizer, args: &Args) -> Policy {
             let bx: Vec<Obs> = batch.iter().map(|&i| x[i]).collect(); // (256, 10)
             let by: Vec<Action> = batch.iter().map(|&i| data[i].1).collect(); // (256, 2)
             let lr = LR * 0.5 * (1.0 + (std::f32::consts::PI * step / total).cos());
-            trainer.step(bx.as_flattened(), by.as_flattened(), batch.len(), lr); // one Adam step
+            trainer.step(bx.as_flattened(), by.as_flattened(), lr); // one Adam step
             step += 1.0;
         }
     }
-    Policy { net: trainer.into_mlp(), norm: norm.clone() }
+    let net = trainer.into_mlp();
+    Policy { net, norm }
 }
 // --- endregion ---
 
 // --- region: data ---
-/// (state, expert action) pairs. DAgger only ever appends to it.
-type Dataset = Vec<(Obs, Action)>;
-
 /// Runs one episode from `start`. At every state the expert is asked for its action (the
 /// label); the executed action is the expert's with probability `beta`, else the policy's.
 fn episode(start: u64, policy: Option<&Policy>, beta: f64) -> Dataset {
-    let (mut env, mut expert, mut coin) = (PushTEnv::new(), Expert::new(), coin_stream(start));
+    // Coin flips from a stream of the episode's own: the same numbers on any thread, any order.
+    let (mut env, mut expert, mut coin) = (PushTEnv::new(), Expert::new(), side_stream(start));
     let (mut obs, mut data) = (env.reset(start), Dataset::new());
     loop {
         let label = expert.act(&obs).map(|a| a.clamp(-1.0, 1.0));
@@ -254,21 +238,12 @@ fn episode(start: u64, policy: Option<&Policy>, beta: f64) -> Dataset {
 
 /// Runs one episode per start in parallel (rayon); their data in start order, joined.
 fn run_episodes(what: &str, starts: &[u64], policy: Option<&Policy>, beta: f64) -> Dataset {
-    let bar = progress(what, starts.len());
-    let runs: Vec<Dataset> =
-        starts.par_iter().map(|&start| (episode(start, policy, beta), bar.inc(1)).0).collect();
-    bar.finish_and_clear();
+    let runs: Vec<Dataset> = starts
+        .par_iter()
+        .progress_with(progress(what, starts.len()))
+        .map(|&start| episode(start, policy, beta))
+        .collect();
     runs.concat()
-}
-
-/// A progress bar over `len` episodes on a terminal, and a plain line otherwise (CI logs).
-fn progress(what: &str, len: usize) -> ProgressBar {
-    if !std::io::stderr().is_terminal() {
-        eprintln!("{what}: {len} episodes");
-        return ProgressBar::hidden();
-    }
-    let style = ProgressStyle::with_template("{msg:>20} [{bar:30}] {pos}/{len}").expect("valid");
-    ProgressBar::new(len as u64).with_style(style).with_message(what.to_string())
 }
 
 /// BC's demos: expert episodes whose block starts within `r_max` of the goal. Far starts
@@ -278,45 +253,52 @@ fn collect_bc_demos(args: &Args) -> Dataset {
         let (block, _) = sample_start(*start); // the start state, without the physics
         block.x.hypot(block.y) <= args.r_max
     };
-    let starts: Vec<u64> =
-        (0..).map(|i| train_start(args.seed, 0, i)).filter(near).take(args.bc_demos).collect();
+    let candidates = (0..).map(|i| train_start(args.seed, 0, i));
+    let starts: Vec<u64> = candidates.filter(near).take(args.bc_demos).collect();
     run_episodes("BC demos", &starts, None, 1.0)
 }
 
 /// DAgger's roll-out and relabel: `rollouts` episodes from full-annulus starts, the policy
 /// mixed with the expert at rate `beta`, every visited state labelled by the expert.
 fn dagger_rollout(policy: &Policy, round: u64, beta: f64, args: &Args) -> Dataset {
-    let starts: Vec<u64> =
-        (0..args.rollouts as u64).map(|e| train_start(args.seed, round, e)).collect();
-    run_episodes(&format!("round {round} rollouts"), &starts, Some(policy), beta)
+    let episodes = 0..args.rollouts as u64;
+    let starts: Vec<u64> = episodes.map(|e| train_start(args.seed, round, e)).collect();
+    let what = format!("round {round} rollouts");
+    run_episodes(&what, &starts, Some(policy), beta)
 }
 
 /// Successes over `n_seeds` suites of `eval_episodes` held-out starts from `split`, with
-/// the policy alone in control (no expert, nothing kept). Returns (k, n). The episodes run
-/// in lock step, so each control step is one batched forward pass over those still going.
+/// the policy alone in control (no expert, no labels, only the count). Returns (k, n). The
+/// episodes run in lock step: each control step is one batched forward pass.
 fn eval_suites(policy: &Policy, split: u64, what: &str, args: &Args) -> (usize, usize) {
     let starts: Vec<u64> = (0..args.n_seeds as u64)
-        .flat_map(|suite| (0..args.eval_episodes as u64).map(move |e| split + suite * 1_000 + e))
+        .flat_map(|s| (0..args.eval_episodes as u64).map(move |e| eval_start(split, s, e)))
         .collect();
     let mut live: Vec<PushTEnv> = starts.iter().map(|_| PushTEnv::new()).collect();
-    live.iter_mut().zip(&starts).for_each(|(env, &start)| _ = env.reset(start));
-    let (bar, mut wins) = (progress(what, starts.len()), 0);
-    while !live.is_empty() {
-        let actions = policy.act(&live.iter().map(PushTEnv::obs).collect::<Vec<_>>());
-        let steps: Vec<_> = live.par_iter_mut().zip(actions).map(|(env, a)| env.step(a)).collect();
-        wins += steps.iter().filter(|step| step.done && step.success).count();
-        bar.inc(steps.iter().filter(|step| step.done).count() as u64);
-        let mut going = steps.iter().map(|step| !step.done); // retain visits in order
-        live.retain(|_| going.next() == Some(true));
+    for (env, &start) in live.iter_mut().zip(&starts) {
+        env.reset(start);
     }
-    bar.finish_and_clear();
+    let bar = progress(what, starts.len());
+    let mut wins = 0;
+    while !live.is_empty() {
+        let obs: Vec<Obs> = live.iter().map(PushTEnv::obs).collect();
+        let actions = policy.act(&obs);
+        let step = |(env, a): (&mut PushTEnv, Action)| env.step(a);
+        let steps: Vec<Step> = live.par_iter_mut().zip(actions).map(step).collect();
+        let ended = steps.iter().filter(|step| step.done);
+        wins += ended.clone().filter(|step| step.success).count();
+        bar.inc(ended.count() as u64);
+        // Keep the environments whose episode is not over.
+        let going = live.into_iter().zip(&steps).filter(|(_, step)| !step.done);
+        live = going.map(|(env, _)| env).collect();
+    }
     (wins, starts.len())
 }
 // --- endregion ---
 
 /// One row of the results table: a policy on both held-out splits and, for DAgger rounds,
 /// its gain over BC with a 95% and a Bonferroni-adjusted interval (None for BC itself).
-#[derive(Serialize, Clone, Default)]
+#[derive(Serialize, Clone)]
 struct Round {
     label: String,
     k: usize,
@@ -338,21 +320,32 @@ fn evaluate(label: &str, policy: &Policy, frames: usize, bc: Option<&Round>, arg
         || eval_suites(policy, TEST_STARTS, "test", args),
         || eval_suites(policy, VAL_STARTS, "validation", args),
     );
-    let (rate, wilson, label) = (k as f64 / n as f64, wilson(k, n, Z95), label.to_string());
-    let (test, val, [lo, hi]) = (format!("{k}/{n}"), format!("{val_k}/{val_n}"), wilson);
+    let rate = k as f64 / n as f64;
+    let ci = wilson(k, n, Z95);
+    let [lo, hi] = ci;
+    let test = format!("{k}/{n}");
+    let val = format!("{val_k}/{val_n}");
     let pct = 100.0 * rate;
     println!("{label:<9} {test:>9} {pct:>6.1}%  [{lo:.3}, {hi:.3}]  {val:>9}  {frames:>8}");
-    let mut row = Round { label, k, n, rate, wilson, val_k, val_n, frames, ..Round::default() };
-    if let Some(bc) = bc {
-        // The gain over BC is significant when its interval excludes 0.
-        let ci = newcombe(k, n, bc.k, bc.n, Z95);
-        let bonferroni = newcombe(k, n, bc.k, bc.n, bonferroni_z(args.dagger_iters));
-        (row.diff, row.diff_ci, row.significant) =
-            (Some(rate - bc.rate), Some(ci), Some(ci[0] > 0.0));
-        (row.bonferroni_ci, row.bonferroni_significant) =
-            (Some(bonferroni), Some(bonferroni[0] > 0.0));
+    // A DAgger round's gain over BC is significant when its interval excludes 0.
+    let diff_ci = bc.map(|bc| newcombe(k, n, bc.k, bc.n, Z95));
+    let z = bonferroni_z(args.dagger_iters);
+    let bonferroni_ci = bc.map(|bc| newcombe(k, n, bc.k, bc.n, z));
+    Round {
+        label: label.to_string(),
+        k,
+        n,
+        rate,
+        wilson: ci,
+        val_k,
+        val_n,
+        frames,
+        diff: bc.map(|bc| rate - bc.rate),
+        diff_ci,
+        significant: diff_ci.map(|ci| ci[0] > 0.0),
+        bonferroni_ci,
+        bonferroni_significant: bonferroni_ci.map(|ci| ci[0] > 0.0),
     }
-    row
 }
 
 #[derive(Serialize)]
@@ -364,17 +357,10 @@ struct Metrics<'a> {
     best_on_val: usize,
 }
 
-fn write_json(path: &Path, value: &impl Serialize) -> Result<(), String> {
-    let text = serde_json::to_string_pretty(value).map_err(|e| e.to_string())? + "\n";
-    let tmp = path.with_extension("json.tmp");
-    std::fs::write(&tmp, text)
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))
-}
-
 fn main() -> ExitCode {
-    // On a rayon worker, each training step hands half its batch to the other one directly.
-    let Err(message) = rayon::scope(|_| run()) else { return ExitCode::SUCCESS };
+    let Err(message) = run() else {
+        return ExitCode::SUCCESS;
+    };
     eprintln!("error: {message}");
     ExitCode::from(2)
 }
@@ -393,7 +379,7 @@ fn run() -> Result<(), String> {
     // BEHAVIOUR CLONING: expert demos from near starts only, one supervised fit.
     let mut data = collect_bc_demos(&args);
     let norm = Normalizer::fit(&data);
-    let mut policy = train(&data, &norm, &args);
+    let mut policy = train(&data, norm, &args);
     println!("round      test k/n     rate   95% Wilson CI     val k/n    frames");
     let mut rounds = vec![evaluate("BC", &policy, data.len(), None, &args)];
     let mut policies = vec![policy.clone()];
@@ -407,8 +393,10 @@ fn run() -> Result<(), String> {
         // AGGREGATE: keep every label ever collected; old states still matter.
         data.extend(fresh);
         // RETRAIN from scratch on the aggregate, and EVALUATE on both held-out splits.
-        policy = train(&data, &norm, &args);
-        rounds.push(evaluate(&format!("DAgger {i}"), &policy, data.len(), Some(&rounds[0]), &args));
+        policy = train(&data, norm, &args);
+        let label = format!("DAgger {i}");
+        let row = evaluate(&label, &policy, data.len(), Some(&rounds[0]), &args);
+        rounds.push(row);
         policies.push(policy.clone());
         lap(&format!("round{i}"));
     }
@@ -424,25 +412,36 @@ fn run() -> Result<(), String> {
             .expect("one round")
     };
     let (best_on_test, best_on_val) = (best_by(|r| r.k), best_by(|r| r.val_k));
-    for (name, r) in
-        [("best on test", &rounds[best_on_test]), ("best on validation", &rounds[best_on_val])]
-    {
+    for (name, r) in [
+        ("best on test", &rounds[best_on_test]),
+        ("best on validation", &rounds[best_on_val]),
+    ] {
         let (diff, [lo, hi]) = (r.diff.unwrap_or(0.0), r.diff_ci.unwrap_or_default());
-        let sig = |s: Option<bool>| if s == Some(true) { "excludes 0" } else { "includes 0" };
+        let sig = |s| match s {
+            Some(true) => "excludes 0",
+            _ => "includes 0",
+        };
         let (sig95, sig_bonferroni) = (sig(r.significant), sig(r.bonferroni_significant));
-        println!("{name}: {} {diff:+.3} vs BC, CI [{lo:+.3}, {hi:+.3}] {sig95}; Bonferroni {sig_bonferroni}", r.label);
+        let gain = format!("{diff:+.3} vs BC, CI [{lo:+.3}, {hi:+.3}] {sig95}");
+        println!("{name}: {} {gain}; Bonferroni {sig_bonferroni}", r.label);
     }
 
     // Keep the validation-selected policy: it was chosen without looking at test.
     let best = &policies[best_on_val];
-    let norm = [("norm.lo", &best.norm.lo[..]), ("norm.range", &best.norm.range[..])];
+    let lo = ("norm.lo", &best.norm.lo[..]);
+    let range = ("norm.range", &best.norm.range[..]);
     let path = args.out.join("policy.safetensors");
-    best.net
-        .save_safetensors(&path, &norm, &[("round", &rounds[best_on_val].label)])
-        .map_err(|e| e.to_string())?;
+    let round = [("round", rounds[best_on_val].label.as_str())];
+    let saved = best.net.save_safetensors(&path, &[lo, range], &round);
+    saved.map_err(|e| e.to_string())?;
     let bonferroni_z = bonferroni_z(args.dagger_iters);
-    let metrics =
-        Metrics { config: &args, rounds: &rounds, bonferroni_z, best_on_test, best_on_val };
+    let metrics = Metrics {
+        config: &args,
+        rounds: &rounds,
+        bonferroni_z,
+        best_on_test,
+        best_on_val,
+    };
     write_json(&args.out.join("metrics.json"), &metrics)?;
     // --- endregion ---
     lap("verdict");

@@ -30,13 +30,19 @@ fn episode(net: &Mlp, start: u64) -> usize {
 /// Runs one episode per start in lock step; returns the control steps taken in all.
 fn lockstep(net: &Mlp, starts: &[u64]) -> usize {
     let mut live: Vec<PushTEnv> = starts.iter().map(|_| PushTEnv::new()).collect();
-    live.iter_mut().zip(starts).for_each(|(env, &start)| _ = env.reset(start));
+    live.iter_mut()
+        .zip(starts)
+        .for_each(|(env, &start)| _ = env.reset(start));
     let mut steps_taken = 0;
     while !live.is_empty() {
         let x: Vec<f32> = live.iter().flat_map(|env| env.obs()).collect();
         let y = net.forward(&x, live.len());
         let actions: Vec<[f32; 2]> = y.chunks_exact(ACT_DIM).map(|a| [a[0], a[1]]).collect();
-        let steps: Vec<_> = live.par_iter_mut().zip(actions).map(|(env, a)| env.step(a)).collect();
+        let steps: Vec<_> = live
+            .par_iter_mut()
+            .zip(actions)
+            .map(|(env, a)| env.step(a))
+            .collect();
         steps_taken += steps.len();
         let mut going = steps.iter().map(|step| !step.done);
         live.retain(|_| going.next() == Some(true));
@@ -46,7 +52,11 @@ fn lockstep(net: &Mlp, starts: &[u64]) -> usize {
 
 fn bench(c: &mut Criterion) {
     let net = Mlp::new(&[OBS_DIM, 256, 256, ACT_DIM], 0);
-    assert_eq!(episode(&net, 7), MAX_STEPS, "an untrained policy should run to the cap");
+    assert_eq!(
+        episode(&net, 7),
+        MAX_STEPS,
+        "an untrained policy should run to the cap"
+    );
     let mut group = c.benchmark_group("eval");
     group.sample_size(20).throughput(Throughput::Elements(1));
     let mut start = 0;

@@ -36,10 +36,12 @@ fn verdict(metrics: &common::Metrics) -> &'static str {
 /// The committed prediction, or why there is nothing to grade yet.
 fn committed(prediction: Option<&str>) -> Result<&str, String> {
     match prediction {
-        None => Err("no prediction yet: set PREDICTION in exercises/ex1_predict.rs to \
+        None => Err(
+            "no prediction yet: set PREDICTION in exercises/ex1_predict.rs to \
                      Some(\"unchanged\"), Some(\"recovers\") or Some(\"worse\"), then run the \
                      check again. It does not grade a guess made after seeing the answer."
-            .to_string()),
+                .to_string(),
+        ),
         Some(p) if !CHOICES.contains(&p) => {
             Err(format!("PREDICTION is `{p}`; choose one of {CHOICES:?}"))
         }
@@ -50,7 +52,9 @@ fn committed(prediction: Option<&str>) -> Result<&str, String> {
 /// Compare a committed prediction with the measured verdict.
 fn grade(prediction: &str, measured: &str) -> Result<String, String> {
     if prediction == measured {
-        Ok(format!("your prediction `{prediction}` matches what the loop measured"))
+        Ok(format!(
+            "your prediction `{prediction}` matches what the loop measured"
+        ))
     } else {
         Err(format!(
             "you predicted `{prediction}`; the loop measured `{measured}`. Read the interval of \
@@ -67,7 +71,9 @@ fn refuses_to_grade_without_a_prediction() {
     assert!(unknown.contains("choose one of"), "{unknown}");
     assert_eq!(committed(Some("worse")), Ok("worse"));
     assert!(grade("recovers", "recovers").is_ok());
-    assert!(grade("unchanged", "recovers").unwrap_err().contains("measured `recovers`"));
+    assert!(grade("unchanged", "recovers")
+        .unwrap_err()
+        .contains("measured `recovers`"));
 }
 
 #[test]
@@ -80,15 +86,21 @@ fn the_committed_prediction_is_blank_or_a_choice() {
 #[test]
 fn thresholds_are_readable_from_meta_yaml() {
     let bc_max = common::threshold("ex1_predict", "bc_rate_max").unwrap();
-    assert!((0.0..=1.0).contains(&bc_max), "bc_rate_max = {bc_max} is not a rate");
+    assert!(
+        (0.0..=1.0).contains(&bc_max),
+        "bc_rate_max = {bc_max} is not a rate"
+    );
     let err = common::threshold("ex1_predict", "no_such_key").unwrap_err();
     assert!(err.contains("not set"), "{err}");
 }
 
 #[test]
 fn the_verdict_follows_the_interval_of_the_difference() {
-    let mut m =
-        common::Metrics { rounds: common::rounds_of(&[10, 60]), best_on_test: 1, best_on_val: 1 };
+    let mut m = common::Metrics {
+        rounds: common::rounds_of(&[10, 60]),
+        best_on_test: 1,
+        best_on_val: 1,
+    };
     m.rounds[1].diff_ci = Some([0.18, 0.32]);
     assert_eq!(verdict(&m), "recovers");
     m.rounds[1].diff_ci = Some([-0.02, 0.08]);

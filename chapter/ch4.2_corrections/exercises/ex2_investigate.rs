@@ -16,7 +16,10 @@ mod common;
 #[test]
 fn thresholds_are_readable_from_meta_yaml() {
     let min = common::threshold("ex2_investigate", "peak_beats_last_min").unwrap();
-    assert!((0.0..1.0).contains(&min), "peak_beats_last_min = {min} is not a rate difference");
+    assert!(
+        (0.0..1.0).contains(&min),
+        "peak_beats_last_min = {min} is not a rate difference"
+    );
 }
 
 #[test]
@@ -34,15 +37,27 @@ fn a_run_is_made_once_and_then_reused() {
     // The smallest real run: the same code path as the chapter's run, in seconds.
     let args = ["--smoke", "--seed", "7"];
     let first = common::run_cached(&args).unwrap();
-    let written = std::fs::metadata(first.join("metrics.json")).unwrap().modified().unwrap();
+    let written = std::fs::metadata(first.join("metrics.json"))
+        .unwrap()
+        .modified()
+        .unwrap();
     let second = common::run_cached(&args).unwrap();
     assert_eq!(first, second);
-    let again = std::fs::metadata(second.join("metrics.json")).unwrap().modified().unwrap();
-    assert_eq!(written, again, "the second call must reuse the first run, not train again");
+    let again = std::fs::metadata(second.join("metrics.json"))
+        .unwrap()
+        .modified()
+        .unwrap();
+    assert_eq!(
+        written, again,
+        "the second call must reuse the first run, not train again"
+    );
     let m = common::metrics(&second).unwrap();
     assert_eq!(m.rounds[0].label, "BC");
     // Other arguments are another run.
-    assert_ne!(common::run_cached(&["--smoke", "--seed", "8"]).unwrap(), first);
+    assert_ne!(
+        common::run_cached(&["--smoke", "--seed", "8"]).unwrap(),
+        first
+    );
 }
 
 /// The exercise itself (slow unless exercise 1 already made the run; see the module docs).
@@ -53,7 +68,10 @@ fn ex2_investigate() {
     let m = common::chapter_run().unwrap_or_else(|e| panic!("{e}"));
     let (peak, last) = (common::peak(&m.rounds), m.rounds.len() - 1);
     let (p, l) = (&m.rounds[peak], &m.rounds[last]);
-    println!("seed 0 (this run), test split:\n{}", common::curve(&m.rounds));
+    println!(
+        "seed 0 (this run), test split:\n{}",
+        common::curve(&m.rounds)
+    );
     println!(
         "peak: {} at {}; last round: {} at {}; monotonic: {}",
         p.label,

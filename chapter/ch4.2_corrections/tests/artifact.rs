@@ -97,9 +97,15 @@ fn reference_implementation_matches_published_values() {
     // 10/200: the interval every statistics table gives; 35/200 vs 10/200: the course's
     // original DAgger result, whose recovery CI was reported as [+0.064, +0.188].
     let (lo, hi) = wilson(10.0, 200.0, Z95);
-    assert!((lo - 0.027_382_6).abs() < 1e-6 && (hi - 0.089_578_1).abs() < 1e-6, "{lo} {hi}");
+    assert!(
+        (lo - 0.027_382_6).abs() < 1e-6 && (hi - 0.089_578_1).abs() < 1e-6,
+        "{lo} {hi}"
+    );
     let (lo, hi) = newcombe(35.0, 200.0, 10.0, 200.0, Z95);
-    assert_eq!((format!("{lo:.3}"), format!("{hi:.3}")), ("0.064".into(), "0.188".into()));
+    assert_eq!(
+        (format!("{lo:.3}"), format!("{hi:.3}")),
+        ("0.064".into(), "0.188".into())
+    );
 }
 
 #[test]
@@ -109,7 +115,10 @@ fn intervals_in_metrics_match_an_independent_computation() {
     let m = metrics(tmp.path());
     // Four comparisons with BC at family-wise 0.05: z = Phi^-1(1 - 0.05 / 8).
     let z4 = m["bonferroni_z"].as_f64().unwrap();
-    assert!((z4 - 2.497_705_474_412_373_7).abs() < 1e-9, "bonferroni_z = {z4}");
+    assert!(
+        (z4 - 2.497_705_474_412_373_7).abs() < 1e-9,
+        "bonferroni_z = {z4}"
+    );
     let rounds = m["rounds"].as_array().unwrap();
     assert_eq!(rounds.len(), 5, "BC plus four DAgger rounds");
     let get = |r: &Value, key: &str| r[key].as_f64().unwrap();
@@ -123,8 +132,14 @@ fn intervals_in_metrics_match_an_independent_computation() {
         assert_eq!(get(r, "rate"), k / n);
         let (lo, hi) = wilson(k, n, Z95);
         let ci = r["wilson"].as_array().unwrap();
-        assert!((ci[0].as_f64().unwrap() - lo).abs() < 1e-12, "wilson of {r}");
-        assert!((ci[1].as_f64().unwrap() - hi).abs() < 1e-12, "wilson of {r}");
+        assert!(
+            (ci[0].as_f64().unwrap() - lo).abs() < 1e-12,
+            "wilson of {r}"
+        );
+        assert!(
+            (ci[1].as_f64().unwrap() - hi).abs() < 1e-12,
+            "wilson of {r}"
+        );
     }
     for r in &rounds[1..] {
         let (k, n, bk, bn) = (get(r, "k"), get(r, "n"), get(bc, "k"), get(bc, "n"));
@@ -134,7 +149,10 @@ fn intervals_in_metrics_match_an_independent_computation() {
             assert!((ci[0].as_f64().unwrap() - lo).abs() < 1e-12, "{key} of {r}");
             assert!((ci[1].as_f64().unwrap() - hi).abs() < 1e-12, "{key} of {r}");
         }
-        assert_eq!(r["significant"].as_bool().unwrap(), r["diff_ci"][0].as_f64().unwrap() > 0.0);
+        assert_eq!(
+            r["significant"].as_bool().unwrap(),
+            r["diff_ci"][0].as_f64().unwrap() > 0.0
+        );
     }
     // Both selections point at DAgger rounds.
     for key in ["best_on_test", "best_on_val"] {
@@ -177,7 +195,10 @@ fn bad_values_are_rejected_with_a_clear_message() {
             .unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
-        assert!(stderr.contains(args[0]) && stderr.contains(expected), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains(args[0]) && stderr.contains(expected),
+            "{args:?}: {stderr}"
+        );
     }
 }
 
@@ -186,8 +207,15 @@ fn unwritable_out_dir_is_an_error_not_a_panic() {
     let tmp = tempfile::tempdir().unwrap();
     let file = tmp.path().join("a-file");
     std::fs::write(&file, "not a directory").unwrap();
-    let out = Command::new(DAGGER).args(["--smoke", "--out"]).arg(&file).output().unwrap();
+    let out = Command::new(DAGGER)
+        .args(["--smoke", "--out"])
+        .arg(&file)
+        .output()
+        .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(stderr.contains("--out") && !stderr.contains("panicked"), "{stderr}");
+    assert!(
+        stderr.contains("--out") && !stderr.contains("panicked"),
+        "{stderr}"
+    );
 }

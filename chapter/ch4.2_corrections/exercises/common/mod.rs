@@ -63,7 +63,11 @@ pub fn threshold(exercise: &str, key: &str) -> Result<f64, String> {
         format!(
             "{}: `exercise_checks.{exercise}.{key}` is {}; set it to a number (a rate in [0, 1])",
             path.display(),
-            if value.is_null() { "not set".to_string() } else { format!("`{value:?}`") }
+            if value.is_null() {
+                "not set".to_string()
+            } else {
+                format!("`{value:?}`")
+            }
         )
     })
 }
@@ -79,11 +83,19 @@ pub fn run_cached(args: &[&str]) -> Result<PathBuf, String> {
         hash.update(arg.as_bytes());
         hash.update([0]);
     }
-    let key: String = hash.finalize().iter().take(8).map(|b| format!("{b:02x}")).collect();
+    let key: String = hash
+        .finalize()
+        .iter()
+        .take(8)
+        .map(|b| format!("{b:02x}"))
+        .collect();
     let runs = Path::new(env!("CARGO_TARGET_TMPDIR")).join("exercise-runs");
     let done = runs.join(&key);
     if done.join("metrics.json").is_file() {
-        eprintln!("reusing the run in {} (delete it to run again)", done.display());
+        eprintln!(
+            "reusing the run in {} (delete it to run again)",
+            done.display()
+        );
         return Ok(done);
     }
     let scratch = runs.join(format!("{key}.partial{}", std::process::id()));
@@ -110,7 +122,10 @@ pub fn run_cached(args: &[&str]) -> Result<PathBuf, String> {
         let _ = std::fs::remove_dir_all(&scratch);
     }
     if !done.join("metrics.json").is_file() {
-        return Err(format!("the run finished but {} has no metrics.json", done.display()));
+        return Err(format!(
+            "the run finished but {} has no metrics.json",
+            done.display()
+        ));
     }
     Ok(done)
 }
@@ -119,10 +134,17 @@ pub fn run_cached(args: &[&str]) -> Result<PathBuf, String> {
 pub fn metrics(dir: &Path) -> Result<Metrics, String> {
     let path = dir.join("metrics.json");
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let metrics: Metrics = serde_json::from_str(&text)
-        .map_err(|e| format!("{}: {e}; delete the directory and run again", path.display()))?;
+    let metrics: Metrics = serde_json::from_str(&text).map_err(|e| {
+        format!(
+            "{}: {e}; delete the directory and run again",
+            path.display()
+        )
+    })?;
     if metrics.rounds.len() < 2 || metrics.best_on_val >= metrics.rounds.len() {
-        return Err(format!("{}: fewer than two rounds, or no selected round", path.display()));
+        return Err(format!(
+            "{}: fewer than two rounds, or no selected round",
+            path.display()
+        ));
     }
     Ok(metrics)
 }
@@ -136,7 +158,9 @@ pub fn chapter_run() -> Result<Metrics, String> {
 /// measured).
 pub fn measured_records() -> Result<Vec<Record>, String> {
     let dir = chapter_dir().join("measured");
-    let Ok(entries) = std::fs::read_dir(&dir) else { return Ok(Vec::new()) };
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        return Ok(Vec::new());
+    };
     let mut records = Vec::new();
     for entry in entries.flatten() {
         let name = entry.file_name().to_string_lossy().into_owned();
@@ -196,7 +220,11 @@ pub fn rounds_of(ks: &[usize]) -> Vec<Round> {
     ks.iter()
         .enumerate()
         .map(|(i, &k)| Round {
-            label: if i == 0 { "BC".to_string() } else { format!("DAgger {i}") },
+            label: if i == 0 {
+                "BC".to_string()
+            } else {
+                format!("DAgger {i}")
+            },
             k,
             n: 200,
             rate: k as f64 / 200.0,

@@ -27,7 +27,7 @@ fn train_step(c: &mut Criterion) {
     let y = uniform(BATCH * SIZES[3], 2);
     let mut trainer = Trainer::new(Mlp::new(&SIZES, 0), BATCH);
     c.bench_function("train_step/batch256/10-256-256-2", |b| {
-        b.iter(|| black_box(trainer.step(black_box(&x), black_box(&y), BATCH, 1e-3)))
+        b.iter(|| black_box(trainer.step(black_box(&x), black_box(&y), 1e-3)))
     });
 }
 

@@ -15,10 +15,10 @@
 //! let x = [0.0, 0.5, 1.0, 1.5];
 //! let y = [0.0, 1.0, 2.0, 3.0];
 //! let mut trainer = Trainer::new(Mlp::new(&[1, 16, 1], 0), 4);
-//! let first = trainer.step(&x, &y, 4, 1e-2);
+//! let first = trainer.step(&x, &y, 1e-2);
 //! let mut last = first;
 //! for _ in 0..200 {
-//!     last = trainer.step(&x, &y, 4, 1e-2);
+//!     last = trainer.step(&x, &y, 1e-2);
 //! }
 //! assert!(last < first / 10.0);
 //! let prediction = trainer.mlp().forward(&[1.0], 1); // (1, 1) -> (1, 1)

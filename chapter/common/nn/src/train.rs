@@ -49,8 +49,12 @@ impl Trainer {
     }
 
     /// One Adam step on the MSE of this batch (`x`: `(n, input_dim)`,
-    /// `y`: `(n, output_dim)`, row-major) with learning rate `lr`. Returns the
-    /// batch loss before the update.
+    /// `y`: `(n, output_dim)`, row-major; `n` is read off `x`) with learning
+    /// rate `lr`. Returns the batch loss before the update.
+    ///
+    /// Called from outside rayon's pool, the step first moves onto one of its
+    /// workers, so that both halves of the batch and of the Adam update are
+    /// handed over within the pool rather than each woken from outside.
     ///
     /// The update is `torch.optim.Adam`'s (β1 0.9, β2 0.999, ε 1e-8,
     /// bias-corrected, no weight decay), per parameter `p` with gradient `g`
@@ -60,8 +64,19 @@ impl Trainer {
     /// except that a moment below f32's normal range is set to 0 (see `flush`).
     ///
     /// # Panics
-    /// If `n == 0`, `n > max_batch`, or `x`, `y` do not hold `n` rows.
-    pub fn step(&mut self, x: &[f32], y: &[f32], n: usize, lr: f32) -> f32 {
+    /// If `x` is empty or not whole rows, `n > max_batch`, or `y` does not
+    /// hold `n` rows.
+    pub fn step(&mut self, x: &[f32], y: &[f32], lr: f32) -> f32 {
+        if rayon::current_thread_index().is_none() {
+            return rayon::scope(|_| self.step(x, y, lr));
+        }
+        let inputs = self.mlp.input_dim();
+        assert!(
+            x.len() % inputs == 0,
+            "Trainer::step: x has {} values, not whole rows of {inputs} inputs",
+            x.len()
+        );
+        let n = x.len() / inputs;
         check_batch("Trainer::step", &self.mlp, x, y, n);
         assert!(
             n <= self.pass.max_batch,

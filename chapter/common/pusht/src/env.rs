@@ -473,6 +473,17 @@ pub fn clip_action(action: Action) -> [f32; 2] {
     action.map(|a| if a.is_nan() { 0.0 } else { a.clamp(-MAX_ACTION, MAX_ACTION) })
 }
 
+/// A random stream of an episode's own, for choices made alongside the environment (a
+/// learner's coin flips, say): derived from the start seed, so the same seed always gives the
+/// same numbers whichever thread runs the episode, but scrambled first (splitmix64), so it is
+/// not the stream `reset(seed)` draws the start state from.
+pub fn side_stream(seed: u64) -> Pcg64 {
+    let mut z = seed ^ 0x9e37_79b9_7f4a_7c15;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    Pcg64::seed_from_u64(z ^ (z >> 31))
+}
+
 /// The start state `reset(seed)` uses.
 pub fn sample_start(seed: u64) -> (Pose, [f32; 2]) {
     let mut rng = Pcg64::seed_from_u64(seed);

@@ -13,7 +13,7 @@ fn train(seed: u64, steps: usize) -> Mlp {
     let mut trainer = Trainer::new(Mlp::new(&SIZES, seed), n);
     for s in 0..steps {
         // A decaying learning rate, as the chapter's cosine schedule passes one.
-        trainer.step(&x, &y, n, 1e-3 / (1 + s) as f32);
+        trainer.step(&x, &y, 1e-3 / (1 + s) as f32);
     }
     trainer.into_mlp()
 }
@@ -61,14 +61,21 @@ fn training_bits_do_not_depend_on_the_thread_count() {
             let x = uniform(n * 10, -1.0, 1.0, 21);
             let y = uniform(n * 2, -1.0, 1.0, 22);
             let mut trainer = Trainer::new(Mlp::new(&SIZES, 3), n);
-            let losses: Vec<u32> =
-                (0..5).map(|_| trainer.step(&x, &y, n, 1e-3).to_bits()).collect();
+            let losses: Vec<u32> = (0..5).map(|_| trainer.step(&x, &y, 1e-3).to_bits()).collect();
             (losses, bits(trainer.mlp()))
         })
     };
     for n in [1, 2, 37, 256] {
         assert_eq!(in_pool(1, n), in_pool(2, n), "batch of {n}");
     }
+    // Called from outside any pool, the step moves onto the global pool's workers first.
+    let outside = {
+        let (x, y) = (uniform(370, -1.0, 1.0, 21), uniform(74, -1.0, 1.0, 22));
+        let mut trainer = Trainer::new(Mlp::new(&SIZES, 3), 37);
+        let losses: Vec<u32> = (0..5).map(|_| trainer.step(&x, &y, 1e-3).to_bits()).collect();
+        (losses, bits(trainer.mlp()))
+    };
+    assert_eq!(outside, in_pool(2, 37), "outside the pool");
 }
 
 #[test]

@@ -40,7 +40,7 @@ fn training_fits_a_small_regression_problem() {
                 xb[2 * slot..2 * slot + 2].copy_from_slice(&x[2 * r..2 * r + 2]);
                 yb[2 * slot..2 * slot + 2].copy_from_slice(&y[2 * r..2 * r + 2]);
             }
-            trainer.step(&xb, &yb, batch, 3e-3);
+            trainer.step(&xb, &yb, 3e-3);
         }
     }
     let (train_after, test_after) =
@@ -60,11 +60,11 @@ fn a_partial_batch_after_a_full_one_sees_no_stale_rows() {
     let mlp = Mlp::new(&[2, 16, 2], 4);
     let (x, y) = regression(32, 5);
     let mut trainer = Trainer::new(mlp, 32);
-    trainer.step(&x, &y, 32, 1e-3);
+    trainer.step(&x, &y, 1e-3);
     // The step's loss is the loss of the first 7 rows alone, as computed on
     // freshly allocated buffers.
     let expected = mse_grad(trainer.mlp(), &x[..14], &y[..14], 7).0;
-    let got = trainer.step(&x[..14], &y[..14], 7, 1e-3);
+    let got = trainer.step(&x[..14], &y[..14], 1e-3);
     assert_eq!(got.to_bits(), expected.to_bits());
 }
 
@@ -74,6 +74,6 @@ fn step_returns_the_loss_before_the_update() {
     let mlp = Mlp::new(&[2, 8, 2], 7);
     let before = mse_grad(&mlp, &x, &y, 16).0;
     let mut trainer = Trainer::new(mlp, 16);
-    assert_eq!(trainer.step(&x, &y, 16, 1e-2).to_bits(), before.to_bits());
+    assert_eq!(trainer.step(&x, &y, 1e-2).to_bits(), before.to_bits());
     assert!(loss(trainer.mlp(), &x, &y) < before);
 }

@@ -63,3 +63,13 @@ fn a_used_env_replays_like_a_fresh_one_after_reset() {
     rollout(&mut used, 3, &actions(1, 50));
     assert_eq!(rollout(&mut used, 11, &acts), fresh);
 }
+
+#[test]
+fn side_streams_are_seeded_apart_from_the_reset_stream() {
+    let draw = |mut rng: Pcg64| -> Vec<u64> { (0..4).map(|_| rng.gen()).collect() };
+    let side = |seed| draw(pusht::env::side_stream(seed));
+    assert_eq!(side(7), side(7), "the same seed gives the same stream");
+    assert_ne!(side(7), side(8), "another seed gives another stream");
+    let reset_stream = draw(Pcg64::seed_from_u64(7));
+    assert_ne!(side(7), reset_stream, "not the stream reset(7) draws its start from");
+}
