@@ -16,10 +16,22 @@ reading:
   - "Stéphane Ross, Geoffrey J. Gordon and J. Andrew Bagnell (2011), A Reduction of Imitation Learning and Structured Prediction to No-Regret Online Learning, AISTATS. The DAgger paper: why BC's error can grow with the square of the horizon, and why aggregating relabelled rollouts brings it back to linear."
   - "Michael Kelly, Chelsea Sidrane, Katherine Driggs-Campbell and Mykel J. Kochenderfer (2019), HG-DAgger: Interactive Imitation Learning with Human Experts, ICRA. A human cannot label every state at the robot's control rate; HG-DAgger lets the human take over only when the policy goes wrong, and learns from those corrections."
 next: "Chapter 4.3 gives the policy what this chapter showed it lacks: action chunks and a short history, so that it can follow a plan the way the expert does. Before you go, change one knob (the number of rollouts per round, say, or the beta decay), measure again, and see whether the curve moves the way you predicted."
+# The reactive clone's ceiling for this expert, which the prose's last section quotes: BC on
+# N expert demos from the full start annulus (so coverage is not what it lacks), with the
+# chapter's policy and training, seed 0. Measured with
+# `cargo run --release -p dagger --example ceiling -- --seed 0` (it prints this block) on the
+# code of commit fbe18fc, 2026-12-15, 2-core x86_64. Rerun it whenever the expert, the policy
+# or the training changes.
+ceiling:
+  seed: 0
+  n50: {demos: 50, frames: 3396, k: 20, n: 200, rate: 0.1, wilson: [0.0657, 0.1494], val_k: 27, val_n: 200}
+  n200: {demos: 200, frames: 13122, k: 41, n: 200, rate: 0.205, wilson: [0.1549, 0.2663], val_k: 29, val_n: 200}
+  n400: {demos: 400, frames: 26629, k: 21, n: 200, rate: 0.105, wilson: [0.0697, 0.1552], val_k: 18, val_n: 200}
 # Thresholds the practice checks assert (exercises/*.rs); the page shows them with each exercise.
 # Provenance: the measured records measured/seed0..2.json (cargo xtask measure at commit
-# 3bab8a2, 2026-12-12, 2-core x86_64), and the checks' own run of seed 0 (release build),
-# which reproduced seed 0's table.
+# 3bab8a2, 2026-12-12, 2-core x86_64; re-measured 2026-12-15 for commit fbe18fc, every metric
+# unchanged), and the checks' own run of seed 0 (release build), which reproduced seed 0's
+# table.
 # Seed 0, which the checks run: BC 5/200; the validation-selected round, DAgger 2, 14/200
 # (gain 95% CI [+0.2, +9.1] points, so exercise 1's measured answer is "recovers"); its peak
 # 1.0 point above the last round. Across the three seeds: BC 5 to 9 of 200, selected round

@@ -54,7 +54,7 @@ fn main() {
         }
     }
     let pct = |k: usize| 100.0 * k as f64 / sampled as f64;
-    println!("states sampled: {sampled} (every {every}th frame of the expert on seeds 0..{seeds})");
+    println!("states sampled: {sampled} (one frame in {every} of the expert on seeds 0..{seeds})");
     println!(
         "sensitive (a 1 mm / 1 deg perturbation moves the action > 0.1 m/s): {sensitive} ({:.1}%)",
         pct(sensitive)
