@@ -31,7 +31,7 @@ ceiling:
 # Provenance: the measured records measured/seed0..2.json (cargo xtask measure at commit
 # 3bab8a2, 2026-12-12, 2-core x86_64; re-measured 2026-12-15 for commit fbe18fc, every metric
 # unchanged), and the checks' own run of seed 0 (release build), which reproduced seed 0's
-# table.
+# table (last rerun 2026-12-15, on commit d8518ae: both checks pass).
 # Seed 0, which the checks run: BC 5/200; the validation-selected round, DAgger 2, 14/200
 # (gain 95% CI [+0.2, +9.1] points, so exercise 1's measured answer is "recovers"); its peak
 # 1.0 point above the last round. Across the three seeds: BC 5 to 9 of 200, selected round
