@@ -39,46 +39,51 @@ pub fn imports(source: &str) -> Vec<Import> {
     let tree = parse(source);
     let bytes = source.as_bytes();
     let mut out = Vec::new();
-    let mut cursor = tree.walk();
-    // A depth-first walk with the cursor: no recursion, so deep nesting cannot overflow.
-    loop {
-        let node = cursor.node();
-        match node.kind() {
-            "import_statement" => {
-                let mut names = node.walk();
-                for name in node.children_by_field_name("name", &mut names) {
-                    let dotted = match name.kind() {
+    each_node(&tree, |node| match node.kind() {
+        "import_statement" => {
+            let mut names = node.walk();
+            for name in node.children_by_field_name("name", &mut names) {
+                let dotted = match name.kind() {
+                    "aliased_import" => name.child_by_field_name("name"),
+                    _ => Some(name),
+                };
+                if let Some(dotted) = dotted {
+                    out.push(import_at(source, dotted, dotted_text(dotted, bytes), Vec::new()));
+                }
+            }
+        }
+        "import_from_statement" => {
+            if let Some(module) =
+                node.child_by_field_name("module_name").filter(|m| m.kind() == "dotted_name")
+            {
+                let mut walk = node.walk();
+                let names = node
+                    .children_by_field_name("name", &mut walk)
+                    .filter_map(|name| match name.kind() {
                         "aliased_import" => name.child_by_field_name("name"),
                         _ => Some(name),
-                    };
-                    if let Some(dotted) = dotted {
-                        out.push(import_at(source, dotted, dotted_text(dotted, bytes), Vec::new()));
-                    }
-                }
+                    })
+                    .map(|dotted| dotted_text(dotted, bytes))
+                    .collect();
+                out.push(import_at(source, module, dotted_text(module, bytes), names));
             }
-            "import_from_statement" => {
-                if let Some(module) =
-                    node.child_by_field_name("module_name").filter(|m| m.kind() == "dotted_name")
-                {
-                    let mut walk = node.walk();
-                    let names = node
-                        .children_by_field_name("name", &mut walk)
-                        .filter_map(|name| match name.kind() {
-                            "aliased_import" => name.child_by_field_name("name"),
-                            _ => Some(name),
-                        })
-                        .map(|dotted| dotted_text(dotted, bytes))
-                        .collect();
-                    out.push(import_at(source, module, dotted_text(module, bytes), names));
-                }
-            }
-            "call" => {
-                if let Some(found) = dynamic_import(node, bytes) {
-                    out.push(import_at(source, found.0, found.1, Vec::new()));
-                }
-            }
-            _ => {}
         }
+        "call" => {
+            if let Some(found) = dynamic_import(node, bytes) {
+                out.push(import_at(source, found.0, found.1, Vec::new()));
+            }
+        }
+        _ => {}
+    });
+    out
+}
+
+/// Call `f` on every node of `tree`, depth first, in source order. The walk uses the
+/// tree's cursor, not recursion, so deep nesting cannot overflow the stack.
+fn each_node<'t>(tree: &'t tree_sitter::Tree, mut f: impl FnMut(tree_sitter::Node<'t>)) {
+    let mut cursor = tree.walk();
+    loop {
+        f(cursor.node());
         if cursor.goto_first_child() {
             continue;
         }
@@ -87,7 +92,7 @@ pub fn imports(source: &str) -> Vec<Import> {
                 break;
             }
             if !cursor.goto_parent() {
-                return out;
+                return;
             }
         }
     }
@@ -170,7 +175,6 @@ pub fn symbols(text: &str) -> Vec<crate::region::Symbol> {
     let tree = parse(text);
     let bytes = text.as_bytes();
     let mut out = Vec::new();
-    let mut cursor = tree.walk();
     let symbol = |kind, name: &str, parent: Option<String>, node: tree_sitter::Node<'_>| Symbol {
         kind,
         name: name.to_string(),
@@ -194,8 +198,7 @@ pub fn symbols(text: &str) -> Vec<crate::region::Symbol> {
         }
         None
     };
-    loop {
-        let node = cursor.node();
+    each_node(&tree, |node| {
         let name_of = |field: &str| {
             node.child_by_field_name(field).and_then(|n| n.utf8_text(bytes).ok().map(|t| (n, t)))
         };
@@ -247,18 +250,8 @@ pub fn symbols(text: &str) -> Vec<crate::region::Symbol> {
             }
             _ => {}
         }
-        if cursor.goto_first_child() {
-            continue;
-        }
-        loop {
-            if cursor.goto_next_sibling() {
-                break;
-            }
-            if !cursor.goto_parent() {
-                return out;
-            }
-        }
-    }
+    });
+    out
 }
 
 /// `….add_argument("--name", ..., default=VALUE)`: the flag, with `VALUE`'s source text
@@ -330,26 +323,14 @@ pub fn string_literals(text: &str) -> std::collections::BTreeSet<String> {
     let tree = parse(text);
     let bytes = text.as_bytes();
     let mut out = std::collections::BTreeSet::new();
-    let mut cursor = tree.walk();
-    loop {
-        let node = cursor.node();
+    each_node(&tree, |node| {
         if node.kind() == "string" {
             if let Some(v) = string_value(node, bytes) {
                 out.insert(v);
             }
         }
-        if cursor.goto_first_child() {
-            continue;
-        }
-        loop {
-            if cursor.goto_next_sibling() {
-                break;
-            }
-            if !cursor.goto_parent() {
-                return out;
-            }
-        }
-    }
+    });
+    out
 }
 
 /// `a.b` from a `dotted_name` node: its identifiers joined by dots, whatever spacing,

@@ -13,6 +13,19 @@ fn course() -> Tree {
     Tree::fixture("course")
 }
 
+/// Make the tree a git repository with one commit of everything in it.
+fn commit_all(tree: &Tree) {
+    for args in [&["init", "-q"][..], &["add", "-A"], &["commit", "-q", "-m", "a course"]] {
+        let out = std::process::Command::new("git")
+            .args(["-c", "user.name=t", "-c", "user.email=t@t.invalid"])
+            .args(args)
+            .current_dir(tree.root())
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "git {args:?}: {out:?}");
+    }
+}
+
 /// Append `text` as a paragraph of `rel`; its line.
 fn append(tree: &Tree, rel: &str, text: &str) -> usize {
     let mut prose = tree.read(rel);
@@ -237,18 +250,7 @@ fn a_ledger_row_that_does_not_say_what_its_records_say_is_wallclock() {
 #[test]
 fn in_a_git_repository_records_must_be_clean_and_from_its_history() {
     let tree = course();
-    let git = |args: &[&str]| {
-        let out = std::process::Command::new("git")
-            .args(["-c", "user.name=t", "-c", "user.email=t@t.invalid"])
-            .args(args)
-            .current_dir(tree.root())
-            .output()
-            .unwrap();
-        assert!(out.status.success(), "git {args:?}: {out:?}");
-    };
-    git(&["init", "-q"]);
-    git(&["add", "-A"]);
-    git(&["commit", "-q", "-m", "a course"]);
+    commit_all(&tree);
     // The fixture's records were measured outside any repository: dirty, commit unknown.
     let (code, findings) = tree.findings();
     assert_eq!(code, 1, "{findings:#?}");
@@ -267,18 +269,7 @@ fn in_a_git_repository_records_must_be_clean_and_from_its_history() {
 #[test]
 fn changed_lists_the_measured_chapters_whose_inputs_or_records_differ() {
     let tree = course();
-    let git = |args: &[&str]| {
-        let out = std::process::Command::new("git")
-            .args(["-c", "user.name=t", "-c", "user.email=t@t.invalid"])
-            .args(args)
-            .current_dir(tree.root())
-            .output()
-            .unwrap();
-        assert!(out.status.success(), "git {args:?}: {out:?}");
-    };
-    git(&["init", "-q"]);
-    git(&["add", "-A"]);
-    git(&["commit", "-q", "-m", "a course"]);
+    commit_all(&tree);
     let changed = || {
         let root = tree.root().to_str().unwrap().to_string();
         let out = run(XTASK, &["changed", "--since", "HEAD", "--root", &root], tree.root());
