@@ -13,6 +13,7 @@ use std::path::Path;
 use crate::finding::{Finding, FindingKind};
 use crate::ledger;
 use crate::lock::{self, Mode};
+use crate::site;
 use crate::snapshot::{self, Snapshot, SnapshotError};
 
 /// What the gate found.
@@ -60,12 +61,14 @@ pub fn check_snapshot(snapshot: &Snapshot) -> Result<Vec<Finding>, CheckError> {
 /// Run the gate over every chapter under `root`.
 pub fn run(root: &Path) -> Result<Report, CheckError> {
     let mut report = Report::default();
+    let mut outlines = Vec::new();
     for loaded in snapshot::load_chapters(root)? {
         match loaded {
             Ok(ch) => {
                 report.chapters.push(ch.id().to_string());
                 let snap = snapshot::take(ch)?;
                 report.findings.extend(check_snapshot(&snap)?);
+                outlines.push(site::outline(&snap, crate::render::RESERVED_IDS));
             }
             Err(finding) => {
                 let dir =
@@ -76,6 +79,10 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
         }
     }
     report.findings.extend(ledger_rows_of_no_chapter(root, &report.chapters)?);
+    // The course as a site: its order, the links between its pages, assets and formulas.
+    if let Ok(real_root) = root.canonicalize() {
+        report.findings.extend(site::survey(&real_root, &outlines).findings);
+    }
     // Every chapter reports a broken course file; report it here when there is none.
     if report.chapters.is_empty() {
         let root = root.canonicalize().map_err(|_| SnapshotError::Root { path: root.into() })?;

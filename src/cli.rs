@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use crate::check::{self, Format};
 use crate::finding::Finding;
 use crate::render::{self, RenderContext, RenderError};
+use crate::site;
 use crate::snapshot::{self, SnapshotError};
 
 /// Why a command could not run (exit code 2), or a request for help/version output.
@@ -96,28 +97,35 @@ pub fn render(
     let out_dir = out.unwrap_or_else(|| root.join("target").join("site"));
     let mut problems: Vec<Finding> = Vec::new();
     let mut rendered = 0usize;
-    let mut ctx: Option<RenderContext> = None;
+    // Every chapter's snapshot: the index, the links between pages and prev/next need all.
+    let mut snaps = Vec::new();
     for chapter in loaded {
-        let chapter = match chapter {
-            Ok(chapter) if ids.is_empty() || ids.iter().any(|id| id == chapter.id()) => chapter,
-            Ok(_) => continue,
+        match chapter {
+            Ok(chapter) => snaps.push(snapshot::take(chapter)?),
             // A broken meta.yaml only matters when rendering everything.
-            Err(finding) if ids.is_empty() => {
-                problems.push(finding);
-                continue;
-            }
-            Err(_) => continue,
-        };
-        let snap = snapshot::take(chapter)?;
+            Err(finding) if ids.is_empty() => problems.push(finding),
+            Err(_) => {}
+        }
+    }
+    let outlines: Vec<site::Outline> =
+        snaps.iter().map(|s| site::outline(s, render::RESERVED_IDS)).collect();
+    let course = site::survey(&root, &outlines);
+    let ctx = RenderContext::new(&out_dir, &root).map_err(Error::Render)?;
+    for (snap, outline) in snaps.iter().zip(&outlines) {
+        if !(ids.is_empty() || ids.iter().any(|id| id == snap.id())) {
+            continue;
+        }
         // Warnings do not stop rendering; show them all the same.
         for warning in snap.findings.iter().filter(|f| !f.is_error()) {
             eprintln!("{warning}");
         }
-        let ctx = match &mut ctx {
-            Some(ctx) => ctx,
-            None => ctx.insert(RenderContext::new(&out_dir, &root).map_err(Error::Render)?),
-        };
-        match render::render_chapter(ctx, &snap) {
+        let own: Vec<Finding> = course.findings_of(&outline.prose).cloned().collect();
+        if own.iter().any(Finding::is_error) {
+            problems.extend(snap.findings.iter().filter(|f| f.is_error()).cloned());
+            problems.extend(own);
+            continue;
+        }
+        match render::render_chapter(&ctx, snap, &course.nav(snap.id())) {
             Ok(done) => {
                 rendered += 1;
                 println!(
@@ -132,6 +140,13 @@ pub fn render(
             Err(RenderError::Findings { findings, .. }) => problems.extend(findings),
             Err(e) => return Err(Error::Render(e)),
         }
+    }
+    let course_problems: Vec<Finding> = course.course_findings().cloned().collect();
+    if course_problems.is_empty() {
+        let index = render::render_index(&ctx, &course).map_err(Error::Render)?;
+        println!("rendered the index: {}", display(&index));
+    } else {
+        problems.extend(course_problems);
     }
     // A problem of the whole course (its course file) is found by every chapter; say it once.
     let mut seen = std::collections::BTreeSet::new();

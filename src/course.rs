@@ -1,6 +1,6 @@
 //! The course file, `chapter/course.yaml` (optional): what holds for every chapter of the
-//! course. Today that is its `rules:` (see [`crate::rules`]); `title` and `parts` describe
-//! the course as a whole and are read but not acted on here.
+//! course: its `rules:` (see [`crate::rules`]), and its `title` and `parts`, the order of
+//! its chapters on the site (see [`crate::site`]).
 //!
 //! The file is hand-written and may be hostile: it is read up to [`MAX_BYTES`], parsed
 //! strictly (an unknown key is an error), and every problem comes back as a
@@ -104,6 +104,11 @@ impl Rules {
 
 /// Read `root/chapter/course.yaml`; `Ok(None)` when there is none.
 pub fn load(root: &Path) -> Result<Option<Course>, CourseError> {
+    Ok(load_text(root)?.map(|(course, _)| course))
+}
+
+/// [`load`], with the file's text (to point at the line of a value).
+pub fn load_text(root: &Path) -> Result<Option<(Course, String)>, CourseError> {
     let path = root.join(COURSE_FILE);
     if let (Ok(real), Ok(root)) = (path.canonicalize(), root.canonicalize()) {
         if !real.starts_with(&root) {
@@ -133,7 +138,8 @@ pub fn load(root: &Path) -> Result<Option<Course>, CourseError> {
             ),
         });
     }
-    parse(&bytes).map(Some)
+    let course = parse(&bytes)?;
+    Ok(Some((course, String::from_utf8_lossy(&bytes).into_owned())))
 }
 
 /// Parse the bytes of a course file.

@@ -227,6 +227,9 @@ pub enum FindingKind {
     },
     /// A course rule of `chapter/course.yaml` is broken (see [`crate::rules`]).
     Rule(crate::rules::RuleKind),
+    /// The course as a site is broken: its outline, a link, an asset or a formula (see
+    /// [`crate::site`]).
+    Site(crate::site::SiteKind),
 }
 
 impl FindingKind {
@@ -263,6 +266,7 @@ impl FindingKind {
             FindingKind::UnresolvedCodeRef { .. } => "unresolved-code-ref",
             FindingKind::Wallclock { .. } => "wallclock",
             FindingKind::Rule(kind) => kind.code(),
+            FindingKind::Site(kind) => kind.code(),
         }
     }
 
@@ -380,6 +384,7 @@ impl FindingKind {
             ),
             FindingKind::Wallclock { message, .. } => message.clone(),
             FindingKind::Rule(kind) => kind.message(),
+            FindingKind::Site(kind) => kind.message(),
         }
     }
 }

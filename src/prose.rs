@@ -142,12 +142,14 @@ impl ProseErrorKind {
     }
 }
 
-/// The markdown extensions the chapter uses (both passes use the same set).
-fn options() -> Options {
+/// The markdown extensions the chapter uses (every pass uses the same set; `$...$` and
+/// `$$...$$` are math).
+pub fn options() -> Options {
     Options::ENABLE_TABLES
         | Options::ENABLE_FOOTNOTES
         | Options::ENABLE_STRIKETHROUGH
         | Options::ENABLE_HEADING_ATTRIBUTES
+        | Options::ENABLE_MATH
 }
 
 /// Parse the prose at `path` whose content is `bytes`: check it is UTF-8 and find its
@@ -425,7 +427,17 @@ pub fn tera_line(message: &str) -> Option<usize> {
 /// `panel` returns for it; everything else is CommonMark as usual.
 pub fn to_html<E>(
     markdown: &str,
+    panel: impl FnMut(&DirectiveKind) -> Result<String, E>,
+) -> Result<String, E> {
+    to_html_with(markdown, panel, Ok)
+}
+
+/// [`to_html`], with `finish` applied to the page's events (directives already replaced)
+/// before they become HTML.
+pub fn to_html_with<'a, E>(
+    markdown: &'a str,
     mut panel: impl FnMut(&DirectiveKind) -> Result<String, E>,
+    finish: impl FnOnce(Vec<Event<'a>>) -> Result<Vec<Event<'a>>, E>,
 ) -> Result<String, E> {
     let mut events: Vec<Event<'_>> = Vec::new();
     // Events of the fenced block being read, held back until we know what it is.
@@ -459,6 +471,7 @@ pub fn to_html<E>(
             },
         }
     }
+    let events = finish(events)?;
     let mut html = String::with_capacity(markdown.len() * 2);
     pulldown_cmark::html::push_html(&mut html, events.into_iter());
     Ok(html)

@@ -1,5 +1,6 @@
-//! Render a chapter to `OUT/<id>/index.html` (with `style.css` and `chapter.js`), then
-//! write its `chapter.lock`.
+//! Render a chapter to `OUT/<id>/index.html` (with `style.css`, `chapter.js` and a copy of
+//! its `assets/`), then write its `chapter.lock`; render the course's index to
+//! `OUT/index.html`.
 //!
 //! The templates, css and js in `templates/` are compiled into the binary with
 //! `include_str!`, so the tool works from any directory; a course overrides any of them
@@ -12,7 +13,8 @@
 //! every character). The output has no timestamps and everything in it is sorted, so
 //! rendering twice gives the same bytes.
 //!
-//! Entry point: [`render_chapter`], with a [`RenderContext`] built once per run.
+//! Entry points: [`render_chapter`] and [`render_index`], with a [`RenderContext`] built
+//! once per run.
 
 use std::io;
 use std::path::{Path, PathBuf};
@@ -25,9 +27,11 @@ use syntect::util::LinesWithEndings;
 use crate::finding::{Finding, FindingKind};
 use crate::fingerprint::Fingerprint;
 use crate::lock::{self, Lock, Mode};
+use crate::markup;
 use crate::prose::{self, DirectiveKind};
 use crate::region::Region;
 use crate::shortcodes;
+use crate::site::{self, Nav, Site};
 use crate::snapshot::Snapshot;
 use crate::toc;
 
@@ -35,12 +39,21 @@ const BASE_HTML: &str = include_str!("../templates/base.html");
 const CHAPTER_HTML: &str = include_str!("../templates/chapter.html");
 const PANEL_HTML: &str = include_str!("../templates/panel.html");
 const WALLCLOCK_HTML: &str = include_str!("../templates/wallclock.html");
+const INDEX_HTML: &str = include_str!("../templates/index.html");
 const STYLE_CSS: &str = include_str!("../templates/style.css");
 const CHAPTER_JS: &str = include_str!("../templates/chapter.js");
 
 /// Ids the built-in page uses itself, which a heading of the prose may not take.
-const RESERVED_IDS: &[&str] =
-    &["content", "chapter", "objectives-title", "wall-clock", "read-the-code", "colophon-title"];
+pub const RESERVED_IDS: &[&str] = &[
+    "content",
+    "chapter",
+    "objectives-title",
+    "wall-clock",
+    "read-the-code",
+    "read-title",
+    "colophon-title",
+    "provenance",
+];
 
 /// Class prefix for highlighted code, so theme classes cannot clash with the page's.
 const CLASS_STYLE: ClassStyle = ClassStyle::SpacedPrefixed { prefix: "hl-" };
@@ -110,11 +123,12 @@ pub enum RenderError {
 }
 
 /// The built-in templates, by name.
-pub const BUILT_IN: [(&str, &str); 4] = [
+pub const BUILT_IN: [(&str, &str); 5] = [
     ("base.html", BASE_HTML),
     ("chapter.html", CHAPTER_HTML),
     ("panel.html", PANEL_HTML),
     ("wallclock.html", WALLCLOCK_HTML),
+    ("index.html", INDEX_HTML),
 ];
 
 /// Where a course overrides built-in templates, under the repository root.
@@ -171,16 +185,31 @@ impl RenderContext {
             .syntaxes
             .find_syntax_by_extension(ext)
             .unwrap_or_else(|| self.syntaxes.find_syntax_plain_text());
+        self.highlight_with(syntax, &region.text).map_err(|message| RenderError::Highlight {
+            file: file.to_string(),
+            region: region.name.clone(),
+            message,
+        })
+    }
+
+    /// Highlight a fenced block of the prose whose language is `lang` (a name or an
+    /// extension syntect knows: `python`, `py`, `rust`); None for a language it does not.
+    fn highlight_fenced(&self, lang: &str, code: &str) -> Option<String> {
+        let syntax = self.syntaxes.find_syntax_by_token(lang)?;
+        self.highlight_with(syntax, code).ok()
+    }
+
+    fn highlight_with(
+        &self,
+        syntax: &syntect::parsing::SyntaxReference,
+        text: &str,
+    ) -> Result<String, String> {
         let mut generator =
             ClassedHTMLGenerator::new_with_class_style(syntax, &self.syntaxes, CLASS_STYLE);
-        for line in LinesWithEndings::from(&region.text) {
-            generator.parse_html_for_line_which_includes_newline(line).map_err(|e| {
-                RenderError::Highlight {
-                    file: file.to_string(),
-                    region: region.name.clone(),
-                    message: e.to_string(),
-                }
-            })?;
+        for line in LinesWithEndings::from(text) {
+            generator
+                .parse_html_for_line_which_includes_newline(line)
+                .map_err(|e| e.to_string())?;
         }
         Ok(generator.finalize())
     }
@@ -231,9 +260,14 @@ struct ColophonRegion {
     panel: Option<String>,
 }
 
-/// Render `snapshot`'s chapter into `ctx.out_dir/<id>/`, then write its `chapter.lock`.
-/// Refuses (writing nothing) when the snapshot has findings other than warnings.
-pub fn render_chapter(ctx: &RenderContext, snapshot: &Snapshot) -> Result<Rendered, RenderError> {
+/// Render `snapshot`'s chapter into `ctx.out_dir/<id>/` with the course links of `nav`,
+/// copy its assets there, then write its `chapter.lock`. Refuses (writing nothing) when
+/// the snapshot has findings other than warnings.
+pub fn render_chapter(
+    ctx: &RenderContext,
+    snapshot: &Snapshot,
+    nav: &Nav,
+) -> Result<Rendered, RenderError> {
     let id = snapshot.id().to_string();
     let refuse = |findings: Vec<Finding>| RenderError::Findings { chapter: id.clone(), findings };
     if !snapshot.is_clean() {
@@ -246,47 +280,56 @@ pub fn render_chapter(ctx: &RenderContext, snapshot: &Snapshot) -> Result<Render
     // Panels, in page order; `shown` remembers the first panel of each region.
     let mut shown: std::collections::BTreeMap<(String, String), String> = Default::default();
     let mut count = 0usize;
-    let body = prose::to_html(expanded, |kind| {
-        let DirectiveKind::IncludeByRegion { file, region } = kind;
-        // Directives were validated on the original source; one that only appears after
-        // the tera pass was produced by a template expression, which is not allowed.
-        let found = snapshot
-            .chapter
-            .resolve(file)
-            .ok()
-            .and_then(|r| snapshot.files.get(&r.key))
-            .and_then(|f| f.regions.get(region).map(|reg| (f, reg)));
-        let Some((source, reg)) = found else {
-            let known = Vec::new();
-            return Err(refuse(vec![Finding::new(
-                &prose.path,
-                1,
-                FindingKind::IncludeUnknownRegion {
-                    chapter: id.clone(),
-                    file: file.clone(),
-                    region: region.clone(),
-                    known,
-                },
-            )]));
-        };
-        count += 1;
-        let panel_id = format!("panel-{count}");
-        shown.entry((source.resolved.key.clone(), reg.name.clone())).or_insert(panel_id.clone());
-        let fp = Fingerprint::of(&reg.text);
-        let panel = Panel {
-            id: panel_id,
-            file: &source.resolved.key,
-            region: &reg.name,
-            first: reg.first_text_line(),
-            last: reg.end_line.saturating_sub(1).max(reg.first_text_line()),
-            hash: fp.hex(),
-            short: fp.short(),
-            code: ctx.highlight(&source.resolved.key, reg)?,
-        };
-        let context = tera::Context::from_serialize(&panel)
-            .map_err(|e| RenderError::Template { name: "panel.html".into(), message: chain(&e) })?;
-        ctx.render_template("panel.html", &context)
-    })?;
+    let finish =
+        |events| Ok(markup::finish(events, &mut |lang, code| ctx.highlight_fenced(lang, code)));
+    let body = prose::to_html_with(
+        expanded,
+        |kind| {
+            let DirectiveKind::IncludeByRegion { file, region } = kind;
+            // Directives were validated on the original source; one that only appears after
+            // the tera pass was produced by a template expression, which is not allowed.
+            let found = snapshot
+                .chapter
+                .resolve(file)
+                .ok()
+                .and_then(|r| snapshot.files.get(&r.key))
+                .and_then(|f| f.regions.get(region).map(|reg| (f, reg)));
+            let Some((source, reg)) = found else {
+                let known = Vec::new();
+                return Err(refuse(vec![Finding::new(
+                    &prose.path,
+                    1,
+                    FindingKind::IncludeUnknownRegion {
+                        chapter: id.clone(),
+                        file: file.clone(),
+                        region: region.clone(),
+                        known,
+                    },
+                )]));
+            };
+            count += 1;
+            let panel_id = format!("panel-{count}");
+            shown
+                .entry((source.resolved.key.clone(), reg.name.clone()))
+                .or_insert(panel_id.clone());
+            let fp = Fingerprint::of(&reg.text);
+            let panel = Panel {
+                id: panel_id,
+                file: &source.resolved.key,
+                region: &reg.name,
+                first: reg.first_text_line(),
+                last: reg.end_line.saturating_sub(1).max(reg.first_text_line()),
+                hash: fp.hex(),
+                short: fp.short(),
+                code: ctx.highlight(&source.resolved.key, reg)?,
+            };
+            let context = tera::Context::from_serialize(&panel).map_err(|e| {
+                RenderError::Template { name: "panel.html".into(), message: chain(&e) }
+            })?;
+            ctx.render_template("panel.html", &context)
+        },
+        finish,
+    )?;
 
     // The chapter's sections in their places, then an id on every heading.
     let body = shortcodes::place_sections(&body, &snapshot.sections);
@@ -323,6 +366,7 @@ pub fn render_chapter(ctx: &RenderContext, snapshot: &Snapshot) -> Result<Render
     context.insert("colophon", &colophon);
     context.insert("version", env!("CARGO_PKG_VERSION"));
     context.insert("toc", &toc);
+    context.insert("nav", nav);
     let Some(page) = &snapshot.page else { return Err(refuse(Vec::new())) };
     context.insert("page", page);
     let html = ctx.render_template("chapter.html", &context)?;
@@ -341,6 +385,7 @@ pub fn render_chapter(ctx: &RenderContext, snapshot: &Snapshot) -> Result<Render
     ] {
         lock::write_atomic(&path, bytes).map_err(io_error(&path))?;
     }
+    copy_assets(&snapshot.chapter.abs_dir().join(site::ASSETS_DIR), &dir.join(site::ASSETS_DIR))?;
     lock::sync(snapshot, Mode::Write)
         .map_err(|e| RenderError::Io { path: e.path, source: e.source })?;
     Ok(Rendered {
@@ -349,4 +394,58 @@ pub fn render_chapter(ctx: &RenderContext, snapshot: &Snapshot) -> Result<Render
         panels: count,
         regions: lock.regions.values().map(|r| r.len()).sum(),
     })
+}
+
+/// Copy the files under `from` (a chapter's `assets/`) to `to`, in name order, after
+/// removing what an earlier render left in `to`. Symlinks are not followed or copied.
+fn copy_assets(from: &Path, to: &Path) -> Result<(), RenderError> {
+    let io_error = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| RenderError::Io { path, source }
+    };
+    if to.exists() {
+        std::fs::remove_dir_all(to).map_err(io_error(to))?;
+    }
+    if !from.is_dir() {
+        return Ok(());
+    }
+    for entry in walkdir::WalkDir::new(from).sort_by_file_name() {
+        let entry = entry.map_err(|e| RenderError::Io {
+            path: from.to_path_buf(),
+            source: e.into_io_error().unwrap_or_else(|| io::Error::other("filesystem loop")),
+        })?;
+        if !entry.file_type().is_file() {
+            continue;
+        }
+        let rel = entry.path().strip_prefix(from).unwrap_or(entry.path());
+        let target = to.join(rel);
+        if let Some(parent) = target.parent() {
+            std::fs::create_dir_all(parent).map_err(io_error(parent))?;
+        }
+        let bytes = std::fs::read(entry.path()).map_err(io_error(entry.path()))?;
+        lock::write_atomic(&target, &bytes).map_err(io_error(&target))?;
+    }
+    Ok(())
+}
+
+/// Render the course's index, `ctx.out_dir/index.html` (with its `style.css`): the
+/// course's title and parts, each chapter linked with its title, subtitle and how many
+/// objectives it has.
+pub fn render_index(ctx: &RenderContext, site: &Site) -> Result<PathBuf, RenderError> {
+    let mut context = tera::Context::new();
+    context.insert("course", &site.title);
+    context.insert("parts", &site.parts);
+    context.insert("version", env!("CARGO_PKG_VERSION"));
+    // base.html's title block reads `meta.title`.
+    context.insert("meta", &serde_json::json!({ "title": site.title }));
+    let html = ctx.render_template("index.html", &context)?;
+    let dir = &ctx.out_dir;
+    std::fs::create_dir_all(dir).map_err(|source| RenderError::Io { path: dir.clone(), source })?;
+    let index = dir.join("index.html");
+    for (path, bytes) in
+        [(index.clone(), html.as_bytes()), (dir.join("style.css"), ctx.css.as_bytes())]
+    {
+        lock::write_atomic(&path, bytes).map_err(|source| RenderError::Io { path, source })?;
+    }
+    Ok(index)
 }

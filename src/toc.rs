@@ -1,5 +1,5 @@
-//! The page's table of contents: every `<h2>` of the chapter's HTML gets a stable id (a
-//! slug of its text, unless it has one), and the list of them.
+//! The page's table of contents: every `<h2>`, `<h3>` and `<h4>` of the chapter's HTML
+//! gets a stable id (a slug of its text, unless it has one), and the list of them.
 //!
 //! Entry point: [`anchor_headings`].
 
@@ -12,6 +12,8 @@ pub struct Heading {
     pub id: String,
     /// The heading's text, tags removed (still HTML-escaped).
     pub text: String,
+    /// 2, 3 or 4.
+    pub level: u8,
 }
 
 /// `text` as an id: lowercase letters and digits, every other run of characters one `-`.
@@ -47,24 +49,37 @@ fn plain(html: &str) -> String {
     out
 }
 
-/// `html` with an id on every `<h2>` that has none (`taken` ids are not reused: a second
-/// "Results" becomes `results-1`), and the page's `<h2>` headings in order.
+/// Where the next `<h2>`–`<h4>` opening tag starts in `html`, and its level.
+fn next_heading(html: &str) -> Option<(usize, u8)> {
+    let mut from = 0;
+    while let Some(at) = html[from..].find("<h") {
+        let at = from + at;
+        let bytes = html.as_bytes();
+        if let (Some(&level), Some(&after)) = (bytes.get(at + 2), bytes.get(at + 3)) {
+            if (b'2'..=b'4').contains(&level) && (after == b'>' || after == b' ') {
+                return Some((at, level - b'0'));
+            }
+        }
+        from = at + 2;
+    }
+    None
+}
+
+/// `html` with an id on every `<h2>`, `<h3>` and `<h4>` that has none (`taken` ids are
+/// not reused: a second "Results" becomes `results-1`), and those headings in order.
 pub fn anchor_headings(html: &str, taken: &[&str]) -> (String, Vec<Heading>) {
-    let mut used: Vec<String> = taken.iter().map(|s| s.to_string()).collect();
+    let mut used: std::collections::BTreeSet<String> =
+        taken.iter().map(|s| s.to_string()).collect();
     let mut out = String::with_capacity(html.len() + 256);
     let mut headings = Vec::new();
     let mut rest = html;
-    while let Some(at) = rest.find("<h2") {
+    while let Some((at, level)) = next_heading(rest) {
         let after = &rest[at + 3..];
         let Some(close) = after.find('>') else { break };
         let attrs = &after[..close];
-        if !(attrs.is_empty() || attrs.starts_with(' ')) {
-            out.push_str(&rest[..at + 3]);
-            rest = after;
-            continue;
-        }
         let body_start = close + 1;
-        let Some(end) = after[body_start..].find("</h2>") else { break };
+        let end_tag = format!("</h{level}>");
+        let Some(end) = after[body_start..].find(&end_tag) else { break };
         let inner = &after[body_start..body_start + end];
         let text = plain(inner).replace("&amp;", "&").trim().to_string();
         out.push_str(&rest[..at]);
@@ -82,15 +97,15 @@ pub fn anchor_headings(html: &str, taken: &[&str]) -> (String, Vec<Heading>) {
             }
         };
         if attrs.contains("id=\"") {
-            out.push_str(&format!("<h2{attrs}>"));
+            out.push_str(&format!("<h{level}{attrs}>"));
         } else {
-            out.push_str(&format!("<h2 id=\"{id}\"{attrs}>"));
+            out.push_str(&format!("<h{level} id=\"{id}\"{attrs}>"));
         }
         out.push_str(inner);
-        out.push_str("</h2>");
-        used.push(id.clone());
-        headings.push(Heading { id, text: plain(inner).trim().to_string() });
-        rest = &after[body_start + end + 5..];
+        out.push_str(&end_tag);
+        used.insert(id.clone());
+        headings.push(Heading { id, text: plain(inner).trim().to_string(), level });
+        rest = &after[body_start + end + end_tag.len()..];
     }
     out.push_str(rest);
     (out, headings)
@@ -112,14 +127,16 @@ mod tests {
 
     #[test]
     fn headings_get_ids_and_keep_theirs() {
-        let html = "<h2>Results</h2><p>x</p><h2 id=\"mine\">Mine</h2><h3>Deep</h3><h2>Results</h2><h2>Run <code>it</code></h2>";
+        let html = "<h2>Results</h2><p>x</p><h2 id=\"mine\">Mine</h2><h3>Deep</h3><h2>Results</h2><h2>Run <code>it</code></h2><h4>Deep</h4><h5>Not</h5><header>x</header>";
         let (out, toc) = anchor_headings(html, &["run-it"]);
         assert_eq!(
             out,
-            "<h2 id=\"results\">Results</h2><p>x</p><h2 id=\"mine\">Mine</h2><h3>Deep</h3><h2 id=\"results-1\">Results</h2><h2 id=\"run-it-1\">Run <code>it</code></h2>"
+            "<h2 id=\"results\">Results</h2><p>x</p><h2 id=\"mine\">Mine</h2><h3 id=\"deep\">Deep</h3><h2 id=\"results-1\">Results</h2><h2 id=\"run-it-1\">Run <code>it</code></h2><h4 id=\"deep-1\">Deep</h4><h5>Not</h5><header>x</header>"
         );
         let ids: Vec<&str> = toc.iter().map(|h| h.id.as_str()).collect();
-        assert_eq!(ids, vec!["results", "mine", "results-1", "run-it-1"]);
-        assert_eq!(toc[3].text, "Run it");
+        assert_eq!(ids, vec!["results", "mine", "deep", "results-1", "run-it-1", "deep-1"]);
+        assert_eq!(toc[4].text, "Run it");
+        let levels: Vec<u8> = toc.iter().map(|h| h.level).collect();
+        assert_eq!(levels, vec![2, 2, 3, 2, 2, 4]);
     }
 }

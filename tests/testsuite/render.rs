@@ -71,8 +71,14 @@ fn header_and_colophon() {
     // Prose bindings were rendered from meta.
     assert!(html.contains("The chapter ch-demo starts"), "{html}");
     assert!(html.contains("default seed is 0."), "{html}");
-    // Code in the prose is not a template.
-    assert!(html.contains(r#"println!("{{}}", x); // {% not a tag %}"#), "{html}");
+    // Code in the prose is not a template, and a fenced block with a language is
+    // highlighted as the panels are.
+    let block = &html[html.find("<code class=\"language-rust\">").expect("a highlighted block")..];
+    let block = &block[..block.find("</pre>").unwrap()];
+    assert!(block.contains("<span class=\"hl-"), "{block}");
+    let text: String =
+        block.split('<').map(|part| part.split_once('>').map_or(part, |p| p.1)).collect();
+    assert!(text.contains("println!(&quot;{{}}&quot;, x); // {% not a tag %}"), "{text}");
 }
 
 #[test]
