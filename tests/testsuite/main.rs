@@ -15,3 +15,4 @@ mod properties;
 mod render;
 mod rules;
 mod shard;
+mod site;

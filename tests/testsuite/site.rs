@@ -1,0 +1,217 @@
+//! The course as one site (`tests/fixtures/site`: five Python chapters in two parts, an
+//! image under `assets/`, formulas, links between chapters with anchors and a fenced
+//! Python block): the index, prev/next, headings, links, assets and math, and each
+//! problem's finding.
+
+use crate::support::*;
+
+const ORDER: [&str; 5] =
+    ["count-intro", "count-loops", "count-rates", "count-sums", "count-review"];
+const INTRO: &str = "chapter/01-intro/prose/chapter.md";
+const RATES: &str = "chapter/03-rates/prose/chapter.md";
+const COURSE: &str = "chapter/course.yaml";
+
+fn site() -> Tree {
+    Tree::fixture("site")
+}
+
+fn rendered(tree: &Tree) {
+    let out = tree.render(&[]);
+    assert_eq!(out.code, 0, "{out:?}");
+}
+
+/// The `href` of the first `<a class="CLASS"` of `html`.
+fn href_of(html: &str, class: &str) -> Option<String> {
+    let at = html.find(&format!("class=\"{class}\""))?;
+    let tag = &html[at..at + html[at..].find('>')?];
+    let href = &tag[tag.find("href=\"")? + 6..];
+    Some(href[..href.find('"')?].replace("&#x2F;", "/"))
+}
+
+#[test]
+fn the_index_lists_every_chapter_in_course_order_with_its_parts() {
+    let tree = site();
+    let gate = tree.gate(&[]);
+    assert_eq!(gate.code, 0, "{gate:?}");
+    assert!(gate.stdout.contains("checked 5 chapters: no drift"), "{}", gate.stdout);
+    rendered(&tree);
+    let index = tree.read("site/index.html");
+    assert!(index.contains("<title>Counting things</title>"), "{index}");
+    let at = |needle: &str| index.find(needle).unwrap_or_else(|| panic!("{needle}: {index}"));
+    let positions: Vec<usize> =
+        ORDER.iter().map(|id| at(&format!("href=\"{id}/index.html\""))).collect();
+    assert!(positions.windows(2).all(|w| w[0] < w[1]), "course order: {positions:?}");
+    assert!(at("<h2>Basics</h2>") < positions[0]);
+    assert!(positions[1] < at("<h2>Going further</h2>"));
+    assert!(at("<h2>Going further</h2>") < positions[2]);
+    assert!(index.contains("Counting with loops"));
+    assert!(index.contains("From counts to proportions"), "a subtitle");
+    assert_eq!(index.matches("2 objectives").count(), 5);
+    assert!(tree.path("site/style.css").is_file());
+}
+
+#[test]
+fn prev_and_next_chain_every_page_and_each_links_the_index() {
+    let tree = site();
+    rendered(&tree);
+    for (i, id) in ORDER.iter().enumerate() {
+        let html = tree.read(&format!("site/{id}/index.html"));
+        assert_eq!(href_of(&html, "course-nav-index").as_deref(), Some("../index.html"), "{id}");
+        let prev = i.checked_sub(1).map(|p| format!("../{}/index.html", ORDER[p]));
+        let next = ORDER.get(i + 1).map(|n| format!("../{n}/index.html"));
+        assert_eq!(href_of(&html, "course-nav-prev"), prev, "{id}'s previous");
+        assert_eq!(href_of(&html, "course-nav-next"), next, "{id}'s next");
+    }
+}
+
+#[test]
+fn headings_links_assets_math_and_fenced_code_render() {
+    let tree = site();
+    rendered(&tree);
+    let intro = tree.read("site/count-intro/index.html");
+    assert!(intro.contains("<h3 id=\"a-first-example\">"), "h3 gets a slug");
+    assert!(intro.contains("<a href=\"#a-first-example\">A first example</a>"), "and a toc entry");
+    assert!(intro.contains("href=\"../count-rates/index.html#from-counts-to-rates\""), "@/ link");
+    assert!(intro.contains("<img src=\"assets/boxes.svg\""));
+    assert_eq!(
+        std::fs::read(tree.path("site/count-intro/assets/boxes.svg")).unwrap(),
+        std::fs::read(tree.path("chapter/01-intro/assets/boxes.svg")).unwrap(),
+        "the asset is copied next to the page"
+    );
+    let python = &intro[intro.find("<code class=\"language-python\">").expect("highlighted")..];
+    assert!(python[..python.find("</pre>").unwrap()].contains("<span class=\"hl-"), "{python}");
+    let rates = tree.read("site/count-rates/index.html");
+    assert!(rates.contains("<math display=\"inline\"><mi>p</mi><mo>=</mo>"), "{rates}");
+    assert!(rates.contains("<math display=\"block\">") && rates.contains("<mfrac>"), "{rates}");
+    assert!(!rates.contains("$p"), "no raw TeX left");
+    let review = tree.read("site/count-review/index.html");
+    assert!(review.contains("href=\"https://docs.python.org/3/\""), "http links are left alone");
+}
+
+#[test]
+fn rendering_the_site_twice_gives_the_same_bytes() {
+    let tree = site();
+    rendered(&tree);
+    let first = snapshot_dir(&tree.path("site"));
+    // A stale file in an assets copy does not survive the next render.
+    tree.write("site/count-intro/assets/stale.txt", "old");
+    rendered(&tree);
+    assert_eq!(first, snapshot_dir(&tree.path("site")));
+}
+
+fn snapshot_dir(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+            } else {
+                let rel = path.strip_prefix(dir).unwrap().display().to_string();
+                out.push((rel, std::fs::read(&path).unwrap()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn a_broken_link_names_the_slugs_or_ids_that_exist() {
+    let tree = site();
+    tree.edit(INTRO, "@/count-rates#from-counts-to-rates", "@/count-rates#to-rates");
+    let line = tree.line_of(INTRO, "#to-rates");
+    let message = assert_one(
+        &tree,
+        "link-broken",
+        INTRO,
+        line,
+        &["@/count-rates#to-rates", "from-counts-to-rates"],
+    );
+    assert!(message.contains("count-rates"), "{message}");
+    let out = tree.render(&[]);
+    assert_eq!(out.code, 1, "rendering refuses the chapter: {out:?}");
+    assert!(!tree.path("site/count-intro/index.html").exists());
+
+    let tree = site();
+    tree.edit(INTRO, "[loops](@/count-loops)", "[loops](@/count-loop)");
+    let line = tree.line_of(INTRO, "@/count-loop)");
+    assert_one(&tree, "link-broken", INTRO, line, &["count-loop", "count-loops, count-rates"]);
+
+    let tree = site();
+    tree.edit("chapter/02-loops/prose/chapter.md", "../count-sums/index.html", "../ch9/index.html");
+    let line = tree.line_of("chapter/02-loops/prose/chapter.md", "../ch9/");
+    assert_one(&tree, "link-broken", "chapter/02-loops/prose/chapter.md", line, &["ch9"]);
+
+    let tree = site();
+    tree.edit("chapter/02-loops/prose/chapter.md", "@/count-intro#what-we-count", "#nowhere");
+    let line = tree.line_of("chapter/02-loops/prose/chapter.md", "#nowhere");
+    assert_one(
+        &tree,
+        "link-broken",
+        "chapter/02-loops/prose/chapter.md",
+        line,
+        &["#nowhere", "loops"],
+    );
+}
+
+#[test]
+fn a_missing_asset_is_a_finding_at_the_image() {
+    let tree = site();
+    std::fs::remove_file(tree.path("chapter/01-intro/assets/boxes.svg")).unwrap();
+    let line = tree.line_of(INTRO, "assets/boxes.svg");
+    assert_one(&tree, "asset-missing", INTRO, line, &["chapter/01-intro/assets/boxes.svg"]);
+
+    let tree = site();
+    tree.edit(INTRO, "(assets/boxes.svg)", "(boxes.svg)");
+    let line = tree.line_of(INTRO, "(boxes.svg)");
+    assert_one(&tree, "link-broken", INTRO, line, &["chapter/01-intro/assets", "assets/boxes.svg"]);
+}
+
+#[test]
+fn a_malformed_formula_is_a_finding_at_its_line() {
+    let tree = site();
+    tree.edit(RATES, "\\frac{n - k}{n}", "\\farc{n - k}{n}");
+    let line = tree.line_of(RATES, "\\farc");
+    assert_one(&tree, "math-invalid", RATES, line, &["\\farc{n - k}{n}"]);
+    assert_eq!(tree.render(&["count-rates"]).code, 1);
+}
+
+#[test]
+fn the_course_file_lists_each_chapter_once() {
+    let tree = site();
+    tree.edit(COURSE, "[count-intro, count-loops]", "[count-intro]");
+    let line = tree.line_of(COURSE, "parts:");
+    assert_one(&tree, "course-chapter-missing", COURSE, line, &["count-loops", "chapter/02-loops"]);
+
+    let tree = site();
+    tree.edit(COURSE, "[count-intro, count-loops]", "[count-intro, count-loops, count-intro]");
+    let line = tree.line_of(COURSE, "count-intro, count-loops, count-intro");
+    assert_one(&tree, "course-id-duplicate", COURSE, line, &["count-intro"]);
+
+    let tree = site();
+    tree.edit(COURSE, "count-review]", "count-review, count-extra]");
+    let line = tree.line_of(COURSE, "count-extra");
+    let message = assert_one(&tree, "course-id-unknown", COURSE, line, &["count-extra"]);
+    assert!(message.contains("count-review"), "names the ids that exist: {message}");
+    let out = tree.render(&[]);
+    assert_eq!(out.code, 1, "{out:?}");
+    assert!(!tree.path("site/index.html").exists(), "no index from a broken outline");
+}
+
+#[test]
+fn without_parts_the_chapters_follow_their_directories() {
+    let tree = site();
+    tree.write(COURSE, "title: Counting things\n");
+    // Directory order (01-intro, 02-loops, ...) is the course order here too.
+    rendered(&tree);
+    let index = tree.read("site/index.html");
+    assert!(!index.contains("<h2>Basics</h2>"));
+    let positions: Vec<usize> =
+        ORDER.iter().map(|id| index.find(&format!("href=\"{id}/index.html\"")).unwrap()).collect();
+    assert!(positions.windows(2).all(|w| w[0] < w[1]), "{positions:?}");
+    std::fs::remove_file(tree.path(COURSE)).unwrap();
+    rendered(&tree);
+    assert!(tree.read("site/index.html").contains("<title>Chapters</title>"));
+}
