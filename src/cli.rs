@@ -46,6 +46,9 @@ pub enum Error {
     /// The matrix cannot be listed.
     #[error(transparent)]
     Matrix(Box<crate::shard::ShardError>),
+    /// `new` refused or failed; nothing was written.
+    #[error(transparent)]
+    New(#[from] crate::scaffold::NewError),
 }
 
 /// The repository root: `root` if given, otherwise found from the current directory.
@@ -273,6 +276,26 @@ pub fn list_matrix(
     let mut out = std::io::stdout().lock();
     writeln!(out, "{text}").map_err(Error::Output)?;
     out.flush().map_err(Error::Output)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Scaffold a chapter (see [`crate::scaffold`]) and say what was written.
+pub fn new_chapter(
+    mut opts: crate::scaffold::NewChapter,
+    root_dir: Option<PathBuf>,
+) -> Result<ExitCode, Error> {
+    opts.root = root(root_dir)?;
+    let created = crate::scaffold::new_chapter(&opts)?;
+    for file in &created.files {
+        println!("wrote {}", file.display());
+    }
+    if created.listed {
+        println!("listed `{}` in the last part of {}", created.id, crate::course::COURSE_FILE);
+    }
+    println!(
+        "now edit the chapter's prose and main.py, then run `cargo xtask render-chapter {}` and `cargo xtask check`",
+        created.id
+    );
     Ok(ExitCode::SUCCESS)
 }
 

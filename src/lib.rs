@@ -34,6 +34,7 @@ pub mod python;
 pub mod region;
 pub mod render;
 pub mod rules;
+pub mod scaffold;
 pub mod shard;
 pub mod shortcodes;
 pub mod site;

@@ -1,5 +1,5 @@
-//! The author's entry points: `cargo xtask render-chapter`, `cargo xtask check` and
-//! `cargo xtask measure`.
+//! The author's entry points: `cargo xtask render-chapter`, `cargo xtask check`,
+//! `cargo xtask measure` and `cargo xtask new`.
 //!
 //! Exit codes: 0 success, 1 a chapter has problems (or drift was found), 2 usage or I/O
 //! error.
@@ -95,6 +95,22 @@ enum Command {
         #[arg(last = true, value_name = "ARGS")]
         args: Vec<String>,
     },
+    /// Scaffold a chapter in chapter/DIR (meta.yaml, prose, a Python artifact with one
+    /// region, its chapter.lock) that renders and passes the gate at once; list it in
+    /// the last part of chapter/course.yaml when the course has parts.
+    New {
+        /// The directory under chapter/.
+        dir: String,
+        /// The chapter id [default: DIR].
+        #[arg(long, value_name = "ID")]
+        id: Option<String>,
+        /// The title [default: DIR in words].
+        #[arg(long, value_name = "TEXT")]
+        title: Option<String>,
+        /// Repository root [default: the workspace root above the current directory].
+        #[arg(long, value_name = "DIR")]
+        root: Option<PathBuf>,
+    },
     /// Check every chapter for drift (the same gate as `check_prose_code_drift`).
     Check {
         /// Repository root [default: the workspace root above the current directory].
@@ -139,6 +155,10 @@ fn run() -> Result<ExitCode, cli::Error> {
     match Cli::try_parse()?.command {
         Command::RenderChapter { ids, out, root } => cli::render(root, &ids, out),
         Command::Check { root, format } => cli::check(root, format),
+        Command::New { dir, id, title, root } => cli::new_chapter(
+            chapterkit::scaffold::NewChapter { root: PathBuf::new(), dir, id, title },
+            root,
+        ),
         Command::Measure {
             chapter,
             seeds,

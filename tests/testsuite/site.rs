@@ -215,3 +215,54 @@ fn without_parts_the_chapters_follow_their_directories() {
     rendered(&tree);
     assert!(tree.read("site/index.html").contains("<title>Chapters</title>"));
 }
+
+fn new_chapter(tree: &Tree, args: &[&str]) -> Output {
+    let root = tree.root().to_str().unwrap().to_string();
+    let mut all = vec!["new", "--root", root.as_str()];
+    all.extend_from_slice(args);
+    run(XTASK, &all, tree.root())
+}
+
+#[test]
+fn a_new_chapter_renders_passes_the_gate_and_joins_the_last_part() {
+    let tree = site();
+    let out = new_chapter(&tree, &["06-products", "--id", "count-products", "--title", "Products"]);
+    assert_eq!(out.code, 0, "{out:?}");
+    let meta = tree.read("chapter/06-products/meta.yaml");
+    assert!(meta.contains("id: count-products") && meta.contains("title: \"Products\""), "{meta}");
+    assert!(tree.read(COURSE).contains("[count-rates, count-sums, count-review, count-products]"));
+    let gate = tree.gate(&[]);
+    assert_eq!(gate.code, 0, "{gate:?}");
+    assert!(gate.stdout.contains("checked 6 chapters: no drift"), "{}", gate.stdout);
+    rendered(&tree);
+    let review = tree.read("site/count-review/index.html");
+    assert_eq!(
+        href_of(&review, "course-nav-next").as_deref(),
+        Some("../count-products/index.html")
+    );
+    assert!(tree.read("site/count-products/index.html").contains("class=\"panel\""));
+
+    // A taken directory or id writes nothing.
+    let course = tree.read(COURSE);
+    let again = new_chapter(&tree, &["06-products"]);
+    assert_eq!(again.code, 2, "{again:?}");
+    assert!(again.stderr.contains("already exists"), "{}", again.stderr);
+    let taken = new_chapter(&tree, &["07-other", "--id", "count-intro"]);
+    assert_eq!(taken.code, 2, "{taken:?}");
+    assert!(taken.stderr.contains("already used by chapter/01-intro"), "{}", taken.stderr);
+    assert!(!tree.path("chapter/07-other").exists());
+    assert_eq!(tree.read(COURSE), course);
+}
+
+#[test]
+fn a_new_chapter_in_a_course_without_a_course_file() {
+    let tree = Tree::empty();
+    let out = new_chapter(&tree, &["01-first-steps"]);
+    assert_eq!(out.code, 0, "{out:?}");
+    assert!(tree.read("chapter/01-first-steps/meta.yaml").contains("title: \"First steps\""));
+    assert!(!tree.path(COURSE).exists());
+    let gate = tree.gate(&[]);
+    assert_eq!(gate.code, 0, "{gate:?}");
+    rendered(&tree);
+    assert!(tree.read("site/index.html").contains("href=\"01-first-steps/index.html\""));
+}
