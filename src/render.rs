@@ -42,6 +42,7 @@ const WALLCLOCK_HTML: &str = include_str!("../templates/wallclock.html");
 const INDEX_HTML: &str = include_str!("../templates/index.html");
 const STYLE_CSS: &str = include_str!("../templates/style.css");
 const CHAPTER_JS: &str = include_str!("../templates/chapter.js");
+const SEARCH_JS: &str = include_str!("../templates/search.js");
 
 /// Ids the built-in page uses itself, which a heading of the prose may not take.
 pub const RESERVED_IDS: &[&str] = &[
@@ -428,7 +429,8 @@ fn copy_assets(from: &Path, to: &Path) -> Result<(), RenderError> {
     Ok(())
 }
 
-/// Render the course's index, `ctx.out_dir/index.html` (with its `style.css`): the
+/// Render the course's index, `ctx.out_dir/index.html` (with its `style.css`, and the
+/// search: `search.js` and the index of every heading, `search-index.js`): the
 /// course's title and parts, each chapter linked with its title, subtitle and how many
 /// objectives it has.
 pub fn render_index(ctx: &RenderContext, site: &Site) -> Result<PathBuf, RenderError> {
@@ -442,9 +444,20 @@ pub fn render_index(ctx: &RenderContext, site: &Site) -> Result<PathBuf, RenderE
     let dir = &ctx.out_dir;
     std::fs::create_dir_all(dir).map_err(|source| RenderError::Io { path: dir.clone(), source })?;
     let index = dir.join("index.html");
-    for (path, bytes) in
-        [(index.clone(), html.as_bytes()), (dir.join("style.css"), ctx.css.as_bytes())]
-    {
+    // A script, not JSON: a page opened from disk may not fetch a file next to it.
+    let entries = serde_json::to_string(&site.search)
+        .map_err(|e| RenderError::Template {
+            name: "search-index.js".into(),
+            message: e.to_string(),
+        })?
+        .replace("</", "<\\/");
+    let search_index = format!("window.CHAPTERKIT_SEARCH = {entries};\n");
+    for (path, bytes) in [
+        (index.clone(), html.as_bytes()),
+        (dir.join("style.css"), ctx.css.as_bytes()),
+        (dir.join("search.js"), SEARCH_JS.as_bytes()),
+        (dir.join("search-index.js"), search_index.as_bytes()),
+    ] {
         lock::write_atomic(&path, bytes).map_err(|source| RenderError::Io { path, source })?;
     }
     Ok(index)

@@ -200,6 +200,22 @@ pub struct Site {
     pub parts: Vec<Part>,
     /// Problems of the course file and of the chapters' links.
     pub findings: Vec<Finding>,
+    /// Every heading of every chapter, in course order, for the search.
+    pub search: Vec<SearchEntry>,
+}
+
+/// One heading as the search finds it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct SearchEntry {
+    /// The chapter's title.
+    #[serde(rename = "c")]
+    pub chapter: String,
+    /// The heading's text.
+    #[serde(rename = "t")]
+    pub text: String,
+    /// `<id>/index.html#<slug>`, from the site's root.
+    #[serde(rename = "u")]
+    pub url: String,
 }
 
 /// Where a chapter's page links: the index, the chapters before and after it.
@@ -353,7 +369,32 @@ pub fn survey(root: &Path, outlines: &[Outline]) -> Site {
             }
         }
     }
-    Site { title, parts, findings }
+    let mut search = Vec::new();
+    for entry in parts.iter().flat_map(|p| p.chapters.iter()) {
+        let Some(o) = by_id.get(entry.id.as_str()) else { continue };
+        search.push(SearchEntry {
+            chapter: entry.title.clone(),
+            text: entry.title.clone(),
+            url: format!("{}/index.html", entry.id),
+        });
+        for h in &o.headings {
+            search.push(SearchEntry {
+                chapter: entry.title.clone(),
+                text: unescape(&h.text),
+                url: format!("{}/index.html#{}", entry.id, h.id),
+            });
+        }
+    }
+    Site { title, parts, findings, search }
+}
+
+/// HTML text (as pulldown-cmark escapes it) as plain text.
+fn unescape(text: &str) -> String {
+    text.replace("&lt;", "<")
+        .replace("&gt;", ">")
+        .replace("&quot;", "\"")
+        .replace("&#39;", "'")
+        .replace("&amp;", "&")
 }
 
 /// The line of the `nth` (0-based) listing of `id` in the course file's text.

@@ -16,9 +16,11 @@ fn script_and_comment_in_a_region_render_as_text() {
     assert!(html.contains("&lt;!-- not a comment --&gt; &amp; done"), "{html}");
     assert!(!html.contains("<script>alert"), "raw markup leaked");
     assert!(!html.contains("<!-- not a comment"), "raw comment leaked");
-    // The only script element is the page's own.
-    assert_eq!(html.matches("<script").count(), 1, "{html}");
+    // The only script elements are the page's own and the course's search.
+    assert_eq!(html.matches("<script").count(), 3, "{html}");
     assert!(html.contains(r#"<script src="chapter.js" defer></script>"#));
+    assert!(html.contains(r#"<script src="../search-index.js" defer></script>"#));
+    assert!(html.contains(r#"<script src="../search.js" data-search-root="../" defer></script>"#));
 }
 
 #[test]

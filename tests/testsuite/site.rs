@@ -86,6 +86,14 @@ fn headings_links_assets_math_and_fenced_code_render() {
     assert!(!rates.contains("$p"), "no raw TeX left");
     let review = tree.read("site/count-review/index.html");
     assert!(review.contains("href=\"https://docs.python.org/3/\""), "http links are left alone");
+    // The search: every heading of every chapter, in course order, and the script.
+    let search = tree.read("site/search-index.js");
+    assert!(search.starts_with("window.CHAPTERKIT_SEARCH = ["), "{search}");
+    let entry = r#"{"c":"Rates","t":"From counts to rates","u":"count-rates/index.html#from-counts-to-rates"}"#;
+    assert!(search.contains(entry), "{search}");
+    assert!(search.find("count-intro/").unwrap() < search.find("count-review/").unwrap());
+    assert!(tree.path("site/search.js").is_file());
+    assert!(review.contains("<script src=\"../search.js\""));
 }
 
 #[test]

@@ -1,0 +1,154 @@
+// The course as a site in a real browser: Debian's Chromium, headless, driven by
+// playwright-core. The five-chapter fixture course (tests/fixtures/site) is rendered into
+// target/browser-site/site first (`.ci/run` does it):
+//   cp -R tests/fixtures/site target/browser-site/tree
+//   cargo xtask render-chapter --root target/browser-site/tree --out target/browser-site/site
+//   node --test tests/browser/
+//
+// Pages are served from target/browser-site/site by a static server on 127.0.0.1.
+
+"use strict";
+
+const { test, before, after } = require("node:test");
+const assert = require("node:assert/strict");
+const fs = require("node:fs");
+const http = require("node:http");
+const path = require("node:path");
+const { chromium } = require("playwright-core");
+
+const REPO = path.resolve(__dirname, "..", "..");
+const SITE = path.join(REPO, "target", "browser-site", "site");
+const CHROMIUM = process.env.CHROMIUM || "/usr/bin/chromium";
+const ARGS = [
+  "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+  "--disable-background-networking", "--disable-component-update", "--disable-sync",
+];
+const ORDER = ["count-intro", "count-loops", "count-rates", "count-sums", "count-review"];
+const TYPES = {
+  ".html": "text/html; charset=utf-8",
+  ".css": "text/css; charset=utf-8",
+  ".js": "text/javascript; charset=utf-8",
+  ".svg": "image/svg+xml",
+};
+
+let server;
+let base;
+let browser;
+
+before(async () => {
+  assert.ok(
+    fs.existsSync(path.join(SITE, "index.html")),
+    "target/browser-site/site/index.html does not exist: render the fixture course first (see the top of tests/browser/site.test.js, or run .ci/run)",
+  );
+  assert.ok(fs.existsSync(CHROMIUM), `${CHROMIUM} is missing: apt-get install -y chromium`);
+  server = http.createServer((req, res) => {
+    const url = new URL(req.url, "http://127.0.0.1");
+    const file = path.normalize(path.join(SITE, decodeURIComponent(url.pathname)));
+    if (!file.startsWith(SITE + path.sep) || !fs.existsSync(file) || !fs.statSync(file).isFile()) {
+      res.writeHead(404, { "content-type": "text/plain" });
+      res.end("not found");
+      return;
+    }
+    res.writeHead(200, { "content-type": TYPES[path.extname(file)] || "application/octet-stream" });
+    fs.createReadStream(file).pipe(res);
+  });
+  await new Promise((resolve) => server.listen(0, "127.0.0.1", resolve));
+  base = `http://127.0.0.1:${server.address().port}/`;
+  browser = await chromium.launch({ executablePath: CHROMIUM, args: ARGS });
+});
+
+after(async () => {
+  if (browser) { await browser.close(); }
+  if (server) { await new Promise((resolve) => server.close(resolve)); }
+});
+
+/// A page with JS on or off that collects every console error, page error, failed
+/// request and HTTP error.
+async function open(rel, { js = true } = {}) {
+  const context = await browser.newContext({ javaScriptEnabled: js, viewport: { width: 1100, height: 900 } });
+  const page = await context.newPage();
+  const problems = [];
+  page.on("console", (msg) => { if (msg.type() === "error") { problems.push(`console: ${msg.text()}`); } });
+  page.on("pageerror", (err) => problems.push(`page error: ${err.message}`));
+  page.on("requestfailed", (req) => problems.push(`request failed: ${req.url()}`));
+  page.on("response", (res) => { if (res.status() >= 400) { problems.push(`HTTP ${res.status()}: ${res.url()}`); } });
+  await page.goto(base + rel, { waitUntil: "load" });
+  return { context, page, problems };
+}
+
+function pathOf(page) {
+  return new URL(page.url()).pathname;
+}
+
+test("index → chapter → next → previous, and back to the index", async () => {
+  const { context, page, problems } = await open("index.html");
+  const links = await page.locator(".course-index a").evaluateAll((as) => as.map((a) => a.getAttribute("href")));
+  assert.deepEqual(links, ORDER.map((id) => `${id}/index.html`), "the index lists every chapter in order");
+  await page.locator(".course-index a", { hasText: "Counting with loops" }).click();
+  await page.waitForLoadState("load");
+  assert.equal(pathOf(page), "/count-loops/index.html");
+  await page.locator(".course-nav-next").first().click();
+  await page.waitForLoadState("load");
+  assert.equal(pathOf(page), "/count-rates/index.html");
+  assert.equal((await page.locator("h1").innerText()).trim(), "Rates");
+  await page.locator(".course-nav-prev").first().click();
+  await page.waitForLoadState("load");
+  assert.equal(pathOf(page), "/count-loops/index.html");
+  await page.locator(".course-nav-index").first().click();
+  await page.waitForLoadState("load");
+  assert.equal(pathOf(page), "/index.html");
+  assert.deepEqual(problems, []);
+  await context.close();
+});
+
+test("search finds a heading of another chapter and jumps there", async () => {
+  const { context, page, problems } = await open("count-intro/index.html");
+  const input = page.locator("form.search input[type=search]");
+  assert.ok(await input.isVisible(), "a search box with JS");
+  await input.fill("counts rates");
+  const hit = page.locator(".search-results a", { hasText: "From counts to rates" });
+  assert.equal(await hit.count(), 1, "the heading is found");
+  await hit.click();
+  await page.waitForLoadState("load");
+  assert.equal(pathOf(page), "/count-rates/index.html");
+  assert.equal(new URL(page.url()).hash, "#from-counts-to-rates");
+  assert.ok(await page.locator("h2#from-counts-to-rates").isVisible());
+  assert.deepEqual(problems, []);
+  await context.close();
+});
+
+test("formulas are MathML and the image loads", async () => {
+  const rates = await open("count-rates/index.html");
+  const inline = rates.page.locator("article math").first();
+  const box = await inline.boundingBox();
+  assert.ok(box && box.width > 10 && box.height > 5, `the formula is laid out (${JSON.stringify(box)})`);
+  assert.equal(await rates.page.locator("article math mfrac").count(), 1);
+  assert.deepEqual(rates.problems, []);
+  await rates.context.close();
+
+  const intro = await open("count-intro/index.html");
+  const width = await intro.page.locator("article img").evaluate((img) => img.complete ? img.naturalWidth : 0);
+  assert.ok(width > 0, "the image from assets/ is loaded");
+  assert.ok(await intro.page.locator("article pre code.language-python span").count() > 0, "the fenced Python block is highlighted");
+  assert.deepEqual(intro.problems, []);
+  await intro.context.close();
+});
+
+test("JS off: every page still reads, with its links and formulas, and no search box", async () => {
+  for (const rel of ["index.html", ...ORDER.map((id) => `${id}/index.html`)]) {
+    const { context, page, problems } = await open(rel, { js: false });
+    assert.equal(await page.locator("form.search").count(), 0, `${rel}: no search box without JS`);
+    if (rel === "index.html") {
+      assert.equal(await page.locator(".course-index a").count(), ORDER.length);
+    } else {
+      assert.ok((await page.locator("h1").innerText()).trim().length > 0, `${rel}: a title`);
+      assert.ok(await page.locator(".course-nav-index").first().isVisible(), `${rel}: the way back`);
+      assert.ok((await page.locator("article.prose").innerText()).length > 20, `${rel}: the prose`);
+    }
+    if (rel.startsWith("count-rates")) {
+      assert.ok(await page.locator("article math").count() >= 2, "formulas without JS");
+    }
+    assert.deepEqual(problems, [], rel);
+    await context.close();
+  }
+});
