@@ -46,6 +46,9 @@ pub enum Error {
     /// The matrix cannot be listed.
     #[error(transparent)]
     Matrix(Box<crate::shard::ShardError>),
+    /// `serve` could not start or watch.
+    #[error("{0}")]
+    Serve(String),
     /// `new` refused or failed; nothing was written.
     #[error(transparent)]
     New(#[from] crate::scaffold::NewError),
@@ -76,6 +79,35 @@ pub fn render(
     out: Option<PathBuf>,
 ) -> Result<ExitCode, Error> {
     let root = root(root_dir)?;
+    let out_dir = out.unwrap_or_else(|| root.join("target").join("site"));
+    let problems = match render_site(&root, ids, &out_dir)? {
+        Some(problems) => problems,
+        None => return Ok(ExitCode::from(1)),
+    };
+    for finding in &problems {
+        eprintln!("{finding}");
+    }
+    if problems.is_empty() {
+        println!("rendered the course into {}", display(&out_dir));
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!(
+            "{} problem(s); nothing was written for the chapters that have them: fix them, then run `cargo xtask render-chapter` again",
+            problems.len()
+        );
+        Ok(ExitCode::from(1))
+    }
+}
+
+/// Render the chapters named by `ids` (all when empty) and the course's index into
+/// `out_dir`, printing what was written; the problems found (None when an id is unknown
+/// because a chapter could not be read, already reported).
+pub fn render_site(
+    root: &Path,
+    ids: &[String],
+    out_dir: &Path,
+) -> Result<Option<Vec<Finding>>, Error> {
+    let root = root.to_path_buf();
     let loaded = snapshot::load_chapters(&root)?;
     let known: Vec<String> =
         loaded.iter().filter_map(|c| c.as_ref().ok()).map(|c| c.id().to_string()).collect();
@@ -91,15 +123,13 @@ pub fn render(
                     "no chapter has id `{id}`, and {} chapter(s) could not be read (above); fix them, then run `cargo xtask render-chapter {id}` again",
                     broken.len()
                 );
-                return Ok(ExitCode::from(1));
+                return Ok(None);
             }
             let known = if known.is_empty() { "none".to_string() } else { known.join(", ") };
             return Err(Error::UnknownId { id: id.clone(), known });
         }
     }
-    let out_dir = out.unwrap_or_else(|| root.join("target").join("site"));
     let mut problems: Vec<Finding> = Vec::new();
-    let mut rendered = 0usize;
     // Every chapter's snapshot: the index, the links between pages and prev/next need all.
     let mut snaps = Vec::new();
     for chapter in loaded {
@@ -113,7 +143,7 @@ pub fn render(
     let outlines: Vec<site::Outline> =
         snaps.iter().map(|s| site::outline(s, render::RESERVED_IDS)).collect();
     let course = site::survey(&root, &outlines);
-    let ctx = RenderContext::new(&out_dir, &root).map_err(Error::Render)?;
+    let ctx = RenderContext::new(out_dir, &root).map_err(Error::Render)?;
     for (snap, outline) in snaps.iter().zip(&outlines) {
         if !(ids.is_empty() || ids.iter().any(|id| id == snap.id())) {
             continue;
@@ -130,7 +160,6 @@ pub fn render(
         }
         match render::render_chapter(&ctx, snap, &course.nav(snap.id())) {
             Ok(done) => {
-                rendered += 1;
                 println!(
                     "rendered {}: {} ({} panels), {} ({} regions)",
                     snap.id(),
@@ -154,19 +183,27 @@ pub fn render(
     // A problem of the whole course (its course file) is found by every chapter; say it once.
     let mut seen = std::collections::BTreeSet::new();
     problems.retain(|f| seen.insert((f.location(), f.code(), f.message())));
-    for finding in &problems {
-        eprintln!("{finding}");
-    }
-    if problems.is_empty() {
-        println!("rendered {rendered} chapter(s) into {}", display(&out_dir));
-        Ok(ExitCode::SUCCESS)
-    } else {
-        eprintln!(
-            "{} problem(s); nothing was written for the chapters that have them: fix them, then run `cargo xtask render-chapter` again",
-            problems.len()
-        );
-        Ok(ExitCode::from(1))
-    }
+    Ok(Some(problems))
+}
+
+/// Serve the course on 127.0.0.1 (see [`crate::serve`]): render, then re-render on every
+/// change until interrupted.
+pub fn serve(
+    root_dir: Option<PathBuf>,
+    port: u16,
+    out: Option<PathBuf>,
+) -> Result<ExitCode, Error> {
+    let root = root(root_dir)?;
+    let out_dir = out.unwrap_or_else(|| root.join("target").join("site"));
+    let render = |ids: &[String]| -> Vec<String> {
+        match render_site(&root, ids, &out_dir) {
+            Ok(Some(problems)) => problems.iter().map(ToString::to_string).collect(),
+            Ok(None) => vec!["a chapter could not be read (see the terminal)".to_string()],
+            Err(e) => vec![format!("error: {e}")],
+        }
+    };
+    crate::serve::run(&root, &out_dir, port, render).map_err(Error::Serve)?;
+    Ok(ExitCode::SUCCESS)
 }
 
 fn display(path: &Path) -> String {

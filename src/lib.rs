@@ -35,6 +35,7 @@ pub mod region;
 pub mod render;
 pub mod rules;
 pub mod scaffold;
+pub mod serve;
 pub mod shard;
 pub mod shortcodes;
 pub mod site;

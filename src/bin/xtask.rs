@@ -1,5 +1,5 @@
 //! The author's entry points: `cargo xtask render-chapter`, `cargo xtask check`,
-//! `cargo xtask measure` and `cargo xtask new`.
+//! `cargo xtask measure`, `cargo xtask new` and `cargo xtask serve`.
 //!
 //! Exit codes: 0 success, 1 a chapter has problems (or drift was found), 2 usage or I/O
 //! error.
@@ -111,6 +111,19 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         root: Option<PathBuf>,
     },
+    /// Render the course, serve it on 127.0.0.1, and re-render and reload the open page
+    /// on every change under chapter/ (findings are shown in the terminal and on the page).
+    Serve {
+        /// The port [default: 8000; 0 picks a free one].
+        #[arg(long, value_name = "N", default_value_t = 8000)]
+        port: u16,
+        /// Output directory [default: ROOT/target/site].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Repository root [default: the workspace root above the current directory].
+        #[arg(long, value_name = "DIR")]
+        root: Option<PathBuf>,
+    },
     /// Check every chapter for drift (the same gate as `check_prose_code_drift`).
     Check {
         /// Repository root [default: the workspace root above the current directory].
@@ -155,6 +168,7 @@ fn run() -> Result<ExitCode, cli::Error> {
     match Cli::try_parse()?.command {
         Command::RenderChapter { ids, out, root } => cli::render(root, &ids, out),
         Command::Check { root, format } => cli::check(root, format),
+        Command::Serve { port, out, root } => cli::serve(root, port, out),
         Command::New { dir, id, title, root } => cli::new_chapter(
             chapterkit::scaffold::NewChapter { root: PathBuf::new(), dir, id, title },
             root,
