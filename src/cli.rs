@@ -144,6 +144,8 @@ pub fn render_site(
         snaps.iter().map(|s| site::outline(s, render::RESERVED_IDS)).collect();
     let course = site::survey(&root, &outlines);
     let ctx = RenderContext::new(out_dir, &root).map_err(Error::Render)?;
+    // The chapters to render, in order; those with findings of the site are refused here.
+    let mut todo = Vec::new();
     for (snap, outline) in snaps.iter().zip(&outlines) {
         if !(ids.is_empty() || ids.iter().any(|id| id == snap.id())) {
             continue;
@@ -158,11 +160,39 @@ pub fn render_site(
             problems.extend(own);
             continue;
         }
-        match render::render_chapter(&ctx, snap, &course.nav(snap.id())) {
+        todo.push(snap);
+    }
+    // Chapters are independent (each writes its own directory and lock): render them on
+    // every core, then report in course order, so the output is the same either way.
+    let threads =
+        std::thread::available_parallelism().map_or(1, |n| n.get()).min(todo.len().max(1));
+    let mut results: Vec<(usize, Result<render::Rendered, RenderError>)> =
+        std::thread::scope(|scope| {
+            let workers: Vec<_> = (0..threads)
+                .map(|t| {
+                    let (ctx, course, todo) = (&ctx, &course, &todo);
+                    scope.spawn(move || {
+                        (t..todo.len())
+                            .step_by(threads)
+                            .map(|i| {
+                                (i, render::render_chapter(ctx, todo[i], &course.nav(todo[i].id())))
+                            })
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            workers
+                .into_iter()
+                .flat_map(|w| w.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
+                .collect()
+        });
+    results.sort_by_key(|(i, _)| *i);
+    for (i, result) in results {
+        match result {
             Ok(done) => {
                 println!(
                     "rendered {}: {} ({} panels), {} ({} regions)",
-                    snap.id(),
+                    todo[i].id(),
                     display(&done.index),
                     done.panels,
                     done.lock.display(),
