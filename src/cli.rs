@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use crate::check::{self, Format};
 use crate::finding::Finding;
 use crate::render::{self, RenderContext, RenderError};
+use crate::site;
 use crate::snapshot::{self, SnapshotError};
 
 /// Why a command could not run (exit code 2), or a request for help/version output.
@@ -53,6 +54,12 @@ pub enum Error {
         /// git's explanation.
         message: String,
     },
+    /// `serve` could not start or watch.
+    #[error("{0}")]
+    Serve(String),
+    /// `new` refused or failed; nothing was written.
+    #[error(transparent)]
+    New(#[from] crate::scaffold::NewError),
 }
 
 /// Print the ids of the measured chapters whose measured inputs or records differ
@@ -112,6 +119,35 @@ pub fn render(
     out: Option<PathBuf>,
 ) -> Result<ExitCode, Error> {
     let root = root(root_dir)?;
+    let out_dir = out.unwrap_or_else(|| root.join("target").join("site"));
+    let problems = match render_site(&root, ids, &out_dir)? {
+        Some(problems) => problems,
+        None => return Ok(ExitCode::from(1)),
+    };
+    for finding in &problems {
+        eprintln!("{finding}");
+    }
+    if problems.is_empty() {
+        println!("rendered the course into {}", display(&out_dir));
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!(
+            "{} problem(s); nothing was written for the chapters that have them: fix them, then run `cargo xtask render-chapter` again",
+            problems.len()
+        );
+        Ok(ExitCode::from(1))
+    }
+}
+
+/// Render the chapters named by `ids` (all when empty) and the course's index into
+/// `out_dir`, printing what was written; the problems found (None when an id is unknown
+/// because a chapter could not be read, already reported).
+pub fn render_site(
+    root: &Path,
+    ids: &[String],
+    out_dir: &Path,
+) -> Result<Option<Vec<Finding>>, Error> {
+    let root = root.to_path_buf();
     let loaded = snapshot::load_chapters(&root)?;
     let known: Vec<String> =
         loaded.iter().filter_map(|c| c.as_ref().ok()).map(|c| c.id().to_string()).collect();
@@ -127,42 +163,76 @@ pub fn render(
                     "no chapter has id `{id}`, and {} chapter(s) could not be read (above); fix them, then run `cargo xtask render-chapter {id}` again",
                     broken.len()
                 );
-                return Ok(ExitCode::from(1));
+                return Ok(None);
             }
             let known = if known.is_empty() { "none".to_string() } else { known.join(", ") };
             return Err(Error::UnknownId { id: id.clone(), known });
         }
     }
-    let out_dir = out.unwrap_or_else(|| root.join("target").join("site"));
     let mut problems: Vec<Finding> = Vec::new();
-    let mut rendered = 0usize;
-    let mut ctx: Option<RenderContext> = None;
+    // Every chapter's snapshot: the index, the links between pages and prev/next need all.
+    let mut snaps = Vec::new();
     for chapter in loaded {
-        let chapter = match chapter {
-            Ok(chapter) if ids.is_empty() || ids.iter().any(|id| id == chapter.id()) => chapter,
-            Ok(_) => continue,
+        match chapter {
+            Ok(chapter) => snaps.push(snapshot::take(chapter)?),
             // A broken meta.yaml only matters when rendering everything.
-            Err(finding) if ids.is_empty() => {
-                problems.push(finding);
-                continue;
-            }
-            Err(_) => continue,
-        };
-        let snap = snapshot::take(chapter)?;
+            Err(finding) if ids.is_empty() => problems.push(finding),
+            Err(_) => {}
+        }
+    }
+    let outlines: Vec<site::Outline> =
+        snaps.iter().map(|s| site::outline(s, render::RESERVED_IDS)).collect();
+    let course = site::survey(&root, &outlines);
+    let ctx = RenderContext::new(out_dir, &root).map_err(Error::Render)?;
+    // The chapters to render, in order; those with findings of the site are refused here.
+    let mut todo = Vec::new();
+    for (snap, outline) in snaps.iter().zip(&outlines) {
+        if !(ids.is_empty() || ids.iter().any(|id| id == snap.id())) {
+            continue;
+        }
         // Warnings do not stop rendering; show them all the same.
         for warning in snap.findings.iter().filter(|f| !f.is_error()) {
             eprintln!("{warning}");
         }
-        let ctx = match &mut ctx {
-            Some(ctx) => ctx,
-            None => ctx.insert(RenderContext::new(&out_dir, &root).map_err(Error::Render)?),
-        };
-        match render::render_chapter(ctx, &snap) {
+        let own: Vec<Finding> = course.findings_of(&outline.prose).cloned().collect();
+        if own.iter().any(Finding::is_error) {
+            problems.extend(snap.findings.iter().filter(|f| f.is_error()).cloned());
+            problems.extend(own);
+            continue;
+        }
+        todo.push(snap);
+    }
+    // Chapters are independent (each writes its own directory and lock): render them on
+    // every core, then report in course order, so the output is the same either way.
+    let threads =
+        std::thread::available_parallelism().map_or(1, |n| n.get()).min(todo.len().max(1));
+    let mut results: Vec<(usize, Result<render::Rendered, RenderError>)> =
+        std::thread::scope(|scope| {
+            let workers: Vec<_> = (0..threads)
+                .map(|t| {
+                    let (ctx, course, todo) = (&ctx, &course, &todo);
+                    scope.spawn(move || {
+                        (t..todo.len())
+                            .step_by(threads)
+                            .map(|i| {
+                                (i, render::render_chapter(ctx, todo[i], &course.nav(todo[i].id())))
+                            })
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            workers
+                .into_iter()
+                .flat_map(|w| w.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
+                .collect()
+        });
+    results.sort_by_key(|(i, _)| *i);
+    for (i, result) in results {
+        match result {
             Ok(done) => {
-                rendered += 1;
                 println!(
                     "rendered {}: {} ({} panels), {} ({} regions)",
-                    snap.id(),
+                    todo[i].id(),
                     display(&done.index),
                     done.panels,
                     done.lock.display(),
@@ -173,22 +243,37 @@ pub fn render(
             Err(e) => return Err(Error::Render(e)),
         }
     }
+    let course_problems: Vec<Finding> = course.course_findings().cloned().collect();
+    if course_problems.is_empty() {
+        let index = render::render_index(&ctx, &course).map_err(Error::Render)?;
+        println!("rendered the index: {}", display(&index));
+    } else {
+        problems.extend(course_problems);
+    }
     // A problem of the whole course (its course file) is found by every chapter; say it once.
     let mut seen = std::collections::BTreeSet::new();
     problems.retain(|f| seen.insert((f.location(), f.code(), f.message())));
-    for finding in &problems {
-        eprintln!("{finding}");
-    }
-    if problems.is_empty() {
-        println!("rendered {rendered} chapter(s) into {}", display(&out_dir));
-        Ok(ExitCode::SUCCESS)
-    } else {
-        eprintln!(
-            "{} problem(s); nothing was written for the chapters that have them: fix them, then run `cargo xtask render-chapter` again",
-            problems.len()
-        );
-        Ok(ExitCode::from(1))
-    }
+    Ok(Some(problems))
+}
+
+/// Serve the course on 127.0.0.1 (see [`crate::serve`]): render, then re-render on every
+/// change until interrupted.
+pub fn serve(
+    root_dir: Option<PathBuf>,
+    port: u16,
+    out: Option<PathBuf>,
+) -> Result<ExitCode, Error> {
+    let root = root(root_dir)?;
+    let out_dir = out.unwrap_or_else(|| root.join("target").join("site"));
+    let render = |ids: &[String]| -> Vec<String> {
+        match render_site(&root, ids, &out_dir) {
+            Ok(Some(problems)) => problems.iter().map(ToString::to_string).collect(),
+            Ok(None) => vec!["a chapter could not be read (see the terminal)".to_string()],
+            Err(e) => vec![format!("error: {e}")],
+        }
+    };
+    crate::serve::run(&root, &out_dir, port, render).map_err(Error::Serve)?;
+    Ok(ExitCode::SUCCESS)
 }
 
 fn display(path: &Path) -> String {
@@ -298,6 +383,26 @@ pub fn list_matrix(
     let mut out = std::io::stdout().lock();
     writeln!(out, "{text}").map_err(Error::Output)?;
     out.flush().map_err(Error::Output)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Scaffold a chapter (see [`crate::scaffold`]) and say what was written.
+pub fn new_chapter(
+    mut opts: crate::scaffold::NewChapter,
+    root_dir: Option<PathBuf>,
+) -> Result<ExitCode, Error> {
+    opts.root = root(root_dir)?;
+    let created = crate::scaffold::new_chapter(&opts)?;
+    for file in &created.files {
+        println!("wrote {}", file.display());
+    }
+    if created.listed {
+        println!("listed `{}` in the last part of {}", created.id, crate::course::COURSE_FILE);
+    }
+    println!(
+        "now edit the chapter's prose and main.py, then run `cargo xtask render-chapter {}` and `cargo xtask check`",
+        created.id
+    );
     Ok(ExitCode::SUCCESS)
 }
 

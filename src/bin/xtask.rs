@@ -1,5 +1,5 @@
-//! The author's entry points: `cargo xtask render-chapter`, `cargo xtask check` and
-//! `cargo xtask measure`.
+//! The author's entry points: `cargo xtask render-chapter`, `cargo xtask check`,
+//! `cargo xtask measure`, `cargo xtask new` and `cargo xtask serve`.
 //!
 //! Exit codes: 0 success, 1 a chapter has problems (or drift was found), 2 usage or I/O
 //! error.
@@ -105,6 +105,35 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         root: Option<PathBuf>,
     },
+    /// Scaffold a chapter in chapter/DIR (meta.yaml, prose, a Python artifact with one
+    /// region, its chapter.lock) that renders and passes the gate at once; list it in
+    /// the last part of chapter/course.yaml when the course has parts.
+    New {
+        /// The directory under chapter/.
+        dir: String,
+        /// The chapter id [default: DIR].
+        #[arg(long, value_name = "ID")]
+        id: Option<String>,
+        /// The title [default: DIR in words].
+        #[arg(long, value_name = "TEXT")]
+        title: Option<String>,
+        /// Repository root [default: the workspace root above the current directory].
+        #[arg(long, value_name = "DIR")]
+        root: Option<PathBuf>,
+    },
+    /// Render the course, serve it on 127.0.0.1, and re-render and reload the open page
+    /// on every change under chapter/ (findings are shown in the terminal and on the page).
+    Serve {
+        /// The port [default: 8000; 0 picks a free one].
+        #[arg(long, value_name = "N", default_value_t = 8000)]
+        port: u16,
+        /// Output directory [default: ROOT/target/site].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Repository root [default: the workspace root above the current directory].
+        #[arg(long, value_name = "DIR")]
+        root: Option<PathBuf>,
+    },
     /// Check every chapter for drift (the same gate as `check_prose_code_drift`).
     Check {
         /// Repository root [default: the workspace root above the current directory].
@@ -150,6 +179,11 @@ fn run() -> Result<ExitCode, cli::Error> {
         Command::RenderChapter { ids, out, root } => cli::render(root, &ids, out),
         Command::Check { root, format } => cli::check(root, format),
         Command::Changed { since, root } => cli::changed(root, &since),
+        Command::Serve { port, out, root } => cli::serve(root, port, out),
+        Command::New { dir, id, title, root } => cli::new_chapter(
+            chapterkit::scaffold::NewChapter { root: PathBuf::new(), dir, id, title },
+            root,
+        ),
         Command::Measure {
             chapter,
             seeds,

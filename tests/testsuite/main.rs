@@ -18,3 +18,4 @@ mod quickstart;
 mod render;
 mod rules;
 mod shard;
+mod site;

@@ -16,9 +16,11 @@ fn script_and_comment_in_a_region_render_as_text() {
     assert!(html.contains("&lt;!-- not a comment --&gt; &amp; done"), "{html}");
     assert!(!html.contains("<script>alert"), "raw markup leaked");
     assert!(!html.contains("<!-- not a comment"), "raw comment leaked");
-    // The only script element is the page's own.
-    assert_eq!(html.matches("<script").count(), 1, "{html}");
+    // The only script elements are the page's own and the course's search.
+    assert_eq!(html.matches("<script").count(), 3, "{html}");
     assert!(html.contains(r#"<script src="chapter.js" defer></script>"#));
+    assert!(html.contains(r#"<script src="../search-index.js" defer></script>"#));
+    assert!(html.contains(r#"<script src="../search.js" data-search-root="../" defer></script>"#));
 }
 
 #[test]
@@ -71,8 +73,14 @@ fn header_and_colophon() {
     // Prose bindings were rendered from meta.
     assert!(html.contains("The chapter ch-demo starts"), "{html}");
     assert!(html.contains("default seed is 0."), "{html}");
-    // Code in the prose is not a template.
-    assert!(html.contains(r#"println!("{{}}", x); // {% not a tag %}"#), "{html}");
+    // Code in the prose is not a template, and a fenced block with a language is
+    // highlighted as the panels are.
+    let block = &html[html.find("<code class=\"language-rust\">").expect("a highlighted block")..];
+    let block = &block[..block.find("</pre>").unwrap()];
+    assert!(block.contains("<span class=\"hl-"), "{block}");
+    let text: String =
+        block.split('<').map(|part| part.split_once('>').map_or(part, |p| p.1)).collect();
+    assert!(text.contains("println!(&quot;{{}}&quot;, x); // {% not a tag %}"), "{text}");
 }
 
 #[test]
