@@ -14,30 +14,15 @@
 const { test, before, after } = require("node:test");
 const assert = require("node:assert/strict");
 const fs = require("node:fs");
-const http = require("node:http");
 const path = require("node:path");
-const { chromium } = require("playwright-core");
+const support = require("./support");
 
-const REPO = path.resolve(__dirname, "..", "..");
-const TARGET = path.join(REPO, "target");
+const TARGET = path.join(support.REPO, "target");
 const SHOTS = path.join(TARGET, "browser-screenshots");
-const CHROMIUM = process.env.CHROMIUM || "/usr/bin/chromium";
-const ARGS = [
-  "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-  "--disable-background-networking", "--disable-component-update", "--disable-sync",
-];
 
 // The pages under test, relative to target/.
 const FIXTURE = "browser-fixture/site/ch-page/index.html";
 const CHAPTER = "site/ch4.2-corrections/index.html";
-
-const TYPES = {
-  ".html": "text/html; charset=utf-8",
-  ".css": "text/css; charset=utf-8",
-  ".js": "text/javascript; charset=utf-8",
-  ".svg": "image/svg+xml",
-  ".png": "image/png",
-};
 
 let server;
 let base;
@@ -50,21 +35,8 @@ before(async () => {
       `target/${page} does not exist: render it first (see the top of tests/browser/page.test.js, or run .ci/run)`,
     );
   }
-  assert.ok(fs.existsSync(CHROMIUM), `${CHROMIUM} is missing: apt-get install -y chromium`);
-  server = http.createServer((req, res) => {
-    const url = new URL(req.url, "http://127.0.0.1");
-    const file = path.normalize(path.join(TARGET, decodeURIComponent(url.pathname)));
-    if (!file.startsWith(TARGET + path.sep) || !fs.existsSync(file) || !fs.statSync(file).isFile()) {
-      res.writeHead(404, { "content-type": "text/plain" });
-      res.end("not found");
-      return;
-    }
-    res.writeHead(200, { "content-type": TYPES[path.extname(file)] || "application/octet-stream" });
-    fs.createReadStream(file).pipe(res);
-  });
-  await new Promise((resolve) => server.listen(0, "127.0.0.1", resolve));
-  base = `http://127.0.0.1:${server.address().port}/`;
-  browser = await chromium.launch({ executablePath: CHROMIUM, args: ARGS });
+  ({ server, base } = await support.serveStatic(TARGET));
+  browser = await support.launch();
   fs.mkdirSync(SHOTS, { recursive: true });
 });
 
@@ -73,22 +45,9 @@ after(async () => {
   if (server) { await new Promise((resolve) => server.close(resolve)); }
 });
 
-/// Open `page` with JS on or off at `width`; collect every console error, page error,
-/// failed request and HTTP error while it loads.
-async function open(rel, { js = true, width = 1100 } = {}) {
-  const context = await browser.newContext({
-    javaScriptEnabled: js,
-    viewport: { width, height: 900 },
-    deviceScaleFactor: 1,
-  });
-  const page = await context.newPage();
-  const problems = [];
-  page.on("console", (msg) => { if (msg.type() === "error") { problems.push(`console: ${msg.text()}`); } });
-  page.on("pageerror", (err) => problems.push(`page error: ${err.message}`));
-  page.on("requestfailed", (req) => problems.push(`request failed: ${req.url()}`));
-  page.on("response", (res) => { if (res.status() >= 400) { problems.push(`HTTP ${res.status()}: ${res.url()}`); } });
-  await page.goto(base + rel, { waitUntil: "load" });
-  return { context, page, problems };
+/// Open `rel` (under target/) with JS on or off at `width`.
+function open(rel, options) {
+  return support.open(browser, base + rel, options);
 }
 
 async function shot(page, name) {

@@ -11,16 +11,11 @@ const assert = require("node:assert/strict");
 const fs = require("node:fs");
 const path = require("node:path");
 const { spawn } = require("node:child_process");
-const { chromium } = require("playwright-core");
+const support = require("./support");
 
-const REPO = path.resolve(__dirname, "..", "..");
+const REPO = support.REPO;
 const XTASK = process.env.XTASK || path.join(REPO, "target", "debug", "xtask");
 const TREE = path.join(REPO, "target", "browser-serve", "tree");
-const CHROMIUM = process.env.CHROMIUM || "/usr/bin/chromium";
-const ARGS = [
-  "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-  "--disable-background-networking", "--disable-component-update", "--disable-sync",
-];
 
 let server;
 let base;
@@ -28,7 +23,6 @@ let browser;
 
 before(async () => {
   assert.ok(fs.existsSync(XTASK), `${XTASK} is missing: run \`cargo build -p chapterkit\` (or set XTASK)`);
-  assert.ok(fs.existsSync(CHROMIUM), `${CHROMIUM} is missing: apt-get install -y chromium`);
   fs.rmSync(path.dirname(TREE), { recursive: true, force: true });
   fs.mkdirSync(path.dirname(TREE), { recursive: true });
   fs.cpSync(path.join(REPO, "tests", "fixtures", "site"), TREE, { recursive: true });
@@ -47,7 +41,7 @@ before(async () => {
     });
     server.on("exit", (code) => reject(new Error(`serve exited with ${code}: ${out}${stderr}`)));
   });
-  browser = await chromium.launch({ executablePath: CHROMIUM, args: ARGS });
+  browser = await support.launch();
 });
 
 after(async () => {

@@ -12,24 +12,11 @@
 const { test, before, after } = require("node:test");
 const assert = require("node:assert/strict");
 const fs = require("node:fs");
-const http = require("node:http");
 const path = require("node:path");
-const { chromium } = require("playwright-core");
+const support = require("./support");
 
-const REPO = path.resolve(__dirname, "..", "..");
-const SITE = path.join(REPO, "target", "browser-site", "site");
-const CHROMIUM = process.env.CHROMIUM || "/usr/bin/chromium";
-const ARGS = [
-  "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-  "--disable-background-networking", "--disable-component-update", "--disable-sync",
-];
+const SITE = path.join(support.REPO, "target", "browser-site", "site");
 const ORDER = ["count-intro", "count-loops", "count-rates", "count-sums", "count-review"];
-const TYPES = {
-  ".html": "text/html; charset=utf-8",
-  ".css": "text/css; charset=utf-8",
-  ".js": "text/javascript; charset=utf-8",
-  ".svg": "image/svg+xml",
-};
 
 let server;
 let base;
@@ -40,21 +27,8 @@ before(async () => {
     fs.existsSync(path.join(SITE, "index.html")),
     "target/browser-site/site/index.html does not exist: render the fixture course first (see the top of tests/browser/site.test.js, or run .ci/run)",
   );
-  assert.ok(fs.existsSync(CHROMIUM), `${CHROMIUM} is missing: apt-get install -y chromium`);
-  server = http.createServer((req, res) => {
-    const url = new URL(req.url, "http://127.0.0.1");
-    const file = path.normalize(path.join(SITE, decodeURIComponent(url.pathname)));
-    if (!file.startsWith(SITE + path.sep) || !fs.existsSync(file) || !fs.statSync(file).isFile()) {
-      res.writeHead(404, { "content-type": "text/plain" });
-      res.end("not found");
-      return;
-    }
-    res.writeHead(200, { "content-type": TYPES[path.extname(file)] || "application/octet-stream" });
-    fs.createReadStream(file).pipe(res);
-  });
-  await new Promise((resolve) => server.listen(0, "127.0.0.1", resolve));
-  base = `http://127.0.0.1:${server.address().port}/`;
-  browser = await chromium.launch({ executablePath: CHROMIUM, args: ARGS });
+  ({ server, base } = await support.serveStatic(SITE));
+  browser = await support.launch();
 });
 
 after(async () => {
@@ -62,18 +36,9 @@ after(async () => {
   if (server) { await new Promise((resolve) => server.close(resolve)); }
 });
 
-/// A page with JS on or off that collects every console error, page error, failed
-/// request and HTTP error.
-async function open(rel, { js = true } = {}) {
-  const context = await browser.newContext({ javaScriptEnabled: js, viewport: { width: 1100, height: 900 } });
-  const page = await context.newPage();
-  const problems = [];
-  page.on("console", (msg) => { if (msg.type() === "error") { problems.push(`console: ${msg.text()}`); } });
-  page.on("pageerror", (err) => problems.push(`page error: ${err.message}`));
-  page.on("requestfailed", (req) => problems.push(`request failed: ${req.url()}`));
-  page.on("response", (res) => { if (res.status() >= 400) { problems.push(`HTTP ${res.status()}: ${res.url()}`); } });
-  await page.goto(base + rel, { waitUntil: "load" });
-  return { context, page, problems };
+/// Open `rel` (under the site) with JS on or off.
+function open(rel, options) {
+  return support.open(browser, base + rel, options);
 }
 
 function pathOf(page) {
