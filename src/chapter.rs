@@ -234,13 +234,7 @@ pub fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, ChapterError> {
     })?;
     let meta: Meta = serde_yaml::from_str(text).map_err(|e| {
         let (line, column) = e.location().map(|l| (l.line(), l.column())).unwrap_or((1, 1));
-        // serde_yaml appends " at line L column C"; the location is reported separately.
-        let message = e.to_string();
-        let message = match message.find(" at line ") {
-            Some(i) => message[..i].to_string(),
-            None => message,
-        };
-        meta_error(line, column, did_you_mean(&message))
+        meta_error(line, column, did_you_mean(without_location(&e.to_string())))
     })?;
     let key_line = |key: &str| {
         text.lines().position(|l| l.starts_with(&format!("{key}:"))).map_or(1, |i| i + 1)
@@ -325,6 +319,12 @@ fn edit_distance(a: &str, b: &str) -> usize {
         }
     }
     row[b.len()]
+}
+
+/// A serde error's message without the " at line L column C" serde_yaml and serde_json
+/// append (the location is reported on its own).
+pub fn without_location(message: &str) -> &str {
+    message.split(" at line ").next().unwrap_or(message)
 }
 
 fn is_valid_id(id: &str) -> bool {

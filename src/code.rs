@@ -499,7 +499,8 @@ pub(crate) fn join_normal(base: &Path, rel: &str) -> Option<PathBuf> {
     Some(parts.iter().collect())
 }
 
-fn slash(path: &Path) -> String {
+/// `path` with `/` separators (how records and messages name files).
+pub fn slash(path: &Path) -> String {
     path.components()
         .map(|c| c.as_os_str().to_string_lossy().into_owned())
         .collect::<Vec<_>>()

@@ -159,13 +159,7 @@ pub fn parse(bytes: &[u8]) -> Result<Course, CourseError> {
     }
     let course: Course = serde_yaml::from_str(text).map_err(|e| {
         let (line, column) = e.location().map(|l| (l.line(), l.column())).unwrap_or((1, 1));
-        // serde_yaml appends " at line L column C"; the location is reported separately.
-        let message = e.to_string();
-        let message = match message.find(" at line ") {
-            Some(i) => message[..i].to_string(),
-            None => message,
-        };
-        invalid(line, column, message)
+        invalid(line, column, crate::chapter::without_location(&e.to_string()).to_string())
     })?;
     let key_line = |key: &str| {
         text.lines()

@@ -100,12 +100,7 @@ impl Lock {
     pub fn parse(text: &str) -> Result<Lock, (usize, String)> {
         let lock: Lock = serde_yaml::from_str(text).map_err(|e| {
             let line = e.location().map_or(1, |l| l.line());
-            let message = e.to_string();
-            let message = match message.find(" at line ") {
-                Some(i) => message[..i].to_string(),
-                None => message,
-            };
-            (line, message)
+            (line, crate::chapter::without_location(&e.to_string()).to_string())
         })?;
         for (record, hash) in &lock.measured {
             if Fingerprint::from_hex(hash).is_none() {

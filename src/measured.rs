@@ -192,12 +192,7 @@ pub fn load(chapter: &Chapter) -> io::Result<Vec<RecordFile>> {
 /// Parse record bytes and check they belong to `chapter` and `seed`.
 pub fn parse(bytes: &[u8], chapter: &str, seed: u64) -> Result<Record, (usize, String)> {
     let record: Record = serde_json::from_slice(bytes).map_err(|e| {
-        let message = e.to_string();
-        let message = match message.find(" at line ") {
-            Some(i) => message[..i].to_string(),
-            None => message,
-        };
-        (e.line().max(1), message)
+        (e.line().max(1), crate::chapter::without_location(&e.to_string()).to_string())
     })?;
     let line_of = |key: &str| {
         let needle = format!("\"{key}\":");

@@ -447,8 +447,7 @@ pub fn read(dir: &Path) -> Result<Shard, ShardError> {
         )
     })?;
     let manifest: Manifest = serde_json::from_slice(&bytes).map_err(|e| {
-        let message = e.to_string();
-        let message = message.split(" at line ").next().unwrap_or_default().to_string();
+        let message = crate::chapter::without_location(&e.to_string()).to_string();
         corrupt(
             &path,
             format!("line {}: {message}: the manifest is truncated or corrupt", e.line()),

@@ -15,7 +15,7 @@ use serde_json::Value;
 
 use crate::bindings::{self, Data, Problem};
 use crate::chapter::{self, Chapter, ChapterError, PathError, Resolved};
-use crate::code::{self, Inputs};
+use crate::code::{self, slash, Inputs};
 use crate::coderef;
 use crate::finding::{Finding, FindingKind};
 use crate::ledger::{self, Ledger, Row, Status};
@@ -288,8 +288,7 @@ fn read(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
             return Ok(snap);
         }
     };
-    let built = crate::nesting::on_parse_stack(|| shortcodes::tera(&snap.chapter, &templates));
-    let mut tera = match built {
+    let mut tera = match shortcodes::tera(&snap.chapter, &templates) {
         Ok(tera) => tera,
         Err((path, message)) => {
             snap.push(path, 1, FindingKind::Prose(ProseErrorKind::Template { message }));
@@ -647,9 +646,7 @@ impl Snapshot {
         index: Option<&coderef::Index>,
     ) {
         let path = prose.path.clone();
-        // tera parses and renders recursively: give it the parse stack.
-        let (expanded, problems) =
-            crate::nesting::on_parse_stack(|| bindings::expand(prose, data, tera));
+        let (expanded, problems) = bindings::expand(prose, data, tera);
         for located in problems {
             let mut finding = Finding::new(&path, located.line, self.problem_kind(located.problem));
             finding.column = located.column;
@@ -689,8 +686,7 @@ impl Snapshot {
     ) {
         let Some(expanded) = &self.expanded else { return };
         for name in shortcodes::sections_in(expanded) {
-            let rendered = crate::nesting::on_parse_stack(|| tera.render(&name, &data.context));
-            match rendered {
+            match tera.render(&name, &data.context) {
                 Ok(html) => {
                     self.sections.insert(name, html);
                 }
@@ -705,13 +701,6 @@ impl Snapshot {
                     self.push(path, line, kind);
                 }
             }
-        }
-        if self
-            .findings
-            .iter()
-            .any(|f| f.path.starts_with(self.chapter.dir.join(shortcodes::TEMPLATES_DIR)))
-        {
-            self.expanded = None;
         }
     }
 
@@ -884,9 +873,4 @@ fn template_line(message: &str) -> usize {
             digits.parse().ok()
         })
         .unwrap_or(1)
-}
-
-/// `path` with `/` separators.
-fn slash(path: &Path) -> String {
-    path.components().map(|c| c.as_os_str().to_string_lossy()).collect::<Vec<_>>().join("/")
 }

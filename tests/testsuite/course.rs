@@ -26,14 +26,6 @@ fn commit_all(tree: &Tree) {
     }
 }
 
-/// Append `text` as a paragraph of `rel`; its line.
-fn append(tree: &Tree, rel: &str, text: &str) -> usize {
-    let mut prose = tree.read(rel);
-    prose.push_str(&format!("\n{text}\n"));
-    tree.write(rel, &prose);
-    prose.lines().count()
-}
-
 #[test]
 fn every_chapter_renders_with_the_generic_page_and_the_gate_is_clean() {
     let tree = course();

@@ -4,7 +4,7 @@
 //! the wall-clock ledger (wallclock). Most cases use `tests/fixtures/measure`, whose
 //! records were written by `cargo xtask measure`; the rest a copy of the real chapter.
 
-use crate::support::{assert_one, Tree, REAL};
+use crate::support::{append, assert_one, Tree, REAL};
 
 const TINY: &str = "chapter/ch-tiny/tiny.rs";
 const CORE: &str = "chapter/common/tinycore/src/lib.rs";
@@ -24,14 +24,6 @@ fn codes(tree: &Tree) -> Vec<String> {
         findings.iter().map(|f| f["code"].as_str().unwrap().to_string()).collect();
     codes.sort();
     codes
-}
-
-/// Append a paragraph to the prose; its line.
-fn append(tree: &Tree, prose: &str, text: &str) -> usize {
-    let before = tree.read(prose);
-    let line = before.lines().count() + 2;
-    tree.write(prose, format!("{before}\n{text}\n"));
-    line
 }
 
 fn record(tree: &Tree, seed: u64) -> serde_json::Value {

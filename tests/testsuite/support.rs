@@ -233,6 +233,14 @@ impl Tree {
     }
 }
 
+/// Append `text` as a paragraph of `rel` (a prose file ending with a newline); its line.
+pub fn append(tree: &Tree, rel: &str, text: &str) -> usize {
+    let before = tree.read(rel);
+    let line = before.lines().count() + 2;
+    tree.write(rel, format!("{before}\n{text}\n"));
+    line
+}
+
 /// Assert the gate failed with exactly one finding of `code` at `file:line`, whose
 /// message mentions every string in `mentions`, and that the human output names the
 /// same place. Returns the message.
