@@ -1,4 +1,5 @@
-//! The one place that calls `matrixmultiply::sgemm`, behind a safe signature.
+//! The one matrix product the network needs, written so that its bits do not depend on
+//! the CPU.
 
 /// A row-major view of a matrix stored in a slice: `rows × cols`, element
 /// `(r, c)` at `r * row_stride + c * col_stride`. A transposed view of a
@@ -32,38 +33,102 @@ impl View {
     }
 }
 
-/// `c = a · b` (c is overwritten, never read), single-threaded `sgemm`.
+/// `c = a · b` (c is overwritten, never read).
+///
+/// Each element of `c` is the sum of its `k` products taken in the order `p = 0, 1, …`,
+/// starting from zero, each product rounded before it is added (no fused multiply-add).
+/// Rust never reorders float additions or contracts them into an FMA, so how wide the
+/// vectors are that compute many elements at once (SSE2, AVX, WebAssembly's) cannot
+/// change a single bit: the same inputs give the same `c` on every machine. That is what
+/// lets a measured record be re-executed anywhere, and the page's WebAssembly build agree
+/// with the native one. (A BLAS kernel chosen at run time, as `matrixmultiply` does, sums
+/// in a different order, with FMA, on different CPUs.)
 pub(crate) fn matmul(a: &[f32], av: View, b: &[f32], bv: View, c: &mut [f32]) {
     assert_eq!(av.cols, bv.rows, "matmul: inner dimensions differ");
     let (m, k, n) = (av.rows, av.cols, bv.cols);
-    // These checks make the raw-pointer call below sound: every index sgemm
-    // reads or writes lies inside its slice.
     assert!(av.extent() <= a.len(), "matmul: `a` is too short for its view");
     assert!(bv.extent() <= b.len(), "matmul: `b` is too short for its view");
     assert!(m * n <= c.len(), "matmul: `c` is too short for {m}×{n}");
-    if m == 0 || n == 0 {
+    let c = &mut c[..m * n];
+    if n == 0 {
         return;
     }
-    // SAFETY: the asserts above bound every element access; `c` is a unique
-    // borrow, so it cannot alias `a` or `b`. With beta = 0, sgemm does not
-    // read `c`.
-    unsafe {
-        matrixmultiply::sgemm(
-            m,
-            k,
-            n,
-            1.0,
-            a.as_ptr(),
-            av.row_stride as isize,
-            av.col_stride as isize,
-            b.as_ptr(),
-            bv.row_stride as isize,
-            bv.col_stride as isize,
-            0.0,
-            c.as_mut_ptr(),
-            n as isize,
-            1,
-        );
+    // The rows of `b` contiguous, so the inner loops read adjacent memory: any other
+    // layout is copied once into row-major order (k·n values, few next to m·k·n products).
+    let packed: Vec<f32>;
+    let b_rows: &[f32] = if bv.col_stride == 1 && bv.row_stride == n {
+        &b[..k * n]
+    } else {
+        let mut rows = vec![0.0f32; k * n];
+        for (p, row) in rows.chunks_exact_mut(n).enumerate() {
+            for (j, b_pj) in row.iter_mut().enumerate() {
+                *b_pj = b[p * bv.row_stride + j * bv.col_stride];
+            }
+        }
+        packed = rows;
+        &packed
+    };
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX, the only feature `product_avx` is compiled for.
+        unsafe { product_avx(a, av, b_rows, c, k, n) };
+        return;
+    }
+    product(a, av, b_rows, c, k, n);
+}
+
+/// [`product`] compiled for AVX: the same operations in the same order, eight lanes wide.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn product_avx(a: &[f32], av: View, b: &[f32], c: &mut [f32], k: usize, n: usize) {
+    product(a, av, b, c, k, n);
+}
+
+/// `c` computed in blocks of `MR` rows × `NR` columns whose sums stay in registers while
+/// `p` runs over `k`. The block's `MR` rows of `a` are first copied side by side, so each
+/// step of `p` reads `MR` adjacent values of `a` and `NR` adjacent values of `b`.
+#[inline(always)]
+fn product(a: &[f32], av: View, b: &[f32], c: &mut [f32], k: usize, n: usize) {
+    const MR: usize = 6;
+    const NR: usize = 16;
+    let m = av.rows;
+    // Rows past the end of `a` are zeros: their sums are computed and never stored.
+    let mut a_block = vec![[0.0f32; MR]; k];
+    for i0 in (0..m).step_by(MR) {
+        let rows = MR.min(m - i0);
+        for (p, a_p) in a_block.iter_mut().enumerate() {
+            for (r, a_rp) in a_p.iter_mut().enumerate() {
+                *a_rp =
+                    if r < rows { a[(i0 + r) * av.row_stride + p * av.col_stride] } else { 0.0 };
+            }
+        }
+        for j0 in (0..n).step_by(NR) {
+            let cols = NR.min(n - j0);
+            let mut acc = [[0.0f32; NR]; MR];
+            if cols == NR {
+                for (a_p, b_row) in a_block.iter().zip(b.chunks_exact(n)) {
+                    let b_seg: &[f32; NR] = b_row[j0..j0 + NR].try_into().expect("NR columns");
+                    for (acc_r, &a_rp) in acc.iter_mut().zip(a_p) {
+                        for (sum, &b_pj) in acc_r.iter_mut().zip(b_seg) {
+                            *sum += a_rp * b_pj;
+                        }
+                    }
+                }
+            } else {
+                // The last, narrower column block: the same sums, fewer lanes.
+                for (a_p, b_row) in a_block.iter().zip(b.chunks_exact(n)) {
+                    let b_seg = &b_row[j0..j0 + cols];
+                    for (acc_r, &a_rp) in acc.iter_mut().zip(a_p) {
+                        for (sum, &b_pj) in acc_r.iter_mut().zip(b_seg) {
+                            *sum += a_rp * b_pj;
+                        }
+                    }
+                }
+            }
+            for (r, acc_r) in acc.iter().enumerate().take(rows) {
+                c[(i0 + r) * n + j0..][..cols].copy_from_slice(&acc_r[..cols]);
+            }
+        }
     }
 }
 
@@ -87,6 +152,68 @@ mod tests {
         let mut c = [f32::NAN; 4];
         matmul(&a, View::rows(2, 3), &a, View::transposed(2, 3), &mut c);
         assert_eq!(c, [14.0, 32.0, 32.0, 77.0]);
+    }
+
+    /// The ordered sum every element must equal, bit for bit.
+    fn reference(a: &[f32], av: View, b: &[f32], bv: View) -> Vec<f32> {
+        let at = |x: &[f32], v: View, r: usize, c: usize| x[r * v.row_stride + c * v.col_stride];
+        let mut c = vec![0.0f32; av.rows * bv.cols];
+        for i in 0..av.rows {
+            for j in 0..bv.cols {
+                let mut sum = 0.0f32;
+                for p in 0..av.cols {
+                    sum += at(a, av, i, p) * at(b, bv, p, j);
+                }
+                c[i * bv.cols + j] = sum;
+            }
+        }
+        c
+    }
+
+    fn values(len: usize, seed: u32) -> Vec<f32> {
+        // Values of mixed sign and magnitude, so that a reordered sum would round differently.
+        (0..len as u32)
+            .map(|i| {
+                let x = (i.wrapping_mul(2654435761) ^ seed.wrapping_mul(40503)) % 20011;
+                (x as f32 / 20011.0 - 0.5) * if x % 7 == 0 { 1e3 } else { 1.0 }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn every_element_is_the_ordered_sum_bit_for_bit() {
+        // Full blocks, edge rows and edge columns, and every layout the network uses.
+        for (m, k, n) in [(8, 32, 32), (7, 33, 37), (1, 10, 256), (256, 17, 2), (5, 0, 3)] {
+            let a = values(m * k, 1);
+            let b = values(k * n, 2);
+            let cases = [
+                (View::rows(m, k), View::rows(k, n)),
+                (View::transposed(k, m), View::rows(k, n)),
+                (View::rows(m, k), View::transposed(n, k)),
+            ];
+            for (av, bv) in cases {
+                let mut c = vec![f32::NAN; m * n];
+                matmul(&a, av, &b, bv, &mut c);
+                let want = reference(&a, av, &b, bv);
+                let same = c.iter().zip(&want).all(|(x, y)| x.to_bits() == y.to_bits());
+                assert!(same, "{m}×{k}×{n} {av:?} {bv:?}");
+            }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx_and_the_portable_code_give_the_same_bits() {
+        if !std::arch::is_x86_feature_detected!("avx") {
+            return; // nothing to compare on this CPU; the test above covers the portable code
+        }
+        let (m, k, n) = (12, 64, 48);
+        let (a, b) = (values(m * k, 3), values(k * n, 4));
+        let (mut plain, mut avx) = (vec![0.0; m * n], vec![0.0; m * n]);
+        product(&a, View::rows(m, k), &b, &mut plain, k, n);
+        // SAFETY: the CPU has AVX (checked above).
+        unsafe { product_avx(&a, View::rows(m, k), &b, &mut avx, k, n) };
+        assert!(plain.iter().zip(&avx).all(|(x, y)| x.to_bits() == y.to_bits()));
     }
 
     #[test]

@@ -2,11 +2,12 @@
 //! hand-written backprop, MSE loss, Adam, PyTorch-style initialisation and
 //! safetensors save/load.
 //!
-//! Every matrix product goes through `matrixmultiply::sgemm`. A training step
-//! splits its batch into two fixed halves (run on two threads when rayon has
-//! them, their gradients added in a fixed order), so the same seed gives
-//! bit-identical weights and bit-identical training on the same machine,
-//! whatever the thread count.
+//! Every matrix product is `gemm::matmul`, whose every element is the sum of
+//! its products in index order, so its bits do not depend on the CPU's vector
+//! instructions. A training step splits its batch into two fixed halves (run on
+//! two threads when rayon has them, their gradients added in a fixed order), so
+//! the same seed gives bit-identical weights and bit-identical training on any
+//! machine, whatever the thread count.
 //!
 //! ```
 //! use nn::{Mlp, Trainer};
