@@ -24,10 +24,14 @@ pub struct Manifest {
 /// One dependency of a manifest.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Dependency {
+    /// The key it is listed under.
+    pub key: String,
     /// The package's name (`package = "..."` when renamed, else the key).
     pub package: String,
     /// `path = "..."`, relative to the manifest's directory, for path dependencies.
     pub path: Option<String>,
+    /// `workspace = true`: the rest is in the workspace's `[workspace.dependencies]`.
+    pub workspace: bool,
 }
 
 /// One `[[package]]` of a `Cargo.lock`.
@@ -105,7 +109,7 @@ mod raw {
     #[serde(untagged)]
     pub enum Dependency {
         Version(#[allow(dead_code)] String),
-        Table { package: Option<String>, path: Option<String> },
+        Table { package: Option<String>, path: Option<String>, workspace: Option<bool> },
     }
 
     #[derive(Deserialize)]
@@ -175,13 +179,16 @@ pub fn parse_manifest(path: &Path, text: &str) -> Result<Manifest, CargoError> {
     let tables = std::iter::once(raw.dependencies).chain(raw.target.into_values());
     for t in tables {
         for (name, dep) in t.dependencies.into_iter().chain(t.build_dependencies) {
-            let (package, dep_path) = match dep {
-                raw::Dependency::Version(_) => (None, None),
-                raw::Dependency::Table { package, path } => (package, path),
+            let (package, dep_path, workspace) = match dep {
+                raw::Dependency::Version(_) => (None, None, None),
+                raw::Dependency::Table { package, path, workspace } => (package, path, workspace),
             };
-            manifest
-                .dependencies
-                .push(Dependency { package: package.unwrap_or(name), path: dep_path });
+            manifest.dependencies.push(Dependency {
+                package: package.unwrap_or_else(|| name.clone()),
+                key: name,
+                path: dep_path,
+                workspace: workspace.unwrap_or(false),
+            });
         }
     }
     if manifest.name.is_empty() {

@@ -1,14 +1,14 @@
 //! The code fingerprint: are the measured numbers still from this code?
 //!
-//! Everything a measurement ran is hashed: the artifact and every Rust source of the
-//! `chapter/common` crates it depends on (transitively, read from their `Cargo.toml`;
-//! everything under `src/`, and `build.rs`),
-//! each as the sha256 of its **token stream** — comments, doc comments and formatting
-//! dropped, so a comment edit or `cargo fmt` leaves it unchanged, while a changed literal,
-//! operator or identifier changes it; each region of the artifact the same way; other
-//! files in those crates' `src/` by their bytes; the versions of every package the
-//! artifact builds (the transitive closure in `Cargo.lock`); and the run's configuration.
-//! The region hashes are what let the gate name the part of the file that changed.
+//! Everything a measurement's build read is hashed ([`crate::compiled`] finds it): the
+//! artifact, every source of the module trees and includes of the packages it builds,
+//! their build scripts, each as the sha256 of its **token stream** — comments, doc
+//! comments and formatting dropped, so a comment edit or `cargo fmt` leaves it unchanged,
+//! while a changed literal, operator or identifier changes it; included data files by
+//! their bytes; the build configuration (manifests, workspace, cargo config) by its
+//! canonical form; every package the artifact builds by version and checksum (the
+//! closure in `Cargo.lock`); and the run's configuration. The region hashes are what let
+//! the gate name the part of the file that changed.
 //!
 //! Entry points: [`inputs`] (what the code is now) and [`Inputs::fingerprint`] (the
 //! fingerprint of a run of it with a given configuration); [`token_hash`] hashes one
@@ -23,12 +23,10 @@ use sha2::{Digest, Sha256};
 
 use crate::cargo::{self, CargoError, Manifest};
 use crate::chapter::{Chapter, MeasureSpec};
+use crate::compiled;
 use crate::fingerprint::Fingerprint;
 use crate::python;
 use crate::region;
-
-/// Where the shared crates a chapter may depend on live, under the repository root.
-pub const COMMON_DIR: &str = "chapter/common";
 
 /// A chapter's package manifest, in its directory.
 pub const MANIFEST: &str = "Cargo.toml";
@@ -65,6 +63,9 @@ pub struct Inputs {
     pub artifact: String,
     /// As [`CodeFingerprint::files`].
     pub files: BTreeMap<String, String>,
+    /// The sources of `files` the module walk found, other than the artifact: each is
+    /// either read by the build or [`UNREAD`].
+    pub walked: BTreeSet<String>,
     /// As [`CodeFingerprint::regions`].
     pub regions: BTreeMap<String, String>,
     /// 1-based line of each region's start marker in the artifact.
@@ -91,7 +92,11 @@ pub struct CodeError {
 }
 
 impl CodeError {
-    fn at(path: impl Into<PathBuf>, line: usize, message: impl Into<String>) -> CodeError {
+    pub(crate) fn at(
+        path: impl Into<PathBuf>,
+        line: usize,
+        message: impl Into<String>,
+    ) -> CodeError {
         CodeError { path: path.into(), line, message: message.into() }
     }
 }
@@ -130,8 +135,21 @@ impl std::fmt::Display for Change {
             Change::File { path, what } => write!(f, "`{path}` {what}"),
             Change::Region { name, what } => write!(f, "region `{name}` {what}"),
             Change::Dependency { name, was, now } => {
-                let v = |v: &Option<String>| v.clone().unwrap_or_else(|| "none".to_string());
-                write!(f, "{name} {} → {}", v(was), v(now))
+                // "1.0.2 <checksum>, 2.0.1 <checksum>" → "1.0.2, 2.0.1"
+                let versions = |v: &Option<String>| match v {
+                    None => "none".to_string(),
+                    Some(v) => v
+                        .split(", ")
+                        .map(|one| one.split(' ').next().unwrap_or(one))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                };
+                let (a, b) = (versions(was), versions(now));
+                if a == b {
+                    write!(f, "{name} {a}: its source changed (checksum or git commit)")
+                } else {
+                    write!(f, "{name} {a} → {b}")
+                }
             }
         }
     }
@@ -223,6 +241,7 @@ impl Inputs {
                 let line = now
                     .as_deref()
                     .and_then(|v| v.split(", ").next())
+                    .and_then(|v| v.split(' ').next())
                     .map_or(1, |v| cargo::Lockfile::line_of(&self.lock_text, name, v));
                 ("Cargo.lock".to_string(), line)
             }
@@ -343,6 +362,7 @@ fn command_inputs(chapter: &Chapter, spec: &MeasureSpec) -> Result<Inputs, CodeE
         regions,
         region_lines,
         dependencies: BTreeMap::new(),
+        walked: BTreeSet::new(),
         paths,
         lock_text: String::new(),
     })
@@ -352,6 +372,15 @@ fn command_inputs(chapter: &Chapter, spec: &MeasureSpec) -> Result<Inputs, CodeE
 /// (`#[doc = ...]` attributes) and whitespace dropped. An error gives the 1-based line
 /// of a lexing problem (an unclosed delimiter or string).
 pub fn token_hash(text: &str) -> Result<Fingerprint, (usize, String)> {
+    lex(text, |_| ()).map(|(hash, ())| hash)
+}
+
+/// Lex Rust source `text` once, on the parse stack: its [`token_hash`], and what `also`
+/// makes of its tokens.
+pub fn lex<T: Send>(
+    text: &str,
+    also: impl FnOnce(TokenStream) -> T + Send,
+) -> Result<(Fingerprint, T), (usize, String)> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     // A shebang line is not a token.
     let text = match text.strip_prefix("#!") {
@@ -369,10 +398,62 @@ pub fn token_hash(text: &str) -> Result<Fingerprint, (usize, String)> {
             (deep.line, region::RegionErrorKind::TooDeep { limit: deep.limit }.to_string())
         })?;
         let mut h = Sha256::new();
-        encode(stream, &mut h);
+        encode(stream.clone(), &mut h);
         let digest: [u8; 32] = h.finalize().into();
-        Ok(Fingerprint::from_digest(digest))
+        Ok((Fingerprint::from_digest(digest), also(stream)))
     })
+}
+
+/// The 1-based line in `now` of the first token that differs from `was` (comments and
+/// layout do not count), for a Rust or Python source; None when the tokens are equal or
+/// cannot be read.
+pub fn first_changed_line(path: &str, was: &str, now: &str) -> Option<usize> {
+    let tokens = |text: &str| -> Option<Vec<(String, usize)>> {
+        if path.ends_with(".py") {
+            return python::tokens(text).ok();
+        }
+        if !path.ends_with(".rs") {
+            return None;
+        }
+        lex(text, |stream| {
+            let mut out = Vec::new();
+            flatten(stream, &mut out);
+            out
+        })
+        .ok()
+        .map(|(_, t)| t)
+    };
+    let (was, now) = (tokens(was)?, tokens(now)?);
+    let first = was.iter().zip(&now).position(|(a, b)| a.0 != b.0);
+    match first {
+        Some(i) => Some(now[i].1),
+        // One is a prefix of the other: the change is where the shorter ends.
+        None if was.len() != now.len() => now.get(was.len()).or(now.last()).map(|t| t.1),
+        None => None,
+    }
+}
+
+/// The leaves of a token stream, in order, each with its line; doc comments dropped, as
+/// [`encode`] drops them.
+fn flatten(stream: TokenStream, out: &mut Vec<(String, usize)>) {
+    let tokens: Vec<TokenTree> = stream.into_iter().collect();
+    let mut i = 0;
+    while i < tokens.len() {
+        if let Some(skip) = doc_attribute(&tokens[i..]) {
+            i += skip;
+            continue;
+        }
+        let line = tokens[i].span().start().line;
+        match &tokens[i] {
+            TokenTree::Group(g) => {
+                out.push((format!("{:?}(", g.delimiter()), line));
+                flatten(g.stream(), out);
+                out.push((format!("{:?})", g.delimiter()), g.span_close().start().line));
+            }
+            other => out.push((other.to_string(), line)),
+        }
+        i += 1;
+    }
 }
 
 /// Rust's multi-character punctuation without `<` and `>`, longest first: a run of joint
@@ -539,7 +620,8 @@ fn relative(chapter: &Chapter, e: CargoError) -> CodeError {
 }
 
 /// What the code of `chapter` is now. The chapter must be measurable
-/// ([`is_measurable`]).
+/// ([`is_measurable`]). For a Rust chapter, everything [`compiled::walk`] finds the build
+/// reads; [`Inputs::with_build_reads`] then narrows it to what a real build read.
 pub fn inputs(chapter: &Chapter) -> Result<Inputs, CodeError> {
     if let Some(spec) = &chapter.meta.measure {
         return command_inputs(chapter, spec);
@@ -550,63 +632,8 @@ pub fn inputs(chapter: &Chapter) -> Result<Inputs, CodeError> {
         CodeError::at(chapter.meta_path(), 1, "the artifact path leaves the repository")
     })?;
     let artifact = slash(&artifact_rel);
-    let mut files = BTreeMap::new();
-    let mut paths = vec![artifact.clone(), slash(&chapter.dir.join(MANIFEST))];
 
-    let text = std::fs::read(root.join(&artifact_rel))
-        .map_err(|e| CodeError::at(&artifact_rel, 1, format!("cannot read it ({e})")))?;
-    let text = String::from_utf8(text)
-        .map_err(|_| CodeError::at(&artifact_rel, 1, "the artifact is not UTF-8"))?;
-    files.insert(artifact.clone(), rust_hash(&artifact_rel, &text)?);
-
-    // The artifact's regions, by their tokens.
-    let regions_parsed = region::parse(&artifact_rel, text.as_bytes())
-        .map_err(|e| CodeError::at(&artifact_rel, e.line, e.kind.to_string()))?;
-    let mut regions = BTreeMap::new();
-    let mut region_lines = BTreeMap::new();
-    for r in &regions_parsed.regions {
-        let hash = token_hash(&r.text).map_err(|(line, message)| {
-            CodeError::at(&artifact_rel, r.start_line + line, message)
-        })?;
-        regions.insert(r.name.clone(), hash.hex());
-        region_lines.insert(r.name.clone(), r.start_line);
-    }
-
-    // The chapter/common crates it depends on, transitively.
-    let mut direct: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
-    direct.insert(
-        manifest.name.clone(),
-        manifest.dependencies.iter().map(|d| d.package.clone()).collect(),
-    );
-    let mut queue: Vec<(PathBuf, Manifest)> = vec![(chapter.dir.clone(), manifest.clone())];
-    let mut visited: BTreeSet<PathBuf> = BTreeSet::new();
-    while let Some((dir, m)) = queue.pop() {
-        for dep in &m.dependencies {
-            let Some(p) = &dep.path else { continue };
-            let Some(dep_dir) = join_normal(&dir, p) else { continue };
-            if !dep_dir.starts_with(COMMON_DIR) || !visited.insert(dep_dir.clone()) {
-                continue;
-            }
-            let dep_manifest = cargo::manifest(&root.join(&dep_dir).join(MANIFEST))
-                .map_err(|e| relative(chapter, e))?;
-            direct.insert(
-                dep_manifest.name.clone(),
-                dep_manifest.dependencies.iter().map(|d| d.package.clone()).collect(),
-            );
-            paths.push(slash(&dep_dir));
-            hash_sources(root, &dep_dir.join("src"), &mut files)?;
-            let build_script = dep_dir.join("build.rs");
-            if root.join(&build_script).is_file() {
-                let text = std::fs::read_to_string(root.join(&build_script)).map_err(|e| {
-                    CodeError::at(&build_script, 1, format!("cannot read it ({e})"))
-                })?;
-                files.insert(slash(&build_script), rust_hash(&build_script, &text)?);
-            }
-            queue.push((dep_dir, dep_manifest));
-        }
-    }
-
-    // Dependency versions: the closure in the workspace's Cargo.lock.
+    // Dependency versions come from the workspace's Cargo.lock.
     let lock_path = root.join("Cargo.lock");
     let lock_text = std::fs::read_to_string(&lock_path).map_err(|e| {
         CodeError::at(
@@ -627,8 +654,95 @@ pub fn inputs(chapter: &Chapter) -> Result<Inputs, CodeError> {
             ),
         ));
     }
-    let dependencies = lock.closure(&manifest.name, |name| direct.get(name).cloned());
-    paths.push("Cargo.lock".to_string());
+
+    // Every source the build reads, each read and lexed once: hashed, and scanned for
+    // the modules and files it brings in.
+    let mut files = BTreeMap::new();
+    let mut artifact_text = None;
+    let closure = |direct: &BTreeMap<String, BTreeSet<String>>| {
+        lock.closure(&manifest.name, |name| direct.get(name).cloned())
+            .into_keys()
+            .collect::<BTreeSet<String>>()
+    };
+    let set = compiled::walk(
+        root,
+        &chapter.dir,
+        &manifest,
+        &artifact_rel,
+        closure,
+        |file, dir, file_dir| {
+            let text = read_text(root, file)?;
+            let (hash, references) =
+                lex(&text, |stream| compiled::references(stream, dir, file_dir)).map_err(
+                    |(line, message)| {
+                        CodeError::at(
+                            file,
+                            line,
+                            format!("cannot read its tokens: {message}; fix the Rust syntax"),
+                        )
+                    },
+                )?;
+            files.insert(slash(file), hash.hex());
+            if file == artifact_rel {
+                artifact_text = Some(text);
+            }
+            Ok(references)
+        },
+    )?;
+    let mut walked = BTreeSet::new();
+    for (file, origin) in &set.sources {
+        if let compiled::Origin::Include { rust: false, .. } = origin {
+            let bytes = std::fs::read(root.join(file))
+                .map_err(|e| CodeError::at(file, 1, format!("cannot read it ({e})")))?;
+            files.insert(slash(file), Fingerprint::of(&bytes).hex());
+        }
+        if slash(file) != artifact {
+            walked.insert(slash(file));
+        }
+    }
+    for script in &set.build_scripts {
+        files.insert(slash(script), rust_hash(script, &read_text(root, script)?)?);
+    }
+    files.extend(set.config.clone());
+    let text = artifact_text.ok_or_else(|| {
+        CodeError::at(&artifact_rel, 1, "the artifact is not the crate root of its `[[bin]]`")
+    })?;
+
+    // The artifact's regions, by their tokens.
+    let regions_parsed = region::parse(&artifact_rel, text.as_bytes())
+        .map_err(|e| CodeError::at(&artifact_rel, e.line, e.kind.to_string()))?;
+    let mut regions = BTreeMap::new();
+    let mut region_lines = BTreeMap::new();
+    for r in &regions_parsed.regions {
+        let hash = token_hash(&r.text).map_err(|(line, message)| {
+            CodeError::at(&artifact_rel, r.start_line + line, message)
+        })?;
+        regions.insert(r.name.clone(), hash.hex());
+        region_lines.insert(r.name.clone(), r.start_line);
+    }
+
+    // Registry packages by version and checksum, git packages by their source (which
+    // names the commit); path packages are covered by their files.
+    let versions = lock.closure(&manifest.name, |name| set.direct.get(name).cloned());
+    let mut dependencies = BTreeMap::new();
+    for (name, joined) in versions {
+        let described: Vec<String> = joined
+            .split(", ")
+            .map(|v| {
+                let pkg = lock.packages.iter().find(|p| p.name == name && p.version == v);
+                match pkg.and_then(|p| p.checksum.clone().or_else(|| p.source.clone())) {
+                    Some(id) => format!("{v} {id}"),
+                    None => v.to_string(),
+                }
+            })
+            .collect();
+        dependencies.insert(name, described.join(", "));
+    }
+    let mut paths = vec![artifact.clone(), "Cargo.lock".to_string(), "Cargo.toml".to_string()];
+    paths.extend(set.package_dirs.iter().map(|d| slash(d)));
+    paths.extend(set.config.keys().filter_map(|k| k.split('#').next()).map(str::to_string));
+    paths.sort();
+    paths.dedup();
 
     Ok(Inputs {
         package: manifest.name,
@@ -636,6 +750,7 @@ pub fn inputs(chapter: &Chapter) -> Result<Inputs, CodeError> {
         command: None,
         artifact,
         files,
+        walked,
         regions,
         region_lines,
         dependencies,
@@ -644,39 +759,68 @@ pub fn inputs(chapter: &Chapter) -> Result<Inputs, CodeError> {
     })
 }
 
+/// The value [`CodeFingerprint::files`] holds for a source the module walk finds but the
+/// build did not read (a module behind a `cfg` that was off): it is listed, not hashed.
+pub const UNREAD: &str = "not read by the build";
+
+impl Inputs {
+    /// These inputs as a build that read exactly `read` (paths relative to the root, from
+    /// its dep-info) saw them: walked sources it did not read are [`UNREAD`], and files it
+    /// read that the walk did not find (an `include_str!` of a computed path, a build
+    /// script's inputs) are hashed too.
+    pub fn with_build_reads(
+        mut self,
+        root: &Path,
+        read: &BTreeSet<String>,
+    ) -> Result<Inputs, CodeError> {
+        for f in &self.walked {
+            if !read.contains(f) {
+                self.files.insert(f.clone(), UNREAD.to_string());
+            }
+        }
+        for f in read {
+            if self.files.contains_key(f) || !root.join(f).is_file() {
+                continue;
+            }
+            let bytes = std::fs::read(root.join(f))
+                .map_err(|e| CodeError::at(f, 1, format!("cannot read it ({e})")))?;
+            self.files.insert(f.clone(), source_hash(Path::new(f), &bytes)?);
+            self.paths.push(f.clone());
+        }
+        Ok(self)
+    }
+
+    /// These inputs as the build that made `recorded` would see them now: what it read
+    /// it reads again, what it did not read it still does not, and a source the walk
+    /// finds that it never saw is new.
+    pub fn as_recorded(self, root: &Path, recorded: &CodeFingerprint) -> Result<Inputs, CodeError> {
+        if self.command.is_some() {
+            return Ok(self);
+        }
+        let unread = |f: &String| recorded.files.get(f).is_some_and(|h| h == UNREAD);
+        let mut read: BTreeSet<String> =
+            self.walked.iter().filter(|f| !unread(f)).cloned().collect();
+        read.extend(
+            recorded
+                .files
+                .iter()
+                .filter(|(k, v)| *v != UNREAD && !k.contains('#'))
+                .map(|(k, _)| k.clone()),
+        );
+        self.with_build_reads(root, &read)
+    }
+}
+
+fn read_text(root: &Path, rel: &Path) -> Result<String, CodeError> {
+    let bytes = std::fs::read(root.join(rel))
+        .map_err(|e| CodeError::at(rel, 1, format!("cannot read it ({e})")))?;
+    String::from_utf8(bytes).map_err(|_| CodeError::at(rel, 1, "the source is not UTF-8"))
+}
+
 fn rust_hash(rel: &Path, text: &str) -> Result<String, CodeError> {
     token_hash(text).map(|f| f.hex()).map_err(|(line, message)| {
         CodeError::at(rel, line, format!("cannot read its tokens: {message}; fix the Rust syntax"))
     })
-}
-
-/// Hash every file under `dir` (relative to `root`) into `files`: Rust by tokens, the
-/// rest by bytes.
-fn hash_sources(
-    root: &Path,
-    dir: &Path,
-    files: &mut BTreeMap<String, String>,
-) -> Result<(), CodeError> {
-    let walker = walkdir::WalkDir::new(root.join(dir)).sort_by_file_name();
-    for entry in walker {
-        let entry = entry
-            .map_err(|e| CodeError::at(dir, 1, format!("cannot list the crate's sources ({e})")))?;
-        if !entry.file_type().is_file() {
-            continue;
-        }
-        let rel = entry.path().strip_prefix(root).unwrap_or(entry.path()).to_path_buf();
-        let bytes = std::fs::read(entry.path())
-            .map_err(|e| CodeError::at(&rel, 1, format!("cannot read it ({e})")))?;
-        let hash = if rel.extension().is_some_and(|e| e == "rs") {
-            let text = String::from_utf8(bytes)
-                .map_err(|_| CodeError::at(&rel, 1, "the source is not UTF-8"))?;
-            rust_hash(&rel, &text)?
-        } else {
-            Fingerprint::of(&bytes).hex()
-        };
-        files.insert(slash(&rel), hash);
-    }
-    Ok(())
 }
 
 #[cfg(test)]
@@ -727,6 +871,7 @@ mod tests {
             regions: [("loop".to_string(), region.to_string())].into(),
             region_lines: [("loop".to_string(), 7)].into(),
             dependencies: [("rand".to_string(), dep.to_string())].into(),
+            walked: BTreeSet::new(),
             paths: vec![],
             lock_text: String::new(),
         };

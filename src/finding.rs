@@ -370,7 +370,7 @@ impl FindingKind {
                  and commit measured/, chapter/wallclock.csv and chapter.lock",
                 records.join(", "),
                 if records.len() == 1 { "was" } else { "were" },
-                changes.join("; ")
+                first_of(changes, 12)
             ),
             FindingKind::RecordChanged { chapter, record, detail } => format!(
                 "{record} {detail}; re-read the prose's numbers against it, then {}",
@@ -459,4 +459,13 @@ impl fmt::Display for Finding {
         let severity = self.severity().as_str();
         write!(f, "{}: {severity}[{}]: {}", self.location(), self.code(), self.message())
     }
+}
+
+/// The first `n` of `items`, joined, and how many more there are.
+fn first_of(items: &[String], n: usize) -> String {
+    let mut text = items.iter().take(n).cloned().collect::<Vec<_>>().join("; ");
+    if items.len() > n {
+        text.push_str(&format!("; and {} more", items.len() - n));
+    }
+    text
 }

@@ -3,7 +3,7 @@
 //! numbers and lock never drift apart.
 //!
 //! Modules are layered one way: [`region`] → [`fingerprint`] → [`chapter`] → [`prose`]
-//! → [`cargo`] → [`code`] (the code fingerprint) → [`measured`] (records) and [`ledger`]
+//! → [`cargo`] → [`compiled`] (what a build reads) → [`code`] (the code fingerprint) → [`measured`] (records) and [`ledger`]
 //! (wall-clock) → [`bindings`], [`numbers`] and [`coderef`] (the prose's data, typed
 //! numbers and code references) → [`snapshot`] (with [`finding`], the gate's
 //! vocabulary, and [`rules`], the course's rules from [`course`], reading Python with
@@ -19,6 +19,7 @@ pub mod check;
 pub mod cli;
 pub mod code;
 pub mod coderef;
+pub mod compiled;
 pub mod course;
 pub mod finding;
 pub mod fingerprint;

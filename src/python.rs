@@ -166,6 +166,39 @@ pub fn token_hash(text: &str) -> Result<crate::fingerprint::Fingerprint, (usize,
     }
 }
 
+/// The tokens [`token_hash`] hashes, in order, each with its 1-based line: where two
+/// versions of a source first differ.
+pub fn tokens(text: &str) -> Result<Vec<(String, usize)>, (usize, String)> {
+    let tree = parse(text);
+    let bytes = text.as_bytes();
+    let mut out = Vec::new();
+    let mut cursor = tree.walk();
+    loop {
+        let node = cursor.node();
+        if node.is_error() || node.is_missing() {
+            return Err((node.start_position().row + 1, "a syntax error here".to_string()));
+        }
+        let skip = node.kind() == "comment" || is_docstring(node);
+        if !skip {
+            if node.child_count() == 0 {
+                let text = node.utf8_text(bytes).unwrap_or_default().to_string();
+                out.push((text, node.start_position().row + 1));
+            }
+            if node.child_count() > 0 && cursor.goto_first_child() {
+                continue;
+            }
+        }
+        loop {
+            if cursor.goto_next_sibling() {
+                break;
+            }
+            if !cursor.goto_parent() {
+                return Ok(out);
+            }
+        }
+    }
+}
+
 /// What a Python source defines, as the prose's code references see it: every `def`
 /// (a method when inside a class), every `class`, every name assigned (a constant when
 /// it is SCREAMING_CASE at the top level), every parameter, and every argparse flag

@@ -640,11 +640,16 @@ fn plan(root: &Path, opts: &MergeOptions) -> Result<Plan, ShardError> {
         };
         let inputs = code::inputs(chapter)?;
         for s in &group {
-            let now = inputs.fingerprint(&s.manifest.config);
+            let recorded = s.records.values().next().map(|(r, _)| &r.provenance.code);
+            // What the shard's build read, as it is now.
+            let seen = match recorded {
+                Some(code) => inputs.clone().as_recorded(root, code)?,
+                None => inputs.clone(),
+            };
+            let now = seen.fingerprint(&s.manifest.config);
             if now.fingerprint == s.manifest.fingerprint {
                 continue;
             }
-            let recorded = s.records.values().next().map(|(r, _)| &r.provenance.code);
             let changes: Vec<String> = recorded
                 .map(|c| c.changes(&now).iter().map(ToString::to_string).collect())
                 .unwrap_or_default();
@@ -749,6 +754,16 @@ fn plan(root: &Path, opts: &MergeOptions) -> Result<Plan, ShardError> {
         // One row per tier: the longest seed is one reader's run.
         for (tier, seeds) in &by_tier {
             let records: Vec<&Record> = seeds.values().map(|(_, r, _)| *r).collect();
+            // Every record's date, not only the one the row takes: a record is committed too.
+            if let Some(r) = records.iter().find(|r| !ledger::is_date(&r.provenance.date)) {
+                return Err(corrupt(
+                    tier_shards[tier][0],
+                    format!(
+                        "seed {}'s date {:?} is not a date (YYYY-MM-DD), which breaks the ledger's rules",
+                        r.seed, r.provenance.date
+                    ),
+                ));
+            }
             let longest = records.iter().map(|r| r.provenance.wall_seconds).fold(0.0, f64::max);
             let date = records.iter().map(|r| r.provenance.date.as_str()).max().unwrap_or_default();
             let first = &records[0].provenance;

@@ -412,13 +412,34 @@ impl Snapshot {
         let Some(inputs) = &self.inputs else { return };
         // Records with the same changes are reported together.
         let mut groups: BTreeMap<Vec<String>, (Vec<String>, PathBuf, usize)> = BTreeMap::new();
+        let mut unreadable = None;
+        let git = Git::of(&self.chapter.root);
         for r in &self.records {
             let Ok(record) = &r.record else { continue };
             let recorded = &record.provenance.code;
-            let now = inputs.fingerprint(&recorded.config);
+            // What that build read, as it is now.
+            let seen = match inputs.clone().as_recorded(&self.chapter.root, recorded) {
+                Ok(seen) => seen,
+                Err(e) => {
+                    unreadable = Some(e);
+                    break;
+                }
+            };
+            let now = seen.fingerprint(&recorded.config);
             let changes = recorded.changes(&now);
             let mut text: Vec<String> = changes.iter().map(ToString::to_string).collect();
-            let mut at = changes.first().map(|c| inputs.location(c));
+            let mut at = changes.first().map(|c| seen.location(c));
+            // A changed source: the line of its first changed token, from the recorded
+            // commit's copy of it when the history has one.
+            if let Some(code::Change::File { path, what: "changed" }) = changes.first() {
+                let now_text = std::fs::read_to_string(self.chapter.root.join(path)).ok();
+                let was_text = git.as_ref().and_then(|g| g.show(&record.provenance.commit, path));
+                if let (Some(was_text), Some(now_text)) = (was_text, now_text) {
+                    if let Some(line) = code::first_changed_line(path, &was_text, &now_text) {
+                        at = Some((path.clone(), line));
+                    }
+                }
+            }
             let config = record.config().cloned().unwrap_or(Value::Null);
             if measured::config_hash(&config) != recorded.config {
                 text.push(
@@ -449,6 +470,10 @@ impl Snapshot {
             entry.0.push(r.key.clone());
         }
         let id = self.id().to_string();
+        if let Some(e) = unreadable {
+            let kind = FindingKind::CodeUnreadable { chapter: id.clone(), message: e.message };
+            self.push(e.path, e.line, kind);
+        }
         for (changes, (records, path, line)) in groups {
             self.push(
                 path,
@@ -483,6 +508,12 @@ impl Snapshot {
             consistency(&record.metrics, "metrics", &mut inconsistent);
             problems.extend(inconsistent.into_iter().map(|m| (line_of("\"metrics\":"), m)));
             let p = &record.provenance;
+            if !ledger::is_date(&p.date) {
+                problems.push((
+                    line_of("\"date\":"),
+                    format!("its date {:?} is not a date (YYYY-MM-DD); measure again", p.date),
+                ));
+            }
             if let Some(first) = first {
                 if p.commit != first.provenance.commit {
                     problems.push((line_of("\"commit\":"), format!("it was measured at commit {} and {} at {}: every seed of a chapter comes from one run of one commit", short(&p.commit), first_key(&usable), short(&first.provenance.commit))));
@@ -848,6 +879,22 @@ impl Git {
         let same = Path::new(&top).canonicalize().ok()? == root.canonicalize().ok()?;
         let shallow = ask(&["rev-parse", "--is-shallow-repository"]).as_deref() == Some("true");
         (same && !shallow).then(|| Git { root: root.to_path_buf() })
+    }
+
+    /// The text of `path` (relative to the root) at `commit`, if the history has it.
+    fn show(&self, commit: &str, path: &str) -> Option<String> {
+        if !(commit.len() >= 7 && commit.bytes().all(|b| b.is_ascii_hexdigit())) {
+            return None;
+        }
+        let out = std::process::Command::new("git")
+            .args(["show", &format!("{commit}:{path}")])
+            .current_dir(&self.root)
+            .stdin(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .output()
+            .ok()
+            .filter(|o| o.status.success())?;
+        String::from_utf8(out.stdout).ok()
     }
 
     fn has_commit(&self, commit: &str) -> bool {

@@ -5,6 +5,7 @@
 mod support;
 
 mod cli;
+mod compiled;
 mod course;
 mod gate;
 mod measure;
