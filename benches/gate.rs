@@ -104,7 +104,14 @@ fn prose_scan(c: &mut Criterion) {
         group.bench_function(name, |b| {
             b.iter(|| {
                 let parsed = prose::parse(Path::new("chapter.md"), text.as_bytes()).unwrap();
-                numbers::check(&parsed, &quantities)
+                let mut depth = 0;
+                let mut found = Vec::new();
+                for (t, _) in numbers::markdown_texts(&parsed.source) {
+                    for typed in numbers::scan(&numbers::mask(&t, &mut depth)) {
+                        found.extend(numbers::judge(&typed, &quantities, &[]));
+                    }
+                }
+                found
             })
         });
     }

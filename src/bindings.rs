@@ -475,12 +475,26 @@ pub fn tera() -> tera::Tera {
         let m = want_number("minutes", v)?;
         Ok(Value::String(format!("{} min", fixed(m, digits(a, 1)?))))
     });
+    // A number declared on purpose: `{{ "95%" | lit }}` prints it as it stands, and the
+    // typed-number check knows it was meant.
+    tera.register_filter("lit", |v: &Value, _: &Args| match v {
+        Value::String(_) | Value::Number(_) => Ok(v.clone()),
+        other => {
+            Err(tera::Error::msg(format!("`lit` declares a literal string or number, not {other}")))
+        }
+    });
     tera.register_function("claim", |a: &Args| {
         let text = a.get("text").and_then(Value::as_str).ok_or_else(|| {
             tera::Error::msg("`claim` needs `text=\"...\"`, the sentence it states")
         })?;
         match a.get("holds") {
-            Some(Value::Bool(true)) => Ok(Value::String(text.to_string())),
+            // The sentence is typed by hand: outside the print's bound marks, so the
+            // typed-number check reads it like the prose around it.
+            Some(Value::Bool(true)) => Ok(Value::String(format!(
+                "{}{text}{}",
+                crate::prose::BOUND_CLOSE,
+                crate::prose::BOUND_OPEN
+            ))),
             Some(Value::Bool(false)) => {
                 Err(tera::Error::msg(format!("{FALSE_CLAIM}{text}{FALSE_CLAIM}")))
             }
@@ -685,9 +699,18 @@ fn misuses(prose: &Prose) -> Vec<Located> {
                     )));
                 }
                 let value_from_data = depends(value, &from_data);
+                let literal = value.trim().trim_matches(['"', '\'', '`']);
+                if !value_from_data && !crate::numbers::scan(literal).is_empty() {
+                    out.push(at(format!(
+                        "`{{% {inner} %}}` sets `{name}` to a number typed by hand, which would print as if it came from the records; bind it to the data, or print the number with `{{{{ \"...\" | lit }}}}`"
+                    )));
+                }
                 from_data.insert(name.to_string(), value_from_data);
             }
             ExpressionKind::Print => {
+                if let Some(message) = literal_print(&expr.inner, |e| depends(e, &from_data)) {
+                    out.push(at(message));
+                }
                 let Some(holds) = holds_of(&expr.inner) else { continue };
                 let squashed: String = holds.split_whitespace().collect::<Vec<_>>().join(" ");
                 let tautology = squashed.starts_with("true or ")
@@ -706,7 +729,41 @@ fn misuses(prose: &Prose) -> Vec<Located> {
     out
 }
 
-/// Render `prose` with `data`: the expanded markdown when every expression renders, and
+/// Why the print expression `inner` shows a number computed from a literal (`{{ "7.0%" }}`,
+/// `{{ 0.07 | pct }}`, or a name set from one), when it does: a print outside the records
+/// that the typed-number check would otherwise take for data. `{{ "95%" | lit }}` declares
+/// a literal on purpose. `depends` says whether an expression reads the data.
+pub fn literal_print(inner: &str, depends: impl Fn(&str) -> bool) -> Option<String> {
+    const NUMBER_FILTERS: [&str; 8] =
+        ["pct", "num", "signed", "ci", "ci_pct", "signed_ci", "minutes", "kn"];
+    let parts: Vec<&str> = inner.split('|').map(str::trim).collect();
+    if parts.len() == 2 && parts[1] == "lit" {
+        return None;
+    }
+    if depends(inner) {
+        return None;
+    }
+    let head = parts[0].trim_matches(['"', '\'', '`']);
+    let formats_a_number = parts[1..].iter().any(|f| {
+        let name = f.split('(').next().unwrap_or("").trim();
+        NUMBER_FILTERS.contains(&name)
+    });
+    let shows_number = formats_a_number || !crate::numbers::scan(head).is_empty();
+    shows_number.then(|| {
+        format!(
+            "`{{{{ {inner} }}}}` prints a number computed from a literal, not from the records; print the measured value, or declare a number you mean as written with `{{{{ \"...\" | lit }}}}`"
+        )
+    })
+}
+
+/// Whether `expr` names anything at all (a variable, a function), beyond literals and
+/// filters.
+pub fn names_anything(expr: &str) -> bool {
+    !identifiers(expr).is_empty()
+}
+
+/// Render `prose` with `data`: the expanded markdown, each print's output between
+/// [`prose::BOUND_OPEN`] and [`prose::BOUND_CLOSE`], when every expression renders, and
 /// every problem found. Each `{{ ... }}` is first evaluated on its own, so each problem
 /// carries its expression's line; then the whole prose is rendered (blocks included).
 pub fn expand(prose: &Prose, data: &Data, tera: &mut tera::Tera) -> (Option<String>, Vec<Located>) {
@@ -737,7 +794,7 @@ pub fn expand(prose: &Prose, data: &Data, tera: &mut tera::Tera) -> (Option<Stri
             }
         }
     }
-    match prose.expand_with(tera, &data.context) {
+    match prose.expand_marked(tera, &data.context) {
         Ok(text) if problems.is_empty() => (Some(text), problems),
         Ok(_) => (None, problems),
         Err(e) => {
@@ -821,7 +878,8 @@ mod tests {
 
     fn render(src: &str) -> (Option<String>, Vec<Located>) {
         let prose = prose::parse(Path::new("chapter.md"), src.as_bytes()).unwrap();
-        expand(&prose, &data(), &mut tera())
+        let (text, problems) = expand(&prose, &data(), &mut tera());
+        (text.as_deref().map(prose::unmark), problems)
     }
 
     fn one(src: &str) -> String {
@@ -875,17 +933,40 @@ mod tests {
 
     #[test]
     fn filters_format_numbers() {
-        assert_eq!(one("{{ 0.05 | pct }}"), "5.0%");
-        assert_eq!(one("{{ 0.0644 | num }}"), "0.064");
-        assert_eq!(one("{{ 0.064 | signed }} {{ -0.01 | signed(digits=2) }}"), "+0.064 -0.01");
-        assert_eq!(one("{{ [0.027, 0.09] | ci }}"), "[0.027, 0.090]");
-        assert_eq!(one("{{ [0.027, 0.09] | ci_pct }}"), "[2.7%, 9.0%]");
-        assert_eq!(one("{{ [0.064, 0.188] | signed_ci }}"), "[+0.064, +0.188]");
-        assert_eq!(one("{{ 0.26 | signed(digits=1, scale=100) }}"), "+26.0");
-        assert_eq!(one("{{ [0.188, -0.0001] | signed_ci(digits=1, scale=100) }}"), "[+18.8, +0.0]");
-        assert_eq!(one("{{ 2.345 | minutes }}"), "2.3 min");
+        // The filters alone (in the prose, a number computed from a literal is a misuse).
+        let filtered = |src: &str| tera().render_str(src, &tera::Context::new()).unwrap();
+        assert_eq!(filtered("{{ 0.05 | pct }}"), "5.0%");
+        assert_eq!(filtered("{{ 0.0644 | num }}"), "0.064");
+        assert_eq!(filtered("{{ 0.064 | signed }} {{ -0.01 | signed(digits=2) }}"), "+0.064 -0.01");
+        assert_eq!(filtered("{{ [0.027, 0.09] | ci }}"), "[0.027, 0.090]");
+        assert_eq!(filtered("{{ [0.027, 0.09] | ci_pct }}"), "[2.7%, 9.0%]");
+        assert_eq!(filtered("{{ [0.064, 0.188] | signed_ci }}"), "[+0.064, +0.188]");
+        assert_eq!(filtered("{{ 0.26 | signed(digits=1, scale=100) }}"), "+26.0");
+        assert_eq!(
+            filtered("{{ [0.188, -0.0001] | signed_ci(digits=1, scale=100) }}"),
+            "[+18.8, +0.0]"
+        );
+        assert_eq!(filtered("{{ 2.345 | minutes }}"), "2.3 min");
         assert_eq!(fixed(-0.0001, 3), "0.000");
         assert_eq!(signed(-0.0001, 3), "+0.000");
+    }
+
+    #[test]
+    fn a_print_computed_from_a_literal_is_a_misuse_and_lit_declares_one() {
+        for src in [
+            "{{ 0.05 | pct }}",
+            "{{ \"7.0%\" }}",
+            "{% set x = 0.07 %}{{ x | pct }}",
+            "{% set x = \"7.0%\" %}{{ x }}",
+        ] {
+            let (_, problems) = render(src);
+            assert!(
+                problems.iter().any(|p| matches!(&p.problem, Problem::Misuse { message } if message.contains("from a literal") || message.contains("typed by hand"))),
+                "{src}: {problems:?}"
+            );
+        }
+        assert_eq!(one("{{ \"95%\" | lit }} and {{ 3 }}"), "95% and 3");
+        assert_eq!(one("{{ seed0.points.0.rate | pct }}"), "5.0%");
     }
 
     #[test]

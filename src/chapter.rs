@@ -49,6 +49,10 @@ pub struct Meta {
     /// The seed the page shows first (0 when unset).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub default_seed: Option<u64>,
+    /// Numbers the page shows as written on purpose (`"95%"`, `"0.13"`): the typed-number
+    /// check lets them through, as it does `{{ "95%" | lit }}`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub literals: Vec<String>,
     /// Free keys for the chapter's own templates (`meta.extra.KEY`).
     #[serde(default)]
     pub extra: BTreeMap<String, serde_yaml::Value>,

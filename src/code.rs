@@ -738,9 +738,9 @@ pub fn inputs(chapter: &Chapter) -> Result<Inputs, CodeError> {
             .collect();
         dependencies.insert(name, described.join(", "));
     }
-    let mut paths = vec![artifact.clone(), "Cargo.lock".to_string(), "Cargo.toml".to_string()];
-    paths.extend(set.package_dirs.iter().map(|d| slash(d)));
-    paths.extend(set.config.keys().filter_map(|k| k.split('#').next()).map(str::to_string));
+    // The files whose uncommitted changes make a record dirty: exactly the inputs.
+    let mut paths = vec!["Cargo.lock".to_string()];
+    paths.extend(files.keys().filter_map(|k| k.split('#').next()).map(str::to_string));
     paths.sort();
     paths.dedup();
 

@@ -213,6 +213,16 @@ pub enum FindingKind {
         /// How many more bindings give it.
         more: usize,
     },
+    /// A number typed by hand on a measured chapter's page that nothing binds and the
+    /// chapter does not declare.
+    UnboundNumber {
+        /// The chapter id.
+        chapter: String,
+        /// The number as typed.
+        typed: String,
+        /// Where on the page it is (the prose, a section, a meta.yaml key).
+        place: String,
+    },
     /// A checked claim is false for the current records.
     FalseClaim {
         /// The chapter id.
@@ -283,6 +293,7 @@ impl FindingKind {
             FindingKind::CodeUnreadable { .. } => "code-unreadable",
             FindingKind::MissingMeasurement { .. } => "missing-measurement",
             FindingKind::HandTypedNumber { .. } => "hand-typed-number",
+            FindingKind::UnboundNumber { .. } => "unbound-number",
             FindingKind::FalseClaim { .. } => "false-claim",
             FindingKind::BindingMisuse { .. } => "binding-misuse",
             FindingKind::UnresolvedCodeRef { .. } => "unresolved-code-ref",
@@ -400,6 +411,12 @@ impl FindingKind {
                     bindings.join(" or ")
                 )
             }
+            FindingKind::UnboundNumber { chapter, typed, place } => format!(
+                "`{typed}` ({place}) is a number typed by hand on a measured chapter's page, and no \
+                 record gives it; print a measured value with a binding, or declare a number you \
+                 mean as written with `{{{{ \"{typed}\" | lit }}}}` or under `literals:` in meta.yaml, \
+                 then run `cargo xtask render-chapter {chapter}`"
+            ),
             FindingKind::FalseClaim { chapter, text } => format!(
                 "the claim \"{text}\" is false for the current measured records; rewrite the \
                  sentence and its `holds=` to what the data shows, then run \

@@ -1,25 +1,23 @@
-//! Numbers typed by hand in the prose.
+//! Numbers typed by hand on a measured chapter's page.
 //!
-//! The prose's own text (outside fenced and indented code, inline code, template
-//! expressions and link destinations; the text of checked claims included) is scanned
-//! for:
+//! The check is an allowlist: every number in a text that reaches the page — the
+//! prose (its paragraphs, headings, tables, HTML, link titles and image text, checked
+//! claims' sentences), the text the chapter's templates render (a file's text or markdown
+//! they show included), and meta.yaml's strings — must be printed from data by a template
+//! expression, be a bare small integer (below 1000: a count, a chapter, a step), or be
+//! declared on purpose (`{{ "95%" | lit }}`, or listed under `literals:` in meta.yaml).
+//! The expanded text marks every print's output ([`crate::prose::BOUND_OPEN`]); what lies
+//! outside the marks was typed.
 //!
-//! - percentages `21.5%` (and `+6.4%`), compared with every measured rate, interval
-//!   bound and difference ×100 at the precision shown;
-//! - decimals `0.215` (and `+0.064`), compared with the same values, and other measured
-//!   decimals, at the precision shown;
-//! - fractions `43/200`, compared with every measured count (`k`/`n` fields);
-//! - durations `3 min`, `45 s`, `1.5 hours`: a wall-clock figure must come from the
-//!   ledger, so every typed duration is reported.
+//! [`scan`] finds the numbers of a text: percentages (`21.5%`, `7,0 %`), decimals (`0.215`,
+//! `.07`, `7,0`), thousands (`1,000`), fractions (`43/200`, `14 of 200`), durations
+//! (`3 min`, `45 s`, with any space), magnitudes (`24k`), and integers of 1000 or more,
+//! each with its sign. Versions (`0.8.5`), identifiers (`x86_64`, `ch4`, `3d`) and math
+//! are not numbers. [`check_text`] says which of them the page may not show.
 //!
-//! Bare integers are never checked (chapter numbers, years, counts), nor are numbers with
-//! two dots (versions). A percentage followed within three words by `interval`, `CI` or
-//! `confidence` is a confidence level (`95% Wilson interval`), not a measurement.
-//!
-//! Entry point: [`check`].
+//! Entry points: [`scan`], [`markdown_texts`], [`html_texts`], [`mask`].
 
 use crate::bindings::{fixed, Quantity, QuantityValue};
-use crate::prose::{self, ExpressionKind, Prose};
 
 /// What a typed number looks like.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -51,6 +49,8 @@ pub enum Form {
     },
     /// A number followed by a unit of time.
     Duration,
+    /// Any other number that is not a bare small integer (`1,000`, `24k`, `2026`).
+    Other,
 }
 
 /// A number found in the prose's text.
@@ -82,6 +82,11 @@ pub enum Found {
         /// As typed.
         typed: String,
     },
+    /// Nothing binds it, and the chapter does not declare it.
+    Unbound {
+        /// As typed.
+        typed: String,
+    },
 }
 
 const UNITS: [&str; 14] = [
@@ -89,130 +94,234 @@ const UNITS: [&str; 14] = [
     "hour", "hours",
 ];
 
-const CONFIDENCE: [&str; 5] = ["interval", "intervals", "ci", "cis", "confidence"];
+/// Spaces that may stand between a number and its unit.
+fn is_space(c: char) -> bool {
+    matches!(c, ' ' | '\u{a0}' | '\u{2009}' | '\u{202f}' | '\u{2007}')
+}
 
 fn is_word(c: char) -> bool {
     c.is_alphanumeric() || c == '_'
 }
 
-/// Every number of interest in `text` (offsets relative to `text`).
+/// A stand-in for a printed value in a [`mask`]ed text: not a digit, not a word.
+pub const PRINTED: char = '\u{E007}';
+
+/// `text` with every printed value (between the bound marks; `depth` carries an open
+/// mark from one text to the next) replaced by one [`PRINTED`].
+pub fn mask(text: &str, depth: &mut usize) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            crate::prose::BOUND_OPEN => {
+                if *depth == 0 {
+                    out.push(PRINTED);
+                }
+                *depth += 1;
+            }
+            crate::prose::BOUND_CLOSE => *depth = depth.saturating_sub(1),
+            c if *depth == 0 => out.push(c),
+            _ => {}
+        }
+    }
+    out
+}
+
+/// Every number in `text` that is not a bare integer below 1000 (offsets relative to
+/// `text`). Linear in the text's length.
 pub fn scan(text: &str) -> Vec<Typed> {
     let chars: Vec<(usize, char)> = text.char_indices().collect();
     let at = |i: usize| chars.get(i).map(|&(_, c)| c);
+    let byte = |k: usize| chars.get(k).map_or(text.len(), |&(b, _)| b);
     let mut out = Vec::new();
     let mut i = 0;
     while i < chars.len() {
         let c = chars[i].1;
         let prev = i.checked_sub(1).and_then(at);
-        if !c.is_ascii_digit()
-            || prev.is_some_and(|p| is_word(p) || matches!(p, '.' | '/' | ',' | '#'))
-        {
+        let leading_dot = c == '.'
+            && at(i + 1).is_some_and(|d| d.is_ascii_digit())
+            && prev.is_none_or(|p| !is_word(p) && p != '.');
+        if !(c.is_ascii_digit() || leading_dot) {
             i += 1;
+            continue;
+        }
+        // Inside an identifier or a path (`x86_64`, `ch4.2`, `4.2/x`): skip the word.
+        if prev.is_some_and(|p| is_word(p) || matches!(p, '/' | '#' | '\\')) {
+            while at(i).is_some_and(|c| is_word(c) || c == '.') {
+                i += 1;
+            }
             continue;
         }
         let start = i;
-        while at(i).is_some_and(|c| c.is_ascii_digit()) {
-            i += 1;
-        }
-        let mut frac = 0usize;
-        if at(i) == Some('.') && at(i + 1).is_some_and(|c| c.is_ascii_digit()) {
-            i += 1;
-            while at(i).is_some_and(|c| c.is_ascii_digit()) {
+        let (mut dots, mut commas, mut decimals) = (0usize, 0usize, 0usize);
+        while let Some(c) = at(i) {
+            if c.is_ascii_digit() {
                 i += 1;
-                frac += 1;
+            } else if matches!(c, '.' | ',') && at(i + 1).is_some_and(|d| d.is_ascii_digit()) {
+                if c == '.' {
+                    dots += 1;
+                } else {
+                    commas += 1;
+                }
+                i += 1;
+                decimals = 0;
+                while at(i).is_some_and(|d| d.is_ascii_digit()) {
+                    i += 1;
+                    decimals += 1;
+                }
+            } else {
+                break;
             }
         }
         let end_digits = i;
-        // Versions (1.2.3), identifiers (3d), paths (4.2/x) and thousands (1,000) are not
-        // measurements.
-        let next = at(i);
-        if next.is_some_and(|c| is_word(c) && !c.is_ascii_digit())
-            && !UNITS.iter().any(|u| word_at(&chars, i) == *u)
-        {
-            i += 1;
-            continue;
+        if dots >= 2 {
+            continue; // a version, 0.8.5
         }
-        if next == Some('.') && at(i + 1).is_some_and(|c| c.is_ascii_digit()) {
-            while at(i).is_some_and(|c| c.is_ascii_digit() || c == '.') {
-                i += 1;
-            }
-            continue;
-        }
-        if next == Some(',') && at(i + 1).is_some_and(|c| c.is_ascii_digit()) {
-            i += 1;
-            continue;
-        }
-        let byte = |k: usize| chars.get(k).map_or(text.len(), |&(b, _)| b);
-        let digits_text = &text[byte(start)..byte(end_digits)];
+        let digits_text = text[byte(start)..byte(end_digits)].to_string();
         let (sign, sign_start) = match prev {
-            Some(s @ ('+' | '-' | '\u{2212}'))
+            Some(s @ ('+' | '-' | '\u{2212}' | '±'))
                 if start < 2 || at(start - 2).is_none_or(|p| !is_word(p) && p != ')') =>
             {
                 (Some(if s == '+' { '+' } else { '-' }), start - 1)
             }
             _ => (None, start),
         };
+        let typed = |from: usize, to: usize| text[byte(from)..byte(to)].to_string();
+        // A letter right after the digits: a unit, a magnitude, an ordinal or an identifier.
+        let word = word_at(&chars, i);
+        if !word.is_empty() {
+            let end = i + word.chars().count();
+            let alone = at(end).is_none_or(|c| !is_word(c));
+            if UNITS.contains(&word.as_str()) && alone {
+                out.push(Typed {
+                    offset: byte(start),
+                    text: typed(start, end),
+                    form: Form::Duration,
+                });
+            } else if matches!(word.as_str(), "k" | "K" | "M" | "B") && alone {
+                out.push(Typed {
+                    offset: byte(sign_start),
+                    text: typed(sign_start, end),
+                    form: Form::Other,
+                });
+            }
+            // `3d`, `2nd`, `v1`: not a number of the text.
+            i = end;
+            while at(i).is_some_and(is_word) {
+                i += 1;
+            }
+            continue;
+        }
         // k/n
-        if next == Some('/') && at(i + 1).is_some_and(|c| c.is_ascii_digit()) && frac == 0 {
+        if at(i) == Some('/')
+            && at(i + 1).is_some_and(|c| c.is_ascii_digit())
+            && dots == 0
+            && commas == 0
+        {
             let mut j = i + 1;
             while at(j).is_some_and(|c| c.is_ascii_digit()) {
                 j += 1;
             }
-            let tail_ok = at(j).is_none_or(|c| !is_word(c) && c != '/' && c != '.')
-                || (at(j) == Some('.') && !at(j + 1).is_some_and(|c| c.is_ascii_digit()));
             let (k, n) = (digits_text.parse().ok(), text[byte(i + 1)..byte(j)].parse().ok());
-            if let (true, Some(k), Some(n)) = (tail_ok, k, n) {
+            if let (Some(k), Some(n)) = (k, n) {
                 out.push(Typed {
                     offset: byte(start),
-                    text: text[byte(start)..byte(j)].to_string(),
+                    text: typed(start, j),
                     form: Form::Fraction { k, n },
                 });
             }
             i = j;
             continue;
         }
-        // Optional space, then `%` or a unit of time.
+        // Optional space, then `%`, `‰` or a unit of time.
         let mut j = i;
-        if at(j) == Some(' ') || at(j) == Some('\u{a0}') {
+        while at(j).is_some_and(is_space) && j < i + 2 {
             j += 1;
         }
-        if at(j) == Some('%') {
-            // The next three words, within a short window (a word longer than the window
-            // is none of the confidence words, and the window keeps the scan linear).
-            let (from, mut to) = (byte(j + 1), (byte(j + 1) + 64).min(text.len()));
-            while !text.is_char_boundary(to) {
-                to -= 1;
-            }
-            let after = text[from..to].split_whitespace().take(3).any(|w| {
-                let w: String = w.chars().filter(|c| c.is_alphanumeric()).collect();
-                CONFIDENCE.contains(&w.to_lowercase().as_str())
+        if matches!(at(j), Some('%' | '‰')) {
+            let text_digits = digits_text.replace(',', ".");
+            let digits = if dots + commas > 0 { decimals } else { 0 };
+            out.push(Typed {
+                offset: byte(sign_start),
+                text: typed(sign_start, j + 1),
+                form: Form::Percent { text: text_digits, digits, sign },
             });
-            if !after {
-                out.push(Typed {
-                    offset: byte(sign_start),
-                    text: text[byte(sign_start)..byte(j + 1)].to_string(),
-                    form: Form::Percent { text: digits_text.to_string(), digits: frac, sign },
-                });
-            }
             i = j + 1;
             continue;
         }
-        let word = word_at(&chars, j);
-        if UNITS.contains(&word.as_str()) {
-            let end = j + word.chars().count();
-            out.push(Typed {
-                offset: byte(start),
-                text: text[byte(start)..byte(end)].to_string(),
-                form: Form::Duration,
-            });
-            i = end;
-            continue;
+        let unit = word_at(&chars, j);
+        if j > i && UNITS.contains(&unit.as_str()) {
+            let end = j + unit.chars().count();
+            if at(end).is_none_or(|c| !is_word(c)) {
+                out.push(Typed {
+                    offset: byte(start),
+                    text: typed(start, end),
+                    form: Form::Duration,
+                });
+                i = end;
+                continue;
+            }
         }
-        if frac > 0 {
+        // `14 of 200`, `14 out of 200`: a count.
+        if dots == 0 && commas == 0 {
+            let rest_from = byte(i);
+            let mut rest_to = (rest_from + 24).min(text.len());
+            while !text.is_char_boundary(rest_to) {
+                rest_to -= 1;
+            }
+            let rest = &text[rest_from..rest_to];
+            let words: Vec<&str> = rest.split_whitespace().collect();
+            let of_at = match words.as_slice() {
+                ["of", ..] => Some(1),
+                ["out", "of", ..] => Some(2),
+                _ => None,
+            };
+            if let Some(w) = of_at {
+                let n_text: String = words.get(w).map_or(String::new(), |t| {
+                    t.chars().take_while(|c| c.is_ascii_digit()).collect()
+                });
+                if let (Ok(k), Ok(n)) = (digits_text.parse::<u64>(), n_text.parse::<u64>()) {
+                    // Find where N ends, in chars.
+                    let mut j = i;
+                    let mut seen = 0;
+                    while seen < w && j < chars.len() {
+                        while at(j).is_some_and(char::is_whitespace) {
+                            j += 1;
+                        }
+                        while at(j).is_some_and(|c| !c.is_whitespace()) {
+                            j += 1;
+                        }
+                        seen += 1;
+                    }
+                    while at(j).is_some_and(char::is_whitespace) {
+                        j += 1;
+                    }
+                    let end = j + n_text.chars().count();
+                    out.push(Typed {
+                        offset: byte(start),
+                        text: typed(start, end),
+                        form: Form::Fraction { k, n },
+                    });
+                    i = end;
+                    continue;
+                }
+            }
+        }
+        if dots > 0 || (commas > 0 && decimals != 3) {
+            let digits = decimals;
             out.push(Typed {
                 offset: byte(sign_start),
-                text: text[byte(sign_start)..byte(end_digits)].to_string(),
-                form: Form::Decimal { text: digits_text.to_string(), digits: frac, sign },
+                text: typed(sign_start, end_digits),
+                form: Form::Decimal { text: digits_text.replace(',', "."), digits, sign },
+            });
+            continue;
+        }
+        // An integer: bare and small, it is a count or a name; else it is a number.
+        let value: Option<u64> = digits_text.replace(',', "").parse().ok();
+        if sign.is_some() || commas > 0 || value.is_none_or(|v| v >= 1000) {
+            out.push(Typed {
+                offset: byte(sign_start),
+                text: typed(sign_start, end_digits),
+                form: Form::Other,
             });
         }
     }
@@ -280,77 +389,228 @@ fn bindings_for(form: &Form, quantities: &[Quantity]) -> Vec<String> {
     out.into_iter().map(|(_, b)| b).collect()
 }
 
-/// Every hand-typed measured number and wall-clock figure in `prose`, with its 1-based
-/// line and column.
-pub fn check(prose: &Prose, quantities: &[Quantity]) -> Vec<(usize, usize, Found)> {
-    // In source order and disjoint, so the one that may hold an offset is found by search.
-    let expressions = prose.expressions();
-    let in_expression = |offset: usize| {
-        let i = expressions.partition_point(|e| e.span.end <= offset);
-        expressions.get(i).is_some_and(|e| e.span.contains(&offset))
-    };
-    let mut typed: Vec<Typed> = Vec::new();
-    for range in &prose.text {
-        let text = &prose.source[range.clone()];
-        typed.extend(
-            scan(text)
-                .into_iter()
-                .map(|t| Typed { offset: t.offset + range.start, ..t })
-                .filter(|t| !in_expression(t.offset)),
-        );
+/// What `t` is when the page may not show it as typed: a measured value (with the
+/// bindings that print it), a wall-clock figure, or a number nothing binds. None when it
+/// is declared in `literals` (as typed, sign and unit included).
+pub fn judge(t: &Typed, quantities: &[Quantity], literals: &[String]) -> Option<Found> {
+    if literals.iter().any(|l| l.trim() == t.text.trim()) {
+        return None;
     }
-    // The text of checked claims reaches the page too.
-    for e in expressions.iter().filter(|e| e.kind == ExpressionKind::Print) {
-        if let Some((start, end)) = claim_text(&prose.source, e.span.clone()) {
-            let text = &prose.source[start..end];
-            typed.extend(scan(text).into_iter().map(|t| Typed { offset: t.offset + start, ..t }));
+    if t.form == Form::Duration {
+        return Some(Found::Duration { typed: t.text.clone() });
+    }
+    let all = bindings_for(&t.form, quantities);
+    if all.is_empty() {
+        return Some(Found::Unbound { typed: t.text.clone() });
+    }
+    let more = all.len().saturating_sub(3);
+    Some(Found::Measured {
+        typed: t.text.clone(),
+        bindings: all.into_iter().take(3).collect(),
+        more,
+    })
+}
+
+/// The texts of expanded markdown that reach the page, in order, each with the 1-based
+/// line where it starts: every paragraph, heading, list item and table cell (inline HTML,
+/// emphasis and escapes resolved, so `7.*0*%` and `7.0\%` read as typed), every HTML
+/// block's text and its `title`/`alt`/`aria-label` attributes, and link titles. Code and
+/// math are not text.
+pub fn markdown_texts(markdown: &str) -> Vec<(String, usize)> {
+    use pulldown_cmark::{Event, Parser, Tag, TagEnd};
+    let mut out: Vec<(String, usize)> = Vec::new();
+    let mut lines = crate::prose::Locator::new(markdown);
+    let mut current = String::new();
+    let mut start_line = 1;
+    let mut in_code = false;
+    let flush = |current: &mut String, line: usize, out: &mut Vec<(String, usize)>| {
+        if !current.trim().is_empty() {
+            out.push((std::mem::take(current), line));
         }
-    }
-    typed.sort_by_key(|t| t.offset);
-    typed.dedup_by_key(|t| t.offset);
-    let mut out = Vec::new();
-    let mut lines = prose::Locator::new(&prose.source);
-    for t in typed {
-        let found = match &t.form {
-            Form::Duration => Found::Duration { typed: t.text.clone() },
-            form => {
-                let all = bindings_for(form, quantities);
-                if all.is_empty() {
-                    continue;
+        current.clear();
+    };
+    for (event, range) in Parser::new_ext(markdown, crate::prose::options()).into_offset_iter() {
+        match event {
+            Event::Start(Tag::CodeBlock(_)) => in_code = true,
+            Event::End(TagEnd::CodeBlock) => in_code = false,
+            Event::Start(Tag::Paragraph | Tag::Heading { .. } | Tag::Item | Tag::TableCell) => {
+                flush(&mut current, start_line, &mut out);
+                start_line = lines.locate(range.start).0;
+            }
+            Event::End(
+                TagEnd::Paragraph | TagEnd::Heading(_) | TagEnd::Item | TagEnd::TableCell,
+            ) => {
+                flush(&mut current, start_line, &mut out);
+            }
+            Event::Start(Tag::Link { title, .. } | Tag::Image { title, .. })
+                if !title.is_empty() =>
+            {
+                out.push((title.to_string(), lines.locate(range.start).0));
+            }
+            Event::Text(t) if !in_code => {
+                if current.is_empty() {
+                    start_line = lines.locate(range.start).0;
                 }
-                let more = all.len().saturating_sub(3);
-                Found::Measured {
-                    typed: t.text.clone(),
-                    bindings: all.into_iter().take(3).collect(),
-                    more,
+                current.push_str(&t);
+            }
+            Event::SoftBreak | Event::HardBreak => current.push(' '),
+            Event::Code(_) | Event::InlineMath(_) | Event::DisplayMath(_) => current.push(' '),
+            Event::InlineHtml(h) => current.push_str(&html_texts(&h).join(" ")),
+            Event::Html(h) => {
+                let line = lines.locate(range.start).0;
+                for text in html_texts(&h) {
+                    out.push((text, line));
                 }
             }
+            _ => {}
+        }
+    }
+    flush(&mut current, start_line, &mut out);
+    out
+}
+
+/// The texts of an HTML fragment that reach the reader, in order: its text (entities
+/// decoded; inline elements such as `<em>` do not split a number) and its `title`, `alt`
+/// and `aria-label` attributes. Scripts, styles, `<code>` and `<pre>` are not text.
+pub fn html_texts(html: &str) -> Vec<String> {
+    const INLINE: [&str; 14] = [
+        "em", "strong", "b", "i", "span", "a", "sub", "sup", "small", "mark", "abbr", "s", "u",
+        "tspan",
+    ];
+    const SKIP: [&str; 4] = ["script", "style", "code", "pre"];
+    let mut out = Vec::new();
+    let mut current = String::new();
+    let mut skip: Option<String> = None;
+    let mut rest = html;
+    while !rest.is_empty() {
+        let Some(lt) = rest.find('<') else {
+            if skip.is_none() {
+                current.push_str(&decode_entities(rest));
+            }
+            break;
         };
-        let (line, column) = lines.locate(t.offset);
-        out.push((line, column, found));
+        if skip.is_none() {
+            current.push_str(&decode_entities(&rest[..lt]));
+        }
+        rest = &rest[lt..];
+        let end = if rest.starts_with("<!--") {
+            rest.find("-->").map_or(rest.len(), |e| e + 3)
+        } else {
+            rest.find('>').map_or(rest.len(), |e| e + 1)
+        };
+        let tag = &rest[..end];
+        rest = &rest[end..];
+        let closing = tag.starts_with("</");
+        let name: String = tag
+            .trim_start_matches('<')
+            .trim_start_matches('/')
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric())
+            .collect::<String>()
+            .to_ascii_lowercase();
+        if let Some(open) = &skip {
+            if closing && *open == name {
+                skip = None;
+            }
+            continue;
+        }
+        if !closing && SKIP.contains(&name.as_str()) && !tag.ends_with("/>") {
+            skip = Some(name);
+            continue;
+        }
+        if !INLINE.contains(&name.as_str()) {
+            if !current.trim().is_empty() {
+                out.push(std::mem::take(&mut current));
+            }
+            current.clear();
+        }
+        for attr in ["title", "alt", "aria-label"] {
+            if let Some(value) = attribute(tag, attr) {
+                out.push(decode_entities(&value));
+            }
+        }
+    }
+    if !current.trim().is_empty() {
+        out.push(current);
     }
     out
 }
 
-/// The byte range of the string given as `text=` to a `claim(...)` in `span`.
-fn claim_text(source: &str, span: std::ops::Range<usize>) -> Option<(usize, usize)> {
-    let expr = &source[span.clone()];
-    let call = expr.find("claim(")?;
-    let arg = expr[call..].find("text")? + call;
-    let rest = &expr[arg + 4..];
-    let eq = rest.find('=')?;
-    if !rest[..eq].trim().is_empty() {
-        return None;
+/// The value of attribute `name` in an HTML start tag.
+fn attribute(tag: &str, name: &str) -> Option<String> {
+    let lower = tag.to_ascii_lowercase();
+    let mut from = 0;
+    while let Some(found) = lower[from..].find(name) {
+        let at = from + found;
+        from = at + name.len();
+        let before_ok = lower[..at].ends_with(|c: char| c.is_whitespace());
+        let after = lower[from..].trim_start();
+        if !before_ok || !after.starts_with('=') {
+            continue;
+        }
+        let value_at = tag.len() - after.len() + 1;
+        let value = tag[value_at..].trim_start();
+        let quote = value.chars().next()?;
+        if quote == '"' || quote == '\'' {
+            let body = &value[1..];
+            return Some(body[..body.find(quote).unwrap_or(body.len())].to_string());
+        }
+        return Some(
+            value.split(|c: char| c.is_whitespace() || c == '>').next().unwrap_or("").to_string(),
+        );
     }
-    let after = &rest[eq + 1..];
-    let quote_at = after.find(|c: char| !c.is_whitespace())?;
-    let quote = after[quote_at..].chars().next()?;
-    if !matches!(quote, '"' | '\'' | '`') {
-        return None;
+    None
+}
+
+/// `text` with HTML's character references decoded (the named ones that matter for
+/// numbers, and every numeric one).
+fn decode_entities(text: &str) -> String {
+    if !text.contains('&') {
+        return text.to_string();
     }
-    let body_start = span.start + arg + 4 + eq + 1 + quote_at + 1;
-    let body_len = source[body_start..span.end].find(quote)?;
-    Some((body_start, body_start + body_len))
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(amp) = rest.find('&') {
+        out.push_str(&rest[..amp]);
+        rest = &rest[amp..];
+        let Some(semi) = rest[..rest.len().min(12)].find(';') else {
+            out.push('&');
+            rest = &rest[1..];
+            continue;
+        };
+        let name = &rest[1..semi];
+        let decoded = match name {
+            "amp" => Some('&'),
+            "lt" => Some('<'),
+            "gt" => Some('>'),
+            "quot" => Some('"'),
+            "apos" => Some('\''),
+            "nbsp" => Some('\u{a0}'),
+            "thinsp" => Some('\u{2009}'),
+            "percnt" => Some('%'),
+            "period" => Some('.'),
+            "comma" => Some(','),
+            "minus" => Some('\u{2212}'),
+            _ => name
+                .strip_prefix("#x")
+                .or_else(|| name.strip_prefix("#X"))
+                .and_then(|h| u32::from_str_radix(h, 16).ok())
+                .or_else(|| name.strip_prefix('#').and_then(|d| d.parse().ok()))
+                .and_then(char::from_u32),
+        };
+        match decoded {
+            Some(c) => {
+                out.push(c);
+                rest = &rest[semi + 1..];
+            }
+            None => {
+                out.push('&');
+                rest = &rest[1..];
+            }
+        }
+    }
+    out.push_str(rest);
+    out
 }
 
 #[cfg(test)]
@@ -362,20 +622,55 @@ mod tests {
     }
 
     #[test]
-    fn finds_percentages_decimals_fractions_and_durations() {
+    fn finds_every_number_that_is_not_a_bare_small_integer() {
         assert_eq!(
             forms("The base reaches 21.5% (43/200), step 2 +0.064 over it in 3.2 min; 45 s more."),
             vec!["21.5%", "43/200", "+0.064", "3.2 min", "45 s"]
         );
+        // The forms a deny-list missed.
+        assert_eq!(
+            forms("7,0% and .07, 14 of 200, 9 out of 40, 3\u{2009}min, 1,000 runs, 24k frames in 2026"),
+            vec!["7,0%", ".07", "14 of 200", "9 out of 40", "3\u{2009}min", "1,000", "24k", "2026"]
+        );
+        assert_eq!(forms("the 95% Wilson interval and a 95 % CI"), vec!["95%", "95 %"]);
+        assert_eq!(forms("Chapter 4.2 is here."), vec!["4.2"]);
     }
 
     #[test]
-    fn ignores_integers_versions_ids_and_confidence_levels() {
-        assert!(forms("Chapter 4 in 2026 uses 200 starts.").is_empty());
-        assert!(forms("rand 0.8.5 and v1.2.3 on ch4.2 x86_64 3d").is_empty());
-        assert!(forms("the 95% Wilson interval and a 95 % CI").is_empty());
-        assert_eq!(forms("Chapter 4.2 is here."), vec!["4.2"]);
-        assert_eq!(forms("a 1,000 runs; 3 seeds"), Vec::<String>::new());
+    fn ignores_small_integers_versions_and_identifiers() {
+        assert!(forms("Chapter 4 uses 200 starts, 3 seeds and 2nd tries.").is_empty());
+        assert!(forms("rand 0.8.5 and v1.2.3 on ch4.2 x86_64 3d run_2 #4").is_empty());
+    }
+
+    #[test]
+    fn printed_values_are_masked_across_texts() {
+        let (o, c) = (crate::prose::BOUND_OPEN, crate::prose::BOUND_CLOSE);
+        let mut depth = 0;
+        let first = mask(&format!("BC {o}21.5%{c} and 7.5%, then {o}a"), &mut depth);
+        assert_eq!(forms(&first), vec!["7.5%"]);
+        assert_eq!(depth, 1, "a mark still open");
+        let second = mask(&format!("12.5%{c} typed 0.3"), &mut depth);
+        assert_eq!(forms(&second), vec!["0.3"]);
+        assert_eq!(depth, 0);
+    }
+
+    #[test]
+    fn page_texts_resolve_markup_and_skip_code() {
+        let md = "A *7.*0*%* rate, `0.5` in code, 7.5\\% escaped.\n\n<p title=\"at 0.25\">3.5 &#37; <code>9.9</code></p>\n\n```\n1.5\n```\n\n[x](http://a \"t 0.75\")\n";
+        let texts: Vec<String> = markdown_texts(md).into_iter().map(|(t, _)| t).collect();
+        let all: Vec<String> = texts.iter().flat_map(|t| forms(t)).collect();
+        assert_eq!(all, vec!["7.0%", "7.5%", "0.25", "3.5 %", "0.75"], "{texts:?}");
+        let html =
+            "<svg><text>12.5%</text><text>1<tspan>.5</tspan></text></svg><script>0.5</script>";
+        let all: Vec<String> = html_texts(html).iter().flat_map(|t| forms(t)).collect();
+        assert_eq!(all, vec!["12.5%", "1.5"]);
+    }
+
+    #[test]
+    fn declared_literals_pass() {
+        let t = &scan("a 95% level")[0];
+        assert_eq!(judge(t, &[], &["95%".to_string()]), None);
+        assert_eq!(judge(t, &[], &[]), Some(Found::Unbound { typed: "95%".into() }));
     }
 
     #[test]
@@ -406,12 +701,5 @@ mod tests {
         assert_eq!(b(dec("0.027", 3, None)), vec!["{{ seed0.bc.wilson | ci(digits=3) }}"]);
         assert_eq!(b(Form::Fraction { k: 43, n: 200 }), vec!["{{ seed0.bc | kn }}"]);
         assert!(b(Form::Fraction { k: 44, n: 200 }).is_empty());
-    }
-
-    #[test]
-    fn claim_text_is_found() {
-        let src = "x {{ claim(text=\"BC gets 21.5%\", holds=true) }}";
-        let (s, e) = claim_text(src, 2..src.len()).unwrap();
-        assert_eq!(&src[s..e], "BC gets 21.5%");
     }
 }

@@ -27,6 +27,78 @@ const INCLUDE: &str = "[include-by-region:";
 const PROTECT_OPEN: char = '\u{E000}';
 const PROTECT_CLOSE: char = '\u{E001}';
 
+/// Around the output of every print expression (`{{ ... }}`) in [`Prose::expand_marked`]'s
+/// text: what lies between them was printed from data, not typed. [`unmark`] removes them.
+pub const BOUND_OPEN: char = '\u{E005}';
+/// See [`BOUND_OPEN`].
+pub const BOUND_CLOSE: char = '\u{E006}';
+
+/// A template's source with each print expression (`{{ ... }}`) between [`BOUND_OPEN`]
+/// and [`BOUND_CLOSE`], except a `| safe` print: what it shows (a file's text, markdown)
+/// was typed, and the typed-number check reads it. A `{{-` or `-}}` keeps trimming the
+/// whitespace it trims. `{% raw %}` blocks are left alone.
+pub fn mark_prints(src: &str) -> String {
+    let mut out = String::with_capacity(src.len() + 64);
+    let mut at = 0;
+    let mut raw = false;
+    while let Some(found) = src[at..].find('{') {
+        let open = at + found;
+        let (is_print, close) = match src.get(open..open + 2) {
+            Some("{{") => (true, "}}"),
+            Some("{%") | Some("{#") => {
+                (false, if &src[open..open + 2] == "{%" { "%}" } else { "#}" })
+            }
+            _ => {
+                out.push_str(&src[at..open + 1]);
+                at = open + 1;
+                continue;
+            }
+        };
+        let Some(end) = src[open + 2..].find(close).map(|e| open + 2 + e + 2) else { break };
+        let inner = src[open + 2..end - 2].trim_matches('-').trim();
+        if !is_print {
+            let word = inner.split_whitespace().next().unwrap_or("");
+            if word == "raw" {
+                raw = true;
+            } else if word == "endraw" {
+                raw = false;
+            }
+            out.push_str(&src[at..end]);
+            at = end;
+            continue;
+        }
+        if raw || inner.ends_with("| safe") || inner.ends_with("|safe") {
+            out.push_str(&src[at..end]);
+            at = end;
+            continue;
+        }
+        // The open mark before any whitespace `{{-` trims, the close mark after any `-}}` trims.
+        let mark_at = if src[open..].starts_with("{{-") {
+            src[..open].trim_end().len().max(at)
+        } else {
+            open
+        };
+        out.push_str(&src[at..mark_at]);
+        out.push(BOUND_OPEN);
+        out.push_str(&src[mark_at..end]);
+        let after = if src[..end].ends_with("-}}") {
+            src.len() - src[end..].trim_start().len()
+        } else {
+            end
+        };
+        out.push_str(&src[end..after]);
+        out.push(BOUND_CLOSE);
+        at = after;
+    }
+    out.push_str(&src[at..]);
+    out
+}
+
+/// `text` without the [`BOUND_OPEN`] and [`BOUND_CLOSE`] marks.
+pub fn unmark(text: &str) -> String {
+    text.chars().filter(|c| *c != BOUND_OPEN && *c != BOUND_CLOSE).collect()
+}
+
 /// A parsed `prose/chapter.md`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Prose {
@@ -467,17 +539,60 @@ impl Prose {
         tera: &mut tera::Tera,
         context: &tera::Context,
     ) -> Result<String, ProseError> {
+        self.expand_marked(tera, context).map(|text| unmark(&text))
+    }
+
+    /// [`Prose::expand_with`], with each print expression's output between
+    /// [`BOUND_OPEN`] and [`BOUND_CLOSE`]: the gate's typed-number check reads what lies
+    /// outside them. A `{{-` or `-}}` keeps trimming the whitespace it trims, as the marks
+    /// sit beyond that whitespace.
+    pub fn expand_marked(
+        &self,
+        tera: &mut tera::Tera,
+        context: &tera::Context,
+    ) -> Result<String, ProseError> {
         let error = |line: usize, message: String| ProseError {
             path: self.path.clone(),
             line,
             kind: ProseErrorKind::Template { message },
         };
-        if let Some(at) = self.source.find([PROTECT_OPEN, PROTECT_CLOSE]) {
+        if let Some(at) = self.source.find([PROTECT_OPEN, PROTECT_CLOSE, BOUND_OPEN, BOUND_CLOSE]) {
             return Err(error(
                 line_of(self.source.as_bytes(), at),
-                "the characters U+E000 and U+E001 are reserved".to_string(),
+                "the characters U+E000, U+E001, U+E005 and U+E006 are reserved".to_string(),
             ));
         }
+        // Where the marks go, in source offsets.
+        let src = self.source.as_str();
+        let mut marks: Vec<(usize, char)> = Vec::new();
+        for e in self.expressions().iter().filter(|e| e.kind == ExpressionKind::Print) {
+            let mut open = e.span.start;
+            if src[open..].starts_with("{{-") {
+                open = src[..open].trim_end().len();
+            }
+            let mut close = e.span.end;
+            if src[..close].ends_with("-}}") {
+                close = src.len() - src[close..].trim_start().len();
+            }
+            marks.push((open, BOUND_OPEN));
+            marks.push((close, BOUND_CLOSE));
+        }
+        marks.sort_by_key(|m| m.0);
+        let mut marks = marks.into_iter().peekable();
+        let mut push = |template: &mut String, from: usize, to: usize| {
+            let mut at = from;
+            while let Some(&(p, c)) = marks.peek() {
+                if p > to || (p == to && to < src.len()) {
+                    break;
+                }
+                let p = p.max(at);
+                template.push_str(&src[at..p]);
+                template.push(c);
+                at = p;
+                marks.next();
+            }
+            template.push_str(&src[at..to]);
+        };
         // Replace every protected range with a token (its number between the two reserved
         // characters) followed by as many newlines as it has, so tera's line numbers are
         // the original file's.
@@ -488,7 +603,7 @@ impl Prose {
             if range.start < at {
                 continue;
             }
-            template.push_str(&self.source[at..range.start]);
+            push(&mut template, at, range.start);
             let original = &self.source[range.clone()];
             template.push(PROTECT_OPEN);
             template.push_str(&originals.len().to_string());
@@ -497,7 +612,7 @@ impl Prose {
             originals.push(original);
             at = range.end;
         }
-        template.push_str(&self.source[at..]);
+        push(&mut template, at, src.len());
 
         let rendered = tera.render_str(&template, context).map_err(|e| {
             let message = error_chain(&e);

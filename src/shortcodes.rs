@@ -318,8 +318,10 @@ pub fn check_svg(text: &str) -> Result<(), String> {
 pub fn tera(chapter: &Chapter, templates: &Templates) -> Result<tera::Tera, (PathBuf, String)> {
     let mut tera = bindings::tera();
     tera.autoescape_on(vec![".html"]);
+    // Every value a section prints is marked as printed from data; what a `| safe` print
+    // shows (a file's text, markdown) is read by the typed-number check.
     for (name, (path, text)) in &templates.files {
-        tera.add_raw_template(name, text)
+        tera.add_raw_template(name, &crate::prose::mark_prints(text))
             .map_err(|e| (path.clone(), crate::prose::error_chain(&e)))?;
     }
     let names: Vec<String> = templates.files.keys().cloned().collect();
@@ -334,7 +336,16 @@ pub fn tera(chapter: &Chapter, templates: &Templates) -> Result<tera::Tera, (Pat
         }
         Ok(Value::String(format!("{SECTION_OPEN}{name}{SECTION_CLOSE}")))
     });
-    tera.register_function("interval_chart", interval_chart);
+    // A chart is drawn from data: its numbers are printed, not typed.
+    tera.register_function("interval_chart", |a: &Args| {
+        let svg = interval_chart(a)?;
+        Ok(Value::String(format!(
+            "{}{}{}",
+            crate::prose::BOUND_OPEN,
+            svg.as_str().unwrap_or_default(),
+            crate::prose::BOUND_CLOSE
+        )))
+    });
     let files = Files { chapter: chapter.clone(), cache: Arc::default() };
     let f = files.clone();
     tera.register_function("load_data", move |a: &Args| {

@@ -47,6 +47,10 @@ pub struct Snapshot {
     pub prose: Option<Prose>,
     /// The prose after the tera pass, when that succeeded.
     pub expanded: Option<String>,
+    /// [`Snapshot::expanded`] with each print's output marked ([`prose::BOUND_OPEN`]).
+    pub marked: Option<String>,
+    /// [`Snapshot::sections`] with each print's output marked.
+    pub marked_sections: BTreeMap<String, String>,
     /// Every file whose regions were read, by key.
     pub files: BTreeMap<String, SourceFile>,
     /// Keys of files that exist but whose regions could not be read (already reported).
@@ -168,6 +172,8 @@ fn read(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
         artifact: None,
         prose: None,
         expanded: None,
+        marked: None,
+        marked_sections: BTreeMap::new(),
         files: BTreeMap::new(),
         broken: BTreeSet::new(),
         measurable: false,
@@ -300,6 +306,7 @@ fn read(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
     let data = Data::new(&snap.chapter.meta, &snap.views, &rows);
     snap.check_prose(&prose, &data, &mut tera, index.as_ref());
     snap.render_sections(&prose, &data, &templates, &tera);
+    snap.check_typed_numbers(&prose, &data, &templates);
     snap.prose = Some(prose);
     Ok(snap)
 }
@@ -683,8 +690,9 @@ impl Snapshot {
             finding.column = located.column;
             self.findings.push(finding);
         }
-        self.expanded = expanded;
-        self.check_numbers_and_code(prose, data, index);
+        self.expanded = expanded.as_deref().map(prose::unmark);
+        self.marked = expanded;
+        self.check_numbers_and_code(prose, index);
     }
 
     /// The finding for a problem of the prose's (or a section's) expressions.
@@ -719,7 +727,8 @@ impl Snapshot {
         for name in shortcodes::sections_in(expanded) {
             match tera.render(&name, &data.context) {
                 Ok(html) => {
-                    self.sections.insert(name, html);
+                    self.sections.insert(name.clone(), prose::unmark(&html));
+                    self.marked_sections.insert(name, html);
                 }
                 Err(e) => {
                     let message = prose::error_chain(&e);
@@ -735,33 +744,10 @@ impl Snapshot {
         }
     }
 
-    /// The typed numbers and the code references of the prose.
-    fn check_numbers_and_code(
-        &mut self,
-        prose: &Prose,
-        data: &Data,
-        index: Option<&coderef::Index>,
-    ) {
+    /// The code references of the prose.
+    fn check_numbers_and_code(&mut self, prose: &Prose, index: Option<&coderef::Index>) {
         let id = self.id().to_string();
         let path = prose.path.clone();
-        for (line, column, found) in numbers::check(prose, &data.quantities) {
-            let kind = match found {
-                Found::Measured { typed, bindings, more } => {
-                    FindingKind::HandTypedNumber { chapter: id.clone(), typed, bindings, more }
-                }
-                Found::Duration { typed } if self.measurable => FindingKind::Wallclock {
-                    chapter: id.clone(),
-                    message: format!(
-                        "`{typed}` is a wall-clock figure typed by hand; take it from the ledger with `{{{{ wallclock[0].wallclock_min | minutes }}}}` (the longest seed's run, per tier), then run `cargo xtask render-chapter {id}`"
-                    ),
-                },
-                Found::Duration { .. } => continue,
-            };
-            let mut finding = Finding::new(&path, line, kind);
-            finding.column = Some(column);
-            self.findings.push(finding);
-        }
-
         if let Some(index) = index {
             for u in coderef::check(prose, &self.chapter, index) {
                 let mut finding = Finding::new(
@@ -776,6 +762,133 @@ impl Snapshot {
                 finding.column = Some(u.column);
                 self.findings.push(finding);
             }
+        }
+    }
+
+    /// Numbers typed by hand on a measured chapter's page: in the prose, in what its
+    /// sections render, and in meta.yaml's strings (see [`numbers`]).
+    fn check_typed_numbers(&mut self, prose: &Prose, data: &Data, templates: &Templates) {
+        if !self.measurable {
+            return;
+        }
+        let id = self.id().to_string();
+        let literals = self.chapter.meta.literals.clone();
+        let mut found: Vec<(PathBuf, usize, Option<usize>, Found, String)> = Vec::new();
+        let source_lines: Vec<&str> = prose.source.lines().collect();
+        if let Some(marked) = &self.marked {
+            let mut depth = 0;
+            for (text, line) in numbers::markdown_texts(marked) {
+                let masked = numbers::mask(&text, &mut depth);
+                for t in numbers::scan(&masked) {
+                    if let Some(f) = numbers::judge(&t, &data.quantities, &literals) {
+                        // The expanded text can have fewer lines than the source (`-%}`
+                        // trims newlines): the source line is the first from there on that
+                        // shows the number as typed.
+                        let (line, column) = source_lines
+                            .iter()
+                            .enumerate()
+                            .skip(line.saturating_sub(1))
+                            .find_map(|(i, l)| l.find(&t.text).map(|c| (i + 1, Some(c + 1))))
+                            .unwrap_or((line, None));
+                        found.push((
+                            prose.path.clone(),
+                            line,
+                            column,
+                            f,
+                            "in the prose".to_string(),
+                        ));
+                    }
+                }
+            }
+        }
+        for (name, html) in &self.marked_sections {
+            let (path, text) = templates
+                .files
+                .get(name)
+                .cloned()
+                .unwrap_or_else(|| (prose.path.clone(), String::new()));
+            let mut depth = 0;
+            for piece in numbers::html_texts(html) {
+                let masked = numbers::mask(&piece, &mut depth);
+                for t in numbers::scan(&masked) {
+                    if let Some(f) = numbers::judge(&t, &data.quantities, &literals) {
+                        let line =
+                            text.lines().position(|l| l.contains(&t.text)).map_or(1, |i| i + 1);
+                        let place = if line == 1 && !text.contains(&t.text) {
+                            format!("shown by section `{name}` from a file or text it prints")
+                        } else {
+                            format!("in section `{name}`")
+                        };
+                        found.push((path.clone(), line, None, f, place));
+                    }
+                }
+            }
+        }
+        let meta = &self.chapter.meta;
+        let mut strings: Vec<(&str, String)> = vec![("title", meta.title.clone())];
+        strings.extend(meta.subtitle.iter().map(|s| ("subtitle", s.clone())));
+        strings.extend(meta.course.iter().map(|s| ("course", s.clone())));
+        strings.extend(meta.phase.iter().map(|s| ("phase", s.clone())));
+        strings.extend(meta.objectives.iter().map(|s| ("objectives", s.clone())));
+        for (key, value) in &meta.extra {
+            let mut texts = Vec::new();
+            yaml_texts(value, &mut texts);
+            strings.extend(texts.into_iter().map(|t| ("extra", format!("{key}: {t}"))));
+        }
+        for (key, text) in strings {
+            for t in numbers::scan(&text) {
+                // meta.yaml cannot hold a binding: a number there is declared or not.
+                if let Some(f) = numbers::judge(&t, &[], &literals) {
+                    let meta_text =
+                        std::fs::read_to_string(self.chapter.abs_dir().join("meta.yaml"))
+                            .unwrap_or_default();
+                    let line = meta_text
+                        .lines()
+                        .position(|l| !l.trim_start().starts_with('#') && l.contains(&t.text))
+                        .map_or_else(|| self.chapter.meta_line(key), |i| i + 1);
+                    found.push((
+                        self.chapter.meta_path(),
+                        line,
+                        None,
+                        f,
+                        format!("in meta.yaml `{key}`"),
+                    ));
+                }
+            }
+        }
+        // A section's prints computed from a literal.
+        for (name, (path, text)) in &templates.files {
+            let mut at = 0;
+            while let Some(open) = text[at..].find("{{").map(|o| o + at) {
+                let Some(close) = text[open..].find("}}").map(|c| c + open) else { break };
+                let inner = text[open + 2..close].trim_matches('-').trim();
+                if let Some(message) = bindings::literal_print(inner, bindings::names_anything) {
+                    let line = text[..open].matches('\n').count() + 1;
+                    let kind = FindingKind::BindingMisuse {
+                        chapter: id.clone(),
+                        message: format!("section `{name}`: {message}"),
+                    };
+                    self.findings.push(Finding::new(path, line, kind));
+                }
+                at = close + 2;
+            }
+        }
+        for (path, line, column, f, place) in found {
+            let kind = match f {
+                Found::Measured { typed, bindings, more } => {
+                    FindingKind::HandTypedNumber { chapter: id.clone(), typed, bindings, more }
+                }
+                Found::Duration { typed } => FindingKind::Wallclock {
+                    chapter: id.clone(),
+                    message: format!(
+                        "`{typed}` ({place}) is a wall-clock figure typed by hand; take it from the ledger with `{{{{ wallclock[0].wallclock_min | minutes }}}}` (the longest seed's run, per tier), then run `cargo xtask render-chapter {id}`"
+                    ),
+                },
+                Found::Unbound { typed } => FindingKind::UnboundNumber { chapter: id.clone(), typed, place },
+            };
+            let mut finding = Finding::new(&path, line, kind);
+            finding.column = column;
+            self.findings.push(finding);
         }
     }
 
@@ -920,4 +1033,16 @@ fn template_line(message: &str) -> usize {
             digits.parse().ok()
         })
         .unwrap_or(1)
+}
+
+/// Every scalar of a YAML value as text (numbers as YAML writes them), in order.
+fn yaml_texts(value: &serde_yaml::Value, out: &mut Vec<String>) {
+    match value {
+        serde_yaml::Value::String(s) => out.push(s.clone()),
+        serde_yaml::Value::Number(n) => out.push(n.to_string()),
+        serde_yaml::Value::Sequence(items) => items.iter().for_each(|v| yaml_texts(v, out)),
+        serde_yaml::Value::Mapping(m) => m.values().for_each(|v| yaml_texts(v, out)),
+        serde_yaml::Value::Tagged(t) => yaml_texts(&t.value, out),
+        _ => {}
+    }
 }

@@ -9,6 +9,7 @@ use crate::support::{append, assert_one, Tree, REAL};
 const TINY: &str = "chapter/ch-tiny/tiny.rs";
 const CORE: &str = "chapter/common/tinycore/src/lib.rs";
 const PROSE: &str = "chapter/ch-tiny/prose/chapter.md";
+const META: &str = "chapter/ch-tiny/meta.yaml";
 const LEDGER: &str = "chapter/wallclock.csv";
 const SEED0: &str = "chapter/ch-tiny/measured/seed0.json";
 const LOCK: &str = "chapter/ch-tiny/chapter.lock";
@@ -202,9 +203,67 @@ fn a_number_typed_by_hand_names_its_binding() {
     // Inside a claim's text too.
     let tree = fixture();
     let typed = format!("{:.1}%", rate * 100.0);
-    let line =
-        append(&tree, PROSE, &format!("{{{{ claim(text=\"BC gets {typed}\", holds=true) }}}}"));
+    let line = append(
+        &tree,
+        PROSE,
+        &format!("{{{{ claim(text=\"BC gets {typed}\", holds=seed0.rounds[0].k < 1000) }}}}"),
+    );
     assert_one(&tree, "hand-typed-number", PROSE, line, &[&typed]);
+}
+
+/// Every form of a number typed by hand, wherever it reaches the page, is a finding: the
+/// check is an allowlist, not a list of formats.
+#[test]
+fn every_number_on_the_page_is_bound_small_or_declared() {
+    let prose_cases = [
+        ("7,0% of the runs", "7,0%"),
+        ("a rate of .07", ".07"),
+        ("it solved 14 of 200 starts", "14 of 200"),
+        ("a rate of 7.*0*%", "7.0%"),
+        ("a rate of 7.0\\%", "7.0%"),
+        ("a rate of 7&#46;5%", "7.5%"),
+        ("<p>7.5% in an HTML block</p>", "7.5%"),
+        ("[a link](https://example.com \"with 7.5% in its title\")", "7.5%"),
+        ("a run of 3\u{2009}min", "3\u{2009}min"),
+        ("the 90% CI", "90%"),
+        ("24k frames", "24k"),
+        ("before, BC got 11.5%", "11.5%"),
+    ];
+    for (text, typed) in prose_cases {
+        let tree = fixture();
+        append(&tree, PROSE, text);
+        let (code, findings) = tree.findings();
+        assert_eq!(code, 1, "{text}: {findings:#?}");
+        let found = findings.iter().any(|f| {
+            matches!(f["code"].as_str(), Some("unbound-number" | "hand-typed-number" | "wallclock"))
+                && f["message"].as_str().unwrap().contains(&format!("`{typed}`"))
+        });
+        assert!(found, "{text}: {findings:#?}");
+    }
+    // A print computed from a literal, or a name set from one, is a misuse.
+    for text in ["{{ \"7.0%\" }}", "{{ 0.07 | pct }}", "{% set r = \"7.0%\" %}rate {{ r }}"] {
+        let tree = fixture();
+        append(&tree, PROSE, text);
+        let (_, findings) = tree.findings();
+        assert!(findings.iter().any(|f| f["code"] == "binding-misuse"), "{text}: {findings:#?}");
+    }
+    // meta.yaml's strings reach the page.
+    let tree = fixture();
+    tree.edit(META, "title: ", "subtitle: \"BC at 7.5%\"\ntitle: ");
+    let (_, findings) = tree.findings();
+    assert!(
+        findings.iter().any(|f| f["code"] == "unbound-number" && f["file"] == META),
+        "{findings:#?}"
+    );
+    // Declared numbers pass, inline or in meta.yaml.
+    let tree = fixture();
+    append(&tree, PROSE, "A {{ \"90%\" | lit }} interval, and 0.13 m as the radius.");
+    tree.write(
+        META,
+        tree.read(META).replace("literals: [\"95%\"]", "literals: [\"95%\", \"0.13\"]"),
+    );
+    let gate = tree.gate(&[]);
+    assert_eq!(gate.code, 0, "{gate:?}");
 }
 
 #[test]
@@ -215,8 +274,8 @@ fn numbers_that_are_not_measurements_pass() {
         &tree,
         PROSE,
         &format!(
-            "Chapter 4.2 (2026) reports the 95% Wilson interval of 200 episodes; the code says \
-             `{rate}`, and so does [a link](https://example.com/{rate})."
+            "Chapter {{{{ \"4.2\" | lit }}}} ({{{{ \"2026\" | lit }}}}) reports the 95% Wilson interval \
+             of 200 episodes in 3 seeds; the code says `{rate}`, and so does [a link](https://example.com/{rate})."
         ),
     );
     let out = tree.gate(&[]);

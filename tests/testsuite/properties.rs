@@ -159,7 +159,7 @@ fn scan_prose(text: &str) -> Result<(), TestCaseError> {
             for n in &parsed.near_misses {
                 prop_assert!(n.write.starts_with("[include-by-region: ") && n.write.ends_with(']'));
             }
-            let _ = numbers::check(&parsed, &[]);
+            let _ = numbers::markdown_texts(&parsed.source);
             let _ = nesting::on_parse_stack(|| parsed.expand(&tera::Context::new()));
         }
         Err(e) => prop_assert!(

@@ -92,7 +92,8 @@ impl Tree {
                 copy_tree(&dir.join("src"), &tree.path(&format!("{}/src", rel.display())));
             }
         }
-        for file in ["Cargo.lock", "chapter/wallclock.csv"] {
+        // The workspace manifest and cargo configuration are measured inputs too.
+        for file in ["Cargo.lock", "Cargo.toml", ".cargo/config.toml", "chapter/wallclock.csv"] {
             if repo.join(file).exists() {
                 tree.write(file, std::fs::read(repo.join(file)).unwrap());
             }
