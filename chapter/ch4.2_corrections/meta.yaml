@@ -11,6 +11,10 @@ objectives:
   - Implement DAgger's loop (roll out, relabel with the expert, aggregate, retrain) and say what it needs from the expert.
   - Read a success rate with its Wilson interval, and decide whether a recovery is real from the interval of a difference.
   - Select a round without a winner's curse, using a validation split that the reported number never saw.
+# Numbers the page shows as written, on purpose: the confidence level, the years of the
+# papers it cites, another chapter's number, the practice checks' thresholds below, and the
+# distances in the poster's description (demo/poster.svg: its start, and the demos' radius).
+literals: ["95%", "2011", "2019", "4.3", "0.05", "0.005", "0.22", "0.13"]
 # Keys of the chapter's own (its templates and exercise checks read them as `extra.KEY`).
 extra:
 # Thresholds the practice checks assert (exercises/*.rs); the page shows them with each exercise.
