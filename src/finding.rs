@@ -213,6 +213,16 @@ pub enum FindingKind {
         /// How many more bindings give it.
         more: usize,
     },
+    /// A measured chapter's panel shows a file the measurement did not read, and the
+    /// directive does not say `unmeasured`.
+    PanelNotMeasured {
+        /// The chapter id.
+        chapter: String,
+        /// The file as written.
+        file: String,
+        /// The region.
+        region: String,
+    },
     /// A number typed by hand on a measured chapter's page that nothing binds and the
     /// chapter does not declare.
     UnboundNumber {
@@ -294,6 +304,7 @@ impl FindingKind {
             FindingKind::MissingMeasurement { .. } => "missing-measurement",
             FindingKind::HandTypedNumber { .. } => "hand-typed-number",
             FindingKind::UnboundNumber { .. } => "unbound-number",
+            FindingKind::PanelNotMeasured { .. } => "panel-not-measured",
             FindingKind::FalseClaim { .. } => "false-claim",
             FindingKind::BindingMisuse { .. } => "binding-misuse",
             FindingKind::UnresolvedCodeRef { .. } => "unresolved-code-ref",
@@ -411,6 +422,13 @@ impl FindingKind {
                     bindings.join(" or ")
                 )
             }
+            FindingKind::PanelNotMeasured { chapter, file, region } => format!(
+                "the panel shows `{file}#{region}`, and the measurement did not read `{file}`, so \
+                 the panel could show other code than the code that made the numbers; show a \
+                 region of a measured file, or write `[include-by-region: {file}#{region} \
+                 unmeasured]`, which says so on the page, then run `cargo xtask render-chapter \
+                 {chapter}`"
+            ),
             FindingKind::UnboundNumber { chapter, typed, place } => format!(
                 "`{typed}` ({place}) is a number typed by hand on a measured chapter's page, and no \
                  record gives it; print a measured value with a binding, or declare a number you \

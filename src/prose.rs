@@ -190,11 +190,15 @@ pub struct Directive {
 pub enum DirectiveKind {
     /// `[include-by-region: FILE#REGION]`: show region REGION of FILE (relative to the
     /// chapter directory) as a code panel. `region` is empty when the `#` is missing.
+    /// `[include-by-region: FILE#REGION unmeasured]` says on the page that the panel is not
+    /// code the measurement ran (a measured chapter's panels must otherwise be).
     IncludeByRegion {
         /// The file as written.
         file: String,
         /// The region name as written.
         region: String,
+        /// Marked `unmeasured`.
+        unmeasured: bool,
     },
 }
 
@@ -513,9 +517,15 @@ fn directive_in(body: &str) -> Option<DirectiveKind> {
     }
     let inner = line.strip_prefix(INCLUDE)?.strip_suffix(']')?.trim();
     let (file, region) = inner.split_once('#').unwrap_or((inner, ""));
+    let region = region.trim();
+    let (region, unmeasured) = match region.strip_suffix("unmeasured") {
+        Some(name) if name.ends_with(char::is_whitespace) => (name.trim_end(), true),
+        _ => (region, false),
+    };
     Some(DirectiveKind::IncludeByRegion {
         file: file.trim().to_string(),
-        region: region.trim().to_string(),
+        region: region.to_string(),
+        unmeasured,
     })
 }
 
@@ -838,14 +848,16 @@ mod tests {
                 (
                     DirectiveKind::IncludeByRegion {
                         file: "walk.rs".into(),
-                        region: "policy".into()
+                        region: "policy".into(),
+                        unmeasured: false,
                     },
                     6
                 ),
                 (
                     DirectiveKind::IncludeByRegion {
                         file: "../x.py".into(),
-                        region: "a-b.c".into()
+                        region: "a-b.c".into(),
+                        unmeasured: false,
                     },
                     10
                 ),
@@ -919,7 +931,7 @@ mod tests {
     fn to_html_replaces_directives_and_escapes_code() {
         let md = "Hi\n\n```\n[include-by-region: a.rs#r]\n```\n\n```\n<b>\n```\n";
         let html = to_html(md, |k| {
-            let DirectiveKind::IncludeByRegion { file, region } = k;
+            let DirectiveKind::IncludeByRegion { file, region, .. } = k;
             Ok::<_, ()>(format!("<figure>{file}#{region}</figure>"))
         })
         .unwrap();

@@ -242,6 +242,7 @@ struct Panel<'a> {
     hash: String,
     short: String,
     code: String,
+    unmeasured: bool,
 }
 
 #[derive(Serialize)]
@@ -286,7 +287,7 @@ pub fn render_chapter(
     let body = prose::to_html_with(
         expanded,
         |kind| {
-            let DirectiveKind::IncludeByRegion { file, region } = kind;
+            let DirectiveKind::IncludeByRegion { file, region, unmeasured } = kind;
             // Directives were validated on the original source; one that only appears after
             // the tera pass was produced by a template expression, which is not allowed.
             let found = snapshot
@@ -323,6 +324,7 @@ pub fn render_chapter(
                 hash: fp.hex(),
                 short: fp.short(),
                 code: ctx.highlight(&source.resolved.key, reg)?,
+                unmeasured: *unmeasured,
             };
             let context = tera::Context::from_serialize(&panel).map_err(|e| {
                 RenderError::Template { name: "panel.html".into(), message: chain(&e) }

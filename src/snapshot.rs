@@ -234,7 +234,7 @@ fn read(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
         }
     };
     for directive in &prose.directives {
-        let DirectiveKind::IncludeByRegion { file, region } = &directive.kind;
+        let DirectiveKind::IncludeByRegion { file, region, .. } = &directive.kind;
         let at = |kind| Finding::new(&prose_path, directive.line, kind);
         let resolved = match snap.chapter.resolve(file) {
             Ok(resolved) => resolved,
@@ -307,6 +307,7 @@ fn read(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
     snap.check_prose(&prose, &data, &mut tera, index.as_ref());
     snap.render_sections(&prose, &data, &templates, &tera);
     snap.check_typed_numbers(&prose, &data, &templates);
+    snap.check_panels(&prose);
     snap.prose = Some(prose);
     Ok(snap)
 }
@@ -763,6 +764,31 @@ impl Snapshot {
                 self.findings.push(finding);
             }
         }
+    }
+
+    /// panel-not-measured: in a measured chapter, a panel shows code the measurement read,
+    /// unless its directive says `unmeasured`.
+    fn check_panels(&mut self, prose: &Prose) {
+        let Some(inputs) = &self.inputs else { return };
+        let mut found = Vec::new();
+        for directive in &prose.directives {
+            let DirectiveKind::IncludeByRegion { file, region, unmeasured } = &directive.kind;
+            let Ok(resolved) = self.chapter.resolve(file) else { continue };
+            let key = slash(&resolved.repo_path);
+            let read = inputs.files.get(&key).is_some_and(|h| h != code::UNREAD);
+            if !read && !unmeasured {
+                found.push(Finding::new(
+                    &prose.path,
+                    directive.line,
+                    FindingKind::PanelNotMeasured {
+                        chapter: self.id().to_string(),
+                        file: file.clone(),
+                        region: region.clone(),
+                    },
+                ));
+            }
+        }
+        self.findings.extend(found);
     }
 
     /// Numbers typed by hand on a measured chapter's page: in the prose, in what its

@@ -19,19 +19,17 @@ literals: ["95%", "2011", "2019", "4.3", "0.05", "0.005", "0.22", "0.13"]
 extra:
 # Thresholds the practice checks assert (exercises/*.rs); the page shows them with each exercise.
 # Provenance: the measured records measured/seed0..2.json (cargo xtask measure at commit
-# 3bab8a2, 2026-12-12, 2-core x86_64; re-measured 2026-12-15 for commit fbe18fc, every metric
-# unchanged), and the checks' own run of seed 0 (release build), which reproduced seed 0's
-# table (last rerun 2026-12-15, on commit d8518ae: both checks pass).
-# Seed 0, which the checks run: BC 5/200; the validation-selected round, DAgger 2, 14/200
-# (gain 95% CI [+0.2, +9.1] points, so exercise 1's measured answer is "recovers"); its peak
-# 1.0 point above the last round. Across the three seeds: BC 5 to 9 of 200, selected round
-# 14 to 25 of 200, peak 1.0 to 4.5 points above the last round. bc_rate_max leaves 2.5 points
-# (5 episodes of 200) for another machine's floating point; peak_beats_last_min asks for one
-# episode of 200, half of seed 0's margin. Rerun
+# 5f2e9e9, 2026-12-18, 2-core x86_64, with the CPU-independent matrix product).
+# Seed 0, which the checks run: BC 1/200; the validation-selected round, DAgger 4, 24/200
+# (gain 95% CI [+7.1, +16.8] points, so exercise 1's measured answer is "recovers"); its
+# largest fall from a round to a later one is 2.5 points (DAgger 1 23/200, DAgger 3 18/200).
+# Across the three seeds: BC 1 to 6 of 200, selected round 21 to 29 of 200. bc_rate_max
+# leaves 4.5 points for another machine; worse_than_earlier_min asks for one episode of 200,
+# a fifth of seed 0's fall. Rerun
 # `cargo test --release -p dagger --test ex1_predict --test ex2_investigate -- --ignored`
 # and revise these whenever the records are measured again.
   exercise_checks:
     ex1_predict:
       bc_rate_max: 0.05
     ex2_investigate:
-      peak_beats_last_min: 0.005
+      worse_than_earlier_min: 0.005

@@ -625,3 +625,31 @@ fn the_real_chapter_numbers_cannot_be_typed_or_edited_by_hand() {
     );
     assert_one(&tree, "false-claim", REAL_PROSE, line, &["\"BC never fails\""]);
 }
+
+/// A measured chapter's panel shows code the measurement read, or says on the page that
+/// it does not.
+#[test]
+fn a_panel_of_a_file_the_measurement_did_not_read_is_flagged_or_marked() {
+    let tree = fixture();
+    // A stale copy of the loop, kept beside the artifact.
+    let copy = "chapter/ch-tiny/notes/loop.txt";
+    tree.write(copy, "# --- region: loop ---\nks.push(k + 1);\n# --- endregion ---\n");
+    let line = append(&tree, PROSE, "```\n[include-by-region: notes/loop.txt#loop]\n```");
+    assert_one(
+        &tree,
+        "panel-not-measured",
+        PROSE,
+        line + 1,
+        &["notes/loop.txt#loop", "unmeasured"],
+    );
+    tree.edit(PROSE, "notes/loop.txt#loop]", "notes/loop.txt#loop unmeasured]");
+    let out = tree.render(&[]);
+    assert_eq!(out.code, 0, "{out:?}");
+    // (tera writes `/` in attributes as `&#x2F;`)
+    let page = tree.read("site/ch-tiny/index.html").replace("&#x2F;", "/");
+    let at = page.find("notes/loop.txt\" data-region=\"loop\"").expect("the panel");
+    let panel = &page[at..];
+    let head = &panel[..panel.find("</figcaption>").unwrap()];
+    assert!(head.contains("not the measured code"), "{head}");
+    assert_eq!(tree.gate(&[]).code, 0);
+}

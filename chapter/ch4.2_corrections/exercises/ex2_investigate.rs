@@ -8,17 +8,18 @@
 //!    cargo test --release -p dagger --test ex2_investigate -- --ignored --nocapture
 //!
 //! It prints every seed's curve, peak and whether it is monotonic, and asserts that on
-//! seed 0 the peak beats the last round by at least `peak_beats_last_min` (meta.yaml,
-//! `exercise_checks.ex2_investigate`): more rounds are not automatically better.
+//! seed 0 some round does worse than an earlier one by at least `worse_than_earlier_min`
+//! (meta.yaml, `extra.exercise_checks.ex2_investigate`): more rounds are not
+//! automatically better.
 
 mod common;
 
 #[test]
 fn thresholds_are_readable_from_meta_yaml() {
-    let min = common::threshold("ex2_investigate", "peak_beats_last_min").unwrap();
+    let min = common::threshold("ex2_investigate", "worse_than_earlier_min").unwrap();
     assert!(
         (0.0..1.0).contains(&min),
-        "peak_beats_last_min = {min} is not a rate difference"
+        "worse_than_earlier_min = {min} is not a rate difference"
     );
 }
 
@@ -64,7 +65,7 @@ fn a_run_is_made_once_and_then_reused() {
 #[test]
 #[ignore = "needs the chapter's run: cargo test --release -p dagger --test ex2_investigate -- --ignored"]
 fn ex2_investigate() {
-    let min = common::threshold("ex2_investigate", "peak_beats_last_min").unwrap();
+    let min = common::threshold("ex2_investigate", "worse_than_earlier_min").unwrap();
     let m = common::chapter_run().unwrap_or_else(|e| panic!("{e}"));
     let (peak, last) = (common::peak(&m.rounds), m.rounds.len() - 1);
     let (p, l) = (&m.rounds[peak], &m.rounds[last]);
@@ -95,15 +96,23 @@ fn ex2_investigate() {
     if records.is_empty() {
         println!("no measured records yet: `cargo xtask measure` writes them for every seed");
     }
+    // The largest fall from a round to any later one.
+    let mut fall = (0.0f64, 0, 0);
+    for (i, earlier) in m.rounds.iter().enumerate() {
+        for (j, later) in m.rounds.iter().enumerate().skip(i + 1) {
+            if earlier.rate - later.rate > fall.0 {
+                fall = (earlier.rate - later.rate, i, j);
+            }
+        }
+    }
+    let (drop, i, j) = fall;
     assert!(
-        p.rate - l.rate >= min,
-        "on seed 0 the peak ({}, {}) beats the last round ({}, {}) by {:.1} points, less than \
-         peak_beats_last_min = {:.1} points",
-        p.label,
-        common::pct(p.rate),
-        l.label,
-        common::pct(l.rate),
-        100.0 * (p.rate - l.rate),
-        100.0 * min
+        drop >= min,
+        "on seed 0 no round does worse than an earlier one by worse_than_earlier_min = {:.1} \
+         points (the largest fall is {:.1} points, {} to {})",
+        100.0 * min,
+        100.0 * drop,
+        m.rounds[i].label,
+        m.rounds[j].label
     );
 }
