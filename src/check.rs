@@ -62,20 +62,26 @@ pub fn check_snapshot(snapshot: &Snapshot) -> Result<Vec<Finding>, CheckError> {
 pub fn run(root: &Path) -> Result<Report, CheckError> {
     let mut report = Report::default();
     let mut outlines = Vec::new();
+    let mut chapters = Vec::new();
     for loaded in snapshot::load_chapters(root)? {
         match loaded {
-            Ok(ch) => {
-                report.chapters.push(ch.id().to_string());
-                let snap = snapshot::take(ch)?;
-                report.findings.extend(check_snapshot(&snap)?);
-                outlines.push(site::outline(&snap, crate::render::RESERVED_IDS));
-            }
+            Ok(ch) => chapters.push(ch),
             Err(finding) => {
                 let dir =
                     finding.path.parent().map(|p| p.display().to_string()).unwrap_or_default();
                 report.chapters.push(dir);
                 report.findings.push(finding);
             }
+        }
+    }
+    // The course file and the ledger are read once; the chapters on every core.
+    if !chapters.is_empty() {
+        let shared = snapshot::shared(&chapters[0].root)?;
+        for snap in snapshot::take_all(chapters, &shared) {
+            let snap = snap?;
+            report.chapters.push(snap.id().to_string());
+            report.findings.extend(check_snapshot(&snap)?);
+            outlines.push(site::outline(&snap, crate::render::RESERVED_IDS));
         }
     }
     let broken = report.findings.iter().any(|f| f.code() == "meta-invalid");

@@ -171,14 +171,19 @@ pub fn render_site(
     }
     let mut problems: Vec<Finding> = Vec::new();
     // Every chapter's snapshot: the index, the links between pages and prev/next need all.
-    let mut snaps = Vec::new();
+    let mut chapters = Vec::new();
     for chapter in loaded {
         match chapter {
-            Ok(chapter) => snaps.push(snapshot::take(chapter)?),
+            Ok(chapter) => chapters.push(chapter),
             // A broken meta.yaml only matters when rendering everything.
             Err(finding) if ids.is_empty() => problems.push(finding),
             Err(_) => {}
         }
+    }
+    let shared = snapshot::shared(&root)?;
+    let mut snaps = Vec::new();
+    for snap in snapshot::take_all(chapters, &shared) {
+        snaps.push(snap?);
     }
     let outlines: Vec<site::Outline> =
         snaps.iter().map(|s| site::outline(s, render::RESERVED_IDS)).collect();

@@ -59,6 +59,10 @@ pub const RESERVED_IDS: &[&str] = &[
 /// Class prefix for highlighted code, so theme classes cannot clash with the page's.
 const CLASS_STYLE: ClassStyle = ClassStyle::SpacedPrefixed { prefix: "hl-" };
 
+/// Where highlighted code is kept between renders, under the repository root (build
+/// output: `cargo clean` clears it, and it is never committed).
+pub const HIGHLIGHT_CACHE: &str = "target/chapterkit/highlight";
+
 /// The syntect theme the page's code colours come from.
 const THEME: &str = "InspiredGitHub";
 
@@ -67,6 +71,9 @@ pub struct RenderContext {
     tera: tera::Tera,
     syntaxes: SyntaxSet,
     css: String,
+    /// Highlighted code from earlier runs (see [`HIGHLIGHT_CACHE`]), and what makes this
+    /// binary's highlighting its own.
+    cache: Option<(PathBuf, String)>,
     /// The directory chapters are rendered into (`<id>/index.html` below it).
     pub out_dir: PathBuf,
 }
@@ -171,10 +178,21 @@ impl RenderContext {
         let css = format!(
             "{STYLE_CSS}\n/* Code colours: generated from the {THEME} syntect theme. */\n{theme_css}"
         );
+        // The cache belongs to this very binary: another build (another syntect, other
+        // grammars) highlights afresh.
+        let cache = std::env::current_exe()
+            .and_then(std::fs::metadata)
+            .ok()
+            .and_then(|m| {
+                let modified = m.modified().ok()?.duration_since(std::time::UNIX_EPOCH).ok()?;
+                Some(format!("{}:{}:{}", m.len(), modified.as_nanos(), THEME))
+            })
+            .map(|identity| (root.join(HIGHLIGHT_CACHE), identity));
         Ok(RenderContext {
             tera,
             syntaxes: SyntaxSet::load_defaults_newlines(),
             css,
+            cache,
             out_dir: out_dir.into(),
         })
     }
@@ -201,6 +219,36 @@ impl RenderContext {
     }
 
     fn highlight_with(
+        &self,
+        syntax: &syntect::parsing::SyntaxReference,
+        text: &str,
+    ) -> Result<String, String> {
+        // Highlighting is most of a render's time, and most code has not changed since the
+        // last render: the same text, syntax and binary give the same HTML.
+        let cached = self.cache.as_ref().map(|(dir, identity)| {
+            let key = Fingerprint::of(format!("{identity}\0{}\0{text}", syntax.name)).hex();
+            dir.join(&key[..2]).join(&key)
+        });
+        if let Some(html) = cached.as_ref().and_then(|p| std::fs::read_to_string(p).ok()) {
+            return Ok(html);
+        }
+        let html = self.highlight_fresh(syntax, text)?;
+        if let Some(path) = cached {
+            // Best effort, atomic: a failed write costs the next run a highlight, no more.
+            if let Some(dir) = path.parent() {
+                let tmp = path.with_extension(format!("tmp{}", std::process::id()));
+                let written = std::fs::create_dir_all(dir)
+                    .and_then(|_| std::fs::write(&tmp, &html))
+                    .and_then(|_| std::fs::rename(&tmp, &path));
+                if written.is_err() {
+                    let _ = std::fs::remove_file(&tmp);
+                }
+            }
+        }
+        Ok(html)
+    }
+
+    fn highlight_fresh(
         &self,
         syntax: &syntect::parsing::SyntaxReference,
         text: &str,

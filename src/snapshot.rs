@@ -149,24 +149,79 @@ pub fn load_chapters(root: &Path) -> Result<Vec<Result<Chapter, Finding>>, Snaps
     Ok(out)
 }
 
+/// What every chapter of a course reads alike, read once for all of them: the course's
+/// rules (`chapter/course.yaml`) and the wall-clock ledger.
+#[derive(Debug, Clone)]
+pub struct Shared {
+    /// The declared rules, or why the course file cannot be read.
+    pub rules: Result<crate::course::Rules, Finding>,
+    /// The ledger.
+    pub ledger: Ledger,
+}
+
+/// Read what the chapters of the tree at `root` share.
+pub fn shared(root: &Path) -> Result<Shared, SnapshotError> {
+    let ledger = ledger::load(root)
+        .map_err(|source| SnapshotError::Io { path: PathBuf::from(ledger::LEDGER_FILE), source })?;
+    Ok(Shared { rules: rules::declared(root)?, ledger })
+}
+
 /// Read `chapter`'s artifact, prose and included files from the tree, and check the
 /// course's rules on them. It runs on one parse thread
 /// ([`crate::nesting::on_parse_stack`]), which every parser inside shares.
 pub fn take(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
+    let shared = shared(&chapter.root)?;
+    take_in(chapter, &shared)
+}
+
+/// [`take`], with the course's shared inputs already read.
+pub fn take_in(chapter: Chapter, shared: &Shared) -> Result<Snapshot, SnapshotError> {
     crate::nesting::on_parse_stack(|| {
-        let mut snap = read(chapter)?;
-        match rules::declared(&snap.chapter.root)? {
+        let mut snap = read(chapter, &shared.ledger)?;
+        match &shared.rules {
             Ok(declared) => {
-                let found = rules::check(&snap, &declared)?;
+                let found = rules::check(&snap, declared)?;
                 snap.findings.extend(found);
             }
-            Err(finding) => snap.findings.push(finding),
+            Err(finding) => snap.findings.push(finding.clone()),
         }
         Ok(snap)
     })
 }
 
-fn read(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
+/// Snapshots of `chapters`, taken on every core and returned in their order (each is its
+/// own work: the result does not depend on the thread count).
+pub fn take_all(chapters: Vec<Chapter>, shared: &Shared) -> Vec<Result<Snapshot, SnapshotError>> {
+    let threads =
+        std::thread::available_parallelism().map_or(1, |n| n.get()).min(chapters.len().max(1));
+    let mut slots: Vec<Option<Chapter>> = chapters.into_iter().map(Some).collect();
+    let jobs: Vec<Vec<(usize, Chapter)>> = (0..threads)
+        .map(|t| {
+            (t..slots.len())
+                .step_by(threads)
+                .filter_map(|i| slots[i].take().map(|c| (i, c)))
+                .collect()
+        })
+        .collect();
+    let mut done: Vec<(usize, Result<Snapshot, SnapshotError>)> = std::thread::scope(|scope| {
+        let workers: Vec<_> = jobs
+            .into_iter()
+            .map(|job| {
+                scope.spawn(move || {
+                    job.into_iter().map(|(i, c)| (i, take_in(c, shared))).collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
+            .collect()
+    });
+    done.sort_by_key(|(i, _)| *i);
+    done.into_iter().map(|(_, r)| r).collect()
+}
+
+fn read(chapter: Chapter, ledger: &Ledger) -> Result<Snapshot, SnapshotError> {
     let mut snap = Snapshot {
         chapter,
         artifact: None,
@@ -207,9 +262,7 @@ fn read(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
     }
 
     // What was measured, and from which code.
-    let ledger = ledger::load(&snap.chapter.root)
-        .map_err(|source| SnapshotError::Io { path: PathBuf::from(ledger::LEDGER_FILE), source })?;
-    let index = snap.measurements(&ledger)?;
+    let index = snap.measurements(ledger)?;
 
     // The prose and its directives.
     let prose_path = snap.chapter.dir.join(prose::PROSE_FILE);
