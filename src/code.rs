@@ -14,6 +14,7 @@
 //! fingerprint of a run of it with a given configuration); [`token_hash`] hashes one
 //! source text.
 
+use crate::located::LineError;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Component, Path, PathBuf};
 
@@ -272,7 +273,7 @@ pub fn source_hash(rel: &Path, bytes: &[u8]) -> Result<String, CodeError> {
     if ext == "rs" {
         return rust_hash(rel, text);
     }
-    python::token_hash(text).map(|f| f.hex()).map_err(|(line, message)| {
+    python::token_hash(text).map(|f| f.hex()).map_err(|LineError { line, message }| {
         CodeError::at(
             rel,
             line,
@@ -371,7 +372,7 @@ fn command_inputs(chapter: &Chapter, spec: &MeasureSpec) -> Result<Inputs, CodeE
 /// sha256 of the token stream of Rust source `text`, with comments, doc comments
 /// (`#[doc = ...]` attributes) and whitespace dropped. An error gives the 1-based line
 /// of a lexing problem (an unclosed delimiter or string).
-pub fn token_hash(text: &str) -> Result<Fingerprint, (usize, String)> {
+pub fn token_hash(text: &str) -> Result<Fingerprint, LineError> {
     lex(text, |_| ()).map(|(hash, ())| hash)
 }
 
@@ -380,7 +381,7 @@ pub fn token_hash(text: &str) -> Result<Fingerprint, (usize, String)> {
 pub fn lex<T: Send>(
     text: &str,
     also: impl FnOnce(TokenStream) -> T + Send,
-) -> Result<(Fingerprint, T), (usize, String)> {
+) -> Result<(Fingerprint, T), LineError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     // A shebang line is not a token.
     let text = match text.strip_prefix("#!") {
@@ -393,9 +394,12 @@ pub fn lex<T: Send>(
     crate::nesting::on_parse_stack(|| {
         let stream = text
             .parse::<TokenStream>()
-            .map_err(|e| (e.span().start().line.max(1), e.to_string()))?;
+            .map_err(|e| LineError::at(e.span().start().line.max(1), e.to_string()))?;
         crate::nesting::stream_depth(stream.clone()).map_err(|deep| {
-            (deep.line, region::RegionErrorKind::TooDeep { limit: deep.limit }.to_string())
+            LineError::at(
+                deep.line,
+                region::RegionErrorKind::TooDeep { limit: deep.limit }.to_string(),
+            )
         })?;
         let mut h = Sha256::new();
         encode(stream.clone(), &mut h);
@@ -674,7 +678,7 @@ pub fn inputs(chapter: &Chapter) -> Result<Inputs, CodeError> {
             let text = read_text(root, file)?;
             let (hash, references) =
                 lex(&text, |stream| compiled::references(stream, dir, file_dir)).map_err(
-                    |(line, message)| {
+                    |LineError { line, message }| {
                         CodeError::at(
                             file,
                             line,
@@ -714,7 +718,7 @@ pub fn inputs(chapter: &Chapter) -> Result<Inputs, CodeError> {
     let mut regions = BTreeMap::new();
     let mut region_lines = BTreeMap::new();
     for r in &regions_parsed.regions {
-        let hash = token_hash(&r.text).map_err(|(line, message)| {
+        let hash = token_hash(&r.text).map_err(|LineError { line, message }| {
             CodeError::at(&artifact_rel, r.start_line + line, message)
         })?;
         regions.insert(r.name.clone(), hash.hex());
@@ -818,7 +822,7 @@ fn read_text(root: &Path, rel: &Path) -> Result<String, CodeError> {
 }
 
 fn rust_hash(rel: &Path, text: &str) -> Result<String, CodeError> {
-    token_hash(text).map(|f| f.hex()).map_err(|(line, message)| {
+    token_hash(text).map(|f| f.hex()).map_err(|LineError { line, message }| {
         CodeError::at(rel, line, format!("cannot read its tokens: {message}; fix the Rust syntax"))
     })
 }
@@ -856,7 +860,8 @@ mod tests {
 
     #[test]
     fn lexing_errors_name_the_line() {
-        let (line, _) = token_hash("fn f() {\n    let s = 1;\n    (\n}\n").unwrap_err();
+        let LineError { line, .. } =
+            token_hash("fn f() {\n    let s = 1;\n    (\n}\n").unwrap_err();
         assert!((1..=4).contains(&line), "{line}");
     }
 

@@ -21,6 +21,7 @@
 //!
 //! Entry points: [`Index::build`] and [`check`].
 
+use crate::located::LineError;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
@@ -207,12 +208,13 @@ impl Index {
             crates: crates.into_iter().map(|c| c.replace('-', "_")).collect(),
             ..Index::default()
         };
-        let symbols =
-            region::symbols(artifact_text).map_err(|(l, m)| (artifact.to_string(), l, m))?;
+        let symbols = region::symbols(artifact_text)
+            .map_err(|LineError { line: l, message: m }| (artifact.to_string(), l, m))?;
         index.flags = symbols.iter().filter(|s| s.kind == SymbolKind::Flag).cloned().collect();
         index.add(symbols);
         for (path, text) in sources {
-            let mut symbols = region::symbols(text).map_err(|(l, m)| (path.clone(), l, m))?;
+            let mut symbols = region::symbols(text)
+                .map_err(|LineError { line: l, message: m }| (path.clone(), l, m))?;
             // Only the artifact's own bindings and imports are the chapter's names.
             symbols.retain(|s| !matches!(s.kind, SymbolKind::Local | SymbolKind::Flag));
             index.add(symbols);

@@ -2,8 +2,9 @@
 //! their artifacts, measures their artifacts, and checks that shown code, prose, measured
 //! numbers and lock never drift apart.
 //!
-//! Modules are layered one way: [`region`] → [`fingerprint`] → [`chapter`] → [`prose`]
-//! → [`cargo`] → [`compiled`] (what a build reads) → [`code`] (the code fingerprint) → [`measured`] (records) and [`ledger`]
+//! Modules are layered one way: [`located`] (an error at a line) → [`region`] →
+//! [`fingerprint`] → [`chapter`] → [`prose`] → [`cargo`] → [`compiled`] (what a build
+//! reads) → [`code`] (the code fingerprint) → [`measured`] (records) and [`ledger`]
 //! (wall-clock) → [`bindings`], [`numbers`] and [`coderef`] (the prose's data, typed
 //! numbers and code references) → [`snapshot`] (with [`finding`], the gate's
 //! vocabulary, and [`rules`], the course's rules from [`course`], reading Python with
@@ -24,6 +25,7 @@ pub mod course;
 pub mod finding;
 pub mod fingerprint;
 pub mod ledger;
+pub mod located;
 pub mod lock;
 pub mod markup;
 pub mod measure;

@@ -20,6 +20,7 @@
 //! Entry point: [`sync`]. Writing and checking share it, and both compute the lock with
 //! [`Lock::compute`].
 
+use crate::located::LineError;
 use std::collections::BTreeMap;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
@@ -97,10 +98,10 @@ impl Lock {
     }
 
     /// Parse lock text. Errors carry the 1-based line of the problem.
-    pub fn parse(text: &str) -> Result<Lock, (usize, String)> {
+    pub fn parse(text: &str) -> Result<Lock, LineError> {
         let lock: Lock = serde_yaml::from_str(text).map_err(|e| {
             let line = e.location().map_or(1, |l| l.line());
-            (line, crate::chapter::without_location(&e.to_string()).to_string())
+            LineError::at(line, crate::chapter::without_location(&e.to_string()))
         })?;
         for (record, hash) in &lock.measured {
             if Fingerprint::from_hex(hash).is_none() {
@@ -108,7 +109,7 @@ impl Lock {
                     .lines()
                     .position(|l| l.trim_start().starts_with(&format!("{record}:")))
                     .map_or(1, |i| i + 1);
-                return Err((
+                return Err(LineError::at(
                     line,
                     format!("`{record}`: `{hash}` is not a 64-digit lowercase sha256"),
                 ));
@@ -117,7 +118,7 @@ impl Lock {
         for (file, regions) in &lock.regions {
             for (region, hash) in regions {
                 if Fingerprint::from_hex(hash).is_none() {
-                    return Err((
+                    return Err(LineError::at(
                         entry_line(text, file, region),
                         format!("`{file}` `{region}`: `{hash}` is not a 64-digit lowercase sha256"),
                     ));
@@ -195,7 +196,7 @@ pub fn sync(snapshot: &Snapshot, mode: Mode) -> Result<Vec<Finding>, LockError> 
     };
     let locked = match Lock::parse(&text) {
         Ok(lock) => lock,
-        Err((line, message)) => return Ok(vec![invalid(line, message)]),
+        Err(LineError { line, message }) => return Ok(vec![invalid(line, message)]),
     };
     let mut findings = Vec::new();
     if locked.chapter != id {
@@ -330,10 +331,11 @@ mod tests {
     #[test]
     fn bad_hashes_and_unknown_keys_are_rejected_with_lines() {
         let text = sample().to_yaml().replace(&Fingerprint::of("z").hex(), "abc");
-        let (line, message) = Lock::parse(&text).unwrap_err();
+        let LineError { line, message } = Lock::parse(&text).unwrap_err();
         assert_eq!(line, entry_line(&text, "walk.rs", "z"));
         assert!(message.contains("sha256"), "{message}");
-        let (line, _) = Lock::parse("chapter: a\nregions: {}\nextra: 1\n").unwrap_err();
+        let LineError { line, .. } =
+            Lock::parse("chapter: a\nregions: {}\nextra: 1\n").unwrap_err();
         assert_eq!(line, 3);
     }
 

@@ -18,6 +18,7 @@
 //!
 //! Entry point: [`run`].
 
+use crate::located::LineError;
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use std::io::{BufRead, BufReader, IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -843,7 +844,7 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
                     diff("provenance.code", &code(&committed), &code(fresh), &mut out);
                     differences.extend(out.into_iter().map(|d| format!("seed{seed}: {d}")));
                 }
-                Err((line, message)) => {
+                Err(LineError { line, message }) => {
                     differences.push(format!("seed{seed}: {}:{line}: {message}", rel.display()))
                 }
             }

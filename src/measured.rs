@@ -24,6 +24,7 @@
 //! Entry points: [`load`] reads a chapter's records; [`Record::to_json`] writes one;
 //! [`config_hash`] is the configuration's part of the code fingerprint.
 
+use crate::located::LineError;
 use std::collections::BTreeMap;
 use std::io;
 use std::path::PathBuf;
@@ -98,7 +99,7 @@ pub struct RecordFile {
     /// sha256 of the file's bytes.
     pub hash: Fingerprint,
     /// The record, or the line and reason it cannot be used.
-    pub record: Result<Record, (usize, String)>,
+    pub record: Result<Record, LineError>,
 }
 
 impl Record {
@@ -190,9 +191,9 @@ pub fn load(chapter: &Chapter) -> io::Result<Vec<RecordFile>> {
 }
 
 /// Parse record bytes and check they belong to `chapter` and `seed`.
-pub fn parse(bytes: &[u8], chapter: &str, seed: u64) -> Result<Record, (usize, String)> {
+pub fn parse(bytes: &[u8], chapter: &str, seed: u64) -> Result<Record, LineError> {
     let record: Record = serde_json::from_slice(bytes).map_err(|e| {
-        (e.line().max(1), crate::chapter::without_location(&e.to_string()).to_string())
+        LineError::at(e.line().max(1), crate::chapter::without_location(&e.to_string()))
     })?;
     let line_of = |key: &str| {
         let needle = format!("\"{key}\":");
@@ -202,18 +203,24 @@ pub fn parse(bytes: &[u8], chapter: &str, seed: u64) -> Result<Record, (usize, S
             .map_or(1, |i| i + 1)
     };
     if record.schema != SCHEMA {
-        return Err((
+        return Err(LineError::at(
             line_of("schema"),
             format!("schema {} is not {SCHEMA}, the one this tool reads", record.schema),
         ));
     }
     if record.chapter != chapter {
-        return Err((line_of("chapter"), format!("it is for chapter `{}`", record.chapter)));
+        return Err(LineError::at(
+            line_of("chapter"),
+            format!("it is for chapter `{}`", record.chapter),
+        ));
     }
     if record.seed != seed {
-        return Err((line_of("seed"), format!("it is the record of seed {}", record.seed)));
+        return Err(LineError::at(
+            line_of("seed"),
+            format!("it is the record of seed {}", record.seed),
+        ));
     }
-    check_metrics(&record.metrics).map_err(|m| (line_of("metrics"), m))?;
+    check_metrics(&record.metrics).map_err(|m| LineError::at(line_of("metrics"), m))?;
     Ok(record)
 }
 

@@ -5,6 +5,8 @@
 //! module a file imports), [`token_hash`] (the code fingerprint of a Python source) and
 //! [`symbols`] (what the prose's code references can name).
 
+use crate::located::LineError;
+
 /// One module a Python file imports.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Import {
@@ -125,7 +127,7 @@ fn is_docstring(node: tree_sitter::Node<'_>) -> bool {
 /// Layout that does not change the tree (spacing, line breaks inside brackets, blank
 /// lines) leaves it unchanged; a changed literal, operator, name or block structure
 /// changes it. A syntax error gives its 1-based line.
-pub fn token_hash(text: &str) -> Result<crate::fingerprint::Fingerprint, (usize, String)> {
+pub fn token_hash(text: &str) -> Result<crate::fingerprint::Fingerprint, LineError> {
     use sha2::{Digest, Sha256};
     let tree = parse(text);
     let bytes = text.as_bytes();
@@ -136,7 +138,7 @@ pub fn token_hash(text: &str) -> Result<crate::fingerprint::Fingerprint, (usize,
         let node = cursor.node();
         if node.is_error() || node.is_missing() {
             let what = if node.is_missing() { "something is missing" } else { "a syntax error" };
-            return Err((node.start_position().row + 1, format!("{what} here")));
+            return Err(LineError::at(node.start_position().row + 1, format!("{what} here")));
         }
         let skip = node.kind() == "comment" || is_docstring(node);
         if !skip {
@@ -168,7 +170,7 @@ pub fn token_hash(text: &str) -> Result<crate::fingerprint::Fingerprint, (usize,
 
 /// The tokens [`token_hash`] hashes, in order, each with its 1-based line: where two
 /// versions of a source first differ.
-pub fn tokens(text: &str) -> Result<Vec<(String, usize)>, (usize, String)> {
+pub fn tokens(text: &str) -> Result<Vec<(String, usize)>, LineError> {
     let tree = parse(text);
     let bytes = text.as_bytes();
     let mut out = Vec::new();
@@ -176,7 +178,7 @@ pub fn tokens(text: &str) -> Result<Vec<(String, usize)>, (usize, String)> {
     loop {
         let node = cursor.node();
         if node.is_error() || node.is_missing() {
-            return Err((node.start_position().row + 1, "a syntax error here".to_string()));
+            return Err(LineError::at(node.start_position().row + 1, "a syntax error here"));
         }
         let skip = node.kind() == "comment" || is_docstring(node);
         if !skip {
@@ -520,7 +522,7 @@ mod tests {
         let out_of_loop = "for i in range(3):\n    x = i\ny = x\n";
         assert_ne!(h(moved), h(out_of_loop), "indentation is block structure");
         let err = token_hash("def f(:\n    pass\n").unwrap_err();
-        assert_eq!(err.0, 1, "{err:?}");
+        assert_eq!(err.line, 1, "{err:?}");
     }
 
     #[test]

@@ -17,6 +17,7 @@
 //!
 //! Entry point: [`parse`].
 
+use crate::located::LineError;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
@@ -685,7 +686,7 @@ fn check_rust(path: &Path, region: &mut Region) -> Result<(), RegionError> {
 
 /// Every symbol a whole Rust source file defines, imports or binds, with the file's
 /// lines. An error is the parser's message and its 1-based line.
-pub fn symbols(text: &str) -> Result<Vec<Symbol>, (usize, String)> {
+pub fn symbols(text: &str) -> Result<Vec<Symbol>, LineError> {
     // As `syn::parse_file` reads a file, but lexed once for the depth check and the parse.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let text = match text.strip_prefix("#!") {
@@ -694,12 +695,12 @@ pub fn symbols(text: &str) -> Result<Vec<Symbol>, (usize, String)> {
         }
         _ => text,
     };
-    let error = |e: syn::Error| (e.span().start().line.max(1), e.to_string());
+    let error = |e: syn::Error| LineError::at(e.span().start().line.max(1), e.to_string());
     nesting::on_parse_stack(|| {
         let stream: proc_macro2::TokenStream =
             text.parse().map_err(|e: proc_macro2::LexError| error(e.into()))?;
         nesting::stream_depth(stream.clone()).map_err(|deep| {
-            (deep.line, RegionErrorKind::TooDeep { limit: deep.limit }.to_string())
+            LineError::at(deep.line, RegionErrorKind::TooDeep { limit: deep.limit }.to_string())
         })?;
         let file: syn::File = syn::parse2(stream).map_err(error)?;
         let mut indexer = Indexer { base: 1, parents: Vec::new(), symbols: Vec::new() };

@@ -47,6 +47,7 @@
 //!
 //! Entry points: [`write`], [`read`], [`merge`], [`matrix`].
 
+use crate::located::LineError;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
@@ -499,9 +500,13 @@ pub fn read(dir: &Path) -> Result<Shard, ShardError> {
         let bytes = read_bounded(&path, MAX_RECORD_BYTES).map_err(|e| {
             corrupt(&path, format!("cannot be read ({e}): the shard is incomplete"))
         })?;
-        let record = measured::parse(&bytes, chapter, seed).map_err(|(line, message)| {
-            corrupt(&path, format!("line {line}: {message}: the record is truncated or corrupt"))
-        })?;
+        let record =
+            measured::parse(&bytes, chapter, seed).map_err(|LineError { line, message }| {
+                corrupt(
+                    &path,
+                    format!("line {line}: {message}: the record is truncated or corrupt"),
+                )
+            })?;
         if Fingerprint::of(&bytes).hex() != entry.sha256 {
             return Err(corrupt(
                 &path,

@@ -7,6 +7,7 @@
 //!
 //! Entry point: [`take`].
 
+use crate::located::LineError;
 use std::collections::{BTreeMap, BTreeSet};
 use std::io;
 use std::path::{Path, PathBuf};
@@ -386,7 +387,7 @@ impl Snapshot {
                 Ok(record) => {
                     self.views.insert(r.seed, bindings::view(record));
                 }
-                Err((line, message)) => self.findings.push(Finding::new(
+                Err(LineError { line, message }) => self.findings.push(Finding::new(
                     &r.repo_path,
                     *line,
                     FindingKind::RecordInvalid {
