@@ -65,6 +65,13 @@ impl Mlp {
         Ok((loaded.mlp, loaded.extra))
     }
 
+    /// Reads a network from the bytes of a safetensors file (as
+    /// [`Mlp::load_safetensors_full`] does from a file), for callers without a
+    /// file system such as a WebAssembly page; `source` names the bytes in errors.
+    pub fn decode_safetensors(bytes: &[u8], source: &Path) -> Result<Loaded, NnError> {
+        decode(bytes, source)
+    }
+
     /// Like [`Mlp::load_safetensors`], also returning the `__metadata__` map.
     pub fn load_safetensors_full(path: &Path) -> Result<Loaded, NnError> {
         let bytes = fs::read(path).map_err(|source| NnError::Io {
