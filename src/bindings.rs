@@ -802,6 +802,7 @@ mod tests {
                 dirty: true,
                 wall_seconds: 1.0,
                 timings: json!({}),
+                kept: BTreeMap::new(),
             },
         }
     }

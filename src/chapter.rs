@@ -46,6 +46,11 @@ pub struct Meta {
     /// How to measure a chapter whose artifact is not a cargo binary.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub measure: Option<MeasureSpec>,
+    /// Files the artifact writes into `--out` that `cargo xtask measure` keeps, for the
+    /// default seed, in `measured/` next to the records (e.g. trained weights), their
+    /// sha256 in that seed's record. Plain file names.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub keep: Vec<String>,
     /// The seed the page shows first (0 when unset).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub default_seed: Option<u64>,

@@ -68,6 +68,8 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
                 report.chapters.push(ch.id().to_string());
                 let snap = snapshot::take(ch)?;
                 report.findings.extend(check_snapshot(&snap)?);
+                report.findings.extend(crate::demo::check(&snap.chapter));
+                report.findings.extend(crate::kept::check(&snap.chapter, &snap.records));
                 outlines.push(site::outline(&snap, crate::render::RESERVED_IDS));
             }
             Err(finding) => {

@@ -57,6 +57,9 @@ pub enum Error {
     /// `serve` could not start or watch.
     #[error("{0}")]
     Serve(String),
+    /// `build-demo` failed.
+    #[error(transparent)]
+    Demo(crate::demo::DemoError),
     /// `new` refused or failed; nothing was written.
     #[error(transparent)]
     New(#[from] crate::scaffold::NewError),
@@ -90,6 +93,40 @@ pub fn changed(root_dir: Option<PathBuf>, since: &str) -> Result<ExitCode, Error
         if !out.stdout.is_empty() {
             println!("{}", chapter.id());
         }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Build the WebAssembly demo of the chapter `id` (or of every chapter with a demo
+/// crate) and write it, with its provenance, into the chapter's `demo/`.
+pub fn build_demo(root_dir: Option<PathBuf>, id: Option<String>) -> Result<ExitCode, Error> {
+    let root = root(root_dir)?;
+    let root = root.canonicalize().map_err(|_| SnapshotError::Root { path: root.clone() })?;
+    let chapters: Vec<_> =
+        snapshot::load_chapters(&root)?.into_iter().filter_map(Result::ok).collect();
+    let with_demo: Vec<_> = chapters
+        .iter()
+        .filter(|c| id.as_deref().is_none_or(|id| c.id() == id))
+        .filter(|c| crate::demo::crate_dir(c).is_some())
+        .collect();
+    if with_demo.is_empty() {
+        let which = id.map_or("No chapter".to_string(), |id| format!("Chapter `{id}`"));
+        return Err(Error::Demo(crate::demo::DemoError::NoDemo(format!(
+            "{which} has a demo crate (`{}/Cargo.toml` in the chapter directory); add one, or pass the id of a chapter that has one",
+            crate::demo::DEMO_DIR
+        ))));
+    }
+    for chapter in with_demo {
+        let record = crate::demo::build(chapter).map_err(Error::Demo)?;
+        let dir = chapter.dir.join(crate::demo::DEMO_DIR);
+        println!(
+            "{}: wrote {}/{} ({} sources); commit {}/",
+            chapter.id(),
+            dir.display(),
+            record.wasm,
+            record.files.len(),
+            dir.display()
+        );
     }
     Ok(ExitCode::SUCCESS)
 }

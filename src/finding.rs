@@ -167,6 +167,26 @@ pub enum FindingKind {
         /// What changed: files, regions, dependency versions, configuration.
         changes: Vec<String>,
     },
+    /// A file the chapter keeps next to its records (`keep:` in meta.yaml) is missing or
+    /// differs from the sha256 its record holds.
+    KeptFileChanged {
+        /// The chapter id.
+        chapter: String,
+        /// The kept file, relative to the chapter directory.
+        file: String,
+        /// The record that holds its sha256, relative to the chapter directory.
+        record: String,
+        /// What happened to it.
+        what: &'static str,
+    },
+    /// The chapter's committed WebAssembly demo was built from other code than the tree
+    /// has, or its build files are missing or were edited after the build.
+    StaleDemo {
+        /// The chapter id.
+        chapter: String,
+        /// What differs: changed, new or gone sources, or the build files themselves.
+        changes: Vec<String>,
+    },
     /// A measured record differs from the one the page was rendered from, or the lock
     /// and the records disagree on which records exist.
     RecordChanged {
@@ -278,6 +298,8 @@ impl FindingKind {
             FindingKind::RegionUnlocked { .. } => "region-unlocked",
             FindingKind::RegionLost { .. } => "region-lost",
             FindingKind::StaleMeasurement { .. } => "stale-measurement",
+            FindingKind::StaleDemo { .. } => "stale-demo",
+            FindingKind::KeptFileChanged { .. } => "kept-file-changed",
             FindingKind::RecordChanged { .. } => "record-changed",
             FindingKind::RecordInvalid { .. } => "record-invalid",
             FindingKind::CodeUnreadable { .. } => "code-unreadable",
@@ -370,6 +392,16 @@ impl FindingKind {
                  and commit measured/, chapter/wallclock.csv and chapter.lock",
                 records.join(", "),
                 if records.len() == 1 { "was" } else { "were" },
+                changes.join("; ")
+            ),
+            FindingKind::KeptFileChanged { chapter, file, record, what } => format!(
+                "{file} {what} {record}; files a run keeps are \
+                 written only by `cargo xtask measure {chapter}`: rerun it and commit measured/, \
+                 or restore the file with git"
+            ),
+            FindingKind::StaleDemo { chapter, changes } => format!(
+                "the committed demo build does not match the tree: {}; rebuild it with \
+                 `cargo xtask build-demo {chapter}` and commit the chapter's demo/",
                 changes.join("; ")
             ),
             FindingKind::RecordChanged { chapter, record, detail } => format!(

@@ -698,6 +698,7 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
         command_prefix.push_str(&format!(" --bin {}", inputs.bin));
     }
     command_prefix.push_str(" --");
+    let default_seed = chapter.meta.default_seed.unwrap_or(0);
     let mut records: BTreeMap<u64, Record> = BTreeMap::new();
     for (&seed, r) in &ran {
         let metrics = read_json(&r.dir.join("metrics.json"), seed)?;
@@ -749,9 +750,15 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
                 dirty: machine.dirty,
                 wall_seconds: r.wall_seconds,
                 timings,
+                kept: BTreeMap::new(),
             },
             metrics,
         };
+        let mut record = record;
+        if seed == default_seed {
+            record.provenance.kept = crate::kept::collect(&chapter, &r.dir)
+                .map_err(|e| MeasureError::Output { seed, message: e.message })?;
+        }
         measured::check_metrics(&record.metrics).map_err(|message| MeasureError::Output {
             seed,
             message: format!("metrics.json cannot be a record: {message}"),
@@ -781,6 +788,8 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
                         serde_json::to_value(&r.provenance.code).unwrap_or(Value::Null)
                     };
                     diff("provenance.code", &code(&committed), &code(fresh), &mut out);
+                    let kept = |r: &Record| serde_json::json!(r.provenance.kept);
+                    diff("provenance.kept", &kept(&committed), &kept(fresh), &mut out);
                     differences.extend(out.into_iter().map(|d| format!("seed{seed}: {d}")));
                 }
                 Err((line, message)) => {
@@ -823,6 +832,11 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
         seeds: Some(opts.seeds.clone()),
         records_tier: Some(tier),
     })?;
+    // The kept files follow their record into the tree.
+    if let (Some(record), Some(r)) = (records.get(&default_seed), ran.get(&default_seed)) {
+        crate::kept::install(&chapter, &r.dir, &record.provenance.kept)
+            .map_err(|e| MeasureError::Output { seed: default_seed, message: e.message })?;
+    }
     let _ = std::fs::remove_dir_all(&run_dir);
     Ok(Outcome::Written {
         records: merged.records,

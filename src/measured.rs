@@ -84,6 +84,10 @@ pub struct Provenance {
     pub wall_seconds: f64,
     /// The artifact's `timings.json` (seconds per phase), verbatim.
     pub timings: Value,
+    /// Files of the run the chapter keeps next to its records (`keep:` in meta.yaml; the
+    /// default seed's record only): file name → sha256 of its bytes.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub kept: BTreeMap<String, String>,
 }
 
 /// A record file of a chapter, as read from the tree.

@@ -11,6 +11,8 @@
 //! - `inline_svg(path=...)`: an SVG file of the chapter, checked to be one `<svg>` element
 //!   with no script, for inlining with `| safe`.
 //! - `chapter_file(path=...)`: `path` itself, after checking that the chapter has it.
+//! - `inline_script(path=...)` and `inline_base64(path=...)`: a file embedded in the page
+//!   (see [`embed`](crate::embed)).
 //! - the filter `markdown`: markdown to HTML, raw HTML escaped.
 //!
 //! Templates ending in `.html` are autoescaped. Every file a function reads is resolved
@@ -335,6 +337,7 @@ pub fn tera(chapter: &Chapter, templates: &Templates) -> Result<tera::Tera, (Pat
         Ok(Value::String(format!("{SECTION_OPEN}{name}{SECTION_CLOSE}")))
     });
     tera.register_function("interval_chart", interval_chart);
+    crate::embed::register(&mut tera, chapter);
     let files = Files { chapter: chapter.clone(), cache: Arc::default() };
     let f = files.clone();
     tera.register_function("load_data", move |a: &Args| {

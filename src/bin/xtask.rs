@@ -1,5 +1,5 @@
 //! The author's entry points: `cargo xtask render-chapter`, `cargo xtask check`,
-//! `cargo xtask measure`, `cargo xtask new` and `cargo xtask serve`.
+//! `cargo xtask measure`, `cargo xtask build-demo`, `cargo xtask new` and `cargo xtask serve`.
 //!
 //! Exit codes: 0 success, 1 a chapter has problems (or drift was found), 2 usage or I/O
 //! error.
@@ -31,6 +31,16 @@ enum Command {
         /// Output directory [default: ROOT/target/site].
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
+        /// Repository root [default: the workspace root above the current directory].
+        #[arg(long, value_name = "DIR")]
+        root: Option<PathBuf>,
+    },
+    /// Build a chapter's live demo for WebAssembly (adding the rustup target when it is
+    /// missing) and write it, a base64 script of it and its provenance into the chapter's
+    /// demo/ directory; the gate reports a build from other code (`stale-demo`).
+    BuildDemo {
+        /// The chapter id [default: every chapter with a demo crate].
+        chapter: Option<String>,
         /// Repository root [default: the workspace root above the current directory].
         #[arg(long, value_name = "DIR")]
         root: Option<PathBuf>,
@@ -178,6 +188,7 @@ fn run() -> Result<ExitCode, cli::Error> {
     match Cli::try_parse()?.command {
         Command::RenderChapter { ids, out, root } => cli::render(root, &ids, out),
         Command::Check { root, format } => cli::check(root, format),
+        Command::BuildDemo { chapter, root } => cli::build_demo(root, chapter),
         Command::Changed { since, root } => cli::changed(root, &since),
         Command::Serve { port, out, root } => cli::serve(root, port, out),
         Command::New { dir, id, title, root } => cli::new_chapter(

@@ -1,0 +1,93 @@
+// The wasm side of the demo's parity test (run with `node --test`, no npm packages):
+// the committed module must reproduce what the native build computed (tests/expected.rs
+// writes parity/*.json): (a) the expert's episodes end in the same f32 bits; (b) BC's and
+// the selected policy's outcomes on the default seed's 200 test starts agree on at least
+// 97% of starts, and the wasm success rate lies inside the native rate's 95% Wilson
+// interval.
+"use strict";
+const { test } = require("node:test");
+const assert = require("node:assert/strict");
+const fs = require("node:fs");
+const path = require("node:path");
+
+require("../glue.js");
+const demo = globalThis.chapterDemo;
+
+const demoDir = path.join(__dirname, "..");
+const provenance = JSON.parse(fs.readFileSync(path.join(demoDir, "provenance.json"), "utf8"));
+const wasm = fs.readFileSync(path.join(demoDir, provenance.wasm));
+const parityDir = process.env.CHAPTERKIT_DEMO_PARITY || path.join(demoDir, "parity");
+const weightsDir = process.env.CHAPTERKIT_DEMO_WEIGHTS || path.join(demoDir, "..", "measured");
+
+function wilson(k, n, z = 1.959963985) {
+  const p = k / n;
+  const denom = 1 + (z * z) / n;
+  const centre = (p + (z * z) / (2 * n)) / denom;
+  const half = (z * Math.sqrt((p * (1 - p)) / n + (z * z) / (4 * n * n))) / denom;
+  return [Math.max(0, centre - half), Math.min(1, centre + half)];
+}
+
+test("the sibling script carries the committed module", () => {
+  delete globalThis.chapterDemoWasm;
+  require(path.join(demoDir, provenance.script));
+  const decoded = demo.decodeBase64(globalThis.chapterDemoWasm);
+  assert.ok(Buffer.from(decoded).equals(wasm), `${provenance.script} is not ${provenance.wasm}`);
+});
+
+test("expert episodes end in the native build's bits", async (t) => {
+  const expected = JSON.parse(fs.readFileSync(path.join(parityDir, "expert.json"), "utf8"));
+  const api = await demo.instantiate(wasm);
+  const pane = new api.Pane();
+  let same = 0;
+  for (const episode of expected.episodes) {
+    pane.resetSeed(episode.start);
+    pane.runExpert(1000);
+    const bits = pane.stateBits();
+    assert.deepEqual(bits, episode.state_bits, `start ${episode.start}`);
+    same++;
+  }
+  t.diagnostic(`${same}/${expected.episodes.length} expert episodes bit-identical`);
+  assert.equal(same, 20);
+});
+
+test("policies agree with the native evaluation", async (t) => {
+  const file = path.join(parityDir, "policies.json");
+  const kept = ["bc.safetensors", "policy.safetensors"].filter((f) =>
+    fs.existsSync(path.join(weightsDir, f)),
+  );
+  if (!fs.existsSync(file)) {
+    // Only acceptable while no weights are kept at all (tests/expected.rs checks the same).
+    assert.equal(kept.length, 0, `${file} is missing; run cargo xtask build-demo`);
+    t.skip(`no policy weights in ${weightsDir} yet`);
+    return;
+  }
+  const expected = JSON.parse(fs.readFileSync(file, "utf8"));
+  const api = await demo.instantiate(wasm);
+  const { first, suites, episodes } = expected.starts;
+  const starts = [];
+  for (let s = 0; s < suites; s++) for (let e = 0; e < episodes; e++) starts.push(first + s * 1000 + e);
+  for (const name of ["bc", "selected"]) {
+    const native = expected[name];
+    const pane = new api.Pane();
+    const round = pane.loadPolicy(fs.readFileSync(path.join(weightsDir, native.file)));
+    let agree = 0;
+    let k = 0;
+    let sameSteps = 0;
+    starts.forEach((start, i) => {
+      pane.resetSeed(start);
+      const success = pane.runPolicy(1000) === api.SUCCEEDED ? 1 : 0;
+      k += success;
+      if (success === native.success[i]) agree++;
+      if (pane.state().steps === native.steps[i]) sameSteps++;
+    });
+    const n = starts.length;
+    const [lo, hi] = wilson(native.k, n);
+    t.diagnostic(
+      `${name} (${round}): wasm ${k}/${n}, native ${native.k}/${n} (95% Wilson [${lo.toFixed(3)}, ${hi.toFixed(3)}]); ` +
+        `outcomes agree on ${agree}/${n}, step counts on ${sameSteps}/${n}`,
+    );
+    assert.ok(agree / n >= 0.97, `${name}: outcomes agree on only ${agree}/${n}`);
+    assert.ok(k / n >= lo && k / n <= hi, `${name}: wasm rate ${k}/${n} outside [${lo}, ${hi}]`);
+    pane.free();
+  }
+});

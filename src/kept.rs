@@ -1,0 +1,135 @@
+//! Files a measured run writes besides its metrics that the chapter keeps: `keep:` in
+//! `meta.yaml` names them (e.g. trained weights a page loads); `cargo xtask measure`
+//! copies them, for the default seed, from the run's `--out` into `measured/` next to the
+//! records, and the default seed's record holds their sha256 (`provenance.kept`). So the
+//! record's code fingerprint covers them (kept files from other code are as stale as the
+//! record), and the gate reports a kept file that is missing or was edited
+//! (`kept-file-changed`).
+//!
+//! Entry points: [`collect`] and [`install`] (the measure command) and [`check`] (the gate).
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::chapter::Chapter;
+use crate::finding::{Finding, FindingKind};
+use crate::fingerprint::Fingerprint;
+use crate::measured::{RecordFile, MEASURED_DIR};
+
+/// Where a kept file lives, relative to the chapter directory.
+pub fn key_of(name: &str) -> String {
+    format!("{MEASURED_DIR}/{name}")
+}
+
+/// Why a kept file cannot be kept.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{message}")]
+pub struct KeepError {
+    /// What is wrong, ending with what to do.
+    pub message: String,
+}
+
+/// Whether `name` is a plain file name that cannot clash with a record.
+fn valid_name(name: &str) -> bool {
+    let plain = !name.is_empty() && !name.starts_with('.') && !name.contains(['/', '\\']);
+    plain && !name.ends_with(".json")
+}
+
+/// The kept files of a run that wrote into `out`: name → sha256. Errors when a name is not
+/// a plain file name or the run did not write the file.
+pub fn collect(chapter: &Chapter, out: &Path) -> Result<BTreeMap<String, String>, KeepError> {
+    let mut kept = BTreeMap::new();
+    for name in &chapter.meta.keep {
+        if !valid_name(name) {
+            return Err(KeepError {
+                message: format!(
+                    "{}: `keep: {name}` is not a plain file name (no `/`, no leading `.`, not \
+                     `.json`); name a file the artifact writes into --out",
+                    chapter.meta_path().display()
+                ),
+            });
+        }
+        let bytes = std::fs::read(out.join(name)).map_err(|e| KeepError {
+            message: format!(
+                "the run wrote no `{name}` into --out ({e}), which meta.yaml's `keep:` names; \
+                 write it from the artifact or remove it from `keep:`"
+            ),
+        })?;
+        kept.insert(name.clone(), Fingerprint::of(&bytes).hex());
+    }
+    Ok(kept)
+}
+
+/// Copy the kept files from `out` into the chapter's `measured/`, each atomically.
+pub fn install(
+    chapter: &Chapter,
+    out: &Path,
+    kept: &BTreeMap<String, String>,
+) -> Result<(), KeepError> {
+    let dir = chapter.abs_dir().join(MEASURED_DIR);
+    for name in kept.keys() {
+        let to = dir.join(name);
+        let fail = |e: std::io::Error| KeepError {
+            message: format!("cannot write {} ({e}); check the permissions", to.display()),
+        };
+        let bytes = std::fs::read(out.join(name)).map_err(fail)?;
+        let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+        let written = std::fs::File::create(&tmp)
+            .and_then(|mut f| f.write_all(&bytes).and_then(|()| f.sync_all()))
+            .and_then(|()| std::fs::rename(&tmp, &to));
+        if let Err(e) = written {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(fail(e));
+        }
+    }
+    Ok(())
+}
+
+/// The gate's findings: every file a record says it kept must be in `measured/` with the
+/// bytes it had.
+pub fn check(chapter: &Chapter, records: &[RecordFile]) -> Vec<Finding> {
+    let mut out = Vec::new();
+    let default_seed = chapter.meta.default_seed.unwrap_or(0);
+    for file in records {
+        let Ok(record) = &file.record else { continue };
+        let finding = |name: &str, what| {
+            let key = key_of(name);
+            let kind = FindingKind::KeptFileChanged {
+                chapter: chapter.id().to_string(),
+                file: key.clone(),
+                record: file.key.clone(),
+                what,
+            };
+            Finding::new(chapter.dir.join(key), 1, kind)
+        };
+        if file.seed == default_seed {
+            let unrecorded =
+                chapter.meta.keep.iter().filter(|n| !record.provenance.kept.contains_key(*n));
+            out.extend(unrecorded.map(|n| finding(n, "is not kept yet (measured before `keep:` named it): there is no sha256 for it in")));
+        }
+        for (name, sha) in &record.provenance.kept {
+            let path: PathBuf = chapter.dir.join(key_of(name));
+            let what = match std::fs::read(chapter.root.join(&path)) {
+                Ok(bytes) if Fingerprint::of(&bytes).hex() == *sha => continue,
+                Ok(_) => "was edited after the run: its sha256 is not the one in",
+                Err(_) => "is missing, though its sha256 is in",
+            };
+            out.push(finding(name, what));
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kept_names_are_plain_files_that_are_not_records() {
+        assert!(valid_name("policy.safetensors"));
+        for bad in ["", ".hidden", "a/b", "..", "seed0.json", "a\\b"] {
+            assert!(!valid_name(bad), "{bad:?}");
+        }
+    }
+}
