@@ -426,14 +426,14 @@ fn run() -> Result<(), String> {
         println!("{name}: {} {gain}; Bonferroni {sig_bonferroni}", r.label);
     }
 
-    // Keep the validation-selected policy: it was chosen without looking at test.
-    let best = &policies[best_on_val];
-    let lo = ("norm.lo", &best.norm.lo[..]);
-    let range = ("norm.range", &best.norm.range[..]);
-    let path = args.out.join("policy.safetensors");
-    let round = [("round", rounds[best_on_val].label.as_str())];
-    let saved = best.net.save_safetensors(&path, &[lo, range], &round);
-    saved.map_err(|e| e.to_string())?;
+    // Keep BC's policy and the validation-selected one (chosen without looking at test).
+    for (file, r) in [("bc.safetensors", 0), ("policy.safetensors", best_on_val)] {
+        let (net, norm) = (&policies[r].net, &policies[r].norm);
+        let extra = [("norm.lo", &norm.lo[..]), ("norm.range", &norm.range[..])];
+        let round = [("round", rounds[r].label.as_str())];
+        let saved = net.save_safetensors(&args.out.join(file), &extra, &round);
+        saved.map_err(|e| e.to_string())?;
+    }
     let bonferroni_z = bonferroni_z(args.dagger_iters);
     let metrics = Metrics {
         config: &args,

@@ -6,6 +6,9 @@ course: Robot Learning from the Ground Up
 phase: "Phase 4: Learning from people"
 artifact: dagger.rs
 default_seed: 0
+# The artifact's policies (BC's and the validation-selected round's) for the default seed,
+# kept by `cargo xtask measure` in measured/: the page's live demo runs them.
+keep: [bc.safetensors, policy.safetensors]
 objectives:
   - Explain covariate shift, and why behaviour cloning trained on a narrow set of demonstrations fails on the full task however well it fits them.
   - Implement DAgger's loop (roll out, relabel with the expert, aggregate, retrain) and say what it needs from the expert.
