@@ -1,0 +1,133 @@
+// The live demo on the real chapter's page (templates/demo.html, demo/page.js) in headless
+// Chromium: drag the block to a far start, run BC and the selected round to their verdicts,
+// with no console error, at desktop and phone width; with JS off the demo stays hidden and
+// the poster shows. Also reports the demo's figures (time to the first interactive frame,
+// compute time of one 300-step rollout of both policies) as test diagnostics and in
+// target/demo-figures.json.
+//
+// Run after `cargo xtask render-chapter` (see page.test.js): node --test tests/browser/
+
+"use strict";
+
+const { test, before, after } = require("node:test");
+const assert = require("node:assert/strict");
+const fs = require("node:fs");
+const path = require("node:path");
+const support = require("./support");
+
+const TARGET = path.join(support.REPO, "target");
+const CHAPTER = "site/ch4.2-corrections/index.html";
+
+let server;
+let base;
+let browser;
+
+before(async () => {
+  assert.ok(fs.existsSync(path.join(TARGET, CHAPTER)), `target/${CHAPTER} does not exist: run cargo xtask render-chapter`);
+  ({ server, base } = await support.serveStatic(TARGET));
+  browser = await support.launch();
+});
+
+after(async () => {
+  if (browser) await browser.close();
+  if (server) await new Promise((resolve) => server.close(resolve));
+});
+
+async function ready(page) {
+  await page.waitForSelector("#live-demo[data-state=ready]", { state: "visible", timeout: 20000 });
+}
+
+/// Drags the first pane's block to a far start (towards the upper-left corner).
+async function dragFar(page) {
+  const block = page.locator('#live-demo .demo-pane[data-policy=bc] .demo-block');
+  const box = await block.boundingBox();
+  const svg = await page.locator('#live-demo .demo-pane[data-policy=bc] svg').boundingBox();
+  const from = [box.x + box.width / 2, box.y + box.height / 2];
+  // 80% of the way from the table's centre to its upper-left corner: far from the goal.
+  const to = [svg.x + svg.width * 0.18, svg.y + svg.height * 0.18];
+  await page.mouse.move(from[0], from[1]);
+  await page.mouse.down();
+  for (let i = 1; i <= 10; i++) {
+    await page.mouse.move(from[0] + ((to[0] - from[0]) * i) / 10, from[1] + ((to[1] - from[1]) * i) / 10);
+  }
+  await page.mouse.up();
+}
+
+async function runToVerdicts(page) {
+  await page.selectOption("#live-demo .demo-speed", "10");
+  await page.click("#live-demo .demo-run");
+  await page.waitForSelector("#live-demo[data-state=done]", { timeout: 60000 });
+  return page.$$eval("#live-demo .demo-pane", (panes) =>
+    panes.map((p) => ({ policy: p.dataset.policy, result: p.dataset.result, verdict: p.querySelector(".demo-verdict").textContent })),
+  );
+}
+
+for (const width of [1100, 390]) {
+  test(`JS on, width ${width}: drag to a far start, both policies run to a verdict, no console error`, async (t) => {
+    const { context, page, problems } = await support.open(browser, base + CHAPTER, { width });
+    try {
+      await ready(page);
+      await dragFar(page);
+      const where = await page.textContent("#live-demo .demo-where");
+      assert.match(where, /^Far start/, where);
+      const results = await runToVerdicts(page);
+      for (const r of results) {
+        assert.ok(["success", "failure"].includes(r.result), JSON.stringify(r));
+        assert.match(r.verdict, /^(success in \d+ steps|failure: )/);
+      }
+      t.diagnostic(JSON.stringify(results));
+      const wide = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
+      assert.ok(wide <= 0, `the page is ${wide}px wider than the ${width}px screen`);
+      // Keyboard: the pane takes focus, an arrow key moves the start, Enter runs.
+      await page.focus("#live-demo .demo-pane[data-policy=selected] svg");
+      await page.click("#live-demo .demo-reset");
+      await page.focus("#live-demo .demo-pane[data-policy=selected] svg");
+      await page.keyboard.press("ArrowRight");
+      await page.keyboard.press("Enter");
+      await page.waitForSelector("#live-demo[data-state=done]", { timeout: 60000 });
+      assert.deepEqual(problems, []);
+    } finally {
+      await context.close();
+    }
+  });
+}
+
+test("JS off: the demo stays hidden and the poster shows", async () => {
+  const { context, page, problems } = await support.open(browser, base + CHAPTER, { js: false });
+  try {
+    assert.equal(await page.isVisible("#live-demo"), false);
+    assert.equal(await page.isVisible("#the-task svg"), true);
+    assert.deepEqual(problems, []);
+  } finally {
+    await context.close();
+  }
+});
+
+test("figures: first interactive frame and one 300-step rollout of both policies", async (t) => {
+  const { context, page, problems } = await support.open(browser, base + CHAPTER);
+  try {
+    await ready(page);
+    const readyMs = Number(await page.getAttribute("#live-demo", "data-ready-ms"));
+    const setupMs = Number(await page.getAttribute("#live-demo", "data-setup-ms"));
+    // A far start from which both run the full 300 steps is the worst case: find one.
+    const runs = await page.evaluate(() => {
+      const section = document.getElementById("live-demo");
+      const out = [];
+      for (let i = 0; i < 5; i++) out.push(section.chapterDemoTime());
+      return out;
+    });
+    const ms = runs.map((r) => r.ms).sort((a, b) => a - b);
+    const figures = {
+      ready_ms_since_navigation: readyMs,
+      setup_ms_after_script_start: setupMs,
+      rollout_both_ms_median_of_5: ms[2],
+      rollout_steps: runs[0].steps,
+    };
+    t.diagnostic(JSON.stringify(figures));
+    fs.writeFileSync(path.join(TARGET, "demo-figures.json"), JSON.stringify(figures, null, 1) + "\n");
+    assert.ok(ms[2] <= 500, `one rollout of both policies took ${ms[2]} ms (target 500 ms)`);
+    assert.deepEqual(problems, []);
+  } finally {
+    await context.close();
+  }
+});
