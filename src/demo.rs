@@ -480,6 +480,77 @@ mod tests {
         }
     }
 
+    /// A tree with one chapter whose demo crate depends on one `chapter/common` crate.
+    fn tree() -> (tempfile::TempDir, Chapter) {
+        let tmp = tempfile::tempdir().unwrap();
+        let root = tmp.path().canonicalize().unwrap();
+        let write = |rel: &str, text: &str| {
+            let path = root.join(rel);
+            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+            std::fs::write(path, text).unwrap();
+        };
+        write("Cargo.lock", "version = 4\n\n[[package]]\nname = \"d\"\nversion = \"0.1.0\"\ndependencies = [\"env\"]\n\n[[package]]\nname = \"env\"\nversion = \"0.1.0\"\n");
+        write(
+            "chapter/x/demo/Cargo.toml",
+            "[package]\nname = \"d\"\n[dependencies]\nenv = { path = \"../../common/env\" }\n",
+        );
+        write("chapter/x/demo/src/lib.rs", "pub fn f() -> u32 { env::g() }\n");
+        write("chapter/common/env/Cargo.toml", "[package]\nname = \"env\"\n");
+        write("chapter/common/env/src/lib.rs", "pub fn g() -> u32 { 1 }\n");
+        write("chapter/x/demo/d.wasm", "module");
+        write("chapter/x/demo/d.js", "script");
+        let meta = b"id: x\ntitle: X\nartifact: a.rs\nobjectives: [o]\n";
+        let meta = crate::chapter::parse_meta(Path::new("meta.yaml"), meta).unwrap();
+        let chapter = Chapter { root: root.clone(), dir: PathBuf::from("chapter/x"), meta };
+        let now = sources(&root, Path::new("chapter/x/demo")).unwrap();
+        let sha = |bytes: &str| Fingerprint::of(bytes).hex();
+        let record = provenance(&now, "d.wasm", &sha("module"), "d.js", &sha("script"), "");
+        write("chapter/x/demo/provenance.json", &serde_json::to_string(&record).unwrap());
+        (tmp, chapter)
+    }
+
+    fn stale(chapter: &Chapter) -> Vec<String> {
+        check(chapter)
+            .into_iter()
+            .map(|f| match f.kind {
+                FindingKind::StaleDemo { changes, .. } => changes.join("; "),
+                other => panic!("{other:?}"),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_gate_names_what_the_committed_build_is_not_from() {
+        let (_tmp, chapter) = tree();
+        let root = chapter.root.clone();
+        assert_eq!(stale(&chapter), Vec::<String>::new());
+        let files = sources(&root, Path::new("chapter/x/demo")).unwrap().files;
+        let names: Vec<&str> = files.keys().map(String::as_str).collect();
+        assert_eq!(
+            names,
+            [
+                "chapter/common/env/Cargo.toml",
+                "chapter/common/env/src/lib.rs",
+                "chapter/x/demo/Cargo.toml",
+                "chapter/x/demo/src/lib.rs"
+            ]
+        );
+        // A comment is not code; a changed literal in a dependency is.
+        let dep = root.join("chapter/common/env/src/lib.rs");
+        std::fs::write(&dep, "// why\npub fn g() -> u32 { 1 }\n").unwrap();
+        assert_eq!(stale(&chapter), Vec::<String>::new());
+        std::fs::write(&dep, "pub fn g() -> u32 { 2 }\n").unwrap();
+        assert_eq!(stale(&chapter), ["`chapter/common/env/src/lib.rs` changed"]);
+        std::fs::write(root.join("chapter/x/demo/d.wasm"), "other").unwrap();
+        std::fs::remove_file(root.join("chapter/x/demo/d.js")).unwrap();
+        assert_eq!(
+            stale(&chapter),
+            ["`chapter/x/demo/d.wasm` was edited after the build; `chapter/x/demo/d.js` is missing; `chapter/common/env/src/lib.rs` changed"]
+        );
+        std::fs::remove_file(root.join("chapter/x/demo/provenance.json")).unwrap();
+        assert_eq!(stale(&chapter), ["`chapter/x/demo/provenance.json` is missing (the demo was never built)"]);
+    }
+
     #[test]
     fn differences_name_files_and_versions() {
         let sources = |file: &str, dep: &str| Sources {

@@ -125,6 +125,53 @@ pub fn check(chapter: &Chapter, records: &[RecordFile]) -> Vec<Finding> {
 mod tests {
     use super::*;
 
+    use crate::measured;
+
+    /// The gate's `what` for each finding on a chapter that keeps `w.bin`.
+    fn whats(chapter: &Chapter, record: &measured::Record) -> Vec<&'static str> {
+        let file = RecordFile {
+            key: "measured/seed0.json".into(),
+            repo_path: chapter.dir.join("measured/seed0.json"),
+            seed: 0,
+            hash: Fingerprint::of(b""),
+            record: Ok(record.clone()),
+        };
+        check(chapter, &[file])
+            .into_iter()
+            .map(|f| match f.kind {
+                FindingKind::KeptFileChanged { what, .. } => what,
+                other => panic!("{other:?}"),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_gate_reports_kept_files_missing_edited_or_unrecorded() {
+        let tmp = tempfile::tempdir().unwrap();
+        let root = tmp.path().canonicalize().unwrap();
+        let here = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let bytes = std::fs::read(here.join("chapter/ch4.2_corrections/measured/seed0.json")).unwrap();
+        let mut record = measured::parse(&bytes, "ch4.2-corrections", 0).unwrap();
+        let meta = b"id: ch4.2-corrections\ntitle: T\nartifact: a.rs\nobjectives: [o]\nkeep: [w.bin]\n";
+        let meta = crate::chapter::parse_meta(Path::new("meta.yaml"), meta).unwrap();
+        let chapter = Chapter { root: root.clone(), dir: PathBuf::from("ch"), meta };
+        std::fs::create_dir_all(root.join("ch/measured")).unwrap();
+        assert_eq!(whats(&chapter, &record), [
+            "is not kept yet (measured before `keep:` named it): there is no sha256 for it in"
+        ]);
+        std::fs::write(root.join("ch/measured/w.bin"), b"weights").unwrap();
+        let kept = collect(&chapter, &root.join("ch/measured")).unwrap();
+        assert_eq!(kept["w.bin"], Fingerprint::of(b"weights").hex());
+        record.provenance.kept = kept;
+        assert_eq!(whats(&chapter, &record), Vec::<&str>::new());
+        std::fs::write(root.join("ch/measured/w.bin"), b"edited").unwrap();
+        assert_eq!(whats(&chapter, &record), ["was edited after the run: its sha256 is not the one in"]);
+        std::fs::remove_file(root.join("ch/measured/w.bin")).unwrap();
+        assert_eq!(whats(&chapter, &record), ["is missing, though its sha256 is in"]);
+        let err = collect(&chapter, &root.join("ch/measured")).unwrap_err();
+        assert!(err.message.contains("the run wrote no `w.bin`"), "{err}");
+    }
+
     #[test]
     fn kept_names_are_plain_files_that_are_not_records() {
         assert!(valid_name("policy.safetensors"));

@@ -39,10 +39,16 @@ async function ready(page) {
 
 /// Drags the first pane's block to a far start (towards the upper-left corner).
 async function dragFar(page) {
-  const block = page.locator('#live-demo .demo-pane[data-policy=bc] .demo-block');
-  const box = await block.boundingBox();
-  const svg = await page.locator('#live-demo .demo-pane[data-policy=bc] svg').boundingBox();
-  const from = [box.x + box.width / 2, box.y + box.height / 2];
+  await page.locator("#live-demo .demo-pane[data-policy=bc] svg").scrollIntoViewIfNeeded();
+  // The bar's centre (midway between the outline's corners 0 and 6) is inside the block.
+  const from = await page.evaluate(() => {
+    const block = document.querySelector("#live-demo .demo-pane[data-policy=bc] .demo-block");
+    const corners = block.getAttribute("points").split(" ").map((p) => p.split(",").map(Number));
+    const point = new DOMPoint((corners[0][0] + corners[6][0]) / 2, (corners[0][1] + corners[6][1]) / 2);
+    const screen = point.matrixTransform(block.ownerSVGElement.getScreenCTM());
+    return [screen.x, screen.y];
+  });
+  const svg = await page.locator("#live-demo .demo-pane[data-policy=bc] svg").boundingBox();
   // 80% of the way from the table's centre to its upper-left corner: far from the goal.
   const to = [svg.x + svg.width * 0.18, svg.y + svg.height * 0.18];
   await page.mouse.move(from[0], from[1]);

@@ -117,7 +117,7 @@ fn policies_on_the_test_starts_have_the_expected_outcomes() {
         let policy = load(&path);
         let mut demo = Demo::new();
         demo.load_policy(policy.clone());
-        let (mut outcomes, mut steps) = (Vec::new(), Vec::new());
+        let (mut outcomes, mut steps, mut finals) = (Vec::new(), Vec::new(), Vec::new());
         for &start in &starts {
             demo.reset_seed(start);
             let mut last = dagger_demo::RUNNING;
@@ -126,12 +126,13 @@ fn policies_on_the_test_starts_have_the_expected_outcomes() {
             }
             outcomes.push(u8::from(last == SUCCEEDED));
             steps.push(demo.state()[5] as u32);
+            finals.extend(demo.state().iter().flat_map(|v| v.to_le_bytes()));
         }
         let k: u32 = outcomes.iter().map(|&o| u32::from(o)).sum();
         let sha = sha256_hex(&std::fs::read(&path).expect("read weights"));
         out.insert(
             name.to_string(),
-            json!({ "file": file, "sha256": sha, "round": policy.round, "k": k, "n": starts.len(), "success": outcomes, "steps": steps }),
+            json!({ "file": file, "sha256": sha, "round": policy.round, "k": k, "n": starts.len(), "success": outcomes, "steps": steps, "final_states_sha256": sha256_hex(&finals) }),
         );
     }
     out.insert(

@@ -73,18 +73,22 @@ test("policies agree with the native evaluation", async (t) => {
     let agree = 0;
     let k = 0;
     let sameSteps = 0;
+    const finals = require("node:crypto").createHash("sha256");
     starts.forEach((start, i) => {
       pane.resetSeed(start);
       const success = pane.runPolicy(1000) === api.SUCCEEDED ? 1 : 0;
       k += success;
       if (success === native.success[i]) agree++;
       if (pane.state().steps === native.steps[i]) sameSteps++;
+      const bits = pane.stateBits().map((h) => parseInt(h, 16));
+      finals.update(Buffer.from(new Uint32Array(bits).buffer));
     });
     const n = starts.length;
     const [lo, hi] = wilson(native.k, n);
     t.diagnostic(
       `${name} (${round}): wasm ${k}/${n}, native ${native.k}/${n} (95% Wilson [${lo.toFixed(3)}, ${hi.toFixed(3)}]); ` +
-        `outcomes agree on ${agree}/${n}, step counts on ${sameSteps}/${n}`,
+        `outcomes agree on ${agree}/${n}, step counts on ${sameSteps}/${n}; the ${n} final states ` +
+        (finals.digest("hex") === native.final_states_sha256 ? "are bit-identical" : "differ in their bits"),
     );
     assert.ok(agree / n >= 0.97, `${name}: outcomes agree on only ${agree}/${n}`);
     assert.ok(k / n >= lo && k / n <= hi, `${name}: wasm rate ${k}/${n} outside [${lo}, ${hi}]`);
