@@ -548,7 +548,10 @@ mod tests {
             ["`chapter/x/demo/d.wasm` was edited after the build; `chapter/x/demo/d.js` is missing; `chapter/common/env/src/lib.rs` changed"]
         );
         std::fs::remove_file(root.join("chapter/x/demo/provenance.json")).unwrap();
-        assert_eq!(stale(&chapter), ["`chapter/x/demo/provenance.json` is missing (the demo was never built)"]);
+        assert_eq!(
+            stale(&chapter),
+            ["`chapter/x/demo/provenance.json` is missing (the demo was never built)"]
+        );
     }
 
     #[test]

@@ -150,22 +150,28 @@ mod tests {
         let tmp = tempfile::tempdir().unwrap();
         let root = tmp.path().canonicalize().unwrap();
         let here = Path::new(env!("CARGO_MANIFEST_DIR"));
-        let bytes = std::fs::read(here.join("chapter/ch4.2_corrections/measured/seed0.json")).unwrap();
+        let bytes =
+            std::fs::read(here.join("chapter/ch4.2_corrections/measured/seed0.json")).unwrap();
         let mut record = measured::parse(&bytes, "ch4.2-corrections", 0).unwrap();
-        let meta = b"id: ch4.2-corrections\ntitle: T\nartifact: a.rs\nobjectives: [o]\nkeep: [w.bin]\n";
+        let meta =
+            b"id: ch4.2-corrections\ntitle: T\nartifact: a.rs\nobjectives: [o]\nkeep: [w.bin]\n";
         let meta = crate::chapter::parse_meta(Path::new("meta.yaml"), meta).unwrap();
         let chapter = Chapter { root: root.clone(), dir: PathBuf::from("ch"), meta };
         std::fs::create_dir_all(root.join("ch/measured")).unwrap();
-        assert_eq!(whats(&chapter, &record), [
-            "is not kept yet (measured before `keep:` named it): there is no sha256 for it in"
-        ]);
+        assert_eq!(
+            whats(&chapter, &record),
+            ["is not kept yet (measured before `keep:` named it): there is no sha256 for it in"]
+        );
         std::fs::write(root.join("ch/measured/w.bin"), b"weights").unwrap();
         let kept = collect(&chapter, &root.join("ch/measured")).unwrap();
         assert_eq!(kept["w.bin"], Fingerprint::of(b"weights").hex());
         record.provenance.kept = kept;
         assert_eq!(whats(&chapter, &record), Vec::<&str>::new());
         std::fs::write(root.join("ch/measured/w.bin"), b"edited").unwrap();
-        assert_eq!(whats(&chapter, &record), ["was edited after the run: its sha256 is not the one in"]);
+        assert_eq!(
+            whats(&chapter, &record),
+            ["was edited after the run: its sha256 is not the one in"]
+        );
         std::fs::remove_file(root.join("ch/measured/w.bin")).unwrap();
         assert_eq!(whats(&chapter, &record), ["is missing, though its sha256 is in"]);
         let err = collect(&chapter, &root.join("ch/measured")).unwrap_err();

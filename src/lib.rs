@@ -9,7 +9,9 @@
 //! vocabulary, and [`rules`], the course's rules from [`course`], reading Python with
 //! [`python`]); [`lock`], [`render`], [`check`], [`measure`] and [`shard`] (measured
 //! records from many machines, merged) sit on top, and [`cli`] holds what the two
-//! binaries share.
+//! binaries share. Beside them: [`kept`] (files a run keeps next to its records),
+//! [`demo`] (a chapter's committed WebAssembly demo and its `stale-demo` check) and
+//! [`embed`] (the template functions that put a chapter's files into its page).
 
 pub mod bindings;
 pub mod cargo;
