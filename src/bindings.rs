@@ -859,6 +859,7 @@ mod tests {
                 dirty: true,
                 wall_seconds: 1.0,
                 timings: json!({}),
+                kept: BTreeMap::new(),
             },
         }
     }

@@ -81,6 +81,8 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
             let snap = snap?;
             report.chapters.push(snap.id().to_string());
             report.findings.extend(check_snapshot(&snap)?);
+            report.findings.extend(crate::demo::check(&snap.chapter));
+            report.findings.extend(crate::kept::check(&snap.chapter, &snap.records));
             outlines.push(site::outline(&snap, crate::render::RESERVED_IDS));
         }
     }

@@ -10,7 +10,9 @@
 //! vocabulary, and [`rules`], the course's rules from [`course`], reading Python with
 //! [`python`]); [`lock`], [`render`], [`check`], [`measure`] and [`shard`] (measured
 //! records from many machines, merged) sit on top, and [`cli`] holds what the two
-//! binaries share.
+//! binaries share. Beside them: [`kept`] (files a run keeps next to its records),
+//! [`demo`] (a chapter's committed WebAssembly demo and its `stale-demo` check) and
+//! [`embed`] (the template functions that put a chapter's files into its page).
 
 pub mod bindings;
 pub mod cargo;
@@ -22,8 +24,11 @@ pub mod code;
 pub mod coderef;
 pub mod compiled;
 pub mod course;
+pub mod demo;
+pub mod embed;
 pub mod finding;
 pub mod fingerprint;
+pub mod kept;
 pub mod ledger;
 pub mod located;
 pub mod lock;
