@@ -122,17 +122,18 @@ fn is_docstring(node: tree_sitter::Node<'_>) -> bool {
     body && first == Some(node)
 }
 
-/// sha256 of the syntax tree of Python source `text`, with comments and docstrings
-/// dropped: every named node's kind with its children in brackets, every token's text.
-/// Layout that does not change the tree (spacing, line breaks inside brackets, blank
-/// lines) leaves it unchanged; a changed literal, operator, name or block structure
-/// changes it. A syntax error gives its 1-based line.
-pub fn token_hash(text: &str) -> Result<crate::fingerprint::Fingerprint, LineError> {
-    use sha2::{Digest, Sha256};
+/// One step of [`walk_code`]: a token, or a named node opening or closing.
+enum Step<'a> {
+    Token(&'a str, usize),
+    Open(&'static str),
+    Close,
+}
+
+/// Walk the syntax tree of `text` in order, comments and docstrings left out, giving each
+/// step to `f`. A syntax error gives its 1-based line.
+fn walk_code(text: &str, mut f: impl FnMut(Step<'_>)) -> Result<(), LineError> {
     let tree = parse(text);
     let bytes = text.as_bytes();
-    let mut h = Sha256::new();
-    h.update(b"python tree v1\n");
     let mut cursor = tree.walk();
     loop {
         let node = cursor.node();
@@ -143,11 +144,12 @@ pub fn token_hash(text: &str) -> Result<crate::fingerprint::Fingerprint, LineErr
         let skip = node.kind() == "comment" || is_docstring(node);
         if !skip {
             if node.child_count() == 0 {
-                h.update(node.utf8_text(bytes).unwrap_or_default().as_bytes());
-                h.update([0]);
+                f(Step::Token(
+                    node.utf8_text(bytes).unwrap_or_default(),
+                    node.start_position().row + 1,
+                ));
             } else if node.is_named() {
-                h.update(node.kind().as_bytes());
-                h.update(b"(");
+                f(Step::Open(node.kind()));
             }
             if node.child_count() > 0 && cursor.goto_first_child() {
                 continue;
@@ -158,47 +160,49 @@ pub fn token_hash(text: &str) -> Result<crate::fingerprint::Fingerprint, LineErr
                 break;
             }
             if !cursor.goto_parent() {
-                let digest: [u8; 32] = h.finalize().into();
-                return Ok(crate::fingerprint::Fingerprint::from_digest(digest));
+                return Ok(());
             }
             if cursor.node().is_named() {
-                h.update(b")");
+                f(Step::Close);
             }
         }
     }
 }
 
+/// sha256 of the syntax tree of Python source `text`, with comments and docstrings
+/// dropped: every named node's kind with its children in brackets, every token's text.
+/// Layout that does not change the tree (spacing, line breaks inside brackets, blank
+/// lines) leaves it unchanged; a changed literal, operator, name or block structure
+/// changes it. A syntax error gives its 1-based line.
+pub fn token_hash(text: &str) -> Result<crate::fingerprint::Fingerprint, LineError> {
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    h.update(b"python tree v1\n");
+    walk_code(text, |step| match step {
+        Step::Token(t, _) => {
+            h.update(t.as_bytes());
+            h.update([0]);
+        }
+        Step::Open(kind) => {
+            h.update(kind.as_bytes());
+            h.update(b"(");
+        }
+        Step::Close => h.update(b")"),
+    })?;
+    let digest: [u8; 32] = h.finalize().into();
+    Ok(crate::fingerprint::Fingerprint::from_digest(digest))
+}
+
 /// The tokens [`token_hash`] hashes, in order, each with its 1-based line: where two
 /// versions of a source first differ.
 pub fn tokens(text: &str) -> Result<Vec<(String, usize)>, LineError> {
-    let tree = parse(text);
-    let bytes = text.as_bytes();
     let mut out = Vec::new();
-    let mut cursor = tree.walk();
-    loop {
-        let node = cursor.node();
-        if node.is_error() || node.is_missing() {
-            return Err(LineError::at(node.start_position().row + 1, "a syntax error here"));
+    walk_code(text, |step| {
+        if let Step::Token(t, line) = step {
+            out.push((t.to_string(), line));
         }
-        let skip = node.kind() == "comment" || is_docstring(node);
-        if !skip {
-            if node.child_count() == 0 {
-                let text = node.utf8_text(bytes).unwrap_or_default().to_string();
-                out.push((text, node.start_position().row + 1));
-            }
-            if node.child_count() > 0 && cursor.goto_first_child() {
-                continue;
-            }
-        }
-        loop {
-            if cursor.goto_next_sibling() {
-                break;
-            }
-            if !cursor.goto_parent() {
-                return Ok(out);
-            }
-        }
-    }
+    })?;
+    Ok(out)
 }
 
 /// What a Python source defines, as the prose's code references see it: every `def`

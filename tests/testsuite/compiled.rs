@@ -187,15 +187,7 @@ fn a_patch_that_keeps_the_version() {
 #[test]
 fn a_changed_source_is_pointed_at_its_first_changed_token() {
     let tree = Tree::fixture("measure");
-    let git = |args: &[&str]| {
-        let out = std::process::Command::new("git")
-            .args(["-c", "user.name=t", "-c", "user.email=t@t.invalid"])
-            .args(args)
-            .current_dir(tree.root())
-            .output()
-            .unwrap();
-        assert!(out.status.success(), "git {args:?}: {out:?}");
-    };
+    let git = |args: &[&str]| crate::support::git(&tree, args);
     git(&["init", "-q"]);
     git(&["add", "-A"]);
     git(&["commit", "-q", "-m", "fixture"]);

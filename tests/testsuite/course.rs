@@ -16,13 +16,7 @@ fn course() -> Tree {
 /// Make the tree a git repository with one commit of everything in it.
 fn commit_all(tree: &Tree) {
     for args in [&["init", "-q"][..], &["add", "-A"], &["commit", "-q", "-m", "a course"]] {
-        let out = std::process::Command::new("git")
-            .args(["-c", "user.name=t", "-c", "user.email=t@t.invalid"])
-            .args(args)
-            .current_dir(tree.root())
-            .output()
-            .unwrap();
-        assert!(out.status.success(), "git {args:?}: {out:?}");
+        git(tree, args);
     }
 }
 

@@ -10,7 +10,7 @@ use std::process::Command;
 
 use chapterkit::fingerprint::Fingerprint;
 
-use crate::support::{copy_tree, repo, run, Output, Tree, XTASK};
+use crate::support::{copy_tree, git, repo, run, Output, Tree, XTASK};
 
 const MEASURED: &str = "chapter/ch-tiny/measured";
 const LEDGER: &str = "chapter/wallclock.csv";
@@ -590,16 +590,6 @@ fn the_workflows_list_shard_and_merge_steps_run_in_sequence_on_the_fixture() {
         assert_eq!(text, &std::fs::read_to_string(shard.join("ch-tiny").join(name)).unwrap());
     }
     assert!(tree.path("target/site/ch-tiny/index.html").is_file(), "the merge job renders");
-}
-
-fn git(tree: &Tree, args: &[&str]) {
-    let out = Command::new("git")
-        .args(["-c", "user.name=chapterkit", "-c", "user.email=dev@chapterkit.invalid"])
-        .args(args)
-        .current_dir(tree.root())
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "git {args:?}: {}", String::from_utf8_lossy(&out.stderr));
 }
 
 #[test]

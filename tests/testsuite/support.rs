@@ -272,3 +272,14 @@ pub fn assert_one(tree: &Tree, code: &str, file: &str, line: usize, mentions: &[
     );
     message
 }
+
+/// Run `git ARGS` in `tree` (as a fixed author), and insist that it succeeds.
+pub fn git(tree: &Tree, args: &[&str]) {
+    let out = Command::new("git")
+        .args(["-c", "user.name=chapterkit", "-c", "user.email=dev@chapterkit.invalid"])
+        .args(args)
+        .current_dir(tree.root())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "git {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+}
