@@ -162,7 +162,10 @@ pub struct Part {
 pub struct Link {
     /// The destination as written.
     pub dest: String,
-    /// 1-based line in the prose.
+    /// The file it is written in, relative to the root: the prose, or one of the
+    /// chapter's templates.
+    pub file: PathBuf,
+    /// 1-based line in that file.
     pub line: usize,
     /// 1-based column.
     pub column: usize,
@@ -256,10 +259,12 @@ pub fn outline(snapshot: &Snapshot, reserved: &[&str]) -> Outline {
                 Event::Start(Tag::Link { link_type, dest_url, .. })
                     if link_type != LinkType::Email =>
                 {
-                    links.push(Link { dest: dest_url.to_string(), line, column, image: false });
+                    let (dest, file) = (dest_url.to_string(), prose_path.clone());
+                    links.push(Link { dest, file, line, column, image: false });
                 }
                 Event::Start(Tag::Image { dest_url, .. }) => {
-                    links.push(Link { dest: dest_url.to_string(), line, column, image: true });
+                    let (dest, file) = (dest_url.to_string(), prose_path.clone());
+                    links.push(Link { dest, file, line, column, image: true });
                 }
                 Event::InlineMath(formula) | Event::DisplayMath(formula) => {
                     if formula.contains("{{") || formula.contains("{%") {
@@ -277,6 +282,33 @@ pub fn outline(snapshot: &Snapshot, reserved: &[&str]) -> Outline {
                     }
                 }
                 _ => {}
+            }
+        }
+    }
+    // The links and images of the chapter's sections, at their templates' lines; the ids
+    // a section gives its elements are places a link may name.
+    for (name, html) in &snapshot.sections {
+        let file = chapter.dir.join(shortcodes::TEMPLATES_DIR).join(name);
+        let source = std::fs::read_to_string(chapter.root.join(&file)).unwrap_or_default();
+        for (attr, image) in [(" href=\"", false), (" src=\"", true), (" id=\"", false)] {
+            let mut rest = html.as_str();
+            while let Some(at) = rest.find(attr) {
+                let after = &rest[at + attr.len()..];
+                let end = after.find('"').unwrap_or(after.len());
+                let value = after[..end].replace("&#x2F;", "/").replace("&amp;", "&");
+                rest = &after[end..];
+                if attr == " id=\"" {
+                    anchors.insert(value);
+                    continue;
+                }
+                if value.is_empty()
+                    || value.starts_with("data:")
+                    || value.starts_with("javascript:")
+                {
+                    continue;
+                }
+                let line = source.lines().position(|l| l.contains(&value)).map_or(1, |i| i + 1);
+                links.push(Link { dest: value, file: file.clone(), line, column: 1, image });
             }
         }
     }
@@ -363,7 +395,7 @@ pub fn survey(root: &Path, outlines: &[Outline]) -> Site {
         findings.extend(o.findings.iter().cloned());
         for link in &o.links {
             if let Some(kind) = check_link(o, &link.dest, link.image, &by_id) {
-                let mut finding = Finding::new(&o.prose, link.line, FindingKind::Site(kind));
+                let mut finding = Finding::new(&link.file, link.line, FindingKind::Site(kind));
                 finding.column = Some(link.column);
                 findings.push(finding);
             }

@@ -125,6 +125,24 @@ fn snapshot_dir(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
     out
 }
 
+/// A chapter template's links are checked like the prose's, at the template's line; its
+/// own element ids are places a link may name.
+#[test]
+fn a_sections_links_are_checked_at_the_template() {
+    let tree = site();
+    let template = "chapter/02-loops/templates/aside.html";
+    tree.write(
+        template,
+        "<aside id=\"aside\">\n<p>See <a href=\"#aside\">this</a> and\n<a href=\"@/count-sum\">the sums</a>.</p>\n</aside>\n",
+    );
+    let prose = "chapter/02-loops/prose/chapter.md";
+    tree.write(prose, tree.read(prose) + "\n{{ section(name=\"aside.html\") }}\n");
+    assert_one(&tree, "link-broken", template, 3, &["@/count-sum", "count-sums"]);
+    tree.edit(template, "@/count-sum\"", "@/count-sums\"");
+    let gate = tree.gate(&[]);
+    assert_eq!(gate.code, 0, "{gate:?}");
+}
+
 #[test]
 fn a_broken_link_names_the_slugs_or_ids_that_exist() {
     let tree = site();
