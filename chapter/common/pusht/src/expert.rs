@@ -16,14 +16,16 @@
 //!   blocked (counter-clockwise unless a wall shuts that way: always the same way round, so
 //!   that nearly equal states never get opposite commands), and never commanding the pusher
 //!   into a wall.
-//! - **PUSH**: move along the stroke's line at a speed matched to the distance (or angle)
-//!   still to go, with a proportional correction back onto the line. A stroke ends after
-//!   [`STROKE_MAX_STEPS`] steps, when the pusher drifts [`STROKE_MAX_DRIFT`] off its line,
-//!   when the block has gone where the stroke was taking it, or when the block left the line.
+//! - **PUSH** when the pusher is on the push's line just behind its contact point, or
+//!   already touching the block within a few centimetres of that line: move along the line
+//!   at a speed matched to the distance (or angle) still to go, with a proportional
+//!   correction back onto the line.
 //!
-//! The only memory is the current stroke (and, while approaching, which tip was chosen), so
-//! the expert gives sensible labels in any state, including ones it would never reach itself:
-//! a stroke that no longer fits the observation is dropped and a new one planned.
+//! It has no memory: the action is a function of the observation alone (a policy
+//! `pi*(s)`), so the same observation always gets the same label, whoever asks and when,
+//! which is what DAgger's relabelling assumes. What a stroke memory would carry (that a push
+//! is under way) is read off the state instead: a pusher touching the block on the push's
+//! line is pushing, and one pressing a tip the right way is turning.
 
 use core::f32::consts::{FRAC_PI_2, PI};
 
@@ -36,10 +38,14 @@ use crate::{Action, Obs, Pose, ANG_TOL, POS_TOL};
 
 /// Above this position error (m) the expert translates the block toward the goal.
 pub const FAR_DIST: f32 = 0.045;
-/// A stroke ends after this many control steps.
-pub const STROKE_MAX_STEPS: usize = 22;
-/// A stroke ends when the pusher is this far (m) off the stroke's line.
-pub const STROKE_MAX_DRIFT: f32 = 0.035;
+/// A pusher this close (m) to the block's surface, beyond its radius, touches it.
+const CONTACT_TOL: f32 = 0.004;
+/// A pusher touching the block this far (m) off the push's line still pushes.
+const PRESS_DRIFT: f32 = 0.015;
+/// A turn under way goes on down to this yaw error (rad)...
+const TURN_DONE: f32 = 0.04;
+/// ...and while the block is within this distance (m) of the goal.
+const TURN_REACH: f32 = 1.6 * FAR_DIST;
 /// Fastest commanded approach speed (m/s).
 const V_APPROACH: f32 = 0.9;
 /// Fastest commanded translating push (m/s).
@@ -66,7 +72,7 @@ const BLOCK_FRICTION: f32 = 1.2;
 const PUSH_RESISTANCE: f32 = 4.5;
 const PUSHER_KV: f32 = 20.0;
 
-/// What a stroke does.
+/// What a push does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Kind {
     /// Push through the centre of friction toward the goal.
@@ -83,8 +89,6 @@ struct Plan {
     contact: [f32; 2],
     /// Unit push direction (world).
     dir: [f32; 2],
-    /// Which tip a rotating push uses (`+1` right, `-1` left); 0 for translation.
-    tip: i8,
     /// A push used while walls leave no room behind the block for a straight push at the
     /// goal: it works the block clear rather than toward the goal.
     unjam: bool,
@@ -93,23 +97,13 @@ struct Plan {
     standoff: f32,
 }
 
-/// The stroke being pushed.
+/// What the last action was chosen to do. Only reported ([`Expert::phase`]), never read
+/// back: the next action does not depend on it.
 #[derive(Clone, Copy, Debug)]
-struct Stroke {
-    plan: Plan,
-    /// Control steps pushed so far.
-    age: usize,
-}
-
-/// What the expert remembers between steps.
-#[derive(Clone, Copy, Debug)]
-enum Memory {
-    /// Nothing: plan from scratch.
-    Idle,
-    /// Approaching the staging point of a stroke of this kind, using this tip.
-    Approach { kind: Kind, tip: i8 },
-    /// Pushing.
-    Push(Stroke),
+enum Phase {
+    Hold,
+    Approach,
+    Push,
 }
 
 /// The state the expert reads from an observation.
@@ -179,7 +173,7 @@ impl View {
 /// The scripted expert. See the module docs for how it decides.
 #[derive(Clone, Debug)]
 pub struct Expert {
-    memory: Memory,
+    phase: Phase,
     noise_std: f32,
     rng: Pcg64,
 }
@@ -201,39 +195,38 @@ impl Expert {
     /// clipped to the action range like any other.
     pub fn with_noise(std: f32, seed: u64) -> Expert {
         Expert {
-            memory: Memory::Idle,
+            phase: Phase::Hold,
             noise_std: if std.is_finite() { std.max(0.0) } else { 0.0 },
             rng: Pcg64::seed_from_u64(seed),
         }
     }
 
-    /// The phase the last action was chosen in: `"hold"` (idle, holding still),
-    /// `"approach"` or `"push"`.
+    /// What the last action was chosen to do: `"hold"` (holding still), `"approach"` or
+    /// `"push"`. A report only: the expert's actions never depend on it.
     pub fn phase(&self) -> &'static str {
-        match self.memory {
-            Memory::Idle => "hold",
-            Memory::Approach { .. } => "approach",
-            Memory::Push(_) => "push",
+        match self.phase {
+            Phase::Hold => "hold",
+            Phase::Approach => "approach",
+            Phase::Push => "push",
         }
     }
 
-    /// Forgets the current stroke. Call at the start of every episode. (The noise stream
-    /// goes on: build a new expert with the same seed to replay the same noise.)
+    /// Starts an episode. The clean action depends on the observation alone, so this only
+    /// clears the reported phase. (The noise stream goes on: build a new expert with the
+    /// same seed to replay the same noise.)
     pub fn reset(&mut self) {
-        self.memory = Memory::Idle;
+        self.phase = Phase::Hold;
     }
 
     /// The action for this observation (the pusher's target velocity, m/s).
     ///
     /// A non-finite observation gets the action `[0, 0]` (plus noise).
     pub fn act(&mut self, obs: &Obs) -> Action {
-        let clean = match View::from_obs(obs) {
-            Some(view) => self.decide(&view),
-            None => {
-                self.memory = Memory::Idle;
-                [0.0, 0.0]
-            }
+        let (clean, phase) = match View::from_obs(obs) {
+            Some(view) => decide(&view),
+            None => ([0.0, 0.0], Phase::Hold),
         };
+        self.phase = phase;
         if self.noise_std > 0.0 {
             let n = [self.gaussian(), self.gaussian()];
             clip_action([clean[0] + self.noise_std * n[0], clean[1] + self.noise_std * n[1]])
@@ -249,90 +242,74 @@ impl Expert {
         let u2: f32 = self.rng.gen::<f32>();
         libm::sqrtf(-2.0 * libm::logf(u1)) * libm::cosf(2.0 * PI * u2)
     }
+}
 
-    fn decide(&mut self, v: &View) -> Action {
-        if v.pos_err < 0.9 * POS_TOL && v.yaw_err.abs() < 0.9 * ANG_TOL {
-            self.memory = Memory::Idle;
-            return [0.0, 0.0];
-        }
-
-        // Keep pushing while the current stroke still fits the observation.
-        if let Memory::Push(stroke) = self.memory {
-            if stroke_continues(v, &stroke) {
-                let a = push_action(v, &stroke.plan);
-                self.memory = Memory::Push(Stroke { age: stroke.age + 1, ..stroke });
-                return guard_walls(v.pusher, a, wall_margin_for(staging_point(&stroke.plan)));
-            }
-            self.memory = Memory::Idle;
-        }
-
-        let kind = wanted_kind(v);
-        let sticky_tip = match self.memory {
-            Memory::Approach { kind: k, tip } if k == kind => tip,
-            _ => 0,
-        };
-        let Some(plan) = plan_stroke(v, kind, sticky_tip) else {
-            // No reachable stroke of that kind (block jammed against walls): try the other.
-            let other = match kind {
-                Kind::Translate => Kind::Rotate(if v.yaw_err > 0.0 { -1 } else { 1 }),
-                Kind::Rotate(_) => Kind::Translate,
-            };
-            return match plan_stroke(v, other, 0) {
-                Some(plan) => self.approach_or_push(v, plan),
-                None => {
-                    self.memory = Memory::Idle;
-                    [0.0, 0.0]
-                }
-            };
-        };
-        self.approach_or_push(v, plan)
+/// The expert's decision, from the view alone: hold inside the tolerances; otherwise plan
+/// the push the state calls for, and push if the pusher is on it, else approach it.
+fn decide(v: &View) -> (Action, Phase) {
+    if v.pos_err < 0.9 * POS_TOL && v.yaw_err.abs() < 0.9 * ANG_TOL {
+        return ([0.0, 0.0], Phase::Hold);
     }
-
-    fn approach_or_push(&mut self, v: &View, plan: Plan) -> Action {
-        if on_stroke_start(v, &plan) {
-            let stroke = Stroke { plan, age: 1 };
-            self.memory = Memory::Push(stroke);
-            let margin = wall_margin_for(staging_point(&plan));
-            return guard_walls(v.pusher, push_action(v, &plan), margin);
-        }
-        self.memory = Memory::Approach { kind: plan.kind, tip: plan.tip };
-        approach_action(v, &plan)
+    let kind = wanted_kind(v);
+    // No reachable push of that kind (block jammed against walls): try the other.
+    let other = match kind {
+        Kind::Translate => Kind::Rotate(if v.yaw_err > 0.0 { -1 } else { 1 }),
+        Kind::Rotate(_) => Kind::Translate,
+    };
+    let Some(plan) = plan_stroke(v, kind).or_else(|| plan_stroke(v, other)) else {
+        return ([0.0, 0.0], Phase::Hold);
+    };
+    if on_stroke_start(v, &plan) || pressing(v, &plan) {
+        let margin = wall_margin_for(staging_point(&plan));
+        (guard_walls(v.pusher, push_action(v, &plan), margin), Phase::Push)
+    } else {
+        (approach_action(v, &plan), Phase::Approach)
     }
 }
 
-/// Which kind of stroke the state calls for.
+/// Which kind of push the state calls for. Far from the goal, translate. Near it, turn while
+/// the yaw is out of tolerance; a pusher already pressing a tip the right way keeps turning
+/// down to [`TURN_DONE`], and from up to [`TURN_REACH`] away, as a turn under way would:
+/// where the pusher is says what it is doing, so no memory of it is needed.
 fn wanted_kind(v: &View) -> Kind {
     let turn = if v.yaw_err > 0.0 { -1 } else { 1 };
-    if v.pos_err > FAR_DIST {
-        Kind::Translate
-    } else if v.yaw_err.abs() > 0.9 * ANG_TOL {
+    let turning = pressing_tip(v, turn);
+    let (reach, done) = if turning { (TURN_REACH, TURN_DONE) } else { (FAR_DIST, 0.9 * ANG_TOL) };
+    if v.pos_err <= reach && v.yaw_err.abs() > done {
         Kind::Rotate(turn)
     } else {
         Kind::Translate
     }
 }
 
-/// Plans a stroke of `kind`; `tip` (nonzero) keeps a rotating stroke on the tip chosen
-/// earlier. `None` when no stroke of this kind can be staged inside the walls.
-fn plan_stroke(v: &View, kind: Kind, tip: i8) -> Option<Plan> {
+/// Whether the pusher touches the bar near a tip, on the side from which a push turns the
+/// block `turn` (see [`plan_rotate`]).
+fn pressing_tip(v: &View, turn: i8) -> bool {
+    let l = v.local_point(v.pusher);
+    let tip: i8 = if l[0] > 0.0 { 1 } else { -1 };
+    let push_y = f32::from(turn) * f32::from(tip);
+    // Against the bar's face on that side (not the stem's), between the stem and the tip.
+    let gap = -push_y * l[1] - BAR_HALF[1];
+    let on_face = gap > 0.0 && gap < PUSHER_RADIUS + CONTACT_TOL;
+    on_face && l[0].abs() > STEM_HALF[0] + PUSHER_RADIUS && l[0].abs() < BAR_HALF[0] + 0.005
+}
+
+/// Plans a push of `kind`. A turn uses the tip the pusher reaches soonest (with a bonus for
+/// a push that also moves the block toward the goal). `None` when no push of this kind can
+/// be staged inside the walls.
+fn plan_stroke(v: &View, kind: Kind) -> Option<Plan> {
     match kind {
         Kind::Translate => plan_translate(v),
         Kind::Rotate(turn) => {
-            let options: [i8; 2] = if tip != 0 { [tip, -tip] } else { [1, -1] };
             let mut best: Option<(Plan, f32)> = None;
-            for (i, t) in options.into_iter().enumerate() {
+            for t in [1, -1] {
                 let Some(plan) = plan_rotate(v, turn, t) else {
                     continue;
                 };
-                // Cost: how far the pusher must go, plus a bonus for a push that also
-                // moves the block toward the goal; the sticky tip gets a head start.
                 let staging = staging_point(&plan);
-                let mut cost = dist(v.pusher, staging)
+                let cost = dist(v.pusher, staging)
                     + path_detour(v, staging)
                     + 0.5 * dot(plan.dir, [v.block.x - v.goal.x, v.block.y - v.goal.y]);
-                if tip != 0 && i == 0 {
-                    cost -= 0.05;
-                }
                 if best.is_none_or(|(_, c)| cost < c) {
                     best = Some((plan, cost));
                 }
@@ -357,7 +334,7 @@ fn translate_to_goal(v: &View) -> Option<Plan> {
     let through = [v.block.x + shift * side[0], v.block.y + shift * side[1]];
     let contact = contact_on_line(v, through, dir)?;
     let plan =
-        Plan { kind: Kind::Translate, contact, dir, tip: 0, unjam: false, standoff: STANDOFF };
+        Plan { kind: Kind::Translate, contact, dir, unjam: false, standoff: STANDOFF };
     inside_walls(staging_point(&plan), WALL_MARGIN).then_some(plan)
 }
 
@@ -373,7 +350,8 @@ fn goal_dir(v: &View) -> Option<[f32; 2]> {
 /// 1 rad off the goal direction; lever pushes on the stem's end and the bar's tips, which
 /// swing the block about its wall contact and so lift it off the wall; and slides along the
 /// wall. The one whose direction best agrees with the goal direction wins (through-centre
-/// pushes first, slides last on a tie); pushes toward the wall are never chosen.
+/// pushes first, slides last on a tie, and one the pusher already presses well ahead);
+/// pushes toward the wall are never chosen.
 fn plan_unjam(v: &View) -> Option<Plan> {
     let base = goal_dir(v)?;
     let mut lines: [([f32; 2], [f32; 2], f32); 12] = [([0.0; 2], [0.0; 2], 0.0); 12];
@@ -412,8 +390,11 @@ fn plan_unjam(v: &View) -> Option<Plan> {
         }) else {
             continue;
         };
-        let plan = Plan { kind: Kind::Translate, contact, dir, tip: 0, unjam: true, standoff };
-        let score = along + bonus;
+        let plan = Plan { kind: Kind::Translate, contact, dir, unjam: true, standoff };
+        // A push the pusher is already pressing goes on: what keeps a lever push going
+        // until the block is clear, read off the state.
+        let pressed = if pressing(v, &plan) { 0.5 } else { 0.0 };
+        let score = along + bonus + pressed;
         if best.is_none_or(|(_, b)| score > b) {
             best = Some((plan, score));
         }
@@ -432,7 +413,7 @@ fn plan_rotate(v: &View, turn: i8, tip: i8) -> Option<Plan> {
     let through = v.world_point([x, 0.0]);
     let contact = contact_on_line(v, through, dir)?;
     let plan =
-        Plan { kind: Kind::Rotate(turn), contact, dir, tip, unjam: false, standoff: STANDOFF };
+        Plan { kind: Kind::Rotate(turn), contact, dir, unjam: false, standoff: STANDOFF };
     inside_walls(staging_point(&plan), WALL_MARGIN).then_some(plan)
 }
 
@@ -484,37 +465,20 @@ fn on_stroke_start(v: &View, plan: &Plan) -> bool {
     lateral < ARRIVE_TOL && along > -(plan.standoff + ARRIVE_TOL) && along < 0.004
 }
 
-/// Whether the stroke being pushed still fits the observation.
-fn stroke_continues(v: &View, stroke: &Stroke) -> bool {
-    let plan = &stroke.plan;
-    if stroke.age >= STROKE_MAX_STEPS {
-        return false;
-    }
-    let side = [-plan.dir[1], plan.dir[0]];
+/// The pusher touches the block on the push's line (within [`PRESS_DRIFT`] of it), with
+/// the block ahead: it is pushing, and goes on pushing while the state still calls for this
+/// push. (Touching is part of the state: this is what a stroke under way would do, without
+/// remembering one.)
+fn pressing(v: &View, plan: &Plan) -> bool {
     let rel = [v.pusher[0] - plan.contact[0], v.pusher[1] - plan.contact[1]];
-    if dot(rel, side).abs() > STROKE_MAX_DRIFT {
-        return false;
-    }
-    // The block must still be ahead of the pusher, close to its path.
-    let ahead = [v.pusher[0] + plan.dir[0] * 0.03, v.pusher[1] + plan.dir[1] * 0.03];
-    if v.clearance(ahead) > 0.0 && v.clearance(v.pusher) > PUSHER_RADIUS + 0.02 {
-        return false;
-    }
-    match plan.kind {
-        // Sliding the block clear of a wall: until a push straight at the goal fits.
-        Kind::Translate if plan.unjam => translate_to_goal(v).is_none(),
-        Kind::Translate => {
-            let to_goal = [v.goal.x - v.block.x, v.goal.y - v.block.y];
-            let remaining = dot(to_goal, plan.dir);
-            let aligned = remaining > 0.85 * v.pos_err;
-            let yaw_ok = v.yaw_err.abs() <= 0.9 * ANG_TOL;
-            remaining > 0.004 && aligned && (v.pos_err > FAR_DIST || yaw_ok)
-        }
-        Kind::Rotate(turn) => {
-            let still_needed = -f32::from(turn) * v.yaw_err > 0.04;
-            still_needed && v.pos_err < 1.6 * FAR_DIST
-        }
-    }
+    let side = [-plan.dir[1], plan.dir[0]];
+    let along = dot(rel, plan.dir);
+    let com = v.com();
+    let ahead = dot([com[0] - v.pusher[0], com[1] - v.pusher[1]], plan.dir) > 0.0;
+    v.clearance(v.pusher) < PUSHER_RADIUS + CONTACT_TOL
+        && dot(rel, side).abs() < PRESS_DRIFT
+        && along.abs() < 0.03
+        && ahead
 }
 
 /// The command that pushes along the stroke.
