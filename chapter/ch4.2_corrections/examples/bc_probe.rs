@@ -91,6 +91,8 @@ fn main() {
     }
     let min_pos = outcomes.iter().filter(|o| !o.success && o.min_both_pos < 0.03).count();
     println!("failures that were within 3 cm at some step: {min_pos}");
+    let touching = outcomes.iter().filter(|o| !o.success && o.stalled && o.touching).count();
+    println!("stalled failures with the pusher against the block at the end: {touching}");
     let was_in = outcomes.iter().filter(|o| !o.success && o.entered).count();
     println!("failures that entered both tolerances at some step but did not hold 5: {was_in}");
 }
@@ -160,6 +162,8 @@ struct Outcome {
     final_yaw: f32,
     /// The block moved less than 5 mm over the last 50 steps.
     stalled: bool,
+    /// The pusher ended within 5 mm of the block's surface.
+    touching: bool,
     min_both_pos: f32,
     entered: bool,
 }
@@ -204,6 +208,8 @@ fn rollout(net: &Mlp, norm: &dyn Fn(&Obs) -> Obs, start: u64) -> Outcome {
                 final_pos: step.pos_err,
                 final_yaw: step.ang_err,
                 stalled: moved < 0.005,
+                touching: pusht::geom::distance_to_block(b, env.pusher_pos())
+                    < pusht::geom::PUSHER_RADIUS + 0.005,
                 min_both_pos,
                 entered,
             };

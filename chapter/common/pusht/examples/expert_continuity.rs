@@ -13,6 +13,8 @@
 //! more than 0.1 m/s (Euclidean norm of the difference). It also counts the states where a
 //! freshly built expert, asked about the same observation, answers more than 0.1 m/s away
 //! from the running one: zero for an expert whose action depends on the observation alone.
+//! The sensitive states are also counted by the phase of the action and of the perturbed
+//! action that moved most (a phase change is a decision boundary).
 
 use pusht::{Expert, Obs, PushTEnv};
 
@@ -31,6 +33,8 @@ fn main() {
         }
     }
     let (mut sampled, mut sensitive, mut unlike_fresh) = (0usize, 0usize, 0usize);
+    // Sensitive states by the phase of the action and of the perturbed action that moved most.
+    let mut by_phase = std::collections::BTreeMap::new();
     for seed in 0..seeds {
         let mut env = PushTEnv::new();
         let mut expert = Expert::new();
@@ -38,12 +42,21 @@ fn main() {
         for frame in 0.. {
             if frame % every == 0 {
                 sampled += 1;
-                let action = expert.clone().act(&obs);
-                let moved = perturbations(&obs)
-                    .iter()
-                    .map(|p| distance(expert.clone().act(p), action))
-                    .fold(0.0f32, f32::max);
+                let mut asked = expert.clone();
+                let action = asked.act(&obs);
+                let phase = asked.phase();
+                let (mut moved, mut to) = (0.0f32, phase);
+                for p in perturbations(&obs) {
+                    let mut other = expert.clone();
+                    let d = distance(other.act(&p), action);
+                    if d > moved {
+                        (moved, to) = (d, other.phase());
+                    }
+                }
                 sensitive += usize::from(moved > 0.1);
+                if moved > 0.1 {
+                    *by_phase.entry((phase, to)).or_insert(0usize) += 1;
+                }
                 unlike_fresh += usize::from(distance(Expert::new().act(&obs), action) > 0.1);
             }
             let step = env.step(expert.act(&obs));
@@ -59,6 +72,9 @@ fn main() {
         "sensitive (a 1 mm / 1 deg perturbation moves the action > 0.1 m/s): {sensitive} ({:.1}%)",
         pct(sensitive)
     );
+    for ((from, to), k) in &by_phase {
+        println!("  {from:>8} -> {to:<8} {k:>5} ({:.1}%)", pct(*k));
+    }
     println!(
         "a fresh expert answers > 0.1 m/s away from the running one: {unlike_fresh} ({:.1}%)",
         pct(unlike_fresh)

@@ -54,6 +54,8 @@ const V_PUSH_FAR: f32 = 0.4;
 const V_PUSH_CLOSE: f32 = 0.3;
 /// Radius of the safety circle about the block's centre of mass (m).
 const SAFETY_RADIUS: f32 = 0.11;
+/// Sideways speed (m/s) of a pusher backing off the block, toward the staging point.
+const BACK_SLIDE: f32 = 0.1;
 /// How far behind the contact the approach stops (m).
 const STANDOFF: f32 = 0.025;
 /// Sideways shift of the translating push line per radian of yaw error (m/rad).
@@ -259,12 +261,20 @@ fn decide(v: &View) -> (Action, Phase) {
     let Some(plan) = plan_stroke(v, kind).or_else(|| plan_stroke(v, other)) else {
         return ([0.0, 0.0], Phase::Hold);
     };
-    if on_stroke_start(v, &plan) || pressing(v, &plan) {
-        let margin = wall_margin_for(staging_point(&plan));
-        (guard_walls(v.pusher, push_action(v, &plan), margin), Phase::Push)
-    } else {
-        (approach_action(v, &plan), Phase::Approach)
+    let margin = wall_margin_for(staging_point(&plan));
+    let w = if pressing(v, &plan) { 1.0 } else { start_weight(v, &plan) };
+    if w >= 1.0 {
+        return (guard_walls(v.pusher, push_action(v, &plan), margin), Phase::Push);
     }
+    let approach = approach_action(v, &plan);
+    if w <= 0.0 {
+        return (approach, Phase::Approach);
+    }
+    // On the edge of the push's start: hand over gradually, so that a millimetre more or
+    // less does not switch the command from one to the other.
+    let push = guard_walls(v.pusher, push_action(v, &plan), margin);
+    let a = [w * push[0] + (1.0 - w) * approach[0], w * push[1] + (1.0 - w) * approach[1]];
+    (clip_action(a), if w >= 0.5 { Phase::Push } else { Phase::Approach })
 }
 
 /// Which kind of push the state calls for. Far from the goal, translate. Near it, turn while
@@ -456,13 +466,20 @@ fn staging_point(plan: &Plan) -> [f32; 2] {
     [plan.contact[0] - plan.standoff * plan.dir[0], plan.contact[1] - plan.standoff * plan.dir[1]]
 }
 
-/// The pusher is on the stroke's line, behind the contact and close enough to start.
-fn on_stroke_start(v: &View, plan: &Plan) -> bool {
+/// How far the pusher is into the push's start: 1 on the line (within [`ARRIVE_TOL`])
+/// behind the contact and close enough, falling linearly to 0 one more [`ARRIVE_TOL`] off
+/// the line or further back.
+fn start_weight(v: &View, plan: &Plan) -> f32 {
     let rel = [v.pusher[0] - plan.contact[0], v.pusher[1] - plan.contact[1]];
     let along = dot(rel, plan.dir); // negative behind the contact
     let side = [-plan.dir[1], plan.dir[0]];
     let lateral = dot(rel, side).abs();
-    lateral < ARRIVE_TOL && along > -(plan.standoff + ARRIVE_TOL) && along < 0.004
+    if along >= 0.004 {
+        return 0.0;
+    }
+    let on_line = (2.0 - lateral / ARRIVE_TOL).clamp(0.0, 1.0);
+    let close = ((along + plan.standoff) / ARRIVE_TOL + 2.0).clamp(0.0, 1.0);
+    on_line * close
 }
 
 /// The pusher touches the block on the push's line (within [`PRESS_DRIFT`] of it), with
@@ -539,20 +556,23 @@ fn approach_action(v: &View, plan: &Plan) -> Action {
     // Keep off the walls, but let the pusher reach a staging point a wall crowds.
     let margin = wall_margin_for(staging);
 
-    // Touching (or nearly) the block: back off along the surface normal, if need be into
-    // the last millimetres before a wall. Sliding along the surface would drag the block
-    // (the contact has friction), so only a pusher pinned between block and wall, which
-    // cannot back off, slides out sideways toward the staging point.
+    // Touching (or nearly) the block: back off from the surface and sideways toward the
+    // staging point, if need be into the last millimetres before a wall. Straight back would
+    // be the exact opposite of the push a millimetre away on the push's line, and a network
+    // imitating both averages them into resting against the block; the sideways part
+    // survives the average. A pusher pinned between block and wall, which cannot back off,
+    // only slides out sideways.
     let clearance = v.clearance(p);
     if clearance < PUSHER_RADIUS + 0.006 {
         let n = surface_normal(v, p);
-        let back = guard_walls(p, [0.2 * n[0], 0.2 * n[1]], PUSHER_RADIUS + 0.001);
-        if dot(back, n) > 0.05 {
-            return back;
-        }
         let mut t = [-n[1], n[0]];
         if dot(t, [staging[0] - p[0], staging[1] - p[1]]) < 0.0 {
             t = [-t[0], -t[1]];
+        }
+        let out = [0.2 * n[0] + BACK_SLIDE * t[0], 0.2 * n[1] + BACK_SLIDE * t[1]];
+        let back = guard_walls(p, out, PUSHER_RADIUS + 0.001);
+        if dot(back, n) > 0.05 {
+            return back;
         }
         return guard_walls(p, [0.2 * t[0], 0.2 * t[1]], PUSHER_RADIUS + 0.001);
     }
