@@ -33,7 +33,12 @@ struct Config {
 }
 
 fn main() {
-    let mut c = Config { seed: 0, demos: 400, epochs: 300, lr: 1e-3 };
+    let mut c = Config {
+        seed: 0,
+        demos: 400,
+        epochs: 300,
+        lr: 1e-3,
+    };
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         let value = args.next().unwrap_or_default();
@@ -43,14 +48,38 @@ fn main() {
         };
         match a.as_str() {
             "--seed" => c.seed = value.parse().unwrap_or_else(|_| bad("a number")),
-            "--demos" => c.demos = value.parse().ok().filter(|&n| n > 0).unwrap_or_else(|| bad("a count >= 1")),
-            "--epochs" => c.epochs = value.parse().ok().filter(|&n| n > 0).unwrap_or_else(|| bad("a count >= 1")),
-            "--lr" => c.lr = value.parse().ok().filter(|&x: &f32| x > 0.0).unwrap_or_else(|| bad("a positive number")),
+            "--demos" => {
+                c.demos = value
+                    .parse()
+                    .ok()
+                    .filter(|&n| n > 0)
+                    .unwrap_or_else(|| bad("a count >= 1"))
+            }
+            "--epochs" => {
+                c.epochs = value
+                    .parse()
+                    .ok()
+                    .filter(|&n| n > 0)
+                    .unwrap_or_else(|| bad("a count >= 1"))
+            }
+            "--lr" => {
+                c.lr = value
+                    .parse()
+                    .ok()
+                    .filter(|&x: &f32| x > 0.0)
+                    .unwrap_or_else(|| bad("a positive number"))
+            }
             _ => bad("nothing: unknown argument"),
         }
     }
-    let starts: Vec<u64> = (0..c.demos as u64).map(|i| c.seed * 1_000_000 + i).collect();
-    let data: Vec<(Obs, Action)> = starts.par_iter().map(|&s| demo(s)).collect::<Vec<_>>().concat();
+    let starts: Vec<u64> = (0..c.demos as u64)
+        .map(|i| c.seed * 1_000_000 + i)
+        .collect();
+    let data: Vec<(Obs, Action)> = starts
+        .par_iter()
+        .map(|&s| demo(s))
+        .collect::<Vec<_>>()
+        .concat();
     println!(
         "seed {} demos {} frames {} epochs {} lr {} ({} Adam steps)",
         c.seed,
@@ -60,7 +89,10 @@ fn main() {
         c.lr,
         c.epochs * data.len().div_ceil(BATCH)
     );
-    println!("label variance (MSE of predicting the mean action): {:.5}", label_variance(&data));
+    println!(
+        "label variance (MSE of predicting the mean action): {:.5}",
+        label_variance(&data)
+    );
     let (norm_lo, norm_range) = fit_norm(&data);
     let norm = |o: &Obs| -> Obs {
         std::array::from_fn(|d| 2.0 * (o[d] - norm_lo[d]) / norm_range[d] - 1.0)
@@ -76,8 +108,9 @@ fn main() {
         / data.len() as f32;
     println!("final training MSE over all frames: {mse:.5}");
 
-    let val: Vec<u64> =
-        (0..20u64).flat_map(|s| (0..10u64).map(move |e| VAL_STARTS + s * 1000 + e)).collect();
+    let val: Vec<u64> = (0..20u64)
+        .flat_map(|s| (0..10u64).map(move |e| VAL_STARTS + s * 1000 + e))
+        .collect();
     let outcomes: Vec<Outcome> = val.par_iter().map(|&s| rollout(&net, &norm, s)).collect();
     let wins = outcomes.iter().filter(|o| o.success).count();
     println!("validation: {wins}/{}", val.len());
@@ -89,9 +122,15 @@ fn main() {
     for (phase, n) in counts {
         println!("  {phase:<44} {n:>4}");
     }
-    let min_pos = outcomes.iter().filter(|o| !o.success && o.min_both_pos < 0.03).count();
+    let min_pos = outcomes
+        .iter()
+        .filter(|o| !o.success && o.min_both_pos < 0.03)
+        .count();
     println!("failures that were within 3 cm at some step: {min_pos}");
-    let touching = outcomes.iter().filter(|o| !o.success && o.stalled && o.touching).count();
+    let touching = outcomes
+        .iter()
+        .filter(|o| !o.success && o.stalled && o.touching)
+        .count();
     println!("stalled failures with the pusher against the block at the end: {touching}");
     let was_in = outcomes.iter().filter(|o| !o.success && o.entered).count();
     println!("failures that entered both tolerances at some step but did not hold 5: {was_in}");
@@ -116,7 +155,10 @@ fn demo(start: u64) -> Vec<(Obs, Action)> {
 fn label_variance(data: &[(Obs, Action)]) -> f32 {
     let n = data.len() as f32;
     let mean = [0, 1].map(|d| data.iter().map(|(_, a)| a[d]).sum::<f32>() / n);
-    data.iter().map(|(_, a)| ((a[0] - mean[0]).powi(2) + (a[1] - mean[1]).powi(2)) / 2.0).sum::<f32>() / n
+    data.iter()
+        .map(|(_, a)| ((a[0] - mean[0]).powi(2) + (a[1] - mean[1]).powi(2)) / 2.0)
+        .sum::<f32>()
+        / n
 }
 
 fn fit_norm(data: &[(Obs, Action)]) -> ([f32; OBS_DIM], [f32; OBS_DIM]) {
@@ -126,7 +168,13 @@ fn fit_norm(data: &[(Obs, Action)]) -> ([f32; OBS_DIM], [f32; OBS_DIM]) {
             (lo[d], hi[d]) = (lo[d].min(o[d]), hi[d].max(o[d]));
         }
     }
-    let range = std::array::from_fn(|d| if hi[d] - lo[d] > 1e-6 { hi[d] - lo[d] } else { 1.0 });
+    let range = std::array::from_fn(|d| {
+        if hi[d] - lo[d] > 1e-6 {
+            hi[d] - lo[d]
+        } else {
+            1.0
+        }
+    });
     (lo, range)
 }
 
@@ -150,7 +198,11 @@ fn train(data: &[(Obs, Action)], norm: &dyn Fn(&Obs) -> Obs, c: &Config) -> Mlp 
             step += 1.0;
         }
         if (epoch + 1) % (c.epochs / 10).max(1) == 0 || epoch == 0 {
-            println!("  epoch {:>4}: mean batch loss {:.5}", epoch + 1, sum / batches as f32);
+            println!(
+                "  epoch {:>4}: mean batch loss {:.5}",
+                epoch + 1,
+                sum / batches as f32
+            );
         }
     }
     trainer.into_mlp()

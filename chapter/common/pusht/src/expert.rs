@@ -52,6 +52,12 @@ const V_APPROACH: f32 = 0.9;
 const V_PUSH_FAR: f32 = 0.4;
 /// Fastest commanded push close to the goal (m/s).
 const V_PUSH_CLOSE: f32 = 0.3;
+/// Slowest commanded translating push (m/s), and turning push. Well above the 0.06 m/s
+/// below which a pusher stalls against the block's dry friction: a network imitating these
+/// labels tends to answer a little slower than the expert, and near that threshold its
+/// slower push would leave block and pusher at rest for good.
+const V_PUSH_MIN: f32 = 0.14;
+const V_TURN_MIN: f32 = 0.1;
 /// Radius of the safety circle about the block's centre of mass (m).
 const SAFETY_RADIUS: f32 = 0.11;
 /// Sideways speed (m/s) of a pusher backing off the block, toward the staging point.
@@ -343,8 +349,7 @@ fn translate_to_goal(v: &View) -> Option<Plan> {
     let side = [-dir[1], dir[0]];
     let through = [v.block.x + shift * side[0], v.block.y + shift * side[1]];
     let contact = contact_on_line(v, through, dir)?;
-    let plan =
-        Plan { kind: Kind::Translate, contact, dir, unjam: false, standoff: STANDOFF };
+    let plan = Plan { kind: Kind::Translate, contact, dir, unjam: false, standoff: STANDOFF };
     inside_walls(staging_point(&plan), WALL_MARGIN).then_some(plan)
 }
 
@@ -422,8 +427,7 @@ fn plan_rotate(v: &View, turn: i8, tip: i8) -> Option<Plan> {
     let dir = v.world_dir([0.0, push_y]);
     let through = v.world_point([x, 0.0]);
     let contact = contact_on_line(v, through, dir)?;
-    let plan =
-        Plan { kind: Kind::Rotate(turn), contact, dir, unjam: false, standoff: STANDOFF };
+    let plan = Plan { kind: Kind::Rotate(turn), contact, dir, unjam: false, standoff: STANDOFF };
     inside_walls(staging_point(&plan), WALL_MARGIN).then_some(plan)
 }
 
@@ -514,13 +518,13 @@ fn push_action(v: &View, plan: &Plan) -> Action {
             let block_speed = 0.7 * remaining / CONTROL_DT;
             let u = (PUSH_RESISTANCE * block_speed + BLOCK_FRICTION) / PUSHER_KV;
             let cap = if v.pos_err > FAR_DIST { V_PUSH_FAR } else { V_PUSH_CLOSE };
-            (u + gap / CONTROL_DT).clamp(0.08, cap)
+            (u + gap / CONTROL_DT).clamp(V_PUSH_MIN, cap)
         }
         Kind::Rotate(_) => {
             let local = v.local_point(v.pusher);
             let lever = local[0].abs().max(0.02);
             let u = 0.6 * lever * v.yaw_err.abs() / CONTROL_DT;
-            (u + gap / CONTROL_DT).clamp(0.04, V_PUSH_CLOSE)
+            (u + gap / CONTROL_DT).clamp(V_TURN_MIN, V_PUSH_CLOSE)
         }
     };
     let correction = -0.5 * lateral / CONTROL_DT;
