@@ -172,6 +172,33 @@ fn expert_is_deterministic_and_its_noise_is_seeded() {
 }
 
 #[test]
+fn expert_action_depends_on_the_observation_alone() {
+    // DAgger's relabelling assumes a policy: along the expert's own episodes (and after a
+    // random prefix, in states it would not reach), a freshly built expert asked about the
+    // same observation gives the running one's action, bit for bit.
+    let mut frames = 0;
+    for seed in 0..10u64 {
+        let mut env = PushTEnv::new();
+        let mut rng = Pcg64::seed_from_u64(2000 + seed);
+        let mut expert = Expert::new();
+        let mut obs = env.reset(seed);
+        for step in 0..MAX_STEPS {
+            let a = expert.act(&obs);
+            assert_eq!(a.map(f32::to_bits), Expert::new().act(&obs).map(f32::to_bits));
+            frames += 1;
+            let executed =
+                if step < 20 { [rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0)] } else { a };
+            let out = env.step(executed);
+            if out.done {
+                break;
+            }
+            obs = out.obs;
+        }
+    }
+    assert!(frames > 500, "only {frames} frames compared");
+}
+
+#[test]
 fn expert_noise_has_the_asked_for_spread() {
     // At the goal the clean action is 0, so the actions are the noise itself.
     let mut env = PushTEnv::new();
