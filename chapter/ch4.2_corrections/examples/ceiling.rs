@@ -8,8 +8,8 @@
 //! For each N it runs the chapter's own binary with its default configuration except
 //! `--bc-demos N --r-max 0.24` (the annulus's outer radius, so every start qualifies) and
 //! one one-rollout DAgger round, which the binary needs and this table ignores. It prints
-//! BC's successes on the test and the validation split with their 95% Wilson intervals,
-//! then the same as YAML for meta.yaml's `ceiling`, which the chapter's prose quotes.
+//! BC's successes on the test and the validation split with their 95% Wilson intervals.
+//! The chapter's prose names this command; its numbers are not on the page.
 //! Design an expert against this number (on validation), never against the chapter's
 //! test numbers.
 
@@ -45,16 +45,9 @@ fn main() {
         "{:>5} {:>8} {:>8}  {:>17} {:>9}  {:>17}",
         "N", "frames", "test", "95% Wilson CI", "val", "95% Wilson CI"
     );
-    let mut yaml = format!("ceiling:\n  seed: {seed}\n");
     for n in demos {
         let dir = out.path().join(n.to_string());
         let row = bc_row(seed, n, &dir);
-        let w = &row["wilson"];
-        yaml += &format!(
-            "  n{n}: {{demos: {n}, frames: {}, k: {}, n: {}, rate: {}, wilson: [{:.4}, {:.4}], val_k: {}, val_n: {}}}\n",
-            row["frames"], row["k"], row["n"], row["rate"],
-            w[0].as_f64().unwrap(), w[1].as_f64().unwrap(), row["val_k"], row["val_n"],
-        );
         println!(
             "{n:>5} {:>8} {:>8}  {:>17} {:>9}  {:>17}",
             row["frames"].as_u64().unwrap(),
@@ -67,7 +60,6 @@ fn main() {
             ),
         );
     }
-    print!("\n{yaml}");
 }
 
 /// Runs the chapter's binary for `n` demos and returns its BC row.
