@@ -153,6 +153,8 @@ mod tests {
         let bytes =
             std::fs::read(here.join("chapter/ch4.2_corrections/measured/seed0.json")).unwrap();
         let mut record = measured::parse(&bytes, "ch4.2-corrections", 0).unwrap();
+        // The real record keeps the chapter's own files: this chapter keeps only w.bin.
+        record.provenance.kept.clear();
         let meta =
             b"id: ch4.2-corrections\ntitle: T\nartifact: a.rs\nobjectives: [o]\nkeep: [w.bin]\n";
         let meta = crate::chapter::parse_meta(Path::new("meta.yaml"), meta).unwrap();
