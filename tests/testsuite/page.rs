@@ -50,7 +50,12 @@ fn assert_complete(html: &str, lock: &str) {
     }
     assert!(!html.contains("{{") && !html.contains("{%"), "an unrendered template expression");
     assert!(!html.to_lowercase().contains("missing"), "the page says something is missing");
-    assert!(!html.contains("NaN") && !html.contains("inf%"), "a number did not format");
+    // (The embedded demo's base64 is no text of the page.)
+    let text: String = html
+        .split("<script")
+        .map(|part| part.split_once("</script>").map_or(part, |(_, after)| after))
+        .collect();
+    assert!(!text.contains("NaN") && !text.contains("inf%"), "a number did not format");
     let panels = panel_hashes(html);
     assert!(!panels.is_empty());
     for (region, hash) in panels {

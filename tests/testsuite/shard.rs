@@ -450,8 +450,13 @@ fn the_workflow_parses_pins_its_actions_and_runs_only_commands_the_tool_has() {
     let jobs = matrix["include"].as_array().unwrap();
     let ledger = std::fs::read_to_string(repo().join(LEDGER)).unwrap();
     let rows = ledger.lines().skip(1).filter(|l| !l.trim().is_empty()).count();
-    let seeds =
-        std::fs::read_dir(repo().join("chapter/ch4.2_corrections/measured")).unwrap().count();
+    let seeds = std::fs::read_dir(repo().join("chapter/ch4.2_corrections/measured"))
+        .unwrap()
+        .filter(|e| {
+            let name = e.as_ref().unwrap().file_name().to_string_lossy().into_owned();
+            name.starts_with("seed") && name.ends_with(".json")
+        })
+        .count();
     assert_eq!(jobs.len(), rows * seeds, "{matrix}");
     assert!(
         jobs.iter().all(|j| j["runner"].is_string() && j["chapter"] == "ch4.2-corrections"),
