@@ -52,6 +52,8 @@ pub struct Snapshot {
     pub marked: Option<String>,
     /// [`Snapshot::sections`] with each print's output marked.
     pub marked_sections: BTreeMap<String, String>,
+    /// The tree's git history, when it has one.
+    git: Option<Git>,
     /// Every file whose regions were read, by key.
     pub files: BTreeMap<String, SourceFile>,
     /// Keys of files that exist but whose regions could not be read (already reported).
@@ -155,16 +157,18 @@ pub fn load_chapters(root: &Path) -> Result<Vec<Result<Chapter, Finding>>, Snaps
 #[derive(Debug, Clone)]
 pub struct Shared {
     /// The declared rules, or why the course file cannot be read.
-    pub rules: Result<crate::course::Rules, Finding>,
+    rules: Result<crate::course::Rules, Finding>,
     /// The ledger.
-    pub ledger: Ledger,
+    ledger: Ledger,
+    /// The git history, asked once (it is a process per question).
+    git: Option<Git>,
 }
 
 /// Read what the chapters of the tree at `root` share.
 pub fn shared(root: &Path) -> Result<Shared, SnapshotError> {
     let ledger = ledger::load(root)
         .map_err(|source| SnapshotError::Io { path: PathBuf::from(ledger::LEDGER_FILE), source })?;
-    Ok(Shared { rules: rules::declared(root)?, ledger })
+    Ok(Shared { rules: rules::declared(root)?, ledger, git: Git::of(root) })
 }
 
 /// Read `chapter`'s artifact, prose and included files from the tree, and check the
@@ -178,7 +182,7 @@ pub fn take(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
 /// [`take`], with the course's shared inputs already read.
 pub fn take_in(chapter: Chapter, shared: &Shared) -> Result<Snapshot, SnapshotError> {
     crate::nesting::on_parse_stack(|| {
-        let mut snap = read(chapter, &shared.ledger)?;
+        let mut snap = read(chapter, &shared.ledger, shared.git.clone())?;
         match &shared.rules {
             Ok(declared) => {
                 let found = rules::check(&snap, declared)?;
@@ -222,7 +226,7 @@ pub fn take_all(chapters: Vec<Chapter>, shared: &Shared) -> Vec<Result<Snapshot,
     done.into_iter().map(|(_, r)| r).collect()
 }
 
-fn read(chapter: Chapter, ledger: &Ledger) -> Result<Snapshot, SnapshotError> {
+fn read(chapter: Chapter, ledger: &Ledger, git: Option<Git>) -> Result<Snapshot, SnapshotError> {
     let mut snap = Snapshot {
         chapter,
         artifact: None,
@@ -230,6 +234,7 @@ fn read(chapter: Chapter, ledger: &Ledger) -> Result<Snapshot, SnapshotError> {
         expanded: None,
         marked: None,
         marked_sections: BTreeMap::new(),
+        git,
         files: BTreeMap::new(),
         broken: BTreeSet::new(),
         measurable: false,
@@ -475,7 +480,7 @@ impl Snapshot {
         // Records with the same changes are reported together.
         let mut groups: BTreeMap<Vec<String>, (Vec<String>, PathBuf, usize)> = BTreeMap::new();
         let mut unreadable = None;
-        let git = Git::of(&self.chapter.root);
+        let git = self.git.clone();
         for r in &self.records {
             let Ok(record) = &r.record else { continue };
             let recorded = &record.provenance.code;
@@ -552,7 +557,7 @@ impl Snapshot {
     /// history.
     fn check_records(&mut self) {
         let id = self.id().to_string();
-        let git = Git::of(&self.chapter.root);
+        let git = self.git.clone();
         let mut findings = Vec::new();
         let usable: Vec<(&RecordFile, &measured::Record)> = self
             .records
@@ -1050,6 +1055,7 @@ fn consistency(value: &Value, path: &str, out: &mut Vec<String>) {
 }
 
 /// The repository's git history, when the root is a git work tree with all of it.
+#[derive(Debug, Clone)]
 struct Git {
     root: PathBuf,
 }
