@@ -1,15 +1,15 @@
 //! Files a measured run writes besides its metrics that the chapter keeps: `keep:` in
 //! `meta.yaml` names them (e.g. trained weights a page loads); `cargo xtask measure`
-//! copies them, for the default seed, from the run's `--out` into `measured/` next to the
-//! records, and the default seed's record holds their sha256 (`provenance.kept`). So the
+//! carries them, for the default seed, from the run's `--out` in the run's shard
+//! (`DIR/<id>/kept/`, [`crate::shard::write_kept`]) into `measured/` next to the records,
+//! and the default seed's record holds their sha256 (`provenance.kept`). So the
 //! record's code fingerprint covers them (kept files from other code are as stale as the
 //! record), and the gate reports a kept file that is missing or was edited
 //! (`kept-file-changed`).
 //!
-//! Entry points: [`collect`] and [`install`] (the measure command) and [`check`] (the gate).
+//! Entry points: [`collect`] (the measure command) and [`check`] (the gate).
 
 use std::collections::BTreeMap;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use crate::chapter::Chapter;
@@ -59,31 +59,6 @@ pub fn collect(chapter: &Chapter, out: &Path) -> Result<BTreeMap<String, String>
         kept.insert(name.clone(), Fingerprint::of(&bytes).hex());
     }
     Ok(kept)
-}
-
-/// Copy the kept files from `out` into the chapter's `measured/`, each atomically.
-pub fn install(
-    chapter: &Chapter,
-    out: &Path,
-    kept: &BTreeMap<String, String>,
-) -> Result<(), KeepError> {
-    let dir = chapter.abs_dir().join(MEASURED_DIR);
-    for name in kept.keys() {
-        let to = dir.join(name);
-        let fail = |e: std::io::Error| KeepError {
-            message: format!("cannot write {} ({e}); check the permissions", to.display()),
-        };
-        let bytes = std::fs::read(out.join(name)).map_err(fail)?;
-        let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-        let written = std::fs::File::create(&tmp)
-            .and_then(|mut f| f.write_all(&bytes).and_then(|()| f.sync_all()))
-            .and_then(|()| std::fs::rename(&tmp, &to));
-        if let Err(e) = written {
-            let _ = std::fs::remove_file(&tmp);
-            return Err(fail(e));
-        }
-    }
-    Ok(())
 }
 
 /// The gate's findings: every file a record says it kept must be in `measured/` with the

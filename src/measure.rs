@@ -868,6 +868,9 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
 
     if let Some(dir) = &opts.records_out {
         let manifest = shard::write(dir, &tier, &records)?;
+        if let (Some(record), Some(r)) = (records.get(&default_seed), ran.get(&default_seed)) {
+            shard::write_kept(dir, &id, &r.dir, &record.provenance.kept)?;
+        }
         let _ = std::fs::remove_dir_all(&run_dir);
         return Ok(Outcome::Sharded { dir: dir.clone(), manifest });
     }
@@ -884,6 +887,9 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
             .collect();
         let dir = run_dir.join("shards").join(format!("shard{k}"));
         shard::write(&dir, &tier, &part)?;
+        if let (Some(record), Some(r)) = (part.get(&default_seed), ran.get(&default_seed)) {
+            shard::write_kept(&dir, &id, &r.dir, &record.provenance.kept)?;
+        }
         dirs.push(dir);
     }
     progress.line(&format!("merging {n} shard(s) into the tree"));
@@ -893,11 +899,7 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
         seeds: Some(opts.seeds.clone()),
         records_tier: Some(tier),
     })?;
-    // The kept files follow their record into the tree.
-    if let (Some(record), Some(r)) = (records.get(&default_seed), ran.get(&default_seed)) {
-        crate::kept::install(&chapter, &r.dir, &record.provenance.kept)
-            .map_err(|e| MeasureError::Output { seed: default_seed, message: e.message })?;
-    }
+    // (The kept files came into the tree with their record, from its shard.)
     let _ = std::fs::remove_dir_all(&run_dir);
     Ok(Outcome::Written {
         records: merged.records,

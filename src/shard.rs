@@ -360,6 +360,25 @@ pub fn check_empty(dir: &Path) -> Result<(), ShardError> {
 
 /// Write `records` (one chapter, one run) as the shard `dir` of `tier`: every file into a
 /// temporary directory beside it, then one rename. `dir` must not exist or be empty.
+/// Where a shard carries the files its records keep: `DIR/<id>/kept/<name>`.
+pub const KEPT_DIR: &str = "kept";
+
+/// Copy the files a record of `id` keeps (`kept`, as its provenance names them) from the
+/// run's output directory `out` into the shard at `dir`.
+pub fn write_kept(
+    dir: &Path,
+    id: &str,
+    out: &Path,
+    kept: &BTreeMap<String, String>,
+) -> Result<(), ShardError> {
+    let to = dir.join(id).join(KEPT_DIR);
+    for name in kept.keys() {
+        std::fs::create_dir_all(&to).map_err(io(&to))?;
+        std::fs::copy(out.join(name), to.join(name)).map_err(io(&to.join(name)))?;
+    }
+    Ok(())
+}
+
 pub fn write(
     dir: &Path,
     tier: &str,
@@ -490,6 +509,10 @@ pub fn read(dir: &Path) -> Result<Shard, ShardError> {
     for entry in entries {
         let entry = entry.map_err(io(&records_dir))?;
         let name = entry.file_name().to_string_lossy().into_owned();
+        // The files the records keep, checked against them when merged.
+        if name == KEPT_DIR && entry.path().is_dir() {
+            continue;
+        }
         if !measured::seed_of(&name).is_some_and(|s| manifest.seeds.contains_key(&s)) {
             return Err(corrupt(entry.path(), "is not a record the manifest lists"));
         }
@@ -750,9 +773,26 @@ fn plan(root: &Path, opts: &MergeOptions) -> Result<Plan, ShardError> {
             },
         };
         if let Some(tier) = records_tier {
-            for (&seed, (_, _, bytes)) in &by_tier[tier] {
+            for (&seed, (s, record, bytes)) in &by_tier[tier] {
                 let path = chapter.abs_dir().join(measured::key_of(seed));
                 plan.records.push((chapter.clone(), path, bytes.to_vec()));
+                // The files the record keeps travel in its shard, and must be what it says.
+                for (name, hash) in &record.provenance.kept {
+                    let from = s.dir.join(id).join(KEPT_DIR).join(name);
+                    let bytes = std::fs::read(&from).map_err(|_| {
+                        corrupt(&s.dir, format!("seed {seed}'s record keeps `{name}`, and the shard has no {id}/{KEPT_DIR}/{name}"))
+                    })?;
+                    if Fingerprint::of(&bytes).hex() != *hash {
+                        return Err(corrupt(
+                            &from,
+                            format!(
+                                "it is not the `{name}` seed {seed}'s record names (sha256 {hash})"
+                            ),
+                        ));
+                    }
+                    let to = chapter.abs_dir().join(measured::MEASURED_DIR).join(name);
+                    plan.records.push((chapter.clone(), to, bytes));
+                }
             }
         }
 

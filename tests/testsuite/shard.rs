@@ -662,3 +662,29 @@ fn the_matrix_defaults_to_the_committed_seeds_and_the_ledgers_tiers() {
         xtask(&tree, &["measure", "--list-matrix", "--seeds", "0", "--tiers", "a", "--verify"]);
     assert_eq!(out.code, 2, "--list-matrix measures nothing: {out:?}");
 }
+
+/// The files a record keeps (`keep:`) travel in its shard and come into the tree with it,
+/// checked against the record's sha256; a shard without them is refused.
+#[test]
+fn kept_files_travel_in_the_shard_of_their_record() {
+    let tree = tiny();
+    let meta = "chapter/ch-tiny/meta.yaml";
+    tree.write(meta, tree.read(meta) + "keep: [policy.safetensors]\n");
+    let out_dir = tempfile::tempdir().unwrap();
+    let (whole, part) = (out_dir.path().join("whole"), out_dir.path().join("part"));
+    shard(&tree, "0,1,2", &whole, &[]);
+    assert!(whole.join("ch-tiny/kept/policy.safetensors").is_file());
+    copy_tree(&whole, &part);
+    std::fs::remove_file(part.join("ch-tiny/kept/policy.safetensors")).unwrap();
+    let before = hashes(&tree);
+    let out = merge(&tree, &[part]);
+    assert_eq!(out.code, 1, "{out:?}");
+    assert!(out.stderr.contains("ch-tiny/kept/policy.safetensors"), "{out:?}");
+    assert_eq!(hashes(&tree), before, "a refused merge writes nothing");
+    let out = merge(&tree, &[whole]);
+    assert_eq!(out.code, 0, "{out:?}");
+    assert!(tree.path("chapter/ch-tiny/measured/policy.safetensors").is_file());
+    let out = tree.render(&[]);
+    assert_eq!(out.code, 0, "{out:?}");
+    assert_eq!(tree.gate(&[]).code, 0, "{:?}", tree.gate(&[]));
+}
