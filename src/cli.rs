@@ -246,30 +246,10 @@ pub fn render_site(
     }
     // Chapters are independent (each writes its own directory and lock): render them on
     // every core, then report in course order, so the output is the same either way.
-    let threads =
-        std::thread::available_parallelism().map_or(1, |n| n.get()).min(todo.len().max(1));
-    let mut results: Vec<(usize, Result<render::Rendered, RenderError>)> =
-        std::thread::scope(|scope| {
-            let workers: Vec<_> = (0..threads)
-                .map(|t| {
-                    let (ctx, course, todo) = (&ctx, &course, &todo);
-                    scope.spawn(move || {
-                        (t..todo.len())
-                            .step_by(threads)
-                            .map(|i| {
-                                (i, render::render_chapter(ctx, todo[i], &course.nav(todo[i].id())))
-                            })
-                            .collect::<Vec<_>>()
-                    })
-                })
-                .collect();
-            workers
-                .into_iter()
-                .flat_map(|w| w.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
-                .collect()
-        });
-    results.sort_by_key(|(i, _)| *i);
-    for (i, result) in results {
+    let results = crate::cores::map_in_order((0..todo.len()).collect(), |i| {
+        render::render_chapter(&ctx, todo[i], &course.nav(todo[i].id()))
+    });
+    for (i, result) in results.into_iter().enumerate() {
         match result {
             Ok(done) => {
                 println!(

@@ -44,8 +44,29 @@ pub struct CompileSet {
     pub config: BTreeMap<String, String>,
     /// Each path package reached → its normal and build dependencies' package names.
     pub direct: BTreeMap<String, BTreeSet<String>>,
-    /// The directories of the packages reached, relative to the root.
-    pub package_dirs: Vec<PathBuf>,
+}
+
+impl CompileSet {
+    /// Take in the package at `dir` (relative to the root) with manifest `m`: its direct
+    /// dependencies, its manifest's build part, its build script, and its library as a
+    /// crate root to walk.
+    fn add_package(
+        &mut self,
+        root: &Path,
+        dir: &Path,
+        m: &Manifest,
+        crate_roots: &mut Vec<PathBuf>,
+    ) -> Result<(), CodeError> {
+        self.direct
+            .insert(m.name.clone(), m.dependencies.iter().map(|d| d.package.clone()).collect());
+        let manifest_rel = dir.join("Cargo.toml");
+        let value = read_toml(root, &manifest_rel)?;
+        self.config
+            .insert(format!("{}#build", slash(&manifest_rel)), canonical(&package_part(&value)));
+        crate_roots.extend(library_root(root, dir, &value));
+        self.build_scripts.extend(build_script(root, dir, &value));
+        Ok(())
+    }
 }
 
 /// How a source file joined the build.
@@ -254,19 +275,8 @@ pub fn walk(
     let mut seen: BTreeSet<PathBuf> = [package_dir.to_path_buf()].into();
     let mut crate_roots: Vec<PathBuf> = vec![bin_path.to_path_buf()];
     while let Some((dir, m)) = queue.pop() {
-        set.package_dirs.push(dir.clone());
-        set.direct
-            .insert(m.name.clone(), m.dependencies.iter().map(|d| d.package.clone()).collect());
+        set.add_package(root, &dir, &m, &mut crate_roots)?;
         let manifest_rel = dir.join("Cargo.toml");
-        let value = read_toml(root, &manifest_rel)?;
-        set.config
-            .insert(format!("{}#build", slash(&manifest_rel)), canonical(&package_part(&value)));
-        if let Some(lib) = library_root(root, &dir, &value) {
-            crate_roots.push(lib);
-        }
-        if let Some(script) = build_script(root, &dir, &value) {
-            set.build_scripts.insert(script);
-        }
         for dep in &m.dependencies {
             let written = match (&dep.path, dep.workspace) {
                 (Some(p), _) => Some((dir.clone(), p.clone())),
@@ -319,23 +329,7 @@ pub fn walk(
                     continue;
                 }
                 seen.insert(dep_dir.clone());
-                set.package_dirs.push(dep_dir.clone());
-                set.direct.insert(
-                    m.name.clone(),
-                    m.dependencies.iter().map(|d| d.package.clone()).collect(),
-                );
-                let manifest_rel = dep_dir.join("Cargo.toml");
-                let value = read_toml(root, &manifest_rel)?;
-                set.config.insert(
-                    format!("{}#build", slash(&manifest_rel)),
-                    canonical(&package_part(&value)),
-                );
-                if let Some(lib) = library_root(root, &dep_dir, &value) {
-                    crate_roots.push(lib);
-                }
-                if let Some(script) = build_script(root, &dep_dir, &value) {
-                    set.build_scripts.insert(script);
-                }
+                set.add_package(root, &dep_dir, &m, &mut crate_roots)?;
             }
         }
     }

@@ -23,6 +23,7 @@ pub mod cli;
 pub mod code;
 pub mod coderef;
 pub mod compiled;
+pub mod cores;
 pub mod course;
 pub mod demo;
 pub mod embed;

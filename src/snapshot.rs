@@ -197,33 +197,7 @@ pub fn take_in(chapter: Chapter, shared: &Shared) -> Result<Snapshot, SnapshotEr
 /// Snapshots of `chapters`, taken on every core and returned in their order (each is its
 /// own work: the result does not depend on the thread count).
 pub fn take_all(chapters: Vec<Chapter>, shared: &Shared) -> Vec<Result<Snapshot, SnapshotError>> {
-    let threads =
-        std::thread::available_parallelism().map_or(1, |n| n.get()).min(chapters.len().max(1));
-    let mut slots: Vec<Option<Chapter>> = chapters.into_iter().map(Some).collect();
-    let jobs: Vec<Vec<(usize, Chapter)>> = (0..threads)
-        .map(|t| {
-            (t..slots.len())
-                .step_by(threads)
-                .filter_map(|i| slots[i].take().map(|c| (i, c)))
-                .collect()
-        })
-        .collect();
-    let mut done: Vec<(usize, Result<Snapshot, SnapshotError>)> = std::thread::scope(|scope| {
-        let workers: Vec<_> = jobs
-            .into_iter()
-            .map(|job| {
-                scope.spawn(move || {
-                    job.into_iter().map(|(i, c)| (i, take_in(c, shared))).collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        workers
-            .into_iter()
-            .flat_map(|w| w.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
-            .collect()
-    });
-    done.sort_by_key(|(i, _)| *i);
-    done.into_iter().map(|(_, r)| r).collect()
+    crate::cores::map_in_order(chapters, |chapter| take_in(chapter, shared))
 }
 
 fn read(chapter: Chapter, ledger: &Ledger, git: Option<Git>) -> Result<Snapshot, SnapshotError> {
