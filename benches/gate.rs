@@ -15,8 +15,10 @@ use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 
-use chapterkit::bindings::{Quantity, QuantityValue};
-use chapterkit::{check, lock, numbers, prose, snapshot};
+use chapterkit::gate::{check, snapshot};
+use chapterkit::prose::bindings::{Quantity, QuantityValue};
+use chapterkit::prose::{document as prose, numbers};
+use chapterkit::tree::lock;
 
 fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();

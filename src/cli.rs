@@ -5,11 +5,11 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use crate::check::{self, Format};
-use crate::finding::Finding;
-use crate::render::{self, RenderContext, RenderError};
-use crate::site;
-use crate::snapshot::{self, SnapshotError};
+use crate::gate::check::{self, Format};
+use crate::gate::finding::Finding;
+use crate::gate::snapshot::{self, SnapshotError};
+use crate::page::render::{self, RenderContext, RenderError};
+use crate::page::site;
 
 /// Why a command could not run (exit code 2), or a request for help/version output.
 #[derive(Debug, thiserror::Error)]
@@ -42,10 +42,10 @@ pub enum Error {
     Output(std::io::Error),
     /// A measure run failed; nothing was written.
     #[error(transparent)]
-    Measure(#[from] crate::measure::MeasureError),
+    Measure(#[from] crate::measurement::measure::MeasureError),
     /// The matrix cannot be listed.
     #[error(transparent)]
-    Matrix(Box<crate::shard::ShardError>),
+    Matrix(Box<crate::measurement::shard::ShardError>),
     /// git could not say what changed since a revision.
     #[error("git diff against `{rev}` failed: {message}; pass a revision this repository has (with its history fetched)")]
     Git {
@@ -59,10 +59,10 @@ pub enum Error {
     Serve(String),
     /// `build-demo` failed.
     #[error(transparent)]
-    Demo(crate::demo::DemoError),
+    Demo(crate::measurement::demo::DemoError),
     /// `new` refused or failed; nothing was written.
     #[error(transparent)]
-    New(#[from] crate::scaffold::NewError),
+    New(#[from] crate::tree::scaffold::NewError),
 }
 
 /// Print the ids of the measured chapters whose measured inputs or records differ
@@ -70,15 +70,17 @@ pub enum Error {
 pub fn changed(root_dir: Option<PathBuf>, since: &str) -> Result<ExitCode, Error> {
     let root = root(root_dir)?;
     for chapter in snapshot::load_chapters(&root)?.into_iter().filter_map(Result::ok) {
-        if !crate::code::is_measurable(&chapter) {
+        if !crate::measurement::code::is_measurable(&chapter) {
             continue;
         }
-        let mut paths = match crate::code::inputs(&chapter) {
+        let mut paths = match crate::measurement::code::inputs(&chapter) {
             Ok(inputs) => inputs.paths,
             // The gate reports it; verifying it is what CI should do.
             Err(_) => vec![chapter.dir.display().to_string()],
         };
-        paths.push(chapter.dir.join(crate::measured::MEASURED_DIR).display().to_string());
+        paths.push(
+            chapter.dir.join(crate::measurement::measured::MEASURED_DIR).display().to_string(),
+        );
         let out = std::process::Command::new("git")
             .args(["diff", "--name-only", since, "--"])
             .args(&paths)
@@ -107,18 +109,18 @@ pub fn build_demo(root_dir: Option<PathBuf>, id: Option<String>) -> Result<ExitC
     let with_demo: Vec<_> = chapters
         .iter()
         .filter(|c| id.as_deref().is_none_or(|id| c.id() == id))
-        .filter(|c| crate::demo::crate_dir(c).is_some())
+        .filter(|c| crate::measurement::demo::crate_dir(c).is_some())
         .collect();
     if with_demo.is_empty() {
         let which = id.map_or("No chapter".to_string(), |id| format!("Chapter `{id}`"));
-        return Err(Error::Demo(crate::demo::DemoError::NoDemo(format!(
+        return Err(Error::Demo(crate::measurement::demo::DemoError::NoDemo(format!(
             "{which} has a demo crate (`{}/Cargo.toml` in the chapter directory); add one, or pass the id of a chapter that has one",
-            crate::demo::DEMO_DIR
+            crate::measurement::demo::DEMO_DIR
         ))));
     }
     for chapter in with_demo {
-        let record = crate::demo::build(chapter).map_err(Error::Demo)?;
-        let dir = chapter.dir.join(crate::demo::DEMO_DIR);
+        let record = crate::measurement::demo::build(chapter).map_err(Error::Demo)?;
+        let dir = chapter.dir.join(crate::measurement::demo::DEMO_DIR);
         println!(
             "{}: wrote {}/{} ({} sources); commit {}/",
             chapter.id(),
@@ -135,7 +137,7 @@ pub fn build_demo(root_dir: Option<PathBuf>, id: Option<String>) -> Result<ExitC
 pub fn root(root: Option<PathBuf>) -> Result<PathBuf, Error> {
     match root {
         Some(root) => Ok(root),
-        None => Ok(crate::chapter::find_root(&std::env::current_dir().map_err(Error::Cwd)?)),
+        None => Ok(crate::tree::chapter::find_root(&std::env::current_dir().map_err(Error::Cwd)?)),
     }
 }
 
@@ -278,7 +280,7 @@ pub fn render_site(
     Ok(Some(problems))
 }
 
-/// Serve the course on 127.0.0.1 (see [`crate::serve`]): render, then re-render on every
+/// Serve the course on 127.0.0.1 (see [`crate::page::serve`]): render, then re-render on every
 /// change until interrupted.
 pub fn serve(
     root_dir: Option<PathBuf>,
@@ -294,7 +296,7 @@ pub fn serve(
             Err(e) => vec![format!("error: {e}")],
         }
     };
-    crate::serve::run(&root, &out_dir, port, render).map_err(Error::Serve)?;
+    crate::page::serve::run(&root, &out_dir, port, render).map_err(Error::Serve)?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -307,7 +309,7 @@ fn display(path: &Path) -> String {
 fn print_written(
     records: &[PathBuf],
     untouched: &[PathBuf],
-    rows: &[crate::ledger::Row],
+    rows: &[crate::measurement::ledger::Row],
     chapters: &[String],
 ) {
     for r in records {
@@ -319,7 +321,7 @@ fn print_written(
     for row in rows {
         println!(
             "wrote {}: {} on {}: {} min (the longest seed), config {}…",
-            crate::ledger::LEDGER_FILE,
+            crate::measurement::ledger::LEDGER_FILE,
             row.chapter,
             row.tier,
             row.wallclock_min,
@@ -329,19 +331,19 @@ fn print_written(
     println!(
         "now run `cargo xtask render-chapter {}` and commit measured/, {} and chapter.lock",
         chapters.join(" "),
-        crate::ledger::LEDGER_FILE
+        crate::measurement::ledger::LEDGER_FILE
     );
 }
 
-/// Measure a chapter (see [`crate::measure`]): exit 0 when the records (or the shard)
+/// Measure a chapter (see [`crate::measurement::measure`]): exit 0 when the records (or the shard)
 /// were written or verified, 1 when `--verify` found differences.
 pub fn measure(
-    mut opts: crate::measure::Options,
+    mut opts: crate::measurement::measure::Options,
     root_dir: Option<PathBuf>,
 ) -> Result<ExitCode, Error> {
-    use crate::measure::Outcome;
+    use crate::measurement::measure::Outcome;
     opts.root = root(root_dir)?;
-    match crate::measure::run(&opts)? {
+    match crate::measurement::measure::run(&opts)? {
         Outcome::Written { records, untouched, rows, chapters } => {
             print_written(&records, &untouched, &rows, &chapters);
             Ok(ExitCode::SUCCESS)
@@ -380,27 +382,28 @@ pub fn measure(
     }
 }
 
-/// Merge shards into the tree (see [`crate::shard::merge`]): exit 0 when written, 1 when
+/// Merge shards into the tree (see [`crate::measurement::shard::merge`]): exit 0 when written, 1 when
 /// the shards are broken or disagree (nothing is written then).
 pub fn merge(
-    mut opts: crate::shard::MergeOptions,
+    mut opts: crate::measurement::shard::MergeOptions,
     root_dir: Option<PathBuf>,
 ) -> Result<ExitCode, Error> {
     opts.root = root(root_dir)?;
-    let merged = crate::shard::merge(&opts).map_err(crate::measure::MeasureError::from)?;
+    let merged = crate::measurement::shard::merge(&opts)
+        .map_err(crate::measurement::measure::MeasureError::from)?;
     println!("merged {} shard(s)", opts.shards.len());
     print_written(&merged.records, &merged.untouched, &merged.rows, &merged.chapters);
     Ok(ExitCode::SUCCESS)
 }
 
 /// Print the matrix of shards as one line of JSON, `{"include":[{"chapter": ..., "seed":
-/// ..., "tier": ..., "runner": ...}, ...]}` (see [`crate::shard::matrix`]).
+/// ..., "tier": ..., "runner": ...}, ...]}` (see [`crate::measurement::shard::matrix`]).
 pub fn list_matrix(
-    mut opts: crate::shard::MatrixOptions,
+    mut opts: crate::measurement::shard::MatrixOptions,
     root_dir: Option<PathBuf>,
 ) -> Result<ExitCode, Error> {
     opts.root = root(root_dir)?;
-    let jobs = crate::shard::matrix(&opts).map_err(|e| Error::Matrix(Box::new(e)))?;
+    let jobs = crate::measurement::shard::matrix(&opts).map_err(|e| Error::Matrix(Box::new(e)))?;
     let text = serde_json::json!({ "include": jobs }).to_string();
     let mut out = std::io::stdout().lock();
     writeln!(out, "{text}").map_err(Error::Output)?;
@@ -408,18 +411,22 @@ pub fn list_matrix(
     Ok(ExitCode::SUCCESS)
 }
 
-/// Scaffold a chapter (see [`crate::scaffold`]) and say what was written.
+/// Scaffold a chapter (see [`crate::tree::scaffold`]) and say what was written.
 pub fn new_chapter(
-    mut opts: crate::scaffold::NewChapter,
+    mut opts: crate::tree::scaffold::NewChapter,
     root_dir: Option<PathBuf>,
 ) -> Result<ExitCode, Error> {
     opts.root = root(root_dir)?;
-    let created = crate::scaffold::new_chapter(&opts)?;
+    let created = crate::tree::scaffold::new_chapter(&opts)?;
     for file in &created.files {
         println!("wrote {}", file.display());
     }
     if created.listed {
-        println!("listed `{}` in the last part of {}", created.id, crate::course::COURSE_FILE);
+        println!(
+            "listed `{}` in the last part of {}",
+            created.id,
+            crate::tree::course::COURSE_FILE
+        );
     }
     println!(
         "now edit the chapter's prose and main.py, then run `cargo xtask render-chapter {}` and `cargo xtask check`",

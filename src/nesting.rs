@@ -5,7 +5,7 @@
 //! `+` terms) overflows any stack, which aborts the process. So, before a Rust source is
 //! parsed, [`rust_depth`] bounds how deep syn can recurse over it, from its tokens and
 //! without recursing itself; a source past [`RUST_LIMIT`] is refused with a finding. The
-//! prose's template expressions are bounded the same way by [`template_depth`]. The
+//! prose's template expressions are bounded the same way by [`template_tokens`]. The
 //! parsers then run on [`on_parse_stack`], a thread whose stack holds the limits with a
 //! wide margin in a debug build (where syn's frames are largest).
 

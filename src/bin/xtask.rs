@@ -9,8 +9,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use chapterkit::check::Format;
 use chapterkit::cli;
+use chapterkit::gate::check::Format;
 
 /// Render and check the course's chapters.
 #[derive(Parser)]
@@ -163,7 +163,7 @@ fn parse_seeds(text: &str) -> Result<Seeds, String> {
     if text.trim().is_empty() {
         return Ok(Seeds(Vec::new()));
     }
-    chapterkit::measure::parse_seeds(text).map(Seeds)
+    chapterkit::measurement::measure::parse_seeds(text).map(Seeds)
 }
 
 /// `a,b` → `["a", "b"]`; an empty text is no list.
@@ -192,7 +192,7 @@ fn run() -> Result<ExitCode, cli::Error> {
         Command::Changed { since, root } => cli::changed(root, &since),
         Command::Serve { port, out, root } => cli::serve(root, port, out),
         Command::New { dir, id, title, root } => cli::new_chapter(
-            chapterkit::scaffold::NewChapter { root: PathBuf::new(), dir, id, title },
+            chapterkit::tree::scaffold::NewChapter { root: PathBuf::new(), dir, id, title },
             root,
         ),
         Command::Measure {
@@ -216,12 +216,12 @@ fn run() -> Result<ExitCode, cli::Error> {
             if list_matrix {
                 let runners = match runners {
                     Some(text) => Some(
-                        chapterkit::shard::parse_runners(&text)
+                        chapterkit::measurement::shard::parse_runners(&text)
                             .map_err(|e| usage(&format!("--runners: {e}")))?,
                     ),
                     None => None,
                 };
-                let opts = chapterkit::shard::MatrixOptions {
+                let opts = chapterkit::measurement::shard::MatrixOptions {
                     root: PathBuf::new(),
                     chapters: list(chapters),
                     seeds: needed,
@@ -231,7 +231,7 @@ fn run() -> Result<ExitCode, cli::Error> {
                 return cli::list_matrix(opts, root);
             }
             if !merge.is_empty() {
-                let opts = chapterkit::shard::MergeOptions {
+                let opts = chapterkit::measurement::shard::MergeOptions {
                     root: PathBuf::new(),
                     shards: merge,
                     seeds: needed,
@@ -239,7 +239,7 @@ fn run() -> Result<ExitCode, cli::Error> {
                 };
                 return cli::merge(opts, root);
             }
-            let opts = chapterkit::measure::Options {
+            let opts = chapterkit::measurement::measure::Options {
                 root: PathBuf::new(),
                 chapter,
                 jobs: jobs.unwrap_or(1),

@@ -529,7 +529,7 @@ fn the_real_chapter_flags_resolve_with_their_defaults() {
     let (tree, _) = Tree::real_chapter();
     assert_eq!(codes_in(&tree, REAL_PROSE), Vec::<String>::new(), "the real prose should be clean");
     let text = tree.read(DAGGER);
-    let index = chapterkit::coderef::Index::build(DAGGER, &text, &[], Vec::new()).unwrap();
+    let index = chapterkit::prose::coderef::Index::build(DAGGER, &text, &[], Vec::new()).unwrap();
     let flag = index
         .flags
         .iter()
@@ -559,7 +559,7 @@ fn the_real_chapter_flags_resolve_with_their_defaults() {
 
 #[test]
 fn the_real_chapter_records_of_another_configuration_are_stale() {
-    use chapterkit::measured;
+    use chapterkit::measurement::measured;
     let (tree, _) = Tree::real_chapter();
     let path = format!("{REAL}/measured/seed0.json");
     let mut record: measured::Record = serde_json::from_str(&tree.read(&path)).unwrap();
@@ -572,13 +572,14 @@ fn the_real_chapter_records_of_another_configuration_are_stale() {
     config.insert(key.clone(), (value - 1).into());
     // Its hash is consistent: the record says honestly what it ran.
     let hash = measured::config_hash(&record.metrics["config"]);
-    let chapter = chapterkit::snapshot::load_chapters(tree.root())
+    let chapter = chapterkit::gate::snapshot::load_chapters(tree.root())
         .unwrap()
         .into_iter()
         .filter_map(Result::ok)
         .next()
         .unwrap();
-    record.provenance.code = chapterkit::code::inputs(&chapter).unwrap().fingerprint(&hash);
+    record.provenance.code =
+        chapterkit::measurement::code::inputs(&chapter).unwrap().fingerprint(&hash);
     tree.write(&path, record.to_json());
     let (_, findings) = tree.findings();
     let stale =
@@ -595,7 +596,7 @@ fn the_real_chapter_numbers_cannot_be_typed_or_edited_by_hand() {
     let record: serde_json::Value = serde_json::from_str(&tree.read(&path)).unwrap();
     let bc = &record["metrics"]["rounds"][0];
     // A number from the record typed into the prose.
-    let typed = chapterkit::bindings::pct(bc["rate"].as_f64().unwrap(), 1);
+    let typed = chapterkit::prose::bindings::pct(bc["rate"].as_f64().unwrap(), 1);
     let line = append(&tree, REAL_PROSE, &format!("Behaviour cloning managed {typed} on seed 0."));
     assert_one(
         &tree,

@@ -4,9 +4,11 @@
 
 use std::path::Path;
 
-use chapterkit::code;
-use chapterkit::fingerprint::Fingerprint;
-use chapterkit::{nesting, numbers, prose, region};
+use chapterkit::measurement::code;
+use chapterkit::nesting;
+use chapterkit::prose::{document as prose, numbers};
+use chapterkit::tree::fingerprint::Fingerprint;
+use chapterkit::tree::{region, symbols};
 use proptest::prelude::*;
 use sha2::{Digest, Sha256};
 
@@ -215,7 +217,7 @@ proptest! {
             nested_rust(kind, depth)
         );
         // Each reader either reads it or refuses it; none may crash.
-        let _ = region::symbols(&text);
+        let _ = symbols::symbols(&text);
         let _ = code::token_hash(&text);
         if let Err(e) = region::parse(Path::new("f.rs"), text.as_bytes()) {
             prop_assert!(matches!(e.code(), "code-too-deep" | "region-not-syntax"), "{e}");

@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use chapterkit::fingerprint::Fingerprint;
+use chapterkit::tree::fingerprint::Fingerprint;
 
 use crate::support::{copy_tree, git, repo, run, Output, Tree, XTASK};
 
@@ -216,7 +216,7 @@ fn broken_or_disagreeing_shards_are_refused_and_the_tree_is_untouched() {
     // A record, rewritten whole (its manifest's sha256 too), whose date would add a row.
     copy_tree(&at("whole"), &at("bad-date"));
     let path = at("bad-date").join("ch-tiny/seed0.json");
-    let mut record: chapterkit::measured::Record =
+    let mut record: chapterkit::measurement::measured::Record =
         serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
     record.provenance.date = "2026-12-15\nch-evil,t,1.00,,,,MEASURED".into();
     std::fs::write(&path, record.to_json()).unwrap();

@@ -1,0 +1,261 @@
+//! The drift gate: walk every chapter and report what no longer matches.
+//!
+//! For each chapter: its `meta.yaml`, the region markers (and Rust syntax) of its artifact
+//! and of every file its prose includes from, the include directives, the tera pass, and
+//! the fingerprints against `chapter.lock`. The gate never highlights code or writes
+//! anything.
+//!
+//! Entry point: [`run`]; print the [`Report`] with [`Report::write`].
+
+use std::io::{self, Write};
+use std::path::Path;
+
+use crate::gate::finding::{Finding, FindingKind};
+use crate::gate::snapshot::{self, Snapshot, SnapshotError};
+use crate::measurement::ledger;
+use crate::page::site;
+use crate::tree::lock::{self, Mode};
+
+/// What the gate found.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Report {
+    /// The ids of the chapters checked (or their directories, when `meta.yaml` is
+    /// unreadable), in discovery order.
+    pub chapters: Vec<String>,
+    /// Every finding, sorted by file, line and code.
+    pub findings: Vec<Finding>,
+}
+
+/// Why the gate could not run at all (exit code 2).
+#[derive(Debug, thiserror::Error)]
+pub enum CheckError {
+    /// The chapters could not be read.
+    #[error(transparent)]
+    Read(#[from] SnapshotError),
+    /// A lock could not be read.
+    #[error(transparent)]
+    Lock(#[from] lock::LockError),
+}
+
+/// The gate's output formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// `file:line: error[code]: message` (`warning[code]` for a warning), then a summary
+    /// line.
+    Human,
+    /// GitHub workflow annotations: `::error file=...,line=...,title=code::message`
+    /// (`::warning ...` for a warning).
+    Github,
+    /// One JSON object:
+    /// `{"chapters": [...], "findings": [{severity, code, file, line, column, message}]}`.
+    Json,
+}
+
+/// Check one chapter's snapshot against its lock: the snapshot's findings plus the lock's.
+pub fn check_snapshot(snapshot: &Snapshot) -> Result<Vec<Finding>, CheckError> {
+    let mut findings = snapshot.findings.clone();
+    findings.extend(lock::sync(snapshot, Mode::Check)?);
+    Ok(findings)
+}
+
+/// Run the gate over every chapter under `root`.
+pub fn run(root: &Path) -> Result<Report, CheckError> {
+    let mut report = Report::default();
+    let mut outlines = Vec::new();
+    let mut chapters = Vec::new();
+    for loaded in snapshot::load_chapters(root)? {
+        match loaded {
+            Ok(ch) => chapters.push(ch),
+            Err(finding) => {
+                let dir =
+                    finding.path.parent().map(|p| p.display().to_string()).unwrap_or_default();
+                report.chapters.push(dir);
+                report.findings.push(finding);
+            }
+        }
+    }
+    // The course file and the ledger are read once; the chapters on every core.
+    if !chapters.is_empty() {
+        let shared = snapshot::shared(&chapters[0].root)?;
+        for snap in snapshot::take_all(chapters, &shared) {
+            let snap = snap?;
+            report.chapters.push(snap.id().to_string());
+            report.findings.extend(check_snapshot(&snap)?);
+            report.findings.extend(crate::measurement::demo::check(&snap.chapter));
+            report.findings.extend(crate::measurement::kept::check(&snap.chapter, &snap.records));
+            outlines.push(site::outline(&snap, crate::page::render::RESERVED_IDS));
+        }
+    }
+    let broken = report.findings.iter().any(|f| f.code() == "meta-invalid");
+    report.findings.extend(ledger_rows_of_no_chapter(root, &report.chapters, broken)?);
+    // The course as a site: its order, the links between its pages, assets and formulas.
+    if let Ok(real_root) = root.canonicalize() {
+        report.findings.extend(site::survey(&real_root, &outlines).findings);
+    }
+    // Every chapter reports a broken course file; report it here when there is none.
+    if report.chapters.is_empty() {
+        let root = root.canonicalize().map_err(|_| SnapshotError::Root { path: root.into() })?;
+        if let Err(finding) = crate::gate::rules::declared(&root)? {
+            report.findings.push(finding);
+        }
+    }
+    report.findings.sort_by(|a, b| {
+        (&a.path, a.line, a.code(), a.message()).cmp(&(&b.path, b.line, b.code(), b.message()))
+    });
+    report.findings.dedup();
+    Ok(report)
+}
+
+/// The ledger's rows that belong to no chapter of the tree (the chapters report their
+/// own rows): a broken row, or a row for an id no chapter has.
+/// `broken`: a chapter's meta.yaml could not be read, so its id is not known.
+fn ledger_rows_of_no_chapter(
+    root: &Path,
+    known: &[String],
+    broken: bool,
+) -> Result<Vec<Finding>, CheckError> {
+    let ledger = ledger::load(root).map_err(|source| SnapshotError::Io {
+        path: std::path::PathBuf::from(ledger::LEDGER_FILE),
+        source,
+    })?;
+    let unknown = |c: &str| !known.iter().any(|k| k == c);
+    let finding = |line: usize, message: String| {
+        Finding::new(
+            ledger::LEDGER_FILE,
+            line,
+            FindingKind::Wallclock { chapter: String::new(), message },
+        )
+    };
+    let mut out = Vec::new();
+    for p in &ledger.problems {
+        match &p.chapter {
+            Some(c) if unknown(c) => out.push(finding(p.line, p.message.clone())),
+            // The header is reported by every measured chapter; report it here when none is.
+            None if known.is_empty() => out.push(finding(p.line, p.message.clone())),
+            _ => {}
+        }
+    }
+    for row in ledger.rows.iter().filter(|r| unknown(&r.chapter)) {
+        let message = if broken {
+            format!(
+                "no chapter has id `{}`, and a chapter's meta.yaml cannot be read (reported above): fix that meta.yaml first, then run `cargo xtask check`",
+                row.chapter
+            )
+        } else {
+            format!(
+                "no chapter has id `{}`; fix the id or remove the row, then run `cargo xtask check`",
+                row.chapter
+            )
+        };
+        out.push(finding(row.line, message));
+    }
+    Ok(out)
+}
+
+impl Report {
+    /// Whether nothing but warnings was found (the gate passes).
+    pub fn is_clean(&self) -> bool {
+        self.errors() == 0
+    }
+
+    /// How many findings fail the gate.
+    pub fn errors(&self) -> usize {
+        self.findings.iter().filter(|f| f.is_error()).count()
+    }
+
+    /// Print the report in `format`.
+    pub fn write(&self, format: Format, out: &mut dyn Write) -> io::Result<()> {
+        match format {
+            Format::Human => {
+                for f in &self.findings {
+                    writeln!(out, "{f}")?;
+                }
+                writeln!(out, "{}", self.summary())
+            }
+            Format::Github => {
+                for f in &self.findings {
+                    let mut props = format!(
+                        "file={},line={}",
+                        escape_property(&f.path.display().to_string()),
+                        f.line
+                    );
+                    if let Some(col) = f.column {
+                        props.push_str(&format!(",col={col}"));
+                    }
+                    props.push_str(&format!(",title={}", escape_property(f.code())));
+                    let command = f.severity().as_str();
+                    writeln!(out, "::{command} {props}::{}", escape_data(&f.message()))?;
+                }
+                writeln!(out, "{}", self.summary())
+            }
+            Format::Json => {
+                let findings: Vec<serde_json::Value> = self
+                    .findings
+                    .iter()
+                    .map(|f| {
+                        serde_json::json!({
+                            "severity": f.severity().as_str(),
+                            "code": f.code(),
+                            "file": f.path.display().to_string(),
+                            "line": f.line,
+                            "column": f.column,
+                            "message": f.message(),
+                        })
+                    })
+                    .collect();
+                let value = serde_json::json!({ "chapters": self.chapters, "findings": findings });
+                writeln!(out, "{value}")
+            }
+        }
+    }
+
+    /// One line: how many chapters, findings and warnings.
+    pub fn summary(&self) -> String {
+        let n = self.chapters.len();
+        let chapters = if n == 1 { "1 chapter".to_string() } else { format!("{n} chapters") };
+        let warnings = match self.findings.len() - self.errors() {
+            0 => String::new(),
+            w => format!(" and {w} warning(s)"),
+        };
+        match self.errors() {
+            0 if warnings.is_empty() => format!("checked {chapters}: no drift"),
+            0 => format!("checked {chapters}: no drift{warnings} (warnings do not fail the gate)"),
+            k => format!(
+                "checked {chapters}: {k} finding(s){warnings}; fix them, then run `cargo xtask check` again"
+            ),
+        }
+    }
+}
+
+/// Escape workflow-command data (the message).
+fn escape_data(s: &str) -> String {
+    s.replace('%', "%25").replace('\r', "%0D").replace('\n', "%0A")
+}
+
+/// Escape a workflow-command property value.
+fn escape_property(s: &str) -> String {
+    escape_data(s).replace(':', "%3A").replace(',', "%2C")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn workflow_escaping() {
+        assert_eq!(escape_data("50%\nnext"), "50%25%0Anext");
+        assert_eq!(escape_property("a:b,c"), "a%3Ab%2Cc");
+    }
+
+    #[test]
+    fn missing_root_is_an_error_and_an_empty_tree_is_clean() {
+        assert!(matches!(
+            run(Path::new("/nonexistent/chapterkit-root")),
+            Err(CheckError::Read(SnapshotError::Root { .. }))
+        ));
+        let tmp = tempfile::tempdir().unwrap();
+        let report = run(tmp.path()).unwrap();
+        assert!(report.is_clean());
+        assert_eq!(report.summary(), "checked 0 chapters: no drift");
+    }
+}

@@ -1,0 +1,15 @@
+//! What was measured, and from which code: the files a build reads ([`compiled`], from the
+//! cargo files [`cargo`] reads) and their fingerprint ([`code`]), the records
+//! ([`measured`]) and files ([`kept`]) a run leaves, the wall-clock ledger ([`ledger`]),
+//! `cargo xtask measure` itself ([`measure`]) and its shards from many machines
+//! ([`shard`]), and a chapter's committed WebAssembly demo ([`demo`]).
+
+pub mod cargo;
+pub mod code;
+pub mod compiled;
+pub mod demo;
+pub mod kept;
+pub mod ledger;
+pub mod measure;
+pub mod measured;
+pub mod shard;

@@ -1,0 +1,571 @@
+//! A chapter's live demo: a crate in the chapter's `demo/` directory, built for
+//! WebAssembly by `cargo xtask build-demo` and committed with its provenance, so that
+//! rendering never needs the wasm target; and the gate's check (`stale-demo`) that the
+//! committed build is still from the code the tree has.
+//!
+//! The provenance names every source the build compiled, hashed as the measured records
+//! hash theirs ([`code::source_hash`]: Rust by its tokens, anything else by its bytes):
+//! the demo crate's `Cargo.toml` and `src/`, and the same of every `chapter/common`
+//! crate it depends on, transitively; plus the versions of every package it builds
+//! (its closure in `Cargo.lock`), and the sha256 of the two files the build wrote.
+//!
+//! Entry points: [`check`] (the gate) and [`build`] (the command).
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use serde::{Deserialize, Serialize};
+
+use crate::gate::finding::{Finding, FindingKind};
+use crate::measurement::cargo::{self, Manifest};
+use crate::measurement::code::{self, MANIFEST};
+use crate::tree::chapter::Chapter;
+use crate::tree::fingerprint::Fingerprint;
+
+/// The demo's directory in a chapter (the crate, its committed build, the poster).
+pub const DEMO_DIR: &str = "demo";
+/// The provenance of the committed build, in [`DEMO_DIR`].
+pub const PROVENANCE_FILE: &str = "provenance.json";
+/// The target the demo is built for.
+pub const TARGET: &str = "wasm32-unknown-unknown";
+/// The cargo profile of the build (the workspace's `[profile.wasm-demo]`: small).
+pub const PROFILE: &str = "wasm-demo";
+/// Set for the demo crate's own tests when `build-demo` runs them: tests that write the
+/// expected values the wasm build is checked against write them then.
+pub const WRITE_EXPECTED_ENV: &str = "CHAPTERKIT_DEMO_WRITE_EXPECTED";
+/// The global the sibling script assigns the wasm's base64 to (`globalThis[...]`), so a
+/// page opened from `file://` can load the module without `fetch`.
+pub const SCRIPT_GLOBAL: &str = "chapterDemoWasm";
+
+/// Version of [`Provenance`]'s layout.
+const SCHEMA: u32 = 1;
+
+/// What `build-demo` records about a build, in `demo/provenance.json`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Provenance {
+    /// Layout version.
+    pub schema: u32,
+    /// The demo crate's package.
+    pub package: String,
+    /// The target it was built for.
+    pub target: String,
+    /// The module's file name in `demo/`.
+    pub wasm: String,
+    /// sha256 of the module.
+    pub wasm_sha256: String,
+    /// The sibling script's file name in `demo/`.
+    pub script: String,
+    /// sha256 of the script.
+    pub script_sha256: String,
+    /// Source (relative to the repository root) → sha256 of its tokens or bytes.
+    pub files: BTreeMap<String, String>,
+    /// Package → version, for every package the demo builds.
+    pub dependencies: BTreeMap<String, String>,
+    /// `rustc --version` of the build (informative; not compared).
+    pub rustc: String,
+}
+
+/// Why the demo could not be built or its sources read.
+#[derive(Debug, thiserror::Error)]
+pub enum DemoError {
+    /// A source or cargo file could not be read.
+    #[error(transparent)]
+    Code(#[from] code::CodeError),
+    /// A file could not be read or written.
+    #[error("cannot {action} {}: {source}", path.display())]
+    Io {
+        /// What was being done.
+        action: &'static str,
+        /// The file.
+        path: PathBuf,
+        /// The operating system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A tool (rustup, cargo, rustc) failed or is missing.
+    #[error("`{command}` failed: {message}")]
+    Tool {
+        /// The command line.
+        command: String,
+        /// What happened, ending with what to do.
+        message: String,
+    },
+    /// No chapter has a demo crate (or not the one asked for).
+    #[error("{0}")]
+    NoDemo(String),
+}
+
+/// The demo crate's directory (relative to the root), when the chapter has one: a
+/// `demo/Cargo.toml`.
+pub fn crate_dir(chapter: &Chapter) -> Option<PathBuf> {
+    let dir = chapter.dir.join(DEMO_DIR);
+    chapter.root.join(&dir).join(MANIFEST).is_file().then_some(dir)
+}
+
+/// The demo's sources now: its package, and the `files` and `dependencies` of a
+/// [`Provenance`].
+pub struct Sources {
+    /// The demo crate's manifest.
+    pub manifest: Manifest,
+    /// As [`Provenance::files`].
+    pub files: BTreeMap<String, String>,
+    /// As [`Provenance::dependencies`].
+    pub dependencies: BTreeMap<String, String>,
+}
+
+/// Hash what a build of the demo crate at `dir` (relative to `root`) compiles.
+pub fn sources(root: &Path, dir: &Path) -> Result<Sources, DemoError> {
+    let read_manifest = |dir: &Path| {
+        cargo::manifest(&root.join(dir).join(MANIFEST)).map_err(|e| code::CodeError {
+            path: e.path.strip_prefix(root).map(Path::to_path_buf).unwrap_or(e.path),
+            line: e.line,
+            message: e.message,
+        })
+    };
+    let manifest = read_manifest(dir)?;
+    let mut files = BTreeMap::new();
+    let mut direct: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    let mut queue = vec![(dir.to_path_buf(), manifest.clone())];
+    let mut visited: BTreeSet<PathBuf> = [dir.to_path_buf()].into();
+    while let Some((crate_dir, m)) = queue.pop() {
+        direct.insert(m.name.clone(), m.dependencies.iter().map(|d| d.package.clone()).collect());
+        hash_file(root, &crate_dir.join(MANIFEST), &mut files)?;
+        hash_tree(root, &crate_dir.join("src"), &mut files)?;
+        if root.join(crate_dir.join("build.rs")).is_file() {
+            hash_file(root, &crate_dir.join("build.rs"), &mut files)?;
+        }
+        for dep in &m.dependencies {
+            let Some(p) = &dep.path else { continue };
+            let dep_dir = normalise(&crate_dir.join(p));
+            // Every path dependency in the repository (not only chapter/common).
+            let inside = root.join(&dep_dir).join(MANIFEST).is_file();
+            if inside && visited.insert(dep_dir.clone()) {
+                let dep_manifest = read_manifest(&dep_dir)?;
+                queue.push((dep_dir, dep_manifest));
+            }
+        }
+    }
+    let lock_text = read(root, Path::new("Cargo.lock"))?;
+    let lock_text = String::from_utf8_lossy(&lock_text);
+    let lock = cargo::parse_lockfile(Path::new("Cargo.lock"), &lock_text)
+        .map_err(|e| code::CodeError { path: e.path, line: e.line, message: e.message })?;
+    let dependencies = lock.closure(&manifest.name, |name| direct.get(name).cloned());
+    Ok(Sources { manifest, files, dependencies })
+}
+
+/// `a/b/../c` → `a/c` (paths in manifests are relative and may climb).
+fn normalise(path: &Path) -> PathBuf {
+    let mut out = PathBuf::new();
+    for part in path.components() {
+        match part {
+            std::path::Component::ParentDir => {
+                out.pop();
+            }
+            std::path::Component::CurDir => {}
+            other => out.push(other),
+        }
+    }
+    out
+}
+
+fn read(root: &Path, rel: &Path) -> Result<Vec<u8>, DemoError> {
+    std::fs::read(root.join(rel)).map_err(|source| DemoError::Io {
+        action: "read",
+        path: rel.to_path_buf(),
+        source,
+    })
+}
+
+fn hash_file(
+    root: &Path,
+    rel: &Path,
+    files: &mut BTreeMap<String, String>,
+) -> Result<(), DemoError> {
+    let bytes = read(root, rel)?;
+    files.insert(code::slash(rel), code::source_hash(rel, &bytes)?);
+    Ok(())
+}
+
+fn hash_tree(
+    root: &Path,
+    dir: &Path,
+    files: &mut BTreeMap<String, String>,
+) -> Result<(), DemoError> {
+    for entry in walkdir::WalkDir::new(root.join(dir)).sort_by_file_name() {
+        let entry = entry.map_err(|e| DemoError::Io {
+            action: "list",
+            path: dir.to_path_buf(),
+            source: e.into(),
+        })?;
+        if entry.file_type().is_file() {
+            let rel = entry.path().strip_prefix(root).unwrap_or(entry.path());
+            hash_file(root, rel, files)?;
+        }
+    }
+    Ok(())
+}
+
+/// The gate's findings for `chapter`'s demo: none without a demo crate; otherwise one
+/// `stale-demo` when the committed build is missing, edited, or from other sources.
+pub fn check(chapter: &Chapter) -> Vec<Finding> {
+    let Some(dir) = crate_dir(chapter) else {
+        return Vec::new();
+    };
+    let root = &chapter.root;
+    let at = dir.join(PROVENANCE_FILE);
+    let finding = |changes: Vec<String>| {
+        vec![Finding::new(
+            &at,
+            1,
+            FindingKind::StaleDemo { chapter: chapter.id().to_string(), changes },
+        )]
+    };
+    let Ok(text) = std::fs::read_to_string(root.join(&at)) else {
+        return finding(vec![format!(
+            "`{}` is missing (the demo was never built)",
+            code::slash(&at)
+        )]);
+    };
+    let recorded: Provenance = match serde_json::from_str(&text) {
+        Ok(p) => p,
+        Err(e) => {
+            let line = e.line().max(1);
+            let what = format!("`{}`:{line} is not a provenance file ({e})", code::slash(&at));
+            return finding(vec![what]);
+        }
+    };
+    let mut changes = Vec::new();
+    for (name, sha) in
+        [(&recorded.wasm, &recorded.wasm_sha256), (&recorded.script, &recorded.script_sha256)]
+    {
+        let rel = dir.join(name);
+        match std::fs::read(root.join(&rel)) {
+            Ok(bytes) if Fingerprint::of(&bytes).hex() == *sha => {}
+            Ok(_) => changes.push(format!("`{}` was edited after the build", code::slash(&rel))),
+            Err(_) => changes.push(format!("`{}` is missing", code::slash(&rel))),
+        }
+    }
+    match sources(root, &dir) {
+        Ok(now) => changes.extend(differences(&recorded, &now)),
+        Err(e) => changes.push(format!("its sources cannot be read ({e})")),
+    }
+    if changes.is_empty() {
+        Vec::new()
+    } else {
+        finding(changes)
+    }
+}
+
+/// What differs between a recorded build and the sources now: files, then versions.
+pub fn differences(recorded: &Provenance, now: &Sources) -> Vec<String> {
+    let mut out = Vec::new();
+    let keys: BTreeSet<&String> = recorded.files.keys().chain(now.files.keys()).collect();
+    for k in keys {
+        match (recorded.files.get(k), now.files.get(k)) {
+            (Some(a), Some(b)) if a == b => {}
+            (Some(_), Some(_)) => out.push(format!("`{k}` changed")),
+            (None, _) => out.push(format!("`{k}` is new")),
+            (_, None) => out.push(format!("`{k}` is gone")),
+        }
+    }
+    let names: BTreeSet<&String> =
+        recorded.dependencies.keys().chain(now.dependencies.keys()).collect();
+    for name in names {
+        let (was, is) = (recorded.dependencies.get(name), now.dependencies.get(name));
+        if was != is {
+            let v = |v: Option<&String>| v.cloned().unwrap_or_else(|| "none".to_string());
+            out.push(format!("{name} {} → {}", v(was), v(is)));
+        }
+    }
+    out
+}
+
+/// Build `chapter`'s demo: add the rustup target when it is missing, build the crate's
+/// library with [`PROFILE`] for [`TARGET`], write the module and its base64 script into the
+/// chapter's `demo/`, run the demo crate's tests with [`WRITE_EXPECTED_ENV`] set (so the
+/// native expectations the wasm is tested against are written from the same code), and
+/// write the provenance last.
+pub fn build(chapter: &Chapter) -> Result<Provenance, DemoError> {
+    let root = &chapter.root;
+    let dir = crate_dir(chapter).ok_or_else(|| {
+        DemoError::NoDemo(format!(
+            "chapter `{}` has no `{}/{DEMO_DIR}/{MANIFEST}`; add a cdylib crate there",
+            chapter.id(),
+            code::slash(&chapter.dir)
+        ))
+    })?;
+    let before = sources(root, &dir)?;
+    let package = before.manifest.name.clone();
+    ensure_target()?;
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_string());
+    let built = build_module(root, &cargo, &package)?;
+    let wasm = std::fs::read(&built).map_err(|source| DemoError::Io {
+        action: "read the built module",
+        path: built,
+        source,
+    })?;
+    // Cargo names the module after the library: the package with `-` as `_`.
+    let lib = package.replace('-', "_");
+    let script = format!(
+        "// The demo's WebAssembly module as base64, so a page opened from file:// can load it\n\
+         // without fetch. Written by `cargo xtask build-demo`; do not edit.\n\
+         globalThis.{SCRIPT_GLOBAL} = \"{}\";\n",
+        base64(&wasm)
+    );
+    let (wasm_name, script_name) = (format!("{lib}.wasm"), format!("{lib}.js"));
+    write_atomically(&root.join(&dir).join(&wasm_name), &wasm)?;
+    write_atomically(&root.join(&dir).join(&script_name), script.as_bytes())?;
+
+    let args = ["test", "-p", &package];
+    let mut test = Command::new(&cargo);
+    test.args(args).env(WRITE_EXPECTED_ENV, "1").current_dir(root);
+    run(&mut test, &cargo, &args)?;
+
+    let after = sources(root, &dir)?;
+    if !differences(&provenance(&before, "", "", "", "", ""), &after).is_empty() {
+        return Err(DemoError::Tool {
+            command: format!("{cargo} build"),
+            message: "the demo's sources changed during the build; run build-demo again".into(),
+        });
+    }
+    let rustc = Command::new(std::env::var("RUSTC").unwrap_or_else(|_| "rustc".into()))
+        .arg("--version")
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default();
+    let record = provenance(
+        &after,
+        &wasm_name,
+        &Fingerprint::of(&wasm).hex(),
+        &script_name,
+        &Fingerprint::of(script.as_bytes()).hex(),
+        &rustc,
+    );
+    let mut json = serde_json::to_string_pretty(&record).expect("strings and maps serialise");
+    json.push('\n');
+    write_atomically(&root.join(&dir).join(PROVENANCE_FILE), json.as_bytes())?;
+    Ok(record)
+}
+
+fn provenance(
+    sources: &Sources,
+    wasm: &str,
+    wasm_sha256: &str,
+    script: &str,
+    script_sha256: &str,
+    rustc: &str,
+) -> Provenance {
+    Provenance {
+        schema: SCHEMA,
+        package: sources.manifest.name.clone(),
+        target: TARGET.to_string(),
+        wasm: wasm.to_string(),
+        wasm_sha256: wasm_sha256.to_string(),
+        script: script.to_string(),
+        script_sha256: script_sha256.to_string(),
+        files: sources.files.clone(),
+        dependencies: sources.dependencies.clone(),
+        rustc: rustc.to_string(),
+    }
+}
+
+/// `cargo build --profile PROFILE --lib --target TARGET -p PACKAGE`; the module's path, as cargo
+/// reports it (wherever the target directory is).
+fn build_module(root: &Path, cargo: &str, package: &str) -> Result<PathBuf, DemoError> {
+    let args = ["build", "--profile", PROFILE, "--lib", "--target", TARGET, "-p", package];
+    let line = format!("{cargo} {}", args.join(" "));
+    let tool = |message: String| DemoError::Tool { command: line.clone(), message };
+    let out = Command::new(cargo)
+        .args(args)
+        .arg("--message-format=json-render-diagnostics")
+        .current_dir(root)
+        .stdin(Stdio::null())
+        .stderr(Stdio::inherit())
+        .output()
+        .map_err(|e| tool(format!("cannot start it ({e})")))?;
+    if !out.status.success() {
+        return Err(tool(format!("it exited with {}; see its output above", out.status)));
+    }
+    let mut module = None;
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        let Ok(message) = serde_json::from_str::<serde_json::Value>(line) else { continue };
+        if message["reason"] != "compiler-artifact" || message["target"]["name"].is_null() {
+            continue;
+        }
+        let files = message["filenames"].as_array().into_iter().flatten();
+        if let Some(wasm) = files.filter_map(|f| f.as_str()).find(|f| f.ends_with(".wasm")) {
+            module = Some(PathBuf::from(wasm));
+        }
+    }
+    module.ok_or_else(|| tool(format!("it built no .wasm module; make `{package}` a cdylib")))
+}
+
+/// Adds [`TARGET`] with rustup when the active toolchain lacks it.
+fn ensure_target() -> Result<(), DemoError> {
+    let list = ["target", "list", "--installed"];
+    let out = Command::new("rustup").args(list).stdin(Stdio::null()).output().map_err(|e| {
+        DemoError::Tool {
+            command: "rustup target list --installed".into(),
+            message: format!("{e}; install rustup, or add the `{TARGET}` target to your toolchain"),
+        }
+    })?;
+    if String::from_utf8_lossy(&out.stdout).lines().any(|l| l.trim() == TARGET) {
+        return Ok(());
+    }
+    let add = ["target", "add", TARGET];
+    run(Command::new("rustup").args(add), "rustup", &add)
+}
+
+fn run(command: &mut Command, program: &str, args: &[&str]) -> Result<(), DemoError> {
+    let line = format!("{program} {}", args.join(" "));
+    let status = command.stdin(Stdio::null()).status().map_err(|e| DemoError::Tool {
+        command: line.clone(),
+        message: format!("cannot start it ({e})"),
+    })?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(DemoError::Tool {
+            command: line,
+            message: format!("it exited with {status}; see its output above"),
+        })
+    }
+}
+
+/// Writes `bytes` to a temporary file beside `path`, then renames it into place.
+fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), DemoError> {
+    let io = |action, source| DemoError::Io { action, path: path.to_path_buf(), source };
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
+    let mut file = std::fs::File::create(&tmp).map_err(|e| io("create a temporary file for", e))?;
+    let written = file.write_all(bytes).and_then(|()| file.sync_all());
+    drop(file);
+    let renamed = written.and_then(|()| std::fs::rename(&tmp, path));
+    if let Err(e) = renamed {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io("write", e));
+    }
+    Ok(())
+}
+
+/// Standard base64 with padding (RFC 4648), what the browser's `atob` reads.
+pub fn base64(bytes: &[u8]) -> String {
+    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for chunk in bytes.chunks(3) {
+        let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
+        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        for i in 0..4 {
+            if i <= chunk.len() {
+                out.push(ALPHABET[(n >> (18 - 6 * i) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_matches_rfc_4648_vectors() {
+        let cases =
+            [("", ""), ("f", "Zg=="), ("fo", "Zm8="), ("foo", "Zm9v"), ("foobar", "Zm9vYmFy")];
+        for (plain, encoded) in cases {
+            assert_eq!(base64(plain.as_bytes()), encoded, "{plain:?}");
+        }
+    }
+
+    /// A tree with one chapter whose demo crate depends on one `chapter/common` crate.
+    fn tree() -> (tempfile::TempDir, Chapter) {
+        let tmp = tempfile::tempdir().unwrap();
+        let root = tmp.path().canonicalize().unwrap();
+        let write = |rel: &str, text: &str| {
+            let path = root.join(rel);
+            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+            std::fs::write(path, text).unwrap();
+        };
+        write("Cargo.lock", "version = 4\n\n[[package]]\nname = \"d\"\nversion = \"0.1.0\"\ndependencies = [\"env\"]\n\n[[package]]\nname = \"env\"\nversion = \"0.1.0\"\n");
+        write(
+            "chapter/x/demo/Cargo.toml",
+            "[package]\nname = \"d\"\n[dependencies]\nenv = { path = \"../../common/env\" }\n",
+        );
+        write("chapter/x/demo/src/lib.rs", "pub fn f() -> u32 { env::g() }\n");
+        write("chapter/common/env/Cargo.toml", "[package]\nname = \"env\"\n");
+        write("chapter/common/env/src/lib.rs", "pub fn g() -> u32 { 1 }\n");
+        write("chapter/x/demo/d.wasm", "module");
+        write("chapter/x/demo/d.js", "script");
+        let meta = b"id: x\ntitle: X\nartifact: a.rs\nobjectives: [o]\n";
+        let meta = crate::tree::chapter::parse_meta(Path::new("meta.yaml"), meta).unwrap();
+        let chapter = Chapter { root: root.clone(), dir: PathBuf::from("chapter/x"), meta };
+        let now = sources(&root, Path::new("chapter/x/demo")).unwrap();
+        let sha = |bytes: &str| Fingerprint::of(bytes).hex();
+        let record = provenance(&now, "d.wasm", &sha("module"), "d.js", &sha("script"), "");
+        write("chapter/x/demo/provenance.json", &serde_json::to_string(&record).unwrap());
+        (tmp, chapter)
+    }
+
+    fn stale(chapter: &Chapter) -> Vec<String> {
+        check(chapter)
+            .into_iter()
+            .map(|f| match f.kind {
+                FindingKind::StaleDemo { changes, .. } => changes.join("; "),
+                other => panic!("{other:?}"),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_gate_names_what_the_committed_build_is_not_from() {
+        let (_tmp, chapter) = tree();
+        let root = chapter.root.clone();
+        assert_eq!(stale(&chapter), Vec::<String>::new());
+        let files = sources(&root, Path::new("chapter/x/demo")).unwrap().files;
+        let names: Vec<&str> = files.keys().map(String::as_str).collect();
+        assert_eq!(
+            names,
+            [
+                "chapter/common/env/Cargo.toml",
+                "chapter/common/env/src/lib.rs",
+                "chapter/x/demo/Cargo.toml",
+                "chapter/x/demo/src/lib.rs"
+            ]
+        );
+        // A comment is not code; a changed literal in a dependency is.
+        let dep = root.join("chapter/common/env/src/lib.rs");
+        std::fs::write(&dep, "// why\npub fn g() -> u32 { 1 }\n").unwrap();
+        assert_eq!(stale(&chapter), Vec::<String>::new());
+        std::fs::write(&dep, "pub fn g() -> u32 { 2 }\n").unwrap();
+        assert_eq!(stale(&chapter), ["`chapter/common/env/src/lib.rs` changed"]);
+        std::fs::write(root.join("chapter/x/demo/d.wasm"), "other").unwrap();
+        std::fs::remove_file(root.join("chapter/x/demo/d.js")).unwrap();
+        assert_eq!(
+            stale(&chapter),
+            ["`chapter/x/demo/d.wasm` was edited after the build; `chapter/x/demo/d.js` is missing; `chapter/common/env/src/lib.rs` changed"]
+        );
+        std::fs::remove_file(root.join("chapter/x/demo/provenance.json")).unwrap();
+        assert_eq!(
+            stale(&chapter),
+            ["`chapter/x/demo/provenance.json` is missing (the demo was never built)"]
+        );
+    }
+
+    #[test]
+    fn differences_name_files_and_versions() {
+        let sources = |file: &str, dep: &str| Sources {
+            manifest: Manifest { name: "d".into(), ..Manifest::default() },
+            files: [("a.rs".to_string(), file.to_string())].into(),
+            dependencies: [("rand".to_string(), dep.to_string())].into(),
+        };
+        let was = provenance(&sources("1", "0.8.5"), "", "", "", "", "");
+        assert!(differences(&was, &sources("1", "0.8.5")).is_empty());
+        let changes = differences(&was, &sources("2", "0.8.6"));
+        assert_eq!(changes, vec!["`a.rs` changed", "rand 0.8.5 → 0.8.6"]);
+    }
+}

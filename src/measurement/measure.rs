@@ -1,0 +1,947 @@
+//! `cargo xtask measure`: rerun the chapter's loop and record what it measured.
+//!
+//! 1. Compute the code fingerprint's inputs ([`code::inputs`]) and check the ledger can be
+//!    updated.
+//! 2. Build the artifact in release mode (`cargo build --release -p PKG --bin BIN`).
+//! 3. Run it once per seed (`BIN --seed N --out DIR`), up to `jobs` at a time, each with
+//!    `RAYON_NUM_THREADS` = cores / jobs so the runs share the machine's cores; a progress
+//!    display on stderr.
+//! 4. Check the code did not change while it ran, then make the records. With
+//!    `records_out`, write them as a shard there ([`shard::write`]) and touch nothing in
+//!    the tree. Otherwise write them as shards (one per job) in the run's directory under
+//!    `target/measure/` and merge those ([`shard::merge`]: every `measured/seed<N>.json`
+//!    and this tier's row of `chapter/wallclock.csv`, atomically), the path the CI
+//!    matrix's merge takes. With `verify`, compare the fresh records with the committed
+//!    ones field by field instead, and write nothing.
+//!
+//! A failed or interrupted run writes nothing: the committed records stay as they are.
+//!
+//! Entry point: [`run`].
+
+use crate::located::LineError;
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
+use std::io::{BufRead, BufReader, IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use serde_json::Value;
+
+use crate::gate::snapshot::{self, SnapshotError};
+use crate::measurement::code::{self, CodeError, Inputs};
+use crate::measurement::compiled;
+use crate::measurement::ledger::{self, Row};
+use crate::measurement::measured::{self, Provenance, Record, SCHEMA};
+use crate::measurement::shard::{self, Manifest, MergeOptions, ShardError};
+use crate::tree::chapter::Chapter;
+
+/// What to measure, and how.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Options {
+    /// The repository root.
+    pub root: PathBuf,
+    /// The chapter id; `None` measures the only measured chapter there is.
+    pub chapter: Option<String>,
+    /// The seeds to run.
+    pub seeds: Vec<u64>,
+    /// How many runs at a time.
+    pub jobs: usize,
+    /// The ledger tier; `None` is [`ledger::default_tier`].
+    pub tier: Option<String>,
+    /// Compare with the committed records instead of writing.
+    pub verify: bool,
+    /// Write the records as a shard in this directory instead of the tree.
+    pub records_out: Option<PathBuf>,
+    /// Further arguments for the artifact (after `--`).
+    pub args: Vec<String>,
+}
+
+/// What a measure run did.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// The records and the ledger rows were written.
+    Written {
+        /// The records, relative to the root.
+        records: Vec<PathBuf>,
+        /// Records of other seeds that were not rerun (the gate reports them if stale).
+        untouched: Vec<PathBuf>,
+        /// The ledger rows.
+        rows: Vec<Row>,
+        /// The chapters written.
+        chapters: Vec<String>,
+    },
+    /// `records_out`: the shard was written.
+    Sharded {
+        /// The shard directory.
+        dir: PathBuf,
+        /// Its manifest.
+        manifest: Manifest,
+    },
+    /// `verify`: every fresh record equals the committed one.
+    Verified {
+        /// How many records were compared.
+        records: usize,
+    },
+    /// `verify`: some fields differ.
+    Differs {
+        /// One line per difference: `seed0: metrics.points[2].k: committed 43, now 44`.
+        differences: Vec<String>,
+        /// Seeds that have no committed record to compare with.
+        missing: Vec<u64>,
+    },
+}
+
+/// Why a measure run failed. Nothing was written.
+#[derive(Debug, thiserror::Error)]
+pub enum MeasureError {
+    /// The chapters could not be read.
+    #[error(transparent)]
+    Read(#[from] SnapshotError),
+    /// No chapter was named and there is not exactly one measured chapter.
+    #[error("name the chapter to measure: `cargo xtask measure ID` (measured chapters: {known})")]
+    Ambiguous {
+        /// The measured chapters.
+        known: String,
+    },
+    /// The named chapter does not exist.
+    #[error("no chapter has id `{id}` (known: {known}); pass one of the known ids")]
+    UnknownId {
+        /// The id asked for.
+        id: String,
+        /// The ids that exist.
+        known: String,
+    },
+    /// The chapter has no `Cargo.toml`: its artifact is not a binary to run.
+    #[error("chapter `{id}` is not measured: {} has no Cargo.toml; give its artifact a package with a `[[bin]]`", dir.display())]
+    NotMeasurable {
+        /// The chapter id.
+        id: String,
+        /// Its directory.
+        dir: PathBuf,
+    },
+    /// The seeds or jobs given make no sense.
+    #[error("{0}")]
+    Usage(String),
+    /// The code fingerprint cannot be computed.
+    #[error("{0}; fix it, then run `cargo xtask measure` again")]
+    Code(#[from] CodeError),
+    /// The ledger cannot be updated.
+    #[error("{}:{line}: {message}", ledger::LEDGER_FILE)]
+    Ledger {
+        /// 1-based line.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// `cargo build` failed, or did not say where the binary is.
+    #[error("building the artifact failed: {0}; fix the build (`cargo build --release -p PACKAGE`), then run `cargo xtask measure` again")]
+    Build(String),
+    /// A program could not be started.
+    #[error("cannot run `{program}`: {source}; check that it is installed and on PATH")]
+    Spawn {
+        /// The program.
+        program: String,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// A seed's run failed or was killed.
+    #[error("seed {seed} failed ({status}); nothing was written. Its output is in {}; the last lines of its stderr:\n{tail}", logs.display())]
+    Run {
+        /// The seed.
+        seed: u64,
+        /// How it ended.
+        status: String,
+        /// The last lines of its stderr.
+        tail: String,
+        /// Where its logs are.
+        logs: PathBuf,
+    },
+    /// A seed's output cannot be made into a record.
+    #[error("seed {seed}: {message}; nothing was written: fix the artifact's output, then run `cargo xtask measure` again")]
+    Output {
+        /// The seed.
+        seed: u64,
+        /// What is wrong.
+        message: String,
+    },
+    /// The code changed while the loop ran.
+    #[error("the code changed while the loop ran ({0}); nothing was written: run `cargo xtask measure` again when the code is settled")]
+    Changed(String),
+    /// A file could not be read or written.
+    #[error("{}: {source}; check that it is readable and writable", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// Shards could not be written, or do not merge; nothing was written.
+    #[error("{0}; nothing was written")]
+    Shard(Box<ShardError>),
+}
+
+impl From<ShardError> for MeasureError {
+    fn from(e: ShardError) -> MeasureError {
+        MeasureError::Shard(Box::new(e))
+    }
+}
+
+impl MeasureError {
+    /// 2 for usage and I/O problems (the tool could not run), 1 for everything the chapter
+    /// or its run caused.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            MeasureError::Read(_)
+            | MeasureError::Ambiguous { .. }
+            | MeasureError::UnknownId { .. }
+            | MeasureError::NotMeasurable { .. }
+            | MeasureError::Usage(_)
+            | MeasureError::Spawn { .. }
+            | MeasureError::Io { .. } => 2,
+            MeasureError::Shard(e) => e.exit_code(),
+            _ => 1,
+        }
+    }
+}
+
+/// Parse `0,1,2` into seeds (each once).
+pub fn parse_seeds(text: &str) -> Result<Vec<u64>, String> {
+    let mut seeds = Vec::new();
+    for part in text.split(',') {
+        let part = part.trim();
+        let seed: u64 =
+            part.parse().map_err(|_| format!("`{part}` is not a seed; write seeds as 0,1,2"))?;
+        if seeds.contains(&seed) {
+            return Err(format!("seed {seed} is given twice"));
+        }
+        seeds.push(seed);
+    }
+    Ok(seeds)
+}
+
+/// The machine's logical cores.
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> MeasureError + '_ {
+    move |source| MeasureError::Io { path: path.to_path_buf(), source }
+}
+
+/// Find the chapter to measure.
+fn pick(root: &Path, id: Option<&str>) -> Result<Chapter, MeasureError> {
+    let chapters: Vec<Chapter> =
+        snapshot::load_chapters(root)?.into_iter().filter_map(Result::ok).collect();
+    let list = |cs: &[&Chapter]| {
+        if cs.is_empty() {
+            "none".to_string()
+        } else {
+            cs.iter().map(|c| c.id()).collect::<Vec<_>>().join(", ")
+        }
+    };
+    match id {
+        Some(id) => {
+            let Some(chapter) = chapters.iter().find(|c| c.id() == id) else {
+                return Err(MeasureError::UnknownId {
+                    id: id.to_string(),
+                    known: list(&chapters.iter().collect::<Vec<_>>()),
+                });
+            };
+            if !code::is_measurable(chapter) {
+                return Err(MeasureError::NotMeasurable {
+                    id: id.to_string(),
+                    dir: chapter.dir.clone(),
+                });
+            }
+            Ok(chapter.clone())
+        }
+        None => {
+            let measured: Vec<&Chapter> =
+                chapters.iter().filter(|c| code::is_measurable(c)).collect();
+            match measured.as_slice() {
+                [one] => Ok((*one).clone()),
+                _ => Err(MeasureError::Ambiguous { known: list(&measured) }),
+            }
+        }
+    }
+}
+
+/// The progress display: lines for events; on a terminal, also a status line redrawn in
+/// place.
+struct Progress {
+    terminal: bool,
+    drawn: bool,
+}
+
+impl Progress {
+    fn new() -> Progress {
+        Progress { terminal: std::io::stderr().is_terminal(), drawn: false }
+    }
+
+    fn line(&mut self, text: &str) {
+        let mut err = std::io::stderr().lock();
+        if self.drawn {
+            let _ = write!(err, "\r\x1b[2K");
+            self.drawn = false;
+        }
+        let _ = writeln!(err, "{text}");
+    }
+
+    fn status(&mut self, text: &str) {
+        if self.terminal {
+            let mut err = std::io::stderr().lock();
+            let _ = write!(err, "\r\x1b[2K{text}");
+            let _ = err.flush();
+            self.drawn = true;
+        }
+    }
+
+    fn finish(&mut self) {
+        if self.drawn {
+            let _ = write!(std::io::stderr().lock(), "\r\x1b[2K");
+            self.drawn = false;
+        }
+    }
+}
+
+/// Build the artifact in release mode; the binary's path.
+fn build(root: &Path, inputs: &Inputs, progress: &mut Progress) -> Result<PathBuf, MeasureError> {
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let args = [
+        "build",
+        "--release",
+        "-p",
+        &inputs.package,
+        "--bin",
+        &inputs.bin,
+        "--message-format=json-render-diagnostics",
+    ];
+    progress.line(&format!("building `{}` (cargo {})", inputs.bin, args[..6].join(" ")));
+    let mut child = Command::new(&cargo)
+        .args(args)
+        .current_dir(root)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .map_err(|source| MeasureError::Spawn {
+            program: cargo.to_string_lossy().into_owned(),
+            source,
+        })?;
+    let mut executable = None;
+    if let Some(stdout) = child.stdout.take() {
+        for line in BufReader::new(stdout).lines() {
+            let line = line.map_err(|e| MeasureError::Build(e.to_string()))?;
+            let Ok(message) = serde_json::from_str::<Value>(&line) else { continue };
+            let is_bin = message["reason"] == "compiler-artifact"
+                && message["target"]["name"] == inputs.bin.as_str();
+            if let (true, Some(exe)) = (is_bin, message["executable"].as_str()) {
+                executable = Some(PathBuf::from(exe));
+            }
+        }
+    }
+    let status = child.wait().map_err(|e| MeasureError::Build(e.to_string()))?;
+    if !status.success() {
+        return Err(MeasureError::Build(format!("cargo exited with {status}")));
+    }
+    executable
+        .ok_or_else(|| MeasureError::Build(format!("cargo built no binary named `{}`", inputs.bin)))
+}
+
+/// Environment variables that change how cargo compiles without anything in the tree
+/// saying so. The fingerprint covers the tree's `.cargo/config.toml`, so flags belong
+/// there.
+fn refuse_build_environment() -> Result<(), MeasureError> {
+    for (key, value) in std::env::vars_os() {
+        let key = key.to_string_lossy();
+        let changes_build = matches!(
+            key.as_ref(),
+            "RUSTFLAGS"
+                | "CARGO_ENCODED_RUSTFLAGS"
+                | "CARGO_BUILD_RUSTFLAGS"
+                | "RUSTC"
+                | "CARGO_BUILD_RUSTC"
+        ) || key.starts_with("CARGO_PROFILE_")
+            || (key.starts_with("CARGO_TARGET_") && key.ends_with("_RUSTFLAGS"));
+        if changes_build && !value.is_empty() {
+            return Err(MeasureError::Usage(format!(
+                "{key} is set, and it changes the build without the tree saying so, so the records could not be checked; unset it (put flags in the repository's .cargo/config.toml, which the code fingerprint covers)"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// The files under `root` (outside the target directory) that the build of `exe` read,
+/// relative to the root, from cargo's dep-info file `exe.d`.
+fn build_reads(root: &Path, exe: &Path) -> Result<BTreeSet<String>, MeasureError> {
+    let name = exe.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let stem = name.strip_suffix(std::env::consts::EXE_SUFFIX).unwrap_or(&name);
+    let d = exe.with_file_name(format!("{stem}.d"));
+    let text = std::fs::read_to_string(&d).map_err(|e| {
+        MeasureError::Build(format!("cargo wrote no dep-info at {} ({e})", d.display()))
+    })?;
+    // exe is TARGET/<profile>/BIN: whatever lies under TARGET was generated by the build.
+    let target = exe.parent().and_then(Path::parent).unwrap_or(root);
+    let mut read = BTreeSet::new();
+    for file in compiled::dep_info(&text) {
+        let file = file.canonicalize().unwrap_or(file);
+        if file.starts_with(target) {
+            continue;
+        }
+        if let Ok(rel) = file.strip_prefix(root) {
+            read.insert(code::slash(rel));
+        }
+    }
+    Ok(read)
+}
+
+/// One seed's finished run.
+struct Ran {
+    dir: PathBuf,
+    wall_seconds: f64,
+}
+
+/// One seed running.
+struct Running {
+    seed: u64,
+    child: Child,
+    started: Instant,
+    dir: PathBuf,
+}
+
+fn describe(status: ExitStatus) -> String {
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::ExitStatusExt;
+        if let Some(signal) = status.signal() {
+            return format!("killed by signal {signal}");
+        }
+    }
+    match status.code() {
+        Some(code) => format!("exit code {code}"),
+        None => status.to_string(),
+    }
+}
+
+fn tail(path: &Path, lines: usize) -> String {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let all: Vec<&str> = text.lines().collect();
+    let start = all.len().saturating_sub(lines);
+    let out = all[start..].iter().map(|l| format!("  {l}")).collect::<Vec<_>>().join("\n");
+    if out.is_empty() {
+        "  (nothing)".to_string()
+    } else {
+        out
+    }
+}
+
+/// What runs one seed.
+enum Runner {
+    /// A cargo binary, run as `BIN --seed N --out DIR [ARGS...]`.
+    Binary(PathBuf),
+    /// A `measure: command` argv, run in `dir` with `{seed}` and `{out}` replaced.
+    Command {
+        /// The argv as meta.yaml gives it.
+        argv: Vec<String>,
+        /// The chapter directory.
+        dir: PathBuf,
+    },
+}
+
+impl Runner {
+    fn command(&self, seed: u64, out: &Path) -> Command {
+        match self {
+            Runner::Binary(exe) => {
+                let mut command = Command::new(exe);
+                command.args(["--seed", &seed.to_string(), "--out"]).arg(out);
+                command
+            }
+            Runner::Command { argv, dir } => {
+                let out = out.display().to_string();
+                let args: Vec<String> = argv
+                    .iter()
+                    .map(|a| a.replace("{seed}", &seed.to_string()).replace("{out}", &out))
+                    .collect();
+                let mut command = Command::new(&args[0]);
+                command.args(&args[1..]).current_dir(dir);
+                command
+            }
+        }
+    }
+
+    fn program(&self) -> String {
+        match self {
+            Runner::Binary(exe) => exe.display().to_string(),
+            Runner::Command { argv, .. } => argv.first().cloned().unwrap_or_default(),
+        }
+    }
+}
+
+/// Run every seed, `jobs` at a time. Stops (killing the other runs) at the first
+/// failure.
+fn run_seeds(
+    runner: &Runner,
+    opts: &Options,
+    run_dir: &Path,
+    progress: &mut Progress,
+) -> Result<BTreeMap<u64, Ran>, MeasureError> {
+    let threads = (cores() / opts.jobs).max(1);
+    let mut pending: VecDeque<u64> = opts.seeds.iter().copied().collect();
+    let mut running: Vec<Running> = Vec::new();
+    let mut done: BTreeMap<u64, Ran> = BTreeMap::new();
+    let total = opts.seeds.len();
+    let mut last_draw = Instant::now() - Duration::from_secs(1);
+    let kill_all = |running: &mut Vec<Running>| {
+        for r in running.iter_mut() {
+            let _ = r.child.kill();
+            let _ = r.child.wait();
+        }
+    };
+    loop {
+        while running.len() < opts.jobs {
+            let Some(seed) = pending.pop_front() else { break };
+            let dir = run_dir.join(format!("seed{seed}"));
+            std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+            let stdout = std::fs::File::create(dir.join("stdout.log")).map_err(io(&dir))?;
+            let stderr = std::fs::File::create(dir.join("stderr.log")).map_err(io(&dir))?;
+            let out_dir = dir.join("out");
+            std::fs::create_dir_all(&out_dir).map_err(io(&out_dir))?;
+            let mut command = runner.command(seed, &out_dir);
+            command
+                .args(&opts.args)
+                .env("RAYON_NUM_THREADS", threads.to_string())
+                .stdin(Stdio::null())
+                .stdout(stdout)
+                .stderr(stderr);
+            let child = command.spawn().map_err(|source| {
+                kill_all(&mut running);
+                MeasureError::Spawn { program: runner.program(), source }
+            })?;
+            progress.line(&format!(
+                "seed {seed}: started (pid {}, RAYON_NUM_THREADS={threads})",
+                child.id()
+            ));
+            running.push(Running { seed, child, started: Instant::now(), dir });
+        }
+        if running.is_empty() {
+            break;
+        }
+        let mut i = 0;
+        while i < running.len() {
+            let status = running[i].child.try_wait().map_err(io(&running[i].dir))?;
+            let Some(status) = status else {
+                i += 1;
+                continue;
+            };
+            let r = running.swap_remove(i);
+            let wall_seconds = r.started.elapsed().as_secs_f64();
+            if !status.success() {
+                kill_all(&mut running);
+                progress.finish();
+                return Err(MeasureError::Run {
+                    seed: r.seed,
+                    status: describe(status),
+                    tail: tail(&r.dir.join("stderr.log"), 15),
+                    logs: r.dir.clone(),
+                });
+            }
+            progress.line(&format!(
+                "seed {}: done in {wall_seconds:.1} s ({}/{total})",
+                r.seed,
+                done.len() + 1
+            ));
+            done.insert(r.seed, Ran { dir: r.dir.join("out"), wall_seconds });
+        }
+        if last_draw.elapsed() >= Duration::from_secs(1) && !running.is_empty() {
+            let now: Vec<String> = running
+                .iter()
+                .map(|r| format!("seed {} ({:.0} s)", r.seed, r.started.elapsed().as_secs_f64()))
+                .collect();
+            progress.status(&format!(
+                "[{}/{total} done] running {}; {} waiting",
+                done.len(),
+                now.join(", "),
+                pending.len()
+            ));
+            last_draw = Instant::now();
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    progress.finish();
+    Ok(done)
+}
+
+/// What the machine and the tree are.
+struct Machine {
+    rustc: String,
+    target: String,
+    cpu: String,
+    cores: u64,
+    date: String,
+    commit: String,
+    dirty: bool,
+}
+
+fn output(program: &str, args: &[&str], dir: &Path) -> Option<String> {
+    let out = Command::new(program).args(args).current_dir(dir).stdin(Stdio::null()).output();
+    out.ok().filter(|o| o.status.success()).map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+}
+
+/// The civil date (UTC) `days` after 1970-01-01 (Howard Hinnant's algorithm).
+fn civil(days: i64) -> (i64, u32, u32) {
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    (yoe + era * 400 + i64::from(m <= 2), m, d)
+}
+
+/// Today (UTC), `YYYY-MM-DD`.
+pub fn today() -> String {
+    let secs = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let (y, m, d) = civil((secs / 86_400) as i64);
+    format!("{y:04}-{m:02}-{d:02}")
+}
+
+fn machine(root: &Path, inputs: &Inputs) -> Machine {
+    let rustc_bin = std::env::var("RUSTC").unwrap_or_else(|_| "rustc".to_string());
+    let version = output(&rustc_bin, &["-vV"], root).unwrap_or_default();
+    let rustc = version.lines().next().unwrap_or("unknown").to_string();
+    let target = version
+        .lines()
+        .find_map(|l| l.strip_prefix("host: "))
+        .unwrap_or(std::env::consts::ARCH)
+        .to_string();
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, v)| v.trim().to_string())
+        })
+        .or_else(|| output("sysctl", &["-n", "machdep.cpu.brand_string"], root))
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| "unknown".to_string());
+    let commit = output("git", &["rev-parse", "HEAD"], root).map(|s| s.trim().to_string());
+    let (commit, dirty) = match commit {
+        Some(commit) if !commit.is_empty() => {
+            let mut args = vec!["status", "--porcelain", "--untracked-files=all", "--"];
+            args.extend(inputs.paths.iter().map(String::as_str));
+            let dirty = output("git", &args, root).is_none_or(|s| !s.trim().is_empty());
+            (commit, dirty)
+        }
+        _ => ("unknown".to_string(), true),
+    };
+    Machine { rustc, target, cpu, cores: cores() as u64, date: today(), commit, dirty }
+}
+
+fn read_json(path: &Path, seed: u64) -> Result<Value, MeasureError> {
+    let bytes = std::fs::read(path).map_err(|e| MeasureError::Output {
+        seed,
+        message: format!("the artifact did not write {} ({e})", path.display()),
+    })?;
+    serde_json::from_slice(&bytes).map_err(|e| MeasureError::Output {
+        seed,
+        message: format!("{} is not JSON ({e})", path.display()),
+    })
+}
+
+/// `a` and `b` compared field by field: one line per difference.
+fn diff(path: &str, a: &Value, b: &Value, out: &mut Vec<String>) {
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+            for k in keys {
+                let sub = format!("{path}.{k}");
+                match (x.get(k), y.get(k)) {
+                    (Some(p), Some(q)) => diff(&sub, p, q, out),
+                    (Some(p), None) => out.push(format!("{sub}: committed {p}, now absent")),
+                    (None, Some(q)) => out.push(format!("{sub}: committed absent, now {q}")),
+                    (None, None) => {}
+                }
+            }
+        }
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => {
+            for (i, (p, q)) in x.iter().zip(y).enumerate() {
+                diff(&format!("{path}[{i}]"), p, q, out);
+            }
+        }
+        _ if a != b => out.push(format!("{path}: committed {a}, now {b}")),
+        _ => {}
+    }
+}
+
+/// Measure the chapter `opts` names.
+pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
+    if opts.seeds.is_empty() {
+        return Err(MeasureError::Usage("give at least one seed: --seeds 0,1,2".to_string()));
+    }
+    if opts.jobs == 0 {
+        return Err(MeasureError::Usage("--jobs must be at least 1".to_string()));
+    }
+    let root = opts.root.canonicalize().map_err(io(&opts.root))?;
+    let chapter = pick(&root, opts.chapter.as_deref())?;
+    let id = chapter.id().to_string();
+    let inputs = code::inputs(&chapter)?;
+    let tier = opts.tier.clone().unwrap_or_else(ledger::default_tier);
+    if !ledger::is_tier(&tier) {
+        return Err(MeasureError::Usage(format!("`{tier}` cannot be a tier name")));
+    }
+    if let Some((arch, n)) = ledger::tier_machine(&tier) {
+        if arch != std::env::consts::ARCH || n != cores() as u64 {
+            return Err(MeasureError::Usage(format!(
+                "tier `{tier}` is for {arch} machines with {n} cores, and this one is {} with {}: measure that tier on its hardware, or pass --tier {}",
+                std::env::consts::ARCH,
+                cores(),
+                ledger::default_tier()
+            )));
+        }
+    }
+    if let Some(dir) = &opts.records_out {
+        if opts.verify {
+            return Err(MeasureError::Usage(
+                "--verify writes nothing; it cannot be given with --records-out".to_string(),
+            ));
+        }
+        shard::check_empty(dir)?;
+    }
+    let ledger = ledger::load(&root).map_err(io(Path::new(ledger::LEDGER_FILE)))?;
+    if let Some(p) = ledger.problems.iter().find(|p| p.chapter.is_none()) {
+        return Err(MeasureError::Ledger { line: p.line, message: p.message.clone() });
+    }
+    let machine = machine(&root, &inputs);
+
+    let mut progress = Progress::new();
+    let what = if opts.verify { "verifying" } else { "measuring" };
+    progress.line(&format!(
+        "{what} {id}: seeds {} on {} core(s), {} at a time",
+        opts.seeds.iter().map(u64::to_string).collect::<Vec<_>>().join(","),
+        cores(),
+        opts.jobs
+    ));
+    let (runner, walked, inputs) = match &inputs.command {
+        Some(argv) => {
+            (Runner::Command { argv: argv.clone(), dir: chapter.abs_dir() }, inputs.clone(), inputs)
+        }
+        None => {
+            refuse_build_environment()?;
+            let exe = build(&root, &inputs, &mut progress)?;
+            // The build may have brought Cargo.lock up to date: the inputs are read again.
+            let walked = code::inputs(&chapter)?;
+            // What the compiler read, from the dep-info cargo writes beside the binary.
+            let read = build_reads(&root, &exe)?;
+            let inputs = walked.clone().with_build_reads(&root, &read)?;
+            (Runner::Binary(exe), walked, inputs)
+        }
+    };
+    let run_dir = root.join("target").join("measure").join(format!("{id}-{}", std::process::id()));
+    let ran = run_seeds(&runner, opts, &run_dir, &mut progress)?;
+
+    // The code must be what it was when the run started.
+    let after = code::inputs(&chapter)?;
+    if after != walked {
+        let was = walked.fingerprint("");
+        let changes: Vec<String> =
+            was.changes(&after.fingerprint("")).iter().map(ToString::to_string).collect();
+        return Err(MeasureError::Changed(changes.join("; ")));
+    }
+
+    // The records.
+    let mut command_prefix = format!("cargo run --release -p {}", inputs.package);
+    if inputs.bin != inputs.package {
+        command_prefix.push_str(&format!(" --bin {}", inputs.bin));
+    }
+    command_prefix.push_str(" --");
+    let default_seed = chapter.meta.default_seed.unwrap_or(0);
+    let mut records: BTreeMap<u64, Record> = BTreeMap::new();
+    for (&seed, r) in &ran {
+        let metrics = read_json(&r.dir.join("metrics.json"), seed)?;
+        let timings = match inputs.command {
+            // timings.json is optional for an artifact of any language.
+            Some(_) if !r.dir.join("timings.json").exists() => Value::Object(Default::default()),
+            _ => read_json(&r.dir.join("timings.json"), seed)?,
+        };
+        let Some(config) = metrics.get("config") else {
+            return Err(MeasureError::Output {
+                seed,
+                message: "metrics.json has no `config`".to_string(),
+            });
+        };
+        if config.get("seed").is_some_and(|s| s.as_u64() != Some(seed)) {
+            return Err(MeasureError::Output {
+                seed,
+                message: format!("metrics.json says it ran seed {}", config["seed"]),
+            });
+        }
+        let mut command = match &inputs.command {
+            Some(argv) => format!(
+                "cd {} && {}",
+                chapter.dir.display(),
+                argv.iter()
+                    .map(|a| a.replace("{seed}", &seed.to_string()))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            ),
+            None => format!("{command_prefix} --seed {seed}"),
+        };
+        for a in &opts.args {
+            command.push(' ');
+            command.push_str(a);
+        }
+        let record = Record {
+            schema: SCHEMA,
+            chapter: id.clone(),
+            seed,
+            provenance: Provenance {
+                code: inputs.fingerprint(&measured::config_hash(config)),
+                command,
+                rustc: machine.rustc.clone(),
+                target: machine.target.clone(),
+                cpu: machine.cpu.clone(),
+                cores: machine.cores,
+                date: machine.date.clone(),
+                commit: machine.commit.clone(),
+                dirty: machine.dirty,
+                wall_seconds: r.wall_seconds,
+                timings,
+                kept: BTreeMap::new(),
+            },
+            metrics,
+        };
+        let mut record = record;
+        if seed == default_seed {
+            record.provenance.kept = crate::measurement::kept::collect(&chapter, &r.dir)
+                .map_err(|e| MeasureError::Output { seed, message: e.message })?;
+        }
+        measured::check_metrics(&record.metrics).map_err(|message| MeasureError::Output {
+            seed,
+            message: format!("metrics.json cannot be a record: {message}"),
+        })?;
+        records.insert(seed, record);
+    }
+
+    if opts.verify {
+        let mut differences = Vec::new();
+        let mut missing = Vec::new();
+        for (seed, fresh) in &records {
+            let rel = chapter.dir.join(measured::key_of(*seed));
+            let bytes = match std::fs::read(root.join(&rel)) {
+                Ok(bytes) => bytes,
+                Err(_) => {
+                    differences
+                        .push(format!("seed{seed}: there is no committed {}", rel.display()));
+                    missing.push(*seed);
+                    continue;
+                }
+            };
+            match measured::parse(&bytes, &id, *seed) {
+                Ok(committed) => {
+                    let mut out = Vec::new();
+                    diff("metrics", &committed.metrics, &fresh.metrics, &mut out);
+                    let code = |r: &Record| {
+                        serde_json::to_value(&r.provenance.code).unwrap_or(Value::Null)
+                    };
+                    diff("provenance.code", &code(&committed), &code(fresh), &mut out);
+                    let kept = |r: &Record| serde_json::json!(r.provenance.kept);
+                    diff("provenance.kept", &kept(&committed), &kept(fresh), &mut out);
+                    differences.extend(out.into_iter().map(|d| format!("seed{seed}: {d}")));
+                }
+                Err(LineError { line, message }) => {
+                    differences.push(format!("seed{seed}: {}:{line}: {message}", rel.display()))
+                }
+            }
+        }
+        let _ = std::fs::remove_dir_all(&run_dir);
+        return Ok(if differences.is_empty() {
+            Outcome::Verified { records: records.len() }
+        } else {
+            Outcome::Differs { differences, missing }
+        });
+    }
+
+    if let Some(dir) = &opts.records_out {
+        let manifest = shard::write(dir, &tier, &records)?;
+        if let (Some(record), Some(r)) = (records.get(&default_seed), ran.get(&default_seed)) {
+            shard::write_kept(dir, &id, &r.dir, &record.provenance.kept)?;
+        }
+        let _ = std::fs::remove_dir_all(&run_dir);
+        return Ok(Outcome::Sharded { dir: dir.clone(), manifest });
+    }
+
+    // One shard per job, merged as the CI matrix's shards are.
+    let n = opts.jobs.min(records.len()).max(1);
+    let mut dirs = Vec::new();
+    for k in 0..n {
+        let part: BTreeMap<u64, Record> = records
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| i % n == k)
+            .map(|(_, (seed, r))| (*seed, r.clone()))
+            .collect();
+        let dir = run_dir.join("shards").join(format!("shard{k}"));
+        shard::write(&dir, &tier, &part)?;
+        if let (Some(record), Some(r)) = (part.get(&default_seed), ran.get(&default_seed)) {
+            shard::write_kept(&dir, &id, &r.dir, &record.provenance.kept)?;
+        }
+        dirs.push(dir);
+    }
+    progress.line(&format!("merging {n} shard(s) into the tree"));
+    let merged = shard::merge(&MergeOptions {
+        root: root.clone(),
+        shards: dirs,
+        seeds: Some(opts.seeds.clone()),
+        records_tier: Some(tier),
+    })?;
+    // (The kept files came into the tree with their record, from its shard.)
+    let _ = std::fs::remove_dir_all(&run_dir);
+    Ok(Outcome::Written {
+        records: merged.records,
+        untouched: merged.untouched,
+        rows: merged.rows,
+        chapters: merged.chapters,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seeds_parse_and_repeat_is_an_error() {
+        assert_eq!(parse_seeds("0,1,2").unwrap(), vec![0, 1, 2]);
+        assert_eq!(parse_seeds(" 7 ").unwrap(), vec![7]);
+        assert!(parse_seeds("0,0").unwrap_err().contains("twice"));
+        assert!(parse_seeds("a").is_err());
+    }
+
+    #[test]
+    fn civil_dates() {
+        assert_eq!(civil(0), (1970, 1, 1));
+        assert_eq!(civil(19_723), (2024, 1, 1));
+        assert_eq!(civil(19_782), (2024, 2, 29));
+        assert!(ledger::is_date(&today()));
+    }
+
+    #[test]
+    fn diffs_name_every_field() {
+        let a = serde_json::json!({"points": [{"k": 43, "rate": 0.215}], "x": 1});
+        let b = serde_json::json!({"points": [{"k": 44, "rate": 0.215}], "y": 1});
+        let mut out = Vec::new();
+        diff("metrics", &a, &b, &mut out);
+        assert_eq!(
+            out,
+            vec![
+                "metrics.points[0].k: committed 43, now 44",
+                "metrics.x: committed 1, now absent",
+                "metrics.y: committed absent, now 1",
+            ]
+        );
+    }
+}

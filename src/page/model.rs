@@ -1,0 +1,231 @@
+//! The chapter page's data model: what the built-in page shows besides the prose and the
+//! code panels, handed to `templates/chapter.html` as `page`.
+//!
+//! | part of the page | read from |
+//! |---|---|
+//! | the measured records' provenance (colophon) | `measured/seed<N>.json` |
+//! | wall-clock table (only when the chapter has ledger rows) | `chapter/wallclock.csv` |
+//! | "read the real thing" | the artifact and its regions |
+//!
+//! Everything about one chapter's subject (its charts, tables, pictures, practice) is the
+//! chapter's own: templates in `chapter/<dir>/templates/` that its prose places with
+//! `section(...)`. The records and the ledger rows come from the [`Snapshot`], which has
+//! already reported any that break their rules.
+//!
+//! Entry point: [`build`].
+
+use std::io;
+use std::path::PathBuf;
+
+use serde::Serialize;
+
+use crate::gate::snapshot::Snapshot;
+use crate::measurement::ledger::{Status, LEDGER_FILE};
+use crate::measurement::measured::{self, MEASURED_DIR};
+
+/// The command that writes measured records.
+pub const MEASURE_COMMAND: &str = "cargo xtask measure";
+
+/// The page's data, serialised into the template context as `page`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Page {
+    /// The seed shown first (meta.yaml's `default_seed`), when there are records.
+    pub default_seed: Option<u64>,
+    /// One entry per measured record, in seed order.
+    pub records: Vec<RecordView>,
+    /// The command that writes the records.
+    pub measure_command: &'static str,
+    /// The wall-clock ledger's rows for this chapter.
+    pub wallclock: Wallclock,
+    /// The artifact: its path and length, for "read the real thing".
+    pub artifact: ArtifactView,
+}
+
+/// One measured record.
+#[derive(Debug, Clone, Serialize)]
+pub struct RecordView {
+    /// The seed.
+    pub seed: u64,
+    /// Whether this is the default seed.
+    pub is_default: bool,
+    /// The record, relative to the chapter directory.
+    pub file: String,
+    /// Where and how it was measured.
+    pub provenance: ProvenanceView,
+}
+
+/// Where a record came from.
+#[derive(Debug, Clone, Serialize)]
+pub struct ProvenanceView {
+    /// `YYYY-MM-DD`.
+    pub date: String,
+    /// The full commit hash.
+    pub commit: String,
+    /// Its first 10 digits.
+    pub commit_short: String,
+    /// Whether the tree had uncommitted changes.
+    pub dirty: bool,
+    /// CPU model.
+    pub cpu: String,
+    /// Cores.
+    pub cores: u64,
+    /// `rustc --version`.
+    pub rustc: String,
+    /// Target triple.
+    pub target: String,
+    /// The code fingerprint the numbers belong to.
+    pub code_fingerprint: String,
+    /// The command that ran.
+    pub command: String,
+    /// Wall time, e.g. `31.2 min`.
+    pub wall: String,
+}
+
+/// The wall-clock ledger as the page shows it.
+#[derive(Debug, Clone, Serialize)]
+pub struct Wallclock {
+    /// The ledger, relative to the repository root.
+    pub file: &'static str,
+    /// This chapter's rows, in ledger order.
+    pub rows: Vec<WallRow>,
+}
+
+/// One tier of the ledger.
+#[derive(Debug, Clone, Serialize)]
+pub struct WallRow {
+    /// The hardware tier.
+    pub tier: String,
+    /// Whether the row is MEASURED (else PENDING: shown as not yet measured).
+    pub measured: bool,
+    /// Minutes, as written in the ledger.
+    pub minutes: String,
+    /// The configuration hash, first 10 digits.
+    pub config: String,
+    /// The commit, first 10 digits.
+    pub commit: String,
+    /// The date.
+    pub date: String,
+}
+
+/// The artifact, for "read the real thing".
+#[derive(Debug, Clone, Serialize)]
+pub struct ArtifactView {
+    /// Relative to the chapter directory.
+    pub file: String,
+    /// Relative to the repository root.
+    pub repo_path: String,
+    /// Lines in the file.
+    pub lines: usize,
+    /// Its regions, in file order.
+    pub regions: Vec<String>,
+}
+
+/// Why the page could not be built. Every message names the file and ends with the fix.
+#[derive(Debug, thiserror::Error)]
+pub enum PageError {
+    /// A file or directory could not be read.
+    #[error("{}: {source}; check that it is readable", path.display())]
+    Io {
+        /// What failed.
+        path: PathBuf,
+        /// The underlying error.
+        source: io::Error,
+    },
+    /// A key of `meta.yaml` the page reads does not fit the records.
+    #[error("{}:{line}: {message}", path.display())]
+    Meta {
+        /// meta.yaml, relative to the root.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// What is wrong, ending with the fix.
+        message: String,
+    },
+}
+
+/// Build the page model for `snapshot`'s chapter.
+pub fn build(snapshot: &Snapshot) -> Result<Page, PageError> {
+    let chapter = &snapshot.chapter;
+    let records: Vec<(&measured::RecordFile, &measured::Record)> =
+        snapshot.records.iter().filter_map(|f| f.record.as_ref().ok().map(|r| (f, r))).collect();
+    let default_seed = chapter.meta.default_seed.or(records.first().map(|(f, _)| f.seed));
+    if let (Some(seed), false) = (default_seed, records.is_empty()) {
+        if !records.iter().any(|(f, _)| f.seed == seed) {
+            return Err(PageError::Meta {
+                path: chapter.meta_path(),
+                line: chapter.meta_line("default_seed"),
+                message: format!(
+                    "default_seed is {seed} but {} has no seed{seed}.json; run `{MEASURE_COMMAND} {} --seeds {seed}` or pick a measured seed",
+                    chapter.dir.join(MEASURED_DIR).display(),
+                    chapter.id()
+                ),
+            });
+        }
+    }
+    let default_seed = default_seed.filter(|_| !records.is_empty());
+    let records = records
+        .into_iter()
+        .map(|(f, r)| {
+            let p = &r.provenance;
+            RecordView {
+                seed: f.seed,
+                is_default: default_seed == Some(f.seed),
+                file: f.key.clone(),
+                provenance: ProvenanceView {
+                    date: p.date.clone(),
+                    commit: p.commit.clone(),
+                    commit_short: p.commit.chars().take(10).collect(),
+                    dirty: p.dirty,
+                    cpu: p.cpu.clone(),
+                    cores: p.cores,
+                    rustc: p.rustc.clone(),
+                    target: p.target.clone(),
+                    code_fingerprint: p.code.fingerprint.clone(),
+                    command: p.command.clone(),
+                    wall: format!("{:.1} min", p.wall_seconds / 60.0),
+                },
+            }
+        })
+        .collect();
+    let wallclock = wall_rows(snapshot);
+    let artifact_file = snapshot.artifact.as_ref().and_then(|k| Some((k, snapshot.files.get(k)?)));
+    let artifact = match artifact_file {
+        Some((key, file)) => {
+            let text = std::fs::read(&file.resolved.abs).map_err(|source| PageError::Io {
+                path: file.resolved.repo_path.clone(),
+                source,
+            })?;
+            ArtifactView {
+                file: key.clone(),
+                repo_path: file.resolved.repo_path.display().to_string(),
+                lines: text.iter().filter(|&&b| b == b'\n').count(),
+                regions: file.regions.names().iter().map(|s| s.to_string()).collect(),
+            }
+        }
+        None => ArtifactView {
+            file: chapter.meta.artifact.clone(),
+            repo_path: chapter.dir.join(&chapter.meta.artifact).display().to_string(),
+            lines: 0,
+            regions: Vec::new(),
+        },
+    };
+    Ok(Page { default_seed, records, measure_command: MEASURE_COMMAND, wallclock, artifact })
+}
+
+/// The chapter's rows of `chapter/wallclock.csv`, as the snapshot read them (it reports
+/// the rows that break the ledger's rules).
+fn wall_rows(snapshot: &Snapshot) -> Wallclock {
+    let rows = snapshot
+        .rows
+        .iter()
+        .map(|row| WallRow {
+            tier: row.tier.clone(),
+            measured: row.status == Status::Measured,
+            minutes: row.wallclock_min.clone(),
+            config: row.config_hash.chars().take(10).collect(),
+            commit: row.commit.chars().take(10).collect(),
+            date: row.date.clone(),
+        })
+        .collect();
+    Wallclock { file: LEDGER_FILE, rows }
+}

@@ -1,0 +1,514 @@
+//! Render a chapter to `OUT/<id>/index.html` (with `style.css`, `chapter.js` and a copy of
+//! its `assets/`), then write its `chapter.lock`; render the course's index to
+//! `OUT/index.html`.
+//!
+//! The templates, css and js in `templates/` are compiled into the binary with
+//! `include_str!`, so the tool works from any directory; a course overrides any of them
+//! by name from `chapter/templates/` (as a Zola theme's templates are overridden). A
+//! chapter's own templates are rendered by the snapshot (see [`shortcodes`]), so the gate
+//! sees their problems; this module places their output.
+//!
+//! [`shortcodes`]: crate::prose::shortcodes Tera autoescapes every value;
+//! code is highlighted server-side by syntect into class-based spans (syntect escapes
+//! every character). The output has no timestamps and everything in it is sorted, so
+//! rendering twice gives the same bytes.
+//!
+//! Entry points: [`render_chapter`] and [`render_index`], with a [`RenderContext`] built
+//! once per run.
+
+use std::io;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+use syntect::html::{css_for_theme_with_class_style, ClassStyle, ClassedHTMLGenerator};
+use syntect::parsing::SyntaxSet;
+use syntect::util::LinesWithEndings;
+
+use crate::gate::finding::{Finding, FindingKind};
+use crate::gate::snapshot::Snapshot;
+use crate::page::markup;
+use crate::page::site::{self, Nav, Site};
+use crate::page::toc;
+use crate::prose::document::{self as prose, DirectiveKind};
+use crate::prose::shortcodes;
+use crate::tree::fingerprint::Fingerprint;
+use crate::tree::lock::{self, Lock, Mode};
+use crate::tree::region::Region;
+
+const BASE_HTML: &str = include_str!("../../templates/base.html");
+const CHAPTER_HTML: &str = include_str!("../../templates/chapter.html");
+const PANEL_HTML: &str = include_str!("../../templates/panel.html");
+const WALLCLOCK_HTML: &str = include_str!("../../templates/wallclock.html");
+const INDEX_HTML: &str = include_str!("../../templates/index.html");
+const STYLE_CSS: &str = include_str!("../../templates/style.css");
+const CHAPTER_JS: &str = include_str!("../../templates/chapter.js");
+const SEARCH_JS: &str = include_str!("../../templates/search.js");
+
+/// Ids the built-in page uses itself, which a heading of the prose may not take.
+pub const RESERVED_IDS: &[&str] = &[
+    "content",
+    "chapter",
+    "objectives-title",
+    "wall-clock",
+    "read-the-code",
+    "read-title",
+    "colophon-title",
+    "provenance",
+];
+
+/// Class prefix for highlighted code, so theme classes cannot clash with the page's.
+const CLASS_STYLE: ClassStyle = ClassStyle::SpacedPrefixed { prefix: "hl-" };
+
+/// Where highlighted code is kept between renders, under the repository root (build
+/// output: `cargo clean` clears it, and it is never committed).
+pub const HIGHLIGHT_CACHE: &str = "target/chapterkit/highlight";
+
+/// The syntect theme the page's code colours come from.
+const THEME: &str = "InspiredGitHub";
+
+/// Everything a render run loads once: templates, syntaxes, the stylesheet.
+pub struct RenderContext {
+    tera: tera::Tera,
+    syntaxes: SyntaxSet,
+    css: String,
+    /// Highlighted code from earlier runs (see [`HIGHLIGHT_CACHE`]), and what makes this
+    /// binary's highlighting its own.
+    cache: Option<(PathBuf, String)>,
+    /// The directory chapters are rendered into (`<id>/index.html` below it).
+    pub out_dir: PathBuf,
+}
+
+/// What rendering one chapter wrote.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Rendered {
+    /// The page.
+    pub index: PathBuf,
+    /// The lock, relative to the repository root.
+    pub lock: PathBuf,
+    /// How many code panels the page has.
+    pub panels: usize,
+    /// How many regions the lock lists.
+    pub regions: usize,
+}
+
+/// Why a chapter could not be rendered.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// The chapter has problems the gate reports; nothing was written.
+    #[error("chapter `{chapter}` has {} problem(s); fix them (see above), then run `cargo xtask render-chapter {chapter}` again", findings.len())]
+    Findings {
+        /// The chapter id.
+        chapter: String,
+        /// The problems.
+        findings: Vec<Finding>,
+    },
+    /// An output file could not be written.
+    #[error("{}: {source}; check that the directory is writable", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: io::Error,
+    },
+    /// A built-in template failed to render (a bug in `templates/`).
+    #[error("template `{name}` failed: {message}; fix templates/{name} and rebuild")]
+    Template {
+        /// The template.
+        name: String,
+        /// Tera's explanation.
+        message: String,
+    },
+    /// Syntax highlighting failed.
+    #[error("highlighting `{file}#{region}` failed: {message}; report it with the region's text")]
+    Highlight {
+        /// The file.
+        file: String,
+        /// The region.
+        region: String,
+        /// Syntect's explanation.
+        message: String,
+    },
+}
+
+/// The built-in templates, by name.
+pub const BUILT_IN: [(&str, &str); 5] = [
+    ("base.html", BASE_HTML),
+    ("chapter.html", CHAPTER_HTML),
+    ("panel.html", PANEL_HTML),
+    ("wallclock.html", WALLCLOCK_HTML),
+    ("index.html", INDEX_HTML),
+];
+
+/// Where a course overrides built-in templates, under the repository root.
+pub const OVERRIDES_DIR: &str = "chapter/templates";
+
+impl RenderContext {
+    /// Load the templates (the built-in ones, with `root`'s overrides), the syntax
+    /// definitions and the theme, once per run.
+    pub fn new(out_dir: impl Into<PathBuf>, root: &Path) -> Result<RenderContext, RenderError> {
+        let template_error = |name: &str, e: tera::Error| RenderError::Template {
+            name: name.to_string(),
+            message: chain(&e),
+        };
+        let mut templates: Vec<(String, String)> =
+            BUILT_IN.iter().map(|(n, t)| (n.to_string(), t.to_string())).collect();
+        for (name, text) in &mut templates {
+            let path = root.join(OVERRIDES_DIR).join(name.as_str());
+            match std::fs::read_to_string(&path) {
+                Ok(own) => *text = own,
+                Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+                Err(source) => return Err(RenderError::Io { path, source }),
+            }
+        }
+        let mut tera = tera::Tera::default();
+        // Autoescaping is on for `.html` templates (tera's default).
+        tera.add_raw_templates(templates.iter().map(|(n, t)| (n.as_str(), t.as_str())))
+            .map_err(|e| template_error("chapter.html", e))?;
+        let themes = syntect::highlighting::ThemeSet::load_defaults();
+        let theme_css = themes
+            .themes
+            .get(THEME)
+            .map(|theme| css_for_theme_with_class_style(theme, CLASS_STYLE))
+            .transpose()
+            .map_err(|e| RenderError::Template {
+                name: "style.css".into(),
+                message: e.to_string(),
+            })?
+            .unwrap_or_default();
+        let css = format!(
+            "{STYLE_CSS}\n/* Code colours: generated from the {THEME} syntect theme. */\n{theme_css}"
+        );
+        // The cache belongs to this very binary: another build (another syntect, other
+        // grammars) highlights afresh.
+        let cache = std::env::current_exe()
+            .and_then(std::fs::metadata)
+            .ok()
+            .and_then(|m| {
+                let modified = m.modified().ok()?.duration_since(std::time::UNIX_EPOCH).ok()?;
+                Some(format!("{}:{}:{}", m.len(), modified.as_nanos(), THEME))
+            })
+            .map(|identity| (root.join(HIGHLIGHT_CACHE), identity));
+        Ok(RenderContext {
+            tera,
+            syntaxes: SyntaxSet::load_defaults_newlines(),
+            css,
+            cache,
+            out_dir: out_dir.into(),
+        })
+    }
+
+    /// Highlight `text` (a region of `file`) as class-based HTML; every character escaped.
+    fn highlight(&self, file: &str, region: &Region) -> Result<String, RenderError> {
+        let ext = Path::new(file).extension().and_then(|e| e.to_str()).unwrap_or("");
+        let syntax = self
+            .syntaxes
+            .find_syntax_by_extension(ext)
+            .unwrap_or_else(|| self.syntaxes.find_syntax_plain_text());
+        self.highlight_with(syntax, &region.text).map_err(|message| RenderError::Highlight {
+            file: file.to_string(),
+            region: region.name.clone(),
+            message,
+        })
+    }
+
+    /// Highlight a fenced block of the prose whose language is `lang` (a name or an
+    /// extension syntect knows: `python`, `py`, `rust`); None for a language it does not.
+    fn highlight_fenced(&self, lang: &str, code: &str) -> Option<String> {
+        let syntax = self.syntaxes.find_syntax_by_token(lang)?;
+        self.highlight_with(syntax, code).ok()
+    }
+
+    fn highlight_with(
+        &self,
+        syntax: &syntect::parsing::SyntaxReference,
+        text: &str,
+    ) -> Result<String, String> {
+        // Highlighting is most of a render's time, and most code has not changed since the
+        // last render: the same text, syntax and binary give the same HTML.
+        let cached = self.cache.as_ref().map(|(dir, identity)| {
+            let key = Fingerprint::of(format!("{identity}\0{}\0{text}", syntax.name)).hex();
+            dir.join(&key[..2]).join(&key)
+        });
+        if let Some(html) = cached.as_ref().and_then(|p| std::fs::read_to_string(p).ok()) {
+            return Ok(html);
+        }
+        let html = self.highlight_fresh(syntax, text)?;
+        if let Some(path) = cached {
+            // Best effort, atomic: a failed write costs the next run a highlight, no more.
+            if let Some(dir) = path.parent() {
+                let tmp = path.with_extension(format!("tmp{}", std::process::id()));
+                let written = std::fs::create_dir_all(dir)
+                    .and_then(|_| std::fs::write(&tmp, &html))
+                    .and_then(|_| std::fs::rename(&tmp, &path));
+                if written.is_err() {
+                    let _ = std::fs::remove_file(&tmp);
+                }
+            }
+        }
+        Ok(html)
+    }
+
+    fn highlight_fresh(
+        &self,
+        syntax: &syntect::parsing::SyntaxReference,
+        text: &str,
+    ) -> Result<String, String> {
+        let mut generator =
+            ClassedHTMLGenerator::new_with_class_style(syntax, &self.syntaxes, CLASS_STYLE);
+        for line in LinesWithEndings::from(text) {
+            generator
+                .parse_html_for_line_which_includes_newline(line)
+                .map_err(|e| e.to_string())?;
+        }
+        Ok(generator.finalize())
+    }
+
+    fn render_template(&self, name: &str, context: &tera::Context) -> Result<String, RenderError> {
+        self.tera
+            .render(name, context)
+            .map_err(|e| RenderError::Template { name: name.to_string(), message: chain(&e) })
+    }
+}
+
+fn chain(e: &dyn std::error::Error) -> String {
+    let mut parts = vec![e.to_string()];
+    let mut source = e.source();
+    while let Some(s) = source {
+        parts.push(s.to_string());
+        source = s.source();
+    }
+    parts.join(": ")
+}
+
+#[derive(Serialize)]
+struct Panel<'a> {
+    id: String,
+    file: &'a str,
+    region: &'a str,
+    first: usize,
+    last: usize,
+    hash: String,
+    short: String,
+    code: String,
+    unmeasured: bool,
+}
+
+#[derive(Serialize)]
+struct ColophonFile {
+    file: String,
+    artifact: bool,
+    regions: Vec<ColophonRegion>,
+}
+
+#[derive(Serialize)]
+struct ColophonRegion {
+    name: String,
+    first: usize,
+    last: usize,
+    hash: String,
+    /// The id of the first panel that shows the region, if any.
+    panel: Option<String>,
+}
+
+/// Render `snapshot`'s chapter into `ctx.out_dir/<id>/` with the course links of `nav`,
+/// copy its assets there, then write its `chapter.lock`. Refuses (writing nothing) when
+/// the snapshot has findings other than warnings.
+pub fn render_chapter(
+    ctx: &RenderContext,
+    snapshot: &Snapshot,
+    nav: &Nav,
+) -> Result<Rendered, RenderError> {
+    let id = snapshot.id().to_string();
+    let refuse = |findings: Vec<Finding>| RenderError::Findings { chapter: id.clone(), findings };
+    if !snapshot.is_clean() {
+        return Err(refuse(snapshot.findings.iter().filter(|f| f.is_error()).cloned().collect()));
+    }
+    let (Some(expanded), Some(prose)) = (&snapshot.expanded, &snapshot.prose) else {
+        return Err(refuse(Vec::new()));
+    };
+
+    // Panels, in page order; `shown` remembers the first panel of each region.
+    let mut shown: std::collections::BTreeMap<(String, String), String> = Default::default();
+    let mut count = 0usize;
+    let finish =
+        |events| Ok(markup::finish(events, &mut |lang, code| ctx.highlight_fenced(lang, code)));
+    let body = prose::to_html_with(
+        expanded,
+        |kind| {
+            let DirectiveKind::IncludeByRegion { file, region, unmeasured } = kind;
+            // Directives were validated on the original source; one that only appears after
+            // the tera pass was produced by a template expression, which is not allowed.
+            let found = snapshot
+                .chapter
+                .resolve(file)
+                .ok()
+                .and_then(|r| snapshot.files.get(&r.key))
+                .and_then(|f| f.regions.get(region).map(|reg| (f, reg)));
+            let Some((source, reg)) = found else {
+                let known = Vec::new();
+                return Err(refuse(vec![Finding::new(
+                    &prose.path,
+                    1,
+                    FindingKind::IncludeUnknownRegion {
+                        chapter: id.clone(),
+                        file: file.clone(),
+                        region: region.clone(),
+                        known,
+                    },
+                )]));
+            };
+            count += 1;
+            let panel_id = format!("panel-{count}");
+            shown
+                .entry((source.resolved.key.clone(), reg.name.clone()))
+                .or_insert(panel_id.clone());
+            let fp = Fingerprint::of(&reg.text);
+            let panel = Panel {
+                id: panel_id,
+                file: &source.resolved.key,
+                region: &reg.name,
+                first: reg.first_text_line(),
+                last: reg.end_line.saturating_sub(1).max(reg.first_text_line()),
+                hash: fp.hex(),
+                short: fp.short(),
+                code: ctx.highlight(&source.resolved.key, reg)?,
+                unmeasured: *unmeasured,
+            };
+            let context = tera::Context::from_serialize(&panel).map_err(|e| {
+                RenderError::Template { name: "panel.html".into(), message: chain(&e) }
+            })?;
+            ctx.render_template("panel.html", &context)
+        },
+        finish,
+    )?;
+
+    // The chapter's sections in their places, then an id on every heading.
+    let body = shortcodes::place_sections(&body, &snapshot.sections);
+    let (body, toc) = toc::anchor_headings(&body, RESERVED_IDS);
+
+    // The colophon: every region the lock records, shown or not.
+    let lock = Lock::compute(snapshot);
+    let mut colophon: Vec<ColophonFile> = snapshot
+        .files
+        .iter()
+        .map(|(key, file)| ColophonFile {
+            file: key.clone(),
+            artifact: snapshot.artifact.as_deref() == Some(key.as_str()),
+            regions: file
+                .regions
+                .regions
+                .iter()
+                .map(|r| ColophonRegion {
+                    name: r.name.clone(),
+                    first: r.first_text_line(),
+                    last: r.end_line.saturating_sub(1).max(r.first_text_line()),
+                    hash: Fingerprint::of(&r.text).hex(),
+                    panel: shown.get(&(key.clone(), r.name.clone())).cloned(),
+                })
+                .collect(),
+        })
+        .collect();
+    // The artifact first, then the other files in key order.
+    colophon.sort_by_key(|f| !f.artifact);
+
+    let mut context = tera::Context::new();
+    context.insert("meta", &snapshot.chapter.meta);
+    context.insert("body", &body);
+    context.insert("colophon", &colophon);
+    context.insert("version", env!("CARGO_PKG_VERSION"));
+    context.insert("toc", &toc);
+    context.insert("nav", nav);
+    let Some(page) = &snapshot.page else { return Err(refuse(Vec::new())) };
+    context.insert("page", page);
+    let html = ctx.render_template("chapter.html", &context)?;
+
+    let dir = ctx.out_dir.join(&id);
+    let io_error = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| RenderError::Io { path, source }
+    };
+    std::fs::create_dir_all(&dir).map_err(io_error(&dir))?;
+    let index = dir.join("index.html");
+    for (path, bytes) in [
+        (index.clone(), html.as_bytes()),
+        (dir.join("style.css"), ctx.css.as_bytes()),
+        (dir.join("chapter.js"), CHAPTER_JS.as_bytes()),
+    ] {
+        lock::write_atomic(&path, bytes).map_err(io_error(&path))?;
+    }
+    copy_assets(&snapshot.chapter.abs_dir().join(site::ASSETS_DIR), &dir.join(site::ASSETS_DIR))?;
+    lock::sync(snapshot, Mode::Write)
+        .map_err(|e| RenderError::Io { path: e.path, source: e.source })?;
+    Ok(Rendered {
+        index,
+        lock: snapshot.chapter.dir.join(lock::LOCK_FILE),
+        panels: count,
+        regions: lock.regions.values().map(|r| r.len()).sum(),
+    })
+}
+
+/// Copy the files under `from` (a chapter's `assets/`) to `to`, in name order, after
+/// removing what an earlier render left in `to`. Symlinks are not followed or copied.
+fn copy_assets(from: &Path, to: &Path) -> Result<(), RenderError> {
+    let io_error = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| RenderError::Io { path, source }
+    };
+    if to.exists() {
+        std::fs::remove_dir_all(to).map_err(io_error(to))?;
+    }
+    if !from.is_dir() {
+        return Ok(());
+    }
+    for entry in walkdir::WalkDir::new(from).sort_by_file_name() {
+        let entry = entry.map_err(|e| RenderError::Io {
+            path: from.to_path_buf(),
+            source: e.into_io_error().unwrap_or_else(|| io::Error::other("filesystem loop")),
+        })?;
+        if !entry.file_type().is_file() {
+            continue;
+        }
+        let rel = entry.path().strip_prefix(from).unwrap_or(entry.path());
+        let target = to.join(rel);
+        if let Some(parent) = target.parent() {
+            std::fs::create_dir_all(parent).map_err(io_error(parent))?;
+        }
+        let bytes = std::fs::read(entry.path()).map_err(io_error(entry.path()))?;
+        lock::write_atomic(&target, &bytes).map_err(io_error(&target))?;
+    }
+    Ok(())
+}
+
+/// Render the course's index, `ctx.out_dir/index.html` (with its `style.css`, and the
+/// search: `search.js` and the index of every heading, `search-index.js`): the
+/// course's title and parts, each chapter linked with its title, subtitle and how many
+/// objectives it has.
+pub fn render_index(ctx: &RenderContext, site: &Site) -> Result<PathBuf, RenderError> {
+    let mut context = tera::Context::new();
+    context.insert("course", &site.title);
+    context.insert("parts", &site.parts);
+    context.insert("version", env!("CARGO_PKG_VERSION"));
+    // base.html's title block reads `meta.title`.
+    context.insert("meta", &serde_json::json!({ "title": site.title }));
+    let html = ctx.render_template("index.html", &context)?;
+    let dir = &ctx.out_dir;
+    std::fs::create_dir_all(dir).map_err(|source| RenderError::Io { path: dir.clone(), source })?;
+    let index = dir.join("index.html");
+    // A script, not JSON: a page opened from disk may not fetch a file next to it.
+    let entries = serde_json::to_string(&site.search)
+        .map_err(|e| RenderError::Template {
+            name: "search-index.js".into(),
+            message: e.to_string(),
+        })?
+        .replace("</", "<\\/");
+    let search_index = format!("window.CHAPTERKIT_SEARCH = {entries};\n");
+    for (path, bytes) in [
+        (index.clone(), html.as_bytes()),
+        (dir.join("style.css"), ctx.css.as_bytes()),
+        (dir.join("search.js"), SEARCH_JS.as_bytes()),
+        (dir.join("search-index.js"), search_index.as_bytes()),
+    ] {
+        lock::write_atomic(&path, bytes).map_err(|source| RenderError::Io { path, source })?;
+    }
+    Ok(index)
+}

@@ -1,0 +1,627 @@
+//! The course as one site: the order of its chapters (the parts of `chapter/course.yaml`,
+//! or directory order without them), each chapter's outline (its headings, links, images
+//! and formulas), and the checks that need every chapter at once.
+//!
+//! | check | code |
+//! |---|---|
+//! | a chapter that no part of `course.yaml` lists | `course-chapter-missing` |
+//! | an id listed twice in `course.yaml` | `course-id-duplicate` |
+//! | an id in `course.yaml` that no chapter has | `course-id-unknown` |
+//! | a link to a chapter or heading that does not exist | `link-broken` |
+//! | an image or link to a file `assets/` does not have | `asset-missing` |
+//! | a formula that does not parse | `math-invalid` |
+//!
+//! The site's pages sit at `OUT/index.html` and `OUT/<id>/index.html`; a chapter's assets
+//! (`chapter/<dir>/assets/`) are copied to `OUT/<id>/assets/`. A link is written as
+//! `@/<id>` or `@/<id>#<slug>`, or as a path relative to the page (`../<id>/index.html`,
+//! `assets/diagram.svg`); `http(s):` and other schemes are left alone.
+//!
+//! Entry points: [`outline`] for one chapter, [`survey`] for the course.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+use pulldown_cmark::{Event, LinkType, Parser, Tag};
+use serde::Serialize;
+
+use crate::gate::finding::{Finding, FindingKind};
+use crate::gate::snapshot::Snapshot;
+use crate::page::markup;
+use crate::page::toc::{self, Heading};
+use crate::prose::document as prose;
+use crate::prose::shortcodes;
+use crate::tree::course::{self, COURSE_FILE};
+
+/// Where a chapter's files for the page live, inside its directory and next to its page.
+pub const ASSETS_DIR: &str = "assets";
+
+/// What is wrong with the course as a site. Each message ends with the fix.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum SiteKind {
+    /// A chapter no part of `course.yaml` lists.
+    ChapterMissing {
+        /// The chapter id.
+        chapter: String,
+        /// Its directory.
+        dir: String,
+    },
+    /// An id listed a second time.
+    IdDuplicate {
+        /// The id.
+        id: String,
+        /// The line of its first listing.
+        first: usize,
+    },
+    /// An id no chapter has.
+    IdUnknown {
+        /// The id.
+        id: String,
+        /// The ids that exist.
+        known: Vec<String>,
+    },
+    /// A link to a page or heading the site does not have.
+    LinkBroken {
+        /// The chapter whose prose has the link.
+        chapter: String,
+        /// The link as written.
+        link: String,
+        /// What is missing, with what exists.
+        reason: String,
+    },
+    /// An image or link to a file the chapter's `assets/` does not have.
+    AssetMissing {
+        /// The chapter whose prose has the link.
+        chapter: String,
+        /// The link as written.
+        link: String,
+        /// The file it needs, relative to the repository root.
+        path: String,
+    },
+    /// A formula that does not parse as LaTeX math.
+    MathInvalid {
+        /// The chapter.
+        chapter: String,
+        /// The formula.
+        formula: String,
+        /// The parser's explanation.
+        message: String,
+    },
+}
+
+impl SiteKind {
+    /// The stable finding code.
+    pub fn code(&self) -> &'static str {
+        match self {
+            SiteKind::ChapterMissing { .. } => "course-chapter-missing",
+            SiteKind::IdDuplicate { .. } => "course-id-duplicate",
+            SiteKind::IdUnknown { .. } => "course-id-unknown",
+            SiteKind::LinkBroken { .. } => "link-broken",
+            SiteKind::AssetMissing { .. } => "asset-missing",
+            SiteKind::MathInvalid { .. } => "math-invalid",
+        }
+    }
+
+    /// The message, ending with the fix.
+    pub fn message(&self) -> String {
+        match self {
+            SiteKind::ChapterMissing { chapter, dir } => format!(
+                "chapter `{chapter}` ({dir}) is in no part of {COURSE_FILE}; add `{chapter}` to a part's `chapters`, then run `cargo xtask check`"
+            ),
+            SiteKind::IdDuplicate { id, first } => format!(
+                "`{id}` is listed again (first on line {first}); list each chapter once, then run `cargo xtask check`"
+            ),
+            SiteKind::IdUnknown { id, known } => format!(
+                "no chapter has id `{id}` (known: {}); fix the id or remove it, then run `cargo xtask check`",
+                list(known)
+            ),
+            SiteKind::LinkBroken { chapter, link, reason } => format!(
+                "link `{link}`: {reason}; fix the link, then run `cargo xtask render-chapter {chapter}`"
+            ),
+            SiteKind::AssetMissing { chapter, link, path } => format!(
+                "`{link}` needs {path}, which does not exist; add the file or fix the path, then run `cargo xtask render-chapter {chapter}`"
+            ),
+            SiteKind::MathInvalid { chapter, formula, message } => format!(
+                "the formula `{formula}` does not parse: {message}; fix the LaTeX, then run `cargo xtask render-chapter {chapter}`"
+            ),
+        }
+    }
+}
+
+fn list(items: &[String]) -> String {
+    if items.is_empty() {
+        "none".to_string()
+    } else {
+        items.join(", ")
+    }
+}
+
+/// One chapter as the site lists it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Entry {
+    /// `meta.yaml` `id`.
+    pub id: String,
+    /// `meta.yaml` `title`.
+    pub title: String,
+    /// `meta.yaml` `subtitle`.
+    pub subtitle: Option<String>,
+    /// How many objectives it has.
+    pub objectives: usize,
+}
+
+/// One part of the course.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Part {
+    /// Its title (none when the course has no parts).
+    pub title: Option<String>,
+    /// Its chapters, in order.
+    pub chapters: Vec<Entry>,
+}
+
+/// A link or image of the prose.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Link {
+    /// The destination as written.
+    pub dest: String,
+    /// The file it is written in, relative to the root: the prose, or one of the
+    /// chapter's templates.
+    pub file: PathBuf,
+    /// 1-based line in that file.
+    pub line: usize,
+    /// 1-based column.
+    pub column: usize,
+    /// Whether it is an image.
+    pub image: bool,
+}
+
+/// What the site needs to know of one chapter.
+#[derive(Debug, Clone)]
+pub struct Outline {
+    /// How the index lists it.
+    pub entry: Entry,
+    /// Its directory, relative to the repository root.
+    pub dir: PathBuf,
+    /// Its directory on disk.
+    pub abs_dir: PathBuf,
+    /// Its prose, relative to the repository root.
+    pub prose: PathBuf,
+    /// The headings of its page (h2–h4), in order.
+    pub headings: Vec<Heading>,
+    /// Every id a link into the page may name.
+    pub anchors: BTreeSet<String>,
+    /// Its links and images.
+    pub links: Vec<Link>,
+    /// Its formulas that do not parse.
+    pub findings: Vec<Finding>,
+}
+
+/// The course: its title, its parts, and what is wrong with it.
+#[derive(Debug, Clone)]
+pub struct Site {
+    /// The course's title.
+    pub title: String,
+    /// Its parts, in order.
+    pub parts: Vec<Part>,
+    /// Problems of the course file and of the chapters' links.
+    pub findings: Vec<Finding>,
+    /// Every heading of every chapter, in course order, for the search.
+    pub search: Vec<SearchEntry>,
+}
+
+/// One heading as the search finds it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct SearchEntry {
+    /// The chapter's title.
+    #[serde(rename = "c")]
+    pub chapter: String,
+    /// The heading's text.
+    #[serde(rename = "t")]
+    pub text: String,
+    /// `<id>/index.html#<slug>`, from the site's root.
+    #[serde(rename = "u")]
+    pub url: String,
+}
+
+/// Where a chapter's page links: the index, the chapters before and after it.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+pub struct Nav {
+    /// The course's title.
+    pub course: String,
+    /// The index, relative to the page.
+    pub index: String,
+    /// The chapter before.
+    pub prev: Option<Entry>,
+    /// The chapter after.
+    pub next: Option<Entry>,
+}
+
+/// The outline of `snapshot`'s chapter: `reserved` are the ids the page itself uses.
+pub fn outline(snapshot: &Snapshot, reserved: &[&str]) -> Outline {
+    let chapter = &snapshot.chapter;
+    let meta = &chapter.meta;
+    let mut anchors: BTreeSet<String> = reserved.iter().map(|s| s.to_string()).collect();
+    let mut headings = Vec::new();
+    if let Some(expanded) = &snapshot.expanded {
+        let html = prose::to_html(expanded, |_| Ok::<_, std::convert::Infallible>(String::new()))
+            .unwrap_or_default();
+        let html = shortcodes::place_sections(&html, &snapshot.sections);
+        headings = toc::anchor_headings(&html, reserved).1;
+    }
+    anchors.extend(headings.iter().map(|h| h.id.clone()));
+    let mut links = Vec::new();
+    let mut findings = Vec::new();
+    let prose_path = chapter.dir.join(prose::PROSE_FILE);
+    if let Some(prose) = &snapshot.prose {
+        anchors.extend((1..=prose.directives.len()).map(|n| format!("panel-{n}")));
+        let source = &prose.source;
+        for (event, range) in Parser::new_ext(source, prose::options()).into_offset_iter() {
+            let (line, column) = prose::line_col(source, range.start);
+            match event {
+                Event::Start(Tag::Link { link_type, dest_url, .. })
+                    if link_type != LinkType::Email =>
+                {
+                    let (dest, file) = (dest_url.to_string(), prose_path.clone());
+                    links.push(Link { dest, file, line, column, image: false });
+                }
+                Event::Start(Tag::Image { dest_url, .. }) => {
+                    let (dest, file) = (dest_url.to_string(), prose_path.clone());
+                    links.push(Link { dest, file, line, column, image: true });
+                }
+                Event::InlineMath(formula) | Event::DisplayMath(formula) => {
+                    if formula.contains("{{") || formula.contains("{%") {
+                        continue;
+                    }
+                    if let Err(message) = markup::mathml(&formula, false) {
+                        let kind = SiteKind::MathInvalid {
+                            chapter: meta.id.clone(),
+                            formula: formula.to_string(),
+                            message,
+                        };
+                        let mut finding = Finding::new(&prose_path, line, FindingKind::Site(kind));
+                        finding.column = Some(column);
+                        findings.push(finding);
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    // The links and images of the chapter's sections, at their templates' lines; the ids
+    // a section gives its elements are places a link may name.
+    for (name, html) in &snapshot.sections {
+        let file = chapter.dir.join(shortcodes::TEMPLATES_DIR).join(name);
+        let source = std::fs::read_to_string(chapter.root.join(&file)).unwrap_or_default();
+        for (attr, image) in [(" href=\"", false), (" src=\"", true), (" id=\"", false)] {
+            let mut rest = html.as_str();
+            while let Some(at) = rest.find(attr) {
+                let after = &rest[at + attr.len()..];
+                let end = after.find('"').unwrap_or(after.len());
+                let value = after[..end].replace("&#x2F;", "/").replace("&amp;", "&");
+                rest = &after[end..];
+                if attr == " id=\"" {
+                    anchors.insert(value);
+                    continue;
+                }
+                if value.is_empty()
+                    || value.starts_with("data:")
+                    || value.starts_with("javascript:")
+                {
+                    continue;
+                }
+                let line = source.lines().position(|l| l.contains(&value)).map_or(1, |i| i + 1);
+                links.push(Link { dest: value, file: file.clone(), line, column: 1, image });
+            }
+        }
+    }
+    Outline {
+        entry: Entry {
+            id: meta.id.clone(),
+            title: meta.title.clone(),
+            subtitle: meta.subtitle.clone(),
+            objectives: meta.objectives.len(),
+        },
+        dir: chapter.dir.clone(),
+        abs_dir: chapter.abs_dir(),
+        prose: prose_path,
+        headings,
+        anchors,
+        links,
+        findings,
+    }
+}
+
+/// The course under `root` with `outlines` (every chapter, in directory order): the
+/// order of `course.yaml` (a broken course file is reported by the rules, and the
+/// chapters keep directory order), its problems, and every broken link.
+pub fn survey(root: &Path, outlines: &[Outline]) -> Site {
+    let course = course::load_text(root).ok().flatten();
+    let by_id: BTreeMap<&str, &Outline> =
+        outlines.iter().map(|o| (o.entry.id.as_str(), o)).collect();
+    let mut findings = Vec::new();
+    let title = course
+        .as_ref()
+        .and_then(|(c, _)| c.title.clone())
+        .unwrap_or_else(|| "Chapters".to_string());
+    let mut parts: Vec<Part> = Vec::new();
+    match &course {
+        Some((c, text)) if !c.parts.is_empty() => {
+            let mut listed: BTreeMap<&str, usize> = BTreeMap::new();
+            let mut seen: BTreeMap<&str, usize> = BTreeMap::new();
+            for part in &c.parts {
+                let mut chapters = Vec::new();
+                for id in &part.chapters {
+                    let n = seen.entry(id.as_str()).or_insert(0);
+                    let line = id_line(text, id, *n);
+                    *n += 1;
+                    let at = |kind| Finding::new(COURSE_FILE, line, FindingKind::Site(kind));
+                    if let Some(&first) = listed.get(id.as_str()) {
+                        findings.push(at(SiteKind::IdDuplicate { id: id.clone(), first }));
+                        continue;
+                    }
+                    listed.insert(id, line);
+                    match by_id.get(id.as_str()) {
+                        Some(o) => chapters.push(o.entry.clone()),
+                        None => findings.push(at(SiteKind::IdUnknown {
+                            id: id.clone(),
+                            known: outlines.iter().map(|o| o.entry.id.clone()).collect(),
+                        })),
+                    }
+                }
+                parts.push(Part { title: Some(part.title.clone()), chapters });
+            }
+            let parts_line =
+                text.lines().position(|l| l.starts_with("parts:")).map_or(1, |i| i + 1);
+            let mut unlisted = Vec::new();
+            for o in outlines.iter().filter(|o| !listed.contains_key(o.entry.id.as_str())) {
+                findings.push(Finding::new(
+                    COURSE_FILE,
+                    parts_line,
+                    FindingKind::Site(SiteKind::ChapterMissing {
+                        chapter: o.entry.id.clone(),
+                        dir: o.dir.display().to_string(),
+                    }),
+                ));
+                unlisted.push(o.entry.clone());
+            }
+            if !unlisted.is_empty() {
+                parts.push(Part { title: None, chapters: unlisted });
+            }
+        }
+        _ => parts.push(Part {
+            title: None,
+            chapters: outlines.iter().map(|o| o.entry.clone()).collect(),
+        }),
+    }
+    for o in outlines {
+        findings.extend(o.findings.iter().cloned());
+        for link in &o.links {
+            if let Some(kind) = check_link(o, &link.dest, link.image, &by_id) {
+                let mut finding = Finding::new(&link.file, link.line, FindingKind::Site(kind));
+                finding.column = Some(link.column);
+                findings.push(finding);
+            }
+        }
+    }
+    let mut search = Vec::new();
+    for entry in parts.iter().flat_map(|p| p.chapters.iter()) {
+        let Some(o) = by_id.get(entry.id.as_str()) else { continue };
+        search.push(SearchEntry {
+            chapter: entry.title.clone(),
+            text: entry.title.clone(),
+            url: format!("{}/index.html", entry.id),
+        });
+        for h in &o.headings {
+            search.push(SearchEntry {
+                chapter: entry.title.clone(),
+                text: unescape(&h.text),
+                url: format!("{}/index.html#{}", entry.id, h.id),
+            });
+        }
+    }
+    Site { title, parts, findings, search }
+}
+
+/// HTML text (as pulldown-cmark escapes it) as plain text.
+fn unescape(text: &str) -> String {
+    text.replace("&lt;", "<")
+        .replace("&gt;", ">")
+        .replace("&quot;", "\"")
+        .replace("&#39;", "'")
+        .replace("&amp;", "&")
+}
+
+/// The line of the `nth` (0-based) listing of `id` in the course file's text.
+fn id_line(text: &str, id: &str, nth: usize) -> usize {
+    let mut count = 0;
+    for (i, line) in text.lines().enumerate() {
+        let trimmed = line.trim_start().trim_start_matches("- ");
+        if trimmed.starts_with("title:") || trimmed.starts_with('#') {
+            continue;
+        }
+        let words =
+            line.split(|c: char| !(c.is_alphanumeric() || "_.-".contains(c))).filter(|w| *w == id);
+        for _ in words {
+            if count == nth {
+                return i + 1;
+            }
+            count += 1;
+        }
+    }
+    1
+}
+
+/// Whether `dest` is left alone: a URL with a scheme (`https:`, `mailto:`) or `//host`.
+fn external(dest: &str) -> bool {
+    if dest.starts_with("//") {
+        return true;
+    }
+    match dest.find(':') {
+        Some(i) => {
+            let scheme = &dest[..i];
+            !scheme.is_empty()
+                && scheme.chars().all(|c| c.is_ascii_alphanumeric() || "+.-".contains(c))
+                && !scheme.contains('/')
+        }
+        None => false,
+    }
+}
+
+/// What is wrong with the link `dest` of `from`'s prose, if anything.
+fn check_link(
+    from: &Outline,
+    dest: &str,
+    image: bool,
+    chapters: &BTreeMap<&str, &Outline>,
+) -> Option<SiteKind> {
+    if external(dest) || dest.contains("{{") {
+        return None;
+    }
+    let chapter = from.entry.id.clone();
+    let broken = |reason: String| {
+        Some(SiteKind::LinkBroken { chapter: chapter.clone(), link: dest.to_string(), reason })
+    };
+    let known_ids = || chapters.keys().map(|s| s.to_string()).collect::<Vec<_>>();
+    let check_anchor = |target: &Outline, fragment: Option<&str>| {
+        let fragment = fragment.filter(|f| !f.is_empty())?;
+        if target.anchors.contains(fragment) {
+            return None;
+        }
+        let slugs: Vec<String> = target.headings.iter().map(|h| h.id.clone()).collect();
+        broken(format!(
+            "chapter `{}` has no heading `#{fragment}` (its headings: {})",
+            target.entry.id,
+            list(&slugs)
+        ))
+    };
+    let (path, fragment) = match dest.split_once('#') {
+        Some((p, f)) => (p, Some(f)),
+        None => (dest, None),
+    };
+    let path = path.split('?').next().unwrap_or_default();
+    if let Some(id) = path.strip_prefix("@/") {
+        let id = id.trim_end_matches('/');
+        return match chapters.get(id) {
+            Some(target) => check_anchor(target, fragment),
+            None => broken(format!("no chapter has id `{id}` (known: {})", list(&known_ids()))),
+        };
+    }
+    if path.is_empty() {
+        return check_anchor(from, fragment);
+    }
+    if path.starts_with('/') {
+        return broken(
+            "a path from the server's root depends on where the site is served; write `@/<id>` or a path relative to the page".to_string(),
+        );
+    }
+    // Resolve against the page's directory, `OUT/<id>/`.
+    let mut segments: Vec<&str> = vec![from.entry.id.as_str()];
+    for segment in path.split('/') {
+        match segment {
+            "" | "." => {}
+            ".." => {
+                if segments.pop().is_none() {
+                    return broken("it leads outside the site".to_string());
+                }
+            }
+            s => segments.push(s),
+        }
+    }
+    let site_files = ["index.html", "style.css", "chapter.js", "search.js", "search-index.js"];
+    match segments.as_slice() {
+        [] => None,
+        [file] if site_files.contains(file) => None,
+        [id] | [id, "index.html"] => match chapters.get(id) {
+            Some(target) => check_anchor(target, fragment),
+            None if image => missing_asset(from, dest, &segments),
+            None => broken(format!(
+                "the site has no page `{id}` (its chapters: {})",
+                list(&known_ids())
+            )),
+        },
+        [id, file] if chapters.contains_key(id) && site_files.contains(file) => None,
+        [id, dir, rest @ ..] if *dir == ASSETS_DIR && !rest.is_empty() => match chapters.get(id) {
+            Some(target) => {
+                let file = target.abs_dir.join(ASSETS_DIR).join(rest.join("/"));
+                if std::fs::symlink_metadata(&file).is_ok_and(|m| m.is_file()) {
+                    None
+                } else {
+                    Some(SiteKind::AssetMissing {
+                        chapter,
+                        link: dest.to_string(),
+                        path: target
+                            .dir
+                            .join(ASSETS_DIR)
+                            .join(rest.join("/"))
+                            .display()
+                            .to_string(),
+                    })
+                }
+            }
+            None => {
+                broken(format!("the site has no chapter `{id}` (known: {})", list(&known_ids())))
+            }
+        },
+        _ => missing_asset(from, dest, &segments),
+    }
+}
+
+/// A relative link that is neither a page nor a file of `assets/`.
+fn missing_asset(from: &Outline, dest: &str, segments: &[&str]) -> Option<SiteKind> {
+    let rest = segments.iter().skip(1).copied().collect::<Vec<_>>().join("/");
+    Some(SiteKind::LinkBroken {
+        chapter: from.entry.id.clone(),
+        link: dest.to_string(),
+        reason: format!(
+            "the site has no such file; put it in {} and write `{ASSETS_DIR}/{rest}`, or link a chapter with `@/<id>`",
+            from.dir.join(ASSETS_DIR).display()
+        ),
+    })
+}
+
+impl Site {
+    /// Every chapter, in course order.
+    pub fn order(&self) -> Vec<&Entry> {
+        self.parts.iter().flat_map(|p| p.chapters.iter()).collect()
+    }
+
+    /// The links of chapter `id`'s page.
+    pub fn nav(&self, id: &str) -> Nav {
+        let order = self.order();
+        let at = order.iter().position(|e| e.id == id);
+        Nav {
+            course: self.title.clone(),
+            index: "../index.html".to_string(),
+            prev: at.and_then(|i| i.checked_sub(1)).map(|i| order[i].clone()),
+            next: at.and_then(|i| order.get(i + 1)).map(|e| (*e).clone()),
+        }
+    }
+
+    /// The findings that concern `prose` (a chapter's prose file).
+    pub fn findings_of<'a>(&'a self, prose: &'a Path) -> impl Iterator<Item = &'a Finding> + 'a {
+        self.findings.iter().filter(move |f| f.path == prose)
+    }
+
+    /// The findings of the course file.
+    pub fn course_findings(&self) -> impl Iterator<Item = &Finding> {
+        self.findings.iter().filter(|f| f.path == Path::new(COURSE_FILE))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn external_links_are_left_alone() {
+        assert!(external("https://example.org/a#b") && external("mailto:a@b.c"));
+        assert!(external("//cdn.example.org/x.js"));
+        assert!(!external("../ch2/index.html") && !external("@/ch2") && !external("a/b:c"));
+    }
+
+    #[test]
+    fn ids_are_found_at_their_listing() {
+        let text = "title: a\nparts:\n  - title: one a\n    chapters: [a, b]\n  - title: two\n    chapters:\n      - a\n";
+        assert_eq!(id_line(text, "a", 0), 4);
+        assert_eq!(id_line(text, "a", 1), 7);
+        assert_eq!(id_line(text, "b", 0), 4);
+    }
+}

@@ -1,0 +1,527 @@
+//! Chapters: every `chapter/*/meta.yaml` of a repository, and paths inside a chapter.
+//!
+//! Entry points: [`find_root`], [`discover`], [`load`]; [`Chapter::resolve`] turns a path
+//! written in a chapter (the artifact, an include directive) into a file that is
+//! guaranteed to be inside the repository.
+
+use std::collections::BTreeMap;
+use std::io;
+use std::path::{Component, Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+/// Name of the hand-written chapter description in each chapter directory.
+pub const META_FILE: &str = "meta.yaml";
+
+/// Directory, under the repository root, that holds one directory per chapter.
+pub const CHAPTERS_DIR: &str = "chapter";
+
+/// The contents of `meta.yaml`. Unknown keys are errors (with a did-you-mean); free keys
+/// for a chapter's own templates live under `extra:`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Meta {
+    /// Stable chapter id, e.g. `ch4.2`; names the output directory and the lock.
+    pub id: String,
+    /// Chapter title.
+    pub title: String,
+    /// The chapter's artifact: the code file the chapter teaches, relative to the
+    /// chapter directory (e.g. `walk.py`).
+    pub artifact: String,
+    /// "By the end you can" objectives.
+    pub objectives: Vec<String>,
+    /// Optional subtitle.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub subtitle: Option<String>,
+    /// Optional course name.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub course: Option<String>,
+    /// Optional course phase, e.g. `Phase 4: data`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phase: Option<String>,
+    /// Modules this chapter may import although the course forbids them
+    /// (`rules.forbidden_imports` in `chapter/course.yaml`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub allow_imports: Vec<String>,
+    /// How to measure a chapter whose artifact is not a cargo binary.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub measure: Option<MeasureSpec>,
+    /// Files the artifact writes into `--out` that `cargo xtask measure` keeps, for the
+    /// default seed, in `measured/` next to the records (e.g. trained weights), their
+    /// sha256 in that seed's record. Plain file names.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub keep: Vec<String>,
+    /// The seed the page shows first (0 when unset).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub default_seed: Option<u64>,
+    /// Numbers the page shows as written on purpose (`"95%"`, `"0.13"`): the typed-number
+    /// check lets them through, as it does `{{ "95%" | lit }}`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub literals: Vec<String>,
+    /// Free keys for the chapter's own templates (`meta.extra.KEY`).
+    #[serde(default)]
+    pub extra: BTreeMap<String, serde_yaml::Value>,
+}
+
+/// `measure:` in meta.yaml: the command that runs one seed, and the files its numbers
+/// depend on.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeasureSpec {
+    /// The argv, run in the chapter directory; `{seed}` and `{out}` are replaced by the
+    /// seed and by the directory the run must write `metrics.json` (and optionally
+    /// `timings.json`) into.
+    pub command: Vec<String>,
+    /// Globs, relative to the chapter directory, of the files whose code the numbers
+    /// depend on (the artifact is always one).
+    #[serde(default)]
+    pub sources: Vec<String>,
+}
+
+/// One chapter: its description and where it lives.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chapter {
+    /// The repository root, canonical.
+    pub root: PathBuf,
+    /// The chapter directory relative to the root, e.g. `chapter/ch4.2_corrections`.
+    pub dir: PathBuf,
+    /// The parsed `meta.yaml`.
+    pub meta: Meta,
+}
+
+/// A path written in a chapter, resolved and known to be inside the repository.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Resolved {
+    /// The path relative to the chapter directory, normalised (`./a/../b.rs` is `b.rs`,
+    /// `../common/x.rs` stays as it is). This is the key used in `chapter.lock`.
+    pub key: String,
+    /// The path relative to the repository root.
+    pub repo_path: PathBuf,
+    /// The absolute path.
+    pub abs: PathBuf,
+}
+
+/// Why a path written in a chapter cannot be used.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum PathError {
+    /// The path is absolute; chapter paths are relative to the chapter directory.
+    #[error("`{path}` is an absolute path; write it relative to the chapter directory")]
+    Absolute {
+        /// The path as written.
+        path: String,
+    },
+    /// `..` components climb out of the repository.
+    #[error(
+        "`{path}` climbs out of the repository with `..`; point it at a file inside the repository"
+    )]
+    ParentEscape {
+        /// The path as written.
+        path: String,
+    },
+    /// The path goes through a symlink that leads outside the repository.
+    #[error("`{path}` resolves through a symlink to {}, outside the repository; copy the file into the repository instead", target.display())]
+    SymlinkEscape {
+        /// The path as written.
+        path: String,
+        /// Where it really leads.
+        target: PathBuf,
+    },
+    /// Nothing exists at the path (or it is not a file).
+    #[error("`{path}` does not exist (looked for {}); fix the path or create the file", repo_path.display())]
+    Missing {
+        /// The path as written.
+        path: String,
+        /// Where it was looked for, relative to the repository root.
+        repo_path: PathBuf,
+    },
+}
+
+/// A problem loading a chapter.
+#[derive(Debug, thiserror::Error)]
+pub enum ChapterError {
+    /// A file or directory could not be read (not a problem with its content).
+    #[error("{}: {source}; check that it exists and is readable", path.display())]
+    Io {
+        /// The path that failed.
+        path: PathBuf,
+        /// The underlying error.
+        source: io::Error,
+    },
+    /// `meta.yaml` is not valid YAML, lacks a required key, or has a bad value.
+    #[error("{}:{line}:{column}: {message}; fix meta.yaml, then run `cargo xtask check`", path.display())]
+    Meta {
+        /// The `meta.yaml`, relative to the root.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// The chapter directory is a symlink that leads outside the repository.
+    #[error("{}: the chapter directory resolves to {}, outside the repository; move the chapter into the repository", path.display(), target.display())]
+    OutsideRoot {
+        /// The chapter directory, relative to the root.
+        path: PathBuf,
+        /// Where it really leads.
+        target: PathBuf,
+    },
+}
+
+/// The repository root for a working directory: the nearest ancestor (or `cwd` itself)
+/// holding a `Cargo.toml` with a `[workspace]` table; `cwd` when there is none.
+pub fn find_root(cwd: &Path) -> PathBuf {
+    for dir in cwd.ancestors() {
+        let manifest = dir.join("Cargo.toml");
+        if let Ok(text) = std::fs::read_to_string(&manifest) {
+            if text.lines().any(|l| l.trim() == "[workspace]") {
+                return dir.to_path_buf();
+            }
+        }
+    }
+    cwd.to_path_buf()
+}
+
+/// Every chapter directory under `root/chapter/` that holds a `meta.yaml`, relative to
+/// `root`, sorted by name. A missing `chapter/` directory means no chapters.
+pub fn discover(root: &Path) -> Result<Vec<PathBuf>, ChapterError> {
+    let base = root.join(CHAPTERS_DIR);
+    if !base.is_dir() {
+        return Ok(Vec::new());
+    }
+    let mut dirs = Vec::new();
+    // Depth 2 is `chapter/<dir>/meta.yaml`. Symlinked chapter directories are followed
+    // here and rejected by `load` if they lead outside the repository.
+    let walker = walkdir::WalkDir::new(&base)
+        .min_depth(2)
+        .max_depth(2)
+        .follow_links(true)
+        .sort_by_file_name();
+    for entry in walker {
+        let entry = entry.map_err(|e| ChapterError::Io {
+            path: e.path().unwrap_or(&base).to_path_buf(),
+            source: e.into_io_error().unwrap_or_else(|| io::Error::other("filesystem loop")),
+        })?;
+        if entry.file_name() == META_FILE && entry.file_type().is_file() {
+            let dir = entry.path().parent().unwrap_or(&base);
+            let rel = dir.strip_prefix(root).unwrap_or(dir).to_path_buf();
+            dirs.push(rel);
+        }
+    }
+    Ok(dirs)
+}
+
+/// Load the chapter in `dir` (relative to `root`, as [`discover`] gives it).
+/// `root` must be canonical (see [`std::fs::canonicalize`]).
+pub fn load(root: &Path, dir: &Path) -> Result<Chapter, ChapterError> {
+    let abs_dir = root.join(dir);
+    let real = abs_dir
+        .canonicalize()
+        .map_err(|source| ChapterError::Io { path: dir.to_path_buf(), source })?;
+    if !real.starts_with(root) {
+        return Err(ChapterError::OutsideRoot { path: dir.to_path_buf(), target: real });
+    }
+    let meta_path = dir.join(META_FILE);
+    let text = std::fs::read(abs_dir.join(META_FILE))
+        .map_err(|source| ChapterError::Io { path: meta_path.clone(), source })?;
+    let meta = parse_meta(&meta_path, &text)?;
+    Ok(Chapter { root: root.to_path_buf(), dir: dir.to_path_buf(), meta })
+}
+
+/// Parse the text of a `meta.yaml` (`path` is used for messages).
+pub fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, ChapterError> {
+    let meta_error = |line: usize, column: usize, message: String| ChapterError::Meta {
+        path: path.to_path_buf(),
+        line,
+        column,
+        message,
+    };
+    let text = std::str::from_utf8(bytes).map_err(|e| {
+        let line = bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count() + 1;
+        meta_error(line, 1, "the file is not valid UTF-8".to_string())
+    })?;
+    let meta: Meta = serde_yaml::from_str(text).map_err(|e| {
+        let (line, column) = e.location().map(|l| (l.line(), l.column())).unwrap_or((1, 1));
+        meta_error(line, column, did_you_mean(without_location(&e.to_string())))
+    })?;
+    let key_line = |key: &str| {
+        text.lines().position(|l| l.starts_with(&format!("{key}:"))).map_or(1, |i| i + 1)
+    };
+    if !is_valid_id(&meta.id) {
+        return Err(meta_error(
+            key_line("id"),
+            1,
+            format!(
+                "id `{}` must be made of A-Z a-z 0-9 _ . - (it names the output directory)",
+                meta.id
+            ),
+        ));
+    }
+    if let Some(bad) = meta.allow_imports.iter().find(|m| !crate::tree::course::is_module_name(m)) {
+        return Err(meta_error(
+            key_line("allow_imports"),
+            1,
+            format!("`{bad}` in allow_imports is not a module name (names like `transformers`)"),
+        ));
+    }
+    if meta.artifact.trim().is_empty() {
+        return Err(meta_error(key_line("artifact"), 1, "artifact is empty".to_string()));
+    }
+    if let Some(spec) = &meta.measure {
+        let line = key_line("measure");
+        if spec.command.is_empty() {
+            return Err(meta_error(line, 1, "measure.command is empty; give the argv that runs one seed, e.g. [\"python3\", \"coin.py\", \"--seed\", \"{seed}\", \"--out\", \"{out}\"]".to_string()));
+        }
+        if !spec.command.iter().any(|a| a.contains("{out}")) {
+            return Err(meta_error(line, 1, "measure.command never names `{out}`, the directory the run writes metrics.json into; add it to the argv".to_string()));
+        }
+        if let Some(bad) =
+            spec.sources.iter().find(|g| g.starts_with('/') || g.split('/').any(|c| c == ".."))
+        {
+            return Err(meta_error(
+                line,
+                1,
+                format!(
+                    "measure.sources `{bad}` leaves the chapter directory; name files inside it"
+                ),
+            ));
+        }
+    }
+    Ok(meta)
+}
+
+/// serde's "unknown field `subtitel`, expected one of `id`, ..." with the closest known
+/// key suggested, and where free keys go.
+fn did_you_mean(message: &str) -> String {
+    let Some(rest) = message.strip_prefix("unknown field `") else {
+        return message.to_string();
+    };
+    let Some((unknown, expected)) = rest.split_once('`') else { return message.to_string() };
+    let known: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
+    let closest = known
+        .iter()
+        .map(|k| (edit_distance(unknown, k), *k))
+        .filter(|(d, k)| *d <= 2.max(k.len() / 3))
+        .min();
+    let hint = match closest {
+        Some((_, k)) => format!("did you mean `{k}`? "),
+        None => String::new(),
+    };
+    format!(
+        "unknown key `{unknown}`; {hint}the keys are {}; put keys of your own under `extra:`",
+        known.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")
+    )
+}
+
+/// Levenshtein distance, in characters.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let cur = row[j + 1];
+            row[j + 1] = (prev + usize::from(ca != cb)).min(row[j] + 1).min(cur + 1);
+            prev = cur;
+        }
+    }
+    row[b.len()]
+}
+
+/// A serde error's message without the " at line L column C" serde_yaml and serde_json
+/// append (the location is reported on its own).
+pub fn without_location(message: &str) -> &str {
+    message.split(" at line ").next().unwrap_or(message)
+}
+
+fn is_valid_id(id: &str) -> bool {
+    !id.is_empty()
+        && !id.starts_with('.')
+        && id.bytes().all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'.' | b'-'))
+}
+
+impl Chapter {
+    /// The chapter's id.
+    pub fn id(&self) -> &str {
+        &self.meta.id
+    }
+
+    /// The chapter directory, absolute.
+    pub fn abs_dir(&self) -> PathBuf {
+        self.root.join(&self.dir)
+    }
+
+    /// `meta.yaml`, relative to the root.
+    pub fn meta_path(&self) -> PathBuf {
+        self.dir.join(META_FILE)
+    }
+
+    /// The 1-based line of `key:` in `meta.yaml` (1 if it cannot be found).
+    pub fn meta_line(&self, key: &str) -> usize {
+        std::fs::read_to_string(self.abs_dir().join(META_FILE))
+            .ok()
+            .and_then(|t| t.lines().position(|l| l.starts_with(&format!("{key}:"))))
+            .map_or(1, |i| i + 1)
+    }
+
+    /// Resolve `file`, written relative to the chapter directory, to a file inside the
+    /// repository. Rejects absolute paths, `..` that leaves the repository, symlinks that
+    /// lead out of it, and paths where no file exists.
+    pub fn resolve(&self, file: &str) -> Result<Resolved, PathError> {
+        let as_path = Path::new(file);
+        if as_path.has_root() || file.starts_with('/') || file.starts_with('\\') {
+            return Err(PathError::Absolute { path: file.to_string() });
+        }
+        // The key: normalised relative to the chapter directory.
+        let mut key: Vec<String> = Vec::new();
+        // The repository path: normalised relative to the root; never climbs above it.
+        let mut repo: Vec<String> = self
+            .dir
+            .components()
+            .filter_map(|c| match c {
+                Component::Normal(s) => Some(s.to_string_lossy().into_owned()),
+                _ => None,
+            })
+            .collect();
+        for component in as_path.components() {
+            match component {
+                Component::CurDir => {}
+                Component::ParentDir => {
+                    if repo.pop().is_none() {
+                        return Err(PathError::ParentEscape { path: file.to_string() });
+                    }
+                    if key.last().is_some_and(|k| k != "..") {
+                        key.pop();
+                    } else {
+                        key.push("..".to_string());
+                    }
+                }
+                Component::Normal(s) => {
+                    let s = s.to_string_lossy().into_owned();
+                    repo.push(s.clone());
+                    key.push(s);
+                }
+                Component::RootDir | Component::Prefix(_) => {
+                    return Err(PathError::Absolute { path: file.to_string() });
+                }
+            }
+        }
+        let repo_path: PathBuf = repo.iter().collect();
+        let abs = self.root.join(&repo_path);
+        let missing =
+            || PathError::Missing { path: file.to_string(), repo_path: repo_path.clone() };
+        if key.is_empty() || std::fs::symlink_metadata(&abs).is_err() {
+            return Err(missing());
+        }
+        match abs.canonicalize() {
+            Ok(real) if !real.starts_with(&self.root) => {
+                return Err(PathError::SymlinkEscape { path: file.to_string(), target: real });
+            }
+            Ok(real) if real.is_file() => {}
+            // A dangling symlink, a directory, or unreadable.
+            _ => return Err(missing()),
+        }
+        Ok(Resolved { key: key.join("/"), repo_path, abs })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = "id: ch-demo\ntitle: Demo\nartifact: demo.rs\nobjectives:\n  - one\nsubtitle: Sub\nextra:\n  exercise_checks:\n    a: 1\n";
+
+    #[test]
+    fn meta_keeps_typed_and_extra_keys() {
+        let meta = parse_meta(Path::new("m.yaml"), GOOD.as_bytes()).unwrap();
+        assert_eq!(meta.id, "ch-demo");
+        assert_eq!(meta.subtitle.as_deref(), Some("Sub"));
+        assert_eq!(meta.course, None);
+        assert!(meta.extra.contains_key("exercise_checks"));
+    }
+
+    #[test]
+    fn unknown_keys_are_errors_with_a_did_you_mean() {
+        let text = "id: x\ntitle: T\nartifact: a.rs\nobjectives: []\nsubtitel: S\n";
+        let err = parse_meta(Path::new("m.yaml"), text.as_bytes()).unwrap_err();
+        let ChapterError::Meta { line, message, .. } = err else { panic!("{err}") };
+        assert_eq!(line, 5);
+        assert!(message.contains("unknown key `subtitel`; did you mean `subtitle`?"), "{message}");
+        assert!(message.contains("under `extra:`"), "{message}");
+        let far = "id: x\ntitle: T\nartifact: a.rs\nobjectives: []\nzzzzzz: S\n";
+        let err = parse_meta(Path::new("m.yaml"), far.as_bytes()).unwrap_err().to_string();
+        assert!(!err.contains("did you mean"), "{err}");
+    }
+
+    #[test]
+    fn malformed_meta_reports_line_and_column() {
+        let err = parse_meta(Path::new("m.yaml"), b"id: x\ntitle: [unclosed\nartifact: a.rs\n")
+            .unwrap_err();
+        let ChapterError::Meta { line, column, .. } = err else { panic!("{err}") };
+        assert!(line >= 2, "line {line}");
+        assert!(column >= 1);
+    }
+
+    #[test]
+    fn missing_key_and_bad_id_are_meta_errors() {
+        let err =
+            parse_meta(Path::new("m.yaml"), b"id: x\ntitle: T\nartifact: a.rs\n").unwrap_err();
+        assert!(err.to_string().contains("objectives"), "{err}");
+        let err = parse_meta(
+            Path::new("m.yaml"),
+            b"title: T\nid: ../up\nartifact: a.rs\nobjectives: []\n",
+        )
+        .unwrap_err();
+        let ChapterError::Meta { line, .. } = &err else { panic!("{err}") };
+        assert_eq!(*line, 2, "{err}");
+    }
+
+    fn chapter_in(root: &Path) -> Chapter {
+        let root = root.canonicalize().unwrap();
+        std::fs::create_dir_all(root.join("chapter/c/sub")).unwrap();
+        std::fs::write(root.join("chapter/c/a.rs"), "").unwrap();
+        std::fs::write(root.join("chapter/shared.py"), "").unwrap();
+        Chapter {
+            root,
+            dir: PathBuf::from("chapter/c"),
+            meta: parse_meta(Path::new("m"), GOOD.as_bytes()).unwrap(),
+        }
+    }
+
+    #[test]
+    fn resolve_normalises_and_stays_inside() {
+        let tmp = tempfile::tempdir().unwrap();
+        let ch = chapter_in(tmp.path());
+        assert_eq!(ch.resolve("./sub/../a.rs").unwrap().key, "a.rs");
+        let shared = ch.resolve("../shared.py").unwrap();
+        assert_eq!(shared.key, "../shared.py");
+        assert_eq!(shared.repo_path, PathBuf::from("chapter/shared.py"));
+        assert!(matches!(ch.resolve("../../../etc/passwd"), Err(PathError::ParentEscape { .. })));
+        assert!(matches!(ch.resolve("/etc/passwd"), Err(PathError::Absolute { .. })));
+        assert!(matches!(ch.resolve("nope.rs"), Err(PathError::Missing { .. })));
+        assert!(matches!(ch.resolve("sub"), Err(PathError::Missing { .. })));
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn resolve_rejects_symlinks_out_of_the_repository() {
+        let outside = tempfile::tempdir().unwrap();
+        std::fs::write(outside.path().join("secret.py"), "x").unwrap();
+        let tmp = tempfile::tempdir().unwrap();
+        let ch = chapter_in(tmp.path());
+        std::os::unix::fs::symlink(outside.path().join("secret.py"), ch.abs_dir().join("link.py"))
+            .unwrap();
+        assert!(matches!(ch.resolve("link.py"), Err(PathError::SymlinkEscape { .. })));
+    }
+
+    #[test]
+    fn find_root_walks_up_to_the_workspace() {
+        let tmp = tempfile::tempdir().unwrap();
+        std::fs::write(tmp.path().join("Cargo.toml"), "[workspace]\nmembers = []\n").unwrap();
+        std::fs::create_dir_all(tmp.path().join("a/b")).unwrap();
+        std::fs::write(tmp.path().join("a/Cargo.toml"), "[package]\nname = \"a\"\n").unwrap();
+        assert_eq!(find_root(&tmp.path().join("a/b")), tmp.path());
+    }
+}

@@ -1,0 +1,563 @@
+//! Reading Python code: the syntax tree from tree-sitter's Python grammar (which keeps
+//! comments, strings and every token with its position), and what the rules need from it.
+//!
+//! Entry points: [`parse`] (the tree, for any reader of Python), [`imports`] (every
+//! module a file imports), [`token_hash`] (the code fingerprint of a Python source) and
+//! [`symbols`] (what the prose's code references can name).
+
+use crate::located::LineError;
+
+/// One module a Python file imports.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Import {
+    /// The module as written, dots joined without spaces: `a.b` for `import a.b as c` and
+    /// for `from a.b import c`.
+    pub module: String,
+    /// For `from MODULE import x, y`: `x` and `y` (empty for `import` and for `*`).
+    pub names: Vec<String>,
+    /// 1-based line of the module's name.
+    pub line: usize,
+    /// 1-based column (in characters) of the module's name.
+    pub column: usize,
+}
+
+/// The syntax tree of `source`. tree-sitter recovers from syntax errors (the broken part
+/// becomes an `ERROR` node), so a tree always comes back.
+pub fn parse(source: &str) -> tree_sitter::Tree {
+    let mut parser = tree_sitter::Parser::new();
+    parser
+        .set_language(&tree_sitter_python::LANGUAGE.into())
+        .expect("the bundled Python grammar matches the tree-sitter runtime");
+    parser.parse(source, None).expect("a parser with a language and no cancellation returns a tree")
+}
+
+/// Every module `source` imports, in source order: `import a, b.c as d`, `from a.b import
+/// (c, d)` (over any number of lines, with backslash continuations), statements after `;`
+/// and inside functions, classes and conditionals, and `__import__("a")` /
+/// `importlib.import_module("a")` with a literal name. Relative imports (`from . import
+/// x`, `from .a import b`) and `from __future__ import ...` name no installed module and
+/// are skipped; text in strings and comments is never an import.
+pub fn imports(source: &str) -> Vec<Import> {
+    let tree = parse(source);
+    let bytes = source.as_bytes();
+    let mut out = Vec::new();
+    each_node(&tree, |node| match node.kind() {
+        "import_statement" => {
+            let mut names = node.walk();
+            for name in node.children_by_field_name("name", &mut names) {
+                let dotted = match name.kind() {
+                    "aliased_import" => name.child_by_field_name("name"),
+                    _ => Some(name),
+                };
+                if let Some(dotted) = dotted {
+                    out.push(import_at(source, dotted, dotted_text(dotted, bytes), Vec::new()));
+                }
+            }
+        }
+        "import_from_statement" => {
+            if let Some(module) =
+                node.child_by_field_name("module_name").filter(|m| m.kind() == "dotted_name")
+            {
+                let mut walk = node.walk();
+                let names = node
+                    .children_by_field_name("name", &mut walk)
+                    .filter_map(|name| match name.kind() {
+                        "aliased_import" => name.child_by_field_name("name"),
+                        _ => Some(name),
+                    })
+                    .map(|dotted| dotted_text(dotted, bytes))
+                    .collect();
+                out.push(import_at(source, module, dotted_text(module, bytes), names));
+            }
+        }
+        "call" => {
+            if let Some(found) = dynamic_import(node, bytes) {
+                out.push(import_at(source, found.0, found.1, Vec::new()));
+            }
+        }
+        _ => {}
+    });
+    out
+}
+
+/// Call `f` on every node of `tree`, depth first, in source order. The walk uses the
+/// tree's cursor, not recursion, so deep nesting cannot overflow the stack.
+fn each_node<'t>(tree: &'t tree_sitter::Tree, mut f: impl FnMut(tree_sitter::Node<'t>)) {
+    let mut cursor = tree.walk();
+    loop {
+        f(cursor.node());
+        if cursor.goto_first_child() {
+            continue;
+        }
+        loop {
+            if cursor.goto_next_sibling() {
+                break;
+            }
+            if !cursor.goto_parent() {
+                return;
+            }
+        }
+    }
+}
+
+/// Whether `node` is a docstring: a lone string statement first in a module, class or
+/// function body. Like a Rust doc comment, it documents the code and does not run it.
+fn is_docstring(node: tree_sitter::Node<'_>) -> bool {
+    if node.kind() != "expression_statement" || node.named_child_count() != 1 {
+        return false;
+    }
+    if node.named_child(0).is_none_or(|c| c.kind() != "string") {
+        return false;
+    }
+    let Some(parent) = node.parent() else { return false };
+    let body = match parent.kind() {
+        "module" => true,
+        "block" => parent
+            .parent()
+            .is_some_and(|p| matches!(p.kind(), "function_definition" | "class_definition")),
+        _ => false,
+    };
+    let mut walk = parent.walk();
+    let first = parent.named_children(&mut walk).find(|c| c.kind() != "comment");
+    body && first == Some(node)
+}
+
+/// One step of [`walk_code`]: a token, or a named node opening or closing.
+enum Step<'a> {
+    Token(&'a str, usize),
+    Open(&'static str),
+    Close,
+}
+
+/// Walk the syntax tree of `text` in order, comments and docstrings left out, giving each
+/// step to `f`. A syntax error gives its 1-based line.
+fn walk_code(text: &str, mut f: impl FnMut(Step<'_>)) -> Result<(), LineError> {
+    let tree = parse(text);
+    let bytes = text.as_bytes();
+    let mut cursor = tree.walk();
+    loop {
+        let node = cursor.node();
+        if node.is_error() || node.is_missing() {
+            let what = if node.is_missing() { "something is missing" } else { "a syntax error" };
+            return Err(LineError::at(node.start_position().row + 1, format!("{what} here")));
+        }
+        let skip = node.kind() == "comment" || is_docstring(node);
+        if !skip {
+            if node.child_count() == 0 {
+                f(Step::Token(
+                    node.utf8_text(bytes).unwrap_or_default(),
+                    node.start_position().row + 1,
+                ));
+            } else if node.is_named() {
+                f(Step::Open(node.kind()));
+            }
+            if node.child_count() > 0 && cursor.goto_first_child() {
+                continue;
+            }
+        }
+        loop {
+            if cursor.goto_next_sibling() {
+                break;
+            }
+            if !cursor.goto_parent() {
+                return Ok(());
+            }
+            if cursor.node().is_named() {
+                f(Step::Close);
+            }
+        }
+    }
+}
+
+/// sha256 of the syntax tree of Python source `text`, with comments and docstrings
+/// dropped: every named node's kind with its children in brackets, every token's text.
+/// Layout that does not change the tree (spacing, line breaks inside brackets, blank
+/// lines) leaves it unchanged; a changed literal, operator, name or block structure
+/// changes it. A syntax error gives its 1-based line.
+pub fn token_hash(text: &str) -> Result<crate::tree::fingerprint::Fingerprint, LineError> {
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    h.update(b"python tree v1\n");
+    walk_code(text, |step| match step {
+        Step::Token(t, _) => {
+            h.update(t.as_bytes());
+            h.update([0]);
+        }
+        Step::Open(kind) => {
+            h.update(kind.as_bytes());
+            h.update(b"(");
+        }
+        Step::Close => h.update(b")"),
+    })?;
+    let digest: [u8; 32] = h.finalize().into();
+    Ok(crate::tree::fingerprint::Fingerprint::from_digest(digest))
+}
+
+/// The tokens [`token_hash`] hashes, in order, each with its 1-based line: where two
+/// versions of a source first differ.
+pub fn tokens(text: &str) -> Result<Vec<(String, usize)>, LineError> {
+    let mut out = Vec::new();
+    walk_code(text, |step| {
+        if let Step::Token(t, line) = step {
+            out.push((t.to_string(), line));
+        }
+    })?;
+    Ok(out)
+}
+
+/// What a Python source defines, as the prose's code references see it: every `def`
+/// (a method when inside a class), every `class`, every name assigned (a constant when
+/// it is SCREAMING_CASE at the top level), every parameter, and every argparse flag
+/// (`add_argument("--name", ..., default=VALUE)`) with its default's source text.
+pub fn symbols(text: &str) -> Vec<crate::tree::symbols::Symbol> {
+    use crate::tree::symbols::{Symbol, SymbolKind};
+    let tree = parse(text);
+    let bytes = text.as_bytes();
+    let mut out = Vec::new();
+    let symbol = |kind, name: &str, parent: Option<String>, node: tree_sitter::Node<'_>| Symbol {
+        kind,
+        name: name.to_string(),
+        parent,
+        line: node.start_position().row + 1,
+        default: None,
+    };
+    let class_of = |node: tree_sitter::Node<'_>| {
+        let mut up = node.parent();
+        while let Some(p) = up {
+            if p.kind() == "class_definition" {
+                return p
+                    .child_by_field_name("name")
+                    .and_then(|n| n.utf8_text(bytes).ok())
+                    .map(str::to_string);
+            }
+            if p.kind() == "function_definition" {
+                return None;
+            }
+            up = p.parent();
+        }
+        None
+    };
+    each_node(&tree, |node| {
+        let name_of = |field: &str| {
+            node.child_by_field_name(field).and_then(|n| n.utf8_text(bytes).ok().map(|t| (n, t)))
+        };
+        match node.kind() {
+            "function_definition" => {
+                if let Some((n, name)) = name_of("name") {
+                    let parent = class_of(node);
+                    let kind = if parent.is_some() { SymbolKind::Method } else { SymbolKind::Fn };
+                    out.push(symbol(kind, name, parent, n));
+                }
+            }
+            "class_definition" => {
+                if let Some((n, name)) = name_of("name") {
+                    out.push(symbol(SymbolKind::Struct, name, None, n));
+                }
+            }
+            "assignment" | "augmented_assignment" => {
+                if let Some((n, name)) = name_of("left").filter(|(n, _)| n.kind() == "identifier") {
+                    let top = node
+                        .parent()
+                        .and_then(|p| p.parent())
+                        .is_some_and(|m| m.kind() == "module");
+                    let screaming = name.chars().any(|c| c.is_ascii_uppercase())
+                        && !name.chars().any(|c| c.is_ascii_lowercase());
+                    let kind = if top && screaming { SymbolKind::Const } else { SymbolKind::Local };
+                    out.push(symbol(kind, name, None, n));
+                }
+            }
+            "identifier" if node.parent().is_some_and(|p| p.kind() == "parameters") => {
+                if let Ok(name) = node.utf8_text(bytes) {
+                    out.push(symbol(SymbolKind::Local, name, None, node));
+                }
+            }
+            "typed_parameter" | "default_parameter" | "typed_default_parameter" => {
+                let name = node
+                    .child_by_field_name("name")
+                    .or_else(|| node.named_child(0))
+                    .filter(|n| n.kind() == "identifier");
+                if let Some(n) = name {
+                    if let Ok(text) = n.utf8_text(bytes) {
+                        out.push(symbol(SymbolKind::Local, text, None, n));
+                    }
+                }
+            }
+            "call" => {
+                if let Some(flag) = argparse_flag(node, bytes) {
+                    out.push(flag);
+                }
+            }
+            _ => {}
+        }
+    });
+    out
+}
+
+/// `….add_argument("--name", ..., default=VALUE)`: the flag, with `VALUE`'s source text
+/// as its default (a string literal without its quotes).
+fn argparse_flag(
+    call: tree_sitter::Node<'_>,
+    bytes: &[u8],
+) -> Option<crate::tree::symbols::Symbol> {
+    let function = call.child_by_field_name("function")?;
+    if function.kind() != "attribute"
+        || function.child_by_field_name("attribute")?.utf8_text(bytes).ok()? != "add_argument"
+    {
+        return None;
+    }
+    let arguments = call.child_by_field_name("arguments")?;
+    let mut walk = arguments.walk();
+    let mut name = None;
+    let mut default = None;
+    for arg in arguments.named_children(&mut walk) {
+        match arg.kind() {
+            "string" => {
+                let text = string_value(arg, bytes)?;
+                if text.starts_with("--") && name.is_none() {
+                    name = Some((text, arg));
+                }
+            }
+            "keyword_argument" => {
+                let key = arg.child_by_field_name("name")?.utf8_text(bytes).ok()?;
+                let value = arg.child_by_field_name("value")?;
+                if key == "default" {
+                    default = Some(match value.kind() {
+                        "string" => string_value(value, bytes)?,
+                        _ => value.utf8_text(bytes).ok()?.to_string(),
+                    });
+                }
+            }
+            _ => {}
+        }
+    }
+    let (name, node) = name?;
+    Some(crate::tree::symbols::Symbol {
+        kind: crate::tree::symbols::SymbolKind::Flag,
+        name,
+        parent: None,
+        line: node.start_position().row + 1,
+        default,
+    })
+}
+
+/// A plain string literal's value (no interpolation or escapes), or None.
+fn string_value(node: tree_sitter::Node<'_>, bytes: &[u8]) -> Option<String> {
+    let mut walk = node.walk();
+    let parts: Vec<_> = node.named_children(&mut walk).collect();
+    match parts.as_slice() {
+        [start, content, end]
+            if start.kind() == "string_start"
+                && content.kind() == "string_content"
+                && end.kind() == "string_end" =>
+        {
+            content.utf8_text(bytes).ok().map(str::to_string)
+        }
+        [start, end] if start.kind() == "string_start" && end.kind() == "string_end" => {
+            Some(String::new())
+        }
+        _ => None,
+    }
+}
+
+/// Every plain string literal's value in Python source `text` (file names it reads or
+/// writes, for the prose's path references).
+pub fn string_literals(text: &str) -> std::collections::BTreeSet<String> {
+    let tree = parse(text);
+    let bytes = text.as_bytes();
+    let mut out = std::collections::BTreeSet::new();
+    each_node(&tree, |node| {
+        if node.kind() == "string" {
+            if let Some(v) = string_value(node, bytes) {
+                out.insert(v);
+            }
+        }
+    });
+    out
+}
+
+/// `a.b` from a `dotted_name` node: its identifiers joined by dots, whatever spacing,
+/// comments or line continuations stand between them.
+fn dotted_text(node: tree_sitter::Node<'_>, bytes: &[u8]) -> String {
+    let mut walk = node.walk();
+    let parts: Vec<&str> = node
+        .named_children(&mut walk)
+        .filter(|c| c.kind() == "identifier")
+        .filter_map(|c| c.utf8_text(bytes).ok())
+        .collect();
+    if parts.is_empty() {
+        node.utf8_text(bytes).unwrap_or_default().to_string()
+    } else {
+        parts.join(".")
+    }
+}
+
+/// `__import__("a")`, `importlib.import_module("a")` or `import_module("a")` with a plain
+/// string literal as the first argument: the literal's node and its text.
+fn dynamic_import<'t>(
+    call: tree_sitter::Node<'t>,
+    bytes: &[u8],
+) -> Option<(tree_sitter::Node<'t>, String)> {
+    let function = call.child_by_field_name("function")?;
+    let name = function.utf8_text(bytes).ok()?;
+    if !matches!(name, "__import__" | "importlib.import_module" | "import_module") {
+        return None;
+    }
+    let arguments = call.child_by_field_name("arguments")?;
+    let first = arguments.named_child(0)?;
+    if first.kind() != "string" {
+        return None;
+    }
+    let mut walk = first.walk();
+    let parts: Vec<_> = first.named_children(&mut walk).collect();
+    // string_start, one string_content, string_end: no interpolation, no escapes.
+    let content = match parts.as_slice() {
+        [start, content, end]
+            if start.kind() == "string_start"
+                && content.kind() == "string_content"
+                && end.kind() == "string_end" =>
+        {
+            *content
+        }
+        _ => return None,
+    };
+    let text = content.utf8_text(bytes).ok()?;
+    crate::tree::course::is_module_name(text).then(|| (content, text.to_string()))
+}
+
+fn import_at(
+    source: &str,
+    node: tree_sitter::Node<'_>,
+    module: String,
+    names: Vec<String>,
+) -> Import {
+    let start = node.start_position();
+    let line_start = node.start_byte() - start.column;
+    let column =
+        source.get(line_start..node.start_byte()).map_or(start.column, |s| s.chars().count()) + 1;
+    Import { module, names, line: start.row + 1, column }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn modules(source: &str) -> Vec<(String, usize)> {
+        imports(source).into_iter().map(|i| (i.module, i.line)).collect()
+    }
+
+    fn m(pairs: &[(&str, usize)]) -> Vec<(String, usize)> {
+        pairs.iter().map(|(s, l)| (s.to_string(), *l)).collect()
+    }
+
+    #[test]
+    fn plain_aliased_and_dotted_imports() {
+        assert_eq!(
+            modules("import a, b\nimport c as d\nimport e.f.g as h, i\n"),
+            m(&[("a", 1), ("b", 1), ("c", 2), ("e.f.g", 3), ("i", 3)])
+        );
+    }
+
+    #[test]
+    fn from_imports_keep_their_names() {
+        let found = imports("from a.b import c, d as e\nfrom x import *\n");
+        assert_eq!(found[0].module, "a.b");
+        assert_eq!(found[0].names, ["c", "d"]);
+        assert_eq!((found[0].line, found[0].column), (1, 6));
+        assert_eq!(found[1].module, "x");
+        assert!(found[1].names.is_empty());
+    }
+
+    #[test]
+    fn statements_after_semicolons_and_inside_blocks() {
+        let source = "x = 1; import gym\ndef f():\n    if True:\n        from hydra import main\nclass C:\n    import omegaconf as oc\ntry:\n    import gymnasium\nexcept ImportError:\n    pass\n";
+        assert_eq!(
+            modules(source),
+            m(&[("gym", 1), ("hydra", 4), ("omegaconf", 6), ("gymnasium", 8)])
+        );
+    }
+
+    #[test]
+    fn parenthesised_and_continued_imports() {
+        let source = "from transformers import (\n    AutoModel,\n    # a comment\n    AutoTokenizer,\n)\nimport os, \\\n    gym\nfrom a \\\n    . b import c\n";
+        let found = imports(source);
+        assert_eq!(found[0].module, "transformers");
+        assert_eq!(found[0].names, ["AutoModel", "AutoTokenizer"]);
+        assert_eq!((found[1].module.as_str(), found[1].line), ("os", 6));
+        assert_eq!((found[2].module.as_str(), found[2].line), ("gym", 7));
+        assert_eq!(found[3].module, "a.b");
+    }
+
+    #[test]
+    fn strings_comments_relative_and_future_imports_are_not_imports() {
+        let source = "# import gym\ns = \"import hydra\"\nt = '''\nfrom omegaconf import x\n'''\ndef f():\n    \"\"\"import gymnasium\"\"\"\nfrom . import sibling\nfrom .pkg import mod\nfrom __future__ import annotations\nprint('from gym import Env')\n";
+        assert_eq!(modules(source), m(&[]));
+    }
+
+    #[test]
+    fn dynamic_imports_with_literal_names() {
+        let source = "import importlib\nm = importlib.import_module(\"gym\")\nn = __import__('hydra')\no = __import__(name)\np = __import__(f\"{x}\")\n";
+        assert_eq!(modules(source), m(&[("importlib", 1), ("gym", 2), ("hydra", 3)]));
+    }
+
+    #[test]
+    fn broken_code_still_yields_its_imports() {
+        let source = "import gym\ndef broken(:\n    pass\nimport hydra\n";
+        let found = modules(source);
+        assert!(found.contains(&("gym".to_string(), 1)), "{found:?}");
+        assert!(found.contains(&("hydra".to_string(), 4)), "{found:?}");
+    }
+
+    #[test]
+    fn token_hash_ignores_comments_docstrings_and_layout_but_not_code() {
+        let base =
+            "\"\"\"Doc.\"\"\"\nX = 1\n\ndef f(a, b):\n    \"\"\"Add.\"\"\"\n    return a + b\n";
+        let h = |s: &str| token_hash(s).unwrap();
+        let same = [
+            "\"\"\"Another doc.\"\"\"\nX = 1  # one\n\n\n\ndef f(a,\n      b):\n    # add them\n    return a+b\n",
+            "X = 1\ndef f(a, b):\n    return (a + b)\n",
+        ];
+        assert_eq!(h(same[0]), h(base), "comments, docstrings and spacing");
+        assert_ne!(h(same[1]), h(base), "added brackets are code");
+        for changed in [
+            base.replace("X = 1", "X = 2"),
+            base.replace("a + b", "a - b"),
+            base.replace("def f", "def g"),
+        ] {
+            assert_ne!(h(&changed), h(base), "{changed}");
+        }
+        let moved = "for i in range(3):\n    x = i\n    y = x\n";
+        let out_of_loop = "for i in range(3):\n    x = i\ny = x\n";
+        assert_ne!(h(moved), h(out_of_loop), "indentation is block structure");
+        let err = token_hash("def f(:\n    pass\n").unwrap_err();
+        assert_eq!(err.line, 1, "{err:?}");
+    }
+
+    #[test]
+    fn symbols_name_defs_classes_constants_and_argparse_flags() {
+        let source = "ROLLS = 10\nrate = 0.5\nclass Coin:\n    def flip(self, n):\n        heads = 0\n        return heads\n\ndef main(seed: int = 0):\n    p.add_argument(\"--flips\", type=int, default=400)\n    p.add_argument(\"--out\", default=\"out\")\n    p.add_argument(\"-v\", \"--verbose\", action=\"store_true\")\n";
+        let found: Vec<(String, crate::tree::symbols::SymbolKind, Option<String>)> =
+            symbols(source).into_iter().map(|s| (s.name, s.kind, s.default)).collect();
+        use crate::tree::symbols::SymbolKind as K;
+        for want in [
+            ("ROLLS".to_string(), K::Const, None),
+            ("rate".to_string(), K::Local, None),
+            ("Coin".to_string(), K::Struct, None),
+            ("flip".to_string(), K::Method, None),
+            ("heads".to_string(), K::Local, None),
+            ("main".to_string(), K::Fn, None),
+            ("seed".to_string(), K::Local, None),
+            ("--flips".to_string(), K::Flag, Some("400".to_string())),
+            ("--out".to_string(), K::Flag, Some("out".to_string())),
+            ("--verbose".to_string(), K::Flag, None),
+        ] {
+            assert!(found.contains(&want), "{want:?} in {found:?}");
+        }
+        assert!(string_literals(source).contains("out"));
+    }
+
+    #[test]
+    fn columns_count_characters() {
+        let found = imports("é = 1; import gym\n");
+        assert_eq!((found[0].line, found[0].column), (1, 15));
+    }
+}
