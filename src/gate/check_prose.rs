@@ -75,8 +75,8 @@ impl Snapshot {
                     let path =
                         templates.files.get(&name).map_or(prose.path.clone(), |f| f.0.clone());
                     let line = template_line(&message);
-                    let problem = bindings::classify(&message, "", data)
-                        .unwrap_or(Problem::Template { message: message.replace('\u{1}', "") });
+                    let problem =
+                        bindings::classify(&e, "", data).unwrap_or(Problem::Template { message });
                     let kind = self.problem_kind(problem);
                     self.push(path, line, kind);
                 }

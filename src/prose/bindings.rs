@@ -33,12 +33,45 @@ use crate::measurement::measured::Record;
 use crate::prose::document::{self as prose, ExpressionKind, Prose};
 use crate::tree::chapter::Meta;
 
-/// Marks a false claim inside tera's error chain: MARK + text + MARK.
-const FALSE_CLAIM: &str = "\u{1}false-claim\u{1}";
-/// Marks a value a filter needed but the data does not have.
-const MISSING: &str = "\u{1}missing\u{1}";
-/// Marks a wall-clock figure of a PENDING ledger row.
-const PENDING: &str = "\u{1}pending\u{1}";
+/// What a filter or function of the prose reports through tera's error when the data,
+/// not the template, is the problem. It travels as the error's source, so [`classify`]
+/// finds it by type, however tera wraps it.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum Signal {
+    /// A checked claim is false.
+    #[error("the claim is false: {0}")]
+    FalseClaim(String),
+    /// A value a filter needed, which the data does not have: why.
+    #[error("{0}")]
+    Missing(String),
+    /// A wall-clock figure of a PENDING ledger row.
+    #[error("the ledger row is PENDING")]
+    Pending,
+}
+
+impl Signal {
+    /// Tera's error carrying the signal.
+    fn raise(self) -> tera::Error {
+        tera::Error::chain(self.to_string(), self)
+    }
+
+    /// The signal in `error`'s chain of causes, if there is one.
+    fn of(error: &tera::Error) -> Option<&Signal> {
+        let mut cause: Option<&(dyn std::error::Error + 'static)> = Some(error);
+        while let Some(e) = cause {
+            if let Some(signal) = e.downcast_ref::<Signal>() {
+                return Some(signal);
+            }
+            cause = e.source();
+        }
+        None
+    }
+}
+
+/// A value a filter needed but the data does not have.
+fn missing(why: String) -> tera::Error {
+    Signal::Missing(why).raise()
+}
 
 /// The context's names that hold measured data (an undefined one is a missing
 /// measurement, not a template error).
@@ -306,17 +339,13 @@ fn digits(args: &Args, default: usize) -> tera::Result<usize> {
 }
 
 fn want_number(filter: &str, v: &Value) -> tera::Result<f64> {
-    number(v).ok_or_else(|| {
-        tera::Error::msg(format!("{MISSING}`{filter}` needs a number, and the value is {v}"))
-    })
+    number(v).ok_or_else(|| missing(format!("`{filter}` needs a number, and the value is {v}")))
 }
 
 fn want_pair(filter: &str, v: &Value) -> tera::Result<[f64; 2]> {
     match v.as_array().map(Vec::as_slice) {
         Some([a, b]) => Ok([want_number(filter, a)?, want_number(filter, b)?]),
-        _ => Err(tera::Error::msg(format!(
-            "{MISSING}`{filter}` needs an interval [lo, hi], and the value is {v}"
-        ))),
+        _ => Err(missing(format!("`{filter}` needs an interval [lo, hi], and the value is {v}"))),
     }
 }
 
@@ -333,9 +362,9 @@ fn scale(args: &Args) -> tera::Result<f64> {
 /// The list a list filter works on: `v` itself, or each element's `attribute` (a dotted
 /// path) when one is given.
 fn list_of(filter: &str, v: &Value, args: &Args) -> tera::Result<Vec<Value>> {
-    let items = v.as_array().ok_or_else(|| {
-        tera::Error::msg(format!("{MISSING}`{filter}` needs a list, and the value is {v}"))
-    })?;
+    let items = v
+        .as_array()
+        .ok_or_else(|| missing(format!("`{filter}` needs a list, and the value is {v}")))?;
     let Some(attribute) = args.get("attribute") else { return Ok(items.clone()) };
     let attribute = attribute.as_str().ok_or_else(|| {
         tera::Error::msg(format!("`{filter}`: `attribute` must be a string, not {attribute}"))
@@ -344,9 +373,11 @@ fn list_of(filter: &str, v: &Value, args: &Args) -> tera::Result<Vec<Value>> {
         .iter()
         .enumerate()
         .map(|(i, item)| {
-            attribute.split('.').try_fold(item, |v, key| v.get(key)).cloned().ok_or_else(|| {
-                tera::Error::msg(format!("{MISSING}`{filter}`: element {i} has no `{attribute}`"))
-            })
+            attribute
+                .split('.')
+                .try_fold(item, |v, key| v.get(key))
+                .cloned()
+                .ok_or_else(|| missing(format!("`{filter}`: element {i} has no `{attribute}`")))
         })
         .collect()
 }
@@ -354,7 +385,7 @@ fn list_of(filter: &str, v: &Value, args: &Args) -> tera::Result<Vec<Value>> {
 fn numbers_of(filter: &str, v: &Value, args: &Args) -> tera::Result<Vec<f64>> {
     let items = list_of(filter, v, args)?;
     if items.is_empty() {
-        return Err(tera::Error::msg(format!("{MISSING}`{filter}` needs a non-empty list")));
+        return Err(missing(format!("`{filter}` needs a non-empty list")));
     }
     items.iter().map(|item| want_number(filter, item)).collect()
 }
@@ -364,9 +395,7 @@ fn bools_of(filter: &str, v: &Value, args: &Args) -> tera::Result<Vec<bool>> {
         .iter()
         .map(|item| {
             item.as_bool().ok_or_else(|| {
-                tera::Error::msg(format!(
-                    "{MISSING}`{filter}` needs true-or-false values, and one is {item}"
-                ))
+                missing(format!("`{filter}` needs true-or-false values, and one is {item}"))
             })
         })
         .collect()
@@ -463,14 +492,14 @@ pub fn tera() -> tera::Tera {
         let (k, n) = (get(v, "k").and_then(Value::as_u64), get(v, "n").and_then(Value::as_u64));
         match (k, n) {
             (Some(k), Some(n)) => Ok(Value::String(format!("{k}/{n}"))),
-            _ => Err(tera::Error::msg(format!(
-                "{MISSING}`kn` needs an object with `k` and `n`, and the value is {v}"
-            ))),
+            _ => {
+                Err(missing(format!("`kn` needs an object with `k` and `n`, and the value is {v}")))
+            }
         }
     });
     tera.register_filter("minutes", |v: &Value, a: &Args| {
         if v.as_str() == Some("") {
-            return Err(tera::Error::msg(format!("{PENDING}the ledger row is PENDING")));
+            return Err(Signal::Pending.raise());
         }
         let m = want_number("minutes", v)?;
         Ok(Value::String(format!("{} min", fixed(m, digits(a, 1)?))))
@@ -495,9 +524,7 @@ pub fn tera() -> tera::Tera {
                 crate::prose::document::BOUND_CLOSE,
                 crate::prose::document::BOUND_OPEN
             ))),
-            Some(Value::Bool(false)) => {
-                Err(tera::Error::msg(format!("{FALSE_CLAIM}{text}{FALSE_CLAIM}")))
-            }
+            Some(Value::Bool(false)) => Err(Signal::FalseClaim(text.to_string()).raise()),
             other => Err(tera::Error::msg(format!(
                 "`claim` needs `holds=` a true-or-false expression over the data, and it is {}",
                 other.map_or("missing".to_string(), Value::to_string)
@@ -529,28 +556,23 @@ fn is_data_name(root: &str) -> bool {
 
 /// Classify tera's error for `expression`; `None` when the expression only has a value
 /// inside its block (it names a loop or `set` variable).
-pub fn classify(message: &str, expression: &str, data: &Data) -> Option<Problem> {
-    let strip = |m: &str| m.replace('\u{1}', "");
-    if let Some(at) = message.find(FALSE_CLAIM) {
-        let rest = &message[at + FALSE_CLAIM.len()..];
-        let text = rest.find(FALSE_CLAIM).map_or(rest, |end| &rest[..end]);
-        return Some(Problem::FalseClaim { text: text.to_string() });
+pub fn classify(error: &tera::Error, expression: &str, data: &Data) -> Option<Problem> {
+    let expression = expression.to_string();
+    match Signal::of(error) {
+        Some(Signal::FalseClaim(text)) => return Some(Problem::FalseClaim { text: text.clone() }),
+        Some(Signal::Pending) => return Some(Problem::Pending { expression }),
+        Some(Signal::Missing(reason)) => {
+            return Some(Problem::Missing { expression, reason: reason.clone() })
+        }
+        None => {}
     }
-    if message.contains(PENDING) {
-        return Some(Problem::Pending { expression: expression.to_string() });
-    }
-    if let Some(at) = message.find(MISSING) {
-        return Some(Problem::Missing {
-            expression: expression.to_string(),
-            reason: strip(&message[at..]),
-        });
-    }
+    let message = &prose::error_chain(error);
     if let Some(name) = undefined_name(message) {
         let root = root_of(&name);
         let defined = data.context.contains_key(root);
         if root == "meta" || (!defined && !is_data_name(root)) {
             // `meta` is not a measurement; an unknown name may be a loop variable.
-            return (root == "meta").then(|| Problem::Template { message: strip(message) });
+            return (root == "meta").then(|| Problem::Template { message: message.clone() });
         }
         let seeds = if data.seeds.is_empty() {
             "the chapter has no measured records".to_string()
@@ -565,9 +587,9 @@ pub fn classify(message: &str, expression: &str, data: &Data) -> Option<Problem>
         } else {
             format!("`{root}` needs measured records ({seeds})")
         };
-        return Some(Problem::Missing { expression: expression.to_string(), reason });
+        return Some(Problem::Missing { expression, reason });
     }
-    Some(Problem::Template { message: strip(message) })
+    Some(Problem::Template { message: message.clone() })
 }
 
 /// One problem of the prose's data bindings, with its place.
@@ -788,23 +810,27 @@ pub fn expand(prose: &Prose, data: &Data, tera: &mut tera::Tera) -> (Option<Stri
             continue;
         }
         if let Err(e) = tera.render_str(&format!("{sets}{text}"), &data.context) {
-            let message = prose::error_chain(&e);
-            if let Some(problem) = classify(&message, &expr.inner, data) {
+            if let Some(problem) = classify(&e, &expr.inner, data) {
                 problems.push(Located { line: expr.line, column: Some(expr.column), problem });
             }
         }
     }
-    match prose.expand_marked(tera, &data.context) {
+    match prose.render_marked(tera, &data.context) {
         Ok(text) if problems.is_empty() => (Some(text), problems),
         Ok(_) => (None, problems),
         Err(e) => {
             if problems.is_empty() {
-                let prose::ProseErrorKind::Template { message } = &e.kind else {
-                    return (None, problems);
+                let (line, problem) = match e {
+                    prose::RenderError::Prose { line, message } => {
+                        (line, Problem::Template { message })
+                    }
+                    prose::RenderError::Render { line, error } => (
+                        line,
+                        classify(&error, "", data)
+                            .unwrap_or(Problem::Template { message: prose::error_chain(&error) }),
+                    ),
                 };
-                let problem = classify(message, "", data)
-                    .unwrap_or(Problem::Template { message: message.replace('\u{1}', "") });
-                problems.push(Located { line: e.line, column: None, problem });
+                problems.push(Located { line, column: None, problem });
             }
             (None, problems)
         }

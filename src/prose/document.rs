@@ -252,6 +252,25 @@ impl ProseErrorKind {
     }
 }
 
+/// Why [`Prose::render_marked`] failed.
+#[derive(Debug)]
+pub enum RenderError {
+    /// The prose cannot go through tera (it holds a reserved character): why, at a line.
+    Prose {
+        /// 1-based line in the prose.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// Tera failed to render it.
+    Render {
+        /// 1-based line in the prose.
+        line: usize,
+        /// Tera's error, with its causes.
+        error: tera::Error,
+    },
+}
+
 /// The markdown extensions the chapter uses (every pass uses the same set; `$...$` and
 /// `$$...$$` are math).
 pub fn options() -> Options {
@@ -561,11 +580,23 @@ impl Prose {
         tera: &mut tera::Tera,
         context: &tera::Context,
     ) -> Result<String, ProseError> {
-        let error = |line: usize, message: String| ProseError {
-            path: self.path.clone(),
-            line,
-            kind: ProseErrorKind::Template { message },
-        };
+        self.render_marked(tera, context).map_err(|e| {
+            let (line, message) = match e {
+                RenderError::Prose { line, message } => (line, message),
+                RenderError::Render { line, error } => (line, error_chain(&error)),
+            };
+            ProseError { path: self.path.clone(), line, kind: ProseErrorKind::Template { message } }
+        })
+    }
+
+    /// [`Prose::expand_marked`], failing with tera's own error (whose causes a filter's
+    /// caller may read) and its line.
+    pub fn render_marked(
+        &self,
+        tera: &mut tera::Tera,
+        context: &tera::Context,
+    ) -> Result<String, RenderError> {
+        let error = |line: usize, message: String| RenderError::Prose { line, message };
         if let Some(at) = self.source.find([PROTECT_OPEN, PROTECT_CLOSE, BOUND_OPEN, BOUND_CLOSE]) {
             return Err(error(
                 line_of(self.source.as_bytes(), at),
@@ -629,7 +660,7 @@ impl Prose {
             let line = tera_line(&message)
                 .or_else(|| self.line_of_named(&template, &message))
                 .unwrap_or(1);
-            error(line, message)
+            RenderError::Render { line, error: e }
         })?;
         Ok(restore(&rendered, &originals))
     }
