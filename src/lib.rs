@@ -12,10 +12,11 @@
 //! - [`gate`]: one snapshot per chapter, the checks, the course's rules and the findings;
 //! - [`page`]: the page's data, markup, charts and rendering, the site and `serve`.
 //!
-//! Beside them: [`located`] (an error at a line), [`nesting`] (bounded parsing depth),
+//! Beside them: [`atomic`] (files written whole or not at all), [`located`] (an error at a line), [`nesting`] (bounded parsing depth),
 //! [`cores`] (work spread over the cores in input order) and [`cli`] (what the two
 //! binaries share).
 
+pub mod atomic;
 pub mod cli;
 pub mod cores;
 pub mod gate;

@@ -12,7 +12,8 @@ use crate::prose::bindings::{self, Data, Problem};
 use crate::prose::coderef;
 use crate::prose::document::{self as prose, DirectiveKind, Prose, ProseErrorKind};
 use crate::prose::numbers::{self, Found};
-use crate::prose::shortcodes::{self, Templates};
+use crate::prose::shortcodes::{self, Loaded, Templates};
+use crate::tree::chapter::META_FILE;
 
 impl Snapshot {
     /// The prose's bindings, claims, typed numbers and code references.
@@ -137,6 +138,7 @@ impl Snapshot {
         prose: &Prose,
         data: &Data,
         templates: &Templates,
+        loaded: &Loaded,
     ) {
         if !self.measurable {
             return;
@@ -205,13 +207,12 @@ impl Snapshot {
             yaml_texts(value, &mut texts);
             strings.extend(texts.into_iter().map(|t| ("extra", format!("{key}: {t}"))));
         }
+        let meta_text =
+            std::fs::read_to_string(self.chapter.abs_dir().join(META_FILE)).unwrap_or_default();
         for (key, text) in strings {
             for t in numbers::scan(&text) {
                 // meta.yaml cannot hold a binding: a number there is declared or not.
                 if let Some(f) = numbers::judge(&t, &[], &literals) {
-                    let meta_text =
-                        std::fs::read_to_string(self.chapter.abs_dir().join("meta.yaml"))
-                            .unwrap_or_default();
                     let line = meta_text
                         .lines()
                         .position(|l| !l.trim_start().starts_with('#') && l.contains(&t.text))
@@ -223,6 +224,24 @@ impl Snapshot {
                         f,
                         format!("in meta.yaml `{key}`"),
                     ));
+                }
+            }
+        }
+        // The data files the templates loaded: every value in them is typed by hand, and
+        // a template prints it as it stands.
+        for (written, text, value) in loaded.files() {
+            let mut values = Vec::new();
+            json_texts(&value, &mut values);
+            for value in values {
+                for t in numbers::scan(&value) {
+                    if let Some(f) = numbers::judge(&t, &[], &literals) {
+                        let line = text
+                            .lines()
+                            .position(|l| !l.trim_start().starts_with('#') && l.contains(&t.text))
+                            .map_or(1, |i| i + 1);
+                        let place = format!("in the data file `{written}`, which a section loads");
+                        found.push((self.chapter.dir.join(&written), line, None, f, place));
+                    }
                 }
             }
         }
@@ -284,5 +303,22 @@ fn yaml_texts(value: &serde_yaml::Value, out: &mut Vec<String>) {
         serde_yaml::Value::Mapping(m) => m.values().for_each(|v| yaml_texts(v, out)),
         serde_yaml::Value::Tagged(t) => yaml_texts(&t.value, out),
         _ => {}
+    }
+}
+
+/// Every string and number of a JSON value as text, in order (object keys included: a
+/// template can print them too).
+fn json_texts(value: &serde_json::Value, out: &mut Vec<String>) {
+    match value {
+        serde_json::Value::String(s) => out.push(s.clone()),
+        serde_json::Value::Number(n) => out.push(n.to_string()),
+        serde_json::Value::Array(items) => items.iter().for_each(|v| json_texts(v, out)),
+        serde_json::Value::Object(map) => {
+            for (k, v) in map {
+                out.push(k.clone());
+                json_texts(v, out);
+            }
+        }
+        serde_json::Value::Bool(_) | serde_json::Value::Null => {}
     }
 }

@@ -424,7 +424,7 @@ impl FindingKind {
             FindingKind::StaleDemo { chapter, changes } => format!(
                 "the committed demo build does not match the tree: {}; rebuild it with \
                  `cargo xtask build-demo {chapter}` and commit the chapter's demo/",
-                changes.join("; ")
+                first_of(changes, 12)
             ),
             FindingKind::RecordChanged { chapter, record, detail } => format!(
                 "{record} {detail}; re-read the prose's numbers against it, then {}",

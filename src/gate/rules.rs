@@ -14,6 +14,7 @@
 //! Entry points: [`declared`] (the course's rules, or the finding for a broken course file)
 //! and [`check`] (one chapter's findings).
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -181,10 +182,15 @@ pub fn check(snapshot: &Snapshot, rules: &Rules) -> Result<Vec<Finding>, Snapsho
     for file in snapshot.files.values() {
         code.insert(file.resolved.repo_path.clone(), &file.resolved.abs);
     }
-    let mut texts: BTreeMap<PathBuf, String> = BTreeMap::new();
+    // Each file as the snapshot read and parsed it; one whose regions it could not read
+    // (already reported) is read here.
+    let mut texts: BTreeMap<PathBuf, (Cow<'_, str>, Option<&tree_sitter::Tree>)> = BTreeMap::new();
     for (repo_path, abs) in &code {
-        if let Some(text) = read_text(abs)? {
-            texts.insert(repo_path.clone(), text);
+        let read = snapshot.files.values().find(|f| f.resolved.repo_path == *repo_path);
+        if let Some(file) = read {
+            texts.insert(repo_path.clone(), (Cow::Borrowed(&file.text), file.python.as_ref()));
+        } else if let Some(text) = read_text(abs)? {
+            texts.insert(repo_path.clone(), (Cow::Owned(text), None));
         }
     }
 
@@ -193,13 +199,13 @@ pub fn check(snapshot: &Snapshot, rules: &Rules) -> Result<Vec<Finding>, Snapsho
     }
     if !rules.forbidden_imports.is_empty() {
         let ban = Ban { forbidden: &rules.forbidden_imports, allowed: &chapter.meta.allow_imports };
-        for (path, text) in &texts {
-            out.extend(forbidden_in_code(path, text, &ban));
+        for (path, (text, tree)) in &texts {
+            out.extend(forbidden_in_code(path, text, *tree, &ban));
         }
         out.extend(forbidden_dependencies(chapter, &ban)?);
     }
     if rules.draft_residue {
-        for (path, text) in &texts {
+        for (path, (text, _)) in &texts {
             out.extend(residue(path, text, false));
         }
         for rel in page_texts(chapter) {
@@ -330,7 +336,14 @@ impl Ban<'_> {
     }
 }
 
-fn forbidden_in_code(path: &Path, text: &str, ban: &Ban<'_>) -> Vec<Finding> {
+/// Imports of `text` that the course forbids; `tree` is its syntax tree when it is Python
+/// and already parsed.
+fn forbidden_in_code(
+    path: &Path,
+    text: &str,
+    tree: Option<&tree_sitter::Tree>,
+    ban: &Ban<'_>,
+) -> Vec<Finding> {
     let mut out = Vec::new();
     let found = |module: String, forbidden: &str, line: usize, column: usize| {
         let kind = RuleKind::ForbiddenImport {
@@ -342,7 +355,15 @@ fn forbidden_in_code(path: &Path, text: &str, ban: &Ban<'_>) -> Vec<Finding> {
     };
     match path.extension().and_then(|e| e.to_str()) {
         Some("py") => {
-            for import in python::imports(text) {
+            let parsed;
+            let tree = match tree {
+                Some(tree) => tree,
+                None => {
+                    parsed = python::parse(text);
+                    &parsed
+                }
+            };
+            for import in python::imports(text, tree) {
                 // `from a import b` imports `a` and, when `b` is a module, `a.b`.
                 let mut candidates = vec![import.module.clone()];
                 candidates.extend(import.names.iter().map(|n| format!("{}.{n}", import.module)));

@@ -25,15 +25,20 @@ use crate::prose::coderef;
 use crate::prose::document::{self as prose, DirectiveKind, Prose, ProseErrorKind};
 use crate::prose::shortcodes::{self, TemplateError, Templates};
 use crate::tree::chapter::{self, Chapter, ChapterError, PathError, Resolved};
+use crate::tree::python;
 use crate::tree::region::{self, Regions};
 
-/// One file the chapter shows, with its regions.
-#[derive(Debug, Clone, PartialEq, Eq)]
+/// One file the chapter shows, with its regions: read and parsed once for every check.
+#[derive(Debug, Clone)]
 pub struct SourceFile {
     /// Where the file is.
     pub resolved: Resolved,
     /// Its regions.
     pub regions: Regions,
+    /// Its text.
+    pub text: String,
+    /// Its syntax tree, for a Python file.
+    pub python: Option<tree_sitter::Tree>,
 }
 
 /// What one chapter shows, as read from the tree.
@@ -326,8 +331,8 @@ fn read(chapter: Chapter, ledger: &Ledger, git: Option<Git>) -> Result<Snapshot,
             return Ok(snap);
         }
     };
-    let mut tera = match shortcodes::tera(&snap.chapter, &templates) {
-        Ok(tera) => tera,
+    let (mut tera, loaded) = match shortcodes::tera(&snap.chapter, &templates) {
+        Ok(made) => made,
         Err((path, message)) => {
             snap.push(path, 1, FindingKind::Prose(ProseErrorKind::Template { message }));
             snap.prose = Some(prose);
@@ -338,7 +343,7 @@ fn read(chapter: Chapter, ledger: &Ledger, git: Option<Git>) -> Result<Snapshot,
     let data = Data::new(&snap.chapter.meta, &snap.views, &rows);
     snap.check_prose(&prose, &data, &mut tera, index.as_ref());
     snap.render_sections(&prose, &data, &templates, &tera);
-    snap.check_typed_numbers(&prose, &data, &templates);
+    snap.check_typed_numbers(&prose, &data, &templates, &loaded);
     snap.check_panels(&prose);
     snap.prose = Some(prose);
     Ok(snap)
@@ -405,11 +410,9 @@ impl Snapshot {
     fn index(&mut self) -> Result<Option<coderef::Index>, SnapshotError> {
         let Some(key) = self.artifact.clone() else { return Ok(None) };
         let Some(file) = self.files.get(&key) else { return Ok(None) };
-        if file.resolved.abs.extension().is_some_and(|e| e == "py") {
-            let text = std::fs::read_to_string(&file.resolved.abs).map_err(|source| {
-                SnapshotError::Io { path: file.resolved.repo_path.clone(), source }
-            })?;
-            return Ok(Some(coderef::Index::build_python(&slash(&file.resolved.repo_path), &text)));
+        if let Some(tree) = &file.python {
+            let path = slash(&file.resolved.repo_path);
+            return Ok(Some(coderef::Index::build_python(&path, &file.text, tree)));
         }
         if file.resolved.abs.extension().is_none_or(|e| e != "rs") {
             return Ok(None);
@@ -418,9 +421,8 @@ impl Snapshot {
             std::fs::read_to_string(path)
                 .map_err(|source| SnapshotError::Io { path: path.to_path_buf(), source })
         };
-        let artifact_path = file.resolved.repo_path.clone();
-        let artifact_text = read(&file.resolved.abs)?;
-        let artifact = slash(&artifact_path);
+        let artifact_text = &file.text;
+        let artifact = slash(&file.resolved.repo_path);
         let mut sources = Vec::new();
         let mut crates = Vec::new();
         if let Some(inputs) = &self.inputs {
@@ -430,7 +432,7 @@ impl Snapshot {
             crates.push(inputs.package.clone());
             crates.extend(inputs.dependencies.keys().cloned());
         }
-        match coderef::Index::build(&artifact, &artifact_text, &sources, crates) {
+        match coderef::Index::build(&artifact, artifact_text, &sources, crates) {
             Ok(index) => Ok(Some(index)),
             Err((path, line, message)) => {
                 // A region's syntax is reported by its own finding; report the rest once.
@@ -452,7 +454,15 @@ impl Snapshot {
             .map_err(|source| SnapshotError::Io { path: resolved.repo_path.clone(), source })?;
         match region::parse(&resolved.repo_path, &bytes) {
             Ok(regions) => {
-                self.files.insert(resolved.key.clone(), SourceFile { resolved, regions });
+                // The region parser accepts UTF-8 only.
+                let text = String::from_utf8(bytes).unwrap_or_default();
+                let python = resolved
+                    .abs
+                    .extension()
+                    .is_some_and(|e| e == "py")
+                    .then(|| python::parse(&text));
+                let file = SourceFile { resolved, regions, text, python };
+                self.files.insert(file.resolved.key.clone(), file);
             }
             Err(e) => {
                 self.findings.push(Finding::new(&e.path, e.line, FindingKind::Region(e.kind)));

@@ -11,7 +11,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 /// What the fingerprint needs from a `Cargo.toml`.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Manifest {
     /// `[package] name`.
     pub name: String,
@@ -19,6 +19,9 @@ pub struct Manifest {
     pub bins: Vec<(String, String)>,
     /// Normal and build dependencies (not dev-dependencies), any target.
     pub dependencies: Vec<Dependency>,
+    /// The whole manifest, for what the build reads beyond these (features, profiles,
+    /// the library's and build script's paths).
+    pub document: toml::Table,
 }
 
 /// One dependency of a manifest.
@@ -155,8 +158,9 @@ pub fn manifest(path: &Path) -> Result<Manifest, CargoError> {
 
 /// Parse `Cargo.toml` text (`path` is used for messages).
 pub fn parse_manifest(path: &Path, text: &str) -> Result<Manifest, CargoError> {
-    let raw: raw::Manifest =
-        toml::from_str(text).map_err(|e| toml_error(path, text, &e, "fix the manifest's TOML"))?;
+    let error = |e: toml::de::Error| toml_error(path, text, &e, "fix the manifest's TOML");
+    let document: toml::Table = toml::from_str(text).map_err(error)?;
+    let raw: raw::Manifest = toml::from_str(text).map_err(error)?;
     let name = match raw.package.and_then(|p| p.name) {
         Some(toml::Value::String(name)) => name,
         Some(_) => {
@@ -175,7 +179,7 @@ pub fn parse_manifest(path: &Path, text: &str) -> Result<Manifest, CargoError> {
         .into_iter()
         .map(|b| (b.name.unwrap_or_default(), b.path.unwrap_or_default()))
         .collect();
-    let mut manifest = Manifest { name, bins, dependencies: Vec::new() };
+    let mut manifest = Manifest { name, bins, dependencies: Vec::new(), document };
     let tables = std::iter::once(raw.dependencies).chain(raw.target.into_values());
     for t in tables {
         for (name, dep) in t.dependencies.into_iter().chain(t.build_dependencies) {

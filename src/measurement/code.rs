@@ -659,56 +659,9 @@ pub fn inputs(chapter: &Chapter) -> Result<Inputs, CodeError> {
         ));
     }
 
-    // Every source the build reads, each read and lexed once: hashed, and scanned for
-    // the modules and files it brings in.
-    let mut files = BTreeMap::new();
-    let mut artifact_text = None;
-    let closure = |direct: &BTreeMap<String, BTreeSet<String>>| {
-        lock.closure(&manifest.name, |name| direct.get(name).cloned())
-            .into_keys()
-            .collect::<BTreeSet<String>>()
-    };
-    let set = compiled::walk(
-        root,
-        &chapter.dir,
-        &manifest,
-        &artifact_rel,
-        closure,
-        |file, dir, file_dir| {
-            let text = read_text(root, file)?;
-            let (hash, references) =
-                lex(&text, |stream| compiled::references(stream, dir, file_dir)).map_err(
-                    |LineError { line, message }| {
-                        CodeError::at(
-                            file,
-                            line,
-                            format!("cannot read its tokens: {message}; fix the Rust syntax"),
-                        )
-                    },
-                )?;
-            files.insert(slash(file), hash.hex());
-            if file == artifact_rel {
-                artifact_text = Some(text);
-            }
-            Ok(references)
-        },
-    )?;
-    let mut walked = BTreeSet::new();
-    for (file, origin) in &set.sources {
-        if let compiled::Origin::Include { rust: false, .. } = origin {
-            let bytes = std::fs::read(root.join(file))
-                .map_err(|e| CodeError::at(file, 1, format!("cannot read it ({e})")))?;
-            files.insert(slash(file), Fingerprint::of(&bytes).hex());
-        }
-        if slash(file) != artifact {
-            walked.insert(slash(file));
-        }
-    }
-    for script in &set.build_scripts {
-        files.insert(slash(script), rust_hash(script, &read_text(root, script)?)?);
-    }
-    files.extend(set.config.clone());
-    let text = artifact_text.ok_or_else(|| {
+    let Compiled { files, walked, crate_root_text, dependencies } =
+        compiled_files(root, &chapter.dir, &manifest, &artifact_rel, &lock)?;
+    let text = crate_root_text.ok_or_else(|| {
         CodeError::at(&artifact_rel, 1, "the artifact is not the crate root of its `[[bin]]`")
     })?;
 
@@ -725,23 +678,6 @@ pub fn inputs(chapter: &Chapter) -> Result<Inputs, CodeError> {
         region_lines.insert(r.name.clone(), r.start_line);
     }
 
-    // Registry packages by version and checksum, git packages by their source (which
-    // names the commit); path packages are covered by their files.
-    let versions = lock.closure(&manifest.name, |name| set.direct.get(name).cloned());
-    let mut dependencies = BTreeMap::new();
-    for (name, joined) in versions {
-        let described: Vec<String> = joined
-            .split(", ")
-            .map(|v| {
-                let pkg = lock.packages.iter().find(|p| p.name == name && p.version == v);
-                match pkg.and_then(|p| p.checksum.clone().or_else(|| p.source.clone())) {
-                    Some(id) => format!("{v} {id}"),
-                    None => v.to_string(),
-                }
-            })
-            .collect();
-        dependencies.insert(name, described.join(", "));
-    }
     // The files whose uncommitted changes make a record dirty: exactly the inputs.
     let mut paths = vec!["Cargo.lock".to_string()];
     paths.extend(files.keys().filter_map(|k| k.split('#').next()).map(str::to_string));
@@ -761,6 +697,94 @@ pub fn inputs(chapter: &Chapter) -> Result<Inputs, CodeError> {
         paths,
         lock_text,
     })
+}
+
+/// What a build of the package `manifest` (at `package_dir`) with the crate root
+/// `crate_root` compiles, each source read and lexed once: see [`compiled_files`].
+pub struct Compiled {
+    /// As [`CodeFingerprint::files`]: every source, included file, build script and
+    /// build configuration entry, hashed.
+    pub files: BTreeMap<String, String>,
+    /// The walked sources other than the crate root.
+    pub walked: BTreeSet<String>,
+    /// The crate root's text, when the walk reached it as a Rust source.
+    pub crate_root_text: Option<String>,
+    /// As [`CodeFingerprint::dependencies`]: every package the build compiles, by its
+    /// version and checksum (or source).
+    pub dependencies: BTreeMap<String, String>,
+}
+
+/// Hash everything [`compiled::walk`] finds a build of `manifest`'s package reads, with
+/// the crate root `crate_root`, and its dependencies from `lock`. The one way the tool
+/// fingerprints a Rust build: a measured binary's and a demo's.
+pub fn compiled_files(
+    root: &Path,
+    package_dir: &Path,
+    manifest: &Manifest,
+    crate_root: &Path,
+    lock: &cargo::Lockfile,
+) -> Result<Compiled, CodeError> {
+    // Every source the build reads, each read and lexed once: hashed, and scanned for
+    // the modules and files it brings in.
+    let mut files = BTreeMap::new();
+    let mut crate_root_text = None;
+    let closure = |direct: &BTreeMap<String, BTreeSet<String>>| {
+        lock.closure(&manifest.name, |name| direct.get(name).cloned())
+            .into_keys()
+            .collect::<BTreeSet<String>>()
+    };
+    let set =
+        compiled::walk(root, package_dir, manifest, crate_root, closure, |file, dir, file_dir| {
+            let text = read_text(root, file)?;
+            let (hash, references) =
+                lex(&text, |stream| compiled::references(stream, dir, file_dir)).map_err(
+                    |LineError { line, message }| {
+                        CodeError::at(
+                            file,
+                            line,
+                            format!("cannot read its tokens: {message}; fix the Rust syntax"),
+                        )
+                    },
+                )?;
+            files.insert(slash(file), hash.hex());
+            if file == crate_root {
+                crate_root_text = Some(text);
+            }
+            Ok(references)
+        })?;
+    let mut walked = BTreeSet::new();
+    for (file, origin) in &set.sources {
+        if let compiled::Origin::Include { rust: false, .. } = origin {
+            let bytes = std::fs::read(root.join(file))
+                .map_err(|e| CodeError::at(file, 1, format!("cannot read it ({e})")))?;
+            files.insert(slash(file), Fingerprint::of(&bytes).hex());
+        }
+        if file != crate_root {
+            walked.insert(slash(file));
+        }
+    }
+    for script in &set.build_scripts {
+        files.insert(slash(script), rust_hash(script, &read_text(root, script)?)?);
+    }
+    files.extend(set.config.clone());
+    // Registry packages by version and checksum, git packages by their source (which
+    // names the commit); path packages are covered by their files.
+    let versions = lock.closure(&manifest.name, |name| set.direct.get(name).cloned());
+    let mut dependencies = BTreeMap::new();
+    for (name, joined) in versions {
+        let described: Vec<String> = joined
+            .split(", ")
+            .map(|v| {
+                let pkg = lock.packages.iter().find(|p| p.name == name && p.version == v);
+                match pkg.and_then(|p| p.checksum.clone().or_else(|| p.source.clone())) {
+                    Some(id) => format!("{v} {id}"),
+                    None => v.to_string(),
+                }
+            })
+            .collect();
+        dependencies.insert(name, described.join(", "));
+    }
+    Ok(Compiled { files, walked, crate_root_text, dependencies })
 }
 
 /// The value [`CodeFingerprint::files`] holds for a source the module walk finds but the

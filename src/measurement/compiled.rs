@@ -60,7 +60,7 @@ impl CompileSet {
         self.direct
             .insert(m.name.clone(), m.dependencies.iter().map(|d| d.package.clone()).collect());
         let manifest_rel = dir.join("Cargo.toml");
-        let value = read_toml(root, &manifest_rel)?;
+        let value = toml::Value::Table(m.document.clone());
         self.config
             .insert(format!("{}#build", slash(&manifest_rel)), canonical(&package_part(&value)));
         crate_roots.extend(library_root(root, dir, &value));

@@ -12,7 +12,6 @@
 //! Entry points: [`check`] (the gate) and [`build`] (the command).
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
@@ -116,59 +115,22 @@ pub struct Sources {
     pub dependencies: BTreeMap<String, String>,
 }
 
-/// Hash what a build of the demo crate at `dir` (relative to `root`) compiles.
+/// Hash what a build of the demo crate at `dir` (relative to `root`) compiles, the way a
+/// measured binary's inputs are hashed ([`code::compiled_files`]).
 pub fn sources(root: &Path, dir: &Path) -> Result<Sources, DemoError> {
-    let read_manifest = |dir: &Path| {
+    let manifest =
         cargo::manifest(&root.join(dir).join(MANIFEST)).map_err(|e| code::CodeError {
             path: e.path.strip_prefix(root).map(Path::to_path_buf).unwrap_or(e.path),
             line: e.line,
             message: e.message,
-        })
-    };
-    let manifest = read_manifest(dir)?;
-    let mut files = BTreeMap::new();
-    let mut direct: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
-    let mut queue = vec![(dir.to_path_buf(), manifest.clone())];
-    let mut visited: BTreeSet<PathBuf> = [dir.to_path_buf()].into();
-    while let Some((crate_dir, m)) = queue.pop() {
-        direct.insert(m.name.clone(), m.dependencies.iter().map(|d| d.package.clone()).collect());
-        hash_file(root, &crate_dir.join(MANIFEST), &mut files)?;
-        hash_tree(root, &crate_dir.join("src"), &mut files)?;
-        if root.join(crate_dir.join("build.rs")).is_file() {
-            hash_file(root, &crate_dir.join("build.rs"), &mut files)?;
-        }
-        for dep in &m.dependencies {
-            let Some(p) = &dep.path else { continue };
-            let dep_dir = normalise(&crate_dir.join(p));
-            // Every path dependency in the repository (not only chapter/common).
-            let inside = root.join(&dep_dir).join(MANIFEST).is_file();
-            if inside && visited.insert(dep_dir.clone()) {
-                let dep_manifest = read_manifest(&dep_dir)?;
-                queue.push((dep_dir, dep_manifest));
-            }
-        }
-    }
+        })?;
     let lock_text = read(root, Path::new("Cargo.lock"))?;
     let lock_text = String::from_utf8_lossy(&lock_text);
     let lock = cargo::parse_lockfile(Path::new("Cargo.lock"), &lock_text)
         .map_err(|e| code::CodeError { path: e.path, line: e.line, message: e.message })?;
-    let dependencies = lock.closure(&manifest.name, |name| direct.get(name).cloned());
-    Ok(Sources { manifest, files, dependencies })
-}
-
-/// `a/b/../c` → `a/c` (paths in manifests are relative and may climb).
-fn normalise(path: &Path) -> PathBuf {
-    let mut out = PathBuf::new();
-    for part in path.components() {
-        match part {
-            std::path::Component::ParentDir => {
-                out.pop();
-            }
-            std::path::Component::CurDir => {}
-            other => out.push(other),
-        }
-    }
-    out
+    let compiled =
+        code::compiled_files(root, dir, &manifest, &dir.join("src").join("lib.rs"), &lock)?;
+    Ok(Sources { manifest, files: compiled.files, dependencies: compiled.dependencies })
 }
 
 fn read(root: &Path, rel: &Path) -> Result<Vec<u8>, DemoError> {
@@ -177,35 +139,6 @@ fn read(root: &Path, rel: &Path) -> Result<Vec<u8>, DemoError> {
         path: rel.to_path_buf(),
         source,
     })
-}
-
-fn hash_file(
-    root: &Path,
-    rel: &Path,
-    files: &mut BTreeMap<String, String>,
-) -> Result<(), DemoError> {
-    let bytes = read(root, rel)?;
-    files.insert(code::slash(rel), code::source_hash(rel, &bytes)?);
-    Ok(())
-}
-
-fn hash_tree(
-    root: &Path,
-    dir: &Path,
-    files: &mut BTreeMap<String, String>,
-) -> Result<(), DemoError> {
-    for entry in walkdir::WalkDir::new(root.join(dir)).sort_by_file_name() {
-        let entry = entry.map_err(|e| DemoError::Io {
-            action: "list",
-            path: dir.to_path_buf(),
-            source: e.into(),
-        })?;
-        if entry.file_type().is_file() {
-            let rel = entry.path().strip_prefix(root).unwrap_or(entry.path());
-            hash_file(root, rel, files)?;
-        }
-    }
-    Ok(())
 }
 
 /// The gate's findings for `chapter`'s demo: none without a demo crate; otherwise one
@@ -316,8 +249,8 @@ pub fn build(chapter: &Chapter) -> Result<Provenance, DemoError> {
         base64(&wasm)
     );
     let (wasm_name, script_name) = (format!("{lib}.wasm"), format!("{lib}.js"));
-    write_atomically(&root.join(&dir).join(&wasm_name), &wasm)?;
-    write_atomically(&root.join(&dir).join(&script_name), script.as_bytes())?;
+    write(&root.join(&dir).join(&wasm_name), &wasm)?;
+    write(&root.join(&dir).join(&script_name), script.as_bytes())?;
 
     let args = ["test", "-p", &package];
     let mut test = Command::new(&cargo);
@@ -346,7 +279,7 @@ pub fn build(chapter: &Chapter) -> Result<Provenance, DemoError> {
     );
     let mut json = serde_json::to_string_pretty(&record).expect("strings and maps serialise");
     json.push('\n');
-    write_atomically(&root.join(&dir).join(PROVENANCE_FILE), json.as_bytes())?;
+    write(&root.join(&dir).join(PROVENANCE_FILE), json.as_bytes())?;
     Ok(record)
 }
 
@@ -436,19 +369,13 @@ fn run(command: &mut Command, program: &str, args: &[&str]) -> Result<(), DemoEr
 }
 
 /// Writes `bytes` to a temporary file beside `path`, then renames it into place.
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), DemoError> {
-    let io = |action, source| DemoError::Io { action, path: path.to_path_buf(), source };
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-    let mut file = std::fs::File::create(&tmp).map_err(|e| io("create a temporary file for", e))?;
-    let written = file.write_all(bytes).and_then(|()| file.sync_all());
-    drop(file);
-    let renamed = written.and_then(|()| std::fs::rename(&tmp, path));
-    if let Err(e) = renamed {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io("write", e));
-    }
-    Ok(())
+/// [`crate::atomic::write`], failing with the path.
+fn write(path: &Path, bytes: &[u8]) -> Result<(), DemoError> {
+    crate::atomic::write(path, bytes).map_err(|source| DemoError::Io {
+        action: "write",
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// Standard base64 with padding (RFC 4648), what the browser's `atob` reads.
@@ -491,6 +418,10 @@ mod tests {
             std::fs::create_dir_all(path.parent().unwrap()).unwrap();
             std::fs::write(path, text).unwrap();
         };
+        write(
+            "Cargo.toml",
+            "[workspace]\nmembers = [\"chapter/x/demo\", \"chapter/common/env\"]\n",
+        );
         write("Cargo.lock", "version = 4\n\n[[package]]\nname = \"d\"\nversion = \"0.1.0\"\ndependencies = [\"env\"]\n\n[[package]]\nname = \"env\"\nversion = \"0.1.0\"\n");
         write(
             "chapter/x/demo/Cargo.toml",
@@ -531,9 +462,10 @@ mod tests {
         assert_eq!(
             names,
             [
-                "chapter/common/env/Cargo.toml",
+                "Cargo.toml#workspace",
+                "chapter/common/env/Cargo.toml#build",
                 "chapter/common/env/src/lib.rs",
-                "chapter/x/demo/Cargo.toml",
+                "chapter/x/demo/Cargo.toml#build",
                 "chapter/x/demo/src/lib.rs"
             ]
         );
@@ -543,6 +475,18 @@ mod tests {
         assert_eq!(stale(&chapter), Vec::<String>::new());
         std::fs::write(&dep, "pub fn g() -> u32 { 2 }\n").unwrap();
         assert_eq!(stale(&chapter), ["`chapter/common/env/src/lib.rs` changed"]);
+        // A feature switched on in a dependency's manifest is a change of what is built.
+        let manifest = root.join("chapter/common/env/Cargo.toml");
+        std::fs::write(
+            &manifest,
+            "[package]\nname = \"env\"\n[features]\ndefault = [\"fast\"]\nfast = []\n",
+        )
+        .unwrap();
+        assert_eq!(
+            stale(&chapter),
+            ["`chapter/common/env/Cargo.toml#build` changed; `chapter/common/env/src/lib.rs` changed"]
+        );
+        std::fs::write(&manifest, "[package]\nname = \"env\"\n").unwrap();
         std::fs::write(root.join("chapter/x/demo/d.wasm"), "other").unwrap();
         std::fs::remove_file(root.join("chapter/x/demo/d.js")).unwrap();
         assert_eq!(

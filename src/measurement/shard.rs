@@ -59,7 +59,6 @@ use crate::measurement::ledger::{self, Ledger, Row, Status};
 use crate::measurement::measured::{self, Record};
 use crate::tree::chapter::Chapter;
 use crate::tree::fingerprint::Fingerprint;
-use crate::tree::lock::write_atomic;
 
 /// The manifest's file name in a shard directory.
 pub const MANIFEST_FILE: &str = "shard.json";
@@ -873,7 +872,7 @@ pub fn merge(opts: &MergeOptions) -> Result<Merged, ShardError> {
         records.push(target.strip_prefix(&root).unwrap_or(&target).to_path_buf());
     }
     let ledger_path = root.join(ledger::LEDGER_FILE);
-    write_atomic(&ledger_path, plan.ledger_text.as_bytes()).map_err(io(&ledger_path))?;
+    crate::atomic::write(&ledger_path, plan.ledger_text.as_bytes()).map_err(io(&ledger_path))?;
 
     let mut untouched = Vec::new();
     let mut seen: BTreeSet<PathBuf> = BTreeSet::new();

@@ -434,7 +434,7 @@ pub fn render_chapter(
         (dir.join("style.css"), ctx.css.as_bytes()),
         (dir.join("chapter.js"), CHAPTER_JS.as_bytes()),
     ] {
-        lock::write_atomic(&path, bytes).map_err(io_error(&path))?;
+        crate::atomic::write(&path, bytes).map_err(io_error(&path))?;
     }
     copy_assets(&snapshot.chapter.abs_dir().join(site::ASSETS_DIR), &dir.join(site::ASSETS_DIR))?;
     lock::sync(snapshot, Mode::Write)
@@ -474,7 +474,7 @@ fn copy_assets(from: &Path, to: &Path) -> Result<(), RenderError> {
             std::fs::create_dir_all(parent).map_err(io_error(parent))?;
         }
         let bytes = std::fs::read(entry.path()).map_err(io_error(entry.path()))?;
-        lock::write_atomic(&target, &bytes).map_err(io_error(&target))?;
+        crate::atomic::write(&target, &bytes).map_err(io_error(&target))?;
     }
     Ok(())
 }
@@ -508,7 +508,7 @@ pub fn render_index(ctx: &RenderContext, site: &Site) -> Result<PathBuf, RenderE
         (dir.join("search.js"), SEARCH_JS.as_bytes()),
         (dir.join("search-index.js"), search_index.as_bytes()),
     ] {
-        lock::write_atomic(&path, bytes).map_err(|source| RenderError::Io { path, source })?;
+        crate::atomic::write(&path, bytes).map_err(|source| RenderError::Io { path, source })?;
     }
     Ok(index)
 }

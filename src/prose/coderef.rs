@@ -228,12 +228,12 @@ impl Index {
     /// Index a Python artifact (`artifact`, relative to the root, and its text): its
     /// defs, classes, assigned names and parameters, argparse flags with their defaults,
     /// and its string literals. tree-sitter reads broken code too, so this cannot fail.
-    pub fn build_python(artifact: &str, artifact_text: &str) -> Index {
-        let symbols = crate::tree::python::symbols(artifact_text);
+    pub fn build_python(artifact: &str, artifact_text: &str, tree: &tree_sitter::Tree) -> Index {
+        let symbols = crate::tree::python::symbols(artifact_text, tree);
         let mut index = Index { artifact: artifact.to_string(), ..Index::default() };
         index.flags = symbols.iter().filter(|s| s.kind == SymbolKind::Flag).cloned().collect();
         index.add(symbols);
-        index.literals = crate::tree::python::string_literals(artifact_text);
+        index.literals = crate::tree::python::string_literals(artifact_text, tree);
         index.resolve_constant_defaults();
         index
     }

@@ -414,8 +414,9 @@ pub fn judge(t: &Typed, quantities: &[Quantity], literals: &[String]) -> Option<
 /// The texts of expanded markdown that reach the page, in order, each with the 1-based
 /// line where it starts: every paragraph, heading, list item and table cell (inline HTML,
 /// emphasis and escapes resolved, so `7.*0*%` and `7.0\%` read as typed), every HTML
-/// block's text and its `title`/`alt`/`aria-label` attributes, and link titles. Code and
-/// math are not text.
+/// block's text and its `title`/`alt`/`aria-label` attributes, link titles, and each
+/// formula (`$...$`, `$$...$$`: a number in a formula is typed like any other). Code is not
+/// text.
 pub fn markdown_texts(markdown: &str) -> Vec<(String, usize)> {
     use pulldown_cmark::{Event, Parser, Tag, TagEnd};
     let mut out: Vec<(String, usize)> = Vec::new();
@@ -456,7 +457,11 @@ pub fn markdown_texts(markdown: &str) -> Vec<(String, usize)> {
                 current.push_str(&t);
             }
             Event::SoftBreak | Event::HardBreak => current.push(' '),
-            Event::Code(_) | Event::InlineMath(_) | Event::DisplayMath(_) => current.push(' '),
+            Event::Code(_) => current.push(' '),
+            Event::InlineMath(m) | Event::DisplayMath(m) => {
+                current.push(' ');
+                out.push((m.to_string(), lines.locate(range.start).0));
+            }
             Event::InlineHtml(h) => current.push_str(&html_texts(&h).join(" ")),
             Event::Html(h) => {
                 let line = lines.locate(range.start).0;

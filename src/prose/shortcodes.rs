@@ -168,6 +168,24 @@ struct Files {
     cache: Arc<Mutex<BTreeMap<String, Result<String, String>>>>,
 }
 
+/// The data files `load_data` has read so far, by the path written: the text of each
+/// reaches the page through the templates that print its values, so the typed-number
+/// check reads them as it reads meta.yaml.
+#[derive(Debug, Clone, Default)]
+pub struct Loaded(Arc<Mutex<BTreeMap<String, (String, Value)>>>);
+
+impl Loaded {
+    /// Each data file read: its path as written, its text and its parsed value, in path
+    /// order.
+    pub fn files(&self) -> Vec<(String, String, Value)> {
+        let files = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        files
+            .iter()
+            .map(|(path, (text, value))| (path.clone(), text.clone(), value.clone()))
+            .collect()
+    }
+}
+
 impl Files {
     fn read(&self, function: &str, path: &str) -> tera::Result<String> {
         let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
@@ -315,9 +333,13 @@ pub fn check_svg(text: &str) -> Result<(), String> {
 }
 
 /// The tera instance a chapter's prose and templates are rendered with: the bindings'
-/// filters and `claim`, the functions above, and the chapter's templates. A template that
-/// does not parse is an error naming it.
-pub fn tera(chapter: &Chapter, templates: &Templates) -> Result<tera::Tera, (PathBuf, String)> {
+/// filters and `claim`, the functions above, and the chapter's templates; and the record
+/// of the data files its `load_data` reads. A template that does not parse is an error
+/// naming it.
+pub fn tera(
+    chapter: &Chapter,
+    templates: &Templates,
+) -> Result<(tera::Tera, Loaded), (PathBuf, String)> {
     let mut tera = bindings::tera();
     tera.autoescape_on(vec![".html"]);
     // Every value a section prints is marked as printed from data; what a `| safe` print
@@ -351,17 +373,22 @@ pub fn tera(chapter: &Chapter, templates: &Templates) -> Result<tera::Tera, (Pat
     crate::page::embed::register(&mut tera, chapter);
     let files = Files { chapter: chapter.clone(), cache: Arc::default() };
     let f = files.clone();
+    let loaded = Loaded::default();
+    let record = loaded.clone();
     tera.register_function("load_data", move |a: &Args| {
         let path = str_arg("load_data", a, "path")?;
         let text = f.read("load_data", path)?;
         let bad = |e: String| tera::Error::msg(format!("`load_data`: {path}: {e}"));
-        if path.ends_with(".json") {
-            serde_json::from_str(&text).map_err(|e| bad(e.to_string()))
+        let value: Value = if path.ends_with(".json") {
+            serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?
         } else if path.ends_with(".yaml") || path.ends_with(".yml") {
-            serde_yaml::from_str(&text).map_err(|e| bad(e.to_string()))
+            serde_yaml::from_str(&text).map_err(|e| bad(e.to_string()))?
         } else {
-            Err(bad("only .json, .yaml and .yml files can be loaded".to_string()))
-        }
+            return Err(bad("only .json, .yaml and .yml files can be loaded".to_string()));
+        };
+        let mut files = record.0.lock().unwrap_or_else(|e| e.into_inner());
+        files.insert(path.to_string(), (text, value.clone()));
+        Ok(value)
     });
     let f = files.clone();
     tera.register_function("inline_svg", move |a: &Args| {
@@ -384,7 +411,7 @@ pub fn tera(chapter: &Chapter, templates: &Templates) -> Result<tera::Tera, (Pat
             .ok_or_else(|| tera::Error::msg(format!("`markdown` needs a string, not {v}")))?;
         Ok(Value::String(markdown(text)))
     });
-    Ok(tera)
+    Ok((tera, loaded))
 }
 
 /// The names of the sections placed in `expanded`, in order of first appearance.

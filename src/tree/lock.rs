@@ -22,8 +22,8 @@
 
 use crate::located::LineError;
 use std::collections::BTreeMap;
-use std::io::{self, Write};
-use std::path::{Path, PathBuf};
+use std::io;
+use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
@@ -150,24 +150,6 @@ fn entry_line(text: &str, file: &str, region: &str) -> usize {
     1
 }
 
-/// Write `bytes` to `path` atomically: a temporary file in the same directory, then a
-/// rename over the target.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    let result = (|| {
-        let mut file = std::fs::File::create(&tmp)?;
-        file.write_all(bytes)?;
-        file.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
-}
-
 /// Write the lock for `snapshot` ([`Mode::Write`]), or compare it with the lock on disk
 /// and return what differs ([`Mode::Check`]; always empty in write mode).
 pub fn sync(snapshot: &Snapshot, mode: Mode) -> Result<Vec<Finding>, LockError> {
@@ -175,7 +157,7 @@ pub fn sync(snapshot: &Snapshot, mode: Mode) -> Result<Vec<Finding>, LockError> 
     let rel = snapshot.chapter.dir.join(LOCK_FILE);
     let abs = snapshot.chapter.root.join(&rel);
     if mode == Mode::Write {
-        write_atomic(&abs, computed.to_yaml().as_bytes())
+        crate::atomic::write(&abs, computed.to_yaml().as_bytes())
             .map_err(|source| LockError { path: rel, source })?;
         return Ok(Vec::new());
     }
@@ -337,15 +319,5 @@ mod tests {
         let LineError { line, .. } =
             Lock::parse("chapter: a\nregions: {}\nextra: 1\n").unwrap_err();
         assert_eq!(line, 3);
-    }
-
-    #[test]
-    fn write_atomic_replaces_the_file() {
-        let tmp = tempfile::tempdir().unwrap();
-        let path = tmp.path().join("f.lock");
-        write_atomic(&path, b"one").unwrap();
-        write_atomic(&path, b"two").unwrap();
-        assert_eq!(std::fs::read(&path).unwrap(), b"two");
-        assert_eq!(std::fs::read_dir(tmp.path()).unwrap().count(), 1);
     }
 }

@@ -1,7 +1,7 @@
 //! Reading Python code: the syntax tree from tree-sitter's Python grammar (which keeps
 //! comments, strings and every token with its position), and what the rules need from it.
 //!
-//! Entry points: [`parse`] (the tree, for any reader of Python), [`imports`] (every
+//! Entry points: [`parse`] (the tree, parsed once per file and handed to each reader of it), [`imports`] (every
 //! module a file imports), [`token_hash`] (the code fingerprint of a Python source) and
 //! [`symbols`] (what the prose's code references can name).
 
@@ -37,11 +37,10 @@ pub fn parse(source: &str) -> tree_sitter::Tree {
 /// `importlib.import_module("a")` with a literal name. Relative imports (`from . import
 /// x`, `from .a import b`) and `from __future__ import ...` name no installed module and
 /// are skipped; text in strings and comments is never an import.
-pub fn imports(source: &str) -> Vec<Import> {
-    let tree = parse(source);
+pub fn imports(source: &str, tree: &tree_sitter::Tree) -> Vec<Import> {
     let bytes = source.as_bytes();
     let mut out = Vec::new();
-    each_node(&tree, |node| match node.kind() {
+    each_node(tree, |node| match node.kind() {
         "import_statement" => {
             let mut names = node.walk();
             for name in node.children_by_field_name("name", &mut names) {
@@ -209,9 +208,8 @@ pub fn tokens(text: &str) -> Result<Vec<(String, usize)>, LineError> {
 /// (a method when inside a class), every `class`, every name assigned (a constant when
 /// it is SCREAMING_CASE at the top level), every parameter, and every argparse flag
 /// (`add_argument("--name", ..., default=VALUE)`) with its default's source text.
-pub fn symbols(text: &str) -> Vec<crate::tree::symbols::Symbol> {
+pub fn symbols(text: &str, tree: &tree_sitter::Tree) -> Vec<crate::tree::symbols::Symbol> {
     use crate::tree::symbols::{Symbol, SymbolKind};
-    let tree = parse(text);
     let bytes = text.as_bytes();
     let mut out = Vec::new();
     let symbol = |kind, name: &str, parent: Option<String>, node: tree_sitter::Node<'_>| Symbol {
@@ -237,7 +235,7 @@ pub fn symbols(text: &str) -> Vec<crate::tree::symbols::Symbol> {
         }
         None
     };
-    each_node(&tree, |node| {
+    each_node(tree, |node| {
         let name_of = |field: &str| {
             node.child_by_field_name(field).and_then(|n| n.utf8_text(bytes).ok().map(|t| (n, t)))
         };
@@ -361,11 +359,10 @@ fn string_value(node: tree_sitter::Node<'_>, bytes: &[u8]) -> Option<String> {
 
 /// Every plain string literal's value in Python source `text` (file names it reads or
 /// writes, for the prose's path references).
-pub fn string_literals(text: &str) -> std::collections::BTreeSet<String> {
-    let tree = parse(text);
+pub fn string_literals(text: &str, tree: &tree_sitter::Tree) -> std::collections::BTreeSet<String> {
     let bytes = text.as_bytes();
     let mut out = std::collections::BTreeSet::new();
-    each_node(&tree, |node| {
+    each_node(tree, |node| {
         if node.kind() == "string" {
             if let Some(v) = string_value(node, bytes) {
                 out.insert(v);
@@ -442,7 +439,7 @@ mod tests {
     use super::*;
 
     fn modules(source: &str) -> Vec<(String, usize)> {
-        imports(source).into_iter().map(|i| (i.module, i.line)).collect()
+        imports(source, &parse(source)).into_iter().map(|i| (i.module, i.line)).collect()
     }
 
     fn m(pairs: &[(&str, usize)]) -> Vec<(String, usize)> {
@@ -459,7 +456,8 @@ mod tests {
 
     #[test]
     fn from_imports_keep_their_names() {
-        let found = imports("from a.b import c, d as e\nfrom x import *\n");
+        let text = "from a.b import c, d as e\nfrom x import *\n";
+        let found = imports(text, &parse(text));
         assert_eq!(found[0].module, "a.b");
         assert_eq!(found[0].names, ["c", "d"]);
         assert_eq!((found[0].line, found[0].column), (1, 6));
@@ -479,7 +477,7 @@ mod tests {
     #[test]
     fn parenthesised_and_continued_imports() {
         let source = "from transformers import (\n    AutoModel,\n    # a comment\n    AutoTokenizer,\n)\nimport os, \\\n    gym\nfrom a \\\n    . b import c\n";
-        let found = imports(source);
+        let found = imports(source, &parse(source));
         assert_eq!(found[0].module, "transformers");
         assert_eq!(found[0].names, ["AutoModel", "AutoTokenizer"]);
         assert_eq!((found[1].module.as_str(), found[1].line), ("os", 6));
@@ -536,7 +534,10 @@ mod tests {
     fn symbols_name_defs_classes_constants_and_argparse_flags() {
         let source = "ROLLS = 10\nrate = 0.5\nclass Coin:\n    def flip(self, n):\n        heads = 0\n        return heads\n\ndef main(seed: int = 0):\n    p.add_argument(\"--flips\", type=int, default=400)\n    p.add_argument(\"--out\", default=\"out\")\n    p.add_argument(\"-v\", \"--verbose\", action=\"store_true\")\n";
         let found: Vec<(String, crate::tree::symbols::SymbolKind, Option<String>)> =
-            symbols(source).into_iter().map(|s| (s.name, s.kind, s.default)).collect();
+            symbols(source, &parse(source))
+                .into_iter()
+                .map(|s| (s.name, s.kind, s.default))
+                .collect();
         use crate::tree::symbols::SymbolKind as K;
         for want in [
             ("ROLLS".to_string(), K::Const, None),
@@ -552,12 +553,13 @@ mod tests {
         ] {
             assert!(found.contains(&want), "{want:?} in {found:?}");
         }
-        assert!(string_literals(source).contains("out"));
+        assert!(string_literals(source, &parse(source)).contains("out"));
     }
 
     #[test]
     fn columns_count_characters() {
-        let found = imports("é = 1; import gym\n");
+        let text = "é = 1; import gym\n";
+        let found = imports(text, &parse(text));
         assert_eq!((found[0].line, found[0].column), (1, 15));
     }
 }

@@ -149,7 +149,7 @@ pub fn new_chapter(opts: &NewChapter) -> Result<Created, NewError> {
             if let Some(parent) = path.parent() {
                 std::fs::create_dir_all(parent).map_err(io_err(parent))?;
             }
-            lock::write_atomic(&path, text.as_bytes()).map_err(io_err(&path))?;
+            crate::atomic::write(&path, text.as_bytes()).map_err(io_err(&path))?;
             written.push(rel.clone());
         }
         let chapter = chapter::load(&opts.root, &rel_dir)
@@ -167,7 +167,7 @@ pub fn new_chapter(opts: &NewChapter) -> Result<Created, NewError> {
     let listed = course_text.is_some();
     if let Some(text) = course_text {
         let path = opts.root.join(COURSE_FILE);
-        if let Err(e) = lock::write_atomic(&path, text.as_bytes()) {
+        if let Err(e) = crate::atomic::write(&path, text.as_bytes()) {
             let _ = std::fs::remove_dir_all(&dir);
             return Err(NewError::Io { path, source: e });
         }

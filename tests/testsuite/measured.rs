@@ -228,6 +228,8 @@ fn every_number_on_the_page_is_bound_small_or_declared() {
         ("the 90% CI", "90%"),
         ("24k frames", "24k"),
         ("before, BC got 11.5%", "11.5%"),
+        ("in a formula, $\\hat p = 0.075$", "0.075"),
+        ("$$p = 14/200$$", "14/200"),
     ];
     for (text, typed) in prose_cases {
         let tree = fixture();
@@ -264,6 +266,28 @@ fn every_number_on_the_page_is_bound_small_or_declared() {
     );
     let gate = tree.gate(&[]);
     assert_eq!(gate.code, 0, "{gate:?}");
+}
+
+/// A data file that a section loads is typed by hand, however plainly the section prints
+/// its values: its numbers are checked as meta.yaml's are.
+#[test]
+fn numbers_in_a_loaded_data_file_are_checked() {
+    let tree = fixture();
+    tree.write(
+        "chapter/ch-tiny/templates/facts.html",
+        "{%- set facts = load_data(path=\"data/facts.yaml\") %}<p>{{ facts.note }}</p>",
+    );
+    append(&tree, PROSE, "{{ section(name=\"facts.html\") }}");
+    tree.write("chapter/ch-tiny/data/facts.yaml", "# notes\nnote: a plain sentence\n");
+    let out = tree.gate(&[]);
+    assert_eq!(out.code, 0, "{out:?}");
+    tree.write("chapter/ch-tiny/data/facts.yaml", "# notes\nnote: BC reaches 7.5% here\n");
+    let (code, findings) = tree.findings();
+    assert_eq!(code, 1, "{findings:#?}");
+    let hit = findings.iter().find(|f| f["code"] == "unbound-number").expect("an unbound-number");
+    assert_eq!(hit["file"], "chapter/ch-tiny/data/facts.yaml", "{hit:#?}");
+    assert_eq!(hit["line"], 2, "{hit:#?}");
+    assert!(hit["message"].as_str().unwrap().contains("`7.5%`"), "{hit:#?}");
 }
 
 #[test]
