@@ -1,9 +1,9 @@
 // The live demo on the real chapter's page (templates/demo.html, demo/page.js) in headless
-// Chromium: drag the block to a far start, run BC and the selected round to their verdicts,
-// with no console error, at desktop and phone width; with JS off the demo stays hidden and
-// the poster shows. Also reports the demo's figures (time to the first interactive frame,
-// compute time of one 300-step rollout of both policies) as test diagnostics and in
-// target/demo-figures.json.
+// Chromium: drag the block to a far start (mouse, keyboard, and a finger on a touch screen),
+// run BC and the selected round to their verdicts, with no console error, at desktop and
+// phone width; with JS off the demo stays hidden and the poster shows. Also reports the
+// demo's figures (time to the first interactive frame, compute time of one 300-step
+// rollout of both policies) as test diagnostics and in target/demo-figures.json.
 //
 // Run after `cargo xtask render-chapter` (see page.test.js): node --test tests/browser/
 
@@ -37,8 +37,9 @@ async function ready(page) {
   await page.waitForSelector("#live-demo[data-state=ready]", { state: "visible", timeout: 20000 });
 }
 
-/// Drags the first pane's block to a far start (towards the upper-left corner).
-async function dragFar(page) {
+/// Where a drag of the first pane's block to a far start begins and ends, in CSS pixels:
+/// from inside the block to 80% of the way from the table's centre to its upper-left corner.
+async function farDrag(page) {
   await page.locator("#live-demo .demo-pane[data-policy=bc] svg").scrollIntoViewIfNeeded();
   // The bar's centre (midway between the outline's corners 0 and 6) is inside the block.
   const from = await page.evaluate(() => {
@@ -49,8 +50,28 @@ async function dragFar(page) {
     return [screen.x, screen.y];
   });
   const svg = await page.locator("#live-demo .demo-pane[data-policy=bc] svg").boundingBox();
-  // 80% of the way from the table's centre to its upper-left corner: far from the goal.
-  const to = [svg.x + svg.width * 0.18, svg.y + svg.height * 0.18];
+  return { from, to: [svg.x + svg.width * 0.18, svg.y + svg.height * 0.18] };
+}
+
+/// Drags the first pane's block to a far start with a finger: real touch events, which the
+/// browser turns into the pointer events the demo listens to.
+async function touchDragFar(page, context) {
+  const { from, to } = await farDrag(page);
+  const cdp = await context.newCDPSession(page);
+  const touch = (type, [x, y]) => cdp.send("Input.dispatchTouchEvent", {
+    type,
+    touchPoints: type === "touchEnd" ? [] : [{ x, y, id: 1 }],
+  });
+  await touch("touchStart", from);
+  for (let i = 1; i <= 10; i++) {
+    await touch("touchMove", [from[0] + ((to[0] - from[0]) * i) / 10, from[1] + ((to[1] - from[1]) * i) / 10]);
+  }
+  await touch("touchEnd", to);
+}
+
+/// Drags the first pane's block to a far start (towards the upper-left corner).
+async function dragFar(page) {
+  const { from, to } = await farDrag(page);
   await page.mouse.move(from[0], from[1]);
   await page.mouse.down();
   for (let i = 1; i <= 10; i++) {
@@ -97,6 +118,31 @@ for (const width of [1100, 390]) {
     }
   });
 }
+
+test("touch, phone width: the buttons turn the block, a finger drags it to a far start", async () => {
+  const { context, page, problems } = await support.open(browser, base + CHAPTER, { width: 390, touch: true });
+  try {
+    await ready(page);
+    const points = () => page.getAttribute("#live-demo .demo-pane[data-policy=bc] .demo-block", "points");
+    const unturned = await points();
+    await page.tap("#live-demo .demo-turn-left");
+    assert.notEqual(await points(), unturned, "the turn button did not turn the block");
+    const undragged = await points();
+    await touchDragFar(page, context);
+    assert.notEqual(await points(), undragged, "the finger did not move the block");
+    const where = await page.textContent("#live-demo .demo-where");
+    assert.match(where, /^Far start/, where);
+    // A finger lifts and comes back: Chromium's gesture detector takes a tap a few
+    // milliseconds after a drag for part of the same gesture, and makes no click of it.
+    await new Promise((resolve) => setTimeout(resolve, 800));
+    await page.selectOption("#live-demo .demo-speed", "10");
+    await page.tap("#live-demo .demo-run");
+    await page.waitForSelector("#live-demo[data-state=done]", { timeout: 60000 });
+    assert.deepEqual(problems, []);
+  } finally {
+    await context.close();
+  }
+});
 
 test("JS off: the demo stays hidden and the poster shows", async () => {
   const { context, page, problems } = await support.open(browser, base + CHAPTER, { js: false });

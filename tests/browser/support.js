@@ -49,12 +49,15 @@ async function serveStatic(root) {
   return { server, base: `http://127.0.0.1:${server.address().port}/` };
 }
 
-/// Open `url` with JS on or off at `width`; collect every problem while it loads.
-async function open(browser, url, { js = true, width = 1100 } = {}) {
+/// Open `url` with JS on or off at `width` (as a phone with a touch screen when `touch`);
+/// collect every problem while it loads.
+async function open(browser, url, { js = true, width = 1100, touch = false } = {}) {
   const context = await browser.newContext({
     javaScriptEnabled: js,
     viewport: { width, height: 900 },
     deviceScaleFactor: 1,
+    hasTouch: touch,
+    isMobile: touch,
   });
   const page = await context.newPage();
   const problems = [];
