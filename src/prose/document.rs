@@ -96,7 +96,9 @@ pub fn mark_prints(src: &str) -> String {
 
 /// `text` without the [`BOUND_OPEN`] and [`BOUND_CLOSE`] marks.
 pub fn unmark(text: &str) -> String {
-    text.chars().filter(|c| *c != BOUND_OPEN && *c != BOUND_CLOSE).collect()
+    // The standard library's search, not a loop over characters: a page can embed
+    // megabytes (a demo's module), and this runs on every page the gate checks.
+    text.replace(BOUND_OPEN, "").replace(BOUND_CLOSE, "")
 }
 
 /// A parsed `prose/chapter.md`.
