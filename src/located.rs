@@ -1,5 +1,8 @@
 //! An error at a line of a text: what the parsers of sources, locks and records return,
-//! before the caller knows which file (and so which finding) it belongs to.
+//! before the caller knows which file (and so which finding) it belongs to; and the same
+//! error once it does.
+
+use std::path::PathBuf;
 
 /// What is wrong at a 1-based line of a text.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -16,4 +19,21 @@ impl LineError {
     pub fn at(line: usize, message: impl Into<String>) -> LineError {
         LineError { line, message: message.into() }
     }
+
+    /// The error, in the file at `path`.
+    pub fn in_file(self, path: impl Into<PathBuf>) -> FileError {
+        FileError { path: path.into(), line: self.line, message: self.message }
+    }
+}
+
+/// What is wrong at a 1-based line of a file.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{}:{line}: {message}", path.display())]
+pub struct FileError {
+    /// The file, relative to the repository root.
+    pub path: PathBuf,
+    /// 1-based line.
+    pub line: usize,
+    /// What is wrong there.
+    pub message: String,
 }

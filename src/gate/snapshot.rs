@@ -7,7 +7,7 @@
 //!
 //! Entry point: [`take`].
 
-use crate::located::LineError;
+use crate::located::{FileError, LineError};
 use std::collections::{BTreeMap, BTreeSet};
 use std::io;
 use std::path::{Path, PathBuf};
@@ -322,18 +322,14 @@ fn read(chapter: Chapter, ledger: &Ledger, git: Option<Git>) -> Result<Snapshot,
     }
 
     // The chapter's templates, the data bindings, typed numbers and code references.
-    let templates = match Templates::load(&snap.chapter) {
-        Ok(templates) => templates,
+    let made = Templates::load(&snap.chapter).and_then(|templates| {
+        let (tera, loaded) = shortcodes::tera(&snap.chapter, &templates)?;
+        Ok((templates, tera, loaded))
+    });
+    let (templates, mut tera, loaded) = match made {
+        Ok(made) => made,
         Err(TemplateError::Io { path, source }) => return Err(SnapshotError::Io { path, source }),
         Err(TemplateError::Unusable { path, message }) => {
-            snap.push(path, 1, FindingKind::Prose(ProseErrorKind::Template { message }));
-            snap.prose = Some(prose);
-            return Ok(snap);
-        }
-    };
-    let (mut tera, loaded) = match shortcodes::tera(&snap.chapter, &templates) {
-        Ok(made) => made,
-        Err((path, message)) => {
             snap.push(path, 1, FindingKind::Prose(ProseErrorKind::Template { message }));
             snap.prose = Some(prose);
             return Ok(snap);
@@ -434,7 +430,7 @@ impl Snapshot {
         }
         match coderef::Index::build(&artifact, artifact_text, &sources, crates) {
             Ok(index) => Ok(Some(index)),
-            Err((path, line, message)) => {
+            Err(FileError { path, line, message }) => {
                 // A region's syntax is reported by its own finding; report the rest once.
                 if !self.findings.iter().any(|f| f.code() == "region-not-syntax") {
                     let message = format!(

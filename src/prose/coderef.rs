@@ -21,7 +21,7 @@
 //!
 //! Entry points: [`Index::build`] and [`check`].
 
-use crate::located::LineError;
+use crate::located::FileError;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
@@ -195,27 +195,24 @@ fn distance(a: &str, b: &str) -> usize {
 impl Index {
     /// Index the artifact (`artifact`, relative to the root, and its text) and the other
     /// Rust `sources` (path, text) of the chapter's code; `crates` are the names of the
-    /// chapter's own packages. A source that does not parse is an error: (path, line,
-    /// message).
+    /// chapter's own packages. A source that does not parse is an error at its line.
     pub fn build(
         artifact: &str,
         artifact_text: &str,
         sources: &[(String, String)],
         crates: impl IntoIterator<Item = String>,
-    ) -> Result<Index, (String, usize, String)> {
+    ) -> Result<Index, FileError> {
         let mut index = Index {
             artifact: artifact.to_string(),
             others: sources.len(),
             crates: crates.into_iter().map(|c| c.replace('-', "_")).collect(),
             ..Index::default()
         };
-        let symbols = symbols::symbols(artifact_text)
-            .map_err(|LineError { line: l, message: m }| (artifact.to_string(), l, m))?;
+        let symbols = symbols::symbols(artifact_text).map_err(|e| e.in_file(artifact))?;
         index.flags = symbols.iter().filter(|s| s.kind == SymbolKind::Flag).cloned().collect();
         index.add(symbols);
         for (path, text) in sources {
-            let mut symbols = symbols::symbols(text)
-                .map_err(|LineError { line: l, message: m }| (path.clone(), l, m))?;
+            let mut symbols = symbols::symbols(text).map_err(|e| e.in_file(path))?;
             // Only the artifact's own bindings and imports are the chapter's names.
             symbols.retain(|s| !matches!(s.kind, SymbolKind::Local | SymbolKind::Flag));
             index.add(symbols);

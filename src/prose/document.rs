@@ -96,9 +96,12 @@ pub fn mark_prints(src: &str) -> String {
 
 /// `text` without the [`BOUND_OPEN`] and [`BOUND_CLOSE`] marks.
 pub fn unmark(text: &str) -> String {
-    // The standard library's search, not a loop over characters: a page can embed
+    // Two searches for one character each, which the standard library runs with memchr,
+    // not a loop over characters (as one search for either would be): a page can embed
     // megabytes (a demo's module), and this runs on every page the gate checks.
-    text.replace(BOUND_OPEN, "").replace(BOUND_CLOSE, "")
+    #[allow(clippy::collapsible_str_replace)]
+    let text = text.replace(BOUND_OPEN, "").replace(BOUND_CLOSE, "");
+    text
 }
 
 /// A parsed `prose/chapter.md`.

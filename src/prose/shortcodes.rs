@@ -334,19 +334,23 @@ pub fn check_svg(text: &str) -> Result<(), String> {
 
 /// The tera instance a chapter's prose and templates are rendered with: the bindings'
 /// filters and `claim`, the functions above, and the chapter's templates; and the record
-/// of the data files its `load_data` reads. A template that does not parse is an error
-/// naming it.
+/// of the data files its `load_data` reads. A template that does not parse is
+/// [`TemplateError::Unusable`], naming it.
 pub fn tera(
     chapter: &Chapter,
     templates: &Templates,
-) -> Result<(tera::Tera, Loaded), (PathBuf, String)> {
+) -> Result<(tera::Tera, Loaded), TemplateError> {
     let mut tera = bindings::tera();
     tera.autoescape_on(vec![".html"]);
     // Every value a section prints is marked as printed from data; what a `| safe` print
     // shows (a file's text, markdown) is read by the typed-number check.
     for (name, (path, text)) in &templates.files {
-        tera.add_raw_template(name, &crate::prose::document::mark_prints(text))
-            .map_err(|e| (path.clone(), crate::prose::document::error_chain(&e)))?;
+        tera.add_raw_template(name, &crate::prose::document::mark_prints(text)).map_err(|e| {
+            TemplateError::Unusable {
+                path: path.clone(),
+                message: crate::prose::document::error_chain(&e),
+            }
+        })?;
     }
     let names: Vec<String> = templates.files.keys().cloned().collect();
     let dir = chapter.dir.join(TEMPLATES_DIR).display().to_string();
