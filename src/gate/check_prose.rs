@@ -13,7 +13,6 @@ use crate::prose::coderef;
 use crate::prose::document::{self as prose, DirectiveKind, Prose, ProseErrorKind};
 use crate::prose::numbers::{self, Found};
 use crate::prose::shortcodes::{self, Loaded, Templates};
-use crate::tree::chapter::META_FILE;
 
 impl Snapshot {
     /// The prose's bindings, claims, typed numbers and code references.
@@ -207,8 +206,7 @@ impl Snapshot {
             yaml_texts(value, &mut texts);
             strings.extend(texts.into_iter().map(|t| ("extra", format!("{key}: {t}"))));
         }
-        let meta_text =
-            std::fs::read_to_string(self.chapter.abs_dir().join(META_FILE)).unwrap_or_default();
+        let meta_text = &self.chapter.meta_text;
         for (key, text) in strings {
             for t in numbers::scan(&text) {
                 // meta.yaml cannot hold a binding: a number there is declared or not.

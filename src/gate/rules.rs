@@ -210,7 +210,17 @@ pub fn check(snapshot: &Snapshot, rules: &Rules) -> Result<Vec<Finding>, Snapsho
         }
         for rel in page_texts(chapter) {
             let path = chapter.dir.join(&rel);
-            let Some(text) = read_text(&chapter.root.join(&path))? else { continue };
+            // meta.yaml and the prose as the snapshot read them; the rest from disk.
+            let text = if rel == Path::new(crate::tree::chapter::META_FILE) {
+                Cow::Borrowed(chapter.meta_text.as_str())
+            } else if let Some(prose) =
+                snapshot.prose.as_ref().filter(|_| rel == Path::new(PROSE_FILE))
+            {
+                Cow::Borrowed(prose.source.as_str())
+            } else {
+                let Some(text) = read_text(&chapter.root.join(&path))? else { continue };
+                Cow::Owned(text)
+            };
             out.extend(residue(&path, &text, true));
             if rel.extension().is_some_and(|e| e == "yaml" || e == "yml") {
                 out.extend(omitted_but_present(&path, &text));

@@ -432,9 +432,11 @@ mod tests {
         write("chapter/common/env/src/lib.rs", "pub fn g() -> u32 { 1 }\n");
         write("chapter/x/demo/d.wasm", "module");
         write("chapter/x/demo/d.js", "script");
-        let meta = b"id: x\ntitle: X\nartifact: a.rs\nobjectives: [o]\n";
-        let meta = crate::tree::chapter::parse_meta(Path::new("meta.yaml"), meta).unwrap();
-        let chapter = Chapter { root: root.clone(), dir: PathBuf::from("chapter/x"), meta };
+        let meta_text = "id: x\ntitle: X\nartifact: a.rs\nobjectives: [o]\n".to_string();
+        let meta =
+            crate::tree::chapter::parse_meta(Path::new("meta.yaml"), meta_text.as_bytes()).unwrap();
+        let chapter =
+            Chapter { root: root.clone(), dir: PathBuf::from("chapter/x"), meta, meta_text };
         let now = sources(&root, Path::new("chapter/x/demo")).unwrap();
         let sha = |bytes: &str| Fingerprint::of(bytes).hex();
         let record = provenance(&now, "d.wasm", &sha("module"), "d.js", &sha("script"), "");

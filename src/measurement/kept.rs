@@ -130,10 +130,12 @@ mod tests {
         let mut record = measured::parse(&bytes, "ch4.2-corrections", 0).unwrap();
         // The real record keeps the chapter's own files: this chapter keeps only w.bin.
         record.provenance.kept.clear();
+        let meta_text =
+            "id: ch4.2-corrections\ntitle: T\nartifact: a.rs\nobjectives: [o]\nkeep: [w.bin]\n";
         let meta =
-            b"id: ch4.2-corrections\ntitle: T\nartifact: a.rs\nobjectives: [o]\nkeep: [w.bin]\n";
-        let meta = crate::tree::chapter::parse_meta(Path::new("meta.yaml"), meta).unwrap();
-        let chapter = Chapter { root: root.clone(), dir: PathBuf::from("ch"), meta };
+            crate::tree::chapter::parse_meta(Path::new("meta.yaml"), meta_text.as_bytes()).unwrap();
+        let meta_text = meta_text.to_string();
+        let chapter = Chapter { root: root.clone(), dir: PathBuf::from("ch"), meta, meta_text };
         std::fs::create_dir_all(root.join("ch/measured")).unwrap();
         assert_eq!(
             whats(&chapter, &record),

@@ -87,6 +87,8 @@ pub struct Chapter {
     pub dir: PathBuf,
     /// The parsed `meta.yaml`.
     pub meta: Meta,
+    /// The text of `meta.yaml`, as read once (for the lines of its keys and values).
+    pub meta_text: String,
 }
 
 /// A path written in a chapter, resolved and known to be inside the repository.
@@ -226,7 +228,8 @@ pub fn load(root: &Path, dir: &Path) -> Result<Chapter, ChapterError> {
     let text = std::fs::read(abs_dir.join(META_FILE))
         .map_err(|source| ChapterError::Io { path: meta_path.clone(), source })?;
     let meta = parse_meta(&meta_path, &text)?;
-    Ok(Chapter { root: root.to_path_buf(), dir: dir.to_path_buf(), meta })
+    let meta_text = String::from_utf8(text).unwrap_or_default();
+    Ok(Chapter { root: root.to_path_buf(), dir: dir.to_path_buf(), meta, meta_text })
 }
 
 /// Parse the text of a `meta.yaml` (`path` is used for messages).
@@ -360,10 +363,8 @@ impl Chapter {
 
     /// The 1-based line of `key:` in `meta.yaml` (1 if it cannot be found).
     pub fn meta_line(&self, key: &str) -> usize {
-        std::fs::read_to_string(self.abs_dir().join(META_FILE))
-            .ok()
-            .and_then(|t| t.lines().position(|l| l.starts_with(&format!("{key}:"))))
-            .map_or(1, |i| i + 1)
+        let prefix = format!("{key}:");
+        self.meta_text.lines().position(|l| l.starts_with(&prefix)).map_or(1, |i| i + 1)
     }
 
     /// Resolve `file`, written relative to the chapter directory, to a file inside the
@@ -487,6 +488,7 @@ mod tests {
             root,
             dir: PathBuf::from("chapter/c"),
             meta: parse_meta(Path::new("m"), GOOD.as_bytes()).unwrap(),
+            meta_text: GOOD.to_string(),
         }
     }
 
