@@ -14,7 +14,7 @@
 use std::{path::PathBuf, process::ExitCode, time::Instant};
 
 use clap::Parser;
-use nn::{Mlp, Trainer};
+use nn::{MinMax, Mlp, Trainer};
 use plumbing::ParallelProgressIterator;
 use plumbing::{at_least_one, in_range, in_unit_interval, progress, write_json};
 use pusht::env::{sample_start, side_stream};
@@ -135,34 +135,10 @@ fn bonferroni_z(m: usize) -> f64 {
 /// (state, expert action) pairs: what the policy is trained on. DAgger only ever appends.
 type Dataset = Vec<(Obs, Action)>;
 
-/// Per-dimension min/max scaling to [-1, 1], fitted on the BC demos and then frozen: every
-/// round's network sees the same coordinates, so rounds differ only in their data.
-#[derive(Clone, Copy)]
-struct Normalizer {
-    lo: [f32; OBS_DIM],
-    range: [f32; OBS_DIM],
-}
-
-impl Normalizer {
-    fn fit(data: &Dataset) -> Normalizer {
-        let (mut lo, mut hi) = ([f32::INFINITY; OBS_DIM], [f32::NEG_INFINITY; OBS_DIM]);
-        for (o, _) in data {
-            for d in 0..OBS_DIM {
-                (lo[d], hi[d]) = (lo[d].min(o[d]), hi[d].max(o[d]));
-            }
-        }
-        // The goal entries never change: give them range 1 instead of dividing by zero.
-        let range = std::array::from_fn(|d| match hi[d] - lo[d] {
-            span if span > 1e-6 => span,
-            _ => 1.0,
-        });
-        Normalizer { lo, range }
-    }
-
-    fn apply(&self, o: &Obs) -> Obs {
-        std::array::from_fn(|d| 2.0 * (o[d] - self.lo[d]) / self.range[d] - 1.0)
-    }
-}
+/// Per-dimension min/max scaling of the observation to [-1, 1], fitted on the BC demos and
+/// then frozen: every round's network sees the same coordinates, so rounds differ only in
+/// their data.
+type Normalizer = MinMax<OBS_DIM>;
 
 /// The reactive policy: normalised observation -> MLP(10 -> 256 -> 256 -> 2, ReLU) ->
 /// pusher velocity. No memory, no history: it sees only the current state.
@@ -246,15 +222,20 @@ fn run_episodes(what: &str, starts: &[u64], policy: Option<&Policy>, beta: f64) 
     runs.concat()
 }
 
+/// Whether `start` puts the block within `r_max` of the goal, where BC's demos begin.
+fn is_near(start: u64, args: &Args) -> bool {
+    let (block, _) = sample_start(start); // the start state, without the physics
+    block.x.hypot(block.y) <= args.r_max
+}
+
 /// BC's demos: expert episodes whose block starts within `r_max` of the goal. Far starts
 /// are skipped, which is exactly what leaves BC blind to them.
 fn collect_bc_demos(args: &Args) -> Dataset {
-    let near = |start: &u64| {
-        let (block, _) = sample_start(*start); // the start state, without the physics
-        block.x.hypot(block.y) <= args.r_max
-    };
     let candidates = (0..).map(|i| train_start(args.seed, 0, i));
-    let starts: Vec<u64> = candidates.filter(near).take(args.bc_demos).collect();
+    let starts: Vec<u64> = candidates
+        .filter(|&s| is_near(s, args))
+        .take(args.bc_demos)
+        .collect();
     run_episodes("BC demos", &starts, None, 1.0)
 }
 
@@ -268,31 +249,32 @@ fn dagger_rollout(policy: &Policy, round: u64, beta: f64, args: &Args) -> Datase
 }
 
 /// Successes over `n_seeds` suites of `eval_episodes` held-out starts from `split`, with
-/// the policy alone in control (no expert, no labels, only the count). Returns (k, n). The
-/// episodes run in lock step: each control step is one batched forward pass.
-fn eval_suites(policy: &Policy, split: u64, what: &str, args: &Args) -> (usize, usize) {
+/// the policy alone in control (no expert, no labels, only the outcomes). Returns each
+/// start with whether it succeeded. The episodes run in lock step: each control step is
+/// one batched forward pass.
+fn eval_suites(policy: &Policy, split: u64, what: &str, args: &Args) -> Vec<(u64, bool)> {
     let starts: Vec<u64> = (0..args.n_seeds as u64)
         .flat_map(|s| (0..args.eval_episodes as u64).map(move |e| eval_start(split, s, e)))
         .collect();
-    let mut live: Vec<PushTEnv> = starts.iter().map(|_| PushTEnv::new()).collect();
-    for (env, &start) in live.iter_mut().zip(&starts) {
-        env.reset(start);
+    let mut live: Vec<(u64, PushTEnv)> = starts.iter().map(|&s| (s, PushTEnv::new())).collect();
+    for (start, env) in live.iter_mut() {
+        env.reset(*start);
     }
     let bar = progress(what, starts.len());
-    let mut wins = 0;
+    let mut outcomes = Vec::with_capacity(starts.len());
     while !live.is_empty() {
-        let obs: Vec<Obs> = live.iter().map(PushTEnv::obs).collect();
+        let obs: Vec<Obs> = live.iter().map(|(_, env)| env.obs()).collect();
         let actions = policy.act(&obs);
-        let step = |(env, a): (&mut PushTEnv, Action)| env.step(a);
+        let step = |((_, env), a): (&mut (u64, PushTEnv), Action)| env.step(a);
         let steps: Vec<Step> = live.par_iter_mut().zip(actions).map(step).collect();
-        let ended = steps.iter().filter(|step| step.done);
-        wins += ended.clone().filter(|step| step.success).count();
-        bar.inc(ended.count() as u64);
-        // Keep the environments whose episode is not over.
-        let going = live.into_iter().zip(&steps).filter(|(_, step)| !step.done);
-        live = going.map(|(env, _)| env).collect();
+        // Record the episodes that are over; keep the others.
+        let (over, going): (Vec<_>, Vec<_>) =
+            live.into_iter().zip(steps).partition(|(_, s)| s.done);
+        outcomes.extend(over.iter().map(|((start, _), step)| (*start, step.success)));
+        bar.inc(over.len() as u64);
+        live = going.into_iter().map(|(pair, _)| pair).collect();
     }
-    (wins, starts.len())
+    outcomes
 }
 // --- endregion ---
 
@@ -305,6 +287,8 @@ struct Round {
     n: usize,
     rate: f64,
     wilson: [f64; 2],
+    far_k: usize,
+    far_n: usize,
     val_k: usize,
     val_n: usize,
     frames: usize,
@@ -316,10 +300,17 @@ struct Round {
 }
 
 fn evaluate(label: &str, policy: &Policy, frames: usize, bc: Option<&Round>, args: &Args) -> Round {
-    let ((k, n), (val_k, val_n)) = rayon::join(
+    let (test, val) = rayon::join(
         || eval_suites(policy, TEST_STARTS, "test", args),
         || eval_suites(policy, VAL_STARTS, "validation", args),
     );
+    let wins = |outcomes: &[(u64, bool)]| outcomes.iter().filter(|(_, won)| *won).count();
+    let ((k, n), (val_k, val_n)) = ((wins(&test), test.len()), (wins(&val), val.len()));
+    // The test starts beyond the demos' radius, where covariate shift bites.
+    let far: Vec<(u64, bool)> = test
+        .into_iter()
+        .filter(|&(s, _)| !is_near(s, args))
+        .collect();
     let rate = k as f64 / n as f64;
     let ci = wilson(k, n, Z95);
     let [lo, hi] = ci;
@@ -337,6 +328,8 @@ fn evaluate(label: &str, policy: &Policy, frames: usize, bc: Option<&Round>, arg
         n,
         rate,
         wilson: ci,
+        far_k: wins(&far),
+        far_n: far.len(),
         val_k,
         val_n,
         frames,
@@ -378,7 +371,7 @@ fn run() -> Result<(), String> {
     // --- region: loop ---
     // BEHAVIOUR CLONING: expert demos from near starts only, one supervised fit.
     let mut data = collect_bc_demos(&args);
-    let norm = Normalizer::fit(&data);
+    let norm = Normalizer::fit(data.iter().map(|(o, _)| o));
     let mut policy = train(&data, norm, &args);
     println!("round      test k/n     rate   95% Wilson CI     val k/n    frames");
     let mut rounds = vec![evaluate("BC", &policy, data.len(), None, &args)];

@@ -13,7 +13,7 @@
 
 use std::path::Path;
 
-use nn::Mlp;
+use nn::{MinMax, Mlp};
 use pusht::{Expert, Obs, Pose, PushTEnv, Step, ACT_DIM, OBS_DIM};
 
 /// Length of [`Demo::state`].
@@ -32,8 +32,7 @@ pub const NO_POLICY: i32 = -1;
 #[derive(Clone, Debug)]
 pub struct Policy {
     net: Mlp,
-    lo: [f32; OBS_DIM],
-    range: [f32; OBS_DIM],
+    scale: MinMax<OBS_DIM>,
     /// The weights file's `round` metadata (e.g. "BC", "DAgger 2"), or empty.
     pub round: String,
 }
@@ -67,16 +66,14 @@ impl Policy {
         let round = round.map(|(_, v)| v.clone()).unwrap_or_default();
         Ok(Policy {
             net: loaded.mlp,
-            lo,
-            range,
+            scale: MinMax { lo, range },
             round,
         })
     }
 
     /// The action for one observation, exactly as the artifact computes it.
     pub fn act(&self, obs: &Obs) -> [f32; ACT_DIM] {
-        let x: Obs = std::array::from_fn(|d| 2.0 * (obs[d] - self.lo[d]) / self.range[d] - 1.0);
-        let y = self.net.forward(&x, 1);
+        let y = self.net.forward(&self.scale.apply(obs), 1);
         [y[0], y[1]]
     }
 }

@@ -1,6 +1,6 @@
 //! The network arithmetic the chapters train: a small f32 MLP with
-//! hand-written backprop, MSE loss, Adam, PyTorch-style initialisation and
-//! safetensors save/load.
+//! hand-written backprop, MSE loss, Adam, PyTorch-style initialisation,
+//! min/max input scaling and safetensors save/load.
 //!
 //! Every matrix product is `gemm::matmul`, whose every element is the sum of
 //! its products in index order, so its bits do not depend on the CPU's vector
@@ -31,10 +31,12 @@ mod error;
 mod gemm;
 mod mlp;
 mod safetensors;
+mod scale;
 mod train;
 
 pub use backprop::mse_grad;
 pub use error::NnError;
 pub use mlp::Mlp;
 pub use safetensors::Loaded;
+pub use scale::MinMax;
 pub use train::{Trainer, ADAM_BETA1, ADAM_BETA2, ADAM_EPS};
