@@ -50,78 +50,115 @@ pub(crate) fn matmul(a: &[f32], av: View, b: &[f32], bv: View, c: &mut [f32]) {
     assert!(bv.extent() <= b.len(), "matmul: `b` is too short for its view");
     assert!(m * n <= c.len(), "matmul: `c` is too short for {m}×{n}");
     let c = &mut c[..m * n];
-    if n == 0 {
+    if k == 0 {
+        c.fill(0.0); // every sum is empty
         return;
     }
-    // The rows of `b` contiguous, so the inner loops read adjacent memory: any other
-    // layout is copied once into row-major order (k·n values, few next to m·k·n products).
-    let packed: Vec<f32>;
-    let b_rows: &[f32] = if bv.col_stride == 1 && bv.row_stride == n {
-        &b[..k * n]
-    } else {
-        let mut rows = vec![0.0f32; k * n];
-        for (p, row) in rows.chunks_exact_mut(n).enumerate() {
-            for (j, b_pj) in row.iter_mut().enumerate() {
-                *b_pj = b[p * bv.row_stride + j * bv.col_stride];
-            }
-        }
-        packed = rows;
-        &packed
-    };
+    if m == 0 || n == 0 {
+        return;
+    }
+    let a_panels = pack_a(a, av);
+    let b_panels = pack_b(b, bv);
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx") {
         // SAFETY: the CPU has AVX, the only feature `product_avx` is compiled for.
-        unsafe { product_avx(a, av, b_rows, c, k, n) };
+        unsafe { product_avx(&a_panels, &b_panels, c, m, k, n) };
         return;
     }
-    product(a, av, b_rows, c, k, n);
+    product(&a_panels, &b_panels, c, m, k, n);
+}
+
+/// Rows of the block of `c` whose sums [`product`] keeps in registers.
+const MR: usize = 6;
+/// Columns of that block: two AVX registers of eight lanes.
+const NR: usize = 16;
+
+/// `a` as panels of `MR` rows, one after the other: panel `i` holds, for each `p`, the
+/// values `a[MR·i + r][p]` side by side (`r = 0..MR`), zeros past the last row.
+fn pack_a(a: &[f32], av: View) -> Vec<[f32; MR]> {
+    let (m, k) = (av.rows, av.cols);
+    let mut panels = vec![[0.0f32; MR]; m.div_ceil(MR) * k];
+    for (i, panel) in panels.chunks_exact_mut(k).enumerate() {
+        let rows = MR.min(m - i * MR);
+        let first = i * MR * av.row_stride;
+        // Read `a` in the order it is stored: along a stored row, or, for a transposed
+        // matrix, `MR` adjacent values per `p`.
+        if av.col_stride == 1 {
+            for r in 0..rows {
+                let row = first + r * av.row_stride;
+                for (a_p, &v) in panel.iter_mut().zip(&a[row..row + k]) {
+                    a_p[r] = v;
+                }
+            }
+        } else {
+            for (p, a_p) in panel.iter_mut().enumerate() {
+                let at = first + p * av.col_stride;
+                for (r, a_rp) in a_p.iter_mut().enumerate().take(rows) {
+                    *a_rp = a[at + r * av.row_stride];
+                }
+            }
+        }
+    }
+    panels
+}
+
+/// `b` as panels of `NR` columns: panel `j` holds, for each `p`, the values
+/// `b[p][NR·j + c]` side by side (`c = 0..NR`), zeros past the last column. Every
+/// panel is read whole for each panel of `a`, so it is small enough to stay in the
+/// L1 cache (k·NR values), and read in the order it is stored.
+fn pack_b(b: &[f32], bv: View) -> Vec<[f32; NR]> {
+    let (k, n) = (bv.rows, bv.cols);
+    let mut panels = vec![[0.0f32; NR]; n.div_ceil(NR) * k];
+    for (j, panel) in panels.chunks_exact_mut(k).enumerate() {
+        let cols = NR.min(n - j * NR);
+        if bv.col_stride == 1 {
+            for (p, b_p) in panel.iter_mut().enumerate() {
+                let row = p * bv.row_stride + j * NR;
+                b_p[..cols].copy_from_slice(&b[row..row + cols]);
+            }
+        } else {
+            // A transposed matrix: each column of the view is a stored row, read in order.
+            for col in 0..cols {
+                let start = (j * NR + col) * bv.col_stride;
+                for (p, b_p) in panel.iter_mut().enumerate() {
+                    b_p[col] = b[start + p * bv.row_stride];
+                }
+            }
+        }
+    }
+    panels
 }
 
 /// [`product`] compiled for AVX: the same operations in the same order, eight lanes wide.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-unsafe fn product_avx(a: &[f32], av: View, b: &[f32], c: &mut [f32], k: usize, n: usize) {
-    product(a, av, b, c, k, n);
+unsafe fn product_avx(
+    a: &[[f32; MR]],
+    b: &[[f32; NR]],
+    c: &mut [f32],
+    m: usize,
+    k: usize,
+    n: usize,
+) {
+    product(a, b, c, m, k, n);
 }
 
 /// `c` computed in blocks of `MR` rows × `NR` columns whose sums stay in registers while
-/// `p` runs over `k`. The block's `MR` rows of `a` are first copied side by side, so each
-/// step of `p` reads `MR` adjacent values of `a` and `NR` adjacent values of `b`.
+/// `p` runs over `k`, from the packed panels: each step of `p` reads `MR` adjacent values
+/// of `a` and `NR` adjacent values of `b`. A panel of `b` is used for every panel of `a`
+/// before the next, so it is read from the L1 cache. Lanes past the last row or column
+/// sum the zeros of the padding and are never stored.
 #[inline(always)]
-fn product(a: &[f32], av: View, b: &[f32], c: &mut [f32], k: usize, n: usize) {
-    const MR: usize = 6;
-    const NR: usize = 16;
-    let m = av.rows;
-    // Rows past the end of `a` are zeros: their sums are computed and never stored.
-    let mut a_block = vec![[0.0f32; MR]; k];
-    for i0 in (0..m).step_by(MR) {
-        let rows = MR.min(m - i0);
-        for (p, a_p) in a_block.iter_mut().enumerate() {
-            for (r, a_rp) in a_p.iter_mut().enumerate() {
-                *a_rp =
-                    if r < rows { a[(i0 + r) * av.row_stride + p * av.col_stride] } else { 0.0 };
-            }
-        }
-        for j0 in (0..n).step_by(NR) {
-            let cols = NR.min(n - j0);
+fn product(a: &[[f32; MR]], b: &[[f32; NR]], c: &mut [f32], m: usize, k: usize, n: usize) {
+    for (j, b_panel) in b.chunks_exact(k).enumerate() {
+        let (j0, cols) = (j * NR, NR.min(n - j * NR));
+        for (i, a_panel) in a.chunks_exact(k).enumerate() {
+            let (i0, rows) = (i * MR, MR.min(m - i * MR));
             let mut acc = [[0.0f32; NR]; MR];
-            if cols == NR {
-                for (a_p, b_row) in a_block.iter().zip(b.chunks_exact(n)) {
-                    let b_seg: &[f32; NR] = b_row[j0..j0 + NR].try_into().expect("NR columns");
-                    for (acc_r, &a_rp) in acc.iter_mut().zip(a_p) {
-                        for (sum, &b_pj) in acc_r.iter_mut().zip(b_seg) {
-                            *sum += a_rp * b_pj;
-                        }
-                    }
-                }
-            } else {
-                // The last, narrower column block: the same sums, fewer lanes.
-                for (a_p, b_row) in a_block.iter().zip(b.chunks_exact(n)) {
-                    let b_seg = &b_row[j0..j0 + cols];
-                    for (acc_r, &a_rp) in acc.iter_mut().zip(a_p) {
-                        for (sum, &b_pj) in acc_r.iter_mut().zip(b_seg) {
-                            *sum += a_rp * b_pj;
-                        }
+            for (a_p, b_p) in a_panel.iter().zip(b_panel) {
+                for (acc_r, &a_rp) in acc.iter_mut().zip(a_p) {
+                    for (sum, &b_pj) in acc_r.iter_mut().zip(b_p) {
+                        *sum += a_rp * b_pj;
                     }
                 }
             }
@@ -210,9 +247,10 @@ mod tests {
         let (m, k, n) = (12, 64, 48);
         let (a, b) = (values(m * k, 3), values(k * n, 4));
         let (mut plain, mut avx) = (vec![0.0; m * n], vec![0.0; m * n]);
-        product(&a, View::rows(m, k), &b, &mut plain, k, n);
+        let (ap, bp) = (pack_a(&a, View::rows(m, k)), pack_b(&b, View::rows(k, n)));
+        product(&ap, &bp, &mut plain, m, k, n);
         // SAFETY: the CPU has AVX (checked above).
-        unsafe { product_avx(&a, View::rows(m, k), &b, &mut avx, k, n) };
+        unsafe { product_avx(&ap, &bp, &mut avx, m, k, n) };
         assert!(plain.iter().zip(&avx).all(|(x, y)| x.to_bits() == y.to_bits()));
     }
 
