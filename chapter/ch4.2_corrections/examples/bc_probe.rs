@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! cargo run --release -p dagger --example bc_probe -- [--seed S] [--demos N]
-//!     [--epochs E] [--lr LR]
+//!     [--epochs E] [--lr LR] [--val-episodes K]
 //! ```
 //!
 //! It does what the chapter's BC step does with `--r-max 0.24` (N expert demos from the
@@ -12,7 +12,12 @@
 //! as it falls, the loss the expert's own labels leave (how much a state-only fit must
 //! average), and, for each validation episode the clone fails, where it got stuck. It never
 //! looks at the test split. `--epochs` and `--lr` vary the training to see whether the
-//! ceiling is the training's or the data's.
+//! ceiling is the training's or the data's. `--val-episodes K` evaluates K episodes per
+//! validation suite instead of the chapter's 10 (more validation starts of the same split,
+//! for a finer comparison of experts). For the clone's stalls against the block it prints
+//! what the expert would do there and what the clone does; with `BC_PROBE_LIST` set it lists
+//! them, and with `BC_PROBE_CONTACT` set it tabulates the demos' labels where the pusher
+//! touches the block (by 6 mm cell of the block's frame: how much they cancel).
 
 use nn::{Mlp, Trainer};
 use pusht::{Action, Expert, Obs, PushTEnv, ACT_DIM, ANG_TOL, OBS_DIM, POS_TOL};
@@ -30,6 +35,8 @@ struct Config {
     demos: usize,
     epochs: usize,
     lr: f32,
+    /// Validation episodes per suite (the chapter uses 10).
+    val_episodes: u64,
 }
 
 fn main() {
@@ -38,12 +45,13 @@ fn main() {
         demos: 400,
         epochs: 300,
         lr: 1e-3,
+        val_episodes: 10,
     };
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         let value = args.next().unwrap_or_default();
         let bad = |what: &str| -> ! {
-            eprintln!("error: {a} takes {what}\nusage: bc_probe [--seed S] [--demos N] [--epochs E] [--lr LR]");
+            eprintln!("error: {a} takes {what}\nusage: bc_probe [--seed S] [--demos N] [--epochs E] [--lr LR] [--val-episodes K]");
             std::process::exit(2)
         };
         match a.as_str() {
@@ -69,6 +77,13 @@ fn main() {
                     .filter(|&x: &f32| x > 0.0)
                     .unwrap_or_else(|| bad("a positive number"))
             }
+            "--val-episodes" => {
+                c.val_episodes = value
+                    .parse()
+                    .ok()
+                    .filter(|&n| n > 0 && n < 1000)
+                    .unwrap_or_else(|| bad("a count in 1..1000"))
+            }
             _ => bad("nothing: unknown argument"),
         }
     }
@@ -93,6 +108,9 @@ fn main() {
         "label variance (MSE of predicting the mean action): {:.5}",
         label_variance(&data)
     );
+    if std::env::var_os("BC_PROBE_CONTACT").is_some() {
+        contact_labels(&data);
+    }
     let (norm_lo, norm_range) = fit_norm(&data);
     let norm = |o: &Obs| -> Obs {
         std::array::from_fn(|d| 2.0 * (o[d] - norm_lo[d]) / norm_range[d] - 1.0)
@@ -109,7 +127,7 @@ fn main() {
     println!("final training MSE over all frames: {mse:.5}");
 
     let val: Vec<u64> = (0..20u64)
-        .flat_map(|s| (0..10u64).map(move |e| VAL_STARTS + s * 1000 + e))
+        .flat_map(|s| (0..c.val_episodes).map(move |e| VAL_STARTS + s * 1000 + e))
         .collect();
     let outcomes: Vec<Outcome> = val.par_iter().map(|&s| rollout(&net, &norm, s)).collect();
     let wins = outcomes.iter().filter(|o| o.success).count();
@@ -132,6 +150,51 @@ fn main() {
         .filter(|o| !o.success && o.stalled && o.touching)
         .count();
     println!("stalled failures with the pusher against the block at the end: {touching}");
+    // What the clone answers where it stalls against the block, next to the expert.
+    let stuck: Vec<&Outcome> = outcomes
+        .iter()
+        .filter(|o| !o.success && o.stalled && o.touching)
+        .collect();
+    let mut by_phase = std::collections::BTreeMap::<&str, Vec<&Outcome>>::new();
+    for o in &stuck {
+        by_phase.entry(o.last_phase).or_default().push(o);
+    }
+    for (phase, os) in by_phase {
+        let med = |f: &dyn Fn(&Outcome) -> f32| {
+            let mut v: Vec<f32> = os.iter().map(|o| f(o)).collect();
+            v.sort_by(f32::total_cmp);
+            v[v.len() / 2]
+        };
+        let norm2 = |a: Action| a[0].hypot(a[1]);
+        println!(
+            "  stalled, expert would {phase:<8} {:>4}: median |expert| {:.3}, |clone| {:.3}, \
+             clone along expert {:.3} m/s",
+            os.len(),
+            med(&|o| norm2(o.last_expert)),
+            med(&|o| norm2(o.last_clone)),
+            med(&|o| {
+                let e = o.last_expert;
+                (o.last_clone[0] * e[0] + o.last_clone[1] * e[1]) / norm2(e).max(1e-6)
+            }),
+        );
+    }
+    if std::env::var_os("BC_PROBE_LIST").is_some() {
+        for o in stuck.iter().take(40) {
+            let ob = o.last_obs;
+            let pose = pusht::Pose {
+                x: ob[2],
+                y: ob[3],
+                yaw: ob[4].atan2(ob[5]),
+            };
+            let l = pusht::geom::to_local(pose, [ob[0], ob[1]]);
+            let g = pusht::geom::to_local(pose, [0.0, 0.0]);
+            println!(
+                "    block ({:+.3},{:+.3},{:+.2}) pusher local ({:+.3},{:+.3}) goal local ({:+.3},{:+.3}) expert {:<8} ({:+.2},{:+.2}) clone ({:+.3},{:+.3})",
+                pose.x, pose.y, pose.yaw, l[0], l[1], g[0], g[1], o.last_phase,
+                o.last_expert[0], o.last_expert[1], o.last_clone[0], o.last_clone[1]
+            );
+        }
+    }
     let was_in = outcomes.iter().filter(|o| !o.success && o.entered).count();
     println!("failures that entered both tolerances at some step but did not hold 5: {was_in}");
 }
@@ -218,6 +281,11 @@ struct Outcome {
     touching: bool,
     min_both_pos: f32,
     entered: bool,
+    /// At the last step: the expert's phase, its action, and the clone's.
+    last_phase: &'static str,
+    last_expert: Action,
+    last_clone: Action,
+    last_obs: Obs,
 }
 
 impl Outcome {
@@ -245,8 +313,11 @@ fn rollout(net: &Mlp, norm: &dyn Fn(&Obs) -> Obs, start: u64) -> Outcome {
     let mut obs = env.reset(start);
     let mut trail = Vec::new();
     let (mut min_both_pos, mut entered) = (f32::INFINITY, false);
+    let mut expert = Expert::new();
     loop {
         let y = net.forward(&norm(&obs), 1);
+        let last_expert = expert.act(&obs);
+        let (last_phase, last_clone) = (expert.phase(), [y[0], y[1]]);
         let step = env.step([y[0], y[1]]);
         let b = env.block_pose();
         trail.push([b.x, b.y]);
@@ -264,8 +335,53 @@ fn rollout(net: &Mlp, norm: &dyn Fn(&Obs) -> Obs, start: u64) -> Outcome {
                     < pusht::geom::PUSHER_RADIUS + 0.005,
                 min_both_pos,
                 entered,
+                last_phase,
+                last_expert,
+                last_clone,
+                last_obs: obs,
             };
         }
         obs = step.obs;
+    }
+}
+
+/// Where the demos' pusher touches the block (block frame, 4 mm cells), and how much the
+/// labels there cancel: |mean label| against mean |label|.
+fn contact_labels(data: &[(Obs, Action)]) {
+    let mut cells = std::collections::BTreeMap::<(i32, i32), (usize, [f32; 2], f32)>::new();
+    for (o, a) in data {
+        let pose = pusht::Pose {
+            x: o[2],
+            y: o[3],
+            yaw: o[4].atan2(o[5]),
+        };
+        if pusht::geom::distance_to_block(pose, [o[0], o[1]]) > pusht::geom::PUSHER_RADIUS + 0.003 {
+            continue;
+        }
+        let l = pusht::geom::to_local(pose, [o[0], o[1]]);
+        let (s, c) = (-pose.yaw).sin_cos();
+        let al = [c * a[0] - s * a[1], s * a[0] + c * a[1]];
+        let key = ((l[0] / 0.006).round() as i32, (l[1] / 0.006).round() as i32);
+        let e = cells.entry(key).or_insert((0, [0.0; 2], 0.0));
+        e.0 += 1;
+        e.1[0] += al[0];
+        e.1[1] += al[1];
+        e.2 += a[0].hypot(a[1]);
+    }
+    println!("contact frames by block-frame cell (6 mm): n, mean local label, mean |label|");
+    for ((x, y), (n, m, norm)) in cells {
+        if n < 30 {
+            continue;
+        }
+        let k = n as f32;
+        println!(
+            "  ({:+.3},{:+.3}) {n:>5}  mean ({:+.3},{:+.3}) |mean| {:.3} mean| | {:.3}",
+            x as f32 * 0.006,
+            y as f32 * 0.006,
+            m[0] / k,
+            m[1] / k,
+            (m[0] / k).hypot(m[1] / k),
+            norm / k
+        );
     }
 }

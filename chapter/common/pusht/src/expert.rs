@@ -15,7 +15,12 @@
 //!   going around a safety circle about the block's centre of mass when the straight way is
 //!   blocked (counter-clockwise unless a wall shuts that way: always the same way round, so
 //!   that nearly equal states never get opposite commands), and never commanding the pusher
-//!   into a wall.
+//!   into a wall. A pusher touching the block slides along its surface, counter-clockwise,
+//!   instead of backing off it (backing off is the opposite of the push next to it, and a
+//!   clone averages the two into resting against the block). Turns push the bar's flat top,
+//!   not its underside by the stem, unless the goal lies on the stem's side: from below,
+//!   the pusher ends up in the notch between bar and stem, where strokes end and begin in
+//!   nearly the same state.
 //! - **PUSH** when the pusher is on the push's line just behind its contact point, or
 //!   already touching the block within a few centimetres of that line: move along the line
 //!   at a speed matched to the distance (or angle) still to go, with a proportional
@@ -38,6 +43,10 @@ use crate::{Action, Obs, Pose, ANG_TOL, POS_TOL};
 
 /// Above this position error (m) the expert translates the block toward the goal.
 pub const FAR_DIST: f32 = 0.045;
+/// The expert holds still once both errors are below these (m, rad), a margin inside the
+/// tolerances.
+const HOLD_POS: f32 = 0.9 * POS_TOL;
+const HOLD_YAW: f32 = 0.9 * ANG_TOL;
 /// A pusher this close (m) to the block's surface, beyond its radius, touches it.
 const CONTACT_TOL: f32 = 0.004;
 /// A pusher touching the block this far (m) off the push's line still pushes.
@@ -58,10 +67,17 @@ const V_PUSH_CLOSE: f32 = 0.3;
 /// slower push would leave block and pusher at rest for good.
 const V_PUSH_MIN: f32 = 0.14;
 const V_TURN_MIN: f32 = 0.1;
+/// A turn pushes the bar from the stem's side only when the goal lies at least this far
+/// (m) beyond the bar's centre on that side (see [`below_allowed`]).
+const BELOW_GOAL_Y: f32 = 0.025;
 /// Radius of the safety circle about the block's centre of mass (m).
 const SAFETY_RADIUS: f32 = 0.11;
-/// Sideways speed (m/s) of a pusher backing off the block, toward the staging point.
-const BACK_SLIDE: f32 = 0.1;
+/// Speed (m/s) of a pusher sliding along the block's surface to leave it.
+const SLIDE_SPEED: f32 = 0.2;
+/// The gap (m) a sliding pusher keeps from the block's surface, and the fastest (m/s) it
+/// moves out to keep it.
+const SLIDE_GAP: f32 = 0.003;
+const SLIDE_OUT_MAX: f32 = 0.05;
 /// How far behind the contact the approach stops (m).
 const STANDOFF: f32 = 0.025;
 /// Sideways shift of the translating push line per radian of yaw error (m/rad).
@@ -255,7 +271,7 @@ impl Expert {
 /// The expert's decision, from the view alone: hold inside the tolerances; otherwise plan
 /// the push the state calls for, and push if the pusher is on it, else approach it.
 fn decide(v: &View) -> (Action, Phase) {
-    if v.pos_err < 0.9 * POS_TOL && v.yaw_err.abs() < 0.9 * ANG_TOL {
+    if v.pos_err < HOLD_POS && v.yaw_err.abs() < HOLD_YAW {
         return ([0.0, 0.0], Phase::Hold);
     }
     let kind = wanted_kind(v);
@@ -290,7 +306,7 @@ fn decide(v: &View) -> (Action, Phase) {
 fn wanted_kind(v: &View) -> Kind {
     let turn = if v.yaw_err > 0.0 { -1 } else { 1 };
     let turning = pressing_tip(v, turn);
-    let (reach, done) = if turning { (TURN_REACH, TURN_DONE) } else { (FAR_DIST, 0.9 * ANG_TOL) };
+    let (reach, done) = if turning { (TURN_REACH, TURN_DONE) } else { (FAR_DIST, HOLD_YAW) };
     if v.pos_err <= reach && v.yaw_err.abs() > done {
         Kind::Rotate(turn)
     } else {
@@ -304,10 +320,22 @@ fn pressing_tip(v: &View, turn: i8) -> bool {
     let l = v.local_point(v.pusher);
     let tip: i8 = if l[0] > 0.0 { 1 } else { -1 };
     let push_y = f32::from(turn) * f32::from(tip);
+    if push_y > 0.0 && !below_allowed(v) {
+        return false;
+    }
     // Against the bar's face on that side (not the stem's), between the stem and the tip.
     let gap = -push_y * l[1] - BAR_HALF[1];
     let on_face = gap > 0.0 && gap < PUSHER_RADIUS + CONTACT_TOL;
     on_face && l[0].abs() > STEM_HALF[0] + PUSHER_RADIUS && l[0].abs() < BAR_HALF[0] + 0.005
+}
+
+/// Whether a turn may push the bar from below, from the stem's side: only when that push
+/// also carries the block toward the goal. Otherwise turns push from the bar's flat top.
+/// Pushed from below, the bar slides over the pusher into the notch between bar and stem,
+/// where one stroke ends and the next begins in nearly the same state: their labels
+/// average out in a clone, which then rests in the notch.
+fn below_allowed(v: &View) -> bool {
+    v.local_point([v.goal.x, v.goal.y])[1] > BELOW_GOAL_Y
 }
 
 /// Plans a push of `kind`. A turn uses the tip the pusher reaches soonest (with a bonus for
@@ -319,6 +347,9 @@ fn plan_stroke(v: &View, kind: Kind) -> Option<Plan> {
         Kind::Rotate(turn) => {
             let mut best: Option<(Plan, f32)> = None;
             for t in [1, -1] {
+                if f32::from(turn) * f32::from(t) > 0.0 && !below_allowed(v) {
+                    continue;
+                }
                 let Some(plan) = plan_rotate(v, turn, t) else {
                     continue;
                 };
@@ -560,25 +591,32 @@ fn approach_action(v: &View, plan: &Plan) -> Action {
     // Keep off the walls, but let the pusher reach a staging point a wall crowds.
     let margin = wall_margin_for(staging);
 
-    // Touching (or nearly) the block: back off from the surface and sideways toward the
-    // staging point, if need be into the last millimetres before a wall. Straight back would
-    // be the exact opposite of the push a millimetre away on the push's line, and a network
-    // imitating both averages them into resting against the block; the sideways part
-    // survives the average. A pusher pinned between block and wall, which cannot back off,
-    // only slides out sideways.
+    // Touching (or nearly) the block: slide along its surface, counter-clockwise, keeping a
+    // few millimetres off it, until the surface falls away and the way is clear. Backing
+    // straight off would be the opposite of the push a millimetre away on the push's line,
+    // and sliding toward the staging point flips direction where the staging point is
+    // straight behind: a network imitating either averages the labels into resting against
+    // the block. A slide is square to any push into the surface and always the same way
+    // round, so what survives the average still moves. Only where a wall shuts the
+    // counter-clockwise way does it slide the other way. A block against a wall, though, is
+    // left by backing off (see `back_off`): sliding between block and wall drags the block.
     let clearance = v.clearance(p);
+    if clearance < PUSHER_RADIUS + 0.006 && plan.unjam {
+        return back_off(v, staging);
+    }
     if clearance < PUSHER_RADIUS + 0.006 {
         let n = surface_normal(v, p);
-        let mut t = [-n[1], n[0]];
-        if dot(t, [staging[0] - p[0], staging[1] - p[1]]) < 0.0 {
-            t = [-t[0], -t[1]];
+        let gap = clearance - PUSHER_RADIUS;
+        let out = (0.5 * (SLIDE_GAP - gap) / CONTROL_DT).clamp(0.0, SLIDE_OUT_MAX);
+        let slide = |t: [f32; 2]| {
+            let a = [out * n[0] + SLIDE_SPEED * t[0], out * n[1] + SLIDE_SPEED * t[1]];
+            guard_walls(p, a, PUSHER_RADIUS + 0.001)
+        };
+        let ccw = slide([-n[1], n[0]]);
+        if dot(ccw, [-n[1], n[0]]) > 0.5 * SLIDE_SPEED {
+            return ccw;
         }
-        let out = [0.2 * n[0] + BACK_SLIDE * t[0], 0.2 * n[1] + BACK_SLIDE * t[1]];
-        let back = guard_walls(p, out, PUSHER_RADIUS + 0.001);
-        if dot(back, n) > 0.05 {
-            return back;
-        }
-        return guard_walls(p, [0.2 * t[0], 0.2 * t[1]], PUSHER_RADIUS + 0.001);
+        return slide([n[1], -n[0]]);
     }
 
     if segment_clear(v, p, staging) {
@@ -612,6 +650,24 @@ fn approach_action(v: &View, plan: &Plan) -> Action {
     let (s, co) = geom::sin_cos(a);
     let target = [c[0] + r * co, c[1] + r * s];
     guard_walls(p, toward(p, target, V_APPROACH), margin)
+}
+
+/// Leaves a touched block that lies against a wall: back off from the surface and sideways
+/// toward the staging point, if need be into the last millimetres before a wall. A pusher
+/// pinned between block and wall, which cannot back off, only slides out sideways.
+fn back_off(v: &View, staging: [f32; 2]) -> Action {
+    let p = v.pusher;
+    let n = surface_normal(v, p);
+    let mut t = [-n[1], n[0]];
+    if dot(t, [staging[0] - p[0], staging[1] - p[1]]) < 0.0 {
+        t = [-t[0], -t[1]];
+    }
+    let out = [0.2 * n[0] + 0.1 * t[0], 0.2 * n[1] + 0.1 * t[1]];
+    let back = guard_walls(p, out, PUSHER_RADIUS + 0.001);
+    if dot(back, n) > 0.05 {
+        return back;
+    }
+    guard_walls(p, [0.2 * t[0], 0.2 * t[1]], PUSHER_RADIUS + 0.001)
 }
 
 /// Whether a pusher can follow the safety circle about `c` from angle `from` through

@@ -217,3 +217,38 @@ fn expert_is_send_and_clone() {
     fn is_send_clone<T: Send + Clone>() {}
     is_send_clone::<Expert>();
 }
+
+#[test]
+fn expert_leaves_a_touched_block_by_sliding_along_it() {
+    // Leaving the block, the expert slides along its surface rather than backing off it:
+    // backing off is the opposite of the push a millimetre away, and a clone averages the
+    // two into resting against the block. Along its own episodes, wherever it approaches
+    // with the pusher within 3 mm of a block well clear of the walls, the action moves
+    // mostly along the surface (the expert before this one backed off at 0.2 m/s outward
+    // and 0.1 m/s sideways: 0.89 of its speed outward).
+    let mut checked = 0;
+    for seed in 0..50u64 {
+        let mut env = PushTEnv::new();
+        let mut expert = Expert::new();
+        let mut obs = env.reset(seed);
+        loop {
+            let a = expert.act(&obs);
+            let (block, p) = (env.block_pose(), env.pusher_pos());
+            let clearance = |q: [f32; 2]| pusht::geom::distance_to_block(block, q);
+            let touching = clearance(p) < pusht::geom::PUSHER_RADIUS + 0.003;
+            if expert.phase() == "approach" && touching && block.x.hypot(block.y) < 0.2 {
+                let dt = 1e-3;
+                let outward = (clearance([p[0] + a[0] * dt, p[1] + a[1] * dt]) - clearance(p)) / dt;
+                let speed = a[0].hypot(a[1]);
+                assert!(outward < 0.8 * speed, "seed {seed}: backs off at {outward} m/s ({a:?})");
+                checked += 1;
+            }
+            let step = env.step(a);
+            if step.done {
+                break;
+            }
+            obs = step.obs;
+        }
+    }
+    assert!(checked > 100, "only {checked} touching approach frames checked");
+}
