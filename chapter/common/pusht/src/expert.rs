@@ -36,10 +36,11 @@ use core::f32::consts::{FRAC_PI_2, PI};
 
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
+use rapier2d::na::Vector2;
 
 use crate::env::{clip_action, CONTROL_DT};
 use crate::geom::{self, BAR_HALF, BLOCK_COM, PUSHER_RADIUS, STEM_CENTER, STEM_HALF, WALL_INNER};
-use crate::{Action, Obs, Pose, ANG_TOL, POS_TOL};
+use crate::{Action, Obs, ANG_TOL, POS_TOL};
 
 /// Above this position error (m) the expert translates the block toward the goal.
 pub const FAR_DIST: f32 = 0.045;
@@ -96,6 +97,19 @@ const BLOCK_FRICTION: f32 = 1.2;
 const PUSH_RESISTANCE: f32 = 4.5;
 const PUSHER_KV: f32 = 20.0;
 
+/// A point or a direction in the plane (m, or a unit vector).
+type Vec2 = Vector2<f32>;
+
+/// `v` turned by the rotation whose sine and cosine are given.
+fn rotate(v: Vec2, sin: f32, cos: f32) -> Vec2 {
+    Vec2::new(cos * v.x - sin * v.y, sin * v.x + cos * v.y)
+}
+
+/// `v` turned a quarter turn counter-clockwise.
+fn perp(v: Vec2) -> Vec2 {
+    Vec2::new(-v.y, v.x)
+}
+
 /// What a push does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Kind {
@@ -110,15 +124,22 @@ enum Kind {
 struct Plan {
     kind: Kind,
     /// Pusher centre at first contact (world).
-    contact: [f32; 2],
+    contact: Vec2,
     /// Unit push direction (world).
-    dir: [f32; 2],
+    dir: Vec2,
     /// A push used while walls leave no room behind the block for a straight push at the
     /// goal: it works the block clear rather than toward the goal.
     unjam: bool,
     /// How far behind the contact the approach stops (m): [`STANDOFF`], or less where a
     /// wall leaves less room.
     standoff: f32,
+}
+
+impl Plan {
+    /// Where the approach stops: `standoff` behind the contact.
+    fn staging(&self) -> Vec2 {
+        self.contact - self.dir * self.standoff
+    }
 }
 
 /// What the last action was chosen to do. Only reported ([`Expert::phase`]), never read
@@ -133,9 +154,10 @@ enum Phase {
 /// The state the expert reads from an observation.
 #[derive(Clone, Copy, Debug)]
 struct View {
-    pusher: [f32; 2],
-    block: Pose,
-    goal: Pose,
+    pusher: Vec2,
+    /// The block's origin (the bar's centre) and the goal's.
+    block: Vec2,
+    goal: Vec2,
     /// Sine and cosine of the block's yaw, as observed.
     sin: f32,
     cos: f32,
@@ -149,47 +171,51 @@ impl View {
         if obs.iter().any(|v| !v.is_finite()) {
             return None;
         }
-        let norm = (obs[4] * obs[4] + obs[5] * obs[5]).sqrt();
+        let norm = Vec2::new(obs[4], obs[5]).norm();
         if norm < 1e-6 {
             return None;
         }
         let (sin, cos) = (obs[4] / norm, obs[5] / norm);
         let yaw = libm::atan2f(sin, cos);
         let goal_yaw = libm::atan2f(obs[8], obs[9]);
-        let block = Pose { x: obs[2], y: obs[3], yaw };
-        let goal = Pose { x: obs[6], y: obs[7], yaw: goal_yaw };
-        let dx = goal.x - block.x;
-        let dy = goal.y - block.y;
+        let (block, goal) = (Vec2::new(obs[2], obs[3]), Vec2::new(obs[6], obs[7]));
         Some(View {
-            pusher: [obs[0], obs[1]],
+            pusher: Vec2::new(obs[0], obs[1]),
             block,
             goal,
             sin,
             cos,
-            pos_err: (dx * dx + dy * dy).sqrt(),
+            pos_err: (goal - block).norm(),
             yaw_err: geom::wrap_angle(yaw - goal_yaw),
         })
     }
 
-    fn world_dir(&self, v: [f32; 2]) -> [f32; 2] {
-        geom::rotate(v, self.sin, self.cos)
+    /// A direction of the block's frame, in the world.
+    fn world_dir(&self, v: Vec2) -> Vec2 {
+        rotate(v, self.sin, self.cos)
     }
 
-    fn world_point(&self, p: [f32; 2]) -> [f32; 2] {
-        let r = self.world_dir(p);
-        [self.block.x + r[0], self.block.y + r[1]]
+    /// A point of the block's frame, in the world.
+    fn world_point(&self, p: Vec2) -> Vec2 {
+        self.block + self.world_dir(p)
     }
 
-    fn local_point(&self, p: [f32; 2]) -> [f32; 2] {
-        geom::rotate([p[0] - self.block.x, p[1] - self.block.y], -self.sin, self.cos)
+    /// A world point, in the block's frame.
+    fn local_point(&self, p: Vec2) -> Vec2 {
+        rotate(p - self.block, -self.sin, self.cos)
     }
 
-    fn com(&self) -> [f32; 2] {
-        self.world_point(BLOCK_COM)
+    /// A world direction, in the block's frame.
+    fn local_dir(&self, d: Vec2) -> Vec2 {
+        rotate(d, -self.sin, self.cos)
+    }
+
+    fn com(&self) -> Vec2 {
+        self.world_point(BLOCK_COM.into())
     }
 
     /// Distance from a world point to the block's surface.
-    fn clearance(&self, p: [f32; 2]) -> f32 {
+    fn clearance(&self, p: Vec2) -> f32 {
         local_distance(self.local_point(p))
     }
 }
@@ -248,14 +274,14 @@ impl Expert {
     pub fn act(&mut self, obs: &Obs) -> Action {
         let (clean, phase) = match View::from_obs(obs) {
             Some(view) => decide(&view),
-            None => ([0.0, 0.0], Phase::Hold),
+            None => (Vec2::zeros(), Phase::Hold),
         };
         self.phase = phase;
         if self.noise_std > 0.0 {
-            let n = [self.gaussian(), self.gaussian()];
-            clip_action([clean[0] + self.noise_std * n[0], clean[1] + self.noise_std * n[1]])
+            let n = Vec2::new(self.gaussian(), self.gaussian());
+            clip_action((clean + n * self.noise_std).into())
         } else {
-            clean
+            clean.into()
         }
     }
 
@@ -268,11 +294,16 @@ impl Expert {
     }
 }
 
+/// The action range's clip, for a velocity.
+fn clip(a: Vec2) -> Vec2 {
+    clip_action(a.into()).into()
+}
+
 /// The expert's decision, from the view alone: hold inside the tolerances; otherwise plan
 /// the push the state calls for, and push if the pusher is on it, else approach it.
-fn decide(v: &View) -> (Action, Phase) {
+fn decide(v: &View) -> (Vec2, Phase) {
     if v.pos_err < HOLD_POS && v.yaw_err.abs() < HOLD_YAW {
-        return ([0.0, 0.0], Phase::Hold);
+        return (Vec2::zeros(), Phase::Hold);
     }
     let kind = wanted_kind(v);
     // No reachable push of that kind (block jammed against walls): try the other.
@@ -281,9 +312,9 @@ fn decide(v: &View) -> (Action, Phase) {
         Kind::Rotate(_) => Kind::Translate,
     };
     let Some(plan) = plan_stroke(v, kind).or_else(|| plan_stroke(v, other)) else {
-        return ([0.0, 0.0], Phase::Hold);
+        return (Vec2::zeros(), Phase::Hold);
     };
-    let margin = wall_margin_for(staging_point(&plan));
+    let margin = wall_margin_for(plan.staging());
     let w = if pressing(v, &plan) { 1.0 } else { start_weight(v, &plan) };
     if w >= 1.0 {
         return (guard_walls(v.pusher, push_action(v, &plan), margin), Phase::Push);
@@ -295,8 +326,8 @@ fn decide(v: &View) -> (Action, Phase) {
     // On the edge of the push's start: hand over gradually, so that a millimetre more or
     // less does not switch the command from one to the other.
     let push = guard_walls(v.pusher, push_action(v, &plan), margin);
-    let a = [w * push[0] + (1.0 - w) * approach[0], w * push[1] + (1.0 - w) * approach[1]];
-    (clip_action(a), if w >= 0.5 { Phase::Push } else { Phase::Approach })
+    let a = push * w + approach * (1.0 - w);
+    (clip(a), if w >= 0.5 { Phase::Push } else { Phase::Approach })
 }
 
 /// Which kind of push the state calls for. Far from the goal, translate. Near it, turn while
@@ -318,15 +349,15 @@ fn wanted_kind(v: &View) -> Kind {
 /// block `turn` (see [`plan_rotate`]).
 fn pressing_tip(v: &View, turn: i8) -> bool {
     let l = v.local_point(v.pusher);
-    let tip: i8 = if l[0] > 0.0 { 1 } else { -1 };
+    let tip: i8 = if l.x > 0.0 { 1 } else { -1 };
     let push_y = f32::from(turn) * f32::from(tip);
     if push_y > 0.0 && !below_allowed(v) {
         return false;
     }
     // Against the bar's face on that side (not the stem's), between the stem and the tip.
-    let gap = -push_y * l[1] - BAR_HALF[1];
+    let gap = -push_y * l.y - BAR_HALF[1];
     let on_face = gap > 0.0 && gap < PUSHER_RADIUS + CONTACT_TOL;
-    on_face && l[0].abs() > STEM_HALF[0] + PUSHER_RADIUS && l[0].abs() < BAR_HALF[0] + 0.005
+    on_face && l.x.abs() > STEM_HALF[0] + PUSHER_RADIUS && l.x.abs() < BAR_HALF[0] + 0.005
 }
 
 /// Whether a turn may push the bar from below, from the stem's side: only when that push
@@ -335,7 +366,7 @@ fn pressing_tip(v: &View, turn: i8) -> bool {
 /// where one stroke ends and the next begins in nearly the same state: their labels
 /// average out in a clone, which then rests in the notch.
 fn below_allowed(v: &View) -> bool {
-    v.local_point([v.goal.x, v.goal.y])[1] > BELOW_GOAL_Y
+    v.local_point(v.goal).y > BELOW_GOAL_Y
 }
 
 /// Plans a push of `kind`. A turn uses the tip the pusher reaches soonest (with a bonus for
@@ -353,10 +384,10 @@ fn plan_stroke(v: &View, kind: Kind) -> Option<Plan> {
                 let Some(plan) = plan_rotate(v, turn, t) else {
                     continue;
                 };
-                let staging = staging_point(&plan);
-                let cost = dist(v.pusher, staging)
+                let staging = plan.staging();
+                let cost = (staging - v.pusher).norm()
                     + path_detour(v, staging)
-                    + 0.5 * dot(plan.dir, [v.block.x - v.goal.x, v.block.y - v.goal.y]);
+                    + 0.5 * plan.dir.dot(&(v.block - v.goal));
                 if best.is_none_or(|(_, c)| cost < c) {
                     best = Some((plan, cost));
                 }
@@ -377,18 +408,17 @@ fn plan_translate(v: &View) -> Option<Plan> {
 fn translate_to_goal(v: &View) -> Option<Plan> {
     let dir = goal_dir(v)?;
     let shift = (STEER_GAIN * v.yaw_err).clamp(-STEER_MAX, STEER_MAX);
-    let side = [-dir[1], dir[0]];
-    let through = [v.block.x + shift * side[0], v.block.y + shift * side[1]];
+    let through = v.block + perp(dir) * shift;
     let contact = contact_on_line(v, through, dir)?;
     let plan = Plan { kind: Kind::Translate, contact, dir, unjam: false, standoff: STANDOFF };
-    inside_walls(staging_point(&plan), WALL_MARGIN).then_some(plan)
+    inside_walls(plan.staging(), WALL_MARGIN).then_some(plan)
 }
 
 /// Unit vector from the block's origin to the goal.
-fn goal_dir(v: &View) -> Option<[f32; 2]> {
-    let to_goal = [v.goal.x - v.block.x, v.goal.y - v.block.y];
-    let n = norm(to_goal);
-    (n > 1e-6).then(|| [to_goal[0] / n, to_goal[1] / n])
+fn goal_dir(v: &View) -> Option<Vec2> {
+    let to_goal = v.goal - v.block;
+    let n = to_goal.norm();
+    (n > 1e-6).then(|| to_goal / n)
 }
 
 /// Pushes for a block the pusher cannot get behind (it lies against a wall). Candidates,
@@ -400,11 +430,14 @@ fn goal_dir(v: &View) -> Option<[f32; 2]> {
 /// pushes toward the wall are never chosen.
 fn plan_unjam(v: &View) -> Option<Plan> {
     let base = goal_dir(v)?;
-    let mut lines: [([f32; 2], [f32; 2], f32); 12] = [([0.0; 2], [0.0; 2], 0.0); 12];
-    // (point on the line, direction, preference bonus)
-    for (i, off) in [0.5f32, -0.5, 1.0, -1.0].into_iter().enumerate() {
+    let turned = |off: f32| {
         let (s, c) = geom::sin_cos(off);
-        lines[i] = ([v.block.x, v.block.y], geom::rotate(base, s, c), 0.2);
+        rotate(base, s, c)
+    };
+    // (point on the line, direction, preference bonus)
+    let mut lines = [(Vec2::zeros(), Vec2::zeros(), 0.0f32); 12];
+    for (i, off) in [0.5f32, -0.5, 1.0, -1.0].into_iter().enumerate() {
+        lines[i] = (v.block, turned(off), 0.2);
     }
     let levers = [
         ([0.0, -0.09], [1.0, 0.0]),
@@ -415,15 +448,14 @@ fn plan_unjam(v: &View) -> Option<Plan> {
         ([-TIP_LEVER, 0.0], [0.0, -1.0]),
     ];
     for (i, (p, d)) in levers.into_iter().enumerate() {
-        lines[4 + i] = (v.world_point(p), v.world_dir(d), 0.1);
+        lines[4 + i] = (v.world_point(p.into()), v.world_dir(d.into()), 0.1);
     }
     for (i, off) in [FRAC_PI_2, -FRAC_PI_2].into_iter().enumerate() {
-        let (s, c) = geom::sin_cos(off);
-        lines[10 + i] = ([v.block.x, v.block.y], geom::rotate(base, s, c), 0.0);
+        lines[10 + i] = (v.block, turned(off), 0.0);
     }
     let mut best: Option<(Plan, f32)> = None;
     for (through, dir, bonus) in lines {
-        let along = dot(dir, base);
+        let along = dir.dot(&base);
         if along < -0.2 {
             continue;
         }
@@ -431,9 +463,8 @@ fn plan_unjam(v: &View) -> Option<Plan> {
             continue;
         };
         // The largest standoff (down to 4 mm) whose staging point fits inside the walls.
-        let Some(standoff) = [STANDOFF, 0.015, 0.008, 0.004].into_iter().find(|&d| {
-            inside_walls([contact[0] - d * dir[0], contact[1] - d * dir[1]], PUSHER_RADIUS + 0.004)
-        }) else {
+        let fits = |d: &f32| inside_walls(contact - dir * *d, PUSHER_RADIUS + 0.004);
+        let Some(standoff) = [STANDOFF, 0.015, 0.008, 0.004].into_iter().find(fits) else {
             continue;
         };
         let plan = Plan { kind: Kind::Translate, contact, dir, unjam: true, standoff };
@@ -455,60 +486,53 @@ fn plan_rotate(v: &View, turn: i8, tip: i8) -> Option<Plan> {
     // the right tip push +y (from below the bar), at the left tip push −y (from above).
     let x = f32::from(tip) * TIP_LEVER;
     let push_y = f32::from(turn) * f32::from(tip);
-    let dir = v.world_dir([0.0, push_y]);
-    let through = v.world_point([x, 0.0]);
+    let dir = v.world_dir(Vec2::new(0.0, push_y));
+    let through = v.world_point(Vec2::new(x, 0.0));
     let contact = contact_on_line(v, through, dir)?;
     let plan = Plan { kind: Kind::Rotate(turn), contact, dir, unjam: false, standoff: STANDOFF };
-    inside_walls(staging_point(&plan), WALL_MARGIN).then_some(plan)
+    inside_walls(plan.staging(), WALL_MARGIN).then_some(plan)
 }
 
 /// The pusher's centre when, moving along `dir` on the line through `through`, it first
 /// touches the block. `None` if that line misses the block.
-fn contact_on_line(v: &View, through: [f32; 2], dir: [f32; 2]) -> Option<[f32; 2]> {
+fn contact_on_line(v: &View, through: Vec2, dir: Vec2) -> Option<Vec2> {
     // March from well behind the block toward it, in the block's frame.
-    let o = v.local_point(through);
-    let d = geom::rotate(dir, -v.sin, v.cos);
+    let (o, d) = (v.local_point(through), v.local_dir(dir));
     let start = 0.2f32;
     let step = 0.002f32;
-    let at = |t: f32| [o[0] + d[0] * t, o[1] + d[1] * t];
+    let at = |t: f32| o + d * t;
+    let touches = |t: f32| local_distance(at(t)) <= PUSHER_RADIUS;
     let mut t = -start;
-    if local_distance(at(t)) <= PUSHER_RADIUS {
+    if touches(t) {
         return None;
     }
     while t < start {
         let next = t + step;
-        if local_distance(at(next)) <= PUSHER_RADIUS {
+        if touches(next) {
             // Bisect between t (free) and next (touching).
             let (mut lo, mut hi) = (t, next);
             for _ in 0..12 {
                 let mid = 0.5 * (lo + hi);
-                if local_distance(at(mid)) <= PUSHER_RADIUS {
+                if touches(mid) {
                     hi = mid;
                 } else {
                     lo = mid;
                 }
             }
-            let p = at(lo);
-            let w = geom::rotate(p, v.sin, v.cos);
-            return Some([v.block.x + w[0], v.block.y + w[1]]);
+            return Some(v.world_point(at(lo)));
         }
         t = next;
     }
     None
 }
 
-fn staging_point(plan: &Plan) -> [f32; 2] {
-    [plan.contact[0] - plan.standoff * plan.dir[0], plan.contact[1] - plan.standoff * plan.dir[1]]
-}
-
 /// How far the pusher is into the push's start: 1 on the line (within [`ARRIVE_TOL`])
 /// behind the contact and close enough, falling linearly to 0 one more [`ARRIVE_TOL`] off
 /// the line or further back.
 fn start_weight(v: &View, plan: &Plan) -> f32 {
-    let rel = [v.pusher[0] - plan.contact[0], v.pusher[1] - plan.contact[1]];
-    let along = dot(rel, plan.dir); // negative behind the contact
-    let side = [-plan.dir[1], plan.dir[0]];
-    let lateral = dot(rel, side).abs();
+    let rel = v.pusher - plan.contact;
+    let along = rel.dot(&plan.dir); // negative behind the contact
+    let lateral = rel.dot(&perp(plan.dir)).abs();
     if along >= 0.004 {
         return 0.0;
     }
@@ -522,29 +546,24 @@ fn start_weight(v: &View, plan: &Plan) -> f32 {
 /// push. (Touching is part of the state: this is what a stroke under way would do, without
 /// remembering one.)
 fn pressing(v: &View, plan: &Plan) -> bool {
-    let rel = [v.pusher[0] - plan.contact[0], v.pusher[1] - plan.contact[1]];
-    let side = [-plan.dir[1], plan.dir[0]];
-    let along = dot(rel, plan.dir);
-    let com = v.com();
-    let ahead = dot([com[0] - v.pusher[0], com[1] - v.pusher[1]], plan.dir) > 0.0;
+    let rel = v.pusher - plan.contact;
+    let ahead = (v.com() - v.pusher).dot(&plan.dir) > 0.0;
     v.clearance(v.pusher) < PUSHER_RADIUS + CONTACT_TOL
-        && dot(rel, side).abs() < PRESS_DRIFT
-        && along.abs() < 0.03
+        && rel.dot(&perp(plan.dir)).abs() < PRESS_DRIFT
+        && rel.dot(&plan.dir).abs() < 0.03
         && ahead
 }
 
 /// The command that pushes along the stroke.
-fn push_action(v: &View, plan: &Plan) -> Action {
-    let side = [-plan.dir[1], plan.dir[0]];
-    let rel = [v.pusher[0] - plan.contact[0], v.pusher[1] - plan.contact[1]];
-    let lateral = dot(rel, side);
+fn push_action(v: &View, plan: &Plan) -> Vec2 {
+    let side = perp(plan.dir);
+    let lateral = (v.pusher - plan.contact).dot(&side);
     // Gap still to close before touching the block (0 once in contact).
     let gap = (v.clearance(v.pusher) - PUSHER_RADIUS).max(0.0);
     let speed = match plan.kind {
         Kind::Translate if plan.unjam => V_PUSH_CLOSE,
         Kind::Translate => {
-            let to_goal = [v.goal.x - v.block.x, v.goal.y - v.block.y];
-            let remaining = dot(to_goal, plan.dir).max(0.0);
+            let remaining = (v.goal - v.block).dot(&plan.dir).max(0.0);
             // Command that moves the block `0.7 · remaining` in one control step.
             let block_speed = 0.7 * remaining / CONTROL_DT;
             let u = (PUSH_RESISTANCE * block_speed + BLOCK_FRICTION) / PUSHER_KV;
@@ -552,18 +571,17 @@ fn push_action(v: &View, plan: &Plan) -> Action {
             (u + gap / CONTROL_DT).clamp(V_PUSH_MIN, cap)
         }
         Kind::Rotate(_) => {
-            let local = v.local_point(v.pusher);
-            let lever = local[0].abs().max(0.02);
+            let lever = v.local_point(v.pusher).x.abs().max(0.02);
             let u = 0.6 * lever * v.yaw_err.abs() / CONTROL_DT;
             (u + gap / CONTROL_DT).clamp(V_TURN_MIN, V_PUSH_CLOSE)
         }
     };
     let correction = -0.5 * lateral / CONTROL_DT;
-    [speed * plan.dir[0] + correction * side[0], speed * plan.dir[1] + correction * side[1]]
+    plan.dir * speed + side * correction
 }
 
 /// Extra path length when the straight way to `target` is blocked by the block.
-fn path_detour(v: &View, target: [f32; 2]) -> f32 {
+fn path_detour(v: &View, target: Vec2) -> f32 {
     if segment_clear(v, v.pusher, target) {
         0.0
     } else {
@@ -574,19 +592,18 @@ fn path_detour(v: &View, target: [f32; 2]) -> f32 {
 /// Whether a pusher moving straight from `a` to `b` stays clear of the block (by 4 mm, or
 /// by as much as `b` itself is clear when that is less: a staging point a wall crowds may
 /// lie closer).
-fn segment_clear(v: &View, a: [f32; 2], b: [f32; 2]) -> bool {
+fn segment_clear(v: &View, a: Vec2, b: Vec2) -> bool {
     let need = (PUSHER_RADIUS + 0.004).min(v.clearance(b) - 0.0005);
     let n = 24;
     (0..=n).all(|i| {
         let t = i as f32 / n as f32;
-        let p = [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t];
-        v.clearance(p) >= need
+        v.clearance(a + (b - a) * t) >= need
     })
 }
 
 /// The command that brings the pusher to the stroke's staging point.
-fn approach_action(v: &View, plan: &Plan) -> Action {
-    let staging = staging_point(plan);
+fn approach_action(v: &View, plan: &Plan) -> Vec2 {
+    let staging = plan.staging();
     let p = v.pusher;
     // Keep off the walls, but let the pusher reach a staging point a wall crowds.
     let margin = wall_margin_for(staging);
@@ -608,15 +625,12 @@ fn approach_action(v: &View, plan: &Plan) -> Action {
         let n = surface_normal(v, p);
         let gap = clearance - PUSHER_RADIUS;
         let out = (0.5 * (SLIDE_GAP - gap) / CONTROL_DT).clamp(0.0, SLIDE_OUT_MAX);
-        let slide = |t: [f32; 2]| {
-            let a = [out * n[0] + SLIDE_SPEED * t[0], out * n[1] + SLIDE_SPEED * t[1]];
-            guard_walls(p, a, PUSHER_RADIUS + 0.001)
-        };
-        let ccw = slide([-n[1], n[0]]);
-        if dot(ccw, [-n[1], n[0]]) > 0.5 * SLIDE_SPEED {
+        let slide = |t: Vec2| guard_walls(p, n * out + t * SLIDE_SPEED, PUSHER_RADIUS + 0.001);
+        let ccw = slide(perp(n));
+        if ccw.dot(&perp(n)) > 0.5 * SLIDE_SPEED {
             return ccw;
         }
-        return slide([n[1], -n[0]]);
+        return slide(-perp(n));
     }
 
     if segment_clear(v, p, staging) {
@@ -626,8 +640,8 @@ fn approach_action(v: &View, plan: &Plan) -> Action {
     // Blocked: go around the safety circle toward where the stroke's line enters it.
     let c = v.com();
     let entry = line_circle_entry(plan, c, SAFETY_RADIUS).unwrap_or(staging);
-    let ap = libm::atan2f(p[1] - c[1], p[0] - c[0]);
-    let ae = libm::atan2f(entry[1] - c[1], entry[0] - c[0]);
+    let angle = |q: Vec2| libm::atan2f(q.y - c.y, q.x - c.x);
+    let (ap, ae) = (angle(p), angle(entry));
     let mut delta = geom::wrap_angle(ae - ap);
     // Counter-clockwise, even when clockwise is shorter. Taking the short way flips the
     // direction where both ways are equal, opposite the entry point: two nearly equal
@@ -648,114 +662,111 @@ fn approach_action(v: &View, plan: &Plan) -> Action {
     // Aim outside the circle far enough that the chord stays outside it.
     let r = SAFETY_RADIUS / libm::cosf(0.5 * step);
     let (s, co) = geom::sin_cos(a);
-    let target = [c[0] + r * co, c[1] + r * s];
+    let target = Vec2::new(c.x + r * co, c.y + r * s);
     guard_walls(p, toward(p, target, V_APPROACH), margin)
 }
 
 /// Leaves a touched block that lies against a wall: back off from the surface and sideways
 /// toward the staging point, if need be into the last millimetres before a wall. A pusher
 /// pinned between block and wall, which cannot back off, only slides out sideways.
-fn back_off(v: &View, staging: [f32; 2]) -> Action {
+fn back_off(v: &View, staging: Vec2) -> Vec2 {
     let p = v.pusher;
     let n = surface_normal(v, p);
-    let mut t = [-n[1], n[0]];
-    if dot(t, [staging[0] - p[0], staging[1] - p[1]]) < 0.0 {
-        t = [-t[0], -t[1]];
+    let mut t = perp(n);
+    if t.dot(&(staging - p)) < 0.0 {
+        t = -t;
     }
-    let out = [0.2 * n[0] + 0.1 * t[0], 0.2 * n[1] + 0.1 * t[1]];
-    let back = guard_walls(p, out, PUSHER_RADIUS + 0.001);
-    if dot(back, n) > 0.05 {
+    let back = guard_walls(p, n * 0.2 + t * 0.1, PUSHER_RADIUS + 0.001);
+    if back.dot(&n) > 0.05 {
         return back;
     }
-    guard_walls(p, [0.2 * t[0], 0.2 * t[1]], PUSHER_RADIUS + 0.001)
+    guard_walls(p, t * 0.2, PUSHER_RADIUS + 0.001)
 }
 
 /// Whether a pusher can follow the safety circle about `c` from angle `from` through
 /// `delta` radians: where the circle runs past a wall the pusher is squeezed inside the
 /// walls, and that squeezed path must stay clear of the block.
-fn arc_passable(v: &View, c: [f32; 2], from: f32, delta: f32) -> bool {
+fn arc_passable(v: &View, c: Vec2, from: f32, delta: f32) -> bool {
     let lim = WALL_INNER - WALL_MARGIN;
     let n = (delta.abs() / 0.1) as usize + 1;
     (1..=n).all(|i| {
         let a = from + delta * (i as f32 / n as f32);
         let (s, co) = geom::sin_cos(a);
-        let p = [
-            (c[0] + SAFETY_RADIUS * co).clamp(-lim, lim),
-            (c[1] + SAFETY_RADIUS * s).clamp(-lim, lim),
-        ];
+        let p = Vec2::new(
+            (c.x + SAFETY_RADIUS * co).clamp(-lim, lim),
+            (c.y + SAFETY_RADIUS * s).clamp(-lim, lim),
+        );
         v.clearance(p) >= PUSHER_RADIUS + 0.003
     })
 }
 
 /// The wall margin that still lets the pusher reach `target`: [`WALL_MARGIN`], or the
 /// target's own distance from the nearest wall when that is smaller.
-fn wall_margin_for(target: [f32; 2]) -> f32 {
-    let room = WALL_INNER - target[0].abs().max(target[1].abs());
+fn wall_margin_for(target: Vec2) -> f32 {
+    let room = WALL_INNER - target.x.abs().max(target.y.abs());
     WALL_MARGIN.min(room - 0.001).max(PUSHER_RADIUS + 0.001)
 }
 
 /// Where the stroke's line, coming from behind, crosses the circle about `c` of radius `r`.
-fn line_circle_entry(plan: &Plan, c: [f32; 2], r: f32) -> Option<[f32; 2]> {
+fn line_circle_entry(plan: &Plan, c: Vec2, r: f32) -> Option<Vec2> {
     // Points contact - t·dir, t ≥ 0; solve |contact - t·dir - c| = r for the largest t.
-    let m = [plan.contact[0] - c[0], plan.contact[1] - c[1]];
-    let b = dot(m, plan.dir);
-    let disc = b * b - (dot(m, m) - r * r);
+    let m = plan.contact - c;
+    let b = m.dot(&plan.dir);
+    let disc = b * b - (m.dot(&m) - r * r);
     if disc < 0.0 {
         return None;
     }
     let t = b + disc.sqrt();
-    (t >= 0.0).then(|| [plan.contact[0] - t * plan.dir[0], plan.contact[1] - t * plan.dir[1]])
+    (t >= 0.0).then(|| plan.contact - plan.dir * t)
 }
 
 /// The way out from the block's surface near world point `p`: the outward normal of the
 /// nearest face, or, in the notch between bar and stem where both faces are near, the sum
 /// of both normals (so the pusher leaves the notch instead of bouncing between its faces).
-fn surface_normal(v: &View, p: [f32; 2]) -> [f32; 2] {
+fn surface_normal(v: &View, p: Vec2) -> Vec2 {
     let l = v.local_point(p);
     let near = local_distance(l) + 0.006;
-    let mut n = [0.0f32; 2];
+    let mut n = Vec2::zeros();
     for (c, h) in [([0.0, 0.0], BAR_HALF), (STEM_CENTER, STEM_HALF)] {
-        let q = nearest_on_box(l, c, h);
-        let d = dist(l, q);
+        let away = l - nearest_on_box(l, c.into(), h.into());
+        let d = away.norm();
         if d <= near && d > 1e-6 {
-            n[0] += (l[0] - q[0]) / d;
-            n[1] += (l[1] - q[1]) / d;
+            n += away / d;
         }
     }
-    if norm(n) < 1e-6 {
+    if n.norm() < 1e-6 {
         // On (or inside) the surface: leave away from the centre of mass.
-        n = [l[0] - BLOCK_COM[0], l[1] - BLOCK_COM[1]];
+        n = l - Vec2::from(BLOCK_COM);
     }
-    let len = norm(n).max(1e-6);
-    v.world_dir([n[0] / len, n[1] / len])
+    let len = n.norm().max(1e-6);
+    v.world_dir(n / len)
 }
 
-fn nearest_on_box(p: [f32; 2], c: [f32; 2], h: [f32; 2]) -> [f32; 2] {
-    [p[0].clamp(c[0] - h[0], c[0] + h[0]), p[1].clamp(c[1] - h[1], c[1] + h[1])]
+fn nearest_on_box(p: Vec2, c: Vec2, h: Vec2) -> Vec2 {
+    Vec2::new(p.x.clamp(c.x - h.x, c.x + h.x), p.y.clamp(c.y - h.y, c.y + h.y))
 }
 
 /// Distance from a block-frame point to the T (0 inside).
-fn local_distance(p: [f32; 2]) -> f32 {
-    let d1 = dist(p, nearest_on_box(p, [0.0, 0.0], BAR_HALF));
-    let d2 = dist(p, nearest_on_box(p, STEM_CENTER, STEM_HALF));
+fn local_distance(p: Vec2) -> f32 {
+    let d1 = (p - nearest_on_box(p, Vec2::zeros(), BAR_HALF.into())).norm();
+    let d2 = (p - nearest_on_box(p, STEM_CENTER.into(), STEM_HALF.into())).norm();
     d1.min(d2)
 }
 
 /// Velocity that reaches `target` in one control step, capped at `vmax`.
-fn toward(p: [f32; 2], target: [f32; 2], vmax: f32) -> Action {
-    let d = [target[0] - p[0], target[1] - p[1]];
-    let speed = norm(d) / CONTROL_DT;
+fn toward(p: Vec2, target: Vec2, vmax: f32) -> Vec2 {
+    let d = target - p;
+    let speed = d.norm() / CONTROL_DT;
     if speed <= vmax {
-        [d[0] / CONTROL_DT, d[1] / CONTROL_DT]
+        d / CONTROL_DT
     } else {
-        let k = vmax / speed;
-        [k * d[0] / CONTROL_DT, k * d[1] / CONTROL_DT]
+        d * (vmax / speed) / CONTROL_DT
     }
 }
 
 /// Cuts the part of a command that would carry the pusher's centre closer than `margin` to a
 /// wall within one control step.
-fn guard_walls(p: [f32; 2], a: Action, margin: f32) -> Action {
+fn guard_walls(p: Vec2, a: Vec2, margin: f32) -> Vec2 {
     let lim = WALL_INNER - margin;
     let mut out = a;
     for i in 0..2 {
@@ -766,22 +777,10 @@ fn guard_walls(p: [f32; 2], a: Action, margin: f32) -> Action {
             out[i] = ((-lim - p[i]) / CONTROL_DT).max(a[i]).min(1.0);
         }
     }
-    clip_action(out)
+    clip(out)
 }
 
-fn inside_walls(p: [f32; 2], margin: f32) -> bool {
+fn inside_walls(p: Vec2, margin: f32) -> bool {
     let lim = WALL_INNER - margin;
-    p[0].abs() <= lim && p[1].abs() <= lim
-}
-
-fn dot(a: [f32; 2], b: [f32; 2]) -> f32 {
-    a[0] * b[0] + a[1] * b[1]
-}
-
-fn norm(a: [f32; 2]) -> f32 {
-    dot(a, a).sqrt()
-}
-
-fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {
-    norm([a[0] - b[0], a[1] - b[1]])
+    p.x.abs() <= lim && p.y.abs() <= lim
 }
