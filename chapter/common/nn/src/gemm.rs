@@ -163,7 +163,13 @@ fn product(a: &[[f32; MR]], b: &[[f32; NR]], c: &mut [f32], m: usize, k: usize, 
                 }
             }
             for (r, acc_r) in acc.iter().enumerate().take(rows) {
-                c[(i0 + r) * n + j0..][..cols].copy_from_slice(&acc_r[..cols]);
+                let row = &mut c[(i0 + r) * n + j0..];
+                if cols == NR {
+                    // A whole block's width: a fixed-size copy, stored in registers' width.
+                    row[..NR].copy_from_slice(acc_r);
+                } else {
+                    row[..cols].copy_from_slice(&acc_r[..cols]);
+                }
             }
         }
     }
