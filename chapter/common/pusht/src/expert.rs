@@ -91,6 +91,9 @@ const TIP_LEVER: f32 = 0.045;
 const ARRIVE_TOL: f32 = 0.008;
 /// Keep the pusher's centre this far inside the walls' inner faces (m).
 const WALL_MARGIN: f32 = PUSHER_RADIUS + 0.008;
+/// Slack (m) for rounding when a distance to the block vouches for nearby points (a
+/// distance changes no faster than the point moves): far above f32's rounding here.
+const LIPSCHITZ_MARGIN: f32 = 1e-4;
 /// Block axis friction (N) and damping (N·s/m), plus pusher damping: the quasi-static model
 /// the push speed is matched with (`force = 20 · (u − v)` must beat `1.2 + 4.5 v`).
 const BLOCK_FRICTION: f32 = 1.2;
@@ -503,12 +506,23 @@ fn contact_on_line(v: &View, through: Vec2, dir: Vec2) -> Option<Vec2> {
     let at = |t: f32| o + d * t;
     let touches = |t: f32| local_distance(at(t)) <= PUSHER_RADIUS;
     let mut t = -start;
-    if touches(t) {
+    let first = local_distance(at(t));
+    if first <= PUSHER_RADIUS {
         return None;
     }
+    // The distance to the block changes no faster than the point moves, so a point less
+    // than `free` along the line from `from` cannot touch: it is skipped unasked, which
+    // finds the same first touching step as asking at every one.
+    let (mut from, mut free) = (t, first - PUSHER_RADIUS - LIPSCHITZ_MARGIN);
     while t < start {
         let next = t + step;
-        if touches(next) {
+        if next - from < free {
+            t = next;
+            continue;
+        }
+        let dist = local_distance(at(next));
+        (from, free) = (next, dist - PUSHER_RADIUS - LIPSCHITZ_MARGIN);
+        if dist <= PUSHER_RADIUS {
             // Bisect between t (free) and next (touching).
             let (mut lo, mut hi) = (t, next);
             for _ in 0..12 {
@@ -595,10 +609,23 @@ fn path_detour(v: &View, target: Vec2) -> f32 {
 fn segment_clear(v: &View, a: Vec2, b: Vec2) -> bool {
     let need = (PUSHER_RADIUS + 0.004).min(v.clearance(b) - 0.0005);
     let n = 24;
-    (0..=n).all(|i| {
+    let gap = (b - a).norm() / n as f32;
+    // A sample whose clearance exceeds `need` by more than its distance from the last one
+    // asked is clear too (clearance changes no faster than the point moves): skipped.
+    let mut spare = f32::NEG_INFINITY;
+    for i in 0..=n {
+        if spare > gap {
+            spare -= gap;
+            continue;
+        }
         let t = i as f32 / n as f32;
-        v.clearance(a + (b - a) * t) >= need
-    })
+        let c = v.clearance(a + (b - a) * t);
+        if c < need {
+            return false;
+        }
+        spare = c - need - LIPSCHITZ_MARGIN;
+    }
+    true
 }
 
 /// The command that brings the pusher to the stroke's staging point.
@@ -689,15 +716,28 @@ fn back_off(v: &View, staging: Vec2) -> Vec2 {
 fn arc_passable(v: &View, c: Vec2, from: f32, delta: f32) -> bool {
     let lim = WALL_INNER - WALL_MARGIN;
     let n = (delta.abs() / 0.1) as usize + 1;
-    (1..=n).all(|i| {
+    // Neighbouring samples are at most this far apart (the clamp to the walls only brings
+    // them closer): one with spare clearance beyond that vouches for the next.
+    let gap = SAFETY_RADIUS * (delta.abs() / n as f32);
+    let mut spare = f32::NEG_INFINITY;
+    for i in 1..=n {
+        if spare > gap {
+            spare -= gap;
+            continue;
+        }
         let a = from + delta * (i as f32 / n as f32);
         let (s, co) = geom::sin_cos(a);
         let p = Vec2::new(
             (c.x + SAFETY_RADIUS * co).clamp(-lim, lim),
             (c.y + SAFETY_RADIUS * s).clamp(-lim, lim),
         );
-        v.clearance(p) >= PUSHER_RADIUS + 0.003
-    })
+        let clear = v.clearance(p) - (PUSHER_RADIUS + 0.003);
+        if clear < 0.0 {
+            return false;
+        }
+        spare = clear - LIPSCHITZ_MARGIN;
+    }
+    true
 }
 
 /// The wall margin that still lets the pusher reach `target`: [`WALL_MARGIN`], or the
