@@ -19,7 +19,7 @@
 //! them, and with `BC_PROBE_CONTACT` set it tabulates the demos' labels where the pusher
 //! touches the block (by 6 mm cell of the block's frame: how much they cancel).
 
-use nn::{Mlp, Trainer};
+use nn::{MinMax, Mlp, Trainer};
 use pusht::{Action, Expert, Obs, PushTEnv, ACT_DIM, ANG_TOL, OBS_DIM, POS_TOL};
 use rand::{seq::SliceRandom, SeedableRng};
 use rand_pcg::Pcg64;
@@ -111,10 +111,8 @@ fn main() {
     if std::env::var_os("BC_PROBE_CONTACT").is_some() {
         contact_labels(&data);
     }
-    let (norm_lo, norm_range) = fit_norm(&data);
-    let norm = |o: &Obs| -> Obs {
-        std::array::from_fn(|d| 2.0 * (o[d] - norm_lo[d]) / norm_range[d] - 1.0)
-    };
+    let scale = MinMax::<OBS_DIM>::fit(data.iter().map(|(o, _)| o));
+    let norm = |o: &Obs| -> Obs { scale.apply(o) };
     let net = train(&data, &norm, &c);
     let x: Vec<f32> = data.iter().flat_map(|(o, _)| norm(o)).collect();
     let y = net.forward(&x, data.len());
@@ -222,23 +220,6 @@ fn label_variance(data: &[(Obs, Action)]) -> f32 {
         .map(|(_, a)| ((a[0] - mean[0]).powi(2) + (a[1] - mean[1]).powi(2)) / 2.0)
         .sum::<f32>()
         / n
-}
-
-fn fit_norm(data: &[(Obs, Action)]) -> ([f32; OBS_DIM], [f32; OBS_DIM]) {
-    let (mut lo, mut hi) = ([f32::INFINITY; OBS_DIM], [f32::NEG_INFINITY; OBS_DIM]);
-    for (o, _) in data {
-        for d in 0..OBS_DIM {
-            (lo[d], hi[d]) = (lo[d].min(o[d]), hi[d].max(o[d]));
-        }
-    }
-    let range = std::array::from_fn(|d| {
-        if hi[d] - lo[d] > 1e-6 {
-            hi[d] - lo[d]
-        } else {
-            1.0
-        }
-    });
-    (lo, range)
 }
 
 /// The chapter's `train`, printing the mean batch loss at ten points along the way.
