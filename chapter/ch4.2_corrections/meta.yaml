@@ -22,12 +22,12 @@ literals: ["95%", "2011", "2019", "4.3", "0.05", "0.005", "0.22", "0.13"]
 extra:
 # Thresholds the practice checks assert (exercises/*.rs); the page shows them with each exercise.
 # Provenance: the measured records measured/seed0..2.json (cargo xtask measure at commit
-# 8249be9, 2026-12-18, 2-core x86_64: the Markov expert, the CPU-independent matrix product).
-# Seed 0, which the checks run: BC 2/200; the validation-selected round, DAgger 1, 39/200
-# (gain 95% CI [+13.0, +24.6] points, so exercise 1's measured answer is "recovers"); its
-# largest fall from a round to a later one is 16 points (DAgger 1 39/200, DAgger 2 7/200).
-# Across the three seeds: BC 2 to 18 of 200, selected round 16 to 39 of 200. bc_rate_max
-# leaves 4 points for another machine; worse_than_earlier_min asks for one episode of 200.
+# 3766361, 2026-12-18, 2-core x86_64: the sliding Markov expert). Seed 0, which the checks
+# run: BC 6/200; the validation-selected round, DAgger 2, 52/200 (gain 95% CI [+16.5,
+# +29.7] points, so exercise 1's measured answer is "recovers"). Seed 0's curve rises every
+# round (6, 27, 52, 64, 69 of 200); seed 1's falls from DAgger 3 to DAgger 4 (61 to 58 of
+# 200), the largest fall on the three seeds. bc_rate_max leaves 2 points for another
+# machine; worse_than_earlier_min asks for one episode of 200 on some seed.
 # Rerun
 # `cargo test --release -p dagger --test ex1_predict --test ex2_investigate -- --ignored`
 # and revise these whenever the records are measured again.

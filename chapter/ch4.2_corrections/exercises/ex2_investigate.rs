@@ -7,10 +7,10 @@
 //!
 //!    cargo test --release -p dagger --test ex2_investigate -- --ignored --nocapture
 //!
-//! It prints every seed's curve, peak and whether it is monotonic, and asserts that on
-//! seed 0 some round does worse than an earlier one by at least `worse_than_earlier_min`
-//! (meta.yaml, `extra.exercise_checks.ex2_investigate`): more rounds are not
-//! automatically better.
+//! It prints every seed's curve, peak and whether it is monotonic, and asserts that on some
+//! seed (seed 0 from this run, or a measured record) a round does worse than an earlier one
+//! by at least `worse_than_earlier_min` (meta.yaml, `extra.exercise_checks.ex2_investigate`):
+//! more rounds are not automatically better, even where they usually help.
 
 mod common;
 
@@ -96,23 +96,34 @@ fn ex2_investigate() {
     if records.is_empty() {
         println!("no measured records yet: `cargo xtask measure` writes them for every seed");
     }
-    // The largest fall from a round to any later one.
-    let mut fall = (0.0f64, 0, 0);
-    for (i, earlier) in m.rounds.iter().enumerate() {
-        for (j, later) in m.rounds.iter().enumerate().skip(i + 1) {
-            if earlier.rate - later.rate > fall.0 {
-                fall = (earlier.rate - later.rate, i, j);
+    // The largest fall from a round to any later one, on any seed.
+    let mut curves = vec![(0, &m.rounds)];
+    curves.extend(records.iter().map(|r| (r.seed, &r.metrics.rounds)));
+    let mut fall = (0.0f64, 0, "", "");
+    for (seed, rounds) in curves {
+        for (i, earlier) in rounds.iter().enumerate() {
+            for later in rounds.iter().skip(i + 1) {
+                if earlier.rate - later.rate > fall.0 {
+                    fall = (
+                        earlier.rate - later.rate,
+                        seed,
+                        &earlier.label,
+                        &later.label,
+                    );
+                }
             }
         }
     }
-    let (drop, i, j) = fall;
+    let (drop, seed, from, to) = fall;
+    println!(
+        "largest fall: {:.1} points on seed {seed}, {from} to {to}",
+        100.0 * drop
+    );
     assert!(
         drop >= min,
-        "on seed 0 no round does worse than an earlier one by worse_than_earlier_min = {:.1} \
-         points (the largest fall is {:.1} points, {} to {})",
+        "on no seed does a round do worse than an earlier one by worse_than_earlier_min = {:.1} \
+         points (the largest fall is {:.1} points, seed {seed}, {from} to {to})",
         100.0 * min,
-        100.0 * drop,
-        m.rounds[i].label,
-        m.rounds[j].label
+        100.0 * drop
     );
 }

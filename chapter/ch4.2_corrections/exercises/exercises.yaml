@@ -47,7 +47,8 @@
   answer: |
     Each round retrains from scratch on everything collected so far, and each round's
     rollouts come from the policy of the round before, with less and less help from the
-    expert (beta decays). Nothing makes the curve rise every round: a round can add labels
+    expert (beta decays). Usually the labels help, and the curve climbs. But nothing makes
+    it rise every round: a round can add labels
     from states that pull the fit away from what mattered, and with 200 test episodes a
     round's interval is several points wide, so neighbouring rounds often cannot be told
     apart at all. That is why the chapter selects the round on a validation split instead of
