@@ -207,15 +207,6 @@
     }
 
     $(".demo-random").addEventListener("click", randomFar);
-    // The turn buttons, for a touch screen (no wheel, no keys): as `q` and `e`.
-    $(".demo-turn-left").addEventListener("click", () => {
-      start.yaw += stepBy.turn;
-      place();
-    });
-    $(".demo-turn-right").addEventListener("click", () => {
-      start.yaw -= stepBy.turn;
-      place();
-    });
     $(".demo-run").addEventListener("click", run);
     $(".demo-reset").addEventListener("click", () => {
       place();
