@@ -422,8 +422,14 @@ impl Snapshot {
         let mut sources = Vec::new();
         let mut crates = Vec::new();
         if let Some(inputs) = &self.inputs {
+            // Each source as the fingerprint read it; a file it hashed by its bytes (an
+            // `include_bytes!` of a `.rs`) is read here.
             for path in inputs.files.keys().filter(|p| p.ends_with(".rs") && **p != artifact) {
-                sources.push((path.clone(), read(&self.chapter.root.join(path))?));
+                let text = match inputs.sources.get(path) {
+                    Some(text) => text.clone(),
+                    None => read(&self.chapter.root.join(path))?,
+                };
+                sources.push((path.clone(), text));
             }
             crates.push(inputs.package.clone());
             crates.extend(inputs.dependencies.keys().cloned());

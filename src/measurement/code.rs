@@ -78,6 +78,9 @@ pub struct Inputs {
     pub paths: Vec<String>,
     /// The text of `Cargo.lock` (to point at a dependency's line).
     pub lock_text: String,
+    /// The text of every Rust source in `files`, as it was read to be hashed (for the
+    /// prose's symbol index, so no source is read twice).
+    pub sources: BTreeMap<String, String>,
 }
 
 /// Why the code fingerprint cannot be computed.
@@ -366,6 +369,7 @@ fn command_inputs(chapter: &Chapter, spec: &MeasureSpec) -> Result<Inputs, CodeE
         walked: BTreeSet::new(),
         paths,
         lock_text: String::new(),
+        sources: BTreeMap::new(),
     })
 }
 
@@ -659,7 +663,7 @@ pub fn inputs(chapter: &Chapter) -> Result<Inputs, CodeError> {
         ));
     }
 
-    let Compiled { files, walked, crate_root_text, dependencies } =
+    let Compiled { files, walked, crate_root_text, sources, dependencies } =
         compiled_files(root, &chapter.dir, &manifest, &artifact_rel, &lock)?;
     let text = crate_root_text.ok_or_else(|| {
         CodeError::at(&artifact_rel, 1, "the artifact is not the crate root of its `[[bin]]`")
@@ -696,6 +700,7 @@ pub fn inputs(chapter: &Chapter) -> Result<Inputs, CodeError> {
         dependencies,
         paths,
         lock_text,
+        sources,
     })
 }
 
@@ -709,6 +714,8 @@ pub struct Compiled {
     pub walked: BTreeSet<String>,
     /// The crate root's text, when the walk reached it as a Rust source.
     pub crate_root_text: Option<String>,
+    /// The text of every Rust source hashed (crate root and build scripts included).
+    pub sources: BTreeMap<String, String>,
     /// As [`CodeFingerprint::dependencies`]: every package the build compiles, by its
     /// version and checksum (or source).
     pub dependencies: BTreeMap<String, String>,
@@ -727,6 +734,7 @@ pub fn compiled_files(
     // Every source the build reads, each read and lexed once: hashed, and scanned for
     // the modules and files it brings in.
     let mut files = BTreeMap::new();
+    let mut sources = BTreeMap::new();
     let mut crate_root_text = None;
     let closure = |direct: &BTreeMap<String, BTreeSet<String>>| {
         lock.closure(&manifest.name, |name| direct.get(name).cloned())
@@ -748,8 +756,9 @@ pub fn compiled_files(
                 )?;
             files.insert(slash(file), hash.hex());
             if file == crate_root {
-                crate_root_text = Some(text);
+                crate_root_text = Some(text.clone());
             }
+            sources.insert(slash(file), text);
             Ok(references)
         })?;
     let mut walked = BTreeSet::new();
@@ -764,7 +773,9 @@ pub fn compiled_files(
         }
     }
     for script in &set.build_scripts {
-        files.insert(slash(script), rust_hash(script, &read_text(root, script)?)?);
+        let text = read_text(root, script)?;
+        files.insert(slash(script), rust_hash(script, &text)?);
+        sources.insert(slash(script), text);
     }
     files.extend(set.config.clone());
     // Registry packages by version and checksum, git packages by their source (which
@@ -784,7 +795,7 @@ pub fn compiled_files(
             .collect();
         dependencies.insert(name, described.join(", "));
     }
-    Ok(Compiled { files, walked, crate_root_text, dependencies })
+    Ok(Compiled { files, walked, crate_root_text, sources, dependencies })
 }
 
 /// The value [`CodeFingerprint::files`] holds for a source the module walk finds but the
@@ -903,6 +914,7 @@ mod tests {
             walked: BTreeSet::new(),
             paths: vec![],
             lock_text: String::new(),
+            sources: BTreeMap::new(),
         };
         let was = inputs("1", "1", "0.8.5").fingerprint("c");
         let now_inputs = inputs("2", "2", "0.8.6");
