@@ -380,7 +380,9 @@ impl Snapshot {
         // An artifact whose regions cannot be read is reported once, by its own finding.
         let artifact_broken = self.artifact.as_ref().is_some_and(|k| self.broken.contains(k));
         if self.measurable && !artifact_broken {
-            match code::inputs(&self.chapter) {
+            let text =
+                self.artifact.as_ref().and_then(|k| self.files.get(k)).map(|f| f.text.as_str());
+            match code::inputs_given(&self.chapter, text) {
                 Ok(inputs) => self.inputs = Some(inputs),
                 Err(e) => self.push(
                     e.path.clone(),

@@ -631,6 +631,12 @@ fn relative(chapter: &Chapter, e: CargoError) -> CodeError {
 /// ([`is_measurable`]). For a Rust chapter, everything [`compiled::walk`] finds the build
 /// reads; [`Inputs::with_build_reads`] then narrows it to what a real build read.
 pub fn inputs(chapter: &Chapter) -> Result<Inputs, CodeError> {
+    inputs_given(chapter, None)
+}
+
+/// [`inputs`], with the artifact's text when the caller has already read it (a Rust
+/// artifact is then not read again).
+pub fn inputs_given(chapter: &Chapter, artifact_text: Option<&str>) -> Result<Inputs, CodeError> {
     if let Some(spec) = &chapter.meta.measure {
         return command_inputs(chapter, spec);
     }
@@ -664,7 +670,7 @@ pub fn inputs(chapter: &Chapter) -> Result<Inputs, CodeError> {
     }
 
     let Compiled { files, walked, crate_root_text, sources, dependencies } =
-        compiled_files(root, &chapter.dir, &manifest, &artifact_rel, &lock)?;
+        compiled_files(root, &chapter.dir, &manifest, (&artifact_rel, artifact_text), &lock)?;
     let text = crate_root_text.ok_or_else(|| {
         CodeError::at(&artifact_rel, 1, "the artifact is not the crate root of its `[[bin]]`")
     })?;
@@ -722,13 +728,14 @@ pub struct Compiled {
 }
 
 /// Hash everything [`compiled::walk`] finds a build of `manifest`'s package reads, with
-/// the crate root `crate_root`, and its dependencies from `lock`. The one way the tool
-/// fingerprints a Rust build: a measured binary's and a demo's.
+/// the crate root `crate_root` (and its text, when the caller has read it already), and
+/// its dependencies from `lock`. The one way the tool fingerprints a Rust build: a
+/// measured binary's and a demo's.
 pub fn compiled_files(
     root: &Path,
     package_dir: &Path,
     manifest: &Manifest,
-    crate_root: &Path,
+    (crate_root, known): (&Path, Option<&str>),
     lock: &cargo::Lockfile,
 ) -> Result<Compiled, CodeError> {
     // Every source the build reads, each read and lexed once: hashed, and scanned for
@@ -743,7 +750,10 @@ pub fn compiled_files(
     };
     let set =
         compiled::walk(root, package_dir, manifest, crate_root, closure, |file, dir, file_dir| {
-            let text = read_text(root, file)?;
+            let text = match known {
+                Some(text) if file == crate_root => text.to_string(),
+                _ => read_text(root, file)?,
+            };
             let (hash, references) =
                 lex(&text, |stream| compiled::references(stream, dir, file_dir)).map_err(
                     |LineError { line, message }| {

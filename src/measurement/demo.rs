@@ -129,7 +129,7 @@ pub fn sources(root: &Path, dir: &Path) -> Result<Sources, DemoError> {
     let lock = cargo::parse_lockfile(Path::new("Cargo.lock"), &lock_text)
         .map_err(|e| code::CodeError { path: e.path, line: e.line, message: e.message })?;
     let compiled =
-        code::compiled_files(root, dir, &manifest, &dir.join("src").join("lib.rs"), &lock)?;
+        code::compiled_files(root, dir, &manifest, (&dir.join("src").join("lib.rs"), None), &lock)?;
     Ok(Sources { manifest, files: compiled.files, dependencies: compiled.dependencies })
 }
 
