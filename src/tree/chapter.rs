@@ -232,6 +232,19 @@ pub fn load(root: &Path, dir: &Path) -> Result<Chapter, ChapterError> {
     Ok(Chapter { root: root.to_path_buf(), dir: dir.to_path_buf(), meta, meta_text })
 }
 
+/// For serde's "duplicate field `KEY`" reported at the start of the mapping on line `from`:
+/// the line and column of the key's second occurrence at that mapping's indentation.
+fn duplicate_at(text: &str, message: &str, from: usize) -> Option<(usize, usize)> {
+    let key = message.strip_prefix("duplicate field `")?.split('`').next()?;
+    let mut seen = text.lines().enumerate().skip(from.saturating_sub(1)).filter(|(_, l)| {
+        let t = l.trim_start();
+        t.strip_prefix(key).is_some_and(|rest| rest.trim_start().starts_with(':'))
+    });
+    let (_, first) = seen.next()?;
+    let indent = first.len() - first.trim_start().len();
+    seen.find(|(_, l)| l.len() - l.trim_start().len() == indent).map(|(i, _)| (i + 1, indent + 1))
+}
+
 /// Parse the text of a `meta.yaml` (`path` is used for messages).
 pub fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, ChapterError> {
     let meta_error = |line: usize, column: usize, message: String| ChapterError::Meta {
@@ -246,7 +259,11 @@ pub fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, ChapterError> {
     })?;
     let meta: Meta = serde_yaml::from_str(text).map_err(|e| {
         let (line, column) = e.location().map(|l| (l.line(), l.column())).unwrap_or((1, 1));
-        meta_error(line, column, did_you_mean(without_location(&e.to_string())))
+        let text_of_error = e.to_string();
+        let message = without_location(&text_of_error);
+        // A key given twice is reported at its mapping's start: point at the second one.
+        let (line, column) = duplicate_at(text, message, line).unwrap_or((line, column));
+        meta_error(line, column, did_you_mean(message))
     })?;
     let key_line = |key: &str| {
         text.lines().position(|l| l.starts_with(&format!("{key}:"))).map_or(1, |i| i + 1)
@@ -477,6 +494,15 @@ mod tests {
         .unwrap_err();
         let ChapterError::Meta { line, .. } = &err else { panic!("{err}") };
         assert_eq!(*line, 2, "{err}");
+    }
+
+    #[test]
+    fn a_key_given_twice_is_reported_at_its_second_line() {
+        let text = format!("{GOOD}id: again\n");
+        let err = parse_meta(Path::new("m"), text.as_bytes()).unwrap_err();
+        let ChapterError::Meta { line, message, .. } = &err else { panic!("{err}") };
+        assert_eq!(*line, text.lines().count(), "{err}");
+        assert!(message.contains("duplicate field `id`"), "{err}");
     }
 
     fn chapter_in(root: &Path) -> Chapter {
