@@ -211,10 +211,8 @@ impl Snapshot {
             for t in numbers::scan(&text) {
                 // meta.yaml cannot hold a binding: a number there is declared or not.
                 if let Some(f) = numbers::judge(&t, &[], &literals) {
-                    let line = meta_text
-                        .lines()
-                        .position(|l| !l.trim_start().starts_with('#') && l.contains(&t.text))
-                        .map_or_else(|| self.chapter.meta_line(key), |i| i + 1);
+                    let line = line_showing(meta_text, &t.text)
+                        .unwrap_or_else(|| self.chapter.meta_line(key));
                     found.push((
                         self.chapter.meta_path(),
                         line,
@@ -233,10 +231,7 @@ impl Snapshot {
             for value in values {
                 for t in numbers::scan(&value) {
                     if let Some(f) = numbers::judge(&t, &[], &literals) {
-                        let line = text
-                            .lines()
-                            .position(|l| !l.trim_start().starts_with('#') && l.contains(&t.text))
-                            .map_or(1, |i| i + 1);
+                        let line = line_showing(&text, &t.text).unwrap_or(1);
                         let place = format!("in the data file `{written}`, which a section loads");
                         found.push((self.chapter.dir.join(&written), line, None, f, place));
                     }
@@ -302,6 +297,13 @@ fn yaml_texts(value: &serde_yaml::Value, out: &mut Vec<String>) {
         serde_yaml::Value::Tagged(t) => yaml_texts(&t.value, out),
         _ => {}
     }
+}
+
+/// The 1-based line of a YAML or JSON file's `text` that shows `typed` outside a `#`
+/// comment line.
+fn line_showing(text: &str, typed: &str) -> Option<usize> {
+    let shows = |l: &str| !l.trim_start().starts_with('#') && l.contains(typed);
+    text.lines().position(shows).map(|i| i + 1)
 }
 
 /// Every string and number of a JSON value as text, in order (object keys included: a

@@ -174,23 +174,17 @@ pub fn check(snapshot: &Snapshot, rules: &Rules) -> Result<Vec<Finding>, Snapsho
     }
     let chapter = &snapshot.chapter;
     let artifact = chapter.resolve(&chapter.meta.artifact).ok();
-    // The code the page shows: the artifact and every file the prose includes from.
-    let mut code: BTreeMap<PathBuf, &Path> = BTreeMap::new();
-    if let Some(a) = &artifact {
-        code.insert(a.repo_path.clone(), &a.abs);
-    }
-    for file in snapshot.files.values() {
-        code.insert(file.resolved.repo_path.clone(), &file.resolved.abs);
-    }
-    // Each file as the snapshot read and parsed it; one whose regions it could not read
+    // The code the page shows: the artifact and every file the prose includes from, each
+    // as the snapshot read and parsed it. An artifact whose regions it could not read
     // (already reported) is read here.
     let mut texts: BTreeMap<PathBuf, (Cow<'_, str>, Option<&tree_sitter::Tree>)> = BTreeMap::new();
-    for (repo_path, abs) in &code {
-        let read = snapshot.files.values().find(|f| f.resolved.repo_path == *repo_path);
-        if let Some(file) = read {
-            texts.insert(repo_path.clone(), (Cow::Borrowed(&file.text), file.python.as_ref()));
-        } else if let Some(text) = read_text(abs)? {
-            texts.insert(repo_path.clone(), (Cow::Owned(text), None));
+    for file in snapshot.files.values() {
+        let parsed = (Cow::Borrowed(file.text.as_str()), file.python.as_ref());
+        texts.insert(file.resolved.repo_path.clone(), parsed);
+    }
+    if let Some(a) = artifact.as_ref().filter(|a| !texts.contains_key(&a.repo_path)) {
+        if let Some(text) = read_text(&a.abs)? {
+            texts.insert(a.repo_path.clone(), (Cow::Owned(text), None));
         }
     }
 

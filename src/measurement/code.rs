@@ -599,7 +599,8 @@ pub fn slash(path: &Path) -> String {
 /// The chapter's manifest and the binary built from its artifact.
 pub fn package(chapter: &Chapter) -> Result<(Manifest, String), CodeError> {
     let rel = chapter.dir.join(MANIFEST);
-    let manifest = cargo::manifest(&chapter.root.join(&rel)).map_err(|e| relative(chapter, e))?;
+    let manifest =
+        cargo::manifest(&chapter.root.join(&rel)).map_err(|e| cargo_error(&chapter.root, e))?;
     let artifact = Path::new(&chapter.meta.artifact);
     let artifact = join_normal(Path::new(""), &chapter.meta.artifact)
         .unwrap_or_else(|| artifact.to_path_buf());
@@ -622,8 +623,9 @@ pub fn package(chapter: &Chapter) -> Result<(Manifest, String), CodeError> {
     Ok((manifest, bin))
 }
 
-fn relative(chapter: &Chapter, e: CargoError) -> CodeError {
-    let path = e.path.strip_prefix(&chapter.root).map(Path::to_path_buf).unwrap_or(e.path);
+/// A cargo file's error, its path relative to the repository `root`.
+pub fn cargo_error(root: &Path, e: CargoError) -> CodeError {
+    let path = e.path.strip_prefix(root).map(Path::to_path_buf).unwrap_or(e.path);
     CodeError { path, line: e.line, message: e.message }
 }
 
@@ -648,16 +650,7 @@ pub fn inputs_given(chapter: &Chapter, artifact_text: Option<&str>) -> Result<In
     let artifact = slash(&artifact_rel);
 
     // Dependency versions come from the workspace's Cargo.lock.
-    let lock_path = root.join("Cargo.lock");
-    let lock_text = std::fs::read_to_string(&lock_path).map_err(|e| {
-        CodeError::at(
-            "Cargo.lock",
-            1,
-            format!("cannot read it ({e}); run `cargo generate-lockfile` at the repository root"),
-        )
-    })?;
-    let lock = cargo::parse_lockfile(Path::new("Cargo.lock"), &lock_text)
-        .map_err(|e| CodeError { path: e.path, line: e.line, message: e.message })?;
+    let (lock, lock_text) = workspace_lock(root)?;
     if lock.find(&manifest.name).is_none() {
         return Err(CodeError::at(
             "Cargo.lock",
@@ -669,9 +662,9 @@ pub fn inputs_given(chapter: &Chapter, artifact_text: Option<&str>) -> Result<In
         ));
     }
 
-    let Compiled { files, walked, crate_root_text, sources, dependencies } =
+    let Compiled { files, walked, sources, dependencies } =
         compiled_files(root, &chapter.dir, &manifest, (&artifact_rel, artifact_text), &lock)?;
-    let text = crate_root_text.ok_or_else(|| {
+    let text = sources.get(&artifact).ok_or_else(|| {
         CodeError::at(&artifact_rel, 1, "the artifact is not the crate root of its `[[bin]]`")
     })?;
 
@@ -710,6 +703,23 @@ pub fn inputs_given(chapter: &Chapter, artifact_text: Option<&str>) -> Result<In
     })
 }
 
+/// The workspace's `Cargo.lock` under `root`, parsed, and its text.
+pub fn workspace_lock(root: &Path) -> Result<(cargo::Lockfile, String), CodeError> {
+    let text = std::fs::read_to_string(root.join("Cargo.lock")).map_err(|e| {
+        CodeError::at(
+            "Cargo.lock",
+            1,
+            format!("cannot read it ({e}); run `cargo generate-lockfile` at the repository root"),
+        )
+    })?;
+    let lock = cargo::parse_lockfile(Path::new("Cargo.lock"), &text).map_err(|e| CodeError {
+        path: e.path,
+        line: e.line,
+        message: e.message,
+    })?;
+    Ok((lock, text))
+}
+
 /// What a build of the package `manifest` (at `package_dir`) with the crate root
 /// `crate_root` compiles, each source read and lexed once: see [`compiled_files`].
 pub struct Compiled {
@@ -718,8 +728,6 @@ pub struct Compiled {
     pub files: BTreeMap<String, String>,
     /// The walked sources other than the crate root.
     pub walked: BTreeSet<String>,
-    /// The crate root's text, when the walk reached it as a Rust source.
-    pub crate_root_text: Option<String>,
     /// The text of every Rust source hashed (crate root and build scripts included).
     pub sources: BTreeMap<String, String>,
     /// As [`CodeFingerprint::dependencies`]: every package the build compiles, by its
@@ -742,7 +750,6 @@ pub fn compiled_files(
     // the modules and files it brings in.
     let mut files = BTreeMap::new();
     let mut sources = BTreeMap::new();
-    let mut crate_root_text = None;
     let closure = |direct: &BTreeMap<String, BTreeSet<String>>| {
         lock.closure(&manifest.name, |name| direct.get(name).cloned())
             .into_keys()
@@ -765,9 +772,6 @@ pub fn compiled_files(
                     },
                 )?;
             files.insert(slash(file), hash.hex());
-            if file == crate_root {
-                crate_root_text = Some(text.clone());
-            }
             sources.insert(slash(file), text);
             Ok(references)
         })?;
@@ -805,7 +809,7 @@ pub fn compiled_files(
             .collect();
         dependencies.insert(name, described.join(", "));
     }
-    Ok(Compiled { files, walked, crate_root_text, sources, dependencies })
+    Ok(Compiled { files, walked, sources, dependencies })
 }
 
 /// The value [`CodeFingerprint::files`] holds for a source the module walk finds but the

@@ -28,7 +28,7 @@ use std::path::{Path, PathBuf};
 use proc_macro2::{Delimiter, TokenStream, TokenTree};
 
 use crate::measurement::cargo::{self, Manifest};
-use crate::measurement::code::{join_normal, slash, CodeError};
+use crate::measurement::code::{cargo_error, join_normal, slash, CodeError};
 use crate::tree::fingerprint::Fingerprint;
 
 /// What a measured binary's build reads, as [`walk`] finds it.
@@ -515,11 +515,6 @@ fn line_of(root: &Path, rel: &Path, key: &str) -> usize {
             l.starts_with(key) && l[key.len()..].trim_start().starts_with(['=', '.', ']'])
         })
         .map_or(1, |i| i + 1)
-}
-
-fn cargo_error(root: &Path, e: cargo::CargoError) -> CodeError {
-    let path = e.path.strip_prefix(root).map(Path::to_path_buf).unwrap_or(e.path);
-    CodeError::at(path, e.line, e.message)
 }
 
 fn to_json(value: &toml::Value) -> serde_json::Value {

@@ -119,26 +119,11 @@ pub struct Sources {
 /// measured binary's inputs are hashed ([`code::compiled_files`]).
 pub fn sources(root: &Path, dir: &Path) -> Result<Sources, DemoError> {
     let manifest =
-        cargo::manifest(&root.join(dir).join(MANIFEST)).map_err(|e| code::CodeError {
-            path: e.path.strip_prefix(root).map(Path::to_path_buf).unwrap_or(e.path),
-            line: e.line,
-            message: e.message,
-        })?;
-    let lock_text = read(root, Path::new("Cargo.lock"))?;
-    let lock_text = String::from_utf8_lossy(&lock_text);
-    let lock = cargo::parse_lockfile(Path::new("Cargo.lock"), &lock_text)
-        .map_err(|e| code::CodeError { path: e.path, line: e.line, message: e.message })?;
+        cargo::manifest(&root.join(dir).join(MANIFEST)).map_err(|e| code::cargo_error(root, e))?;
+    let (lock, _) = code::workspace_lock(root)?;
     let compiled =
         code::compiled_files(root, dir, &manifest, (&dir.join("src").join("lib.rs"), None), &lock)?;
     Ok(Sources { manifest, files: compiled.files, dependencies: compiled.dependencies })
-}
-
-fn read(root: &Path, rel: &Path) -> Result<Vec<u8>, DemoError> {
-    std::fs::read(root.join(rel)).map_err(|source| DemoError::Io {
-        action: "read",
-        path: rel.to_path_buf(),
-        source,
-    })
 }
 
 /// The gate's findings for `chapter`'s demo: none without a demo crate; otherwise one
