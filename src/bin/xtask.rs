@@ -52,7 +52,12 @@ enum Command {
     Measure {
         /// The chapter id [default: the only measured chapter].
         chapter: Option<String>,
-        /// The seeds to run, comma-separated [default: 0,1,2]. With --merge and
+        /// Run the experiment meta.yaml names NAME (`experiments:`) instead: the artifact
+        /// with its args, for its seeds; records go to measured/NAME/, no ledger row.
+        #[arg(long, value_name = "NAME",
+              conflicts_with_all = ["records_out", "merge", "list_matrix", "tier"])]
+        experiment: Option<String>,
+        /// The seeds to run, comma-separated [default: 0,1,2; an experiment's own]. With --merge and
         /// --list-matrix: the seeds every chapter needs [default, or when empty: the seeds
         /// of its committed records, else 0,1,2].
         #[arg(long, value_name = "N,N,...", value_parser = parse_seeds)]
@@ -197,6 +202,7 @@ fn run() -> Result<ExitCode, cli::Error> {
         ),
         Command::Measure {
             chapter,
+            experiment,
             seeds,
             jobs,
             tier,
@@ -239,11 +245,14 @@ fn run() -> Result<ExitCode, cli::Error> {
                 };
                 return cli::merge(opts, root);
             }
+            // An experiment's seeds are its own unless given.
+            let default_seeds = if experiment.is_some() { vec![] } else { vec![0, 1, 2] };
             let opts = chapterkit::measurement::measure::Options {
                 root: PathBuf::new(),
                 chapter,
+                experiment,
                 jobs: jobs.unwrap_or(1),
-                seeds: seeds.map_or_else(|| vec![0, 1, 2], |s| s.0),
+                seeds: seeds.map_or(default_seeds, |s| s.0),
                 tier,
                 verify,
                 records_out,

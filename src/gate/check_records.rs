@@ -23,7 +23,15 @@ impl Snapshot {
         let mut groups: BTreeMap<Vec<String>, (Vec<String>, PathBuf, usize)> = BTreeMap::new();
         let mut unreadable = None;
         let git = self.git.clone();
-        for r in &self.records {
+        // The chapter's records with no settings, then each experiment's with its own.
+        let experiments = &self.chapter.meta.experiments;
+        let mut all: Vec<(&RecordFile, Vec<(String, String)>)> =
+            self.records.iter().map(|r| (r, Vec::new())).collect();
+        for (name, records) in &self.experiments {
+            let settings = experiments.get(name).map(|e| e.settings()).unwrap_or_default();
+            all.extend(records.iter().map(|r| (r, settings.clone())));
+        }
+        for (r, settings) in all {
             let Ok(record) = &r.record else { continue };
             let recorded = &record.provenance.code;
             // What that build read, as it is now.
@@ -58,7 +66,7 @@ impl Snapshot {
                 text.push("its fingerprint does not match its own parts".to_string());
             }
             let flags = index.map(|i| i.flags.as_slice()).unwrap_or_default();
-            let mismatches = measured::config_mismatches(&config, flags);
+            let mismatches = measured::config_mismatches(&config, flags, &settings);
             if !mismatches.is_empty() {
                 if at.is_none() {
                     let first = mismatches[0].split(' ').next().unwrap_or("").replace('_', "-");
@@ -66,8 +74,13 @@ impl Snapshot {
                         flags.iter().find(|f| f.name == format!("--{first}")).map_or(1, |f| f.line);
                     at = Some((inputs.artifact.clone(), line));
                 }
+                let expected = if settings.is_empty() {
+                    "the artifact's defaults"
+                } else {
+                    "its experiment's (the artifact's defaults with the experiment's args)"
+                };
                 text.push(format!(
-                    "it ran with another configuration than the artifact's defaults ({})",
+                    "it ran with another configuration than {expected} ({})",
                     mismatches.join(", ")
                 ));
             }
@@ -98,14 +111,21 @@ impl Snapshot {
     /// with its full history, each is clean (`dirty: false`) and its commit is in the
     /// history.
     pub(super) fn check_records(&mut self) {
+        let mut findings = self.check_record_group(&self.records, "a chapter");
+        for (name, records) in &self.experiments {
+            findings.extend(self.check_record_group(records, &format!("experiment `{name}`")));
+        }
+        self.findings.extend(findings);
+    }
+
+    /// record-invalid for one set of records measured together: the chapter's, or one
+    /// experiment's (`what`).
+    fn check_record_group(&self, records: &[RecordFile], what: &str) -> Vec<Finding> {
         let id = self.id().to_string();
         let git = self.git.clone();
         let mut findings = Vec::new();
-        let usable: Vec<(&RecordFile, &measured::Record)> = self
-            .records
-            .iter()
-            .filter_map(|r| r.record.as_ref().ok().map(|rec| (r, rec)))
-            .collect();
+        let usable: Vec<(&RecordFile, &measured::Record)> =
+            records.iter().filter_map(|r| r.record.as_ref().ok().map(|rec| (r, rec))).collect();
         let first = usable.first().map(|(_, r)| r);
         for (file, record) in &usable {
             let text = std::fs::read_to_string(self.chapter.root.join(&file.repo_path))
@@ -125,10 +145,10 @@ impl Snapshot {
             }
             if let Some(first) = first {
                 if p.commit != first.provenance.commit {
-                    problems.push((line_of("\"commit\":"), format!("it was measured at commit {} and {} at {}: every seed of a chapter comes from one run of one commit", short(&p.commit), first_key(&usable), short(&first.provenance.commit))));
+                    problems.push((line_of("\"commit\":"), format!("it was measured at commit {} and {} at {}: every seed of {what} comes from one run of one commit", short(&p.commit), first_key(&usable), short(&first.provenance.commit))));
                 }
                 if p.code.fingerprint != first.provenance.code.fingerprint {
-                    problems.push((line_of("\"fingerprint\":"), format!("its code fingerprint differs from {}'s: every seed of a chapter is measured on the same code", first_key(&usable))));
+                    problems.push((line_of("\"fingerprint\":"), format!("its code fingerprint differs from {}'s: every seed of {what} is measured on the same code", first_key(&usable))));
                 }
             }
             if let Some(git) = &git {
@@ -157,7 +177,7 @@ impl Snapshot {
                 ));
             }
         }
-        self.findings.extend(findings);
+        findings
     }
 
     /// wallclock: the records were written with a MEASURED row (`cargo xtask measure`
@@ -242,7 +262,7 @@ impl Snapshot {
             .collect();
         let flags = index.map(|i| i.flags.as_slice()).unwrap_or_default();
         let off_default = self.records.iter().filter_map(|r| r.record.as_ref().ok()).any(|r| {
-            !measured::config_mismatches(r.config().unwrap_or(&Value::Null), flags).is_empty()
+            !measured::config_mismatches(r.config().unwrap_or(&Value::Null), flags, &[]).is_empty()
         });
         for row in self.rows.iter().filter(|r| r.status == Status::Measured) {
             let problem = if hashes.is_empty() {

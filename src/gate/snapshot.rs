@@ -68,6 +68,10 @@ pub struct Snapshot {
     pub records: Vec<RecordFile>,
     /// The views of the usable records (see [`bindings::view`]), by seed.
     pub views: BTreeMap<u64, Value>,
+    /// The records of each experiment meta.yaml declares, by name, by seed.
+    pub experiments: BTreeMap<String, Vec<RecordFile>>,
+    /// Their usable records' views, by name, by seed.
+    pub experiment_views: BTreeMap<String, BTreeMap<u64, Value>>,
     /// What its code is now, when it is measured and that could be computed.
     pub inputs: Option<Inputs>,
     /// Its rows of the wall-clock ledger.
@@ -218,6 +222,8 @@ fn read(chapter: Chapter, ledger: &Ledger, git: Option<Git>) -> Result<Snapshot,
         measurable: false,
         records: Vec::new(),
         views: BTreeMap::new(),
+        experiments: BTreeMap::new(),
+        experiment_views: BTreeMap::new(),
         inputs: None,
         rows: Vec::new(),
         sections: BTreeMap::new(),
@@ -336,7 +342,7 @@ fn read(chapter: Chapter, ledger: &Ledger, git: Option<Git>) -> Result<Snapshot,
         }
     };
     let rows: Vec<&Row> = snap.rows.iter().collect();
-    let data = Data::new(&snap.chapter.meta, &snap.views, &rows);
+    let data = Data::new(&snap.chapter.meta, &snap.views, &snap.experiment_views, &rows);
     snap.check_prose(&prose, &data, &mut tera, index.as_ref());
     snap.render_sections(&prose, &data, &templates, &tera);
     snap.check_typed_numbers(&prose, &data, &templates, &loaded);
@@ -346,6 +352,11 @@ fn read(chapter: Chapter, ledger: &Ledger, git: Option<Git>) -> Result<Snapshot,
 }
 
 impl Snapshot {
+    /// The chapter's records, then each experiment's.
+    pub fn all_records(&self) -> impl Iterator<Item = &RecordFile> {
+        self.records.iter().chain(self.experiments.values().flatten())
+    }
+
     pub(super) fn push(&mut self, path: impl Into<PathBuf>, line: usize, kind: FindingKind) {
         self.findings.push(Finding::new(path, line, kind));
     }
@@ -361,20 +372,30 @@ impl Snapshot {
             path: dir.join(measured::MEASURED_DIR),
             source,
         })?;
-        for r in &self.records {
-            match &r.record {
-                Ok(record) => {
-                    self.views.insert(r.seed, bindings::view(record));
+        self.experiments = measured::load_experiments(&self.chapter).map_err(|source| {
+            SnapshotError::Io { path: dir.join(measured::MEASURED_DIR), source }
+        })?;
+        let experiments = self.experiments.iter().map(|(name, rs)| (Some(name), rs));
+        for (experiment, records) in std::iter::once((None, &self.records)).chain(experiments) {
+            for r in records {
+                match &r.record {
+                    Ok(record) => {
+                        let views = match experiment {
+                            Some(name) => self.experiment_views.entry(name.clone()).or_default(),
+                            None => &mut self.views,
+                        };
+                        views.insert(r.seed, bindings::view(record));
+                    }
+                    Err(LineError { line, message }) => self.findings.push(Finding::new(
+                        &r.repo_path,
+                        *line,
+                        FindingKind::RecordInvalid {
+                            chapter: id.clone(),
+                            record: r.key.clone(),
+                            message: message.clone(),
+                        },
+                    )),
                 }
-                Err(LineError { line, message }) => self.findings.push(Finding::new(
-                    &r.repo_path,
-                    *line,
-                    FindingKind::RecordInvalid {
-                        chapter: id.clone(),
-                        record: r.key.clone(),
-                        message: message.clone(),
-                    },
-                )),
             }
         }
         // An artifact whose regions cannot be read is reported once, by its own finding.

@@ -42,7 +42,10 @@ pub struct Options {
     pub root: PathBuf,
     /// The chapter id; `None` measures the only measured chapter there is.
     pub chapter: Option<String>,
-    /// The seeds to run.
+    /// The experiment of the chapter's meta.yaml to run instead of its default run: its
+    /// records go to `measured/<name>/`, and no ledger row is written.
+    pub experiment: Option<String>,
+    /// The seeds to run (empty with `experiment`: the experiment's).
     pub seeds: Vec<u64>,
     /// How many runs at a time.
     pub jobs: usize,
@@ -680,14 +683,41 @@ fn diff(path: &str, a: &Value, b: &Value, out: &mut Vec<String>) {
 
 /// Measure the chapter `opts` names.
 pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
-    if opts.seeds.is_empty() {
-        return Err(MeasureError::Usage("give at least one seed: --seeds 0,1,2".to_string()));
-    }
     if opts.jobs == 0 {
         return Err(MeasureError::Usage("--jobs must be at least 1".to_string()));
     }
     let root = opts.root.canonicalize().map_err(io(&opts.root))?;
     let chapter = pick(&root, opts.chapter.as_deref())?;
+    // An experiment: its args before any given after `--`, its seeds unless given.
+    let resolved;
+    let opts = match &opts.experiment {
+        None => opts,
+        Some(name) => {
+            let Some(experiment) = chapter.meta.experiments.get(name) else {
+                let known: Vec<&str> =
+                    chapter.meta.experiments.keys().map(String::as_str).collect();
+                let known = if known.is_empty() { "none".to_string() } else { known.join(", ") };
+                return Err(MeasureError::Usage(format!(
+                    "chapter `{}` has no experiment `{name}` (its experiments: {known}); declare it under `experiments:` in {}",
+                    chapter.id(),
+                    chapter.meta_path().display()
+                )));
+            };
+            if opts.records_out.is_some() {
+                return Err(MeasureError::Usage(
+                    "an experiment's records are written into the tree; --records-out is for the chapter's own runs".to_string(),
+                ));
+            }
+            let seeds =
+                if opts.seeds.is_empty() { experiment.seeds.clone() } else { opts.seeds.clone() };
+            let args = experiment.args.iter().chain(&opts.args).cloned().collect();
+            resolved = Options { seeds, args, ..opts.clone() };
+            &resolved
+        }
+    };
+    if opts.seeds.is_empty() {
+        return Err(MeasureError::Usage("give at least one seed: --seeds 0,1,2".to_string()));
+    }
     let id = chapter.id().to_string();
     let inputs = code::inputs(&chapter)?;
     let tier = opts.tier.clone().unwrap_or_else(ledger::default_tier);
@@ -816,7 +846,7 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
             metrics,
         };
         let mut record = record;
-        if seed == default_seed {
+        if seed == default_seed && opts.experiment.is_none() {
             record.provenance.kept = crate::measurement::kept::collect(&chapter, &r.dir)
                 .map_err(|e| MeasureError::Output { seed, message: e.message })?;
         }
@@ -831,7 +861,7 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
         let mut differences = Vec::new();
         let mut missing = Vec::new();
         for (seed, fresh) in &records {
-            let rel = chapter.dir.join(measured::key_of(*seed));
+            let rel = chapter.dir.join(record_key(opts, *seed));
             let bytes = match std::fs::read(root.join(&rel)) {
                 Ok(bytes) => bytes,
                 Err(_) => {
@@ -864,6 +894,10 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
         } else {
             Outcome::Differs { differences, missing }
         });
+    }
+
+    if let Some(name) = &opts.experiment {
+        return write_experiment(&root, &chapter, name, &records, &run_dir);
     }
 
     if let Some(dir) = &opts.records_out {
@@ -906,6 +940,50 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
         untouched: merged.untouched,
         rows: merged.rows,
         chapters: merged.chapters,
+    })
+}
+
+/// Where the record of `seed` of the run `opts` asks for lives, relative to the chapter.
+fn record_key(opts: &Options, seed: u64) -> String {
+    match &opts.experiment {
+        Some(name) => measured::experiment_key_of(name, seed),
+        None => measured::key_of(seed),
+    }
+}
+
+/// An experiment's records into `measured/<name>/`, each written atomically once every
+/// run has succeeded; the chapter's own records and the ledger are not touched.
+fn write_experiment(
+    root: &Path,
+    chapter: &Chapter,
+    name: &str,
+    records: &BTreeMap<u64, Record>,
+    run_dir: &Path,
+) -> Result<Outcome, MeasureError> {
+    let mut written = Vec::new();
+    for (seed, record) in records {
+        let rel = chapter.dir.join(measured::experiment_key_of(name, *seed));
+        let path = root.join(&rel);
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).map_err(io(dir))?;
+        }
+        crate::atomic::write(&path, record.to_json().as_bytes()).map_err(io(&path))?;
+        written.push(rel);
+    }
+    let untouched = measured::load_experiments(chapter)
+        .map_err(io(&chapter.dir))?
+        .remove(name)
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|r| !records.contains_key(&r.seed))
+        .map(|r| r.repo_path)
+        .collect();
+    let _ = std::fs::remove_dir_all(run_dir);
+    Ok(Outcome::Written {
+        records: written,
+        untouched,
+        rows: Vec::new(),
+        chapters: vec![chapter.id().to_string()],
     })
 }
 

@@ -166,7 +166,29 @@ pub fn key_of(seed: u64) -> String {
 /// Read every `measured/seed<N>.json` of `chapter`, sorted by seed. Other files in
 /// `measured/` are ignored. A record that cannot be used is returned with its problem.
 pub fn load(chapter: &Chapter) -> io::Result<Vec<RecordFile>> {
-    let dir = chapter.abs_dir().join(MEASURED_DIR);
+    load_dir(chapter, None)
+}
+
+/// The key of experiment `name`'s record of seed `seed`: `measured/<name>/seed<N>.json`.
+pub fn experiment_key_of(name: &str, seed: u64) -> String {
+    format!("{MEASURED_DIR}/{name}/seed{seed}.json")
+}
+
+/// Read the records of every experiment meta.yaml declares (`measured/<name>/`), by
+/// name, each sorted by seed, as [`load`] does.
+pub fn load_experiments(chapter: &Chapter) -> io::Result<BTreeMap<String, Vec<RecordFile>>> {
+    let mut out = BTreeMap::new();
+    for name in chapter.meta.experiments.keys() {
+        out.insert(name.clone(), load_dir(chapter, Some(name))?);
+    }
+    Ok(out)
+}
+
+fn load_dir(chapter: &Chapter, experiment: Option<&str>) -> io::Result<Vec<RecordFile>> {
+    let mut dir = chapter.abs_dir().join(MEASURED_DIR);
+    if let Some(name) = experiment {
+        dir.push(name);
+    }
     let entries = match std::fs::read_dir(&dir) {
         Ok(entries) => entries,
         Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(Vec::new()),
@@ -181,7 +203,10 @@ pub fn load(chapter: &Chapter) -> io::Result<Vec<RecordFile>> {
             continue;
         }
         let bytes = std::fs::read(entry.path())?;
-        let key = key_of(seed);
+        let key = match experiment {
+            Some(experiment) => experiment_key_of(experiment, seed),
+            None => key_of(seed),
+        };
         out.push(RecordFile {
             repo_path: chapter.dir.join(&key),
             key,
@@ -243,13 +268,23 @@ pub fn check_metrics(metrics: &Value) -> Result<(), String> {
 }
 
 /// How a record's configuration differs from the artifact's clap defaults (`flags`, as
-/// indexed from the artifact): `epochs = 3 (default 300)`. The seed, flags without a
-/// default, and defaults that are not literals are not compared.
-pub fn config_mismatches(config: &Value, flags: &[Symbol]) -> Vec<String> {
+/// indexed from the artifact) with an experiment's `settings` in their place:
+/// `epochs = 3 (default 300)`. The seed, flags without a default or setting, and defaults
+/// that are not literals are not compared.
+pub fn config_mismatches(
+    config: &Value,
+    flags: &[Symbol],
+    settings: &[(String, String)],
+) -> Vec<String> {
     let mut out = Vec::new();
     for flag in flags.iter().filter(|s| s.kind == SymbolKind::Flag) {
-        let Some(default) = &flag.default else { continue };
         let key = flag.name.trim_start_matches('-').replace('-', "_");
+        let set = settings.iter().rev().find(|(k, _)| *k == key).map(|(_, v)| v);
+        let (default, what) = match (set, &flag.default) {
+            (Some(value), _) => (value, "the experiment sets"),
+            (None, Some(default)) => (default, "default"),
+            (None, None) => continue,
+        };
         if key == "seed" {
             continue;
         }
@@ -271,7 +306,7 @@ pub fn config_mismatches(config: &Value, flags: &[Symbol]) -> Vec<String> {
             _ => continue,
         };
         if !same {
-            out.push(format!("{key} = {value} (default {default})"));
+            out.push(format!("{key} = {value} ({what} {default})"));
         }
     }
     out
@@ -318,8 +353,16 @@ mod tests {
             flag("--mode", Some("Mode::Fast")),
         ];
         let config = serde_json::json!({"seed": 2, "epochs": 300, "r_max": 0.13, "smoke": true, "mode": "fast"});
-        assert!(config_mismatches(&config, &flags).is_empty());
+        assert!(config_mismatches(&config, &flags, &[]).is_empty());
         let config = serde_json::json!({"seed": 2, "epochs": 3, "r_max": 0.13});
-        assert_eq!(config_mismatches(&config, &flags), vec!["epochs = 3 (default 300)"]);
+        assert_eq!(config_mismatches(&config, &flags, &[]), vec!["epochs = 3 (default 300)"]);
+        // An experiment's settings take the defaults' place.
+        let settings = [("epochs".to_string(), "3".to_string())];
+        assert!(config_mismatches(&config, &flags, &settings).is_empty());
+        let config = serde_json::json!({"seed": 2, "epochs": 300, "r_max": 0.13});
+        assert_eq!(
+            config_mismatches(&config, &flags, &settings),
+            vec!["epochs = 300 (the experiment sets 3)"]
+        );
     }
 }

@@ -75,7 +75,7 @@ fn missing(why: String) -> tera::Error {
 
 /// The context's names that hold measured data (an undefined one is a missing
 /// measurement, not a template error).
-const DATA_NAMES: [&str; 5] = ["seeds", "default", "n_records", "wallclock", "seed"];
+const DATA_NAMES: [&str; 6] = ["seeds", "default", "n_records", "wallclock", "seed", "experiments"];
 
 /// A measured number the prose could show, and the binding that shows it.
 #[derive(Debug, Clone, PartialEq)]
@@ -188,7 +188,13 @@ pub fn view(record: &Record) -> Value {
 ///
 /// Whole numbers on their own are not measurements (counts, indices, sizes). `provenance`
 /// is not walked.
-fn quantities_of(value: &Value, path: &str, out: &mut Vec<Quantity>) {
+fn quantities_of(view: &Value, path: &str, out: &mut Vec<Quantity>) {
+    quantities_in(view, path, true, out)
+}
+
+/// The quantities of `value` at `path`; `top` when it is a whole view, whose
+/// `provenance` is not a measurement.
+fn quantities_in(value: &Value, path: &str, top: bool, out: &mut Vec<Quantity>) {
     let fraction = |v: f64| {
         if (-1.0..=1.0).contains(&v) {
             QuantityValue::Fraction(v)
@@ -215,7 +221,7 @@ fn quantities_of(value: &Value, path: &str, out: &mut Vec<Quantity>) {
                 return;
             }
             for (i, item) in items.iter().enumerate() {
-                quantities_of(item, &format!("{path}[{i}]"), out);
+                quantities_in(item, &format!("{path}[{i}]"), false, out);
             }
         }
         Value::Object(fields) => {
@@ -236,7 +242,7 @@ fn quantities_of(value: &Value, path: &str, out: &mut Vec<Quantity>) {
                 }
             }
             for (key, item) in fields {
-                if path.split('.').count() == 1 && key == "provenance" {
+                if top && key == "provenance" {
                     continue;
                 }
                 let child = if is_identifier(key) {
@@ -244,7 +250,7 @@ fn quantities_of(value: &Value, path: &str, out: &mut Vec<Quantity>) {
                 } else {
                     format!("{path}[{}]", Value::String(key.clone()))
                 };
-                quantities_of(item, &child, out);
+                quantities_in(item, &child, false, out);
             }
         }
         _ => {}
@@ -257,9 +263,15 @@ fn is_identifier(key: &str) -> bool {
 }
 
 impl Data {
-    /// The context for `meta`'s prose from `views` (seed → view, see [`view`]) and the
-    /// chapter's ledger `rows`.
-    pub fn new(meta: &Meta, views: &BTreeMap<u64, Value>, rows: &[&Row]) -> Data {
+    /// The context for `meta`'s prose from `views` (seed → view, see [`view`]), the
+    /// views of each experiment's records (name → seed → view) and the chapter's ledger
+    /// `rows`.
+    pub fn new(
+        meta: &Meta,
+        views: &BTreeMap<u64, Value>,
+        experiments: &BTreeMap<String, BTreeMap<u64, Value>>,
+        rows: &[&Row],
+    ) -> Data {
         let mut context = tera::Context::new();
         context.insert("meta", meta);
         let seeds: Vec<u64> = views.keys().copied().collect();
@@ -291,10 +303,29 @@ impl Data {
             })
             .collect();
         context.insert("wallclock", &wallclock);
+        // `experiments.NAME.seeds` and `experiments.NAME.seed0`, for every experiment
+        // meta.yaml declares (measured or not).
+        let mut by_name = serde_json::Map::new();
+        for name in meta.experiments.keys() {
+            let mut entry = serde_json::Map::new();
+            let views = experiments.get(name);
+            let seeds: Vec<&Value> = views.map(|v| v.values().collect()).unwrap_or_default();
+            entry.insert("seeds".into(), json!(seeds));
+            for (seed, view) in views.into_iter().flatten() {
+                entry.insert(format!("seed{seed}"), view.clone());
+            }
+            by_name.insert(name.clone(), Value::Object(entry));
+        }
+        context.insert("experiments", &by_name);
 
         let mut quantities = Vec::new();
         for (seed, view) in views {
             quantities_of(view, &format!("seed{seed}"), &mut quantities);
+        }
+        for (name, views) in experiments {
+            for (seed, view) in views {
+                quantities_of(view, &format!("experiments.{name}.seed{seed}"), &mut quantities);
+            }
         }
         Data { context, quantities, seeds }
     }
@@ -580,7 +611,14 @@ pub fn classify(error: &tera::Error, expression: &str, data: &Data) -> Option<Pr
             let list: Vec<String> = data.seeds.iter().map(u64::to_string).collect();
             format!("records exist for seeds {}", list.join(", "))
         };
-        let reason = if defined {
+        let reason = if let Some(rest) = name.strip_prefix("experiments.") {
+            let experiment = root_of(rest);
+            if meta_has_experiment(data, experiment) {
+                format!("experiment `{experiment}` has no record for `{name}`; run `cargo xtask measure ID --experiment {experiment}`")
+            } else {
+                format!("meta.yaml declares no experiment `{experiment}`")
+            }
+        } else if defined {
             format!("no record has `{name}`")
         } else if root.starts_with("seed") && root != "seeds" {
             format!("there is no record for {root} ({seeds})")
@@ -590,6 +628,10 @@ pub fn classify(error: &tera::Error, expression: &str, data: &Data) -> Option<Pr
         return Some(Problem::Missing { expression, reason });
     }
     Some(Problem::Template { message: message.clone() })
+}
+
+fn meta_has_experiment(data: &Data, name: &str) -> bool {
+    data.context.get("experiments").and_then(|e| e.get(name)).is_some()
 }
 
 /// One problem of the prose's data bindings, with its place.
@@ -900,7 +942,7 @@ mod tests {
             .iter()
             .map(|(s, ks)| (*s, view(&record(*s, ks))))
             .collect();
-        Data::new(&meta, &views, &[])
+        Data::new(&meta, &views, &BTreeMap::new(), &[])
     }
 
     fn render(src: &str) -> (Option<String>, Vec<Located>) {

@@ -58,9 +58,54 @@ pub struct Meta {
     /// check lets them through, as it does `{{ "95%" | lit }}`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub literals: Vec<String>,
+    /// Further experiments of the same artifact, by name: each runs it with more
+    /// arguments and has its own records in `measured/<name>/`
+    /// (`cargo xtask measure ID --experiment NAME`), bound as `experiments.NAME`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub experiments: BTreeMap<String, Experiment>,
     /// Free keys for the chapter's own templates (`meta.extra.KEY`).
     #[serde(default)]
     pub extra: BTreeMap<String, serde_yaml::Value>,
+}
+
+/// One entry of `experiments:` in meta.yaml: the artifact run with `args` after its own
+/// (`--seed N --out DIR`, or the `measure:` command), once per seed of `seeds`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Experiment {
+    /// The artifact's flags that make this experiment: `["--bc-demos", "400"]`. Each
+    /// is `--name VALUE`, `--name=VALUE`, or a `--name` alone (a switch).
+    pub args: Vec<String>,
+    /// The seeds it runs for.
+    pub seeds: Vec<u64>,
+}
+
+impl Experiment {
+    /// The configuration the args set, as `(key, value)`: `--bc-demos 400` is
+    /// `("bc_demos", "400")` (the key a clap or argparse artifact writes into its
+    /// config), a switch is `"true"`.
+    pub fn settings(&self) -> Vec<(String, String)> {
+        let mut out = Vec::new();
+        let mut args = self.args.iter().peekable();
+        while let Some(arg) = args.next() {
+            let Some(flag) = arg.strip_prefix("--") else { continue };
+            let (name, value) = match flag.split_once('=') {
+                Some((name, value)) => (name, value.to_string()),
+                None => match args.next_if(|next| !next.starts_with("--")) {
+                    Some(value) => (flag, value.clone()),
+                    None => (flag, "true".to_string()),
+                },
+            };
+            out.push((name.replace('-', "_"), value));
+        }
+        out
+    }
+}
+
+/// Whether `name` can name an experiment: `[a-z][a-z0-9_]*` (a directory and a binding).
+fn is_experiment_name(name: &str) -> bool {
+    name.starts_with(|c: char| c.is_ascii_lowercase())
+        && name.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
 }
 
 /// `measure:` in meta.yaml: the command that runs one seed, and the files its numbers
@@ -306,6 +351,35 @@ pub fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, ChapterError> {
                     "measure.sources `{bad}` leaves the chapter directory; name files inside it"
                 ),
             ));
+        }
+    }
+    for (name, experiment) in &meta.experiments {
+        let line = text
+            .lines()
+            .position(|l| l.trim_start().starts_with(&format!("{name}:")))
+            .map_or_else(|| key_line("experiments"), |i| i + 1);
+        let problem = if !is_experiment_name(name) {
+            Some(format!("experiment `{name}` must be named with a-z 0-9 _, starting with a letter (it names measured/{name}/ and `experiments.{name}`)"))
+        } else if experiment.seeds.is_empty() {
+            Some(format!("experiment `{name}` has no seeds; give them, e.g. `seeds: [0]`"))
+        } else if let Some(seed) = experiment
+            .seeds
+            .iter()
+            .enumerate()
+            .find_map(|(i, s)| experiment.seeds[..i].contains(s).then_some(s))
+        {
+            Some(format!("experiment `{name}` lists seed {seed} twice"))
+        } else if let Some(bad) = experiment.args.first().filter(|a| !a.starts_with("--")) {
+            Some(format!("experiment `{name}`'s args start with `{bad}`, not a flag; write them as [\"--name\", \"VALUE\", ...]"))
+        } else if let Some((key, _)) =
+            experiment.settings().into_iter().find(|(k, _)| k == "seed" || k == "out")
+        {
+            Some(format!("experiment `{name}` sets --{key}, which `cargo xtask measure` gives the artifact itself; remove it"))
+        } else {
+            None
+        };
+        if let Some(message) = problem {
+            return Err(meta_error(line, 1, message));
         }
     }
     Ok(meta)

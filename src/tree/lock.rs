@@ -86,7 +86,7 @@ impl Lock {
                 (key.clone(), fps)
             })
             .collect();
-        let measured = snapshot.records.iter().map(|r| (r.key.clone(), r.hash.hex())).collect();
+        let measured = snapshot.all_records().map(|r| (r.key.clone(), r.hash.hex())).collect();
         Lock { chapter: snapshot.id().to_string(), measured, regions }
     }
 
@@ -238,7 +238,7 @@ pub fn sync(snapshot: &Snapshot, mode: Mode) -> Result<Vec<Finding>, LockError> 
         record: record.to_string(),
         detail,
     };
-    for r in &snapshot.records {
+    for r in snapshot.all_records() {
         let current = r.hash.hex();
         let detail = match locked.measured.get(&r.key) {
             Some(hash) if *hash == current => continue,
@@ -252,7 +252,7 @@ pub fn sync(snapshot: &Snapshot, mode: Mode) -> Result<Vec<Finding>, LockError> 
         findings.push(Finding::new(&r.repo_path, 1, record_changed(&r.key, detail)));
     }
     for record in locked.measured.keys() {
-        if snapshot.records.iter().any(|r| &r.key == record) {
+        if snapshot.all_records().any(|r| &r.key == record) {
             continue;
         }
         let line = text

@@ -281,3 +281,130 @@ fn a_ledger_row_of_a_chapter_whose_meta_is_broken_says_to_fix_the_meta() {
     assert!(message.contains("fix that meta.yaml first"), "{message}");
     assert!(findings.iter().any(|f| f["code"] == "meta-invalid"), "{findings:#?}");
 }
+
+/// py-coin with an experiment `many` (ten times the flips), its prose binding it.
+fn course_with_experiment() -> Tree {
+    let tree = course();
+    append(
+        &tree,
+        &format!("{COIN}/meta.yaml"),
+        "experiments:\n  many:\n    args: [\"--flips\", \"4000\"]\n    seeds: [0]\n",
+    );
+    append(
+        &tree,
+        &format!("{COIN}/prose/chapter.md"),
+        "\nWith ten times the flips: {{ experiments.many.seed0.heads | kn }} heads.\n",
+    );
+    tree
+}
+
+fn measure_experiment(tree: &Tree, extra: &[&str]) -> Output {
+    let root = tree.root().to_str().unwrap().to_string();
+    let mut args = vec!["measure", "py-coin", "--root", &root, "--experiment", "many"];
+    args.extend(extra);
+    run(XTASK, &args, tree.root())
+}
+
+#[test]
+fn an_experiment_is_measured_into_its_own_records_and_bound_in_the_prose() {
+    let tree = course_with_experiment();
+    let prose = format!("{COIN}/prose/chapter.md");
+    // Declared but not measured: the binding says what to run.
+    let line = tree.line_of(&prose, "experiments.many");
+    let message = assert_one(&tree, "missing-measurement", &prose, line, &["many"]);
+    assert!(message.contains("--experiment many"), "{message}");
+
+    let own: Vec<String> =
+        (0..3).map(|s| tree.read(&format!("{COIN}/measured/seed{s}.json"))).collect();
+    let ledger = tree.read("chapter/wallclock.csv");
+    let out = measure_experiment(&tree, &[]);
+    assert_eq!(out.code, 0, "{out:?}");
+    assert!(out.stdout.contains("measured/many/seed0.json"), "{out:?}");
+    for (s, before) in own.iter().enumerate() {
+        let now = tree.read(&format!("{COIN}/measured/seed{s}.json"));
+        assert_eq!(&now, before, "the chapter's own records are not touched");
+    }
+    assert_eq!(tree.read("chapter/wallclock.csv"), ledger, "an experiment writes no ledger row");
+    let record: serde_json::Value =
+        serde_json::from_str(&tree.read(&format!("{COIN}/measured/many/seed0.json"))).unwrap();
+    assert_eq!(record["metrics"]["config"]["flips"], 4000);
+    let heads = &record["metrics"]["heads"];
+    assert!(record["provenance"]["command"].as_str().unwrap().ends_with("--flips 4000"));
+
+    let out = tree.render(&[]);
+    assert_eq!(out.code, 0, "{out:?}");
+    let html = tree.read("site/py-coin/index.html");
+    assert!(html.contains(&format!("{}/{} heads", heads["k"], heads["n"])), "the bound count");
+    assert!(tree.read(&format!("{COIN}/chapter.lock")).contains("measured/many/seed0.json"));
+    let gate = tree.gate(&[]);
+    assert_eq!(gate.code, 0, "{gate:?}");
+
+    // --verify reruns the experiment and finds the same record.
+    let out = measure_experiment(&tree, &["--verify"]);
+    assert_eq!(out.code, 0, "{out:?}");
+    assert!(out.stdout.contains("verified 1 record(s)"), "{out:?}");
+
+    // Typing its count by hand is caught like any measured number.
+    let typed = format!("Ten times the flips gave {}/{} heads.", heads["k"], heads["n"]);
+    let line = append(&tree, &prose, &typed);
+    assert_one(&tree, "hand-typed-number", &prose, line, &["experiments.many.seed0.heads"]);
+}
+
+#[test]
+fn an_experiment_record_goes_stale_with_the_code_and_with_its_args() {
+    let tree = course_with_experiment();
+    assert_eq!(measure_experiment(&tree, &[]).code, 0);
+    assert_eq!(tree.render(&[]).code, 0);
+    // A literal edit: every record of the chapter is stale, the experiment's too.
+    let rel = format!("{COIN}/coin.py");
+    tree.edit(&rel, "Z95 = 1.959964", "Z95 = 1.96");
+    let (code, findings) = tree.findings();
+    assert_eq!(code, 1, "{findings:#?}");
+    let stale: Vec<_> = findings.iter().filter(|f| f["code"] == "stale-measurement").collect();
+    assert!(
+        stale.iter().any(|f| f["message"].as_str().unwrap().contains("measured/many/seed0.json")),
+        "{findings:#?}"
+    );
+    tree.edit(&rel, "Z95 = 1.96", "Z95 = 1.959964");
+    assert_eq!(tree.gate(&[]).code, 0);
+
+    // Other args in meta.yaml than the record ran with.
+    tree.edit(&format!("{COIN}/meta.yaml"), "\"4000\"", "\"2000\"");
+    let (code, findings) = tree.findings();
+    assert_eq!(code, 1, "{findings:#?}");
+    let stale: Vec<_> = findings.iter().filter(|f| f["code"] == "stale-measurement").collect();
+    assert_eq!(stale.len(), 1, "{findings:#?}");
+    let message = stale[0]["message"].as_str().unwrap();
+    assert!(message.contains("flips = 4000 (the experiment sets 2000)"), "{message}");
+    assert!(!message.contains("measured/seed0.json"), "the chapter's own records are fine");
+
+    // A record edited by hand after rendering is no longer the page's.
+    tree.edit(&format!("{COIN}/meta.yaml"), "\"2000\"", "\"4000\"");
+    let record = format!("{COIN}/measured/many/seed0.json");
+    tree.edit(&record, "\"schema\": 1", "\"schema\": 1 ");
+    assert_one(&tree, "record-changed", &record, 1, &["measured/many/seed0.json"]);
+}
+
+#[test]
+fn experiments_that_cannot_run_are_clear_errors() {
+    let tree = course_with_experiment();
+    let root = tree.root().to_str().unwrap().to_string();
+    let out =
+        run(XTASK, &["measure", "py-coin", "--root", &root, "--experiment", "few"], tree.root());
+    assert_eq!(out.code, 2, "{out:?}");
+    assert!(out.stderr.contains("no experiment `few` (its experiments: many)"), "{out:?}");
+    let meta = format!("{COIN}/meta.yaml");
+    for (from, to, says) in [
+        ("seeds: [0]", "seeds: []", "has no seeds"),
+        ("seeds: [0]", "seeds: [1, 1]", "lists seed 1 twice"),
+        ("[\"--flips\", \"4000\"]", "[\"--flips\", \"4000\", \"--seed\", \"3\"]", "sets --seed"),
+        ("  many:", "  Many:", "must be named with a-z"),
+    ] {
+        let tree = course_with_experiment();
+        tree.edit(&meta, from, to);
+        // Reported at the experiment's name.
+        let line = tree.line_of(&meta, "any:");
+        let message = assert_one(&tree, "meta-invalid", &meta, line, &[says]);
+        assert!(message.contains(says), "{message}");
+    }
+}
