@@ -14,6 +14,21 @@ objectives:
   - Implement DAgger's loop (roll out, relabel with the expert, aggregate, retrain) and say what it needs from the expert.
   - Read a success rate with its Wilson interval, and decide whether a recovery is real from the interval of a difference.
   - Select a round without a winner's curse, using a validation split that the reported number never saw.
+# The reactive clone's ceiling for this expert, which "The honest ceiling" quotes: BC, the
+# same policy and training, on N demos from the whole start annulus (r_max 0.24, its outer
+# radius), so that coverage is not what it lacks. The artifact needs a DAgger round, so each
+# runs one of a single rollout; the page reads only the BC row (rounds[0]). Measure with
+# `cargo xtask measure ch4.2-corrections --experiment NAME`.
+experiments:
+  ceiling50:
+    args: ["--bc-demos", "50", "--r-max", "0.24", "--dagger-iters", "1", "--rollouts", "1"]
+    seeds: [0]
+  ceiling200:
+    args: ["--bc-demos", "200", "--r-max", "0.24", "--dagger-iters", "1", "--rollouts", "1"]
+    seeds: [0]
+  ceiling400:
+    args: ["--bc-demos", "400", "--r-max", "0.24", "--dagger-iters", "1", "--rollouts", "1"]
+    seeds: [0]
 # Numbers the page shows as written, on purpose: the confidence level, the years of the
 # papers it cites, another chapter's number, the practice checks' thresholds below, and the
 # distances in the poster's description (demo/poster.svg: its start, and the demos' radius).
