@@ -33,6 +33,8 @@ pub struct Page {
     pub default_seed: Option<u64>,
     /// One entry per measured record, in seed order.
     pub records: Vec<RecordView>,
+    /// Each experiment's records (meta.yaml's `experiments:`), by name.
+    pub experiments: Vec<ExperimentView>,
     /// The command that writes the records.
     pub measure_command: &'static str,
     /// The wall-clock ledger's rows for this chapter.
@@ -52,6 +54,15 @@ pub struct RecordView {
     pub file: String,
     /// Where and how it was measured.
     pub provenance: ProvenanceView,
+}
+
+/// The records of one experiment.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExperimentView {
+    /// Its name in meta.yaml.
+    pub name: String,
+    /// Its records, in seed order (`is_default` is false).
+    pub records: Vec<RecordView>,
 }
 
 /// Where a record came from.
@@ -163,29 +174,40 @@ pub fn build(snapshot: &Snapshot) -> Result<Page, PageError> {
         }
     }
     let default_seed = default_seed.filter(|_| !records.is_empty());
-    let records = records
-        .into_iter()
-        .map(|(f, r)| {
-            let p = &r.provenance;
-            RecordView {
-                seed: f.seed,
-                is_default: default_seed == Some(f.seed),
-                file: f.key.clone(),
-                provenance: ProvenanceView {
-                    date: p.date.clone(),
-                    commit: p.commit.clone(),
-                    commit_short: p.commit.chars().take(10).collect(),
-                    dirty: p.dirty,
-                    cpu: p.cpu.clone(),
-                    cores: p.cores,
-                    rustc: p.rustc.clone(),
-                    target: p.target.clone(),
-                    code_fingerprint: p.code.fingerprint.clone(),
-                    command: p.command.clone(),
-                    wall: format!("{:.1} min", p.wall_seconds / 60.0),
-                },
-            }
+    let view = |f: &measured::RecordFile, r: &measured::Record, is_default: bool| {
+        let p = &r.provenance;
+        RecordView {
+            seed: f.seed,
+            is_default,
+            file: f.key.clone(),
+            provenance: ProvenanceView {
+                date: p.date.clone(),
+                commit: p.commit.clone(),
+                commit_short: p.commit.chars().take(10).collect(),
+                dirty: p.dirty,
+                cpu: p.cpu.clone(),
+                cores: p.cores,
+                rustc: p.rustc.clone(),
+                target: p.target.clone(),
+                code_fingerprint: p.code.fingerprint.clone(),
+                command: p.command.clone(),
+                wall: format!("{:.1} min", p.wall_seconds / 60.0),
+            },
+        }
+    };
+    let records =
+        records.into_iter().map(|(f, r)| view(f, r, default_seed == Some(f.seed))).collect();
+    let experiments = snapshot
+        .experiments
+        .iter()
+        .map(|(name, files)| ExperimentView {
+            name: name.clone(),
+            records: files
+                .iter()
+                .filter_map(|f| f.record.as_ref().ok().map(|r| view(f, r, false)))
+                .collect(),
         })
+        .filter(|e| !e.records.is_empty())
         .collect();
     let wallclock = wall_rows(snapshot);
     let artifact_file = snapshot.artifact.as_ref().and_then(|k| Some((k, snapshot.files.get(k)?)));
@@ -209,7 +231,14 @@ pub fn build(snapshot: &Snapshot) -> Result<Page, PageError> {
             regions: Vec::new(),
         },
     };
-    Ok(Page { default_seed, records, measure_command: MEASURE_COMMAND, wallclock, artifact })
+    Ok(Page {
+        default_seed,
+        records,
+        experiments,
+        measure_command: MEASURE_COMMAND,
+        wallclock,
+        artifact,
+    })
 }
 
 /// The chapter's rows of `chapter/wallclock.csv`, as the snapshot read them (it reports

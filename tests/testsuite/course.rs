@@ -335,6 +335,7 @@ fn an_experiment_is_measured_into_its_own_records_and_bound_in_the_prose() {
     assert_eq!(out.code, 0, "{out:?}");
     let html = tree.read("site/py-coin/index.html");
     assert!(html.contains(&format!("{}/{} heads", heads["k"], heads["n"])), "the bound count");
+    assert!(html.contains("Experiment many, seed 0"), "the colophon names the record");
     assert!(tree.read(&format!("{COIN}/chapter.lock")).contains("measured/many/seed0.json"));
     let gate = tree.gate(&[]);
     assert_eq!(gate.code, 0, "{gate:?}");
