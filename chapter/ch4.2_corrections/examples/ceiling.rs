@@ -9,7 +9,9 @@
 //! `--bc-demos N --r-max 0.24` (the annulus's outer radius, so every start qualifies) and
 //! one one-rollout DAgger round, which the binary needs and this table ignores. It prints
 //! BC's successes on the test and the validation split with their 95% Wilson intervals.
-//! The chapter's prose names this command; its numbers are not on the page.
+//! For seed 0 the chapter measures the same three runs as its experiments (`ceiling50`,
+//! `ceiling200`, `ceiling400` in meta.yaml), whose records the page quotes; this prints
+//! the table for any seed.
 //! Design an expert against this number (on validation), never against the chapter's
 //! test numbers.
 
