@@ -375,6 +375,21 @@ impl Snapshot {
         self.experiments = measured::load_experiments(&self.chapter).map_err(|source| {
             SnapshotError::Io { path: dir.join(measured::MEASURED_DIR), source }
         })?;
+        let undeclared = measured::undeclared_experiments(&self.chapter).map_err(|source| {
+            SnapshotError::Io { path: dir.join(measured::MEASURED_DIR), source }
+        })?;
+        for name in undeclared {
+            let key = format!("{}/{name}/", measured::MEASURED_DIR);
+            self.push(
+                dir.join(&key),
+                1,
+                FindingKind::RecordInvalid {
+                    chapter: id.clone(),
+                    record: key.clone(),
+                    message: format!("it holds records of an experiment `{name}` that meta.yaml does not declare; declare it under `experiments:` or delete {key}"),
+                },
+            );
+        }
         let experiments = self.experiments.iter().map(|(name, rs)| (Some(name), rs));
         for (experiment, records) in std::iter::once((None, &self.records)).chain(experiments) {
             for r in records {

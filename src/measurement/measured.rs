@@ -184,6 +184,31 @@ pub fn load_experiments(chapter: &Chapter) -> io::Result<BTreeMap<String, Vec<Re
     Ok(out)
 }
 
+/// The directories in `measured/` that hold records (`seed<N>.json`) but are no
+/// experiment meta.yaml declares (left behind by a renamed or removed experiment), sorted.
+pub fn undeclared_experiments(chapter: &Chapter) -> io::Result<Vec<String>> {
+    let dir = chapter.abs_dir().join(MEASURED_DIR);
+    let entries = match std::fs::read_dir(&dir) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(e),
+    };
+    let mut out = Vec::new();
+    for entry in entries {
+        let entry = entry?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if !entry.file_type()?.is_dir() || chapter.meta.experiments.contains_key(&name) {
+            continue;
+        }
+        let mut files = std::fs::read_dir(entry.path())?;
+        if files.any(|f| f.is_ok_and(|f| seed_of(&f.file_name().to_string_lossy()).is_some())) {
+            out.push(name);
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
 fn load_dir(chapter: &Chapter, experiment: Option<&str>) -> io::Result<Vec<RecordFile>> {
     let mut dir = chapter.abs_dir().join(MEASURED_DIR);
     if let Some(name) = experiment {

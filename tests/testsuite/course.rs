@@ -379,6 +379,20 @@ fn an_experiment_record_goes_stale_with_the_code_and_with_its_args() {
     assert!(message.contains("flips = 4000 (the experiment sets 2000)"), "{message}");
     assert!(!message.contains("measured/seed0.json"), "the chapter's own records are fine");
 
+    // Records of an experiment meta.yaml no longer declares are not silently kept.
+    tree.edit(&format!("{COIN}/meta.yaml"), "  many:", "  more:");
+    let (code, findings) = tree.findings();
+    assert_eq!(code, 1, "{findings:#?}");
+    assert!(
+        findings.iter().any(|f| f["code"] == "record-invalid"
+            && f["message"]
+                .as_str()
+                .unwrap()
+                .contains("experiment `many` that meta.yaml does not declare")),
+        "{findings:#?}"
+    );
+    tree.edit(&format!("{COIN}/meta.yaml"), "  more:", "  many:");
+
     // A record edited by hand after rendering is no longer the page's.
     tree.edit(&format!("{COIN}/meta.yaml"), "\"2000\"", "\"4000\"");
     let record = format!("{COIN}/measured/many/seed0.json");
