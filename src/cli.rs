@@ -341,9 +341,29 @@ pub fn measure(
     mut opts: crate::measurement::measure::Options,
     root_dir: Option<PathBuf>,
 ) -> Result<ExitCode, Error> {
-    use crate::measurement::measure::Outcome;
+    use crate::measurement::measure;
     opts.root = root(root_dir)?;
-    match crate::measurement::measure::run(&opts)? {
+    // --verify checks everything the page's numbers come from: the chapter's records,
+    // then each experiment's, for its own seeds.
+    let experiments = match (opts.verify, &opts.experiment) {
+        (true, None) => measure::experiments(&opts.root, opts.chapter.as_deref())?,
+        _ => Vec::new(),
+    };
+    let mut code = measure_one(&opts)?;
+    for name in experiments {
+        println!("experiment {name}:");
+        let opts = measure::Options { experiment: Some(name), seeds: Vec::new(), ..opts.clone() };
+        if measure_one(&opts)? != ExitCode::SUCCESS {
+            code = ExitCode::from(1);
+        }
+    }
+    Ok(code)
+}
+
+/// One measure run (the chapter's, or one experiment's), its outcome printed.
+fn measure_one(opts: &crate::measurement::measure::Options) -> Result<ExitCode, Error> {
+    use crate::measurement::measure::Outcome;
+    match crate::measurement::measure::run(opts)? {
         Outcome::Written { records, untouched, rows, chapters } => {
             print_written(&records, &untouched, &rows, &chapters);
             Ok(ExitCode::SUCCESS)

@@ -681,6 +681,13 @@ fn diff(path: &str, a: &Value, b: &Value, out: &mut Vec<String>) {
     }
 }
 
+/// The experiments meta.yaml declares for the chapter `chapter` names (as [`run`] picks
+/// it), by name.
+pub fn experiments(root: &Path, chapter: Option<&str>) -> Result<Vec<String>, MeasureError> {
+    let root = root.canonicalize().map_err(io(root))?;
+    Ok(pick(&root, chapter)?.meta.experiments.into_keys().collect())
+}
+
 /// Measure the chapter `opts` names.
 pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
     if opts.jobs == 0 {

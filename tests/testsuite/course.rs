@@ -344,6 +344,27 @@ fn an_experiment_is_measured_into_its_own_records_and_bound_in_the_prose() {
     let out = measure_experiment(&tree, &["--verify"]);
     assert_eq!(out.code, 0, "{out:?}");
     assert!(out.stdout.contains("verified 1 record(s)"), "{out:?}");
+    // The chapter's --verify checks its records, then every experiment's.
+    let root = tree.root().to_str().unwrap().to_string();
+    let out = run(XTASK, &["measure", "py-coin", "--root", &root, "--verify"], tree.root());
+    assert_eq!(out.code, 0, "{out:?}");
+    let after = out.stdout.split("experiment many:").collect::<Vec<_>>();
+    assert_eq!(after.len(), 2, "{out:?}");
+    assert!(after[0].contains("verified 3 record(s)") && after[1].contains("verified 1 record(s)"));
+    let record = format!("{COIN}/measured/many/seed0.json");
+    let committed = tree.read(&record);
+    let k = heads["k"].as_u64().unwrap();
+    tree.write(
+        &record,
+        committed.replacen(&format!("\"k\": {k}"), &format!("\"k\": {}", k + 1), 1),
+    );
+    let out = run(XTASK, &["measure", "py-coin", "--root", &root, "--verify"], tree.root());
+    assert_eq!(out.code, 1, "a changed experiment record fails the chapter's --verify: {out:?}");
+    assert!(
+        out.stdout.contains(&format!("metrics.heads.k: committed {}, now {k}", k + 1)),
+        "{out:?}"
+    );
+    tree.write(&record, committed);
 
     // Typing its count by hand is caught like any measured number.
     let typed = format!("Ten times the flips gave {}/{} heads.", heads["k"], heads["n"]);
