@@ -207,8 +207,14 @@ pub fn build(snapshot: &Snapshot) -> Result<Page, PageError> {
                 .filter_map(|f| f.record.as_ref().ok().map(|r| view(f, r, false)))
                 .collect(),
         })
-        .filter(|e| !e.records.is_empty())
-        .collect();
+        .filter(|e| !e.records.is_empty());
+    // Numbers in names in their numeric order: ceiling50 before ceiling200.
+    let mut experiments: Vec<ExperimentView> = experiments.collect();
+    experiments.sort_by_key(|e| {
+        let digits = e.name.len() - e.name.trim_end_matches(|c: char| c.is_ascii_digit()).len();
+        let (stem, number) = e.name.split_at(e.name.len() - digits);
+        (stem.to_string(), number.parse::<u64>().ok(), e.name.clone())
+    });
     let wallclock = wall_rows(snapshot);
     let artifact_file = snapshot.artifact.as_ref().and_then(|k| Some((k, snapshot.files.get(k)?)));
     let artifact = match artifact_file {
