@@ -360,6 +360,26 @@ pub fn measure(
     Ok(code)
 }
 
+/// Measure every experiment of the chapter `opts` names, one after another, each for its
+/// own seeds (`cargo xtask measure ID --experiments`).
+pub fn measure_experiments(
+    mut opts: crate::measurement::measure::Options,
+    root_dir: Option<PathBuf>,
+) -> Result<ExitCode, Error> {
+    use crate::measurement::measure;
+    opts.root = root(root_dir)?;
+    let names = measure::experiments(&opts.root, opts.chapter.as_deref())?;
+    if names.is_empty() {
+        println!("the chapter declares no experiments: nothing to measure");
+    }
+    for name in names {
+        println!("experiment {name}:");
+        let opts = measure::Options { experiment: Some(name), seeds: Vec::new(), ..opts.clone() };
+        measure_one(&opts)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 /// One measure run (the chapter's, or one experiment's), its outcome printed.
 fn measure_one(opts: &crate::measurement::measure::Options) -> Result<ExitCode, Error> {
     use crate::measurement::measure::Outcome;

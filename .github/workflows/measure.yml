@@ -6,8 +6,10 @@
 # 2. `shard` measures one shard per job on its tier's runner, in release
 #    (`cargo xtask measure ID --seeds N --tier T --records-out DIR`), and uploads DIR.
 # 3. `merge` downloads every shard, merges them into the tree (`cargo xtask measure
-#    --merge ...`: nothing is written unless they all agree), renders, runs the gate and
-#    opens a pull request with the records, the ledger rows and the locks.
+#    --merge ...`: nothing is written unless they all agree), runs each measured chapter's
+#    experiments on its own runner (`cargo xtask measure ID --experiments`: they write no
+#    ledger row), renders, runs the gate and opens a pull request with the records, the
+#    ledger rows and the locks.
 #
 # Tier → runner label (RUNNERS below; edit it to match the runners the repository has).
 # A tier named <arch>-<N>core is only accepted from a machine with that architecture and
@@ -88,7 +90,7 @@ jobs:
           retention-days: 7
 
   merge:
-    needs: shard
+    needs: [matrix, shard]
     runs-on: ubuntu-latest
     permissions:
       contents: write
@@ -106,8 +108,12 @@ jobs:
         env:
           SEEDS: ${{ inputs.seeds }}
           SHARDS: ${{ runner.temp }}/shards
+          MATRIX: ${{ needs.matrix.outputs.matrix }}
         run: |
           cargo xtask measure --merge "$SHARDS"/* --seeds "$SEEDS"
+          for id in $(echo "$MATRIX" | grep -o '"chapter":"[^"]*"' | cut -d'"' -f4 | sort -u); do
+            cargo xtask measure "$id" --experiments
+          done
           cargo xtask render-chapter
           cargo xtask check
       - uses: peter-evans/create-pull-request@v7.0.8
@@ -122,5 +128,6 @@ jobs:
             configuration; the gate is clean.
           add-paths: |
             chapter/**/measured/*.json
+            chapter/**/measured/*/*.json
             chapter/wallclock.csv
             chapter/**/chapter.lock

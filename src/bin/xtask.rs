@@ -57,6 +57,10 @@ enum Command {
         #[arg(long, value_name = "NAME",
               conflicts_with_all = ["records_out", "merge", "list_matrix", "tier"])]
         experiment: Option<String>,
+        /// Run every experiment meta.yaml declares for the chapter, one after another,
+        /// each for its own seeds (after a code change: measure, then this).
+        #[arg(long, conflicts_with_all = ["experiment", "seeds", "records_out", "merge", "list_matrix", "tier", "verify"])]
+        experiments: bool,
         /// The seeds to run, comma-separated [default: 0,1,2; an experiment's own]. With --merge and
         /// --list-matrix: the seeds every chapter needs [default, or when empty: the seeds
         /// of its committed records, else 0,1,2].
@@ -203,6 +207,7 @@ fn run() -> Result<ExitCode, cli::Error> {
         Command::Measure {
             chapter,
             experiment,
+            experiments,
             seeds,
             jobs,
             tier,
@@ -258,6 +263,9 @@ fn run() -> Result<ExitCode, cli::Error> {
                 records_out,
                 args,
             };
+            if experiments {
+                return cli::measure_experiments(opts, root);
+            }
             cli::measure(opts, root)
         }
     }

@@ -422,6 +422,34 @@ fn an_experiment_record_goes_stale_with_the_code_and_with_its_args() {
 }
 
 #[test]
+fn experiments_measures_every_experiment_and_nothing_else() {
+    let tree = course_with_experiment();
+    append(
+        &tree,
+        &format!("{COIN}/meta.yaml"),
+        "  fair:\n    args: [\"--bias\", \"0.5\"]\n    seeds: [0, 1]\n",
+    );
+    let own = tree.read(&format!("{COIN}/measured/seed0.json"));
+    let root = tree.root().to_str().unwrap().to_string();
+    let out = run(XTASK, &["measure", "py-coin", "--root", &root, "--experiments"], tree.root());
+    assert_eq!(out.code, 0, "{out:?}");
+    for (name, seed) in [("fair", 0), ("fair", 1), ("many", 0)] {
+        let record = tree.read(&format!("{COIN}/measured/{name}/seed{seed}.json"));
+        assert!(record.contains(&format!("\"seed\": {seed}")), "{name} seed {seed}");
+    }
+    assert!(tree.read(&format!("{COIN}/measured/fair/seed1.json")).contains("\"bias\": 0.5"));
+    assert_eq!(tree.read(&format!("{COIN}/measured/seed0.json")), own);
+    assert_eq!(tree.render(&[]).code, 0);
+    let gate = tree.gate(&[]);
+    assert_eq!(gate.code, 0, "{gate:?}");
+
+    // A chapter without experiments has nothing to run.
+    let out = run(XTASK, &["measure", "rs-mean", "--root", &root, "--experiments"], tree.root());
+    assert_eq!(out.code, 0, "{out:?}");
+    assert!(out.stdout.contains("declares no experiments"), "{out:?}");
+}
+
+#[test]
 fn experiments_that_cannot_run_are_clear_errors() {
     let tree = course_with_experiment();
     let root = tree.root().to_str().unwrap().to_string();

@@ -10,7 +10,7 @@ use std::process::Command;
 
 use chapterkit::tree::fingerprint::Fingerprint;
 
-use crate::support::{copy_tree, git, repo, run, Output, Tree, XTASK};
+use crate::support::{append, copy_tree, git, repo, run, Output, Tree, XTASK};
 
 const MEASURED: &str = "chapter/ch-tiny/measured";
 const LEDGER: &str = "chapter/wallclock.csv";
@@ -105,9 +105,11 @@ fn without_minutes(text: &str) -> String {
         .join("\n")
 }
 
+/// The chapter's own record files (not its experiments' directories), by name.
 fn record_files(tree: &Tree) -> BTreeMap<String, String> {
     std::fs::read_dir(tree.path(MEASURED))
         .unwrap()
+        .filter(|e| e.as_ref().unwrap().file_type().unwrap().is_file())
         .map(|e| {
             let e = e.unwrap();
             (
@@ -417,7 +419,12 @@ fn the_workflow_parses_pins_its_actions_and_runs_only_commands_the_tool_has() {
     }
 
     let commands = xtask_commands(&wf);
-    for flag in ["--list-matrix", "--records-out", "--merge"] {
+    // The experiments run after the merge, and their records go into the pull request.
+    let merge_steps = steps(&wf, "merge");
+    let paths: Vec<&str> =
+        merge_steps.iter().filter_map(|s| s["with"]["add-paths"].as_str()).collect();
+    assert!(paths.iter().any(|p| p.contains("measured/*/*.json")), "{paths:?}");
+    for flag in ["--list-matrix", "--records-out", "--merge", "--experiments"] {
         assert!(
             commands.iter().any(|c| c.contains(flag)),
             "the workflow runs {flag}: {commands:?}"
@@ -577,8 +584,17 @@ fn the_workflows_list_shard_and_merge_steps_run_in_sequence_on_the_fixture() {
     }
     assert_eq!(hashes(&tree), before, "the shard jobs touch nothing in the tree");
 
-    // merge: merge, render, gate.
+    // merge: merge, run the chapter's experiments, render, gate.
+    ctx.insert("needs.matrix.outputs.matrix", matrix.to_string());
+    append(
+        &tree,
+        "chapter/ch-tiny/meta.yaml",
+        "experiments:\n  longer:\n    args: [\"--episodes\", \"9\"]\n    seeds: [0]\n",
+    );
     run_job(&wf, "merge", &tree, &ctx, &[]);
+    let longer: serde_json::Value =
+        serde_json::from_str(&tree.read(&format!("{MEASURED}/longer/seed0.json"))).unwrap();
+    assert_eq!(longer["metrics"]["config"]["episodes"], 9, "the merge job runs the experiments");
     let ledger = tree.read(LEDGER);
     for t in [tier.as_str(), "ci-other"] {
         let row = ledger
