@@ -213,6 +213,9 @@ fn load_dir(chapter: &Chapter, experiment: Option<&str>) -> io::Result<Vec<Recor
     let mut dir = chapter.abs_dir().join(MEASURED_DIR);
     if let Some(name) = experiment {
         dir.push(name);
+        if dir.exists() && !dir.is_dir() {
+            return Ok(Vec::new()); // a file of that name (a kept file) holds no records
+        }
     }
     let entries = match std::fs::read_dir(&dir) {
         Ok(entries) => entries,

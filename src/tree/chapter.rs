@@ -360,6 +360,8 @@ pub fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, ChapterError> {
             .map_or_else(|| key_line("experiments"), |i| i + 1);
         let problem = if !is_experiment_name(name) {
             Some(format!("experiment `{name}` must be named with a-z 0-9 _, starting with a letter (it names measured/{name}/ and `experiments.{name}`)"))
+        } else if meta.keep.contains(name) {
+            Some(format!("experiment `{name}` has the name of a file `keep:` keeps in measured/; rename one of them"))
         } else if experiment.seeds.is_empty() {
             Some(format!("experiment `{name}` has no seeds; give them, e.g. `seeds: [0]`"))
         } else if let Some(seed) = experiment

@@ -463,6 +463,7 @@ fn experiments_that_cannot_run_are_clear_errors() {
         ("seeds: [0]", "seeds: [1, 1]", "lists seed 1 twice"),
         ("[\"--flips\", \"4000\"]", "[\"--flips\", \"4000\", \"--seed\", \"3\"]", "sets --seed"),
         ("  many:", "  Many:", "must be named with a-z"),
+        ("literals: [\"95%\"]", "keep: [many]\nliterals: [\"95%\"]", "has the name of a file"),
     ] {
         let tree = course_with_experiment();
         tree.edit(&meta, from, to);
