@@ -349,15 +349,9 @@ pub fn measure(
         (true, None) => measure::experiments(&opts.root, opts.chapter.as_deref())?,
         _ => Vec::new(),
     };
-    let mut code = measure_one(&opts)?;
-    for name in experiments {
-        println!("experiment {name}:");
-        let opts = measure::Options { experiment: Some(name), seeds: Vec::new(), ..opts.clone() };
-        if measure_one(&opts)? != ExitCode::SUCCESS {
-            code = ExitCode::from(1);
-        }
-    }
-    Ok(code)
+    let code = measure_one(&opts)?;
+    let rest = measure_each_experiment(&opts, experiments)?;
+    Ok(if code == ExitCode::SUCCESS { rest } else { code })
 }
 
 /// Measure every experiment of the chapter `opts` names, one after another, each for its
@@ -372,12 +366,28 @@ pub fn measure_experiments(
     if names.is_empty() {
         println!("the chapter declares no experiments: nothing to measure");
     }
+    measure_each_experiment(&opts, names)
+}
+
+/// [`measure_one`] for each experiment of `names`, each for its own seeds, under a line
+/// naming it; 1 when any of them is not a success.
+fn measure_each_experiment(
+    opts: &crate::measurement::measure::Options,
+    names: Vec<String>,
+) -> Result<ExitCode, Error> {
+    let mut code = ExitCode::SUCCESS;
     for name in names {
         println!("experiment {name}:");
-        let opts = measure::Options { experiment: Some(name), seeds: Vec::new(), ..opts.clone() };
-        measure_one(&opts)?;
+        let opts = crate::measurement::measure::Options {
+            experiment: Some(name),
+            seeds: Vec::new(),
+            ..opts.clone()
+        };
+        if measure_one(&opts)? != ExitCode::SUCCESS {
+            code = ExitCode::from(1);
+        }
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(code)
 }
 
 /// One measure run (the chapter's, or one experiment's), its outcome printed.
