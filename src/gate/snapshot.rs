@@ -368,16 +368,12 @@ impl Snapshot {
         let id = self.id().to_string();
         let dir = self.chapter.dir.clone();
         self.measurable = code::is_measurable(&self.chapter);
-        self.records = measured::load(&self.chapter).map_err(|source| SnapshotError::Io {
+        let measured = measured::load_all(&self.chapter).map_err(|source| SnapshotError::Io {
             path: dir.join(measured::MEASURED_DIR),
             source,
         })?;
-        self.experiments = measured::load_experiments(&self.chapter).map_err(|source| {
-            SnapshotError::Io { path: dir.join(measured::MEASURED_DIR), source }
-        })?;
-        let undeclared = measured::undeclared_experiments(&self.chapter).map_err(|source| {
-            SnapshotError::Io { path: dir.join(measured::MEASURED_DIR), source }
-        })?;
+        (self.records, self.experiments) = (measured.records, measured.experiments);
+        let undeclared = measured.undeclared;
         for name in undeclared {
             let key = format!("{}/{name}/", measured::MEASURED_DIR);
             self.push(

@@ -977,10 +977,8 @@ fn write_experiment(
         crate::atomic::write(&path, record.to_json().as_bytes()).map_err(io(&path))?;
         written.push(rel);
     }
-    let untouched = measured::load_experiments(chapter)
+    let untouched = measured::load_experiment(chapter, name)
         .map_err(io(&chapter.dir))?
-        .remove(name)
-        .unwrap_or_default()
         .into_iter()
         .filter(|r| !records.contains_key(&r.seed))
         .map(|r| r.repo_path)

@@ -27,7 +27,7 @@
 use crate::located::LineError;
 use std::collections::BTreeMap;
 use std::io;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -163,10 +163,23 @@ pub fn key_of(seed: u64) -> String {
     format!("{MEASURED_DIR}/seed{seed}.json")
 }
 
+/// Every record file of a chapter, as one read of `measured/` finds them.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Measured {
+    /// The chapter's own records (`measured/seed<N>.json`), sorted by seed.
+    pub records: Vec<RecordFile>,
+    /// The records of each experiment meta.yaml declares (`measured/<name>/`), by name,
+    /// each sorted by seed (empty when it has none yet).
+    pub experiments: BTreeMap<String, Vec<RecordFile>>,
+    /// Directories of `measured/` that hold records but are no experiment meta.yaml
+    /// declares (left behind by a renamed or removed one), sorted.
+    pub undeclared: Vec<String>,
+}
+
 /// Read every `measured/seed<N>.json` of `chapter`, sorted by seed. Other files in
 /// `measured/` are ignored. A record that cannot be used is returned with its problem.
 pub fn load(chapter: &Chapter) -> io::Result<Vec<RecordFile>> {
-    load_dir(chapter, None)
+    records_in(chapter, None, &entries(&chapter.abs_dir().join(MEASURED_DIR))?)
 }
 
 /// The key of experiment `name`'s record of seed `seed`: `measured/<name>/seed<N>.json`.
@@ -174,57 +187,56 @@ pub fn experiment_key_of(name: &str, seed: u64) -> String {
     format!("{MEASURED_DIR}/{name}/seed{seed}.json")
 }
 
-/// Read the records of every experiment meta.yaml declares (`measured/<name>/`), by
-/// name, each sorted by seed, as [`load`] does.
-pub fn load_experiments(chapter: &Chapter) -> io::Result<BTreeMap<String, Vec<RecordFile>>> {
-    let mut out = BTreeMap::new();
-    for name in chapter.meta.experiments.keys() {
-        out.insert(name.clone(), load_dir(chapter, Some(name))?);
+/// Read experiment `name`'s records (`measured/<name>/seed<N>.json`), as [`load`] does.
+pub fn load_experiment(chapter: &Chapter, name: &str) -> io::Result<Vec<RecordFile>> {
+    let dir = chapter.abs_dir().join(MEASURED_DIR).join(name);
+    if dir.exists() && !dir.is_dir() {
+        return Ok(Vec::new()); // a file of that name (a kept file) holds no records
     }
-    Ok(out)
+    records_in(chapter, Some(name), &entries(&dir)?)
 }
 
-/// The directories in `measured/` that hold records (`seed<N>.json`) but are no
-/// experiment meta.yaml declares (left behind by a renamed or removed experiment), sorted.
-pub fn undeclared_experiments(chapter: &Chapter) -> io::Result<Vec<String>> {
-    let dir = chapter.abs_dir().join(MEASURED_DIR);
-    let entries = match std::fs::read_dir(&dir) {
-        Ok(entries) => entries,
-        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(e) => return Err(e),
-    };
-    let mut out = Vec::new();
-    for entry in entries {
-        let entry = entry?;
+/// Read the chapter's records, its experiments' and the names of undeclared record
+/// directories, reading `measured/` once.
+pub fn load_all(chapter: &Chapter) -> io::Result<Measured> {
+    let top = entries(&chapter.abs_dir().join(MEASURED_DIR))?;
+    let mut measured =
+        Measured { records: records_in(chapter, None, &top)?, ..Measured::default() };
+    for name in chapter.meta.experiments.keys() {
+        measured.experiments.insert(name.clone(), load_experiment(chapter, name)?);
+    }
+    for entry in &top {
         let name = entry.file_name().to_string_lossy().into_owned();
         if !entry.file_type()?.is_dir() || chapter.meta.experiments.contains_key(&name) {
             continue;
         }
-        let mut files = std::fs::read_dir(entry.path())?;
-        if files.any(|f| f.is_ok_and(|f| seed_of(&f.file_name().to_string_lossy()).is_some())) {
-            out.push(name);
+        let inner = entries(&entry.path())?;
+        if inner.iter().any(|f| seed_of(&f.file_name().to_string_lossy()).is_some()) {
+            measured.undeclared.push(name);
         }
     }
-    out.sort();
-    Ok(out)
+    measured.undeclared.sort();
+    Ok(measured)
 }
 
-fn load_dir(chapter: &Chapter, experiment: Option<&str>) -> io::Result<Vec<RecordFile>> {
-    let mut dir = chapter.abs_dir().join(MEASURED_DIR);
-    if let Some(name) = experiment {
-        dir.push(name);
-        if dir.exists() && !dir.is_dir() {
-            return Ok(Vec::new()); // a file of that name (a kept file) holds no records
-        }
+/// The entries of `dir`; none when it does not exist.
+fn entries(dir: &Path) -> io::Result<Vec<std::fs::DirEntry>> {
+    match std::fs::read_dir(dir) {
+        Ok(entries) => entries.collect(),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(Vec::new()),
+        Err(e) => Err(e),
     }
-    let entries = match std::fs::read_dir(&dir) {
-        Ok(entries) => entries,
-        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(e) => return Err(e),
-    };
+}
+
+/// The record files among `entries` (files named `seed<N>.json`) of the chapter's records
+/// or of `experiment`'s, read and parsed, sorted by seed.
+fn records_in(
+    chapter: &Chapter,
+    experiment: Option<&str>,
+    entries: &[std::fs::DirEntry],
+) -> io::Result<Vec<RecordFile>> {
     let mut out = Vec::new();
     for entry in entries {
-        let entry = entry?;
         let name = entry.file_name().to_string_lossy().into_owned();
         let Some(seed) = seed_of(&name) else { continue };
         if !entry.file_type()?.is_file() {
@@ -306,7 +318,7 @@ pub fn config_mismatches(
 ) -> Vec<String> {
     let mut out = Vec::new();
     for flag in flags.iter().filter(|s| s.kind == SymbolKind::Flag) {
-        let key = flag.name.trim_start_matches('-').replace('-', "_");
+        let key = crate::tree::chapter::config_key(&flag.name);
         let set = settings.iter().rev().find(|(k, _)| *k == key).map(|(_, v)| v);
         let (default, what) = match (set, &flag.default) {
             (Some(value), _) => (value, "the experiment sets"),

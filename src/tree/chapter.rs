@@ -96,10 +96,16 @@ impl Experiment {
                     None => (flag, "true".to_string()),
                 },
             };
-            out.push((name.replace('-', "_"), value));
+            out.push((config_key(name), value));
         }
         out
     }
+}
+
+/// The key an artifact's flag has in its config (`metrics.config`, as clap's and
+/// argparse's names go): `--bc-demos` and `bc-demos` are `bc_demos`.
+pub fn config_key(flag: &str) -> String {
+    flag.trim_start_matches('-').replace('-', "_")
 }
 
 /// Whether `name` can name an experiment: `[a-z][a-z0-9_]*` (a directory and a binding).
