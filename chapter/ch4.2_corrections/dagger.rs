@@ -57,8 +57,12 @@ struct Args {
     #[arg(long, default_value_t = 256, value_parser = at_least_one)]
     hidden_dim: usize,
     /// Passes over the aggregated data set per training run.
-    #[arg(long, default_value_t = 300, value_parser = at_least_one)]
+    #[arg(long, default_value_t = 150, value_parser = at_least_one)]
     epochs: usize,
+    /// Adam's learning rate at the start of each training run (a cosine takes it to 0):
+    /// higher fits in fewer epochs, until the updates overshoot and the fit gets worse.
+    #[arg(long, default_value_t = 2e-3, value_parser = in_unit_interval)]
+    lr: f32,
     /// Episodes per evaluation suite.
     #[arg(long, default_value_t = 10, value_parser = at_least_one)]
     eval_episodes: usize,
@@ -158,9 +162,6 @@ impl Policy {
     }
 }
 
-/// Adam's learning rate at the start of training (it decays to 0): higher fits faster
-/// until the updates overshoot and the loss stops falling.
-const LR: f32 = 1e-3;
 /// Rows per Adam step: larger gives smoother gradients but fewer steps per epoch.
 const BATCH: usize = 256;
 
@@ -180,7 +181,7 @@ fn train(data: &Dataset, norm: Normalizer, args: &Args) -> Policy {
         for batch in order.chunks(BATCH) {
             let bx: Vec<Obs> = batch.iter().map(|&i| x[i]).collect(); // (256, 10)
             let by: Vec<Action> = batch.iter().map(|&i| data[i].1).collect(); // (256, 2)
-            let lr = LR * 0.5 * (1.0 + (std::f32::consts::PI * step / total).cos());
+            let lr = args.lr * 0.5 * (1.0 + (std::f32::consts::PI * step / total).cos());
             trainer.step(bx.as_flattened(), by.as_flattened(), lr); // one Adam step
             step += 1.0;
         }

@@ -43,8 +43,8 @@ fn main() {
     let mut c = Config {
         seed: 0,
         demos: 400,
-        epochs: 300,
-        lr: 1e-3,
+        epochs: 150,
+        lr: 2e-3,
         val_episodes: 10,
     };
     let mut args = std::env::args().skip(1);
