@@ -57,7 +57,7 @@ struct Args {
     #[arg(long, default_value_t = 256, value_parser = at_least_one)]
     hidden_dim: usize,
     /// Passes over the aggregated data set per training run.
-    #[arg(long, default_value_t = 150, value_parser = at_least_one)]
+    #[arg(long, default_value_t = 120, value_parser = at_least_one)]
     epochs: usize,
     /// Adam's learning rate at the start of each training run (a cosine takes it to 0):
     /// higher fits in fewer epochs, until the updates overshoot and the fit gets worse.

@@ -43,7 +43,7 @@ fn main() {
     let mut c = Config {
         seed: 0,
         demos: 400,
-        epochs: 150,
+        epochs: 120,
         lr: 2e-3,
         val_episodes: 10,
     };
