@@ -373,8 +373,7 @@ impl Snapshot {
             source,
         })?;
         (self.records, self.experiments) = (measured.records, measured.experiments);
-        let undeclared = measured.undeclared;
-        for name in undeclared {
+        for name in measured.undeclared {
             let key = format!("{}/{name}/", measured::MEASURED_DIR);
             self.push(
                 dir.join(&key),

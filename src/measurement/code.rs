@@ -712,11 +712,8 @@ pub fn workspace_lock(root: &Path) -> Result<(cargo::Lockfile, String), CodeErro
             format!("cannot read it ({e}); run `cargo generate-lockfile` at the repository root"),
         )
     })?;
-    let lock = cargo::parse_lockfile(Path::new("Cargo.lock"), &text).map_err(|e| CodeError {
-        path: e.path,
-        line: e.line,
-        message: e.message,
-    })?;
+    let lock =
+        cargo::parse_lockfile(Path::new("Cargo.lock"), &text).map_err(|e| cargo_error(root, e))?;
     Ok((lock, text))
 }
 

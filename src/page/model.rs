@@ -197,7 +197,7 @@ pub fn build(snapshot: &Snapshot) -> Result<Page, PageError> {
     };
     let records =
         records.into_iter().map(|(f, r)| view(f, r, default_seed == Some(f.seed))).collect();
-    let experiments = snapshot
+    let mut experiments: Vec<ExperimentView> = snapshot
         .experiments
         .iter()
         .map(|(name, files)| ExperimentView {
@@ -207,9 +207,9 @@ pub fn build(snapshot: &Snapshot) -> Result<Page, PageError> {
                 .filter_map(|f| f.record.as_ref().ok().map(|r| view(f, r, false)))
                 .collect(),
         })
-        .filter(|e| !e.records.is_empty());
+        .filter(|e| !e.records.is_empty())
+        .collect();
     // Numbers in names in their numeric order: ceiling50 before ceiling200.
-    let mut experiments: Vec<ExperimentView> = experiments.collect();
     experiments.sort_by_key(|e| {
         let digits = e.name.len() - e.name.trim_end_matches(|c: char| c.is_ascii_digit()).len();
         let (stem, number) = e.name.split_at(e.name.len() - digits);
