@@ -143,16 +143,15 @@ fn main() {
         .filter(|o| !o.success && o.min_both_pos < 0.03)
         .count();
     println!("failures that were within 3 cm at some step: {min_pos}");
-    let touching = outcomes
-        .iter()
-        .filter(|o| !o.success && o.stalled && o.touching)
-        .count();
-    println!("stalled failures with the pusher against the block at the end: {touching}");
-    // What the clone answers where it stalls against the block, next to the expert.
     let stuck: Vec<&Outcome> = outcomes
         .iter()
         .filter(|o| !o.success && o.stalled && o.touching)
         .collect();
+    println!(
+        "stalled failures with the pusher against the block at the end: {}",
+        stuck.len()
+    );
+    // What the clone answers where it stalls against the block, next to the expert.
     let mut by_phase = std::collections::BTreeMap::<&str, Vec<&Outcome>>::new();
     for o in &stuck {
         by_phase.entry(o.last_phase).or_default().push(o);
@@ -179,11 +178,7 @@ fn main() {
     if std::env::var_os("BC_PROBE_LIST").is_some() {
         for o in stuck.iter().take(40) {
             let ob = o.last_obs;
-            let pose = pusht::Pose {
-                x: ob[2],
-                y: ob[3],
-                yaw: ob[4].atan2(ob[5]),
-            };
+            let pose = block_of(&ob);
             let l = pusht::geom::to_local(pose, [ob[0], ob[1]]);
             let g = pusht::geom::to_local(pose, [0.0, 0.0]);
             println!(
@@ -326,22 +321,27 @@ fn rollout(net: &Mlp, norm: &dyn Fn(&Obs) -> Obs, start: u64) -> Outcome {
     }
 }
 
-/// Where the demos' pusher touches the block (block frame, 4 mm cells), and how much the
+/// The block's pose an observation shows.
+fn block_of(o: &Obs) -> pusht::Pose {
+    pusht::Pose {
+        x: o[2],
+        y: o[3],
+        yaw: o[4].atan2(o[5]),
+    }
+}
+
+/// Where the demos' pusher touches the block (block frame, 6 mm cells), and how much the
 /// labels there cancel: |mean label| against mean |label|.
 fn contact_labels(data: &[(Obs, Action)]) {
     let mut cells = std::collections::BTreeMap::<(i32, i32), (usize, [f32; 2], f32)>::new();
     for (o, a) in data {
-        let pose = pusht::Pose {
-            x: o[2],
-            y: o[3],
-            yaw: o[4].atan2(o[5]),
-        };
+        let pose = block_of(o);
         if pusht::geom::distance_to_block(pose, [o[0], o[1]]) > pusht::geom::PUSHER_RADIUS + 0.003 {
             continue;
         }
         let l = pusht::geom::to_local(pose, [o[0], o[1]]);
         let (s, c) = (-pose.yaw).sin_cos();
-        let al = [c * a[0] - s * a[1], s * a[0] + c * a[1]];
+        let al = pusht::geom::rotate(*a, s, c);
         let key = ((l[0] / 0.006).round() as i32, (l[1] / 0.006).round() as i32);
         let e = cells.entry(key).or_insert((0, [0.0; 2], 0.0));
         e.0 += 1;
