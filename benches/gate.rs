@@ -15,10 +15,12 @@ use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 
-use chapterkit::gate::{check, snapshot};
-use chapterkit::prose::bindings::{Quantity, QuantityValue};
+use chapterkit::cli::check;
+use chapterkit::model::lock;
+use chapterkit::model::snapshot;
+use chapterkit::prose::quantity::{Quantity, QuantityValue};
 use chapterkit::prose::{document as prose, numbers};
-use chapterkit::tree::lock;
+use chapterkit::tree::load;
 
 fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
@@ -50,7 +52,7 @@ fn generated_tree(n: usize) -> tempfile::TempDir {
         std::fs::write(ch.join("meta.yaml"), meta.replace("id: ch-demo", &format!("id: ch{i:03}")))
             .unwrap();
     }
-    for chapter in snapshot::load_chapters(dir.path()).unwrap() {
+    for chapter in load::load_all(dir.path()).unwrap() {
         let snap = snapshot::take(chapter.unwrap()).unwrap();
         lock::sync(&snap, lock::Mode::Write).unwrap();
     }

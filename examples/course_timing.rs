@@ -71,7 +71,7 @@ fn main() {
         let r = start.elapsed().as_secs_f64();
         assert!(problems.is_empty(), "{problems:?}");
         let start = Instant::now();
-        let report = chapterkit::gate::check::run(tmp.path()).unwrap();
+        let report = chapterkit::cli::check::run(tmp.path()).unwrap();
         let g = start.elapsed().as_secs_f64();
         assert!(report.is_clean() && report.chapters.len() == n, "{:?}", report.findings);
         eprintln!("run {}: render {r:.2} s, gate {g:.3} s", run + 1);

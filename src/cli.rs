@@ -1,15 +1,22 @@
-//! What the two binaries share: root discovery, the gate's and the renderer's command
-//! bodies, and exit codes (0 clean, 1 findings, 2 the tool could not run).
+//! The commands, the top layer: what the two binaries share (root discovery, the gate's
+//! and the renderer's command bodies, exit codes: 0 clean, 1 findings, 2 the tool could
+//! not run), the gate's walk over every chapter ([`check`]), `new` ([`new`]) and `serve`
+//! ([`serve`]).
+
+pub mod check;
+pub mod new;
+pub mod serve;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use crate::gate::check::{self, Format};
-use crate::gate::finding::Finding;
-use crate::gate::snapshot::{self, SnapshotError};
+use crate::cli::check::Format;
+use crate::diagnostics::Finding;
+use crate::model::snapshot::{self, Shared, Snapshot};
 use crate::page::render::{self, RenderContext, RenderError};
 use crate::page::site;
+use crate::tree::chapter::{Chapter, ReadError};
 
 /// Why a command could not run (exit code 2), or a request for help/version output.
 #[derive(Debug, thiserror::Error)]
@@ -22,7 +29,7 @@ pub enum Error {
     Check(#[from] check::CheckError),
     /// The chapters could not be read.
     #[error(transparent)]
-    Read(#[from] SnapshotError),
+    Read(#[from] ReadError),
     /// Rendering failed for a reason other than the chapter's content.
     #[error(transparent)]
     Render(RenderError),
@@ -62,14 +69,14 @@ pub enum Error {
     Demo(crate::measurement::demo::DemoError),
     /// `new` refused or failed; nothing was written.
     #[error(transparent)]
-    New(#[from] crate::tree::scaffold::NewError),
+    New(#[from] crate::cli::new::NewError),
 }
 
 /// Print the ids of the measured chapters whose measured inputs or records differ
 /// between `since` and the working tree, one per line (what CI re-verifies).
 pub fn changed(root_dir: Option<PathBuf>, since: &str) -> Result<ExitCode, Error> {
     let root = root(root_dir)?;
-    for chapter in snapshot::load_chapters(&root)?.into_iter().filter_map(Result::ok) {
+    for chapter in crate::tree::load::load_all(&root)?.into_iter().filter_map(Result::ok) {
         if !crate::measurement::code::is_measurable(&chapter) {
             continue;
         }
@@ -103,9 +110,9 @@ pub fn changed(root_dir: Option<PathBuf>, since: &str) -> Result<ExitCode, Error
 /// crate) and write it, with its provenance, into the chapter's `demo/`.
 pub fn build_demo(root_dir: Option<PathBuf>, id: Option<String>) -> Result<ExitCode, Error> {
     let root = root(root_dir)?;
-    let root = root.canonicalize().map_err(|_| SnapshotError::Root { path: root.clone() })?;
+    let root = root.canonicalize().map_err(|_| ReadError::Root { path: root.clone() })?;
     let chapters: Vec<_> =
-        snapshot::load_chapters(&root)?.into_iter().filter_map(Result::ok).collect();
+        crate::tree::load::load_all(&root)?.into_iter().filter_map(Result::ok).collect();
     let with_demo: Vec<_> = chapters
         .iter()
         .filter(|c| id.as_deref().is_none_or(|id| c.id() == id))
@@ -187,7 +194,7 @@ pub fn render_site(
     out_dir: &Path,
 ) -> Result<Option<Vec<Finding>>, Error> {
     let root = root.to_path_buf();
-    let loaded = snapshot::load_chapters(&root)?;
+    let loaded = crate::tree::load::load_all(&root)?;
     let known: Vec<String> =
         loaded.iter().filter_map(|c| c.as_ref().ok()).map(|c| c.id().to_string()).collect();
     for id in ids {
@@ -220,9 +227,13 @@ pub fn render_site(
         }
     }
     let shared = snapshot::shared(&root)?;
+    let read = crate::cores::map_in_order(chapters, |chapter| read_and_check(chapter, &shared));
     let mut snaps = Vec::new();
-    for snap in snapshot::take_all(chapters, &shared) {
-        snaps.push(snap?);
+    let mut found = Vec::new();
+    for result in read {
+        let (snap, findings) = result?;
+        snaps.push(snap);
+        found.push(findings);
     }
     let outlines: Vec<site::Outline> =
         snaps.iter().map(|s| site::outline(s, render::RESERVED_IDS)).collect();
@@ -230,33 +241,34 @@ pub fn render_site(
     let ctx = RenderContext::new(out_dir, &root).map_err(Error::Render)?;
     // The chapters to render, in order; those with findings of the site are refused here.
     let mut todo = Vec::new();
-    for (snap, outline) in snaps.iter().zip(&outlines) {
+    for ((snap, findings), outline) in snaps.iter().zip(&found).zip(&outlines) {
         if !(ids.is_empty() || ids.iter().any(|id| id == snap.id())) {
             continue;
         }
         // Warnings do not stop rendering; show them all the same.
-        for warning in snap.findings.iter().filter(|f| !f.is_error()) {
+        for warning in findings.iter().filter(|f| !f.is_error()) {
             eprintln!("{warning}");
         }
         let own: Vec<Finding> = course.findings_of(&outline.prose).cloned().collect();
         if own.iter().any(Finding::is_error) {
-            problems.extend(snap.findings.iter().filter(|f| f.is_error()).cloned());
+            problems.extend(findings.iter().filter(|f| f.is_error()).cloned());
             problems.extend(own);
             continue;
         }
-        todo.push(snap);
+        todo.push((snap, findings));
     }
     // Chapters are independent (each writes its own directory and lock): render them on
     // every core, then report in course order, so the output is the same either way.
     let results = crate::cores::map_in_order((0..todo.len()).collect(), |i| {
-        render::render_chapter(&ctx, todo[i], &course.nav(todo[i].id()))
+        let (snap, findings) = todo[i];
+        render::render_chapter(&ctx, snap, findings, &course.nav(snap.id()))
     });
     for (i, result) in results.into_iter().enumerate() {
         match result {
             Ok(done) => {
                 println!(
                     "rendered {}: {} ({} panels), {} ({} regions)",
-                    todo[i].id(),
+                    todo[i].0.id(),
                     display(&done.index),
                     done.panels,
                     done.lock.display(),
@@ -280,7 +292,19 @@ pub fn render_site(
     Ok(Some(problems))
 }
 
-/// Serve the course on 127.0.0.1 (see [`crate::page::serve`]): render, then re-render on every
+/// Read `chapter` and check it: its snapshot, with what reading and the checks found
+/// (rendering refuses a chapter whose findings hold an error).
+pub fn read_and_check(
+    chapter: Chapter,
+    shared: &Shared,
+) -> Result<(Snapshot, Vec<Finding>), Error> {
+    let snap = snapshot::take_in(chapter, shared)?;
+    let mut findings = snap.findings.clone();
+    findings.extend(crate::checks::chapter(&snap, shared)?);
+    Ok((snap, findings))
+}
+
+/// Serve the course on 127.0.0.1 (see [`crate::cli::serve`]): render, then re-render on every
 /// change until interrupted.
 pub fn serve(
     root_dir: Option<PathBuf>,
@@ -296,7 +320,7 @@ pub fn serve(
             Err(e) => vec![format!("error: {e}")],
         }
     };
-    crate::page::serve::run(&root, &out_dir, port, render).map_err(Error::Serve)?;
+    crate::cli::serve::run(&root, &out_dir, port, render).map_err(Error::Serve)?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -461,13 +485,13 @@ pub fn list_matrix(
     Ok(ExitCode::SUCCESS)
 }
 
-/// Scaffold a chapter (see [`crate::tree::scaffold`]) and say what was written.
+/// Scaffold a chapter (see [`crate::cli::new`]) and say what was written.
 pub fn new_chapter(
-    mut opts: crate::tree::scaffold::NewChapter,
+    mut opts: crate::cli::new::NewChapter,
     root_dir: Option<PathBuf>,
 ) -> Result<ExitCode, Error> {
     opts.root = root(root_dir)?;
-    let created = crate::tree::scaffold::new_chapter(&opts)?;
+    let created = crate::cli::new::new_chapter(&opts)?;
     for file in &created.files {
         println!("wrote {}", file.display());
     }

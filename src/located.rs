@@ -37,3 +37,9 @@ pub struct FileError {
     /// What is wrong there.
     pub message: String,
 }
+
+/// A serde error's message without the " at line L column C" serde_yaml and serde_json
+/// append (the location is reported on its own).
+pub fn without_location(message: &str) -> &str {
+    message.split(" at line ").next().unwrap_or(message)
+}

@@ -2,12 +2,14 @@
 //! cargo files [`cargo`] reads) and their fingerprint ([`code`]), the records
 //! ([`measured`]) and files ([`kept`]) a run leaves, the wall-clock ledger ([`ledger`]),
 //! `cargo xtask measure` itself ([`measure`]) and its shards from many machines
-//! ([`shard`]), and a chapter's committed WebAssembly demo ([`demo`]).
+//! ([`shard`]), a chapter's committed WebAssembly demo ([`demo`]), and what is wrong with
+//! any of them ([`finding`]).
 
 pub mod cargo;
 pub mod code;
 pub mod compiled;
 pub mod demo;
+pub mod finding;
 pub mod kept;
 pub mod ledger;
 pub mod measure;

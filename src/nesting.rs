@@ -176,6 +176,11 @@ pub fn template_tokens(inner: &str) -> Result<(), usize> {
     Ok(())
 }
 
+/// What to tell an author whose code nests deeper than the parser reads (`limit` levels).
+pub fn too_deep(limit: usize) -> String {
+    format!("the code nests deeper than chapterkit's parser reads ({limit} levels): a long chain of operators or calls, or deeply nested brackets or types; split the expression with `let` bindings, named constants or type aliases, then run `cargo xtask check`")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

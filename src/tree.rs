@@ -1,12 +1,12 @@
 //! The course as files: its chapters and course file, the named regions of their sources
-//! and the symbols those define, the regions' fingerprints, the lock that records what a
-//! page was rendered against, and the scaffold of a new chapter.
+//! and the symbols those define, the regions' fingerprints, every chapter of a tree loaded at once ([`load`]),
+//! and what reading them finds wrong ([`finding`]).
 
 pub mod chapter;
 pub mod course;
+pub mod finding;
 pub mod fingerprint;
-pub mod lock;
+pub mod load;
 pub mod python;
 pub mod region;
-pub mod scaffold;
 pub mod symbols;

@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 use chapterkit::cli;
-use chapterkit::gate::check::Format;
+use chapterkit::cli::check::Format;
 
 /// Check every chapter for drift between shown code, prose and chapter.lock.
 #[derive(Parser)]

@@ -10,7 +10,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use chapterkit::cli;
-use chapterkit::gate::check::Format;
+use chapterkit::cli::check::Format;
 
 /// Render and check the course's chapters.
 #[derive(Parser)]
@@ -201,7 +201,7 @@ fn run() -> Result<ExitCode, cli::Error> {
         Command::Changed { since, root } => cli::changed(root, &since),
         Command::Serve { port, out, root } => cli::serve(root, port, out),
         Command::New { dir, id, title, root } => cli::new_chapter(
-            chapterkit::tree::scaffold::NewChapter { root: PathBuf::new(), dir, id, title },
+            chapterkit::cli::new::NewChapter { root: PathBuf::new(), dir, id, title },
             root,
         ),
         Command::Measure {

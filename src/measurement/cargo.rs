@@ -314,6 +314,30 @@ impl Lockfile {
     }
 }
 
+/// Why the code fingerprint cannot be computed.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{}:{line}: {message}", path.display())]
+pub struct CodeError {
+    /// The file, relative to the repository root.
+    pub path: PathBuf,
+    /// 1-based line.
+    pub line: usize,
+    /// What is wrong, ending with what to do.
+    pub message: String,
+}
+
+impl CodeError {
+    pub fn at(path: impl Into<PathBuf>, line: usize, message: impl Into<String>) -> CodeError {
+        CodeError { path: path.into(), line, message: message.into() }
+    }
+}
+
+/// A cargo file's error, its path relative to the repository `root`.
+pub fn cargo_error(root: &Path, e: CargoError) -> CodeError {
+    let path = e.path.strip_prefix(root).map(Path::to_path_buf).unwrap_or(e.path);
+    CodeError { path, line: e.line, message: e.message }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -16,14 +16,15 @@
 
 use crate::located::LineError;
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::{Component, Path, PathBuf};
+use std::path::Path;
 
 use proc_macro2::{Delimiter, Spacing, TokenStream, TokenTree};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use crate::measurement::cargo::{self, CargoError, Manifest};
+use crate::measurement::cargo::{self, cargo_error, CodeError, Manifest};
 use crate::measurement::compiled;
+use crate::paths::{join_normal, slash};
 use crate::tree::chapter::{Chapter, MeasureSpec};
 use crate::tree::fingerprint::Fingerprint;
 use crate::tree::python;
@@ -81,28 +82,6 @@ pub struct Inputs {
     /// The text of every Rust source in `files`, as it was read to be hashed (for the
     /// prose's symbol index, so no source is read twice).
     pub sources: BTreeMap<String, String>,
-}
-
-/// Why the code fingerprint cannot be computed.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{}:{line}: {message}", path.display())]
-pub struct CodeError {
-    /// The file, relative to the repository root.
-    pub path: PathBuf,
-    /// 1-based line.
-    pub line: usize,
-    /// What is wrong, ending with what to do.
-    pub message: String,
-}
-
-impl CodeError {
-    pub(crate) fn at(
-        path: impl Into<PathBuf>,
-        line: usize,
-        message: impl Into<String>,
-    ) -> CodeError {
-        CodeError { path: path.into(), line, message: message.into() }
-    }
 }
 
 /// One difference between a recorded fingerprint and the code now.
@@ -565,37 +544,6 @@ fn doc_attribute(tokens: &[TokenTree]) -> Option<usize> {
     }
 }
 
-/// Normalise `base/rel` lexically (no filesystem access); `None` if it climbs above the
-/// root of `base`.
-pub(crate) fn join_normal(base: &Path, rel: &str) -> Option<PathBuf> {
-    let mut parts: Vec<String> = base
-        .components()
-        .filter_map(|c| match c {
-            Component::Normal(s) => Some(s.to_string_lossy().into_owned()),
-            _ => None,
-        })
-        .collect();
-    for c in Path::new(rel).components() {
-        match c {
-            Component::Normal(s) => parts.push(s.to_string_lossy().into_owned()),
-            Component::ParentDir => {
-                parts.pop()?;
-            }
-            Component::CurDir => {}
-            Component::RootDir | Component::Prefix(_) => return None,
-        }
-    }
-    Some(parts.iter().collect())
-}
-
-/// `path` with `/` separators (how records and messages name files).
-pub fn slash(path: &Path) -> String {
-    path.components()
-        .map(|c| c.as_os_str().to_string_lossy().into_owned())
-        .collect::<Vec<_>>()
-        .join("/")
-}
-
 /// The chapter's manifest and the binary built from its artifact.
 pub fn package(chapter: &Chapter) -> Result<(Manifest, String), CodeError> {
     let rel = chapter.dir.join(MANIFEST);
@@ -621,12 +569,6 @@ pub fn package(chapter: &Chapter) -> Result<(Manifest, String), CodeError> {
         ));
     };
     Ok((manifest, bin))
-}
-
-/// A cargo file's error, its path relative to the repository `root`.
-pub fn cargo_error(root: &Path, e: CargoError) -> CodeError {
-    let path = e.path.strip_prefix(root).map(Path::to_path_buf).unwrap_or(e.path);
-    CodeError { path, line: e.line, message: e.message }
 }
 
 /// What the code of `chapter` is now. The chapter must be measurable

@@ -28,7 +28,8 @@ use std::path::{Path, PathBuf};
 use proc_macro2::{Delimiter, TokenStream, TokenTree};
 
 use crate::measurement::cargo::{self, Manifest};
-use crate::measurement::code::{cargo_error, join_normal, slash, CodeError};
+use crate::measurement::cargo::{cargo_error, CodeError};
+use crate::paths::{join_normal, slash};
 use crate::tree::fingerprint::Fingerprint;
 
 /// What a measured binary's build reads, as [`walk`] finds it.

@@ -17,9 +17,10 @@ use std::process::{Command, Stdio};
 
 use serde::{Deserialize, Serialize};
 
-use crate::gate::finding::{Finding, FindingKind};
+use crate::diagnostics::Finding;
 use crate::measurement::cargo::{self, Manifest};
 use crate::measurement::code::{self, MANIFEST};
+use crate::measurement::finding::MeasurementKind;
 use crate::tree::chapter::Chapter;
 use crate::tree::fingerprint::Fingerprint;
 
@@ -72,7 +73,7 @@ pub struct Provenance {
 pub enum DemoError {
     /// A source or cargo file could not be read.
     #[error(transparent)]
-    Code(#[from] code::CodeError),
+    Code(#[from] crate::measurement::cargo::CodeError),
     /// A file could not be read or written.
     #[error("cannot {action} {}: {source}", path.display())]
     Io {
@@ -118,8 +119,8 @@ pub struct Sources {
 /// Hash what a build of the demo crate at `dir` (relative to `root`) compiles, the way a
 /// measured binary's inputs are hashed ([`code::compiled_files`]).
 pub fn sources(root: &Path, dir: &Path) -> Result<Sources, DemoError> {
-    let manifest =
-        cargo::manifest(&root.join(dir).join(MANIFEST)).map_err(|e| code::cargo_error(root, e))?;
+    let manifest = cargo::manifest(&root.join(dir).join(MANIFEST))
+        .map_err(|e| crate::measurement::cargo::cargo_error(root, e))?;
     let (lock, _) = code::workspace_lock(root)?;
     let compiled =
         code::compiled_files(root, dir, &manifest, (&dir.join("src").join("lib.rs"), None), &lock)?;
@@ -135,23 +136,20 @@ pub fn check(chapter: &Chapter) -> Vec<Finding> {
     let root = &chapter.root;
     let at = dir.join(PROVENANCE_FILE);
     let finding = |changes: Vec<String>| {
-        vec![Finding::new(
-            &at,
-            1,
-            FindingKind::StaleDemo { chapter: chapter.id().to_string(), changes },
-        )]
+        vec![Finding::in_chapter(chapter.id(), &at, 1, MeasurementKind::StaleDemo { changes })]
     };
     let Ok(text) = std::fs::read_to_string(root.join(&at)) else {
         return finding(vec![format!(
             "`{}` is missing (the demo was never built)",
-            code::slash(&at)
+            crate::paths::slash(&at)
         )]);
     };
     let recorded: Provenance = match serde_json::from_str(&text) {
         Ok(p) => p,
         Err(e) => {
             let line = e.line().max(1);
-            let what = format!("`{}`:{line} is not a provenance file ({e})", code::slash(&at));
+            let what =
+                format!("`{}`:{line} is not a provenance file ({e})", crate::paths::slash(&at));
             return finding(vec![what]);
         }
     };
@@ -162,8 +160,10 @@ pub fn check(chapter: &Chapter) -> Vec<Finding> {
         let rel = dir.join(name);
         match std::fs::read(root.join(&rel)) {
             Ok(bytes) if Fingerprint::of(&bytes).hex() == *sha => {}
-            Ok(_) => changes.push(format!("`{}` was edited after the build", code::slash(&rel))),
-            Err(_) => changes.push(format!("`{}` is missing", code::slash(&rel))),
+            Ok(_) => {
+                changes.push(format!("`{}` was edited after the build", crate::paths::slash(&rel)))
+            }
+            Err(_) => changes.push(format!("`{}` is missing", crate::paths::slash(&rel))),
         }
     }
     match sources(root, &dir) {
@@ -212,7 +212,7 @@ pub fn build(chapter: &Chapter) -> Result<Provenance, DemoError> {
         DemoError::NoDemo(format!(
             "chapter `{}` has no `{}/{DEMO_DIR}/{MANIFEST}`; add a cdylib crate there",
             chapter.id(),
-            code::slash(&chapter.dir)
+            crate::paths::slash(&chapter.dir)
         ))
     })?;
     let before = sources(root, &dir)?;
@@ -432,8 +432,8 @@ mod tests {
     fn stale(chapter: &Chapter) -> Vec<String> {
         check(chapter)
             .into_iter()
-            .map(|f| match f.kind {
-                FindingKind::StaleDemo { changes, .. } => changes.join("; "),
+            .map(|f| match f.kind_of::<MeasurementKind>() {
+                Some(MeasurementKind::StaleDemo { changes }) => changes.join("; "),
                 other => panic!("{other:?}"),
             })
             .collect()

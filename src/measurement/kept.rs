@@ -12,7 +12,8 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use crate::gate::finding::{Finding, FindingKind};
+use crate::diagnostics::Finding;
+use crate::measurement::finding::MeasurementKind;
 use crate::measurement::measured::{RecordFile, MEASURED_DIR};
 use crate::tree::chapter::Chapter;
 use crate::tree::fingerprint::Fingerprint;
@@ -70,13 +71,12 @@ pub fn check(chapter: &Chapter, records: &[RecordFile]) -> Vec<Finding> {
         let Ok(record) = &file.record else { continue };
         let finding = |name: &str, what| {
             let key = key_of(name);
-            let kind = FindingKind::KeptFileChanged {
-                chapter: chapter.id().to_string(),
+            let kind = MeasurementKind::KeptFileChanged {
                 file: key.clone(),
                 record: file.key.clone(),
                 what,
             };
-            Finding::new(chapter.dir.join(key), 1, kind)
+            Finding::in_chapter(chapter.id(), chapter.dir.join(key), 1, kind)
         };
         if file.seed == default_seed {
             let unrecorded =
@@ -113,8 +113,8 @@ mod tests {
         };
         check(chapter, &[file])
             .into_iter()
-            .map(|f| match f.kind {
-                FindingKind::KeptFileChanged { what, .. } => what,
+            .map(|f| match f.kind_of::<MeasurementKind>() {
+                Some(MeasurementKind::KeptFileChanged { what, .. }) => *what,
                 other => panic!("{other:?}"),
             })
             .collect()

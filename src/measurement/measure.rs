@@ -27,13 +27,15 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use serde_json::Value;
 
-use crate::gate::snapshot::{self, SnapshotError};
-use crate::measurement::code::{self, CodeError, Inputs};
+use crate::measurement::cargo::CodeError;
+use crate::measurement::code::{self, Inputs};
 use crate::measurement::compiled;
 use crate::measurement::ledger::{self, Row};
 use crate::measurement::measured::{self, Provenance, Record, SCHEMA};
 use crate::measurement::shard::{self, Manifest, MergeOptions, ShardError};
 use crate::tree::chapter::Chapter;
+use crate::tree::chapter::ReadError;
+use crate::tree::load;
 
 /// What to measure, and how.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -99,7 +101,7 @@ pub enum Outcome {
 pub enum MeasureError {
     /// The chapters could not be read.
     #[error(transparent)]
-    Read(#[from] SnapshotError),
+    Read(#[from] ReadError),
     /// No chapter was named and there is not exactly one measured chapter.
     #[error("name the chapter to measure: `cargo xtask measure ID` (measured chapters: {known})")]
     Ambiguous {
@@ -233,8 +235,7 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> MeasureError + '_ {
 
 /// Find the chapter to measure.
 fn pick(root: &Path, id: Option<&str>) -> Result<Chapter, MeasureError> {
-    let chapters: Vec<Chapter> =
-        snapshot::load_chapters(root)?.into_iter().filter_map(Result::ok).collect();
+    let chapters: Vec<Chapter> = load::load_all(root)?.into_iter().filter_map(Result::ok).collect();
     let list = |cs: &[&Chapter]| {
         if cs.is_empty() {
             "none".to_string()
@@ -393,7 +394,7 @@ fn build_reads(root: &Path, exe: &Path) -> Result<BTreeSet<String>, MeasureError
             continue;
         }
         if let Ok(rel) = file.strip_prefix(root) {
-            read.insert(code::slash(rel));
+            read.insert(crate::paths::slash(rel));
         }
     }
     Ok(read)

@@ -262,7 +262,7 @@ fn records_in(
 /// Parse record bytes and check they belong to `chapter` and `seed`.
 pub fn parse(bytes: &[u8], chapter: &str, seed: u64) -> Result<Record, LineError> {
     let record: Record = serde_json::from_slice(bytes).map_err(|e| {
-        LineError::at(e.line().max(1), crate::tree::chapter::without_location(&e.to_string()))
+        LineError::at(e.line().max(1), crate::located::without_location(&e.to_string()))
     })?;
     let line_of = |key: &str| {
         let needle = format!("\"{key}\":");

@@ -53,12 +53,14 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::gate::snapshot::{self, SnapshotError};
-use crate::measurement::code::{self, CodeError};
+use crate::measurement::cargo::CodeError;
+use crate::measurement::code;
 use crate::measurement::ledger::{self, Ledger, Row, Status};
 use crate::measurement::measured::{self, Record};
 use crate::tree::chapter::Chapter;
+use crate::tree::chapter::ReadError;
 use crate::tree::fingerprint::Fingerprint;
+use crate::tree::load;
 
 /// The manifest's file name in a shard directory.
 pub const MANIFEST_FILE: &str = "shard.json";
@@ -276,7 +278,7 @@ pub enum ShardError {
     Usage(String),
     /// The chapters could not be read.
     #[error(transparent)]
-    Read(#[from] SnapshotError),
+    Read(#[from] ReadError),
     /// The code fingerprint cannot be computed.
     #[error("{0}; fix it, then merge again")]
     Code(#[from] CodeError),
@@ -466,7 +468,7 @@ pub fn read(dir: &Path) -> Result<Shard, ShardError> {
         )
     })?;
     let manifest: Manifest = serde_json::from_slice(&bytes).map_err(|e| {
-        let message = crate::tree::chapter::without_location(&e.to_string()).to_string();
+        let message = crate::located::without_location(&e.to_string()).to_string();
         corrupt(
             &path,
             format!("line {}: {message}: the manifest is truncated or corrupt", e.line()),
@@ -577,7 +579,7 @@ pub fn needed_seeds(chapter: &Chapter, given: Option<&[u64]>) -> Result<Vec<u64>
 
 /// The tree's measured chapters.
 fn measured_chapters(root: &Path) -> Result<Vec<Chapter>, ShardError> {
-    Ok(snapshot::load_chapters(root)?
+    Ok(load::load_all(root)?
         .into_iter()
         .filter_map(Result::ok)
         .filter(code::is_measurable)

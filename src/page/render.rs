@@ -24,15 +24,16 @@ use syntect::html::{css_for_theme_with_class_style, ClassStyle, ClassedHTMLGener
 use syntect::parsing::SyntaxSet;
 use syntect::util::LinesWithEndings;
 
-use crate::gate::finding::{Finding, FindingKind};
-use crate::gate::snapshot::Snapshot;
+use crate::diagnostics::Finding;
+use crate::model::lock::{self, Lock, Mode};
+use crate::model::snapshot::Snapshot;
 use crate::page::markup;
 use crate::page::site::{self, Nav, Site};
 use crate::page::toc;
 use crate::prose::document::{self as prose, DirectiveKind};
+use crate::prose::finding::ProseKind;
 use crate::prose::shortcodes;
 use crate::tree::fingerprint::Fingerprint;
-use crate::tree::lock::{self, Lock, Mode};
 use crate::tree::region::Region;
 
 const BASE_HTML: &str = include_str!("../../templates/base.html");
@@ -312,16 +313,17 @@ struct ColophonRegion {
 
 /// Render `snapshot`'s chapter into `ctx.out_dir/<id>/` with the course links of `nav`,
 /// copy its assets there, then write its `chapter.lock`. Refuses (writing nothing) when
-/// the snapshot has findings other than warnings.
+/// `findings` (what reading and checking the chapter found) hold an error.
 pub fn render_chapter(
     ctx: &RenderContext,
     snapshot: &Snapshot,
+    findings: &[Finding],
     nav: &Nav,
 ) -> Result<Rendered, RenderError> {
     let id = snapshot.id().to_string();
     let refuse = |findings: Vec<Finding>| RenderError::Findings { chapter: id.clone(), findings };
-    if !snapshot.is_clean() {
-        return Err(refuse(snapshot.findings.iter().filter(|f| f.is_error()).cloned().collect()));
+    if findings.iter().any(Finding::is_error) {
+        return Err(refuse(findings.iter().filter(|f| f.is_error()).cloned().collect()));
     }
     let (Some(expanded), Some(prose)) = (&snapshot.expanded, &snapshot.prose) else {
         return Err(refuse(Vec::new()));
@@ -346,16 +348,12 @@ pub fn render_chapter(
                 .and_then(|f| f.regions.get(region).map(|reg| (f, reg)));
             let Some((source, reg)) = found else {
                 let known = Vec::new();
-                return Err(refuse(vec![Finding::new(
-                    &prose.path,
-                    1,
-                    FindingKind::IncludeUnknownRegion {
-                        chapter: id.clone(),
-                        file: file.clone(),
-                        region: region.clone(),
-                        known,
-                    },
-                )]));
+                let kind = ProseKind::IncludeUnknownRegion {
+                    file: file.clone(),
+                    region: region.clone(),
+                    known,
+                };
+                return Err(refuse(vec![Finding::in_chapter(&id, &prose.path, 1, kind)]));
             };
             count += 1;
             let panel_id = format!("panel-{count}");
@@ -418,8 +416,7 @@ pub fn render_chapter(
     context.insert("version", env!("CARGO_PKG_VERSION"));
     context.insert("toc", &toc);
     context.insert("nav", nav);
-    let Some(page) = &snapshot.page else { return Err(refuse(Vec::new())) };
-    context.insert("page", page);
+    context.insert("page", &crate::page::data::build(snapshot));
     let html = ctx.render_template("chapter.html", &context)?;
 
     let dir = ctx.out_dir.join(&id);

@@ -24,8 +24,8 @@ use std::path::{Path, PathBuf};
 use pulldown_cmark::{Event, LinkType, Parser, Tag};
 use serde::Serialize;
 
-use crate::gate::finding::{Finding, FindingKind};
-use crate::gate::snapshot::Snapshot;
+use crate::diagnostics::{Finding, Kind};
+use crate::model::snapshot::Snapshot;
 use crate::page::markup;
 use crate::page::toc::{self, Heading};
 use crate::prose::document as prose;
@@ -38,10 +38,8 @@ pub const ASSETS_DIR: &str = "assets";
 /// What is wrong with the course as a site. Each message ends with the fix.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum SiteKind {
-    /// A chapter no part of `course.yaml` lists.
+    /// A chapter (the finding's) no part of `course.yaml` lists.
     ChapterMissing {
-        /// The chapter id.
-        chapter: String,
         /// Its directory.
         dir: String,
     },
@@ -59,10 +57,8 @@ pub enum SiteKind {
         /// The ids that exist.
         known: Vec<String>,
     },
-    /// A link to a page or heading the site does not have.
+    /// A link to a page or heading the site does not have (in the finding's chapter).
     LinkBroken {
-        /// The chapter whose prose has the link.
-        chapter: String,
         /// The link as written.
         link: String,
         /// What is missing, with what exists.
@@ -70,8 +66,6 @@ pub enum SiteKind {
     },
     /// An image or link to a file the chapter's `assets/` does not have.
     AssetMissing {
-        /// The chapter whose prose has the link.
-        chapter: String,
         /// The link as written.
         link: String,
         /// The file it needs, relative to the repository root.
@@ -79,8 +73,6 @@ pub enum SiteKind {
     },
     /// A formula that does not parse as LaTeX math.
     MathInvalid {
-        /// The chapter.
-        chapter: String,
         /// The formula.
         formula: String,
         /// The parser's explanation.
@@ -88,9 +80,8 @@ pub enum SiteKind {
     },
 }
 
-impl SiteKind {
-    /// The stable finding code.
-    pub fn code(&self) -> &'static str {
+impl Kind for SiteKind {
+    fn code(&self) -> &'static str {
         match self {
             SiteKind::ChapterMissing { .. } => "course-chapter-missing",
             SiteKind::IdDuplicate { .. } => "course-id-duplicate",
@@ -101,10 +92,9 @@ impl SiteKind {
         }
     }
 
-    /// The message, ending with the fix.
-    pub fn message(&self) -> String {
+    fn message(&self, chapter: &str) -> String {
         match self {
-            SiteKind::ChapterMissing { chapter, dir } => format!(
+            SiteKind::ChapterMissing { dir } => format!(
                 "chapter `{chapter}` ({dir}) is in no part of {COURSE_FILE}; add `{chapter}` to a part's `chapters`, then run `cargo xtask check`"
             ),
             SiteKind::IdDuplicate { id, first } => format!(
@@ -114,16 +104,20 @@ impl SiteKind {
                 "no chapter has id `{id}` (known: {}); fix the id or remove it, then run `cargo xtask check`",
                 list(known)
             ),
-            SiteKind::LinkBroken { chapter, link, reason } => format!(
+            SiteKind::LinkBroken { link, reason } => format!(
                 "link `{link}`: {reason}; fix the link, then run `cargo xtask render-chapter {chapter}`"
             ),
-            SiteKind::AssetMissing { chapter, link, path } => format!(
+            SiteKind::AssetMissing { link, path } => format!(
                 "`{link}` needs {path}, which does not exist; add the file or fix the path, then run `cargo xtask render-chapter {chapter}`"
             ),
-            SiteKind::MathInvalid { chapter, formula, message } => format!(
+            SiteKind::MathInvalid { formula, message } => format!(
                 "the formula `{formula}` does not parse: {message}; fix the LaTeX, then run `cargo xtask render-chapter {chapter}`"
             ),
         }
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
     }
 }
 
@@ -272,14 +266,9 @@ pub fn outline(snapshot: &Snapshot, reserved: &[&str]) -> Outline {
                         continue;
                     }
                     if let Err(message) = markup::mathml(&formula, false) {
-                        let kind = SiteKind::MathInvalid {
-                            chapter: meta.id.clone(),
-                            formula: formula.to_string(),
-                            message,
-                        };
-                        let mut finding = Finding::new(&prose_path, line, FindingKind::Site(kind));
-                        finding.column = Some(column);
-                        findings.push(finding);
+                        let kind = SiteKind::MathInvalid { formula: formula.to_string(), message };
+                        let finding = Finding::in_chapter(&meta.id, &prose_path, line, kind);
+                        findings.push(finding.at_column(Some(column)));
                     }
                 }
                 _ => {}
@@ -353,7 +342,7 @@ pub fn survey(root: &Path, outlines: &[Outline]) -> Site {
                     let n = seen.entry(id.as_str()).or_insert(0);
                     let line = id_line(text, id, *n);
                     *n += 1;
-                    let at = |kind| Finding::new(COURSE_FILE, line, FindingKind::Site(kind));
+                    let at = |kind| Finding::new(COURSE_FILE, line, kind);
                     if let Some(&first) = listed.get(id.as_str()) {
                         findings.push(at(SiteKind::IdDuplicate { id: id.clone(), first }));
                         continue;
@@ -373,14 +362,8 @@ pub fn survey(root: &Path, outlines: &[Outline]) -> Site {
                 text.lines().position(|l| l.starts_with("parts:")).map_or(1, |i| i + 1);
             let mut unlisted = Vec::new();
             for o in outlines.iter().filter(|o| !listed.contains_key(o.entry.id.as_str())) {
-                findings.push(Finding::new(
-                    COURSE_FILE,
-                    parts_line,
-                    FindingKind::Site(SiteKind::ChapterMissing {
-                        chapter: o.entry.id.clone(),
-                        dir: o.dir.display().to_string(),
-                    }),
-                ));
+                let kind = SiteKind::ChapterMissing { dir: o.dir.display().to_string() };
+                findings.push(Finding::in_chapter(&o.entry.id, COURSE_FILE, parts_line, kind));
                 unlisted.push(o.entry.clone());
             }
             if !unlisted.is_empty() {
@@ -396,9 +379,8 @@ pub fn survey(root: &Path, outlines: &[Outline]) -> Site {
         findings.extend(o.findings.iter().cloned());
         for link in &o.links {
             if let Some(kind) = check_link(o, &link.dest, link.image, &by_id) {
-                let mut finding = Finding::new(&link.file, link.line, FindingKind::Site(kind));
-                finding.column = Some(link.column);
-                findings.push(finding);
+                let finding = Finding::in_chapter(&o.entry.id, &link.file, link.line, kind);
+                findings.push(finding.at_column(Some(link.column)));
             }
         }
     }
@@ -476,10 +458,7 @@ fn check_link(
     if external(dest) || dest.contains("{{") {
         return None;
     }
-    let chapter = from.entry.id.clone();
-    let broken = |reason: String| {
-        Some(SiteKind::LinkBroken { chapter: chapter.clone(), link: dest.to_string(), reason })
-    };
+    let broken = |reason: String| Some(SiteKind::LinkBroken { link: dest.to_string(), reason });
     let known_ids = || chapters.keys().map(|s| s.to_string()).collect::<Vec<_>>();
     let check_anchor = |target: &Outline, fragment: Option<&str>| {
         let fragment = fragment.filter(|f| !f.is_empty())?;
@@ -546,7 +525,6 @@ fn check_link(
                     None
                 } else {
                     Some(SiteKind::AssetMissing {
-                        chapter,
                         link: dest.to_string(),
                         path: target
                             .dir
@@ -569,7 +547,6 @@ fn check_link(
 fn missing_asset(from: &Outline, dest: &str, segments: &[&str]) -> Option<SiteKind> {
     let rest = segments.iter().skip(1).copied().collect::<Vec<_>>().join("/");
     Some(SiteKind::LinkBroken {
-        chapter: from.entry.id.clone(),
         link: dest.to_string(),
         reason: format!(
             "the site has no such file; put it in {} and write `{ASSETS_DIR}/{rest}`, or link a chapter with `@/<id>`",

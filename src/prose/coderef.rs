@@ -25,7 +25,7 @@ use crate::located::FileError;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
-use crate::measurement::code::join_normal;
+use crate::paths::join_normal;
 use crate::prose::document::Prose;
 use crate::tree::chapter::Chapter;
 use crate::tree::region;

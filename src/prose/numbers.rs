@@ -17,7 +17,7 @@
 //!
 //! Entry points: [`scan`], [`markdown_texts`], [`html_texts`], [`mask`].
 
-use crate::prose::bindings::{fixed, Quantity, QuantityValue};
+use crate::prose::quantity::{fixed, Quantity, QuantityValue};
 
 /// What a typed number looks like.
 #[derive(Debug, Clone, PartialEq, Eq)]

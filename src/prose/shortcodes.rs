@@ -5,14 +5,14 @@
 //!   there, with the same context as the prose, as a block of the page (it must stand
 //!   alone in its paragraph).
 //! - `interval_chart(points=LIST, id=..., title=..., ...)`: an SVG chart of proportions
-//!   with their intervals (see [`crate::page::chart`]); see [`interval_chart`] for the
+//!   with their intervals (see [`crate::prose::chart`]); see [`interval_chart`] for the
 //!   arguments.
 //! - `load_data(path=...)`: a YAML or JSON file of the chapter, parsed.
 //! - `inline_svg(path=...)`: an SVG file of the chapter, checked to be one `<svg>` element
 //!   with no script, for inlining with `| safe`.
 //! - `chapter_file(path=...)`: `path` itself, after checking that the chapter has it.
 //! - `inline_script(path=...)` and `inline_base64(path=...)`: a file embedded in the page
-//!   (see [`embed`](crate::page::embed)).
+//!   (see [`embed`](crate::prose::embed)).
 //! - the filter `markdown`: markdown to HTML, raw HTML escaped.
 //!
 //! Templates ending in `.html` are autoescaped. Every file a function reads is resolved
@@ -27,8 +27,8 @@ use std::sync::{Arc, Mutex};
 
 use serde_json::Value;
 
-use crate::page::chart::{self, Chart, Labels, Point};
 use crate::prose::bindings;
+use crate::prose::chart::{self, Chart, Labels, Point};
 use crate::tree::chapter::Chapter;
 
 /// The directory of a chapter's own templates, in its directory.
@@ -374,7 +374,7 @@ pub fn tera(
             crate::prose::document::BOUND_CLOSE
         )))
     });
-    crate::page::embed::register(&mut tera, chapter);
+    crate::prose::embed::register(&mut tera, chapter);
     let files = Files { chapter: chapter.clone(), cache: Arc::default() };
     let f = files.clone();
     let loaded = Loaded::default();

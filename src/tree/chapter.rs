@@ -154,6 +154,25 @@ pub struct Resolved {
     pub abs: PathBuf,
 }
 
+/// Why chapters could not be read at all (not a problem in their content).
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    /// The root directory does not exist or is not a directory.
+    #[error("{}: not a directory; pass an existing repository root with --root DIR", path.display())]
+    Root {
+        /// The root given.
+        path: PathBuf,
+    },
+    /// A file or directory could not be read.
+    #[error("{}: {source}; check that it is readable", path.display())]
+    Io {
+        /// What failed.
+        path: PathBuf,
+        /// The underlying error.
+        source: io::Error,
+    },
+}
+
 /// Why a path written in a chapter cannot be used.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum PathError {
@@ -311,7 +330,7 @@ pub fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, ChapterError> {
     let meta: Meta = serde_yaml::from_str(text).map_err(|e| {
         let (line, column) = e.location().map(|l| (l.line(), l.column())).unwrap_or((1, 1));
         let text_of_error = e.to_string();
-        let message = without_location(&text_of_error);
+        let message = crate::located::without_location(&text_of_error);
         // A key given twice is reported at its mapping's start: point at the second one.
         let (line, column) = duplicate_at(text, message, line).unwrap_or((line, column));
         meta_error(line, column, did_you_mean(message))
@@ -430,12 +449,6 @@ fn edit_distance(a: &str, b: &str) -> usize {
         }
     }
     row[b.len()]
-}
-
-/// A serde error's message without the " at line L column C" serde_yaml and serde_json
-/// append (the location is reported on its own).
-pub fn without_location(message: &str) -> &str {
-    message.split(" at line ").next().unwrap_or(message)
 }
 
 fn is_valid_id(id: &str) -> bool {

@@ -1,5 +1,5 @@
 //! The course file, `chapter/course.yaml` (optional): what holds for every chapter of the
-//! course: its `rules:` (see [`crate::gate::rules`]), and its `title` and `parts`, the order of
+//! course: its `rules:` (see [`crate::checks::rules`]), and its `title` and `parts`, the order of
 //! its chapters on the site (see [`crate::page::site`]).
 //!
 //! The file is hand-written and may be hostile: it is read up to [`MAX_BYTES`], parsed
@@ -159,7 +159,7 @@ pub fn parse(bytes: &[u8]) -> Result<Course, CourseError> {
     }
     let course: Course = serde_yaml::from_str(text).map_err(|e| {
         let (line, column) = e.location().map(|l| (l.line(), l.column())).unwrap_or((1, 1));
-        invalid(line, column, crate::tree::chapter::without_location(&e.to_string()).to_string())
+        invalid(line, column, crate::located::without_location(&e.to_string()).to_string())
     })?;
     let key_line = |key: &str| {
         text.lines()

@@ -121,7 +121,7 @@ pub enum RegionErrorKind {
         reason: String,
     },
     /// A `.rs` file nests deeper than the parser may read (see [`crate::nesting`]).
-    #[error("the code nests deeper than chapterkit's parser reads ({limit} levels): a long chain of operators or calls, or deeply nested brackets or types; split the expression with `let` bindings, named constants or type aliases, then run `cargo xtask check`")]
+    #[error("{}", crate::nesting::too_deep(*limit))]
     TooDeep {
         /// The limit, in [`crate::nesting::rust_depth`]'s units.
         limit: usize,

@@ -12,7 +12,6 @@ use syn::visit::Visit;
 
 use crate::located::LineError;
 use crate::nesting;
-use crate::tree::region::RegionErrorKind;
 
 /// What kind of thing a [`Symbol`] names.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -108,9 +107,8 @@ pub fn symbols(text: &str) -> Result<Vec<Symbol>, LineError> {
     nesting::on_parse_stack(|| {
         let stream: proc_macro2::TokenStream =
             text.parse().map_err(|e: proc_macro2::LexError| error(e.into()))?;
-        nesting::stream_depth(stream.clone()).map_err(|deep| {
-            LineError::at(deep.line, RegionErrorKind::TooDeep { limit: deep.limit }.to_string())
-        })?;
+        nesting::stream_depth(stream.clone())
+            .map_err(|deep| LineError::at(deep.line, nesting::too_deep(deep.limit)))?;
         let file: syn::File = syn::parse2(stream).map_err(error)?;
         let mut indexer = Indexer { base: 1, parents: Vec::new(), symbols: Vec::new() };
         indexer.visit_file(&file);

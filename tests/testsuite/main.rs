@@ -8,6 +8,7 @@ mod cli;
 mod compiled;
 mod course;
 mod gate;
+mod layers;
 mod measure;
 mod measured;
 mod near_miss;

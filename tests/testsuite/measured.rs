@@ -596,7 +596,7 @@ fn the_real_chapter_records_of_another_configuration_are_stale() {
     config.insert(key.clone(), (value - 1).into());
     // Its hash is consistent: the record says honestly what it ran.
     let hash = measured::config_hash(&record.metrics["config"]);
-    let chapter = chapterkit::gate::snapshot::load_chapters(tree.root())
+    let chapter = chapterkit::tree::load::load_all(tree.root())
         .unwrap()
         .into_iter()
         .filter_map(Result::ok)

@@ -112,10 +112,9 @@ impl Tree {
 
     /// Records for seeds 0..2 of the real chapter (see [`Tree::real_chapter`]).
     fn synthesize_records(&self) {
-        use chapterkit::gate::snapshot;
         use chapterkit::measurement::{code, measured};
         use chapterkit::prose::coderef;
-        let chapter = snapshot::load_chapters(self.root())
+        let chapter = chapterkit::tree::load::load_all(self.root())
             .unwrap()
             .into_iter()
             .filter_map(Result::ok)

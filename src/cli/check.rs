@@ -10,11 +10,13 @@
 use std::io::{self, Write};
 use std::path::Path;
 
-use crate::gate::finding::{Finding, FindingKind};
-use crate::gate::snapshot::{self, Snapshot, SnapshotError};
+use crate::diagnostics::Finding;
+use crate::measurement::finding::MeasurementKind;
 use crate::measurement::ledger;
-use crate::page::site;
-use crate::tree::lock::{self, Mode};
+use crate::model::lock::{self, Mode};
+use crate::model::snapshot::{self, Shared};
+use crate::page::site::{self, Outline};
+use crate::tree::chapter::{Chapter, ReadError};
 
 /// What the gate found.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -31,7 +33,7 @@ pub struct Report {
 pub enum CheckError {
     /// The chapters could not be read.
     #[error(transparent)]
-    Read(#[from] SnapshotError),
+    Read(#[from] ReadError),
     /// A lock could not be read.
     #[error(transparent)]
     Lock(#[from] lock::LockError),
@@ -51,11 +53,20 @@ pub enum Format {
     Json,
 }
 
-/// Check one chapter's snapshot against its lock: the snapshot's findings plus the lock's.
-pub fn check_snapshot(snapshot: &Snapshot) -> Result<Vec<Finding>, CheckError> {
-    let mut findings = snapshot.findings.clone();
-    findings.extend(lock::sync(snapshot, Mode::Check)?);
-    Ok(findings)
+/// One chapter through the gate: what reading it finds, what the checks find, its lock,
+/// its demo and its kept files; and its outline, for the course's site checks.
+fn check_chapter(
+    chapter: Chapter,
+    shared: &Shared,
+) -> Result<(String, Vec<Finding>, Outline), CheckError> {
+    let snap = snapshot::take_in(chapter, shared)?;
+    let mut findings = snap.findings.clone();
+    findings.extend(crate::checks::chapter(&snap, shared)?);
+    findings.extend(lock::sync(&snap, Mode::Check)?);
+    findings.extend(crate::measurement::demo::check(&snap.chapter));
+    findings.extend(crate::measurement::kept::check(&snap.chapter, &snap.records));
+    let outline = site::outline(&snap, crate::page::render::RESERVED_IDS);
+    Ok((snap.id().to_string(), findings, outline))
 }
 
 /// Run the gate over every chapter under `root`.
@@ -63,7 +74,7 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
     let mut report = Report::default();
     let mut outlines = Vec::new();
     let mut chapters = Vec::new();
-    for loaded in snapshot::load_chapters(root)? {
+    for loaded in crate::tree::load::load_all(root)? {
         match loaded {
             Ok(ch) => chapters.push(ch),
             Err(finding) => {
@@ -77,13 +88,13 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
     // The course file and the ledger are read once; the chapters on every core.
     if !chapters.is_empty() {
         let shared = snapshot::shared(&chapters[0].root)?;
-        for snap in snapshot::take_all(chapters, &shared) {
-            let snap = snap?;
-            report.chapters.push(snap.id().to_string());
-            report.findings.extend(check_snapshot(&snap)?);
-            report.findings.extend(crate::measurement::demo::check(&snap.chapter));
-            report.findings.extend(crate::measurement::kept::check(&snap.chapter, &snap.records));
-            outlines.push(site::outline(&snap, crate::page::render::RESERVED_IDS));
+        let checked =
+            crate::cores::map_in_order(chapters, |chapter| check_chapter(chapter, &shared));
+        for checked in checked {
+            let (id, findings, outline) = checked?;
+            report.chapters.push(id);
+            report.findings.extend(findings);
+            outlines.push(outline);
         }
     }
     let broken = report.findings.iter().any(|f| f.code() == "meta-invalid");
@@ -94,8 +105,8 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
     }
     // Every chapter reports a broken course file; report it here when there is none.
     if report.chapters.is_empty() {
-        let root = root.canonicalize().map_err(|_| SnapshotError::Root { path: root.into() })?;
-        if let Err(finding) = crate::gate::rules::declared(&root)? {
+        let root = root.canonicalize().map_err(|_| ReadError::Root { path: root.into() })?;
+        if let Err(finding) = snapshot::declared(&root)? {
             report.findings.push(finding);
         }
     }
@@ -114,17 +125,13 @@ fn ledger_rows_of_no_chapter(
     known: &[String],
     broken: bool,
 ) -> Result<Vec<Finding>, CheckError> {
-    let ledger = ledger::load(root).map_err(|source| SnapshotError::Io {
+    let ledger = ledger::load(root).map_err(|source| ReadError::Io {
         path: std::path::PathBuf::from(ledger::LEDGER_FILE),
         source,
     })?;
     let unknown = |c: &str| !known.iter().any(|k| k == c);
     let finding = |line: usize, message: String| {
-        Finding::new(
-            ledger::LEDGER_FILE,
-            line,
-            FindingKind::Wallclock { chapter: String::new(), message },
-        )
+        Finding::new(ledger::LEDGER_FILE, line, MeasurementKind::Wallclock { message })
     };
     let mut out = Vec::new();
     for p in &ledger.problems {
@@ -251,7 +258,7 @@ mod tests {
     fn missing_root_is_an_error_and_an_empty_tree_is_clean() {
         assert!(matches!(
             run(Path::new("/nonexistent/chapterkit-root")),
-            Err(CheckError::Read(SnapshotError::Root { .. }))
+            Err(CheckError::Read(ReadError::Root { .. }))
         ));
         let tmp = tempfile::tempdir().unwrap();
         let report = run(tmp.path()).unwrap();

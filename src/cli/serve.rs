@@ -19,8 +19,8 @@ use std::time::Duration;
 use notify::event::ModifyKind;
 use notify::{EventKind, RecursiveMode, Watcher};
 
+use crate::model::lock::LOCK_FILE;
 use crate::tree::chapter::{self, CHAPTERS_DIR};
-use crate::tree::lock::LOCK_FILE;
 
 /// The path the page polls for the site's version.
 const VERSION_PATH: &str = "/__chapterkit/version";

@@ -11,19 +11,20 @@
 //!
 //! With no course file, or no `rules:` in it, nothing is enforced.
 //!
-//! Entry points: [`declared`] (the course's rules, or the finding for a broken course file)
-//! and [`check`] (one chapter's findings).
+//! The course file itself is read with the chapters' shared inputs
+//! ([`crate::model::snapshot::declared`]); entry point here: [`check`] (one chapter's
+//! findings).
 
 use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-use crate::gate::finding::{Finding, FindingKind, Severity};
-use crate::gate::snapshot::{Snapshot, SnapshotError};
+use crate::diagnostics::{Finding, Kind, Severity};
+use crate::model::snapshot::Snapshot;
 use crate::prose::document::PROSE_FILE;
-use crate::tree::chapter::{Chapter, Resolved};
-use crate::tree::course::{self, CourseError, Rules, COURSE_FILE};
+use crate::tree::chapter::{Chapter, ReadError, Resolved};
+use crate::tree::course::{Rules, COURSE_FILE};
 use crate::tree::python;
 
 /// How much of a file the rules look at for imports and residue (16 MiB); the line cap
@@ -36,11 +37,6 @@ pub const PLACEHOLDERS: [&str; 3] = ["[measured]", "[tbd]", "[todo]"];
 /// A broken course rule.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum RuleKind {
-    /// `chapter/course.yaml` is not a course file.
-    CourseInvalid {
-        /// What is wrong.
-        message: String,
-    },
     /// The artifact has more lines than the hard cap.
     LineCap {
         /// The artifact as `meta.yaml` names it.
@@ -86,11 +82,9 @@ pub enum RuleKind {
     },
 }
 
-impl RuleKind {
-    /// The stable code.
-    pub fn code(&self) -> &'static str {
+impl Kind for RuleKind {
+    fn code(&self) -> &'static str {
         match self {
-            RuleKind::CourseInvalid { .. } => "course-invalid",
             RuleKind::LineCap { .. } => "line-cap",
             RuleKind::LineCapSoft { .. } => "line-cap-soft",
             RuleKind::ForbiddenImport { .. } => "forbidden-import",
@@ -100,18 +94,16 @@ impl RuleKind {
     }
 
     /// Whether it fails the gate: only the soft line cap warns.
-    pub fn severity(&self) -> Severity {
+    fn severity(&self) -> Severity {
         match self {
             RuleKind::LineCapSoft { .. } => Severity::Warning,
             _ => Severity::Error,
         }
     }
 
-    /// What is wrong and what to do, ending with the fix command.
-    pub fn message(&self) -> String {
+    fn message(&self, _chapter: &str) -> String {
         let check = "then run `cargo xtask check`";
         match self {
-            RuleKind::CourseInvalid { message } => format!("{message}; fix {COURSE_FILE}, {check}"),
             RuleKind::LineCap { artifact, lines, cap } => format!(
                 "`{artifact}` has {lines} lines, more than the course's hard cap of {cap} \
                  ({COURSE_FILE} rules.line_cap.hard); shorten it to {cap} lines or fewer so it \
@@ -149,25 +141,14 @@ impl RuleKind {
             ),
         }
     }
-}
 
-/// The course's rules under `root` (none declared when there is no course file), or the
-/// `course-invalid` finding for a course file that cannot be used.
-pub fn declared(root: &Path) -> Result<Result<Rules, Finding>, SnapshotError> {
-    match course::load(root) {
-        Ok(course) => Ok(Ok(course.map(|c| c.rules).unwrap_or_default())),
-        Err(CourseError::Invalid { line, column, message }) => {
-            let kind = FindingKind::Rule(RuleKind::CourseInvalid { message });
-            let mut finding = Finding::new(COURSE_FILE, line, kind);
-            finding.column = Some(column);
-            Ok(Err(finding))
-        }
-        Err(CourseError::Io { path, source }) => Err(SnapshotError::Io { path, source }),
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
     }
 }
 
 /// Every broken rule of `snapshot`'s chapter.
-pub fn check(snapshot: &Snapshot, rules: &Rules) -> Result<Vec<Finding>, SnapshotError> {
+pub fn check(snapshot: &Snapshot, rules: &Rules) -> Result<Vec<Finding>, ReadError> {
     let mut out = Vec::new();
     if !rules.any() {
         return Ok(out);
@@ -253,8 +234,8 @@ fn page_texts(chapter: &Chapter) -> Vec<PathBuf> {
 
 /// A file's text, at most [`MAX_BYTES`] of it; `None` when it does not exist or is not
 /// UTF-8 (which the region or prose readers already report).
-fn read_text(abs: &Path) -> Result<Option<String>, SnapshotError> {
-    let io = |source| SnapshotError::Io { path: abs.to_path_buf(), source };
+fn read_text(abs: &Path) -> Result<Option<String>, ReadError> {
+    let io = |source| ReadError::Io { path: abs.to_path_buf(), source };
     let file = match std::fs::File::open(abs) {
         Ok(file) => file,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
@@ -279,8 +260,8 @@ fn read_text(abs: &Path) -> Result<Option<String>, SnapshotError> {
 
 /// The total number of lines of the file at `abs`, however long it is (a last line
 /// without a newline counts), read in blocks.
-fn count_lines(abs: &Path) -> Result<usize, SnapshotError> {
-    let io = |source| SnapshotError::Io { path: abs.to_path_buf(), source };
+fn count_lines(abs: &Path) -> Result<usize, ReadError> {
+    let io = |source| ReadError::Io { path: abs.to_path_buf(), source };
     let mut file = std::fs::File::open(abs).map_err(io)?;
     let mut block = vec![0u8; 64 * 1024];
     let (mut newlines, mut last) = (0usize, b'\n');
@@ -296,16 +277,14 @@ fn count_lines(abs: &Path) -> Result<usize, SnapshotError> {
 }
 
 fn rule(path: &Path, line: usize, column: Option<usize>, kind: RuleKind) -> Finding {
-    let mut finding = Finding::new(path, line, FindingKind::Rule(kind));
-    finding.column = column;
-    finding
+    Finding::new(path, line, kind).at_column(column)
 }
 
 fn line_cap(
     artifact: &Resolved,
-    cap: course::LineCap,
+    cap: crate::tree::course::LineCap,
     name: &str,
-) -> Result<Option<Finding>, SnapshotError> {
+) -> Result<Option<Finding>, ReadError> {
     let lines = count_lines(&artifact.abs)?;
     let name = name.to_string();
     if let Some(hard) = cap.hard.filter(|&h| lines > h) {
@@ -466,7 +445,7 @@ pub fn rust_uses(text: &str) -> Vec<(Vec<String>, usize, usize)> {
 
 /// The chapter crate's `[dependencies]` and `[build-dependencies]` (also under
 /// `[target.*]`), by package name (a renamed dependency counts by its `package`).
-fn forbidden_dependencies(chapter: &Chapter, ban: &Ban<'_>) -> Result<Vec<Finding>, SnapshotError> {
+fn forbidden_dependencies(chapter: &Chapter, ban: &Ban<'_>) -> Result<Vec<Finding>, ReadError> {
     let path = chapter.dir.join(crate::measurement::code::MANIFEST);
     let Some(text) = read_text(&chapter.root.join(&path))? else { return Ok(Vec::new()) };
     let mut out = Vec::new();
@@ -730,8 +709,8 @@ mod tests {
         );
         let got: Vec<(usize, String)> = found
             .iter()
-            .map(|f| match &f.kind {
-                FindingKind::Rule(RuleKind::DraftResidue { text, .. }) => (f.line, text.clone()),
+            .map(|f| match f.kind_of::<RuleKind>() {
+                Some(RuleKind::DraftResidue { text, .. }) => (f.line, text.clone()),
                 other => panic!("{other:?}"),
             })
             .collect();
@@ -752,9 +731,9 @@ mod tests {
         let text = "id: x\n# `subtitle` is intentionally omitted\nsubtitle: S\n# phase: intentionally omitted (no phase)\n# course is intentionally omitted\nnested:\n  default_seed: 0  # intentionally omitted\n# intentionally omitted: title\n";
         let found: Vec<(usize, String, usize)> = omitted_but_present(Path::new("m.yaml"), text)
             .into_iter()
-            .map(|f| match f.kind {
-                FindingKind::Rule(RuleKind::OmittedKeyPresent { key, present }) => {
-                    (f.line, key, present)
+            .map(|f| match f.kind_of::<RuleKind>() {
+                Some(RuleKind::OmittedKeyPresent { key, present }) => {
+                    (f.line, key.clone(), *present)
                 }
                 other => panic!("{other:?}"),
             })

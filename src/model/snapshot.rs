@@ -1,32 +1,42 @@
 //! A snapshot of what one chapter shows, read from the working tree: its artifact and
-//! every file its prose includes from, split into regions, plus the prose itself.
+//! every file its prose includes from, split into regions, its measured records and the
+//! code they were measured from, its ledger rows, and the prose before and after the
+//! template pass, with the sections its templates render.
 //!
-//! Rendering and checking both start from a snapshot, so they compute fingerprints along
-//! one code path. Problems in the chapter's content become [`Finding`]s; only I/O failures
-//! are errors.
+//! Checking ([`crate::checks`]) and rendering ([`crate::page`]) both start from a
+//! snapshot, so they see the same files read once. What reading finds wrong (a file that
+//! does not parse, a directive that names nothing, an expression with no data) is kept as
+//! [`Finding`]s; only I/O failures are errors.
 //!
-//! Entry point: [`take`].
+//! Entry points: [`shared`] (what every chapter reads alike), then [`take_in`] per
+//! chapter.
 
-use crate::located::{FileError, LineError};
 use std::collections::{BTreeMap, BTreeSet};
 use std::io;
 use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 
-use crate::gate::finding::{Finding, FindingKind};
-use crate::gate::rules;
-use crate::measurement::code::{self, slash, Inputs};
+use crate::diagnostics::{Finding, Kind};
+use crate::located::{FileError, LineError};
+use crate::measurement::code::{self, Inputs};
+use crate::measurement::finding::MeasurementKind;
 use crate::measurement::ledger::{self, Ledger, Row};
-use crate::measurement::measured::{self, RecordFile};
-use crate::page::model::{self as page, Page, PageError};
-use crate::prose::bindings::{self, Data};
+use crate::measurement::measured::{self, RecordFile, MEASURED_DIR};
+use crate::paths::slash;
+use crate::prose::bindings::{self, Data, Problem};
 use crate::prose::coderef;
 use crate::prose::document::{self as prose, DirectiveKind, Prose, ProseErrorKind};
-use crate::prose::shortcodes::{self, TemplateError, Templates};
-use crate::tree::chapter::{self, Chapter, ChapterError, PathError, Resolved};
+use crate::prose::finding::ProseKind;
+use crate::prose::shortcodes::{self, Loaded, TemplateError, Templates};
+use crate::tree::chapter::{Chapter, PathError, ReadError, Resolved};
+use crate::tree::course::{self, CourseError, Rules, COURSE_FILE};
+use crate::tree::finding::TreeKind;
 use crate::tree::python;
 use crate::tree::region::{self, Regions};
+
+/// What `cargo xtask measure` is called as, for messages and the page.
+pub const MEASURE_COMMAND: &str = "cargo xtask measure";
 
 /// One file the chapter shows, with its regions: read and parsed once for every check.
 #[derive(Debug, Clone)]
@@ -57,7 +67,7 @@ pub struct Snapshot {
     /// [`Snapshot::sections`] with each print's output marked.
     pub marked_sections: BTreeMap<String, String>,
     /// The tree's git history, when it has one.
-    pub(super) git: Option<Git>,
+    pub git: Option<Git>,
     /// Every file whose regions were read, by key.
     pub files: BTreeMap<String, SourceFile>,
     /// Keys of files that exist but whose regions could not be read (already reported).
@@ -74,90 +84,24 @@ pub struct Snapshot {
     pub experiment_views: BTreeMap<String, BTreeMap<u64, Value>>,
     /// What its code is now, when it is measured and that could be computed.
     pub inputs: Option<Inputs>,
+    /// The symbols of the artifact and of the sources it builds, for the prose's code
+    /// references (None when it is not Rust or Python, or does not parse).
+    pub index: Option<coderef::Index>,
     /// Its rows of the wall-clock ledger.
     pub rows: Vec<Row>,
+    /// The seed the page shows first: `default_seed` in meta.yaml, else the first record's
+    /// (None without usable records).
+    pub default_seed: Option<u64>,
+    /// The data the prose and the sections are rendered with, when the templates loaded.
+    pub data: Option<Data>,
+    /// The chapter's templates, when they loaded.
+    pub templates: Option<Templates>,
+    /// The data files the templates loaded while rendering the sections.
+    pub loaded: Option<Loaded>,
     /// The chapter's own templates' output for each section the prose places, by name.
     pub sections: BTreeMap<String, String>,
-    /// The built-in page's data, when it could be built.
-    pub page: Option<Page>,
     /// Problems found while reading, in the order they were found.
     pub findings: Vec<Finding>,
-}
-
-/// Why chapters could not be read at all (not a problem in their content).
-#[derive(Debug, thiserror::Error)]
-pub enum SnapshotError {
-    /// The root directory does not exist or is not a directory.
-    #[error("{}: not a directory; pass an existing repository root with --root DIR", path.display())]
-    Root {
-        /// The root given.
-        path: PathBuf,
-    },
-    /// A file or directory could not be read.
-    #[error("{}: {source}; check that it is readable", path.display())]
-    Io {
-        /// What failed.
-        path: PathBuf,
-        /// The underlying error.
-        source: io::Error,
-    },
-}
-
-/// Load every chapter under `root`, in discovery order. A chapter whose `meta.yaml` cannot
-/// be used comes back as a finding, and so does a second chapter with an id already taken.
-pub fn load_chapters(root: &Path) -> Result<Vec<Result<Chapter, Finding>>, SnapshotError> {
-    let root = root.canonicalize().map_err(|_| SnapshotError::Root { path: root.to_path_buf() })?;
-    if !root.is_dir() {
-        return Err(SnapshotError::Root { path: root });
-    }
-    let io = |e: ChapterError| match e {
-        ChapterError::Io { path, source } => SnapshotError::Io { path, source },
-        other => {
-            SnapshotError::Io { path: PathBuf::new(), source: io::Error::other(other.to_string()) }
-        }
-    };
-    let dirs = chapter::discover(&root).map_err(io)?;
-    let mut seen: BTreeMap<String, PathBuf> = BTreeMap::new();
-    let mut out = Vec::with_capacity(dirs.len());
-    for dir in dirs {
-        let meta_path = dir.join(chapter::META_FILE);
-        match chapter::load(&root, &dir) {
-            Ok(ch) => {
-                if let Some(first) = seen.get(ch.id()) {
-                    let message = format!(
-                        "id `{}` is already used by {}; give each chapter its own id",
-                        ch.id(),
-                        first.display()
-                    );
-                    let line = ch.meta_line("id");
-                    out.push(Err(Finding::new(
-                        meta_path,
-                        line,
-                        FindingKind::MetaInvalid { message },
-                    )));
-                } else {
-                    seen.insert(ch.id().to_string(), meta_path);
-                    out.push(Ok(ch));
-                }
-            }
-            Err(ChapterError::Meta { path, line, column, message }) => {
-                let mut finding = Finding::new(path, line, FindingKind::MetaInvalid { message });
-                finding.column = Some(column);
-                out.push(Err(finding));
-            }
-            Err(ChapterError::OutsideRoot { path, target }) => {
-                let chapter = path.display().to_string();
-                let error = PathError::SymlinkEscape { path: chapter.clone(), target };
-                out.push(Err(Finding::new(
-                    meta_path,
-                    1,
-                    FindingKind::PathEscape { chapter, error },
-                )));
-            }
-            Err(e @ ChapterError::Io { .. }) => return Err(io(e)),
-        }
-    }
-    Ok(out)
 }
 
 /// What every chapter of a course reads alike, read once for all of them: the course's
@@ -165,50 +109,47 @@ pub fn load_chapters(root: &Path) -> Result<Vec<Result<Chapter, Finding>>, Snaps
 #[derive(Debug, Clone)]
 pub struct Shared {
     /// The declared rules, or why the course file cannot be read.
-    rules: Result<crate::tree::course::Rules, Finding>,
+    pub rules: Result<Rules, Finding>,
     /// The ledger.
-    ledger: Ledger,
+    pub ledger: Ledger,
     /// The git history, asked once (it is a process per question).
-    pub(super) git: Option<Git>,
+    pub git: Option<Git>,
 }
 
 /// Read what the chapters of the tree at `root` share.
-pub fn shared(root: &Path) -> Result<Shared, SnapshotError> {
+pub fn shared(root: &Path) -> Result<Shared, ReadError> {
     let ledger = ledger::load(root)
-        .map_err(|source| SnapshotError::Io { path: PathBuf::from(ledger::LEDGER_FILE), source })?;
-    Ok(Shared { rules: rules::declared(root)?, ledger, git: Git::of(root) })
+        .map_err(|source| ReadError::Io { path: PathBuf::from(ledger::LEDGER_FILE), source })?;
+    Ok(Shared { rules: declared(root)?, ledger, git: Git::of(root) })
 }
 
-/// Read `chapter`'s artifact, prose and included files from the tree, and check the
-/// course's rules on them. It runs on one parse thread
-/// ([`crate::nesting::on_parse_stack`]), which every parser inside shares.
-pub fn take(chapter: Chapter) -> Result<Snapshot, SnapshotError> {
+/// The course's rules under `root` (none declared when there is no course file), or the
+/// `course-invalid` finding for a course file that cannot be used.
+pub fn declared(root: &Path) -> Result<Result<Rules, Finding>, ReadError> {
+    match course::load(root) {
+        Ok(course) => Ok(Ok(course.map(|c| c.rules).unwrap_or_default())),
+        Err(CourseError::Invalid { line, column, message }) => {
+            let finding = Finding::new(COURSE_FILE, line, TreeKind::CourseInvalid { message });
+            Ok(Err(finding.at_column(Some(column))))
+        }
+        Err(CourseError::Io { path, source }) => Err(ReadError::Io { path, source }),
+    }
+}
+
+/// [`take_in`], reading the shared inputs for this one chapter.
+pub fn take(chapter: Chapter) -> Result<Snapshot, ReadError> {
     let shared = shared(&chapter.root)?;
     take_in(chapter, &shared)
 }
 
-/// [`take`], with the course's shared inputs already read.
-pub fn take_in(chapter: Chapter, shared: &Shared) -> Result<Snapshot, SnapshotError> {
-    crate::nesting::on_parse_stack(|| {
-        let mut snap = read(chapter, &shared.ledger, shared.git.clone())?;
-        match &shared.rules {
-            Ok(declared) => {
-                let found = rules::check(&snap, declared)?;
-                snap.findings.extend(found);
-            }
-            Err(finding) => snap.findings.push(finding.clone()),
-        }
-        Ok(snap)
-    })
+/// Read `chapter`'s artifact, records, prose and included files from the tree. It runs on
+/// one parse thread ([`crate::nesting::on_parse_stack`]), which every parser inside
+/// shares.
+pub fn take_in(chapter: Chapter, shared: &Shared) -> Result<Snapshot, ReadError> {
+    crate::nesting::on_parse_stack(|| read(chapter, shared))
 }
 
-/// Snapshots of `chapters`, taken on every core and returned in their order (each is its
-/// own work: the result does not depend on the thread count).
-pub fn take_all(chapters: Vec<Chapter>, shared: &Shared) -> Vec<Result<Snapshot, SnapshotError>> {
-    crate::cores::map_in_order(chapters, |chapter| take_in(chapter, shared))
-}
-
-fn read(chapter: Chapter, ledger: &Ledger, git: Option<Git>) -> Result<Snapshot, SnapshotError> {
+fn read(chapter: Chapter, shared: &Shared) -> Result<Snapshot, ReadError> {
     let mut snap = Snapshot {
         chapter,
         artifact: None,
@@ -216,7 +157,7 @@ fn read(chapter: Chapter, ledger: &Ledger, git: Option<Git>) -> Result<Snapshot,
         expanded: None,
         marked: None,
         marked_sections: BTreeMap::new(),
-        git,
+        git: shared.git.clone(),
         files: BTreeMap::new(),
         broken: BTreeSet::new(),
         measurable: false,
@@ -225,13 +166,15 @@ fn read(chapter: Chapter, ledger: &Ledger, git: Option<Git>) -> Result<Snapshot,
         experiments: BTreeMap::new(),
         experiment_views: BTreeMap::new(),
         inputs: None,
+        index: None,
         rows: Vec::new(),
+        default_seed: None,
+        data: None,
+        templates: None,
+        loaded: None,
         sections: BTreeMap::new(),
-        page: None,
         findings: Vec::new(),
     };
-    let id = snap.chapter.id().to_string();
-
     // The artifact.
     let artifact = snap.chapter.meta.artifact.clone();
     match snap.chapter.resolve(&artifact) {
@@ -242,52 +185,44 @@ fn read(chapter: Chapter, ledger: &Ledger, git: Option<Git>) -> Result<Snapshot,
         Err(error) => {
             let line = snap.chapter.meta_line("artifact");
             let kind = match error {
-                PathError::Missing { .. } => {
-                    FindingKind::ArtifactMissing { chapter: id.clone(), error }
-                }
-                _ => FindingKind::PathEscape { chapter: id.clone(), error },
+                PathError::Missing { .. } => TreeKind::ArtifactMissing { error },
+                _ => TreeKind::PathEscape { error },
             };
-            snap.findings.push(Finding::new(snap.chapter.meta_path(), line, kind));
+            snap.push(snap.chapter.meta_path(), line, kind);
         }
     }
 
     // What was measured, and from which code.
-    let index = snap.measurements(ledger)?;
+    snap.measurements(&shared.ledger)?;
 
     // The prose and its directives.
     let prose_path = snap.chapter.dir.join(prose::PROSE_FILE);
     let bytes = match std::fs::read(snap.chapter.root.join(&prose_path)) {
         Ok(bytes) => Some(bytes),
         Err(e) if e.kind() == io::ErrorKind::NotFound => {
-            snap.findings.push(Finding::new(
-                &prose_path,
-                1,
-                FindingKind::ProseMissing { chapter: id.clone() },
-            ));
+            snap.push(&prose_path, 1, ProseKind::ProseMissing);
             None
         }
-        Err(source) => return Err(SnapshotError::Io { path: prose_path, source }),
+        Err(source) => return Err(ReadError::Io { path: prose_path, source }),
     };
     let Some(bytes) = bytes else { return Ok(snap) };
     let prose = match prose::parse(&prose_path, &bytes) {
         Ok(prose) => prose,
         Err(e) => {
-            snap.findings.push(Finding::new(&e.path, e.line, FindingKind::Prose(e.kind)));
+            snap.push(&e.path, e.line, ProseKind::Prose(e.kind));
             return Ok(snap);
         }
     };
     for directive in &prose.directives {
         let DirectiveKind::IncludeByRegion { file, region, .. } = &directive.kind;
-        let at = |kind| Finding::new(&prose_path, directive.line, kind);
         let resolved = match snap.chapter.resolve(file) {
             Ok(resolved) => resolved,
             Err(error @ PathError::Missing { .. }) => {
-                snap.findings
-                    .push(at(FindingKind::IncludeUnknownFile { chapter: id.clone(), error }));
+                snap.push(&prose_path, directive.line, ProseKind::IncludeUnknownFile { error });
                 continue;
             }
             Err(error) => {
-                snap.findings.push(at(FindingKind::PathEscape { chapter: id.clone(), error }));
+                snap.push(&prose_path, directive.line, TreeKind::PathEscape { error });
                 continue;
             }
         };
@@ -298,55 +233,49 @@ fn read(chapter: Chapter, ledger: &Ledger, git: Option<Git>) -> Result<Snapshot,
         if let Some(source) = snap.files.get(&key) {
             if source.regions.get(region).is_none() {
                 let known = source.regions.names().iter().map(|s| s.to_string()).collect();
-                snap.findings.push(at(FindingKind::IncludeUnknownRegion {
-                    chapter: id.clone(),
+                let kind = ProseKind::IncludeUnknownRegion {
                     file: file.clone(),
                     region: region.clone(),
                     known,
-                }));
+                };
+                snap.push(&prose_path, directive.line, kind);
             }
         }
     }
 
     for near in &prose.near_misses {
-        let kind = FindingKind::IncludeNearMiss {
-            chapter: id.clone(),
+        let kind = ProseKind::IncludeNearMiss {
             written: near.written.clone(),
             write: near.write.clone(),
             why: near.why,
         };
-        snap.findings.push(Finding::new(&prose_path, near.line, kind));
+        snap.push(&prose_path, near.line, kind);
     }
 
-    // The page's data.
-    match page::build(&snap) {
-        Ok(page) => snap.page = Some(page),
-        Err(PageError::Io { path, source }) => return Err(SnapshotError::Io { path, source }),
-        Err(PageError::Meta { path, line, message }) => {
-            snap.push(path, line, FindingKind::MetaInvalid { message })
-        }
-    }
+    // The seed the page shows first.
+    snap.default_seed();
 
-    // The chapter's templates, the data bindings, typed numbers and code references.
+    // The chapter's templates, and the prose and its sections through them.
     let made = Templates::load(&snap.chapter).and_then(|templates| {
         let (tera, loaded) = shortcodes::tera(&snap.chapter, &templates)?;
         Ok((templates, tera, loaded))
     });
     let (templates, mut tera, loaded) = match made {
         Ok(made) => made,
-        Err(TemplateError::Io { path, source }) => return Err(SnapshotError::Io { path, source }),
+        Err(TemplateError::Io { path, source }) => return Err(ReadError::Io { path, source }),
         Err(TemplateError::Unusable { path, message }) => {
-            snap.push(path, 1, FindingKind::Prose(ProseErrorKind::Template { message }));
+            snap.push(path, 1, ProseKind::Prose(ProseErrorKind::Template { message }));
             snap.prose = Some(prose);
             return Ok(snap);
         }
     };
     let rows: Vec<&Row> = snap.rows.iter().collect();
     let data = Data::new(&snap.chapter.meta, &snap.views, &snap.experiment_views, &rows);
-    snap.check_prose(&prose, &data, &mut tera, index.as_ref());
+    snap.expand(&prose, &data, &mut tera);
     snap.render_sections(&prose, &data, &templates, &tera);
-    snap.check_typed_numbers(&prose, &data, &templates, &loaded);
-    snap.check_panels(&prose);
+    snap.data = Some(data);
+    snap.templates = Some(templates);
+    snap.loaded = Some(loaded);
     snap.prose = Some(prose);
     Ok(snap)
 }
@@ -357,34 +286,27 @@ impl Snapshot {
         self.records.iter().chain(self.experiments.values().flatten())
     }
 
-    pub(super) fn push(&mut self, path: impl Into<PathBuf>, line: usize, kind: FindingKind) {
-        self.findings.push(Finding::new(path, line, kind));
+    /// Record a problem found while reading, about this chapter.
+    fn push(&mut self, path: impl Into<PathBuf>, line: usize, kind: impl Kind) {
+        self.findings.push(Finding::in_chapter(self.chapter.id(), path, line, kind));
     }
 
-    /// Read the records, the code now and the ledger rows; check the records against the
-    /// code and the rows against the records. Returns the code-reference index of the
-    /// artifact (None when it is not Rust or does not parse).
-    fn measurements(&mut self, ledger: &Ledger) -> Result<Option<coderef::Index>, SnapshotError> {
-        let id = self.id().to_string();
+    /// Read the records, the code now, its symbols and the ledger rows.
+    fn measurements(&mut self, ledger: &Ledger) -> Result<(), ReadError> {
         let dir = self.chapter.dir.clone();
         self.measurable = code::is_measurable(&self.chapter);
-        let measured = measured::load_all(&self.chapter).map_err(|source| SnapshotError::Io {
-            path: dir.join(measured::MEASURED_DIR),
-            source,
-        })?;
+        let measured = measured::load_all(&self.chapter)
+            .map_err(|source| ReadError::Io { path: dir.join(MEASURED_DIR), source })?;
         (self.records, self.experiments) = (measured.records, measured.experiments);
         for name in measured.undeclared {
-            let key = format!("{}/{name}/", measured::MEASURED_DIR);
-            self.push(
-                dir.join(&key),
-                1,
-                FindingKind::RecordInvalid {
-                    chapter: id.clone(),
-                    record: key.clone(),
-                    message: format!("it holds records of an experiment `{name}` that meta.yaml does not declare; declare it under `experiments:` or delete {key}"),
-                },
-            );
+            let key = format!("{MEASURED_DIR}/{name}/");
+            let kind = MeasurementKind::RecordInvalid {
+                record: key.clone(),
+                message: format!("it holds records of an experiment `{name}` that meta.yaml does not declare; declare it under `experiments:` or delete {key}"),
+            };
+            self.push(dir.join(&key), 1, kind);
         }
+        let mut invalid = Vec::new();
         let experiments = self.experiments.iter().map(|(name, rs)| (Some(name), rs));
         for (experiment, records) in std::iter::once((None, &self.records)).chain(experiments) {
             for r in records {
@@ -396,17 +318,18 @@ impl Snapshot {
                         };
                         views.insert(r.seed, bindings::view(record));
                     }
-                    Err(LineError { line, message }) => self.findings.push(Finding::new(
-                        &r.repo_path,
-                        *line,
-                        FindingKind::RecordInvalid {
-                            chapter: id.clone(),
+                    Err(LineError { line, message }) => {
+                        let kind = MeasurementKind::RecordInvalid {
                             record: r.key.clone(),
                             message: message.clone(),
-                        },
-                    )),
+                        };
+                        invalid.push((r.repo_path.clone(), *line, kind));
+                    }
                 }
             }
+        }
+        for (path, line, kind) in invalid {
+            self.push(path, line, kind);
         }
         // An artifact whose regions cannot be read is reported once, by its own finding.
         let artifact_broken = self.artifact.as_ref().is_some_and(|k| self.broken.contains(k));
@@ -415,28 +338,20 @@ impl Snapshot {
                 self.artifact.as_ref().and_then(|k| self.files.get(k)).map(|f| f.text.as_str());
             match code::inputs_given(&self.chapter, text) {
                 Ok(inputs) => self.inputs = Some(inputs),
-                Err(e) => self.push(
-                    e.path.clone(),
-                    e.line,
-                    FindingKind::CodeUnreadable { chapter: id.clone(), message: e.message },
-                ),
+                Err(e) => {
+                    let kind = MeasurementKind::CodeUnreadable { message: e.message };
+                    self.push(e.path.clone(), e.line, kind);
+                }
             }
         }
 
         // The symbols of the artifact and of the chapter/common sources it builds.
-        let index = self.index()?;
-        if self.measurable {
-            self.check_staleness(index.as_ref());
-            self.check_records();
-        }
-        self.check_ledger(ledger, index.as_ref());
-        if self.measurable {
-            self.check_rows_against_records();
-        }
-        Ok(index)
+        self.index = self.index()?;
+        self.rows = ledger.rows_of(self.chapter.id()).cloned().collect();
+        Ok(())
     }
 
-    fn index(&mut self) -> Result<Option<coderef::Index>, SnapshotError> {
+    fn index(&mut self) -> Result<Option<coderef::Index>, ReadError> {
         let Some(key) = self.artifact.clone() else { return Ok(None) };
         let Some(file) = self.files.get(&key) else { return Ok(None) };
         if let Some(tree) = &file.python {
@@ -448,7 +363,7 @@ impl Snapshot {
         }
         let read = |path: &Path| {
             std::fs::read_to_string(path)
-                .map_err(|source| SnapshotError::Io { path: path.to_path_buf(), source })
+                .map_err(|source| ReadError::Io { path: path.to_path_buf(), source })
         };
         let artifact_text = &file.text;
         let artifact = slash(&file.resolved.repo_path);
@@ -475,18 +390,115 @@ impl Snapshot {
                     let message = format!(
                         "its symbols cannot be read for the prose's code references ({message})"
                     );
-                    let id = self.id().to_string();
-                    self.push(path, line, FindingKind::CodeUnreadable { chapter: id, message });
+                    self.push(path, line, MeasurementKind::CodeUnreadable { message });
                 }
                 Ok(None)
             }
         }
     }
 
+    /// The seed the page shows first, which must be one that was measured.
+    fn default_seed(&mut self) {
+        let chapter = &self.chapter;
+        let seeds: Vec<u64> =
+            self.records.iter().filter(|f| f.record.is_ok()).map(|f| f.seed).collect();
+        let default_seed = chapter.meta.default_seed.or(seeds.first().copied());
+        if let (Some(seed), false) = (default_seed, seeds.is_empty()) {
+            if !seeds.contains(&seed) {
+                let message = format!(
+                    "default_seed is {seed} but {} has no seed{seed}.json; run `{MEASURE_COMMAND} {} --seeds {seed}` or pick a measured seed",
+                    chapter.dir.join(MEASURED_DIR).display(),
+                    chapter.id()
+                );
+                let line = chapter.meta_line("default_seed");
+                self.push(chapter.meta_path(), line, TreeKind::MetaInvalid { message });
+                return;
+            }
+        }
+        self.default_seed = default_seed.filter(|_| !seeds.is_empty());
+    }
+
+    /// The prose through tera with the data bindings: the expanded text the page shows,
+    /// and each expression's problem (missing data, a false claim, a misused binding).
+    fn expand(&mut self, prose: &Prose, data: &Data, tera: &mut tera::Tera) {
+        let (expanded, problems) = bindings::expand(prose, data, tera);
+        for located in problems {
+            let finding = self.problem(&prose.path, located.line, located.problem);
+            self.findings.push(finding.at_column(located.column));
+        }
+        self.expanded = expanded.as_deref().map(prose::unmark);
+        self.marked = expanded;
+    }
+
+    /// The finding for a problem of the prose's (or a section's) expressions.
+    fn problem(&self, path: &Path, line: usize, problem: Problem) -> Finding {
+        let id = self.id();
+        match problem {
+            Problem::Missing { expression, reason } => Finding::in_chapter(
+                id,
+                path,
+                line,
+                ProseKind::MissingMeasurement { expression, reason },
+            ),
+            Problem::FalseClaim { text } => {
+                Finding::in_chapter(id, path, line, ProseKind::FalseClaim { text })
+            }
+            Problem::Pending { expression } => Finding::in_chapter(
+                id,
+                path,
+                line,
+                MeasurementKind::Wallclock {
+                    message: format!(
+                        "`{{{{ {expression} }}}}` shows the wall-clock of a PENDING ledger row, which has no number yet; measure that tier with `cargo xtask measure {id} --tier TIER`, or bind a MEASURED row"
+                    ),
+                },
+            ),
+            Problem::Misuse { message } => {
+                Finding::in_chapter(id, path, line, ProseKind::BindingMisuse { message })
+            }
+            Problem::Template { message } => Finding::in_chapter(
+                id,
+                path,
+                line,
+                ProseKind::Prose(ProseErrorKind::Template { message }),
+            ),
+        }
+    }
+
+    /// Render each section the expanded prose places, with the prose's context; a
+    /// section's problems are findings at its template.
+    fn render_sections(
+        &mut self,
+        prose: &Prose,
+        data: &Data,
+        templates: &Templates,
+        tera: &tera::Tera,
+    ) {
+        let Some(expanded) = &self.expanded else { return };
+        for name in shortcodes::sections_in(expanded) {
+            match tera.render(&name, &data.context) {
+                Ok(html) => {
+                    self.sections.insert(name.clone(), prose::unmark(&html));
+                    self.marked_sections.insert(name, html);
+                }
+                Err(e) => {
+                    let message = prose::error_chain(&e);
+                    let path =
+                        templates.files.get(&name).map_or(prose.path.clone(), |f| f.0.clone());
+                    let line = template_line(&message);
+                    let problem =
+                        bindings::classify(&e, "", data).unwrap_or(Problem::Template { message });
+                    let finding = self.problem(&path, line, problem);
+                    self.findings.push(finding);
+                }
+            }
+        }
+    }
+
     /// Read one file's regions, recording it as parsed or broken.
-    fn read_file(&mut self, resolved: Resolved) -> Result<(), SnapshotError> {
+    fn read_file(&mut self, resolved: Resolved) -> Result<(), ReadError> {
         let bytes = std::fs::read(&resolved.abs)
-            .map_err(|source| SnapshotError::Io { path: resolved.repo_path.clone(), source })?;
+            .map_err(|source| ReadError::Io { path: resolved.repo_path.clone(), source })?;
         match region::parse(&resolved.repo_path, &bytes) {
             Ok(regions) => {
                 // The region parser accepts UTF-8 only.
@@ -500,7 +512,7 @@ impl Snapshot {
                 self.files.insert(file.resolved.key.clone(), file);
             }
             Err(e) => {
-                self.findings.push(Finding::new(&e.path, e.line, FindingKind::Region(e.kind)));
+                self.push(&e.path, e.line, TreeKind::Region(e.kind));
                 self.broken.insert(resolved.key);
             }
         }
@@ -511,21 +523,28 @@ impl Snapshot {
     pub fn id(&self) -> &str {
         self.chapter.id()
     }
+}
 
-    /// Whether the snapshot found no problems but warnings.
-    pub fn is_clean(&self) -> bool {
-        self.findings.iter().all(|f| !f.is_error())
-    }
+/// The line tera names in a template error (`--> 3:5`), or 1.
+fn template_line(message: &str) -> usize {
+    message
+        .find("--> ")
+        .and_then(|at| {
+            let digits: String =
+                message[at + 4..].chars().take_while(|c| c.is_ascii_digit()).collect();
+            digits.parse().ok()
+        })
+        .unwrap_or(1)
 }
 
 /// The repository's git history, when the root is a git work tree with all of it.
 #[derive(Debug, Clone)]
-pub(super) struct Git {
+pub struct Git {
     root: PathBuf,
 }
 
 impl Git {
-    pub(super) fn of(root: &Path) -> Option<Git> {
+    pub fn of(root: &Path) -> Option<Git> {
         let ask = |args: &[&str]| {
             std::process::Command::new("git")
                 .args(args)
@@ -545,7 +564,7 @@ impl Git {
     }
 
     /// The text of `path` (relative to the root) at `commit`, if the history has it.
-    pub(super) fn show(&self, commit: &str, path: &str) -> Option<String> {
+    pub fn show(&self, commit: &str, path: &str) -> Option<String> {
         if !(commit.len() >= 7 && commit.bytes().all(|b| b.is_ascii_hexdigit())) {
             return None;
         }
@@ -560,7 +579,7 @@ impl Git {
         String::from_utf8(out.stdout).ok()
     }
 
-    pub(super) fn has_commit(&self, commit: &str) -> bool {
+    pub fn has_commit(&self, commit: &str) -> bool {
         commit.len() >= 7
             && commit.bytes().all(|b| b.is_ascii_hexdigit())
             && std::process::Command::new("git")

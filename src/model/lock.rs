@@ -27,8 +27,8 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
-use crate::gate::finding::{Finding, FindingKind};
-use crate::gate::snapshot::Snapshot;
+use crate::diagnostics::{render_fix, Finding, Kind};
+use crate::model::snapshot::Snapshot;
 use crate::tree::fingerprint::Fingerprint;
 
 /// The lock's file name, in the chapter directory.
@@ -49,6 +49,98 @@ pub struct Lock {
     pub measured: BTreeMap<String, String>,
     /// File (relative to the chapter directory) → region → full sha256 of its text.
     pub regions: BTreeMap<String, BTreeMap<String, String>>,
+}
+
+/// The kinds of problem the lock shows: what the page was rendered against is not what
+/// the tree has now.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum LockKind {
+    /// The chapter has no `chapter.lock`.
+    LockMissing,
+    /// `chapter.lock` cannot be read as a lock.
+    LockInvalid {
+        /// What is wrong.
+        message: String,
+    },
+    /// A region's fingerprint differs from the one in `chapter.lock`.
+    RegionChanged {
+        /// The file, relative to the chapter directory.
+        file: String,
+        /// The region.
+        region: String,
+        /// The fingerprint in the lock.
+        locked: Fingerprint,
+        /// The fingerprint now.
+        current: Fingerprint,
+    },
+    /// A region exists but `chapter.lock` does not list it.
+    RegionUnlocked {
+        /// The file, relative to the chapter directory.
+        file: String,
+        /// The region.
+        region: String,
+        /// Its fingerprint now.
+        current: Fingerprint,
+    },
+    /// `chapter.lock` lists a region that no longer exists.
+    RegionLost {
+        /// The file, relative to the chapter directory.
+        file: String,
+        /// The region.
+        region: String,
+    },
+    /// A measured record differs from the one the page was rendered from, or the lock
+    /// and the records disagree on which records exist.
+    RecordChanged {
+        /// The record, relative to the chapter directory.
+        record: String,
+        /// What differs.
+        detail: String,
+    },
+}
+
+impl Kind for LockKind {
+    fn code(&self) -> &'static str {
+        match self {
+            LockKind::LockMissing => "lock-missing",
+            LockKind::LockInvalid { .. } => "lock-invalid",
+            LockKind::RegionChanged { .. } => "region-changed",
+            LockKind::RegionUnlocked { .. } => "region-unlocked",
+            LockKind::RegionLost { .. } => "region-lost",
+            LockKind::RecordChanged { .. } => "record-changed",
+        }
+    }
+
+    fn message(&self, chapter: &str) -> String {
+        let render = render_fix(chapter);
+        match self {
+            LockKind::LockMissing => format!("chapter `{chapter}` has no chapter.lock; {render}"),
+            LockKind::LockInvalid { message } => {
+                format!("chapter.lock of `{chapter}` is invalid: {message}; {render}")
+            }
+            LockKind::RegionChanged { file, region, locked, current } => format!(
+                "region `{region}` of `{file}` differs from chapter.lock (locked {}, now {}); \
+                 re-read the prose around its panel, then {render}",
+                locked.short(),
+                current.short(),
+            ),
+            LockKind::RegionUnlocked { file, region, current } => format!(
+                "region `{region}` of `{file}` ({}) is not in chapter.lock; {render}",
+                current.short(),
+            ),
+            LockKind::RegionLost { file, region } => format!(
+                "chapter.lock lists region `{region}` of `{file}`, which the chapter no longer \
+                 has; fix any prose that showed it, then {render}"
+            ),
+            LockKind::RecordChanged { record, detail } => {
+                format!("{record} {detail}; re-read the prose's numbers against it, then {render}")
+            }
+        }
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
 }
 
 /// Whether [`sync`] writes the lock or compares it with the one on disk.
@@ -101,7 +193,7 @@ impl Lock {
     pub fn parse(text: &str) -> Result<Lock, LineError> {
         let lock: Lock = serde_yaml::from_str(text).map_err(|e| {
             let line = e.location().map_or(1, |l| l.line());
-            LineError::at(line, crate::tree::chapter::without_location(&e.to_string()))
+            LineError::at(line, crate::located::without_location(&e.to_string()))
         })?;
         for (record, hash) in &lock.measured {
             if Fingerprint::from_hex(hash).is_none() {
@@ -166,12 +258,12 @@ pub fn sync(snapshot: &Snapshot, mode: Mode) -> Result<Vec<Finding>, LockError> 
     let text = match std::fs::read(&abs) {
         Ok(bytes) => bytes,
         Err(e) if e.kind() == io::ErrorKind::NotFound => {
-            return Ok(vec![Finding::new(rel, 1, FindingKind::LockMissing { chapter: id })]);
+            return Ok(vec![Finding::in_chapter(&id, rel, 1, LockKind::LockMissing)]);
         }
         Err(source) => return Err(LockError { path: rel, source }),
     };
     let invalid = |line: usize, message: String| {
-        Finding::new(&rel, line, FindingKind::LockInvalid { chapter: id.clone(), message })
+        Finding::in_chapter(&id, &rel, line, LockKind::LockInvalid { message })
     };
     let Ok(text) = String::from_utf8(text) else {
         return Ok(vec![invalid(1, "the file is not UTF-8".to_string())]);
@@ -191,19 +283,18 @@ pub fn sync(snapshot: &Snapshot, mode: Mode) -> Result<Vec<Finding>, LockError> 
         let in_lock = locked.regions.get(key);
         for region in &file.regions.regions {
             let current = Fingerprint::of(&region.text);
-            let at = |kind| Finding::new(&file.resolved.repo_path, region.start_line, kind);
+            let at =
+                |kind| Finding::in_chapter(&id, &file.resolved.repo_path, region.start_line, kind);
             let entry = in_lock.and_then(|m| m.get(&region.name));
             match entry.and_then(|h| Fingerprint::from_hex(h)) {
                 Some(locked_fp) if locked_fp == current => {}
-                Some(locked_fp) => findings.push(at(FindingKind::RegionChanged {
-                    chapter: id.clone(),
+                Some(locked_fp) => findings.push(at(LockKind::RegionChanged {
                     file: key.clone(),
                     region: region.name.clone(),
                     locked: locked_fp,
                     current,
                 })),
-                None => findings.push(at(FindingKind::RegionUnlocked {
-                    chapter: id.clone(),
+                None => findings.push(at(LockKind::RegionUnlocked {
                     file: key.clone(),
                     region: region.name.clone(),
                     current,
@@ -221,20 +312,16 @@ pub fn sync(snapshot: &Snapshot, mode: Mode) -> Result<Vec<Finding>, LockError> 
             if file.is_some_and(|f| f.regions.get(region).is_some()) {
                 continue;
             }
-            findings.push(Finding::new(
+            findings.push(Finding::in_chapter(
+                &id,
                 &rel,
                 entry_line(&text, key, region),
-                FindingKind::RegionLost {
-                    chapter: id.clone(),
-                    file: key.clone(),
-                    region: region.clone(),
-                },
+                LockKind::RegionLost { file: key.clone(), region: region.clone() },
             ));
         }
     }
     // Every measured record: the one the page was rendered from?
-    let record_changed = |record: &str, detail: String| FindingKind::RecordChanged {
-        chapter: id.clone(),
+    let record_changed = |record: &str, detail: String| LockKind::RecordChanged {
         record: record.to_string(),
         detail,
     };
@@ -249,7 +336,7 @@ pub fn sync(snapshot: &Snapshot, mode: Mode) -> Result<Vec<Finding>, LockError> 
             ),
             None => "is not in chapter.lock: the page was rendered without it".to_string(),
         };
-        findings.push(Finding::new(&r.repo_path, 1, record_changed(&r.key, detail)));
+        findings.push(Finding::in_chapter(&id, &r.repo_path, 1, record_changed(&r.key, detail)));
     }
     for record in locked.measured.keys() {
         if snapshot.all_records().any(|r| &r.key == record) {
@@ -259,7 +346,8 @@ pub fn sync(snapshot: &Snapshot, mode: Mode) -> Result<Vec<Finding>, LockError> 
             .lines()
             .position(|l| l.trim_start().starts_with(&format!("{record}:")))
             .map_or(1, |i| i + 1);
-        findings.push(Finding::new(
+        findings.push(Finding::in_chapter(
+            &id,
             &rel,
             line,
             record_changed(record, "is listed in chapter.lock but no longer exists".to_string()),

@@ -11,10 +11,10 @@
 use std::io;
 use std::path::{Path, PathBuf};
 
-use crate::gate::snapshot;
+use crate::model::lock::{self, Mode};
+use crate::model::snapshot;
 use crate::tree::chapter::{self, CHAPTERS_DIR};
 use crate::tree::course::{self, COURSE_FILE};
-use crate::tree::lock::{self, Mode};
 
 /// What to scaffold.
 #[derive(Debug, Clone)]

@@ -14,17 +14,11 @@
 //!
 //! Entry point: [`build`].
 
-use std::io;
-use std::path::PathBuf;
-
 use serde::Serialize;
 
-use crate::gate::snapshot::Snapshot;
 use crate::measurement::ledger::{Status, LEDGER_FILE};
-use crate::measurement::measured::{self, MEASURED_DIR};
-
-/// The command that writes measured records.
-pub const MEASURE_COMMAND: &str = "cargo xtask measure";
+use crate::measurement::measured;
+use crate::model::snapshot::{Snapshot, MEASURE_COMMAND};
 
 /// The page's data, serialised into the template context as `page`.
 #[derive(Debug, Clone, Serialize)]
@@ -131,49 +125,13 @@ pub struct ArtifactView {
     pub regions: Vec<String>,
 }
 
-/// Why the page could not be built. Every message names the file and ends with the fix.
-#[derive(Debug, thiserror::Error)]
-pub enum PageError {
-    /// A file or directory could not be read.
-    #[error("{}: {source}; check that it is readable", path.display())]
-    Io {
-        /// What failed.
-        path: PathBuf,
-        /// The underlying error.
-        source: io::Error,
-    },
-    /// A key of `meta.yaml` the page reads does not fit the records.
-    #[error("{}:{line}: {message}", path.display())]
-    Meta {
-        /// meta.yaml, relative to the root.
-        path: PathBuf,
-        /// 1-based line.
-        line: usize,
-        /// What is wrong, ending with the fix.
-        message: String,
-    },
-}
-
 /// Build the page model for `snapshot`'s chapter.
-pub fn build(snapshot: &Snapshot) -> Result<Page, PageError> {
+/// (The snapshot has checked that its default seed is one that was measured.)
+pub fn build(snapshot: &Snapshot) -> Page {
     let chapter = &snapshot.chapter;
     let records: Vec<(&measured::RecordFile, &measured::Record)> =
         snapshot.records.iter().filter_map(|f| f.record.as_ref().ok().map(|r| (f, r))).collect();
-    let default_seed = chapter.meta.default_seed.or(records.first().map(|(f, _)| f.seed));
-    if let (Some(seed), false) = (default_seed, records.is_empty()) {
-        if !records.iter().any(|(f, _)| f.seed == seed) {
-            return Err(PageError::Meta {
-                path: chapter.meta_path(),
-                line: chapter.meta_line("default_seed"),
-                message: format!(
-                    "default_seed is {seed} but {} has no seed{seed}.json; run `{MEASURE_COMMAND} {} --seeds {seed}` or pick a measured seed",
-                    chapter.dir.join(MEASURED_DIR).display(),
-                    chapter.id()
-                ),
-            });
-        }
-    }
-    let default_seed = default_seed.filter(|_| !records.is_empty());
+    let default_seed = snapshot.default_seed;
     let view = |f: &measured::RecordFile, r: &measured::Record, is_default: bool| {
         let p = &r.provenance;
         RecordView {
@@ -218,18 +176,12 @@ pub fn build(snapshot: &Snapshot) -> Result<Page, PageError> {
     let wallclock = wall_rows(snapshot);
     let artifact_file = snapshot.artifact.as_ref().and_then(|k| Some((k, snapshot.files.get(k)?)));
     let artifact = match artifact_file {
-        Some((key, file)) => {
-            let text = std::fs::read(&file.resolved.abs).map_err(|source| PageError::Io {
-                path: file.resolved.repo_path.clone(),
-                source,
-            })?;
-            ArtifactView {
-                file: key.clone(),
-                repo_path: file.resolved.repo_path.display().to_string(),
-                lines: text.iter().filter(|&&b| b == b'\n').count(),
-                regions: file.regions.names().iter().map(|s| s.to_string()).collect(),
-            }
-        }
+        Some((key, file)) => ArtifactView {
+            file: key.clone(),
+            repo_path: file.resolved.repo_path.display().to_string(),
+            lines: file.text.bytes().filter(|&b| b == b'\n').count(),
+            regions: file.regions.names().iter().map(|s| s.to_string()).collect(),
+        },
         None => ArtifactView {
             file: chapter.meta.artifact.clone(),
             repo_path: chapter.dir.join(&chapter.meta.artifact).display().to_string(),
@@ -237,14 +189,14 @@ pub fn build(snapshot: &Snapshot) -> Result<Page, PageError> {
             regions: Vec::new(),
         },
     };
-    Ok(Page {
+    Page {
         default_seed,
         records,
         experiments,
         measure_command: MEASURE_COMMAND,
         wallclock,
         artifact,
-    })
+    }
 }
 
 /// The chapter's rows of `chapter/wallclock.csv`, as the snapshot read them (it reports

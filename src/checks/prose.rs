@@ -1,0 +1,240 @@
+//! The gate's checks of a chapter's page side, on its [`Snapshot`]: the numbers typed by
+//! hand on every text that reaches the page, the prose's code references, and the
+//! panels' provenance. (What the prose's expressions bind, and what its sections render,
+//! is found as the snapshot is read.)
+
+use std::path::PathBuf;
+
+use crate::diagnostics::Finding;
+use crate::measurement::code;
+use crate::measurement::finding::MeasurementKind;
+use crate::model::snapshot::Snapshot;
+use crate::paths::slash;
+use crate::prose::bindings::{self, Data};
+use crate::prose::coderef;
+use crate::prose::document::{DirectiveKind, Prose};
+use crate::prose::finding::ProseKind;
+use crate::prose::numbers::{self, Found};
+use crate::prose::shortcodes::{Loaded, Templates};
+
+/// The page side of `snap`'s chapter: its code references, its panels' provenance and
+/// the numbers typed by hand on its page. Nothing to check when the prose or its
+/// templates could not be read (that is reported already).
+pub fn check(snap: &Snapshot) -> Vec<Finding> {
+    let (Some(prose), Some(data), Some(templates), Some(loaded)) =
+        (&snap.prose, &snap.data, &snap.templates, &snap.loaded)
+    else {
+        return Vec::new();
+    };
+    let mut findings = code_references(snap, prose);
+    findings.extend(typed_numbers(snap, prose, data, templates, loaded));
+    findings.extend(panels(snap, prose));
+    findings
+}
+
+/// The code the prose names in inline code, against the artifact's symbols.
+fn code_references(snap: &Snapshot, prose: &Prose) -> Vec<Finding> {
+    let Some(index) = &snap.index else { return Vec::new() };
+    let mut findings = Vec::new();
+    for u in coderef::check(prose, &snap.chapter, index) {
+        let kind = ProseKind::UnresolvedCodeRef { code: u.code, reason: u.reason };
+        let finding = Finding::in_chapter(snap.id(), &prose.path, u.line, kind);
+        findings.push(finding.at_column(Some(u.column)));
+    }
+    findings
+}
+
+/// panel-not-measured: in a measured chapter, a panel shows code the measurement read,
+/// unless its directive says `unmeasured`.
+fn panels(snap: &Snapshot, prose: &Prose) -> Vec<Finding> {
+    let Some(inputs) = &snap.inputs else { return Vec::new() };
+    let mut found = Vec::new();
+    for directive in &prose.directives {
+        let DirectiveKind::IncludeByRegion { file, region, unmeasured } = &directive.kind;
+        let Ok(resolved) = snap.chapter.resolve(file) else { continue };
+        let key = slash(&resolved.repo_path);
+        let read = inputs.files.get(&key).is_some_and(|h| h != code::UNREAD);
+        if !read && !unmeasured {
+            let kind = ProseKind::PanelNotMeasured { file: file.clone(), region: region.clone() };
+            found.push(Finding::in_chapter(snap.id(), &prose.path, directive.line, kind));
+        }
+    }
+    found
+}
+
+/// Numbers typed by hand on a measured chapter's page: in the prose, in what its
+/// sections render, and in meta.yaml's strings (see [`numbers`]).
+fn typed_numbers(
+    snap: &Snapshot,
+    prose: &Prose,
+    data: &Data,
+    templates: &Templates,
+    loaded: &Loaded,
+) -> Vec<Finding> {
+    let mut findings = Vec::new();
+    if !snap.measurable {
+        return findings;
+    }
+    let id = snap.id().to_string();
+    let literals = snap.chapter.meta.literals.clone();
+    let mut found: Vec<(PathBuf, usize, Option<usize>, Found, String)> = Vec::new();
+    let source_lines: Vec<&str> = prose.source.lines().collect();
+    if let Some(marked) = &snap.marked {
+        let mut depth = 0;
+        for (text, line) in numbers::markdown_texts(marked) {
+            let masked = numbers::mask(&text, &mut depth);
+            for t in numbers::scan(&masked) {
+                if let Some(f) = numbers::judge(&t, &data.quantities, &literals) {
+                    // The expanded text can have fewer lines than the source (`-%}`
+                    // trims newlines): the source line is the first from there on that
+                    // shows the number as typed.
+                    let (line, column) = source_lines
+                        .iter()
+                        .enumerate()
+                        .skip(line.saturating_sub(1))
+                        .find_map(|(i, l)| l.find(&t.text).map(|c| (i + 1, Some(c + 1))))
+                        .unwrap_or((line, None));
+                    found.push((prose.path.clone(), line, column, f, "in the prose".to_string()));
+                }
+            }
+        }
+    }
+    for (name, html) in &snap.marked_sections {
+        let (path, text) = templates
+            .files
+            .get(name)
+            .cloned()
+            .unwrap_or_else(|| (prose.path.clone(), String::new()));
+        let mut depth = 0;
+        for piece in numbers::html_texts(html) {
+            let masked = numbers::mask(&piece, &mut depth);
+            for t in numbers::scan(&masked) {
+                if let Some(f) = numbers::judge(&t, &data.quantities, &literals) {
+                    let line = text.lines().position(|l| l.contains(&t.text)).map_or(1, |i| i + 1);
+                    let place = if line == 1 && !text.contains(&t.text) {
+                        format!("shown by section `{name}` from a file or text it prints")
+                    } else {
+                        format!("in section `{name}`")
+                    };
+                    found.push((path.clone(), line, None, f, place));
+                }
+            }
+        }
+    }
+    let meta = &snap.chapter.meta;
+    let mut strings: Vec<(&str, String)> = vec![("title", meta.title.clone())];
+    strings.extend(meta.subtitle.iter().map(|s| ("subtitle", s.clone())));
+    strings.extend(meta.course.iter().map(|s| ("course", s.clone())));
+    strings.extend(meta.phase.iter().map(|s| ("phase", s.clone())));
+    strings.extend(meta.objectives.iter().map(|s| ("objectives", s.clone())));
+    for (key, value) in &meta.extra {
+        let mut texts = Vec::new();
+        yaml_texts(value, &mut texts);
+        strings.extend(texts.into_iter().map(|t| ("extra", format!("{key}: {t}"))));
+    }
+    let meta_text = &snap.chapter.meta_text;
+    for (key, text) in strings {
+        for t in numbers::scan(&text) {
+            // meta.yaml cannot hold a binding: a number there is declared or not.
+            if let Some(f) = numbers::judge(&t, &[], &literals) {
+                let line =
+                    line_showing(meta_text, &t.text).unwrap_or_else(|| snap.chapter.meta_line(key));
+                found.push((
+                    snap.chapter.meta_path(),
+                    line,
+                    None,
+                    f,
+                    format!("in meta.yaml `{key}`"),
+                ));
+            }
+        }
+    }
+    // The data files the templates loaded: every value in them is typed by hand, and
+    // a template prints it as it stands.
+    for (written, text, value) in loaded.files() {
+        let mut values = Vec::new();
+        json_texts(&value, &mut values);
+        for value in values {
+            for t in numbers::scan(&value) {
+                if let Some(f) = numbers::judge(&t, &[], &literals) {
+                    let line = line_showing(&text, &t.text).unwrap_or(1);
+                    let place = format!("in the data file `{written}`, which a section loads");
+                    found.push((snap.chapter.dir.join(&written), line, None, f, place));
+                }
+            }
+        }
+    }
+    // A section's prints computed from a literal.
+    for (name, (path, text)) in &templates.files {
+        let mut at = 0;
+        while let Some(open) = text[at..].find("{{").map(|o| o + at) {
+            let Some(close) = text[open..].find("}}").map(|c| c + open) else { break };
+            let inner = text[open + 2..close].trim_matches('-').trim();
+            if let Some(message) = bindings::literal_print(inner, bindings::names_anything) {
+                let line = text[..open].matches('\n').count() + 1;
+                let kind =
+                    ProseKind::BindingMisuse { message: format!("section `{name}`: {message}") };
+                findings.push(Finding::in_chapter(&id, path, line, kind));
+            }
+            at = close + 2;
+        }
+    }
+    for (path, line, column, f, place) in found {
+        let finding = match f {
+            Found::Measured { typed, bindings, more } => {
+                let kind = ProseKind::HandTypedNumber { typed, bindings, more };
+                Finding::in_chapter(&id, &path, line, kind)
+            }
+            Found::Duration { typed } => {
+                let kind = MeasurementKind::Wallclock {
+                    message: format!(
+                        "`{typed}` ({place}) is a wall-clock figure typed by hand; take it from the ledger with `{{{{ wallclock[0].wallclock_min | minutes }}}}` (the longest seed's run, per tier), then run `cargo xtask render-chapter {id}`"
+                    ),
+                };
+                Finding::in_chapter(&id, &path, line, kind)
+            }
+            Found::Unbound { typed } => {
+                let kind = ProseKind::UnboundNumber { typed, place };
+                Finding::in_chapter(&id, &path, line, kind)
+            }
+        };
+        findings.push(finding.at_column(column));
+    }
+    findings
+}
+
+/// Every scalar of a YAML value as text (numbers as YAML writes them), in order.
+fn yaml_texts(value: &serde_yaml::Value, out: &mut Vec<String>) {
+    match value {
+        serde_yaml::Value::String(s) => out.push(s.clone()),
+        serde_yaml::Value::Number(n) => out.push(n.to_string()),
+        serde_yaml::Value::Sequence(items) => items.iter().for_each(|v| yaml_texts(v, out)),
+        serde_yaml::Value::Mapping(m) => m.values().for_each(|v| yaml_texts(v, out)),
+        serde_yaml::Value::Tagged(t) => yaml_texts(&t.value, out),
+        _ => {}
+    }
+}
+
+/// The 1-based line of a YAML or JSON file's `text` that shows `typed` outside a `#`
+/// comment line.
+fn line_showing(text: &str, typed: &str) -> Option<usize> {
+    let shows = |l: &str| !l.trim_start().starts_with('#') && l.contains(typed);
+    text.lines().position(shows).map(|i| i + 1)
+}
+
+/// Every string and number of a JSON value as text, in order (object keys included: a
+/// template can print them too).
+fn json_texts(value: &serde_json::Value, out: &mut Vec<String>) {
+    match value {
+        serde_json::Value::String(s) => out.push(s.clone()),
+        serde_json::Value::Number(n) => out.push(n.to_string()),
+        serde_json::Value::Array(items) => items.iter().for_each(|v| json_texts(v, out)),
+        serde_json::Value::Object(map) => {
+            for (k, v) in map {
+                out.push(k.clone());
+                json_texts(v, out);
+            }
+        }
+        serde_json::Value::Bool(_) | serde_json::Value::Null => {}
+    }
+}

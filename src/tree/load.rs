@@ -1,0 +1,61 @@
+//! Every chapter of a tree, loaded in discovery order: a chapter whose `meta.yaml` cannot
+//! be used, or whose id another chapter already has, comes back as a finding.
+
+use std::collections::BTreeMap;
+use std::io;
+use std::path::{Path, PathBuf};
+
+use crate::diagnostics::Finding;
+use crate::tree::chapter::{
+    discover, load, Chapter, ChapterError, PathError, ReadError, META_FILE,
+};
+use crate::tree::finding::TreeKind;
+
+/// Load every chapter under `root`, in discovery order. A chapter whose `meta.yaml` cannot
+/// be used comes back as a finding, and so does a second chapter with an id already taken.
+pub fn load_all(root: &Path) -> Result<Vec<Result<Chapter, Finding>>, ReadError> {
+    let root = root.canonicalize().map_err(|_| ReadError::Root { path: root.to_path_buf() })?;
+    if !root.is_dir() {
+        return Err(ReadError::Root { path: root });
+    }
+    let io = |e: ChapterError| match e {
+        ChapterError::Io { path, source } => ReadError::Io { path, source },
+        other => {
+            ReadError::Io { path: PathBuf::new(), source: io::Error::other(other.to_string()) }
+        }
+    };
+    let dirs = discover(&root).map_err(io)?;
+    let mut seen: BTreeMap<String, PathBuf> = BTreeMap::new();
+    let mut out = Vec::with_capacity(dirs.len());
+    for dir in dirs {
+        let meta_path = dir.join(META_FILE);
+        match load(&root, &dir) {
+            Ok(ch) => {
+                if let Some(first) = seen.get(ch.id()) {
+                    let message = format!(
+                        "id `{}` is already used by {}; give each chapter its own id",
+                        ch.id(),
+                        first.display()
+                    );
+                    let line = ch.meta_line("id");
+                    out.push(Err(Finding::new(meta_path, line, TreeKind::MetaInvalid { message })));
+                } else {
+                    seen.insert(ch.id().to_string(), meta_path);
+                    out.push(Ok(ch));
+                }
+            }
+            Err(ChapterError::Meta { path, line, column, message }) => {
+                let finding = Finding::new(path, line, TreeKind::MetaInvalid { message });
+                out.push(Err(finding.at_column(Some(column))));
+            }
+            Err(ChapterError::OutsideRoot { path, target }) => {
+                let chapter = path.display().to_string();
+                let error = PathError::SymlinkEscape { path: chapter.clone(), target };
+                let kind = TreeKind::PathEscape { error };
+                out.push(Err(Finding::in_chapter(&chapter, meta_path, 1, kind)));
+            }
+            Err(e @ ChapterError::Io { .. }) => return Err(io(e)),
+        }
+    }
+    Ok(out)
+}
