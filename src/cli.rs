@@ -62,8 +62,8 @@ pub enum Error {
         message: String,
     },
     /// `serve` could not start or watch.
-    #[error("{0}")]
-    Serve(String),
+    #[error(transparent)]
+    Serve(#[from] crate::cli::serve::ServeError),
     /// `build-demo` failed.
     #[error(transparent)]
     Demo(crate::measurement::demo::DemoError),
@@ -237,7 +237,7 @@ pub fn render_site(
     }
     let outlines: Vec<site::Outline> =
         snaps.iter().map(|s| site::outline(s, render::RESERVED_IDS)).collect();
-    let course = site::survey(&root, &outlines);
+    let course = site::survey(shared.course.as_ref(), &outlines);
     let ctx = RenderContext::new(out_dir, &root).map_err(Error::Render)?;
     // The chapters to render, in order; those with findings of the site are refused here.
     let mut todo = Vec::new();
@@ -320,7 +320,7 @@ pub fn serve(
             Err(e) => vec![format!("error: {e}")],
         }
     };
-    crate::cli::serve::run(&root, &out_dir, port, render).map_err(Error::Serve)?;
+    crate::cli::serve::run(&root, &out_dir, port, render)?;
     Ok(ExitCode::SUCCESS)
 }
 

@@ -12,11 +12,12 @@ use std::path::Path;
 
 use crate::diagnostics::Finding;
 use crate::measurement::finding::MeasurementKind;
-use crate::measurement::ledger;
+use crate::measurement::ledger::{self, Ledger};
 use crate::model::lock::{self, Mode};
 use crate::model::snapshot::{self, Shared};
 use crate::page::site::{self, Outline};
 use crate::tree::chapter::{Chapter, ReadError};
+use crate::tree::finding::TreeKind;
 
 /// What the gate found.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -86,28 +87,28 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
         }
     }
     // The course file and the ledger are read once; the chapters on every core.
-    if !chapters.is_empty() {
-        let shared = snapshot::shared(&chapters[0].root)?;
-        let checked =
-            crate::cores::map_in_order(chapters, |chapter| check_chapter(chapter, &shared));
-        for checked in checked {
-            let (id, findings, outline) = checked?;
-            report.chapters.push(id);
-            report.findings.extend(findings);
-            outlines.push(outline);
-        }
+    let root = root.canonicalize().map_err(|_| ReadError::Root { path: root.into() })?;
+    let shared = snapshot::shared(&root)?;
+    let checked = crate::cores::map_in_order(chapters, |chapter| check_chapter(chapter, &shared));
+    for checked in checked {
+        let (id, findings, outline) = checked?;
+        report.chapters.push(id);
+        report.findings.extend(findings);
+        outlines.push(outline);
     }
-    let broken = report.findings.iter().any(|f| f.code() == "meta-invalid");
-    report.findings.extend(ledger_rows_of_no_chapter(root, &report.chapters, broken)?);
+    let broken = report.findings.iter().any(|f| {
+        matches!(
+            f.kind_of::<TreeKind>(),
+            Some(TreeKind::MetaInvalid { .. } | TreeKind::ArtifactMissing { .. })
+        )
+    });
+    report.findings.extend(ledger_rows_of_no_chapter(&shared.ledger, &report.chapters, broken));
     // The course as a site: its order, the links between its pages, assets and formulas.
-    if let Ok(real_root) = root.canonicalize() {
-        report.findings.extend(site::survey(&real_root, &outlines).findings);
-    }
+    report.findings.extend(site::survey(shared.course.as_ref(), &outlines).findings);
     // Every chapter reports a broken course file; report it here when there is none.
     if report.chapters.is_empty() {
-        let root = root.canonicalize().map_err(|_| ReadError::Root { path: root.into() })?;
-        if let Err(finding) = snapshot::declared(&root)? {
-            report.findings.push(finding);
+        if let Err(finding) = &shared.rules {
+            report.findings.push(finding.clone());
         }
     }
     report.findings.sort_by(|a, b| {
@@ -120,15 +121,7 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
 /// The ledger's rows that belong to no chapter of the tree (the chapters report their
 /// own rows): a broken row, or a row for an id no chapter has.
 /// `broken`: a chapter's meta.yaml could not be read, so its id is not known.
-fn ledger_rows_of_no_chapter(
-    root: &Path,
-    known: &[String],
-    broken: bool,
-) -> Result<Vec<Finding>, CheckError> {
-    let ledger = ledger::load(root).map_err(|source| ReadError::Io {
-        path: std::path::PathBuf::from(ledger::LEDGER_FILE),
-        source,
-    })?;
+fn ledger_rows_of_no_chapter(ledger: &Ledger, known: &[String], broken: bool) -> Vec<Finding> {
     let unknown = |c: &str| !known.iter().any(|k| k == c);
     let finding = |line: usize, message: String| {
         Finding::new(ledger::LEDGER_FILE, line, MeasurementKind::Wallclock { message })
@@ -156,7 +149,7 @@ fn ledger_rows_of_no_chapter(
         };
         out.push(finding(row.line, message));
     }
-    Ok(out)
+    out
 }
 
 impl Report {

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 
 use crate::model::lock::{self, Mode};
 use crate::model::snapshot;
-use crate::tree::chapter::{self, CHAPTERS_DIR};
+use crate::tree::chapter::{self, ChapterError, ReadError, CHAPTERS_DIR};
 use crate::tree::course::{self, COURSE_FILE};
 
 /// What to scaffold.
@@ -46,6 +46,12 @@ pub enum NewError {
     /// A bad argument or a conflict with the tree.
     #[error("{0}")]
     Refused(String),
+    /// The tree could not be read.
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    /// The chapters' directories could not be listed, or the new chapter does not load.
+    #[error("{0}")]
+    Chapter(#[from] ChapterError),
     /// A file could not be read or written.
     #[error("{}: {source}; check that the directory is writable", path.display())]
     Io {
@@ -106,7 +112,7 @@ pub fn new_chapter(opts: &NewChapter) -> Result<Created, NewError> {
         let path = path.to_path_buf();
         move |source| NewError::Io { path, source }
     };
-    for existing in chapter::discover(&opts.root).map_err(|e| NewError::Refused(e.to_string()))? {
+    for existing in chapter::discover(&opts.root)? {
         if let Ok(ch) = chapter::load(&opts.root, &existing) {
             if ch.id() == id {
                 return refuse(format!(
@@ -154,7 +160,7 @@ pub fn new_chapter(opts: &NewChapter) -> Result<Created, NewError> {
         }
         let chapter = chapter::load(&opts.root, &rel_dir)
             .map_err(|e| NewError::Refused(format!("the new chapter does not load: {e}")))?;
-        let snap = snapshot::take(chapter).map_err(|e| NewError::Refused(e.to_string()))?;
+        let snap = snapshot::take(chapter)?;
         lock::sync(&snap, Mode::Write)
             .map_err(|e| NewError::Io { path: e.path, source: e.source })?;
         written.push(rel_dir.join(lock::LOCK_FILE));

@@ -33,6 +33,36 @@ struct State {
     findings: Vec<String>,
 }
 
+/// Why `serve` stopped (it runs until an error).
+#[derive(Debug, thiserror::Error)]
+pub enum ServeError {
+    /// The port could not be bound.
+    #[error("cannot listen on 127.0.0.1:{port}: {message}; pass another --port")]
+    Listen {
+        /// The port asked for.
+        port: u16,
+        /// The server's explanation.
+        message: String,
+    },
+    /// The bound socket has no IP address.
+    #[error("the server on 127.0.0.1:{port} has no IP address; pass another --port")]
+    NoAddress {
+        /// The port asked for.
+        port: u16,
+    },
+    /// The file watcher could not start, or not watch the chapters.
+    #[error("cannot watch{}: {source}", path.as_ref().map(|p| format!(" {}", p.display())).unwrap_or_default())]
+    Watch {
+        /// The directory, when the watcher started but could not watch it.
+        path: Option<PathBuf>,
+        /// The watcher's error.
+        source: notify::Error,
+    },
+    /// The watcher's channel closed.
+    #[error("the watcher stopped")]
+    Stopped,
+}
+
 /// Render with `render` (chapter ids, all when empty → the findings as text), serve
 /// `out_dir` on `127.0.0.1:port` (0: any free port; the address is printed), and
 /// re-render on every change under `root/chapter/`. Returns only on an error.
@@ -41,7 +71,7 @@ pub fn run(
     out_dir: &Path,
     port: u16,
     mut render: impl FnMut(&[String]) -> Vec<String>,
-) -> Result<(), String> {
+) -> Result<(), ServeError> {
     let state = Arc::new(Mutex::new(State::default()));
     let update = |state: &Arc<Mutex<State>>, findings: Vec<String>| {
         for f in &findings {
@@ -60,9 +90,8 @@ pub fn run(
     update(&state, render(&[]));
 
     let server = tiny_http::Server::http(("127.0.0.1", port))
-        .map_err(|e| format!("cannot listen on 127.0.0.1:{port}: {e}; pass another --port"))?;
-    let addr =
-        server.server_addr().to_ip().ok_or_else(|| "the server has no IP address".to_string())?;
+        .map_err(|e| ServeError::Listen { port, message: e.to_string() })?;
+    let addr = server.server_addr().to_ip().ok_or(ServeError::NoAddress { port })?;
     println!(
         "serving http://{addr}/ (watching {}; Ctrl-C to stop)",
         root.join(CHAPTERS_DIR).display()
@@ -98,11 +127,11 @@ pub fn run(
             }
         }
     })
-    .map_err(|e| format!("cannot watch: {e}"))?;
+    .map_err(|source| ServeError::Watch { path: None, source })?;
     let chapters = root.join(CHAPTERS_DIR);
     watcher
         .watch(&chapters, RecursiveMode::Recursive)
-        .map_err(|e| format!("cannot watch {}: {e}", chapters.display()))?;
+        .map_err(|source| ServeError::Watch { path: Some(chapters.clone()), source })?;
 
     while let Ok(first) = rx.recv() {
         // Gather the burst of events an editor's save makes.
@@ -127,7 +156,7 @@ pub fn run(
         );
         update(&state, render(&ids));
     }
-    Err("the watcher stopped".to_string())
+    Err(ServeError::Stopped)
 }
 
 /// Whether a changed path is an author's change (not a file rendering writes).

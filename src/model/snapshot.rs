@@ -30,10 +30,10 @@ use crate::prose::document::{self as prose, DirectiveKind, Prose, ProseErrorKind
 use crate::prose::finding::ProseKind;
 use crate::prose::shortcodes::{self, Loaded, TemplateError, Templates};
 use crate::tree::chapter::{Chapter, PathError, ReadError, Resolved};
-use crate::tree::course::{self, CourseError, Rules, COURSE_FILE};
+use crate::tree::course::{self, Course, CourseError, Rules, COURSE_FILE};
 use crate::tree::finding::TreeKind;
 use crate::tree::python;
-use crate::tree::region::{self, Regions};
+use crate::tree::region::{self, RegionErrorKind, Regions};
 
 /// What `cargo xtask measure` is called as, for messages and the page.
 pub const MEASURE_COMMAND: &str = "cargo xtask measure";
@@ -104,10 +104,12 @@ pub struct Snapshot {
     pub findings: Vec<Finding>,
 }
 
-/// What every chapter of a course reads alike, read once for all of them: the course's
-/// rules (`chapter/course.yaml`) and the wall-clock ledger.
+/// What every chapter of a course reads alike, read once for all of them: the course file
+/// (`chapter/course.yaml`: its rules, title and parts) and the wall-clock ledger.
 #[derive(Debug, Clone)]
 pub struct Shared {
+    /// The course file and its text, when there is one and it can be read.
+    pub course: Option<(Course, String)>,
     /// The declared rules, or why the course file cannot be read.
     pub rules: Result<Rules, Finding>,
     /// The ledger.
@@ -120,20 +122,19 @@ pub struct Shared {
 pub fn shared(root: &Path) -> Result<Shared, ReadError> {
     let ledger = ledger::load(root)
         .map_err(|source| ReadError::Io { path: PathBuf::from(ledger::LEDGER_FILE), source })?;
-    Ok(Shared { rules: declared(root)?, ledger, git: Git::of(root) })
-}
-
-/// The course's rules under `root` (none declared when there is no course file), or the
-/// `course-invalid` finding for a course file that cannot be used.
-pub fn declared(root: &Path) -> Result<Result<Rules, Finding>, ReadError> {
-    match course::load(root) {
-        Ok(course) => Ok(Ok(course.map(|c| c.rules).unwrap_or_default())),
+    let (course, rules) = match course::load_text(root) {
+        Ok(course) => {
+            let rules = course.as_ref().map(|(c, _)| c.rules.clone()).unwrap_or_default();
+            (course, Ok(rules))
+        }
+        // A course file that cannot be used declares no rules, and is reported.
         Err(CourseError::Invalid { line, column, message }) => {
             let finding = Finding::new(COURSE_FILE, line, TreeKind::CourseInvalid { message });
-            Ok(Err(finding.at_column(Some(column))))
+            (None, Err(finding.at_column(Some(column))))
         }
-        Err(CourseError::Io { path, source }) => Err(ReadError::Io { path, source }),
-    }
+        Err(CourseError::Io { path, source }) => return Err(ReadError::Io { path, source }),
+    };
+    Ok(Shared { course, rules, ledger, git: Git::of(root) })
 }
 
 /// [`take_in`], reading the shared inputs for this one chapter.
@@ -386,7 +387,13 @@ impl Snapshot {
             Ok(index) => Ok(Some(index)),
             Err(FileError { path, line, message }) => {
                 // A region's syntax is reported by its own finding; report the rest once.
-                if !self.findings.iter().any(|f| f.code() == "region-not-syntax") {
+                let not_syntax = |f: &Finding| {
+                    matches!(
+                        f.kind_of::<TreeKind>(),
+                        Some(TreeKind::Region(RegionErrorKind::NotSyntax { .. }))
+                    )
+                };
+                if !self.findings.iter().any(not_syntax) {
                     let message = format!(
                         "its symbols cannot be read for the prose's code references ({message})"
                     );

@@ -30,7 +30,7 @@ use crate::page::markup;
 use crate::page::toc::{self, Heading};
 use crate::prose::document as prose;
 use crate::prose::shortcodes;
-use crate::tree::course::{self, COURSE_FILE};
+use crate::tree::course::{Course, COURSE_FILE};
 
 /// Where a chapter's files for the page live, inside its directory and next to its page.
 pub const ASSETS_DIR: &str = "assets";
@@ -279,7 +279,8 @@ pub fn outline(snapshot: &Snapshot, reserved: &[&str]) -> Outline {
     // a section gives its elements are places a link may name.
     for (name, html) in &snapshot.sections {
         let file = chapter.dir.join(shortcodes::TEMPLATES_DIR).join(name);
-        let source = std::fs::read_to_string(chapter.root.join(&file)).unwrap_or_default();
+        let template = snapshot.templates.as_ref().and_then(|t| t.files.get(name));
+        let source = template.map_or("", |(_, text)| text.as_str());
         for (attr, image) in [(" href=\"", false), (" src=\"", true), (" id=\"", false)] {
             let mut rest = html.as_str();
             while let Some(at) = rest.find(attr) {
@@ -319,11 +320,11 @@ pub fn outline(snapshot: &Snapshot, reserved: &[&str]) -> Outline {
     }
 }
 
-/// The course under `root` with `outlines` (every chapter, in directory order): the
-/// order of `course.yaml` (a broken course file is reported by the rules, and the
-/// chapters keep directory order), its problems, and every broken link.
-pub fn survey(root: &Path, outlines: &[Outline]) -> Site {
-    let course = course::load_text(root).ok().flatten();
+/// The course of `course` (the course file and its text, None without a usable one) with
+/// `outlines` (every chapter, in directory order): the order of `course.yaml` (a broken
+/// course file is reported with the rules, and the chapters keep directory order), its
+/// problems, and every broken link.
+pub fn survey(course: Option<&(Course, String)>, outlines: &[Outline]) -> Site {
     let by_id: BTreeMap<&str, &Outline> =
         outlines.iter().map(|o| (o.entry.id.as_str(), o)).collect();
     let mut findings = Vec::new();
@@ -332,7 +333,7 @@ pub fn survey(root: &Path, outlines: &[Outline]) -> Site {
         .and_then(|(c, _)| c.title.clone())
         .unwrap_or_else(|| "Chapters".to_string());
     let mut parts: Vec<Part> = Vec::new();
-    match &course {
+    match course {
         Some((c, text)) if !c.parts.is_empty() => {
             let mut listed: BTreeMap<&str, usize> = BTreeMap::new();
             let mut seen: BTreeMap<&str, usize> = BTreeMap::new();
