@@ -1,7 +1,9 @@
 //! The page: the built-in page's data ([`data`]), the markdown beyond CommonMark
-//! ([`markup`]), the table of contents ([`toc`]), the course as one site ([`site`]) and
+//! ([`markup`]), the table of contents ([`toc`]), the content from one pass over the
+//! prose ([`content`]), the course as one site ([`site`]) and
 //! rendering ([`render`]).
 
+pub mod content;
 pub mod data;
 pub mod markup;
 pub mod render;

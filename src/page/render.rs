@@ -27,12 +27,10 @@ use syntect::util::LinesWithEndings;
 use crate::diagnostics::Finding;
 use crate::model::lock::{self, Lock, Mode};
 use crate::model::snapshot::Snapshot;
-use crate::page::markup;
+use crate::page::content;
 use crate::page::site::{self, Nav, Site};
-use crate::page::toc;
-use crate::prose::document::{self as prose, DirectiveKind};
+use crate::prose::document::DirectiveKind;
 use crate::prose::finding::ProseKind;
-use crate::prose::shortcodes;
 use crate::tree::fingerprint::Fingerprint;
 use crate::tree::region::Region;
 
@@ -332,10 +330,11 @@ pub fn render_chapter(
     // Panels, in page order; `shown` remembers the first panel of each region.
     let mut shown: std::collections::BTreeMap<(String, String), String> = Default::default();
     let mut count = 0usize;
-    let finish =
-        |events| Ok(markup::finish(events, &mut |lang, code| ctx.highlight_fenced(lang, code)));
-    let body = prose::to_html_with(
+    let mut highlight = |lang: &str, code: &str| ctx.highlight_fenced(lang, code);
+    let content = content::render(
         expanded,
+        &snapshot.sections,
+        RESERVED_IDS,
         |kind| {
             let DirectiveKind::IncludeByRegion { file, region, unmeasured } = kind;
             // Directives were validated on the original source; one that only appears after
@@ -377,12 +376,9 @@ pub fn render_chapter(
             })?;
             ctx.render_template("panel.html", &context)
         },
-        finish,
+        &mut highlight,
     )?;
-
-    // The chapter's sections in their places, then an id on every heading.
-    let body = shortcodes::place_sections(&body, &snapshot.sections);
-    let (body, toc) = toc::anchor_headings(&body, RESERVED_IDS);
+    let (body, toc) = (content.body, content.toc);
 
     // The colophon: every region the lock records, shown or not.
     let lock = Lock::compute(snapshot);

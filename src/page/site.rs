@@ -21,14 +21,15 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-use pulldown_cmark::{Event, LinkType, Parser, Tag};
 use serde::Serialize;
 
 use crate::diagnostics::{Finding, Kind};
 use crate::model::snapshot::Snapshot;
+use crate::page::content;
 use crate::page::markup;
-use crate::page::toc::{self, Heading};
-use crate::prose::document as prose;
+use crate::page::toc::Heading;
+use crate::prose::document::{self as prose, DirectiveKind};
+use crate::prose::html;
 use crate::prose::shortcodes;
 use crate::tree::course::{Course, COURSE_FILE};
 
@@ -233,45 +234,35 @@ pub fn outline(snapshot: &Snapshot, reserved: &[&str]) -> Outline {
     let chapter = &snapshot.chapter;
     let meta = &chapter.meta;
     let mut anchors: BTreeSet<String> = reserved.iter().map(|s| s.to_string()).collect();
+    // The headings as the page gives them their ids: from the same pass that renders it
+    // (without highlighting, which does not change them).
     let mut headings = Vec::new();
     if let Some(expanded) = &snapshot.expanded {
-        let html = prose::to_html(expanded, |_| Ok::<_, std::convert::Infallible>(String::new()))
-            .unwrap_or_default();
-        let html = shortcodes::place_sections(&html, &snapshot.sections);
-        headings = toc::anchor_headings(&html, reserved).1;
+        let none = |_: &DirectiveKind| Ok::<_, std::convert::Infallible>(String::new());
+        let Ok(content) =
+            content::render(expanded, &snapshot.sections, reserved, none, &mut |_, _| None);
+        headings = content.toc;
     }
     anchors.extend(headings.iter().map(|h| h.id.clone()));
     let mut links = Vec::new();
     let mut findings = Vec::new();
     let prose_path = chapter.dir.join(prose::PROSE_FILE);
+    // The prose's links and formulas, where the author wrote them.
     if let Some(prose) = &snapshot.prose {
         anchors.extend((1..=prose.directives.len()).map(|n| format!("panel-{n}")));
-        let source = &prose.source;
-        let mut locator = prose::Locator::new(source);
-        for (event, range) in Parser::new_ext(source, prose::options()).into_offset_iter() {
-            let (line, column) = locator.locate(range.start);
-            match event {
-                Event::Start(Tag::Link { link_type, dest_url, .. })
-                    if link_type != LinkType::Email =>
-                {
-                    let (dest, file) = (dest_url.to_string(), prose_path.clone());
-                    links.push(Link { dest, file, line, column, image: false });
-                }
-                Event::Start(Tag::Image { dest_url, .. }) => {
-                    let (dest, file) = (dest_url.to_string(), prose_path.clone());
-                    links.push(Link { dest, file, line, column, image: true });
-                }
-                Event::InlineMath(formula) | Event::DisplayMath(formula) => {
-                    if formula.contains("{{") || formula.contains("{%") {
-                        continue;
-                    }
-                    if let Err(message) = markup::mathml(&formula, false) {
-                        let kind = SiteKind::MathInvalid { formula: formula.to_string(), message };
-                        let finding = Finding::in_chapter(&meta.id, &prose_path, line, kind);
-                        findings.push(finding.at_column(Some(column)));
-                    }
-                }
-                _ => {}
+        for link in &prose.links {
+            let (dest, file) = (link.dest.clone(), prose_path.clone());
+            let (line, column, image) = (link.line, link.column, link.image);
+            links.push(Link { dest, file, line, column, image });
+        }
+        for formula in &prose.formulas {
+            if formula.latex.contains("{{") || formula.latex.contains("{%") {
+                continue;
+            }
+            if let Err(message) = markup::mathml(&formula.latex, false) {
+                let kind = SiteKind::MathInvalid { formula: formula.latex.clone(), message };
+                let finding = Finding::in_chapter(&meta.id, &prose_path, formula.line, kind);
+                findings.push(finding.at_column(Some(formula.column)));
             }
         }
     }
@@ -281,17 +272,13 @@ pub fn outline(snapshot: &Snapshot, reserved: &[&str]) -> Outline {
         let file = chapter.dir.join(shortcodes::TEMPLATES_DIR).join(name);
         let template = snapshot.templates.as_ref().and_then(|t| t.files.get(name));
         let source = template.map_or("", |(_, text)| text.as_str());
-        for (attr, image) in [(" href=\"", false), (" src=\"", true), (" id=\"", false)] {
-            let mut rest = html.as_str();
-            while let Some(at) = rest.find(attr) {
-                let after = &rest[at + attr.len()..];
-                let end = after.find('"').unwrap_or(after.len());
-                let value = after[..end].replace("&#x2F;", "/").replace("&amp;", "&");
-                rest = &after[end..];
-                if attr == " id=\"" {
-                    anchors.insert(value);
-                    continue;
-                }
+        for tag in html::start_tags(html) {
+            if let Some(id) = html::attribute(tag, "id") {
+                anchors.insert(html::decode_entities(&id));
+            }
+            for (attr, image) in [("href", false), ("src", true)] {
+                let Some(value) = html::attribute(tag, attr) else { continue };
+                let value = html::decode_entities(&value);
                 if value.is_empty()
                     || value.starts_with("data:")
                     || value.starts_with("javascript:")
@@ -396,21 +383,12 @@ pub fn survey(course: Option<&(Course, String)>, outlines: &[Outline]) -> Site {
         for h in &o.headings {
             search.push(SearchEntry {
                 chapter: entry.title.clone(),
-                text: unescape(&h.text),
+                text: html::decode_entities(&h.text),
                 url: format!("{}/index.html#{}", entry.id, h.id),
             });
         }
     }
     Site { title, parts, findings, search }
-}
-
-/// HTML text (as pulldown-cmark escapes it) as plain text.
-fn unescape(text: &str) -> String {
-    text.replace("&lt;", "<")
-        .replace("&gt;", ">")
-        .replace("&quot;", "\"")
-        .replace("&#39;", "'")
-        .replace("&amp;", "&")
 }
 
 /// The line of the `nth` (0-based) listing of `id` in the course file's text.

@@ -1,7 +1,9 @@
-//! The page's table of contents: every `<h2>`, `<h3>` and `<h4>` of the chapter's HTML
-//! gets a stable id (a slug of its text, unless it has one), and the list of them.
-//!
-//! Entry point: [`anchor_headings`].
+//! The page's table of contents: every `<h2>`, `<h3>` and `<h4>` of the chapter gets a
+//! stable id (a slug of its text, unless it has one), and the list of them. The prose's
+//! headings are given theirs as its events are read ([`Toc::heading`], from
+//! [`crate::page::content`]); HTML written as HTML (sections) through [`Toc::anchor_html`].
+
+use std::collections::BTreeSet;
 
 use serde::Serialize;
 
@@ -65,50 +67,84 @@ fn next_heading(html: &str) -> Option<(usize, u8)> {
     None
 }
 
-/// `html` with an id on every `<h2>`, `<h3>` and `<h4>` that has none (`taken` ids are
-/// not reused: a second "Results" becomes `results-1`), and those headings in order.
-pub fn anchor_headings(html: &str, taken: &[&str]) -> (String, Vec<Heading>) {
-    let mut used: std::collections::BTreeSet<String> =
-        taken.iter().map(|s| s.to_string()).collect();
-    let mut out = String::with_capacity(html.len() + 256);
-    let mut headings = Vec::new();
-    let mut rest = html;
-    while let Some((at, level)) = next_heading(rest) {
-        let after = &rest[at + 3..];
-        let Some(close) = after.find('>') else { break };
-        let attrs = &after[..close];
-        let body_start = close + 1;
-        let end_tag = format!("</h{level}>");
-        let Some(end) = after[body_start..].find(&end_tag) else { break };
-        let inner = &after[body_start..body_start + end];
-        let text = plain(inner).replace("&amp;", "&").trim().to_string();
-        out.push_str(&rest[..at]);
-        let id = match attrs.find("id=\"") {
-            Some(i) => attrs[i + 4..].split('"').next().unwrap_or_default().to_string(),
+/// The headings of a page, in order, as its content is read: each `<h2>`, `<h3>` and
+/// `<h4>` gets a stable id, a slug of its text unless it has one, never an id already
+/// taken (a second "Results" becomes `results-1`).
+#[derive(Debug, Clone)]
+pub struct Toc {
+    used: BTreeSet<String>,
+    /// The headings so far.
+    pub headings: Vec<Heading>,
+}
+
+impl Toc {
+    /// A table of contents whose ids avoid `taken` (the ids the page itself uses).
+    pub fn new(taken: &[&str]) -> Toc {
+        Toc { used: taken.iter().map(|s| s.to_string()).collect(), headings: Vec::new() }
+    }
+
+    /// A heading of level `level` whose content is `inner` (HTML), with the id written
+    /// for it (`explicit`, as its HTML attribute says it) or none: the id it has.
+    pub fn heading(&mut self, level: u8, explicit: Option<&str>, inner: &str) -> String {
+        let id = match explicit {
+            Some(id) => id.to_string(),
             None => {
-                let base = slug(&text);
+                let base = slug(plain(inner).replace("&amp;", "&").trim());
                 let mut id = base.clone();
                 let mut n = 1;
-                while used.contains(&id) {
+                while self.used.contains(&id) {
                     id = format!("{base}-{n}");
                     n += 1;
                 }
                 id
             }
         };
-        if attrs.contains("id=\"") {
-            out.push_str(&format!("<h{level}{attrs}>"));
-        } else {
-            out.push_str(&format!("<h{level} id=\"{id}\"{attrs}>"));
-        }
-        out.push_str(inner);
-        out.push_str(&end_tag);
-        used.insert(id.clone());
-        headings.push(Heading { id, text: plain(inner).trim().to_string(), level });
-        rest = &after[body_start + end + end_tag.len()..];
+        self.used.insert(id.clone());
+        self.headings.push(Heading {
+            id: id.clone(),
+            text: plain(inner).trim().to_string(),
+            level,
+        });
+        id
     }
-    out.push_str(rest);
-    (out, headings)
+
+    /// `html` (written as HTML: a section, raw HTML in the prose) with an id on every
+    /// `<h2>`, `<h3>` and `<h4>` that has none; its headings join the table of contents.
+    pub fn anchor_html(&mut self, html: &str) -> String {
+        let mut out = String::with_capacity(html.len() + 64);
+        let mut rest = html;
+        while let Some((at, level)) = next_heading(rest) {
+            let after = &rest[at + 3..];
+            let Some(close) = after.find('>') else { break };
+            let attrs = &after[..close];
+            let body_start = close + 1;
+            let end_tag = format!("</h{level}>");
+            let Some(end) = after[body_start..].find(&end_tag) else { break };
+            let inner = &after[body_start..body_start + end];
+            out.push_str(&rest[..at]);
+            let explicit =
+                attrs.find("id=\"").map(|i| attrs[i + 4..].split('"').next().unwrap_or_default());
+            let id = self.heading(level, explicit, inner);
+            if explicit.is_some() {
+                out.push_str(&format!("<h{level}{attrs}>"));
+            } else {
+                out.push_str(&format!("<h{level} id=\"{id}\"{attrs}>"));
+            }
+            out.push_str(inner);
+            out.push_str(&end_tag);
+            rest = &after[body_start + end + end_tag.len()..];
+        }
+        out.push_str(rest);
+        out
+    }
+}
+
+/// `html` with an id on every `<h2>`, `<h3>` and `<h4>` that has none (see [`Toc`]), and
+/// those headings in order.
+pub fn anchor_headings(html: &str, taken: &[&str]) -> (String, Vec<Heading>) {
+    let mut toc = Toc::new(taken);
+    let out = toc.anchor_html(html);
+    (out, toc.headings)
 }
 
 #[cfg(test)]

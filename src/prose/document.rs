@@ -122,6 +122,34 @@ pub struct Prose {
     pub text: Vec<Range<usize>>,
     /// Lines that are almost include directives, and would be printed as they stand.
     pub near_misses: Vec<NearMiss>,
+    /// Every link and image, in source order (not e-mail autolinks).
+    pub links: Vec<SourceLink>,
+    /// Every `$...$` and `$$...$$` formula, in source order.
+    pub formulas: Vec<Formula>,
+}
+
+/// A link or an image of the prose, where it is written.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SourceLink {
+    /// The destination as written.
+    pub dest: String,
+    /// Whether it is an image.
+    pub image: bool,
+    /// 1-based line and column of its start.
+    pub line: usize,
+    /// See [`SourceLink::line`].
+    pub column: usize,
+}
+
+/// A formula of the prose, where it is written.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Formula {
+    /// The LaTeX, without its `$` delimiters.
+    pub latex: String,
+    /// 1-based line and column of its start.
+    pub line: usize,
+    /// See [`Formula::line`].
+    pub column: usize,
 }
 
 /// A line of the prose that is almost an include directive: misspelt (a stray space, no
@@ -305,7 +333,25 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
     let mut block: Option<(Range<usize>, bool, String, Option<usize>)> = None;
     let mut near_misses = Vec::new();
     let mut near_lines = Locator::new(source);
+    let (mut links, mut formulas, mut link_lines) = (Vec::new(), Vec::new(), Locator::new(source));
     for (event, range) in Parser::new_ext(source, options()).into_offset_iter() {
+        match &event {
+            Event::Start(Tag::Link { link_type, dest_url, .. })
+                if *link_type != LinkType::Email =>
+            {
+                let (line, column) = link_lines.locate(range.start);
+                links.push(SourceLink { dest: dest_url.to_string(), image: false, line, column });
+            }
+            Event::Start(Tag::Image { dest_url, .. }) => {
+                let (line, column) = link_lines.locate(range.start);
+                links.push(SourceLink { dest: dest_url.to_string(), image: true, line, column });
+            }
+            Event::InlineMath(latex) | Event::DisplayMath(latex) => {
+                let (line, column) = link_lines.locate(range.start);
+                formulas.push(Formula { latex: latex.to_string(), line, column });
+            }
+            _ => {}
+        }
         match event {
             Event::Start(Tag::CodeBlock(kind)) => {
                 protected.push(range.clone());
@@ -374,6 +420,8 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
         code_spans,
         text: text_ranges,
         near_misses,
+        links,
+        formulas,
     };
     prose.check_nesting()?;
     Ok(prose)
@@ -824,9 +872,21 @@ pub fn to_html<E>(
 /// before they become HTML.
 pub fn to_html_with<'a, E>(
     markdown: &'a str,
-    mut panel: impl FnMut(&DirectiveKind) -> Result<String, E>,
+    panel: impl FnMut(&DirectiveKind) -> Result<String, E>,
     finish: impl FnOnce(Vec<Event<'a>>) -> Result<Vec<Event<'a>>, E>,
 ) -> Result<String, E> {
+    let events = finish(events(markdown, panel)?)?;
+    let mut html = String::with_capacity(markdown.len() * 2);
+    pulldown_cmark::html::push_html(&mut html, events.into_iter());
+    Ok(html)
+}
+
+/// The events of expanded markdown, each include directive's fenced block replaced by
+/// the HTML that `panel` returns for it.
+pub fn events<'a, E>(
+    markdown: &'a str,
+    mut panel: impl FnMut(&DirectiveKind) -> Result<String, E>,
+) -> Result<Vec<Event<'a>>, E> {
     let mut events: Vec<Event<'_>> = Vec::new();
     // Events of the fenced block being read, held back until we know what it is.
     let mut held: Option<(Vec<Event<'_>>, String)> = None;
@@ -859,10 +919,7 @@ pub fn to_html_with<'a, E>(
             },
         }
     }
-    let events = finish(events)?;
-    let mut html = String::with_capacity(markdown.len() * 2);
-    pulldown_cmark::html::push_html(&mut html, events.into_iter());
-    Ok(html)
+    Ok(events)
 }
 
 #[cfg(test)]

@@ -17,6 +17,7 @@
 //!
 //! Entry points: [`scan`], [`markdown_texts`], [`html_texts`], [`mask`].
 
+use crate::prose::html::{attribute, decode_entities};
 use crate::prose::quantity::{fixed, Quantity, QuantityValue};
 
 /// What a typed number looks like.
@@ -540,83 +541,6 @@ pub fn html_texts(html: &str) -> Vec<String> {
     if !current.trim().is_empty() {
         out.push(current);
     }
-    out
-}
-
-/// The value of attribute `name` in an HTML start tag.
-fn attribute(tag: &str, name: &str) -> Option<String> {
-    let lower = tag.to_ascii_lowercase();
-    let mut from = 0;
-    while let Some(found) = lower[from..].find(name) {
-        let at = from + found;
-        from = at + name.len();
-        let before_ok = lower[..at].ends_with(|c: char| c.is_whitespace());
-        let after = lower[from..].trim_start();
-        if !before_ok || !after.starts_with('=') {
-            continue;
-        }
-        let value_at = tag.len() - after.len() + 1;
-        let value = tag[value_at..].trim_start();
-        let quote = value.chars().next()?;
-        if quote == '"' || quote == '\'' {
-            let body = &value[1..];
-            return Some(body[..body.find(quote).unwrap_or(body.len())].to_string());
-        }
-        return Some(
-            value.split(|c: char| c.is_whitespace() || c == '>').next().unwrap_or("").to_string(),
-        );
-    }
-    None
-}
-
-/// `text` with HTML's character references decoded (the named ones that matter for
-/// numbers, and every numeric one).
-fn decode_entities(text: &str) -> String {
-    if !text.contains('&') {
-        return text.to_string();
-    }
-    let mut out = String::with_capacity(text.len());
-    let mut rest = text;
-    while let Some(amp) = rest.find('&') {
-        out.push_str(&rest[..amp]);
-        rest = &rest[amp..];
-        let Some(semi) = rest[..rest.len().min(12)].find(';') else {
-            out.push('&');
-            rest = &rest[1..];
-            continue;
-        };
-        let name = &rest[1..semi];
-        let decoded = match name {
-            "amp" => Some('&'),
-            "lt" => Some('<'),
-            "gt" => Some('>'),
-            "quot" => Some('"'),
-            "apos" => Some('\''),
-            "nbsp" => Some('\u{a0}'),
-            "thinsp" => Some('\u{2009}'),
-            "percnt" => Some('%'),
-            "period" => Some('.'),
-            "comma" => Some(','),
-            "minus" => Some('\u{2212}'),
-            _ => name
-                .strip_prefix("#x")
-                .or_else(|| name.strip_prefix("#X"))
-                .and_then(|h| u32::from_str_radix(h, 16).ok())
-                .or_else(|| name.strip_prefix('#').and_then(|d| d.parse().ok()))
-                .and_then(char::from_u32),
-        };
-        match decoded {
-            Some(c) => {
-                out.push(c);
-                rest = &rest[semi + 1..];
-            }
-            None => {
-                out.push('&');
-                rest = &rest[1..];
-            }
-        }
-    }
-    out.push_str(rest);
     out
 }
 

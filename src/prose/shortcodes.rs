@@ -434,17 +434,6 @@ pub fn sections_in(expanded: &str) -> Vec<String> {
     out
 }
 
-/// `html` with each section's placeholder replaced by its rendered HTML (the paragraph
-/// that holds it included).
-pub fn place_sections(html: &str, sections: &BTreeMap<String, String>) -> String {
-    let mut out = html.to_string();
-    for (name, body) in sections {
-        let mark = format!("{SECTION_OPEN}{name}{SECTION_CLOSE}");
-        out = out.replace(&format!("<p>{mark}</p>"), body).replace(&mark, body);
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -454,10 +443,6 @@ mod tests {
     fn sections_are_found_in_order_once() {
         let text = format!("a {SECTION_OPEN}x.html{SECTION_CLOSE} b {SECTION_OPEN}y.html{SECTION_CLOSE} {SECTION_OPEN}x.html{SECTION_CLOSE}");
         assert_eq!(sections_in(&text), vec!["x.html", "y.html"]);
-        let html = format!("<p>{SECTION_OPEN}x.html{SECTION_CLOSE}</p>\n");
-        let placed =
-            place_sections(&html, &[("x.html".into(), "<section>X</section>".into())].into());
-        assert_eq!(placed, "<section>X</section>\n");
     }
 
     #[test]

@@ -292,3 +292,21 @@ fn a_new_chapter_in_a_course_without_a_course_file() {
     rendered(&tree);
     assert!(tree.read("site/index.html").contains("href=\"01-first-steps/index.html\""));
 }
+
+/// A heading's id comes from the one pass that renders the page, so the gate checks a link
+/// against the id the page really has, even for a heading whose text is a formula.
+#[test]
+fn a_link_to_a_heading_with_a_formula_uses_the_pages_id() {
+    let tree = site();
+    append(&tree, RATES, "\n## The share $\\frac{k}{n}$\n\nSee [the share](#the-share-kn).\n");
+    let gate = tree.gate(&[]);
+    assert_eq!(gate.code, 0, "the gate knows the page's id: {gate:?}");
+    rendered(&tree);
+    let html = tree.read("site/count-rates/index.html");
+    assert!(html.contains("<h2 id=\"the-share-kn\">The share <math"), "{html}");
+    assert!(html.contains("href=\"#the-share-kn\""), "{html}");
+    // The formula's LaTeX is not the id: a link to it is broken, and says what exists.
+    tree.edit(RATES, "(#the-share-kn)", "(#the-share-frac-k-n)");
+    let line = tree.line_of(RATES, "#the-share-frac-k-n");
+    assert_one(&tree, "link-broken", RATES, line, &["the-share-kn"]);
+}
