@@ -177,21 +177,6 @@ fn classify(code: &str) -> Option<Reference> {
     }
 }
 
-/// Levenshtein distance, for suggestions.
-fn distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut row = vec![i + 1];
-        for (j, cb) in b.iter().enumerate() {
-            let cost = usize::from(ca != *cb);
-            row.push((prev[j] + cost).min(prev[j + 1] + 1).min(row[j] + 1));
-        }
-        prev = row;
-    }
-    prev[b.len()]
-}
-
 impl Index {
     /// Index the artifact (`artifact`, relative to the root, and its text) and the other
     /// Rust `sources` (path, text) of the chapter's code; `crates` are the names of the
@@ -278,7 +263,7 @@ impl Index {
         let best = self
             .symbols
             .keys()
-            .map(|k| (distance(name, k), k))
+            .map(|k| (strsim::levenshtein(name, k), k))
             .filter(|(d, k)| *d > 0 && *d <= (name.len() / 3).max(1) && k.len() > 1)
             .min();
         best.map(|(_, k)| format!("; did you mean `{k}`?")).unwrap_or_default()
@@ -474,11 +459,5 @@ mod tests {
         ] {
             assert_eq!(c(not_code), None, "{not_code}");
         }
-    }
-
-    #[test]
-    fn suggestions_are_close_names() {
-        assert_eq!(distance("collect_bc_demo", "collect_bc_demos"), 1);
-        assert_eq!(distance("abc", "abc"), 0);
     }
 }

@@ -422,7 +422,7 @@ fn did_you_mean(message: &str) -> String {
     let known: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
     let closest = known
         .iter()
-        .map(|k| (edit_distance(unknown, k), *k))
+        .map(|k| (strsim::levenshtein(unknown, k), *k))
         .filter(|(d, k)| *d <= 2.max(k.len() / 3))
         .min();
     let hint = match closest {
@@ -433,22 +433,6 @@ fn did_you_mean(message: &str) -> String {
         "unknown key `{unknown}`; {hint}the keys are {}; put keys of your own under `extra:`",
         known.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")
     )
-}
-
-/// Levenshtein distance, in characters.
-fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut row: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut prev = row[0];
-        row[0] = i + 1;
-        for (j, &cb) in b.iter().enumerate() {
-            let cur = row[j + 1];
-            row[j + 1] = (prev + usize::from(ca != cb)).min(row[j] + 1).min(cur + 1);
-            prev = cur;
-        }
-    }
-    row[b.len()]
 }
 
 fn is_valid_id(id: &str) -> bool {
