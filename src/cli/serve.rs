@@ -222,8 +222,9 @@ fn with_type(
 fn live(version: u64, findings: &[String]) -> String {
     let mut out = String::new();
     if !findings.is_empty() {
-        let text =
-            findings.join("\n").replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;");
+        let mut text = String::new();
+        // Writing to a String cannot fail.
+        let _ = pulldown_cmark_escape::escape_html_body_text(&mut text, &findings.join("\n"));
         out.push_str(&format!(
             "<aside class=\"serve-findings\" style=\"position:fixed;left:0;right:0;bottom:0;max-height:40vh;overflow:auto;margin:0;padding:0.75rem 1rem;background:#fff4f4;border-top:3px solid #b00020;font:0.85rem/1.4 monospace;z-index:1000\"><strong>{} finding(s); the page shows the last render without them</strong><pre style=\"white-space:pre-wrap;margin:0.5rem 0 0\">{text}</pre></aside>\n",
             findings.len()

@@ -115,8 +115,11 @@ fn math_html(formula: &str, display: bool) -> CowStr<'static> {
     match mathml(formula, display) {
         Ok(html) => html.into(),
         Err(_) => {
-            let escaped = formula.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;");
-            format!("<code class=\"math-error\">{escaped}</code>").into()
+            let mut html = String::from("<code class=\"math-error\">");
+            // Writing to a String cannot fail.
+            let _ = pulldown_cmark_escape::escape_html_body_text(&mut html, formula);
+            html.push_str("</code>");
+            html.into()
         }
     }
 }
@@ -132,6 +135,12 @@ mod tests {
         assert!(mathml("\\frac{a}{b}", true).unwrap().contains("display=\"block\""));
         assert!(mathml("\\frac{a}{", false).is_err());
         assert!(mathml("\\nosuchcommand", false).is_err());
+    }
+
+    #[test]
+    fn a_malformed_formula_is_shown_as_escaped_code() {
+        let html = math_html("a<b & 'c' \"d\" \\frac{", false);
+        assert_eq!(&*html, "<code class=\"math-error\">a&lt;b &amp; 'c' \"d\" \\frac{</code>");
     }
 
     #[test]

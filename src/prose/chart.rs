@@ -435,20 +435,14 @@ fn reference_line(s: &mut String, frame: &Frame, rate: f64, colour: &str, dash: 
     );
 }
 
-/// Escape text for XML character data and attribute values.
+/// Escape text for XML character data and attribute values: `&`, `<`, `>`, `"` and `'`
+/// escaped, and the control characters XML 1.0 forbids dropped.
 fn escape(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    for c in text.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&#39;"),
-            c if (c as u32) < 0x20 && !matches!(c, '\t' | '\n' | '\r') => {}
-            c => out.push(c),
-        }
-    }
+    let allowed: String =
+        text.chars().filter(|&c| c >= ' ' || matches!(c, '\t' | '\n' | '\r')).collect();
+    let mut out = String::with_capacity(allowed.len());
+    // Writing to a String cannot fail.
+    let _ = pulldown_cmark_escape::escape_html(&mut out, &allowed);
     out
 }
 
@@ -498,6 +492,26 @@ mod tests {
         assert!(svg.contains("B: 40/200 = 20.0%, 95% CI [17.0%, 23.0%]"), "{svg}");
         assert!(!svg.contains("Dotted line"), "no ceiling, no line: {svg}");
         assert_eq!(full(&chart), svg, "the same data gives the same bytes");
+    }
+
+    #[test]
+    fn labels_are_escaped_for_xml_and_lose_control_characters() {
+        let points = vec![point("A \"q\" & 'b'\u{1}", 10)];
+        let labels = labels();
+        let chart = Chart {
+            id: "c",
+            title: "T",
+            points: &points,
+            baseline: None,
+            selected: None,
+            flagged: &[],
+            peak: None,
+            ceiling: None,
+            labels: &labels,
+        };
+        let svg = full(&chart);
+        assert!(svg.contains("data-label=\"A &quot;q&quot; &amp; &#39;b&#39;\""), "{svg}");
+        assert!(!svg.contains('\u{1}'), "{svg}");
     }
 
     #[test]
