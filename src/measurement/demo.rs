@@ -15,6 +15,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
+use base64::Engine as _;
 use serde::{Deserialize, Serialize};
 
 use crate::diagnostics::Finding;
@@ -231,7 +232,8 @@ pub fn build(chapter: &Chapter) -> Result<Provenance, DemoError> {
         "// The demo's WebAssembly module as base64, so a page opened from file:// can load it\n\
          // without fetch. Written by `cargo xtask build-demo`; do not edit.\n\
          globalThis.{SCRIPT_GLOBAL} = \"{}\";\n",
-        base64(&wasm)
+        // Standard base64 with padding (RFC 4648), what the browser's `atob` reads.
+        base64::engine::general_purpose::STANDARD.encode(&wasm)
     );
     let (wasm_name, script_name) = (format!("{lib}.wasm"), format!("{lib}.js"));
     write(&root.join(&dir).join(&wasm_name), &wasm)?;
@@ -363,36 +365,9 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), DemoError> {
     })
 }
 
-/// Standard base64 with padding (RFC 4648), what the browser's `atob` reads.
-pub fn base64(bytes: &[u8]) -> String {
-    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for chunk in bytes.chunks(3) {
-        let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
-        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
-        for i in 0..4 {
-            if i <= chunk.len() {
-                out.push(ALPHABET[(n >> (18 - 6 * i) & 63) as usize] as char);
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn base64_matches_rfc_4648_vectors() {
-        let cases =
-            [("", ""), ("f", "Zg=="), ("fo", "Zm8="), ("foo", "Zm9v"), ("foobar", "Zm9vYmFy")];
-        for (plain, encoded) in cases {
-            assert_eq!(base64(plain.as_bytes()), encoded, "{plain:?}");
-        }
-    }
 
     /// A tree with one chapter whose demo crate depends on one `chapter/common` crate.
     fn tree() -> (tempfile::TempDir, Chapter) {

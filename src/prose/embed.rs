@@ -11,6 +11,7 @@
 
 use std::collections::HashMap;
 
+use base64::Engine as _;
 use serde_json::Value;
 
 use crate::tree::chapter::Chapter;
@@ -39,7 +40,9 @@ pub fn register(tera: &mut tera::Tera, chapter: &Chapter) {
     let ch = chapter.clone();
     tera.register_function("inline_base64", move |a: &Args| {
         let bytes = read(&ch, "inline_base64", a)?;
-        Ok(Value::String(bytes.map(|b| crate::measurement::demo::base64(&b)).unwrap_or_default()))
+        // Standard base64 with padding (RFC 4648), what the browser's `atob` reads.
+        let text = bytes.map(|b| base64::engine::general_purpose::STANDARD.encode(b));
+        Ok(Value::String(text.unwrap_or_default()))
     });
 }
 
@@ -75,4 +78,33 @@ fn read(chapter: &Chapter, function: &str, a: &Args) -> tera::Result<Option<Vec<
     let bytes = std::fs::read(&resolved.abs)
         .map_err(|e| fail(function, a, &format!("cannot read it ({e})")))?;
     Ok(Some(bytes))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::{Path, PathBuf};
+
+    fn render(chapter: &Chapter, template: &str) -> String {
+        let mut tera = tera::Tera::default();
+        register(&mut tera, chapter);
+        tera.render_str(template, &tera::Context::new()).unwrap()
+    }
+
+    #[test]
+    fn inline_base64_is_what_atob_reads() {
+        let tmp = tempfile::tempdir().unwrap();
+        let root = tmp.path().canonicalize().unwrap();
+        std::fs::create_dir_all(root.join("chapter/x")).unwrap();
+        // The standard alphabet's last two digits (`+`, `/`) and padding.
+        std::fs::write(root.join("chapter/x/w.bin"), [0xfb, 0xff, b'f', b'o']).unwrap();
+        let meta_text = "id: x\ntitle: X\nartifact: a.rs\nobjectives: [o]\n".to_string();
+        let meta =
+            crate::tree::chapter::parse_meta(Path::new("meta.yaml"), meta_text.as_bytes()).unwrap();
+        let chapter = Chapter { root, dir: PathBuf::from("chapter/x"), meta, meta_text };
+        let template = r#"{{ inline_base64(path="w.bin") | safe }}"#;
+        assert_eq!(render(&chapter, template), "+/9mbw==");
+        let missing = r#"[{{ inline_base64(path="none.bin", optional=true) }}]"#;
+        assert_eq!(render(&chapter, missing), "[]");
+    }
 }
