@@ -100,17 +100,9 @@ fn is_decimal(s: &str) -> bool {
 
 /// Whether `s` is a real calendar day written `YYYY-MM-DD`.
 pub fn is_date(s: &str) -> bool {
-    let parts: Vec<&str> = s.split('-').collect();
-    let [y, m, d] = parts.as_slice() else { return false };
-    if y.len() != 4 || m.len() != 2 || d.len() != 2 {
-        return false;
-    }
-    let (Ok(y), Ok(m), Ok(d)) = (y.parse::<u32>(), m.parse::<u32>(), d.parse::<u32>()) else {
-        return false;
-    };
-    let leap = (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
-    let days = [31, if leap { 29 } else { 28 }, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31];
-    (1..=12).contains(&m) && d >= 1 && d <= days[(m - 1) as usize]
+    // Ten bytes: time's `[year]` also reads a leading sign (`+2026-12-12`).
+    let format = time::macros::format_description!("[year]-[month]-[day]");
+    s.len() == 10 && time::Date::parse(s, format).is_ok()
 }
 
 fn is_name(s: &str) -> bool {
@@ -349,6 +341,31 @@ mod tests {
         let bad_header = parse("chapter,tier\n");
         assert_eq!(bad_header.problems[0].line, 1);
         assert!(bad_header.problems[0].message.contains(HEADER));
+    }
+
+    #[test]
+    fn dates_are_real_days_written_yyyy_mm_dd() {
+        for day in ["2026-12-12", "2024-02-29", "2000-02-29", "0001-01-01", "9999-12-31"] {
+            assert!(is_date(day), "{day}");
+        }
+        for not in [
+            "2023-02-29",
+            "1900-02-29",
+            "2026-04-31",
+            "2026-13-01",
+            "2026-00-10",
+            "2026-01-00",
+            "2026-1-01",
+            "26-01-01",
+            "+2026-01-01",
+            "-2026-01-01",
+            "2026-+1-01",
+            "2026/01/01",
+            "2026-01-01 ",
+            "",
+        ] {
+            assert!(!is_date(not), "{not}");
+        }
     }
 
     #[test]
