@@ -171,7 +171,7 @@ fn typed_numbers(
             let Some(close) = text[open..].find("}}").map(|c| c + open) else { break };
             let inner = text[open + 2..close].trim_matches('-').trim();
             if let Some(message) = bindings::literal_print(inner, bindings::names_anything) {
-                let line = text[..open].matches('\n').count() + 1;
+                let line = crate::located::line_of(text.as_bytes(), open);
                 let kind =
                     ProseKind::BindingMisuse { message: format!("section `{name}`: {message}") };
                 findings.push(Finding::in_chapter(&id, path, line, kind));

@@ -21,6 +21,7 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use crate::diagnostics::{Finding, Kind, Severity};
+use crate::located::line_column;
 use crate::model::snapshot::Snapshot;
 use crate::prose::document::PROSE_FILE;
 use crate::tree::chapter::{Chapter, ReadError, Resolved};
@@ -508,14 +509,6 @@ pub fn dependencies(text: &str) -> Vec<(String, usize)> {
     }
     out.sort_by_key(|(_, offset)| *offset);
     out
-}
-
-/// 1-based line and column (in characters) of byte `offset` in `text`.
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().unwrap_or("").chars().count() + 1;
-    (line, column)
 }
 
 /// Draft banners (the word `DRAFT` in capitals, or "not publishable") in `text`, and, when

@@ -202,7 +202,7 @@ impl Inputs {
         line(format!("config {config}"));
         let digest: [u8; 32] = h.finalize().into();
         CodeFingerprint {
-            fingerprint: hex(&digest),
+            fingerprint: Fingerprint::from_digest(digest).hex(),
             files: self.files.clone(),
             regions: self.regions.clone(),
             dependencies: self.dependencies.clone(),
@@ -230,10 +230,6 @@ impl Inputs {
             }
         }
     }
-}
-
-fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// Whether `chapter` is measured: its meta.yaml declares `measure:`, or its directory

@@ -247,7 +247,7 @@ pub fn outline(snapshot: &Snapshot, reserved: &[&str]) -> Outline {
     if let Some(prose) = &snapshot.prose {
         anchors.extend((1..=prose.directives.len()).map(|n| format!("panel-{n}")));
         let source = &prose.source;
-        let mut locator = prose::Locator::new(source);
+        let mut locator = crate::located::Locator::new(source);
         for (event, range) in Parser::new_ext(source, prose::options()).into_offset_iter() {
             let (line, column) = locator.locate(range.start);
             match event {

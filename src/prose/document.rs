@@ -15,6 +15,7 @@ use std::path::{Path, PathBuf};
 
 use pulldown_cmark::{CodeBlockKind, Event, LinkType, Options, Parser, Tag, TagEnd};
 
+use crate::located::{line_of, Locator};
 use crate::nesting;
 
 /// Where the prose lives inside a chapter directory.
@@ -426,59 +427,6 @@ impl Prose {
     }
 }
 
-/// 1-based line and column (in characters) of byte `offset` in `source`. To locate many
-/// offsets of one source, use a [`Locator`].
-pub fn line_col(source: &str, offset: usize) -> (usize, usize) {
-    Locator::new(source).locate(offset)
-}
-
-/// Turns byte offsets of one source into 1-based lines and columns (in characters). Asked
-/// in increasing order, it reads the source once in all; an offset before the last one
-/// asked starts again from the top.
-#[derive(Debug, Clone)]
-pub struct Locator<'a> {
-    source: &'a str,
-    /// The byte offset reached, and its line and column.
-    at: usize,
-    line: usize,
-    column: usize,
-}
-
-impl<'a> Locator<'a> {
-    /// A locator at the start of `source`.
-    pub fn new(source: &'a str) -> Locator<'a> {
-        Locator { source, at: 0, line: 1, column: 1 }
-    }
-
-    /// The line and column of byte `offset` (clamped to the source, and down to a
-    /// character boundary).
-    pub fn locate(&mut self, offset: usize) -> (usize, usize) {
-        let mut offset = offset.min(self.source.len());
-        while !self.source.is_char_boundary(offset) {
-            offset -= 1;
-        }
-        if offset < self.at {
-            *self = Locator::new(self.source);
-        }
-        for &b in &self.source.as_bytes()[self.at..offset] {
-            if b == b'\n' {
-                self.line += 1;
-                self.column = 1;
-            } else if b & 0xC0 != 0x80 {
-                // Not a UTF-8 continuation byte: a new character.
-                self.column += 1;
-            }
-        }
-        self.at = offset;
-        (self.line, self.column)
-    }
-
-    /// The line of byte `offset`.
-    pub fn line(&mut self, offset: usize) -> usize {
-        self.locate(offset).0
-    }
-}
-
 /// The lines of `source[range]` that look like an include directive, each with the
 /// directive to write and `why` it is not one.
 fn near_misses_in(
@@ -551,11 +499,6 @@ fn directive_in(body: &str) -> Option<DirectiveKind> {
         region: region.to_string(),
         unmeasured,
     })
-}
-
-/// 1-based line number of byte `offset` in `bytes`.
-fn line_of(bytes: &[u8], offset: usize) -> usize {
-    bytes[..offset.min(bytes.len())].iter().filter(|&&b| b == b'\n').count() + 1
 }
 
 impl Prose {
@@ -986,22 +929,6 @@ mod tests {
     fn an_unclosed_expression_before_non_ascii_text_is_no_panic() {
         assert!(p("{% x \u{e9} and more").expressions().is_empty());
         assert_eq!(p("{{ \"\u{e9}\" }} \u{e9}").expressions().len(), 1);
-    }
-
-    #[test]
-    fn the_locator_agrees_with_counting_from_the_top() {
-        let src = "ab\n\u{e9}t\u{e9}\n\nxyz";
-        let mut locator = Locator::new(src);
-        for offset in (0..=src.len()).chain([3, 0, 9, 100]) {
-            let offset = offset.min(src.len());
-            if !src.is_char_boundary(offset) {
-                continue;
-            }
-            let before = &src[..offset];
-            let line = before.matches('\n').count() + 1;
-            let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-            assert_eq!(locator.locate(offset), (line, column), "offset {offset}");
-        }
     }
 
     #[test]

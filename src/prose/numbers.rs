@@ -420,7 +420,7 @@ pub fn judge(t: &Typed, quantities: &[Quantity], literals: &[String]) -> Option<
 pub fn markdown_texts(markdown: &str) -> Vec<(String, usize)> {
     use pulldown_cmark::{Event, Parser, Tag, TagEnd};
     let mut out: Vec<(String, usize)> = Vec::new();
-    let mut lines = crate::prose::document::Locator::new(markdown);
+    let mut lines = crate::located::Locator::new(markdown);
     let mut current = String::new();
     let mut start_line = 1;
     let mut in_code = false;

@@ -129,7 +129,7 @@ fn recursive_tag(text: &str) -> Option<(usize, &'static str)> {
         let inner = rest[at + 2..].trim_start_matches(['-', ' ', '\t', '\n', '\r']);
         for tag in ["include", "extends", "import", "macro"] {
             if inner.starts_with(tag) {
-                let line = text[..offset + at].matches('\n').count() + 1;
+                let line = crate::located::line_of(text.as_bytes(), offset + at);
                 return Some((line, tag));
             }
         }

@@ -324,7 +324,7 @@ pub fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, ChapterError> {
         message,
     };
     let text = std::str::from_utf8(bytes).map_err(|e| {
-        let line = bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count() + 1;
+        let line = crate::located::line_of(bytes, e.valid_up_to());
         meta_error(line, 1, "the file is not valid UTF-8".to_string())
     })?;
     let meta: Meta = serde_yaml::from_str(text).map_err(|e| {

@@ -150,7 +150,7 @@ pub fn parse(bytes: &[u8]) -> Result<Course, CourseError> {
         message,
     };
     let text = std::str::from_utf8(bytes).map_err(|e| {
-        let line = bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count() + 1;
+        let line = crate::located::line_of(bytes, e.valid_up_to());
         invalid(line, 1, "the file is not valid UTF-8".to_string())
     })?;
     // An empty file (or one of comments only) declares nothing.

@@ -20,6 +20,7 @@
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
+use crate::located::line_of;
 use crate::nesting;
 use crate::tree::symbols::{self, Symbol};
 
@@ -359,11 +360,6 @@ fn check_name(path: &Path, line_no: usize, line: &str, raw: &str) -> Result<Stri
             },
         ))
     }
-}
-
-/// 1-based line number of byte `offset` in `bytes`.
-fn line_of(bytes: &[u8], offset: usize) -> usize {
-    bytes[..offset.min(bytes.len())].iter().filter(|&&b| b == b'\n').count() + 1
 }
 
 /// Text of a source file that is not code.
