@@ -55,7 +55,8 @@ fn panels(snap: &Snapshot, prose: &Prose) -> Vec<Finding> {
         let key = slash(&resolved.repo_path);
         let read = inputs.files.get(&key).is_some_and(|h| h != code::UNREAD);
         if !read && !unmeasured {
-            let kind = ProseKind::PanelNotMeasured { file: file.clone(), region: region.clone() };
+            let region = region.clone().unwrap_or_default();
+            let kind = ProseKind::PanelNotMeasured { file: file.clone(), region };
             found.push(Finding::in_chapter(snap.id(), &prose.path, directive.line, kind));
         }
     }

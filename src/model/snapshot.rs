@@ -232,7 +232,7 @@ fn read(chapter: Chapter, shared: &Shared) -> Result<Snapshot, ReadError> {
             snap.read_file(resolved)?;
         }
         if let Some(source) = snap.files.get(&key) {
-            if source.regions.get(region).is_none() {
+            if region.as_deref().and_then(|r| source.regions.get(r)).is_none() {
                 let known = source.regions.names().iter().map(|s| s.to_string()).collect();
                 let kind = ProseKind::IncludeUnknownRegion {
                     file: file.clone(),

@@ -13,7 +13,7 @@ use pulldown_cmark::{CowStr, Event, Tag, TagEnd};
 use crate::page::markup;
 use crate::page::toc::{Heading, Toc};
 use crate::prose::document::{self as prose, DirectiveKind};
-use crate::prose::shortcodes::{SECTION_CLOSE, SECTION_OPEN};
+use crate::prose::markers::SECTION;
 
 /// What one pass over the prose yields.
 #[derive(Debug, Clone)]
@@ -63,7 +63,7 @@ pub fn render<E>(
             Event::Html(html) => out.push(Event::Html(toc.anchor_html(&html).into())),
             Event::InlineHtml(html) => out.push(Event::InlineHtml(toc.anchor_html(&html).into())),
             Event::Text(text) => {
-                for name in sections_named(&text) {
+                for name in SECTION.spans(&text) {
                     if let Some(html) = sections.get(name) {
                         placed.push((name.to_string(), toc.anchor_html(html)));
                     }
@@ -93,19 +93,6 @@ fn coalesce(events: Vec<Event<'_>>) -> Vec<Event<'_>> {
     out
 }
 
-/// The sections a text places, in order.
-fn sections_named(text: &str) -> Vec<&str> {
-    let mut out = Vec::new();
-    let mut rest = text;
-    while let Some(open) = rest.find(SECTION_OPEN) {
-        let after = &rest[open + SECTION_OPEN.len_utf8()..];
-        let Some(close) = after.find(SECTION_CLOSE) else { break };
-        out.push(&after[..close]);
-        rest = &after[close + SECTION_CLOSE.len_utf8()..];
-    }
-    out
-}
-
 /// `body` with each section's mark replaced by its HTML, in page order: a paragraph that
 /// holds only the mark becomes the section (a section is a block of its own).
 fn place(body: &str, placed: &[(String, String)]) -> String {
@@ -113,7 +100,7 @@ fn place(body: &str, placed: &[(String, String)]) -> String {
         String::with_capacity(body.len() + placed.iter().map(|p| p.1.len()).sum::<usize>());
     let mut rest = body;
     for (name, html) in placed {
-        let mark = format!("{SECTION_OPEN}{name}{SECTION_CLOSE}");
+        let mark = SECTION.around(name);
         let Some(at) = rest.find(&mark) else { continue };
         let whole = rest[..at].ends_with("<p>") && rest[at + mark.len()..].starts_with("</p>");
         let (start, end) = if whole {
@@ -154,7 +141,7 @@ mod tests {
 
     #[test]
     fn headings_get_ids_in_page_order_with_the_sections() {
-        let mark = |n: &str| format!("{SECTION_OPEN}{n}{SECTION_CLOSE}");
+        let mark = |n: &str| SECTION.around(n);
         let md = format!(
             "## Results\n\n{}\n\n## Results {{#mine}}\n\n### Colophon\n\nsee {} inline\n\n## Results\n",
             mark("s.html"),
@@ -165,7 +152,7 @@ mod tests {
         assert_eq!(ids, ["results", "results-1", "mine", "colophon-1", "results-2"]);
         assert!(c.body.contains("<h2 id=\"results\">Results</h2>\n<h2 id=\"results-1\">Results</h2>\n\n<h2 id=\"mine\">"), "{}", c.body);
         assert!(c.body.contains("<p>see <b>T</b> inline</p>"), "{}", c.body);
-        assert!(!c.body.contains(SECTION_OPEN), "{}", c.body);
+        assert!(!c.body.contains(SECTION.open), "{}", c.body);
     }
 
     #[test]

@@ -344,7 +344,7 @@ pub fn render_chapter(
                 .resolve(file)
                 .ok()
                 .and_then(|r| snapshot.files.get(&r.key))
-                .and_then(|f| f.regions.get(region).map(|reg| (f, reg)));
+                .and_then(|f| region.as_deref().and_then(|r| f.regions.get(r)).map(|reg| (f, reg)));
             let Some((source, reg)) = found else {
                 let known = Vec::new();
                 let kind = ProseKind::IncludeUnknownRegion {

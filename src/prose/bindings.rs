@@ -512,8 +512,8 @@ pub fn tera() -> tera::Tera {
             // typed-number check reads it like the prose around it.
             Some(Value::Bool(true)) => Ok(Value::String(format!(
                 "{}{text}{}",
-                crate::prose::document::BOUND_CLOSE,
-                crate::prose::document::BOUND_OPEN
+                crate::prose::markers::BOUND.close,
+                crate::prose::markers::BOUND.open
             ))),
             Some(Value::Bool(false)) => Err(Signal::FalseClaim(text.to_string()).raise()),
             other => Err(tera::Error::msg(format!(

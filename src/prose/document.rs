@@ -17,6 +17,7 @@ use pulldown_cmark::{CodeBlockKind, Event, LinkType, Options, Parser, Tag, TagEn
 
 use crate::located::{line_of, Locator};
 use crate::nesting;
+use crate::prose::markers::{BOUND, PROTECTED};
 
 /// Where the prose lives inside a chapter directory.
 pub const PROSE_FILE: &str = "prose/chapter.md";
@@ -24,18 +25,8 @@ pub const PROSE_FILE: &str = "prose/chapter.md";
 /// The include directive's opening text.
 const INCLUDE: &str = "[include-by-region:";
 
-/// Marks a protected range during the tera pass (private-use characters).
-const PROTECT_OPEN: char = '\u{E000}';
-const PROTECT_CLOSE: char = '\u{E001}';
-
-/// Around the output of every print expression (`{{ ... }}`) in [`Prose::expand_marked`]'s
-/// text: what lies between them was printed from data, not typed. [`unmark`] removes them.
-pub const BOUND_OPEN: char = '\u{E005}';
-/// See [`BOUND_OPEN`].
-pub const BOUND_CLOSE: char = '\u{E006}';
-
-/// A template's source with each print expression (`{{ ... }}`) between [`BOUND_OPEN`]
-/// and [`BOUND_CLOSE`], except a `| safe` print: what it shows (a file's text, markdown)
+/// A template's source with each print expression (`{{ ... }}`) between the [`BOUND`]
+/// marks, except a `| safe` print: what it shows (a file's text, markdown)
 /// was typed, and the typed-number check reads it. A `{{-` or `-}}` keeps trimming the
 /// whitespace it trims. `{% raw %}` blocks are left alone.
 pub fn mark_prints(src: &str) -> String {
@@ -80,7 +71,7 @@ pub fn mark_prints(src: &str) -> String {
             open
         };
         out.push_str(&src[at..mark_at]);
-        out.push(BOUND_OPEN);
+        out.push(BOUND.open);
         out.push_str(&src[mark_at..end]);
         let after = if src[..end].ends_with("-}}") {
             src.len() - src[end..].trim_start().len()
@@ -88,7 +79,7 @@ pub fn mark_prints(src: &str) -> String {
             end
         };
         out.push_str(&src[end..after]);
-        out.push(BOUND_CLOSE);
+        out.push(BOUND.close);
         at = after;
     }
     out.push_str(&src[at..]);
@@ -101,7 +92,7 @@ pub fn unmark(text: &str) -> String {
     // not a loop over characters (as one search for either would be): a page can embed
     // megabytes (a demo's module), and this runs on every page the gate checks.
     #[allow(clippy::collapsible_str_replace)]
-    let text = text.replace(BOUND_OPEN, "").replace(BOUND_CLOSE, "");
+    let text = BOUND.strip(text);
     text
 }
 
@@ -223,14 +214,14 @@ pub struct Directive {
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum DirectiveKind {
     /// `[include-by-region: FILE#REGION]`: show region REGION of FILE (relative to the
-    /// chapter directory) as a code panel. `region` is empty when the `#` is missing.
+    /// chapter directory) as a code panel.
     /// `[include-by-region: FILE#REGION unmeasured]` says on the page that the panel is not
     /// code the measurement ran (a measured chapter's panels must otherwise be).
     IncludeByRegion {
         /// The file as written.
         file: String,
-        /// The region name as written.
-        region: String,
+        /// The region name as written; None when the directive names none (no `#REGION`).
+        region: Option<String>,
         /// Marked `unmeasured`.
         unmeasured: bool,
     },
@@ -544,7 +535,7 @@ fn directive_in(body: &str) -> Option<DirectiveKind> {
     };
     Some(DirectiveKind::IncludeByRegion {
         file: file.trim().to_string(),
-        region: region.to_string(),
+        region: (!region.is_empty()).then(|| region.to_string()),
         unmeasured,
     })
 }
@@ -593,7 +584,9 @@ impl Prose {
         context: &tera::Context,
     ) -> Result<String, RenderError> {
         let error = |line: usize, message: String| RenderError::Prose { line, message };
-        if let Some(at) = self.source.find([PROTECT_OPEN, PROTECT_CLOSE, BOUND_OPEN, BOUND_CLOSE]) {
+        if let Some(at) =
+            self.source.find([PROTECTED.open, PROTECTED.close, BOUND.open, BOUND.close])
+        {
             return Err(error(
                 line_of(self.source.as_bytes(), at),
                 "the characters U+E000, U+E001, U+E005 and U+E006 are reserved".to_string(),
@@ -611,8 +604,8 @@ impl Prose {
             if src[..close].ends_with("-}}") {
                 close = src.len() - src[close..].trim_start().len();
             }
-            marks.push((open, BOUND_OPEN));
-            marks.push((close, BOUND_CLOSE));
+            marks.push((open, BOUND.open));
+            marks.push((close, BOUND.close));
         }
         marks.sort_by_key(|m| m.0);
         let mut marks = marks.into_iter().peekable();
@@ -642,9 +635,9 @@ impl Prose {
             }
             push(&mut template, at, range.start);
             let original = &self.source[range.clone()];
-            template.push(PROTECT_OPEN);
+            template.push(PROTECTED.open);
             template.push_str(&originals.len().to_string());
-            template.push(PROTECT_CLOSE);
+            template.push(PROTECTED.close);
             template.extend(std::iter::repeat_n('\n', original.matches('\n').count()));
             originals.push(original);
             at = range.end;
@@ -737,21 +730,21 @@ impl Prose {
 fn restore(rendered: &str, originals: &[&str]) -> String {
     let mut out = String::with_capacity(rendered.len());
     let mut rest = rendered;
-    while let Some(open) = rest.find(PROTECT_OPEN) {
+    while let Some(open) = rest.find(PROTECTED.open) {
         out.push_str(&rest[..open]);
-        let after = &rest[open + PROTECT_OPEN.len_utf8()..];
+        let after = &rest[open + PROTECTED.open.len_utf8()..];
         let token = after
-            .find(PROTECT_CLOSE)
+            .find(PROTECTED.close)
             .and_then(|close| Some((close, originals.get(after[..close].parse::<usize>().ok()?)?)));
         let Some((close, original)) = token else {
             // Not a token of ours (the source has none of these characters): keep it.
-            out.push(PROTECT_OPEN);
+            out.push(PROTECTED.open);
             rest = after;
             continue;
         };
         out.push_str(original);
         // The newlines that stood in for the original's own.
-        let mut tail = &after[close + PROTECT_CLOSE.len_utf8()..];
+        let mut tail = &after[close + PROTECTED.close.len_utf8()..];
         for _ in 0..original.matches('\n').count() {
             match tail.strip_prefix('\n') {
                 Some(t) => tail = t,
@@ -884,7 +877,7 @@ mod tests {
                 (
                     DirectiveKind::IncludeByRegion {
                         file: "walk.rs".into(),
-                        region: "policy".into(),
+                        region: Some("policy".into()),
                         unmeasured: false,
                     },
                     6
@@ -892,7 +885,7 @@ mod tests {
                 (
                     DirectiveKind::IncludeByRegion {
                         file: "../x.py".into(),
-                        region: "a-b.c".into(),
+                        region: Some("a-b.c".into()),
                         unmeasured: false,
                     },
                     10
@@ -968,7 +961,7 @@ mod tests {
         let md = "Hi\n\n```\n[include-by-region: a.rs#r]\n```\n\n```\n<b>\n```\n";
         let html = to_html(md, |k| {
             let DirectiveKind::IncludeByRegion { file, region, .. } = k;
-            Ok::<_, ()>(format!("<figure>{file}#{region}</figure>"))
+            Ok::<_, ()>(format!("<figure>{file}#{}</figure>", region.as_deref().unwrap_or("")))
         })
         .unwrap();
         assert!(html.contains("<figure>a.rs#r</figure>"), "{html}");

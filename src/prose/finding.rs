@@ -33,8 +33,8 @@ pub enum ProseKind {
     IncludeUnknownRegion {
         /// The file as written in the directive.
         file: String,
-        /// The region as written (empty when the directive has no `#REGION`).
-        region: String,
+        /// The region as written; None when the directive names none.
+        region: Option<String>,
         /// The regions the file does have.
         known: Vec<String>,
     },
@@ -129,18 +129,17 @@ impl Kind for ProseKind {
                 } else {
                     format!("its regions: {}", known.join(", "))
                 };
-                if region.is_empty() {
-                    format!(
+                match region {
+                    None => format!(
                         "include directive in chapter `{chapter}` names `{file}` but no region \
                          ({known}); write it as `[include-by-region: {file}#REGION]`, then run \
                          `cargo xtask check`"
-                    )
-                } else {
-                    format!(
+                    ),
+                    Some(region) => format!(
                         "include directive in chapter `{chapter}`: `{file}` has no region \
                          `{region}` ({known}); fix the directive or add the region, then run \
                          `cargo xtask check`"
-                    )
+                    ),
                 }
             }
             ProseKind::MissingMeasurement { expression, reason } => format!(

@@ -18,6 +18,7 @@
 //! Entry points: [`scan`], [`markdown_texts`], [`html_texts`], [`mask`].
 
 use crate::prose::html::{attribute, decode_entities};
+use crate::prose::markers::{BOUND, PRINTED};
 use crate::prose::quantity::{fixed, Quantity, QuantityValue};
 
 /// What a typed number looks like.
@@ -104,22 +105,19 @@ fn is_word(c: char) -> bool {
     c.is_alphanumeric() || c == '_'
 }
 
-/// A stand-in for a printed value in a [`mask`]ed text: not a digit, not a word.
-pub const PRINTED: char = '\u{E007}';
-
 /// `text` with every printed value (between the bound marks; `depth` carries an open
 /// mark from one text to the next) replaced by one [`PRINTED`].
 pub fn mask(text: &str, depth: &mut usize) -> String {
     let mut out = String::with_capacity(text.len());
     for c in text.chars() {
         match c {
-            crate::prose::document::BOUND_OPEN => {
+            c if c == BOUND.open => {
                 if *depth == 0 {
                     out.push(PRINTED);
                 }
                 *depth += 1;
             }
-            crate::prose::document::BOUND_CLOSE => *depth = depth.saturating_sub(1),
+            c if c == BOUND.close => *depth = depth.saturating_sub(1),
             c if *depth == 0 => out.push(c),
             _ => {}
         }
@@ -575,7 +573,7 @@ mod tests {
 
     #[test]
     fn printed_values_are_masked_across_texts() {
-        let (o, c) = (crate::prose::document::BOUND_OPEN, crate::prose::document::BOUND_CLOSE);
+        let (o, c) = (BOUND.open, BOUND.close);
         let mut depth = 0;
         let first = mask(&format!("BC {o}21.5%{c} and 7.5%, then {o}a"), &mut depth);
         assert_eq!(forms(&first), vec!["7.5%"]);

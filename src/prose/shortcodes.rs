@@ -29,6 +29,7 @@ use serde_json::Value;
 
 use crate::prose::bindings;
 use crate::prose::chart::{self, Chart, Labels, Point};
+use crate::prose::markers::SECTION;
 use crate::tree::chapter::Chapter;
 
 /// The directory of a chapter's own templates, in its directory.
@@ -36,11 +37,6 @@ pub const TEMPLATES_DIR: &str = "templates";
 
 /// The largest template or data file read.
 pub const MAX_FILE: u64 = 1 << 20;
-
-/// Marks a section's place in the expanded prose: OPEN + name + CLOSE.
-pub const SECTION_OPEN: char = '\u{E002}';
-/// See [`SECTION_OPEN`].
-pub const SECTION_CLOSE: char = '\u{E003}';
 
 /// A chapter's own templates, by name (the file name).
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -362,16 +358,16 @@ pub fn tera(
                 "`section`: the chapter has no template `{name}` in {dir}/ (it has: {known}); add it or fix the name"
             )));
         }
-        Ok(Value::String(format!("{SECTION_OPEN}{name}{SECTION_CLOSE}")))
+        Ok(Value::String(SECTION.around(name)))
     });
     // A chart is drawn from data: its numbers are printed, not typed.
     tera.register_function("interval_chart", |a: &Args| {
         let svg = interval_chart(a)?;
         Ok(Value::String(format!(
             "{}{}{}",
-            crate::prose::document::BOUND_OPEN,
+            crate::prose::markers::BOUND.open,
             svg.as_str().unwrap_or_default(),
-            crate::prose::document::BOUND_CLOSE
+            crate::prose::markers::BOUND.close
         )))
     });
     crate::prose::embed::register(&mut tera, chapter);
@@ -421,15 +417,10 @@ pub fn tera(
 /// The names of the sections placed in `expanded`, in order of first appearance.
 pub fn sections_in(expanded: &str) -> Vec<String> {
     let mut out: Vec<String> = Vec::new();
-    let mut rest = expanded;
-    while let Some(at) = rest.find(SECTION_OPEN) {
-        let after = &rest[at + SECTION_OPEN.len_utf8()..];
-        let Some(end) = after.find(SECTION_CLOSE) else { break };
-        let name = &after[..end];
+    for name in SECTION.spans(expanded) {
         if !out.iter().any(|n| n == name) {
             out.push(name.to_string());
         }
-        rest = &after[end + SECTION_CLOSE.len_utf8()..];
     }
     out
 }
@@ -441,7 +432,12 @@ mod tests {
 
     #[test]
     fn sections_are_found_in_order_once() {
-        let text = format!("a {SECTION_OPEN}x.html{SECTION_CLOSE} b {SECTION_OPEN}y.html{SECTION_CLOSE} {SECTION_OPEN}x.html{SECTION_CLOSE}");
+        let text = format!(
+            "a {} b {} {}",
+            SECTION.around("x.html"),
+            SECTION.around("y.html"),
+            SECTION.around("x.html")
+        );
         assert_eq!(sections_in(&text), vec!["x.html", "y.html"]);
     }
 
