@@ -1,7 +1,7 @@
 //! The marks the tool writes into the prose between its passes and reads back out: each a
 //! pair of characters of Unicode's private use area around a span the next pass must
-//! know. No author's text may hold one (the prose document refuses it), so a mark is
-//! always the tool's.
+//! know. The prose's expansion refuses a source that holds a protected or a bound mark,
+//! so those are always the tool's.
 
 /// The two characters around a marked span.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
