@@ -186,13 +186,20 @@ pub fn check(snapshot: &Snapshot, rules: &Rules) -> Result<Vec<Finding>, ReadErr
         }
         for rel in page_texts(chapter) {
             let path = chapter.dir.join(&rel);
-            // meta.yaml and the prose as the snapshot read them; the rest from disk.
+            // meta.yaml, the prose and the templates as the snapshot read them; the rest
+            // from disk.
+            let template = rel
+                .strip_prefix(crate::prose::shortcodes::TEMPLATES_DIR)
+                .ok()
+                .and_then(|name| snapshot.templates.as_ref()?.files.get(name.to_str()?));
             let text = if rel == Path::new(crate::tree::chapter::META_FILE) {
                 Cow::Borrowed(chapter.meta_text.as_str())
             } else if let Some(prose) =
                 snapshot.prose.as_ref().filter(|_| rel == Path::new(PROSE_FILE))
             {
                 Cow::Borrowed(prose.source.as_str())
+            } else if let Some((_, text)) = template {
+                Cow::Borrowed(text.as_str())
             } else {
                 let Some(text) = read_text(&chapter.root.join(&path))? else { continue };
                 Cow::Owned(text)
