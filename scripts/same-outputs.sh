@@ -45,6 +45,17 @@ run() { # WHICH NAME SOURCE-KIND SOURCE
         copy) cp -R "$src" "$tree" ;;
         page) cp -R tests/fixtures/page "$tree"
               cp -R chapter/ch4.2_corrections/templates "$tree/chapter/ch-page/templates" ;;
+        # Trees with problems, so the findings (not only a clean report) are compared: a
+        # broken link, formula, directive and number in the site course; changed code, a
+        # hand-typed number and a misused binding in the measured one.
+        broken-site) cp -R tests/fixtures/site "$tree"
+              printf '\n## More\n\nSee [nowhere](@/nope#x), [a file](missing.png), $\\farc{a}{b}$.\n\n```\n[include-by-region: count-intro.py#nope]\n```\n\n```\n[include-by-region: count-intro.py]\n```\n\n[include-by-region: count-intro.py#x]\n' \
+                  >>"$tree/chapter/01-intro/prose/chapter.md"
+              sed -i 's/^title: .*/&\nsubtitel: typo/' "$tree/chapter/02-loops/meta.yaml" ;;
+        broken-measure) cp -R tests/fixtures/measure "$tree"
+              sed -i '0,/let /s//let _drift = 1; let /' "$tree/chapter/ch-tiny/tiny.rs"
+              printf '\nIt reached 27.3%% once, {{ claim(text="always", holds=1 == 1) }}.\n' \
+                  >>"$tree/chapter/ch-tiny/prose/chapter.md" ;;
     esac
     local bin="$work/bin-$which"
     set +e
@@ -64,11 +75,14 @@ for which in base head; do
         run "$which" "$fixture" copy "tests/fixtures/$fixture"
     done
     run "$which" page page ""
+    run "$which" broken-site broken-site ""
+    run "$which" broken-measure broken-measure ""
 done
 
 if diff -r "$work/out-base" "$work/out-head"; then
     sites=$(find "$work/out-head" -path '*/site/*' -type f | wc -l)
-    echo "same outputs: 6 trees, $sites site files, every gate report and render log identical"
+    findings=$(cat "$work"/out-head/*/gate.json | grep -o '"code":' | wc -l)
+    echo "same outputs: 8 trees, $sites site files, $findings findings, every gate report and render log identical"
 else
     echo "outputs differ between $base and the work tree (above)" >&2
     exit 1

@@ -292,8 +292,8 @@ pub fn render_site(
     Ok(Some(problems))
 }
 
-/// Read `chapter` and check it: its snapshot, with what reading and the checks found
-/// (rendering refuses a chapter whose findings hold an error).
+/// Read `chapter` and check it: its snapshot, with what reading and the checks found, in
+/// the gate's order (rendering refuses a chapter whose findings hold an error).
 pub fn read_and_check(
     chapter: Chapter,
     shared: &Shared,
@@ -301,6 +301,7 @@ pub fn read_and_check(
     let snap = snapshot::take_in(chapter, shared)?;
     let mut findings = snap.findings.clone();
     findings.extend(crate::checks::chapter(&snap, shared)?);
+    crate::diagnostics::sort(&mut findings);
     Ok((snap, findings))
 }
 

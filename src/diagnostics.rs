@@ -142,6 +142,13 @@ impl fmt::Display for Finding {
     }
 }
 
+/// `findings` in the order the tool reports them: by file, line, code and message.
+pub fn sort(findings: &mut [Finding]) {
+    findings.sort_by(|a, b| {
+        (&a.path, a.line, a.code(), a.message()).cmp(&(&b.path, b.line, b.code(), b.message()))
+    });
+}
+
 /// The first `n` of `items`, joined with `; `, and how many more there are.
 pub fn first_of(items: &[String], n: usize) -> String {
     let mut text = items.iter().take(n).cloned().collect::<Vec<_>>().join("; ");

@@ -111,9 +111,7 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
             report.findings.push(finding.clone());
         }
     }
-    report.findings.sort_by(|a, b| {
-        (&a.path, a.line, a.code(), a.message()).cmp(&(&b.path, b.line, b.code(), b.message()))
-    });
+    crate::diagnostics::sort(&mut report.findings);
     report.findings.dedup();
     Ok(report)
 }
