@@ -7,8 +7,8 @@
 //!
 //! 1. the ground floor: [`diagnostics`] (the findings every layer reports), [`atomic`]
 //!    (files written whole or not at all), [`located`] (positions in a text, and an error
-//!    at a line), [`nesting`] (bounded parsing depth) and [`cores`] (work spread over the
-//!    cores in input order);
+//!    at a line), [`nesting`] (bounded parsing depth), [`paths`] (paths as the course
+//!    writes them) and [`cores`] (work spread over the cores in input order);
 //! 2. [`tree`]: the course as files (chapters, course file, regions, symbols,
 //!    fingerprints);
 //! 3. [`measurement`]: what a build reads, its code fingerprint, the measured records, the
