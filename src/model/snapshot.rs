@@ -176,112 +176,121 @@ fn read(chapter: Chapter, shared: &Shared) -> Result<Snapshot, ReadError> {
         sections: BTreeMap::new(),
         findings: Vec::new(),
     };
-    // The artifact.
-    let artifact = snap.chapter.meta.artifact.clone();
-    match snap.chapter.resolve(&artifact) {
-        Ok(resolved) => {
-            snap.artifact = Some(resolved.key.clone());
-            snap.read_file(resolved)?;
-        }
-        Err(error) => {
-            let line = snap.chapter.meta_line("artifact");
-            let kind = match error {
-                PathError::Missing { .. } => TreeKind::ArtifactMissing { error },
-                _ => TreeKind::PathEscape { error },
-            };
-            snap.push(snap.chapter.meta_path(), line, kind);
-        }
-    }
-
-    // What was measured, and from which code.
+    snap.read_artifact()?;
     snap.measurements(&shared.ledger)?;
-
-    // The prose and its directives.
-    let prose_path = snap.chapter.dir.join(prose::PROSE_FILE);
-    let bytes = match std::fs::read(snap.chapter.root.join(&prose_path)) {
-        Ok(bytes) => Some(bytes),
-        Err(e) if e.kind() == io::ErrorKind::NotFound => {
-            snap.push(&prose_path, 1, ProseKind::ProseMissing);
-            None
-        }
-        Err(source) => return Err(ReadError::Io { path: prose_path, source }),
-    };
-    let Some(bytes) = bytes else { return Ok(snap) };
-    let prose = match prose::parse(&prose_path, &bytes) {
-        Ok(prose) => prose,
-        Err(e) => {
-            snap.push(&e.path, e.line, ProseKind::Prose(e.kind));
-            return Ok(snap);
-        }
-    };
-    for directive in &prose.directives {
-        let DirectiveKind::IncludeByRegion { file, region, .. } = &directive.kind;
-        let resolved = match snap.chapter.resolve(file) {
-            Ok(resolved) => resolved,
-            Err(error @ PathError::Missing { .. }) => {
-                snap.push(&prose_path, directive.line, ProseKind::IncludeUnknownFile { error });
-                continue;
-            }
-            Err(error) => {
-                snap.push(&prose_path, directive.line, TreeKind::PathEscape { error });
-                continue;
-            }
-        };
-        let key = resolved.key.clone();
-        if !snap.files.contains_key(&key) && !snap.broken.contains(&key) {
-            snap.read_file(resolved)?;
-        }
-        if let Some(source) = snap.files.get(&key) {
-            if region.as_deref().and_then(|r| source.regions.get(r)).is_none() {
-                let known = source.regions.names().iter().map(|s| s.to_string()).collect();
-                let kind = ProseKind::IncludeUnknownRegion {
-                    file: file.clone(),
-                    region: region.clone(),
-                    known,
-                };
-                snap.push(&prose_path, directive.line, kind);
-            }
-        }
-    }
-
-    for near in &prose.near_misses {
-        let kind = ProseKind::IncludeNearMiss {
-            written: near.written.clone(),
-            write: near.write.clone(),
-            why: near.why,
-        };
-        snap.push(&prose_path, near.line, kind);
-    }
-
-    // The seed the page shows first.
+    let Some(prose) = snap.read_prose()? else { return Ok(snap) };
     snap.default_seed();
-
-    // The chapter's templates, and the prose and its sections through them.
-    let made = Templates::load(&snap.chapter).and_then(|templates| {
-        let (tera, loaded) = shortcodes::tera(&snap.chapter, &templates)?;
-        Ok((templates, tera, loaded))
-    });
-    let (templates, mut tera, loaded) = match made {
-        Ok(made) => made,
-        Err(TemplateError::Io { path, source }) => return Err(ReadError::Io { path, source }),
-        Err(TemplateError::Unusable { path, message }) => {
-            snap.push(path, 1, ProseKind::Prose(ProseErrorKind::Template { message }));
-            snap.prose = Some(prose);
-            return Ok(snap);
-        }
-    };
-    let rows: Vec<&Row> = snap.rows.iter().collect();
-    let data = Data::new(&snap.chapter.meta, &snap.views, &snap.experiment_views, &rows);
-    snap.expand(&prose, &data, &mut tera);
-    snap.render_sections(&prose, &data, &templates, &tera);
-    snap.data = Some(data);
-    snap.templates = Some(templates);
-    snap.loaded = Some(loaded);
-    snap.prose = Some(prose);
+    snap.expand_through_templates(prose)?;
     Ok(snap)
 }
 
 impl Snapshot {
+    /// The artifact `meta.yaml` names, and its regions.
+    fn read_artifact(&mut self) -> Result<(), ReadError> {
+        let artifact = self.chapter.meta.artifact.clone();
+        match self.chapter.resolve(&artifact) {
+            Ok(resolved) => {
+                self.artifact = Some(resolved.key.clone());
+                self.read_file(resolved)?;
+            }
+            Err(error) => {
+                let line = self.chapter.meta_line("artifact");
+                let kind = match error {
+                    PathError::Missing { .. } => TreeKind::ArtifactMissing { error },
+                    _ => TreeKind::PathEscape { error },
+                };
+                self.push(self.chapter.meta_path(), line, kind);
+            }
+        }
+        Ok(())
+    }
+
+    /// The prose, its directives and every file they include from (None when there is no
+    /// prose, or it does not parse: reported).
+    fn read_prose(&mut self) -> Result<Option<Prose>, ReadError> {
+        let prose_path = self.chapter.dir.join(prose::PROSE_FILE);
+        let bytes = match std::fs::read(self.chapter.root.join(&prose_path)) {
+            Ok(bytes) => bytes,
+            Err(e) if e.kind() == io::ErrorKind::NotFound => {
+                self.push(&prose_path, 1, ProseKind::ProseMissing);
+                return Ok(None);
+            }
+            Err(source) => return Err(ReadError::Io { path: prose_path, source }),
+        };
+        let prose = match prose::parse(&prose_path, &bytes) {
+            Ok(prose) => prose,
+            Err(e) => {
+                self.push(&e.path, e.line, ProseKind::Prose(e.kind));
+                return Ok(None);
+            }
+        };
+        for directive in &prose.directives {
+            let DirectiveKind::IncludeByRegion { file, region, .. } = &directive.kind;
+            let resolved = match self.chapter.resolve(file) {
+                Ok(resolved) => resolved,
+                Err(error @ PathError::Missing { .. }) => {
+                    let kind = ProseKind::IncludeUnknownFile { error };
+                    self.push(&prose_path, directive.line, kind);
+                    continue;
+                }
+                Err(error) => {
+                    self.push(&prose_path, directive.line, TreeKind::PathEscape { error });
+                    continue;
+                }
+            };
+            let key = resolved.key.clone();
+            if !self.files.contains_key(&key) && !self.broken.contains(&key) {
+                self.read_file(resolved)?;
+            }
+            if let Some(source) = self.files.get(&key) {
+                if region.as_deref().and_then(|r| source.regions.get(r)).is_none() {
+                    let known = source.regions.names().iter().map(|s| s.to_string()).collect();
+                    let kind = ProseKind::IncludeUnknownRegion {
+                        file: file.clone(),
+                        region: region.clone(),
+                        known,
+                    };
+                    self.push(&prose_path, directive.line, kind);
+                }
+            }
+        }
+        for near in &prose.near_misses {
+            let kind = ProseKind::IncludeNearMiss {
+                written: near.written.clone(),
+                write: near.write.clone(),
+                why: near.why,
+            };
+            self.push(&prose_path, near.line, kind);
+        }
+        Ok(Some(prose))
+    }
+
+    /// The chapter's templates, and the prose and its sections through them.
+    fn expand_through_templates(&mut self, prose: Prose) -> Result<(), ReadError> {
+        let made = Templates::load(&self.chapter).and_then(|templates| {
+            let (tera, loaded) = shortcodes::tera(&self.chapter, &templates)?;
+            Ok((templates, tera, loaded))
+        });
+        let (templates, mut tera, loaded) = match made {
+            Ok(made) => made,
+            Err(TemplateError::Io { path, source }) => return Err(ReadError::Io { path, source }),
+            Err(TemplateError::Unusable { path, message }) => {
+                self.push(path, 1, ProseKind::Prose(ProseErrorKind::Template { message }));
+                self.prose = Some(prose);
+                return Ok(());
+            }
+        };
+        let rows: Vec<&Row> = self.rows.iter().collect();
+        let data = Data::new(&self.chapter.meta, &self.views, &self.experiment_views, &rows);
+        self.expand(&prose, &data, &mut tera);
+        self.render_sections(&prose, &data, &templates, &tera);
+        self.data = Some(data);
+        self.templates = Some(templates);
+        self.loaded = Some(loaded);
+        self.prose = Some(prose);
+        Ok(())
+    }
+
     /// The chapter's records, then each experiment's.
     pub fn all_records(&self) -> impl Iterator<Item = &RecordFile> {
         self.records.iter().chain(self.experiments.values().flatten())
