@@ -20,18 +20,27 @@ work="$PWD/target/same-outputs"
 rm -rf "$work"
 mkdir -p "$work"
 
-# The tool at BASE, built in a worktree of its own (its dependencies shared through one
-# target directory), and the tool as the work tree has it.
+# The tool at BASE, built in a worktree and a target directory of its own, and the tool as
+# the work tree has it. (One target directory for both would not do: cargo names a
+# workspace's artifacts by their path inside the workspace, so the second build can take
+# the first one's binary for its own.) The base's target directory is kept between runs,
+# so its dependencies are built once.
 target="${CARGO_TARGET_DIR:-$PWD/target}"
+base_target="$target/same-outputs-base"
 git worktree add --quiet --detach "$work/base-src" "$base"
 trap 'git worktree remove --force "$work/base-src" 2>/dev/null || true' EXIT
-build() { # SRC OUT
-    (cd "$1" && CARGO_TARGET_DIR="$target" cargo build --quiet --package chapterkit --bins </dev/null)
-    mkdir -p "$2"
-    cp "$target/debug/xtask" "$target/debug/check_prose_code_drift" "$2/"
+build() { # SRC TARGET OUT
+    (cd "$1" && CARGO_TARGET_DIR="$2" cargo build --quiet --package chapterkit --bins </dev/null)
+    mkdir -p "$3"
+    cp "$2/debug/xtask" "$2/debug/check_prose_code_drift" "$3/"
 }
-build "$work/base-src" "$work/bin-base"
-build "$PWD" "$work/bin-head"
+build "$work/base-src" "$base_target" "$work/bin-base"
+build "$PWD" "$target" "$work/bin-head"
+if ! git diff --quiet "$base" -- src Cargo.toml Cargo.lock templates \
+    && cmp -s "$work/bin-base/xtask" "$work/bin-head/xtask"; then
+    echo "error: the tool at $base and the work tree's are the same binary, though their sources differ" >&2
+    exit 2
+fi
 
 # One tree through one tool: the gate's JSON, then a render of every chapter. Both runs use
 # the same paths, so any path the outputs print is the same.

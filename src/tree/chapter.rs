@@ -257,7 +257,7 @@ pub fn find_root(cwd: &Path) -> PathBuf {
 
 /// Every chapter directory under `root/chapter/` that holds a `meta.yaml`, relative to
 /// `root`, sorted by name. A missing `chapter/` directory means no chapters.
-pub fn discover(root: &Path) -> Result<Vec<PathBuf>, ChapterError> {
+pub fn discover(root: &Path) -> Result<Vec<PathBuf>, ReadError> {
     let base = root.join(CHAPTERS_DIR);
     if !base.is_dir() {
         return Ok(Vec::new());
@@ -271,7 +271,7 @@ pub fn discover(root: &Path) -> Result<Vec<PathBuf>, ChapterError> {
         .follow_links(true)
         .sort_by_file_name();
     for entry in walker {
-        let entry = entry.map_err(|e| ChapterError::Io {
+        let entry = entry.map_err(|e| ReadError::Io {
             path: e.path().unwrap_or(&base).to_path_buf(),
             source: e.into_io_error().unwrap_or_else(|| io::Error::other("filesystem loop")),
         })?;

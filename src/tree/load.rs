@@ -2,7 +2,6 @@
 //! be used, or whose id another chapter already has, comes back as a finding.
 
 use std::collections::BTreeMap;
-use std::io;
 use std::path::{Path, PathBuf};
 
 use crate::diagnostics::Finding;
@@ -18,13 +17,7 @@ pub fn load_all(root: &Path) -> Result<Vec<Result<Chapter, Finding>>, ReadError>
     if !root.is_dir() {
         return Err(ReadError::Root { path: root });
     }
-    let io = |e: ChapterError| match e {
-        ChapterError::Io { path, source } => ReadError::Io { path, source },
-        other => {
-            ReadError::Io { path: PathBuf::new(), source: io::Error::other(other.to_string()) }
-        }
-    };
-    let dirs = discover(&root).map_err(io)?;
+    let dirs = discover(&root)?;
     let mut seen: BTreeMap<String, PathBuf> = BTreeMap::new();
     let mut out = Vec::with_capacity(dirs.len());
     for dir in dirs {
@@ -54,7 +47,7 @@ pub fn load_all(root: &Path) -> Result<Vec<Result<Chapter, Finding>>, ReadError>
                 let kind = TreeKind::PathEscape { error };
                 out.push(Err(Finding::in_chapter(&chapter, meta_path, 1, kind)));
             }
-            Err(e @ ChapterError::Io { .. }) => return Err(io(e)),
+            Err(ChapterError::Io { path, source }) => return Err(ReadError::Io { path, source }),
         }
     }
     Ok(out)
