@@ -143,6 +143,13 @@ pub const BUILT_IN: [(&str, &str); 5] = [
 /// Where a course overrides built-in templates, under the repository root.
 pub const OVERRIDES_DIR: &str = "chapter/templates";
 
+/// A chapter's own stylesheet and script, in its `assets/`: when a chapter has them, its
+/// page links them after the tool's `style.css` and `chapter.js`, for the markup of its
+/// own sections.
+pub const OWN_STYLESHEET: &str = "chapter.css";
+/// See [`OWN_STYLESHEET`].
+pub const OWN_SCRIPT: &str = "chapter.js";
+
 impl RenderContext {
     /// Load the templates (the built-in ones, with `root`'s overrides), the syntax
     /// definitions and the theme, once per run.
@@ -417,6 +424,7 @@ pub fn render_chapter(
     context.insert("toc", &toc);
     context.insert("nav", nav);
     context.insert("page", &crate::page::data::build(snapshot));
+    context.insert("assets", &own_assets(&snapshot.chapter.abs_dir().join(site::ASSETS_DIR)));
     let html = ctx.render_template("chapter.html", &context)?;
 
     let dir = ctx.out_dir.join(&id);
@@ -442,6 +450,16 @@ pub fn render_chapter(
         panels: count,
         regions: lock.regions.values().map(|r| r.len()).sum(),
     })
+}
+
+/// What `chapter.html` links of the chapter's `assets/` (the directory `dir`): its own
+/// stylesheet and script, by file name, each only when it is a file (a symlink is not
+/// copied, so it is not linked either).
+fn own_assets(dir: &Path) -> serde_json::Value {
+    let present = |name: &'static str| {
+        std::fs::symlink_metadata(dir.join(name)).is_ok_and(|m| m.is_file()).then_some(name)
+    };
+    serde_json::json!({ "stylesheet": present(OWN_STYLESHEET), "script": present(OWN_SCRIPT) })
 }
 
 /// Copy the files under `from` (a chapter's `assets/`) to `to`, in name order, after

@@ -174,3 +174,57 @@ fn render_by_id_renders_only_that_chapter() {
     assert!(tree.path("site/ch-other/index.html").exists());
     assert!(!tree.path("site/ch-demo/index.html").exists());
 }
+
+#[test]
+fn a_chapters_own_stylesheet_and_script_are_linked_after_the_tools() {
+    let tree = Tree::fixture("basic");
+    // Without them the page links the tool's files only.
+    let html = page(&tree);
+    assert!(!html.contains("assets/"), "{html}");
+
+    tree.write(&format!("{CH}/assets/chapter.css"), ".mine { color: #123456; }\n");
+    tree.write(&format!("{CH}/assets/chapter.js"), "document.body.dataset.mine = \"yes\";\n");
+    tree.write(&format!("{CH}/assets/other.js"), "// a file to download, not to run\n");
+    let html = page(&tree);
+    let head = &html[..html.find("</head>").unwrap()];
+    assert!(
+        head.contains(concat!(
+            "<link rel=\"stylesheet\" href=\"style.css\">\n",
+            "<link rel=\"stylesheet\" href=\"assets/chapter.css\">\n"
+        )),
+        "the chapter's stylesheet comes after the tool's: {head}"
+    );
+    assert!(
+        html.contains(concat!(
+            "<script src=\"chapter.js\" defer></script>\n",
+            "<script src=\"assets/chapter.js\" defer></script>\n"
+        )),
+        "the chapter's script runs after the tool's: {html}"
+    );
+    assert!(!html.contains("other.js"), "only chapter.js is loaded: {html}");
+    assert_eq!(tree.read("site/ch-demo/assets/chapter.css"), ".mine { color: #123456; }\n");
+    assert!(tree.path("site/ch-demo/assets/other.js").is_file(), "other assets are copied");
+
+    // One of them alone is linked alone, and the next render drops the other's link.
+    std::fs::remove_file(tree.path(&format!("{CH}/assets/chapter.css"))).unwrap();
+    let html = page(&tree);
+    assert!(!html.contains("assets/chapter.css"), "{html}");
+    assert!(html.contains("<script src=\"assets/chapter.js\" defer></script>"), "{html}");
+    assert!(!tree.path("site/ch-demo/assets/chapter.css").exists());
+}
+
+#[cfg(unix)]
+#[test]
+fn a_symlinked_stylesheet_is_neither_copied_nor_linked() {
+    let tree = Tree::fixture("basic");
+    tree.write("elsewhere.css", "body { color: red; }\n");
+    std::fs::create_dir_all(tree.path(&format!("{CH}/assets"))).unwrap();
+    std::os::unix::fs::symlink(
+        tree.path("elsewhere.css"),
+        tree.path(&format!("{CH}/assets/chapter.css")),
+    )
+    .unwrap();
+    let html = page(&tree);
+    assert!(!html.contains("assets/chapter.css"), "a link to a file the site lacks: {html}");
+    assert!(!tree.path("site/ch-demo/assets/chapter.css").exists());
+}
