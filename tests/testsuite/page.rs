@@ -161,6 +161,32 @@ fn exercises_hide_their_answer_behind_a_prediction() {
 }
 
 #[test]
+fn the_chapters_sections_are_styled_and_scripted_by_its_own_assets() {
+    let tree = Tree::fixture("page");
+    let html = render_page(&tree, "ch-page");
+    assert!(html.contains(r#"<link rel="stylesheet" href="assets/chapter.css">"#), "{html}");
+    assert!(html.contains(r#"<script src="assets/chapter.js" defer></script>"#), "{html}");
+    // The tool's files cover what the tool renders; the markup only the chapter's
+    // templates write is styled and wired by the chapter's own.
+    let (tool_css, tool_js) =
+        (tree.read("site/ch-page/style.css"), tree.read("site/ch-page/chapter.js"));
+    let own_css = tree.read("site/ch-page/assets/chapter.css");
+    let own_js = tree.read("site/ch-page/assets/chapter.js");
+    for class in [".recovery", ".seed-picker", ".small-multiples", ".exercise", ".prediction"] {
+        assert!(own_css.contains(class), "the chapter's stylesheet lacks `{class}`");
+        assert!(!tool_css.contains(class), "the tool's style.css styles `{class}`");
+    }
+    for selector in ["figure.recovery", "article.exercise"] {
+        assert!(own_js.contains(selector), "the chapter's script lacks `{selector}`");
+        assert!(!tool_js.contains(selector), "the tool's chapter.js wires `{selector}`");
+    }
+    assert!(
+        tool_css.contains(".panel") && tool_js.contains("figure.panel"),
+        "the tool keeps its own"
+    );
+}
+
+#[test]
 fn rendering_the_page_twice_is_byte_identical() {
     let tree = Tree::fixture("page");
     let first = render_page(&tree, "ch-page");

@@ -43,8 +43,10 @@ pub fn repo() -> &'static Path {
 /// The real chapter's directory, relative to the repository root.
 pub const REAL: &str = "chapter/ch4.2_corrections";
 
-/// Where the page fixture's chapter takes the real chapter's templates.
+/// Where the page fixture's chapter takes the real chapter's templates, and the assets
+/// (its stylesheet and script) they need.
 pub const PAGE_TEMPLATES: &str = "chapter/ch-page/templates";
+pub const PAGE_ASSETS: &str = "chapter/ch-page/assets";
 
 /// Copy `from` into `to`, skipping build output.
 pub fn copy_tree(from: &Path, to: &Path) {
@@ -153,12 +155,14 @@ impl Tree {
     }
 
     /// A fresh copy of `tests/fixtures/<name>`. The `page` fixture's chapter is shaped
-    /// like the real one and borrows its templates (see tests/fixtures/page/README.md).
+    /// like the real one and borrows its templates and assets (see
+    /// tests/fixtures/page/README.md).
     pub fn fixture(name: &str) -> Tree {
         let dir = tempfile::tempdir().unwrap();
         copy_tree(&fixture_dir(name), dir.path());
         if name == "page" {
             copy_tree(&repo().join(REAL).join("templates"), &dir.path().join(PAGE_TEMPLATES));
+            copy_tree(&repo().join(REAL).join("assets"), &dir.path().join(PAGE_ASSETS));
         }
         Tree { dir }
     }
