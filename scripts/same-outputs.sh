@@ -5,7 +5,8 @@
 #
 #   scripts/same-outputs.sh BASE        # e.g. scripts/same-outputs.sh origin/main
 #
-# Exits 0 when every site is the same bytes and every gate report the same list, 1 when
+# The real course is a clone of HEAD (commit the chapter's changes first); the tool is the
+# work tree's. Exits 0 when every site is the same bytes and every gate report the same list, 1 when
 # anything differs (the differences are printed), 2 on a usage or build error. Works in
 # target/same-outputs/ and leaves the tree as it was.
 set -euo pipefail
@@ -53,7 +54,10 @@ run() { # WHICH NAME SOURCE-KIND SOURCE
         clone) git clone --quiet --no-local "$src" "$tree" ;;
         copy) cp -R "$src" "$tree" ;;
         page) cp -R tests/fixtures/page "$tree"
-              cp -R chapter/ch4.2_corrections/templates "$tree/chapter/ch-page/templates" ;;
+              cp -R chapter/ch4.2_corrections/templates "$tree/chapter/ch-page/templates"
+              if [ -d chapter/ch4.2_corrections/assets ]; then
+                  cp -R chapter/ch4.2_corrections/assets "$tree/chapter/ch-page/assets"
+              fi ;;
         # Trees with problems, so the findings (not only a clean report) are compared: a
         # broken link, formula, directive and number in the site course; changed code, a
         # hand-typed number and a misused binding in the measured one.
