@@ -16,6 +16,7 @@
 //! Entry points: [`render_chapter`] and [`render_index`], with a [`RenderContext`] built
 //! once per run.
 
+use std::collections::BTreeMap;
 use std::io;
 use std::path::{Path, PathBuf};
 
@@ -26,7 +27,7 @@ use syntect::util::LinesWithEndings;
 
 use crate::diagnostics::Finding;
 use crate::model::lock::{self, Lock, Mode};
-use crate::model::snapshot::Snapshot;
+use crate::model::snapshot::{Snapshot, SourceFile};
 use crate::page::content;
 use crate::page::site::{self, Nav, Site};
 use crate::prose::document::DirectiveKind;
@@ -335,7 +336,7 @@ pub fn render_chapter(
     };
 
     // Panels, in page order; `shown` remembers the first panel of each region.
-    let mut shown: std::collections::BTreeMap<(String, String), String> = Default::default();
+    let mut shown: BTreeMap<(String, String), String> = BTreeMap::new();
     let mut count = 0usize;
     let mut highlight = |lang: &str, code: &str| ctx.highlight_fenced(lang, code);
     let content = content::render(
@@ -343,74 +344,25 @@ pub fn render_chapter(
         &snapshot.sections,
         RESERVED_IDS,
         |kind| {
-            let DirectiveKind::IncludeByRegion { file, region, unmeasured } = kind;
-            // Directives were validated on the original source; one that only appears after
-            // the tera pass was produced by a template expression, which is not allowed.
-            let found = snapshot
-                .chapter
-                .resolve(file)
-                .ok()
-                .and_then(|r| snapshot.files.get(&r.key))
-                .and_then(|f| region.as_deref().and_then(|r| f.regions.get(r)).map(|reg| (f, reg)));
-            let Some((source, reg)) = found else {
-                let known = Vec::new();
-                let kind = ProseKind::IncludeUnknownRegion {
-                    file: file.clone(),
-                    region: region.clone(),
-                    known,
-                };
+            let Some((source, region)) = shown_region(snapshot, kind) else {
+                let DirectiveKind::IncludeByRegion { file, region, .. } = kind;
+                let (file, region, known) = (file.clone(), region.clone(), Vec::new());
+                let kind = ProseKind::IncludeUnknownRegion { file, region, known };
                 return Err(refuse(vec![Finding::in_chapter(&id, &prose.path, 1, kind)]));
             };
             count += 1;
             let panel_id = format!("panel-{count}");
             shown
-                .entry((source.resolved.key.clone(), reg.name.clone()))
+                .entry((source.resolved.key.clone(), region.name.clone()))
                 .or_insert(panel_id.clone());
-            let fp = Fingerprint::of(&reg.text);
-            let panel = Panel {
-                id: panel_id,
-                file: &source.resolved.key,
-                region: &reg.name,
-                first: reg.first_text_line(),
-                last: reg.end_line.saturating_sub(1).max(reg.first_text_line()),
-                hash: fp.hex(),
-                short: fp.short(),
-                code: ctx.highlight(&source.resolved.key, reg)?,
-                unmeasured: *unmeasured,
-            };
-            let context = tera::Context::from_serialize(&panel).map_err(|e| {
-                RenderError::Template { name: "panel.html".into(), message: chain(&e) }
-            })?;
-            ctx.render_template("panel.html", &context)
+            let DirectiveKind::IncludeByRegion { unmeasured, .. } = kind;
+            panel(ctx, source, region, panel_id, *unmeasured)
         },
         &mut highlight,
     )?;
     let (body, toc) = (content.body, content.toc);
-
-    // The colophon: every region the lock records, shown or not.
+    let colophon = colophon(snapshot, &shown);
     let lock = Lock::compute(snapshot);
-    let mut colophon: Vec<ColophonFile> = snapshot
-        .files
-        .iter()
-        .map(|(key, file)| ColophonFile {
-            file: key.clone(),
-            artifact: snapshot.artifact.as_deref() == Some(key.as_str()),
-            regions: file
-                .regions
-                .regions
-                .iter()
-                .map(|r| ColophonRegion {
-                    name: r.name.clone(),
-                    first: r.first_text_line(),
-                    last: r.end_line.saturating_sub(1).max(r.first_text_line()),
-                    hash: Fingerprint::of(&r.text).hex(),
-                    panel: shown.get(&(key.clone(), r.name.clone())).cloned(),
-                })
-                .collect(),
-        })
-        .collect();
-    // The artifact first, then the other files in key order.
-    colophon.sort_by_key(|f| !f.artifact);
 
     let mut context = tera::Context::new();
     context.insert("meta", &snapshot.chapter.meta);
@@ -446,6 +398,70 @@ pub fn render_chapter(
         panels: count,
         regions: lock.regions.values().map(|r| r.len()).sum(),
     })
+}
+
+/// The source file and the region an include directive shows (None when the directive
+/// only appears after the tera pass, produced by a template expression: directives were
+/// validated on the original source, and such a one is not allowed).
+fn shown_region<'s>(
+    snapshot: &'s Snapshot,
+    kind: &DirectiveKind,
+) -> Option<(&'s SourceFile, &'s Region)> {
+    let DirectiveKind::IncludeByRegion { file, region, .. } = kind;
+    let source = snapshot.files.get(&snapshot.chapter.resolve(file).ok()?.key)?;
+    Some((source, source.regions.get(region.as_deref()?)?))
+}
+
+/// One code panel: `region` of `source`, highlighted, with its fingerprint.
+fn panel(
+    ctx: &RenderContext,
+    source: &SourceFile,
+    region: &Region,
+    id: String,
+    unmeasured: bool,
+) -> Result<String, RenderError> {
+    let fp = Fingerprint::of(&region.text);
+    let panel = Panel {
+        id,
+        file: &source.resolved.key,
+        region: &region.name,
+        first: region.first_text_line(),
+        last: region.end_line.saturating_sub(1).max(region.first_text_line()),
+        hash: fp.hex(),
+        short: fp.short(),
+        code: ctx.highlight(&source.resolved.key, region)?,
+        unmeasured,
+    };
+    let context = tera::Context::from_serialize(&panel)
+        .map_err(|e| RenderError::Template { name: "panel.html".into(), message: chain(&e) })?;
+    ctx.render_template("panel.html", &context)
+}
+
+/// The colophon: every region the lock records, shown or not (`shown`: the first panel of
+/// each region, by file and name), the artifact first, then the other files in key order.
+fn colophon(snapshot: &Snapshot, shown: &BTreeMap<(String, String), String>) -> Vec<ColophonFile> {
+    let mut colophon: Vec<ColophonFile> = snapshot
+        .files
+        .iter()
+        .map(|(key, file)| ColophonFile {
+            file: key.clone(),
+            artifact: snapshot.artifact.as_deref() == Some(key.as_str()),
+            regions: file
+                .regions
+                .regions
+                .iter()
+                .map(|r| ColophonRegion {
+                    name: r.name.clone(),
+                    first: r.first_text_line(),
+                    last: r.end_line.saturating_sub(1).max(r.first_text_line()),
+                    hash: Fingerprint::of(&r.text).hex(),
+                    panel: shown.get(&(key.clone(), r.name.clone())).cloned(),
+                })
+                .collect(),
+        })
+        .collect();
+    colophon.sort_by_key(|f| !f.artifact);
+    colophon
 }
 
 /// What `chapter.html` links of the chapter's `assets/` (the directory `dir`): its own
