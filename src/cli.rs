@@ -195,25 +195,8 @@ pub fn render_site(
 ) -> Result<Option<Vec<Finding>>, Error> {
     let root = root.to_path_buf();
     let loaded = crate::tree::load::load_all(&root)?;
-    let known: Vec<String> =
-        loaded.iter().filter_map(|c| c.as_ref().ok()).map(|c| c.id().to_string()).collect();
-    for id in ids {
-        if !known.contains(id) {
-            // A chapter whose meta.yaml is broken has no id: show why, not "no chapter".
-            let broken: Vec<&Finding> = loaded.iter().filter_map(|c| c.as_ref().err()).collect();
-            if !broken.is_empty() {
-                for finding in &broken {
-                    eprintln!("{finding}");
-                }
-                eprintln!(
-                    "no chapter has id `{id}`, and {} chapter(s) could not be read (above); fix them, then run `cargo xtask render-chapter {id}` again",
-                    broken.len()
-                );
-                return Ok(None);
-            }
-            let known = if known.is_empty() { "none".to_string() } else { known.join(", ") };
-            return Err(Error::UnknownId { id: id.clone(), known });
-        }
+    if !ids_known(&loaded, ids)? {
+        return Ok(None);
     }
     let mut problems: Vec<Finding> = Vec::new();
     // Every chapter's snapshot: the index, the links between pages and prev/next need all.
@@ -290,6 +273,29 @@ pub fn render_site(
     let mut seen = std::collections::BTreeSet::new();
     problems.retain(|f| seen.insert((f.location(), f.code(), f.message())));
     Ok(Some(problems))
+}
+
+/// Whether every id of `ids` is a chapter's of `loaded`: an unknown id is an error, unless
+/// a chapter could not be read (it may be that one: its findings are printed, and false
+/// returned).
+fn ids_known(loaded: &[Result<Chapter, Finding>], ids: &[String]) -> Result<bool, Error> {
+    let known: Vec<String> =
+        loaded.iter().filter_map(|c| c.as_ref().ok()).map(|c| c.id().to_string()).collect();
+    let Some(id) = ids.iter().find(|id| !known.contains(id)) else { return Ok(true) };
+    // A chapter whose meta.yaml is broken has no id: show why, not "no chapter".
+    let broken: Vec<&Finding> = loaded.iter().filter_map(|c| c.as_ref().err()).collect();
+    if broken.is_empty() {
+        let known = if known.is_empty() { "none".to_string() } else { known.join(", ") };
+        return Err(Error::UnknownId { id: id.clone(), known });
+    }
+    for finding in &broken {
+        eprintln!("{finding}");
+    }
+    eprintln!(
+        "no chapter has id `{id}`, and {} chapter(s) could not be read (above); fix them, then run `cargo xtask render-chapter {id}` again",
+        broken.len()
+    );
+    Ok(false)
 }
 
 /// Read `chapter` and check it: its snapshot, with what reading and the checks found, in
