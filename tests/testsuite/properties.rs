@@ -259,3 +259,159 @@ proptest! {
         }
     }
 }
+
+/// Space between a number's parts: the spaces a unit may follow, other whitespace, and
+/// runs long enough to reach past how far a count (`14 of 200`) is looked for.
+fn number_spaces() -> impl Strategy<Value = String> {
+    prop_oneof![
+        3 => Just(" ".to_string()),
+        3 => "[ \u{a0}\u{2009}\u{202f}\u{2007}\u{3000}\t\n]{0,4}",
+        1 => " {5,24}",
+    ]
+}
+
+/// What may follow a number's digits: `%`, a unit or a magnitude (after space or not),
+/// `/n`, `of N` and its near misses, letters, or a dot, comma, `)` or `-`.
+fn number_suffix() -> impl Strategy<Value = String> {
+    let words = vec![
+        "min", "mins", "minute", "minutes", "s", "sec", "secs", "second", "seconds", "h", "hr",
+        "hrs", "hour", "hours", "minutesx", "ms", "k", "K", "M", "B", "nd", "d", "x", "e", "of",
+        "out",
+    ];
+    let of = vec!["of", "out of", "out\u{3000}of", "out  of", "often", "outof", "of,"];
+    prop_oneof![
+        2 => Just(String::new()),
+        2 => (number_spaces(), prop::sample::select(vec!["%", "\u{2030}"])).prop_map(|(s, m)| s + m),
+        2 => (number_spaces(), prop::sample::select(words)).prop_map(|(s, w)| s + w),
+        1 => "/[0-9]{0,5}",
+        2 => (number_spaces(), prop::sample::select(of), number_spaces(), "[0-9]{0,12}[a-z.]?")
+            .prop_map(|(a, of, b, n)| format!("{a}{of}{b}{n}")),
+        1 => "[a-zA-Z_]{1,3}",
+        1 => prop::sample::select(vec![".", ",", ")", "-"]).prop_map(str::to_string),
+    ]
+}
+
+/// A number as it may be typed: a sign, digits (or none: `.07`; or more than a u64
+/// holds) with dots and commas between digits, then a suffix.
+fn typed_number() -> impl Strategy<Value = String> {
+    let sign = prop::sample::select(vec!["", "", "+", "-", "\u{2212}", "\u{b1}"]);
+    let whole = prop_oneof![6 => "[0-9]{1,4}", 1 => Just(String::new()), 1 => "[0-9]{15,21}"];
+    let parts = prop::collection::vec(("[.,]", "[0-9]{1,4}"), 0..3);
+    (sign, whole, parts, number_suffix()).prop_map(|(sign, whole, parts, suffix)| {
+        let parts: String = parts.into_iter().map(|(sep, d)| sep + &d).collect();
+        format!("{sign}{whole}{parts}{suffix}")
+    })
+}
+
+/// Text between numbers: signs, units, `/`, `%`, `of`, dots, commas, spaces, letters,
+/// identifiers' marks, digits of other scripts (`٣`, `०`, `０`, `²`), multi-byte
+/// characters and the mark of a printed value.
+fn number_filler() -> impl Strategy<Value = String> {
+    let fixed = vec![
+        "0",
+        "999",
+        "1000",
+        "18446744073709551616",
+        "+",
+        "-",
+        "\u{2212}",
+        "\u{b1}",
+        "min",
+        "s",
+        "k",
+        "/",
+        "%",
+        "\u{2030}",
+        "of",
+        "out",
+        ".",
+        ",",
+        "..",
+        " ",
+        "\u{a0}",
+        "\u{3000}",
+        "\n",
+        "_",
+        "(",
+        ")",
+        "#",
+        "\\",
+        "\u{663}",
+        "\u{966}",
+        "\u{ff10}",
+        "\u{b2}",
+        "\u{216b}",
+        "\u{e9}",
+        "\u{65e5}\u{672c}",
+        "\u{1f600}",
+        "\u{301}",
+        "\u{e007}",
+    ];
+    prop_oneof![
+        4 => prop::sample::select(fixed).prop_map(str::to_string),
+        1 => "[a-zA-Z]{1,3}",
+        1 => "[ -~]{0,6}",
+        1 => any::<char>().prop_map(String::from),
+    ]
+}
+
+/// The numbers `scan` finds in `text`, each checked against its text: in order, where its
+/// offset says, and with a form its text bears out.
+fn check_typed_numbers(text: &str) -> Result<(), TestCaseError> {
+    let mut end = 0;
+    for t in numbers::scan(text) {
+        prop_assert!(t.offset >= end, "{t:?} overlaps the number before it in {text:?}");
+        prop_assert!(text[t.offset..].starts_with(&t.text), "{t:?} is not at its offset");
+        end = t.offset + t.text.len();
+        check_form(&t)?;
+    }
+    Ok(())
+}
+
+/// The signs a typed number may start with.
+const SIGNS: [char; 4] = ['+', '-', '\u{2212}', '\u{b1}'];
+
+fn check_form(t: &numbers::Typed) -> Result<(), TestCaseError> {
+    let unsigned = t.text.trim_start_matches(SIGNS);
+    prop_assert!(unsigned.starts_with(|c: char| c.is_ascii_digit() || c == '.'), "{t:?}");
+    match &t.form {
+        numbers::Form::Percent { text, digits, sign } => {
+            let number = unsigned.trim_end_matches(['%', '\u{2030}']).trim_end();
+            prop_assert_eq!(&number.replace(',', "."), text, "{:?}", t);
+            prop_assert_eq!(*digits, text.rsplit_once('.').map_or(0, |(_, d)| d.len()));
+            prop_assert_eq!(sign.is_some(), unsigned.len() < t.text.len(), "{:?}", t);
+        }
+        numbers::Form::Decimal { text, digits, sign } => {
+            prop_assert_eq!(&unsigned.replace(',', "."), text, "{:?}", t);
+            prop_assert_eq!(Some(*digits), text.rsplit_once('.').map(|(_, d)| d.len()));
+            prop_assert_eq!(sign.is_some(), unsigned.len() < t.text.len(), "{:?}", t);
+        }
+        numbers::Form::Fraction { k, n } => {
+            prop_assert_eq!(unsigned, &t.text, "a count has no sign");
+            let runs: Vec<&str> =
+                t.text.split(|c: char| !c.is_ascii_digit()).filter(|r| !r.is_empty()).collect();
+            prop_assert_eq!(runs.len(), 2, "{:?}", t);
+            prop_assert_eq!((runs[0].parse(), runs[1].parse()), (Ok(*k), Ok(*n)), "{:?}", t);
+        }
+        numbers::Form::Duration => {
+            prop_assert_eq!(unsigned, &t.text, "a duration has no sign");
+            prop_assert!(t.text.ends_with(char::is_alphabetic), "{t:?}");
+        }
+        numbers::Form::Other => {
+            prop_assert!(t.text.ends_with(|c: char| c.is_ascii_digit() || "kKMB".contains(c)));
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #[test]
+    fn typed_numbers_sit_at_their_offsets_with_forms_their_text_bears_out(
+        pieces in prop::collection::vec(
+            prop_oneof![3 => typed_number(), 2 => number_filler()],
+            0..24,
+        ),
+    ) {
+        check_typed_numbers(&pieces.concat())?;
+    }
+}
