@@ -128,214 +128,325 @@ pub fn mask(text: &str, depth: &mut usize) -> String {
 /// Every number in `text` that is not a bare integer below 1000 (offsets relative to
 /// `text`). Linear in the text's length.
 pub fn scan(text: &str) -> Vec<Typed> {
-    let chars: Vec<(usize, char)> = text.char_indices().collect();
-    let at = |i: usize| chars.get(i).map(|&(_, c)| c);
-    let byte = |k: usize| chars.get(k).map_or(text.len(), |&(b, _)| b);
+    let mut scanner = Scanner::new(text);
     let mut out = Vec::new();
-    let mut i = 0;
-    while i < chars.len() {
-        let c = chars[i].1;
-        let prev = i.checked_sub(1).and_then(at);
-        let leading_dot = c == '.'
-            && at(i + 1).is_some_and(|d| d.is_ascii_digit())
-            && prev.is_none_or(|p| !is_word(p) && p != '.');
-        if !(c.is_ascii_digit() || leading_dot) {
-            i += 1;
-            continue;
-        }
-        // Inside an identifier or a path (`x86_64`, `ch4.2`, `4.2/x`): skip the word.
-        if prev.is_some_and(|p| is_word(p) || matches!(p, '/' | '#' | '\\')) {
-            while at(i).is_some_and(|c| is_word(c) || c == '.') {
-                i += 1;
-            }
-            continue;
-        }
-        let start = i;
-        let (mut dots, mut commas, mut decimals) = (0usize, 0usize, 0usize);
-        while let Some(c) = at(i) {
-            if c.is_ascii_digit() {
-                i += 1;
-            } else if matches!(c, '.' | ',') && at(i + 1).is_some_and(|d| d.is_ascii_digit()) {
-                if c == '.' {
-                    dots += 1;
-                } else {
-                    commas += 1;
-                }
-                i += 1;
-                decimals = 0;
-                while at(i).is_some_and(|d| d.is_ascii_digit()) {
-                    i += 1;
-                    decimals += 1;
-                }
-            } else {
-                break;
-            }
-        }
-        let end_digits = i;
-        if dots >= 2 {
-            continue; // a version, 0.8.5
-        }
-        let digits_text = text[byte(start)..byte(end_digits)].to_string();
-        let (sign, sign_start) = match prev {
-            Some(s @ ('+' | '-' | '\u{2212}' | '±'))
-                if start < 2 || at(start - 2).is_none_or(|p| !is_word(p) && p != ')') =>
-            {
-                (Some(if s == '+' { '+' } else { '-' }), start - 1)
-            }
-            _ => (None, start),
-        };
-        let typed = |from: usize, to: usize| text[byte(from)..byte(to)].to_string();
-        // A letter right after the digits: a unit, a magnitude, an ordinal or an identifier.
-        let word = word_at(&chars, i);
-        if !word.is_empty() {
-            let end = i + word.chars().count();
-            let alone = at(end).is_none_or(|c| !is_word(c));
-            if UNITS.contains(&word.as_str()) && alone {
-                out.push(Typed {
-                    offset: byte(start),
-                    text: typed(start, end),
-                    form: Form::Duration,
-                });
-            } else if matches!(word.as_str(), "k" | "K" | "M" | "B") && alone {
-                out.push(Typed {
-                    offset: byte(sign_start),
-                    text: typed(sign_start, end),
-                    form: Form::Other,
-                });
-            }
-            // `3d`, `2nd`, `v1`: not a number of the text.
-            i = end;
-            while at(i).is_some_and(is_word) {
-                i += 1;
-            }
-            continue;
-        }
-        // k/n
-        if at(i) == Some('/')
-            && at(i + 1).is_some_and(|c| c.is_ascii_digit())
-            && dots == 0
-            && commas == 0
-        {
-            let mut j = i + 1;
-            while at(j).is_some_and(|c| c.is_ascii_digit()) {
-                j += 1;
-            }
-            let (k, n) = (digits_text.parse().ok(), text[byte(i + 1)..byte(j)].parse().ok());
-            if let (Some(k), Some(n)) = (k, n) {
-                out.push(Typed {
-                    offset: byte(start),
-                    text: typed(start, j),
-                    form: Form::Fraction { k, n },
-                });
-            }
-            i = j;
-            continue;
-        }
-        // Optional space, then `%`, `‰` or a unit of time.
-        let mut j = i;
-        while at(j).is_some_and(is_space) && j < i + 2 {
-            j += 1;
-        }
-        if matches!(at(j), Some('%' | '‰')) {
-            let text_digits = digits_text.replace(',', ".");
-            let digits = if dots + commas > 0 { decimals } else { 0 };
-            out.push(Typed {
-                offset: byte(sign_start),
-                text: typed(sign_start, j + 1),
-                form: Form::Percent { text: text_digits, digits, sign },
-            });
-            i = j + 1;
-            continue;
-        }
-        let unit = word_at(&chars, j);
-        if j > i && UNITS.contains(&unit.as_str()) {
-            let end = j + unit.chars().count();
-            if at(end).is_none_or(|c| !is_word(c)) {
-                out.push(Typed {
-                    offset: byte(start),
-                    text: typed(start, end),
-                    form: Form::Duration,
-                });
-                i = end;
-                continue;
-            }
-        }
-        // `14 of 200`, `14 out of 200`: a count.
-        if dots == 0 && commas == 0 {
-            let rest_from = byte(i);
-            let mut rest_to = (rest_from + 24).min(text.len());
-            while !text.is_char_boundary(rest_to) {
-                rest_to -= 1;
-            }
-            let rest = &text[rest_from..rest_to];
-            let words: Vec<&str> = rest.split_whitespace().collect();
-            let of_at = match words.as_slice() {
-                ["of", ..] => Some(1),
-                ["out", "of", ..] => Some(2),
-                _ => None,
-            };
-            if let Some(w) = of_at {
-                let n_text: String = words.get(w).map_or(String::new(), |t| {
-                    t.chars().take_while(|c| c.is_ascii_digit()).collect()
-                });
-                if let (Ok(k), Ok(n)) = (digits_text.parse::<u64>(), n_text.parse::<u64>()) {
-                    // Find where N ends, in chars.
-                    let mut j = i;
-                    let mut seen = 0;
-                    while seen < w && j < chars.len() {
-                        while at(j).is_some_and(char::is_whitespace) {
-                            j += 1;
-                        }
-                        while at(j).is_some_and(|c| !c.is_whitespace()) {
-                            j += 1;
-                        }
-                        seen += 1;
-                    }
-                    while at(j).is_some_and(char::is_whitespace) {
-                        j += 1;
-                    }
-                    let end = j + n_text.chars().count();
-                    out.push(Typed {
-                        offset: byte(start),
-                        text: typed(start, end),
-                        form: Form::Fraction { k, n },
-                    });
-                    i = end;
-                    continue;
-                }
-            }
-        }
-        if dots > 0 || (commas > 0 && decimals != 3) {
-            let digits = decimals;
-            out.push(Typed {
-                offset: byte(sign_start),
-                text: typed(sign_start, end_digits),
-                form: Form::Decimal { text: digits_text.replace(',', "."), digits, sign },
-            });
-            continue;
-        }
-        // An integer: bare and small, it is a count or a name; else it is a number.
-        let value: Option<u64> = digits_text.replace(',', "").parse().ok();
-        if sign.is_some() || commas > 0 || value.is_none_or(|v| v >= 1000) {
-            out.push(Typed {
-                offset: byte(sign_start),
-                text: typed(sign_start, end_digits),
-                form: Form::Other,
-            });
-        }
+    while scanner.skip_to_number() {
+        out.extend(scanner.number());
     }
     out
 }
 
-/// The word (letters only) starting at char index `i`, cut after 8 letters (longer than
-/// any unit, so a longer word never equals one, and a long word is not read again).
-fn word_at(chars: &[(usize, char)], i: usize) -> String {
-    chars[i.min(chars.len())..]
-        .iter()
-        .map(|&(_, c)| c)
-        .take_while(|c| c.is_alphabetic())
-        .take(8)
-        .collect()
+/// A reader of one text's numbers, left to right. Positions are char indices into
+/// `chars`; `i` is the next char to read. [`Scanner::number`] reads a run of digits, then
+/// asks one method per form whether the text after it is that form. A form found moves
+/// `i` past it; a percent, duration or count not found leaves `i` at the end of the
+/// digits, so the next form looks at the same text.
+struct Scanner<'a> {
+    text: &'a str,
+    chars: Vec<(usize, char)>,
+    i: usize,
+}
+
+/// A run of digits as read: `4`, `1,000`, `21.5`, `.07`, `0.8.5`, with the sign typed
+/// before it.
+struct Digits {
+    /// Where the run starts (a digit, or the dot of `.07`).
+    start: usize,
+    /// Where it ends.
+    end: usize,
+    /// The run as typed.
+    text: String,
+    /// Dots in it, each before a digit.
+    dots: usize,
+    /// Commas in it, each between digits.
+    commas: usize,
+    /// Digits after the last `.` or `,` (0 without one).
+    decimals: usize,
+    /// `+`, or `-` for `-`, `−` and `±`, when typed right before the run.
+    sign: Option<char>,
+    /// Where the sign is, or `start` without one.
+    signed_start: usize,
+}
+
+impl Digits {
+    /// Digits only: a count, or the `k` of `k/n`.
+    fn is_whole(&self) -> bool {
+        self.dots == 0 && self.commas == 0
+    }
+}
+
+impl<'a> Scanner<'a> {
+    fn new(text: &'a str) -> Self {
+        Scanner { text, chars: text.char_indices().collect(), i: 0 }
+    }
+
+    fn at(&self, i: usize) -> Option<char> {
+        self.chars.get(i).map(|&(_, c)| c)
+    }
+
+    fn is_digit_at(&self, i: usize) -> bool {
+        self.at(i).is_some_and(|c| c.is_ascii_digit())
+    }
+
+    /// The byte offset of char `i` (the text's length past its end).
+    fn byte(&self, i: usize) -> usize {
+        self.chars.get(i).map_or(self.text.len(), |&(b, _)| b)
+    }
+
+    /// A number found from char `from` to char `to`.
+    fn typed(&self, from: usize, to: usize, form: Form) -> Typed {
+        let (offset, end) = (self.byte(from), self.byte(to));
+        Typed { offset, text: self.text[offset..end].to_string(), form }
+    }
+
+    /// The first char at or after `i` that is not `skip`.
+    fn after(&self, mut i: usize, skip: impl Fn(char) -> bool) -> usize {
+        while self.at(i).is_some_and(&skip) {
+            i += 1;
+        }
+        i
+    }
+
+    /// Whether a word ends at `i`: a unit or a magnitude must stand alone (`24k`, not
+    /// `24k_2`).
+    fn ends_word(&self, i: usize) -> bool {
+        self.at(i).is_none_or(|c| !is_word(c))
+    }
+
+    /// The letters starting at `i`, cut after 8 (longer than any unit, so a longer word
+    /// never equals one, and a long word is not read twice).
+    fn letters_at(&self, i: usize) -> String {
+        self.chars[i.min(self.chars.len())..]
+            .iter()
+            .map(|&(_, c)| c)
+            .take_while(|c| c.is_alphabetic())
+            .take(8)
+            .collect()
+    }
+
+    /// Moves `i` to the start of the next number; false at the end of the text. A digit
+    /// inside an identifier or a path (`x86_64`, `ch4.2`, `a/4.2`, `#4`) starts none:
+    /// the whole word is passed over.
+    fn skip_to_number(&mut self) -> bool {
+        while self.i < self.chars.len() {
+            if !self.starts_number(self.i) {
+                self.i += 1;
+            } else if self.in_identifier(self.i) {
+                self.i = self.after(self.i, |c| is_word(c) || c == '.');
+            } else {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// A digit, or the dot of `.07` (not after a word or a dot: `x.5` and `..5` are no
+    /// decimals).
+    fn starts_number(&self, i: usize) -> bool {
+        let leading_dot = self.at(i) == Some('.')
+            && self.is_digit_at(i + 1)
+            && self.before(i).is_none_or(|p| !is_word(p) && p != '.');
+        self.is_digit_at(i) || leading_dot
+    }
+
+    fn before(&self, i: usize) -> Option<char> {
+        i.checked_sub(1).and_then(|p| self.at(p))
+    }
+
+    fn in_identifier(&self, i: usize) -> bool {
+        self.before(i).is_some_and(|p| is_word(p) || matches!(p, '/' | '#' | '\\'))
+    }
+
+    /// The number that starts at `i`, if the text after its digits makes it one the page
+    /// may need to check; `i` moves past what was read either way.
+    fn number(&mut self) -> Option<Typed> {
+        let digits = self.digits();
+        if digits.dots >= 2 {
+            return None; // a version, 0.8.5
+        }
+        let word = self.letters_at(self.i);
+        if !word.is_empty() {
+            return self.word_after(&digits, &word);
+        }
+        if digits.is_whole() && self.at(self.i) == Some('/') && self.is_digit_at(self.i + 1) {
+            return self.fraction(&digits);
+        }
+        self.percent(&digits)
+            .or_else(|| self.spaced_duration(&digits))
+            .or_else(|| self.count(&digits))
+            .or_else(|| self.decimal(&digits))
+            .or_else(|| self.integer(&digits))
+    }
+
+    /// The run of digits at `i`, with `.` or `,` between digits (`1,000.5`, `.07`), and
+    /// the sign before it; `i` moves to its end.
+    fn digits(&mut self) -> Digits {
+        let start = self.i;
+        let (mut dots, mut commas, mut decimals) = (0, 0, 0);
+        self.i = self.after(self.i, |c| c.is_ascii_digit());
+        while let Some(sep @ ('.' | ',')) = self.at(self.i) {
+            if !self.is_digit_at(self.i + 1) {
+                break; // the end of a sentence or a list: `4.`, `4, 5`
+            }
+            if sep == '.' {
+                dots += 1;
+            } else {
+                commas += 1;
+            }
+            let from = self.i + 1;
+            self.i = self.after(from, |c| c.is_ascii_digit());
+            decimals = self.i - from;
+        }
+        let (sign, signed_start) = self.sign_before(start);
+        let text = self.text[self.byte(start)..self.byte(self.i)].to_string();
+        Digits { start, end: self.i, text, dots, commas, decimals, sign, signed_start }
+    }
+
+    /// The sign typed right before `start`, and where it is. After a word or `)` it is an
+    /// operator, not a sign (`n-1`, `(a+b)-2`).
+    fn sign_before(&self, start: usize) -> (Option<char>, usize) {
+        let operand_before =
+            start.checked_sub(2).and_then(|p| self.at(p)).is_some_and(|p| is_word(p) || p == ')');
+        match self.before(start) {
+            Some(s @ ('+' | '-' | '\u{2212}' | '±')) if !operand_before => {
+                (Some(if s == '+' { '+' } else { '-' }), start - 1)
+            }
+            _ => (None, start),
+        }
+    }
+
+    /// Digits with a `word` (letters) right after them: a unit of time (`3.2min`), a
+    /// magnitude (`24k`), or an ordinal or an identifier (`2nd`, `3d`, `4x4`), which is no
+    /// number of the text. The whole word is read.
+    fn word_after(&mut self, digits: &Digits, word: &str) -> Option<Typed> {
+        let end = self.i + word.chars().count();
+        let alone = self.ends_word(end);
+        self.i = self.after(end, is_word);
+        if !alone {
+            return None;
+        }
+        if UNITS.contains(&word) {
+            // A duration's sign is not part of it.
+            Some(self.typed(digits.start, end, Form::Duration))
+        } else if matches!(word, "k" | "K" | "M" | "B") {
+            Some(self.typed(digits.signed_start, end, Form::Other))
+        } else {
+            None
+        }
+    }
+
+    /// `k/n` (`43/200`), at the `/` after `k`. A `k` or `n` too large for a u64 is read
+    /// and dropped.
+    fn fraction(&mut self, digits: &Digits) -> Option<Typed> {
+        let n_start = self.i + 1;
+        let end = self.after(n_start, |c| c.is_ascii_digit());
+        self.i = end;
+        let n_text = &self.text[self.byte(n_start)..self.byte(end)];
+        let (k, n) = (digits.text.parse().ok()?, n_text.parse().ok()?);
+        Some(self.typed(digits.start, end, Form::Fraction { k, n }))
+    }
+
+    /// Up to two spaces after `i`: where a `%` or a unit may stand (`95 %`, `3 min`).
+    fn after_spaces(&self, i: usize) -> usize {
+        let mut j = i;
+        while self.at(j).is_some_and(is_space) && j < i + 2 {
+            j += 1;
+        }
+        j
+    }
+
+    /// `21.5%`, `7,0 %`, `3‰`: a percentage, its decimals as typed (a comma read as a
+    /// dot).
+    fn percent(&mut self, digits: &Digits) -> Option<Typed> {
+        let mark = self.after_spaces(self.i);
+        if !matches!(self.at(mark), Some('%' | '‰')) {
+            return None;
+        }
+        self.i = mark + 1;
+        let form = Form::Percent {
+            text: digits.text.replace(',', "."),
+            digits: digits.decimals,
+            sign: digits.sign,
+        };
+        Some(self.typed(digits.signed_start, self.i, form))
+    }
+
+    /// `3 min`, `45\u{2009}s`: a unit of time after a space (a unit right after the digits
+    /// was read as their word).
+    fn spaced_duration(&mut self, digits: &Digits) -> Option<Typed> {
+        let unit_start = self.after_spaces(self.i);
+        let unit = self.letters_at(unit_start);
+        let end = unit_start + unit.chars().count();
+        if !UNITS.contains(&unit.as_str()) || !self.ends_word(end) {
+            return None;
+        }
+        self.i = end;
+        Some(self.typed(digits.start, end, Form::Duration))
+    }
+
+    /// `14 of 200`, `14 out of 200`: a count, as a fraction. Only the next 24 bytes are
+    /// read, so a scan stays linear however the text goes on; an `N` cut there is read as
+    /// far as it goes.
+    fn count(&mut self, digits: &Digits) -> Option<Typed> {
+        if !digits.is_whole() {
+            return None;
+        }
+        let from = self.byte(self.i);
+        let mut to = (from + 24).min(self.text.len());
+        while !self.text.is_char_boundary(to) {
+            to -= 1;
+        }
+        let words: Vec<&str> = self.text[from..to].split_whitespace().collect();
+        let n_word = match words.as_slice() {
+            ["of", ..] => 1,
+            ["out", "of", ..] => 2,
+            _ => return None,
+        };
+        let n_text: String = words
+            .get(n_word)
+            .map_or(String::new(), |w| w.chars().take_while(|c| c.is_ascii_digit()).collect());
+        let (k, n) = (digits.text.parse().ok()?, n_text.parse().ok()?);
+        let end = self.after_words(self.i, n_word) + n_text.len();
+        self.i = end;
+        Some(self.typed(digits.start, end, Form::Fraction { k, n }))
+    }
+
+    /// Where the word after the first `count` words from `i` starts (words are separated
+    /// by whitespace).
+    fn after_words(&self, i: usize, count: usize) -> usize {
+        let mut j = i;
+        for _ in 0..count {
+            j = self.after(j, char::is_whitespace);
+            j = self.after(j, |c| !c.is_whitespace());
+        }
+        self.after(j, char::is_whitespace)
+    }
+
+    /// `0.215`, `+0.064`, `.07`, `7,0`: a dot, or a comma that does not group thousands
+    /// (`1,000` is an integer), makes a decimal.
+    fn decimal(&self, digits: &Digits) -> Option<Typed> {
+        if digits.dots == 0 && (digits.commas == 0 || digits.decimals == 3) {
+            return None;
+        }
+        let form = Form::Decimal {
+            text: digits.text.replace(',', "."),
+            digits: digits.decimals,
+            sign: digits.sign,
+        };
+        Some(self.typed(digits.signed_start, digits.end, form))
+    }
+
+    /// An integer: bare and small, it is a count or a name (none); signed, grouped
+    /// (`1,000`) or 1000 and more (`2026`), it is a number.
+    fn integer(&self, digits: &Digits) -> Option<Typed> {
+        let value: Option<u64> = digits.text.replace(',', "").parse().ok();
+        let bare_and_small =
+            digits.sign.is_none() && digits.commas == 0 && value.is_some_and(|v| v < 1000);
+        if bare_and_small {
+            return None;
+        }
+        Some(self.typed(digits.signed_start, digits.end, Form::Other))
+    }
 }
 
 /// The bindings that print `typed`'s text from `quantities`.
@@ -563,6 +674,28 @@ mod tests {
         );
         assert_eq!(forms("the 95% Wilson interval and a 95 % CI"), vec!["95%", "95 %"]);
         assert_eq!(forms("Chapter 4.2 is here."), vec!["4.2"]);
+    }
+
+    #[test]
+    fn reads_each_form_with_its_sign_and_decimals() {
+        let found: Vec<(String, Form)> =
+            scan("\u{2212}0.50 and n-1000, +24k, 3\u{2030}, -3 min, 7 out of 9")
+                .into_iter()
+                .map(|t| (t.text, t.form))
+                .collect();
+        let decimal = Form::Decimal { text: "0.50".into(), digits: 2, sign: Some('-') };
+        let permille = Form::Percent { text: "3".into(), digits: 0, sign: None };
+        assert_eq!(
+            found,
+            vec![
+                ("\u{2212}0.50".into(), decimal),
+                ("1000".into(), Form::Other), // `n-1000`: an operator, not a sign
+                ("+24k".into(), Form::Other),
+                ("3\u{2030}".into(), permille),
+                ("3 min".into(), Form::Duration), // a duration's sign is not part of it
+                ("7 out of 9".into(), Form::Fraction { k: 7, n: 9 }),
+            ]
+        );
     }
 
     #[test]
