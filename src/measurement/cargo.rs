@@ -1,11 +1,13 @@
 //! The two cargo files the code fingerprint needs: a package's `Cargo.toml` (its name, its
 //! binaries, its normal and build dependencies) and the workspace's `Cargo.lock` (every
-//! resolved package with its version and dependencies).
+//! resolved package with its version and dependencies); and, for the check against a real
+//! build, what `cargo build --message-format=json` and `cargo metadata` say about where
+//! the build's dep-info files are.
 //!
-//! Both are read with the `toml` crate into the few fields the fingerprint needs.
-//! Anything that is not TOML is an error naming `file:line`.
+//! The cargo files are read with the `toml` crate into the few fields the fingerprint
+//! needs. Anything that is not TOML is an error naming `file:line`.
 //!
-//! Entry points: [`manifest`] and [`lockfile`].
+//! Entry points: [`manifest`], [`lockfile`], [`BuildMessages`] and [`layout`].
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -314,6 +316,162 @@ impl Lockfile {
     }
 }
 
+/// What `cargo build --message-format=json` said it built, as far as the dep-info of the
+/// build needs: the binary, and every other unit of a path package (its path
+/// dependencies' libraries, build scripts) with each build script's run.
+///
+/// Cargo names a path package's units by the package's path relative to the workspace, so
+/// checkouts of one repository that share a target directory share these units (and the
+/// binary cargo copies up to `TARGET/release/BIN`). What rustc wrote for a unit lists the
+/// files relative to the workspace, so it says what any of those checkouts read; the
+/// `TARGET/release/BIN.d` cargo writes beside the binary lists them with the absolute
+/// paths of whichever checkout built last, and is rewritten by every build.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct BuildMessages {
+    /// The binary of the `[[bin]]` asked for, where cargo put it.
+    pub executable: Option<PathBuf>,
+    /// Every unit of a path package other than the binary.
+    pub units: Vec<Unit>,
+    /// Every run of a path package's build script: the package's directory and the run's
+    /// `OUT_DIR`.
+    pub script_runs: Vec<(PathBuf, PathBuf)>,
+    /// Package id → its directory, for the build script runs (cargo reports a build
+    /// script's compilation before its run).
+    package_dirs: BTreeMap<String, PathBuf>,
+}
+
+/// One compiled unit of a path package.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Unit {
+    /// The crate's name as rustc names its files (`-` as `_`).
+    pub crate_name: String,
+    /// The files cargo reports it wrote.
+    pub filenames: Vec<PathBuf>,
+}
+
+impl BuildMessages {
+    /// Take in one line of cargo's output; a line that is not a message about a path
+    /// package is ignored. `bin` is the `[[bin]]` that was asked for.
+    pub fn read_line(&mut self, line: &str, bin: &str) {
+        let Ok(message) = serde_json::from_str::<serde_json::Value>(line) else { return };
+        let package = message["package_id"].as_str().unwrap_or_default();
+        if !package.starts_with("path+") {
+            return;
+        }
+        match message["reason"].as_str() {
+            Some("compiler-artifact") => {
+                let target = &message["target"];
+                let name = target["name"].as_str().unwrap_or_default();
+                let is_bin =
+                    target["kind"].as_array().is_some_and(|k| k.iter().any(|k| k == "bin"));
+                if let Some(dir) =
+                    message["manifest_path"].as_str().and_then(|m| Path::new(m).parent())
+                {
+                    self.package_dirs.insert(package.to_string(), dir.to_path_buf());
+                }
+                if let (true, true, Some(exe)) =
+                    (is_bin, name == bin, message["executable"].as_str())
+                {
+                    self.executable = Some(PathBuf::from(exe));
+                    return;
+                }
+                let filenames = message["filenames"].as_array().into_iter().flatten();
+                self.units.push(Unit {
+                    crate_name: name.replace('-', "_"),
+                    filenames: filenames.filter_map(|f| f.as_str()).map(PathBuf::from).collect(),
+                });
+            }
+            Some("build-script-executed") => {
+                let dir = self.package_dirs.get(package).cloned();
+                if let (Some(dir), Some(out)) = (dir, message["out_dir"].as_str()) {
+                    self.script_runs.push((dir, PathBuf::from(out)));
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
+/// Whether `text` is a cargo unit's hash: 16 hexadecimal digits.
+fn is_unit_hash(text: &str) -> bool {
+    text.len() == 16 && text.bytes().all(|b| b.is_ascii_hexdigit())
+}
+
+/// A cargo unit's hash as it ends a file or directory name: `NAME-0123456789abcdef`.
+fn unit_hash(name: &str) -> Option<&str> {
+    name.rsplit_once('-').map(|(_, hash)| hash).filter(|hash| is_unit_hash(hash))
+}
+
+/// The dep-info file rustc wrote for the unit of the crate `crate_name` whose output is
+/// `file`: `DIR/CRATE-HASH.d` beside `DIR/libCRATE-HASH.rlib` or `DIR/CRATE-HASH`, and
+/// beside a build script's `build/PKG-HASH/build-script-build`,
+/// `build/PKG-HASH/build_script_build-HASH.d`. `None` when the name has no hash.
+pub fn unit_dep_info(crate_name: &str, file: &Path) -> Option<PathBuf> {
+    let dir = file.parent()?;
+    let stem = file.file_stem()?.to_str()?;
+    let hash = unit_hash(stem).or_else(|| unit_hash(dir.file_name()?.to_str()?))?;
+    Some(dir.join(format!("{crate_name}-{hash}.d")))
+}
+
+/// The unit in `deps` of the binary crate `crate_name` whose bytes are `bytes`: the
+/// `deps/CRATE-HASH` cargo copied up to where it reported the binary.
+pub fn binary_unit(deps: &Path, crate_name: &str, bytes: &[u8]) -> Option<PathBuf> {
+    let mut candidates: Vec<PathBuf> = std::fs::read_dir(deps)
+        .ok()?
+        .filter_map(Result::ok)
+        .filter(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let name = name.strip_suffix(std::env::consts::EXE_SUFFIX).unwrap_or(&name);
+            name.strip_prefix(crate_name)
+                .and_then(|rest| rest.strip_prefix('-'))
+                .is_some_and(is_unit_hash)
+        })
+        .filter(|e| e.metadata().is_ok_and(|m| m.len() == bytes.len() as u64))
+        .map(|e| e.path())
+        .collect();
+    candidates.sort();
+    candidates.into_iter().find(|path| std::fs::read(path).is_ok_and(|b| b == bytes))
+}
+
+/// The paths a build script's run named with `cargo:rerun-if-changed=` (or
+/// `cargo::rerun-if-changed=`), as written (relative to its package), from the `output`
+/// file cargo keeps beside the run's `OUT_DIR`.
+pub fn rerun_if_changed(out_dir: &Path) -> Vec<String> {
+    let output = out_dir.with_file_name("output");
+    let text = std::fs::read_to_string(output).unwrap_or_default();
+    text.lines()
+        .filter_map(|l| {
+            l.strip_prefix("cargo::rerun-if-changed=")
+                .or_else(|| l.strip_prefix("cargo:rerun-if-changed="))
+        })
+        .map(str::to_string)
+        .collect()
+}
+
+/// Where a workspace builds, from `cargo metadata --format-version 1 --no-deps`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Layout {
+    /// The workspace root: rustc runs there, and its dep-info is relative to it.
+    pub workspace_root: PathBuf,
+    /// The target directory: the binaries cargo reports.
+    pub target_dir: PathBuf,
+    /// The build directory: the units (`deps/`, `build/`); the target directory unless
+    /// `build.build-dir` says otherwise (a cargo too old to have one has none).
+    pub build_dir: PathBuf,
+}
+
+/// Read `cargo metadata`'s JSON into a [`Layout`]; `None` when it lacks the fields.
+pub fn layout(json: &str) -> Option<Layout> {
+    let value: serde_json::Value = serde_json::from_str(json).ok()?;
+    let path = |key: &str| value[key].as_str().map(PathBuf::from);
+    let target_dir = path("target_directory")?;
+    Some(Layout {
+        workspace_root: path("workspace_root")?,
+        build_dir: path("build_directory").unwrap_or_else(|| target_dir.clone()),
+        target_dir,
+    })
+}
+
 /// Why the code fingerprint cannot be computed.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{}:{line}: {message}", path.display())]
@@ -471,5 +629,91 @@ source = "registry+https://github.com/rust-lang/crates.io-index"
                 .unwrap_err();
         assert_eq!(err.line, 3, "where the `]` is missing: {err}");
         assert!(err.message.contains("unclosed array"), "{err}");
+    }
+
+    #[test]
+    fn build_messages_keep_the_binary_and_the_path_units() {
+        let lines = [
+            r#"{"reason":"compiler-artifact","package_id":"registry+https://github.com/rust-lang/crates.io-index#rand@0.8.5","manifest_path":"/h/rand/Cargo.toml","target":{"kind":["lib"],"name":"rand"},"filenames":["/t/release/deps/librand-0123456789abcdef.rlib"],"executable":null}"#,
+            r#"{"reason":"compiler-artifact","package_id":"path+file:///r/core#0.1.0","manifest_path":"/r/core/Cargo.toml","target":{"kind":["custom-build"],"name":"build-script-build"},"filenames":["/t/release/build/core-1111111111111111/build-script-build"],"executable":null}"#,
+            r#"{"reason":"build-script-executed","package_id":"path+file:///r/core#0.1.0","out_dir":"/t/release/build/core-2222222222222222/out"}"#,
+            r#"{"reason":"compiler-artifact","package_id":"path+file:///r/core#0.1.0","manifest_path":"/r/core/Cargo.toml","target":{"kind":["lib"],"name":"my-core"},"filenames":["/t/release/deps/libmy_core-3333333333333333.rlib"],"executable":null}"#,
+            r#"{"reason":"compiler-artifact","package_id":"path+file:///r/app#0.1.0","manifest_path":"/r/app/Cargo.toml","target":{"kind":["bin"],"name":"app"},"filenames":["/t/release/app"],"executable":"/t/release/app"}"#,
+            "not a message",
+            r#"{"reason":"build-finished","success":true}"#,
+        ];
+        let mut m = BuildMessages::default();
+        for line in lines {
+            m.read_line(line, "app");
+        }
+        assert_eq!(m.executable, Some(PathBuf::from("/t/release/app")));
+        let names: Vec<&str> = m.units.iter().map(|u| u.crate_name.as_str()).collect();
+        assert_eq!(
+            names,
+            ["build_script_build", "my_core"],
+            "path packages' units, not the binary"
+        );
+        let out = PathBuf::from("/t/release/build/core-2222222222222222/out");
+        assert_eq!(m.script_runs, vec![(PathBuf::from("/r/core"), out)]);
+    }
+
+    #[test]
+    fn each_unit_has_its_dep_info_beside_it() {
+        let at = |name: &str, file: &str| unit_dep_info(name, Path::new(file));
+        assert_eq!(
+            at("my_core", "/t/release/deps/libmy_core-3333333333333333.rlib"),
+            Some(PathBuf::from("/t/release/deps/my_core-3333333333333333.d"))
+        );
+        assert_eq!(
+            at("app", "/t/release/deps/app-4444444444444444"),
+            Some(PathBuf::from("/t/release/deps/app-4444444444444444.d"))
+        );
+        assert_eq!(
+            at("build_script_build", "/t/release/build/core-1111111111111111/build-script-build"),
+            Some(PathBuf::from(
+                "/t/release/build/core-1111111111111111/build_script_build-1111111111111111.d"
+            ))
+        );
+        assert_eq!(at("app", "/t/release/app"), None, "a copied-up binary names no unit");
+    }
+
+    #[test]
+    fn the_binary_unit_is_the_one_with_the_binarys_bytes() {
+        let dir = tempfile::tempdir().unwrap();
+        let deps = dir.path();
+        let exe = std::env::consts::EXE_SUFFIX;
+        for (name, bytes) in [
+            (format!("app-aaaaaaaaaaaaaaaa{exe}"), "other"),
+            (format!("app-bbbbbbbbbbbbbbbb{exe}"), "mine!"),
+            ("app-bbbbbbbbbbbbbbbb.d".to_string(), "mine!"),
+            (format!("app-helper{exe}"), "mine!"),
+            (format!("apple-cccccccccccccccc{exe}"), "mine!"),
+        ] {
+            std::fs::write(deps.join(name), bytes).unwrap();
+        }
+        let found = binary_unit(deps, "app", b"mine!");
+        assert_eq!(found, Some(deps.join(format!("app-bbbbbbbbbbbbbbbb{exe}"))));
+        assert_eq!(binary_unit(deps, "app", b"none!"), None);
+    }
+
+    #[test]
+    fn build_script_runs_name_what_they_read_and_metadata_where_the_build_is() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(
+            dir.path().join("output"),
+            "cargo:rerun-if-changed=data.txt\ncargo:rustc-cfg=x\ncargo::rerun-if-changed=build.rs\n",
+        )
+        .unwrap();
+        assert_eq!(rerun_if_changed(&dir.path().join("out")), ["data.txt", "build.rs"]);
+
+        let json = r#"{"workspace_root":"/r","target_directory":"/t","build_directory":"/b"}"#;
+        let l = layout(json).unwrap();
+        assert_eq!(
+            (l.workspace_root, l.target_dir, l.build_dir),
+            ("/r".into(), "/t".into(), "/b".into())
+        );
+        let older = layout(r#"{"workspace_root":"/r","target_directory":"/t"}"#).unwrap();
+        assert_eq!(older.build_dir, PathBuf::from("/t"), "no build directory: the target's");
+        assert_eq!(layout("{}"), None);
     }
 }

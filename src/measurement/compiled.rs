@@ -20,7 +20,7 @@
 //!   and `[profile.release]`; the repository's `.cargo/config.toml` (without `[alias]` and
 //!   the job count); and a `rust-toolchain` file.
 //!
-//! Entry point: [`walk`]. [`dep_info`] reads the `.d` file cargo writes beside a binary.
+//! Entry point: [`walk`]. [`dep_info`] reads the `.d` files a build writes.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -531,11 +531,13 @@ fn canonical(value: &toml::Value) -> String {
     hash_json(&to_json(value))
 }
 
-/// The files a cargo dep-info file (`target/release/BIN.d`) lists, as written (absolute).
-/// The format is make's: `target: dep dep …`, with `\ ` for a space in a path.
+/// The files a dep-info file lists, as written: rustc's (`deps/BIN-HASH.d`, relative to
+/// the workspace root where it ran, or absolute) or cargo's (`release/BIN.d`, absolute).
+/// The format is make's: `target: dep dep …`, with `\ ` for a space in a path; rustc's
+/// `# env-dep:` lines are comments.
 pub fn dep_info(text: &str) -> Vec<PathBuf> {
     let mut out = Vec::new();
-    for line in text.lines() {
+    for line in text.lines().filter(|l| !l.starts_with('#')) {
         let Some(colon) = find_target_colon(line) else { continue };
         let mut current = String::new();
         let mut chars = line[colon + 1..].chars().peekable();
@@ -620,7 +622,7 @@ mod tests {
 
     #[test]
     fn dep_info_lists_every_file_once() {
-        let text = "/t/release/app: /r/src/main.rs /r/a\\ b.rs /r/src/main.rs\n\n/r/src/main.rs:\n";
+        let text = "/t/release/app: /r/src/main.rs /r/a\\ b.rs /r/src/main.rs\n\n/r/src/main.rs:\n# env-dep:X=a: b\n";
         assert_eq!(
             dep_info(text),
             vec![PathBuf::from("/r/a b.rs"), PathBuf::from("/r/src/main.rs")]

@@ -2,7 +2,9 @@
 //!
 //! 1. Compute the code fingerprint's inputs ([`code::inputs`]) and check the ledger can be
 //!    updated.
-//! 2. Build the artifact in release mode (`cargo build --release -p PKG --bin BIN`).
+//! 2. Build the artifact in release mode (`cargo build --release -p PKG --bin BIN`), copy
+//!    the binary into the run's directory, and read what the build read from the dep-info
+//!    rustc wrote for each unit of the build ([`cargo::BuildMessages`]).
 //! 3. Run it once per seed (`BIN --seed N --out DIR`), up to `jobs` at a time, each with
 //!    `RAYON_NUM_THREADS` = cores / jobs so the runs share the machine's cores; a progress
 //!    display on stderr.
@@ -27,7 +29,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use serde_json::Value;
 
-use crate::measurement::cargo::CodeError;
+use crate::measurement::cargo::{self, BuildMessages, CodeError, Layout};
 use crate::measurement::code::{self, Inputs};
 use crate::measurement::compiled;
 use crate::measurement::ledger::{self, Row};
@@ -308,8 +310,45 @@ impl Progress {
     }
 }
 
-/// Build the artifact in release mode; the binary's path.
-fn build(root: &Path, inputs: &Inputs, progress: &mut Progress) -> Result<PathBuf, MeasureError> {
+/// A release build of the artifact: the run's own copy of the binary, and the files under
+/// the root that the build read (relative to the root).
+struct Built {
+    exe: PathBuf,
+    reads: BTreeSet<String>,
+}
+
+/// Build the artifact in release mode and read what the build read. The binary is copied
+/// into `run_dir` and run from there: where cargo puts it is shared by every checkout that
+/// builds into the same target directory, and another's build may replace it while the
+/// seeds run.
+fn build(
+    root: &Path,
+    inputs: &Inputs,
+    run_dir: &Path,
+    progress: &mut Progress,
+) -> Result<Built, MeasureError> {
+    let messages = cargo_build(root, inputs, progress)?;
+    let Some(shared) = &messages.executable else {
+        return Err(MeasureError::Build(format!("cargo built no binary named `{}`", inputs.bin)));
+    };
+    let dir = run_dir.join("bin");
+    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+    let exe = dir.join(shared.file_name().unwrap_or(inputs.bin.as_ref()));
+    std::fs::copy(shared, &exe).map_err(io(&exe))?;
+    let bytes = std::fs::read(&exe).map_err(io(&exe))?;
+    let layout = cargo_layout(root)?;
+    let dep_infos = dep_info_files(&layout, &messages, (shared, &bytes), &inputs.bin)?;
+    let reads = build_reads(root, &layout, &messages, &dep_infos)?;
+    Ok(Built { exe, reads })
+}
+
+/// `cargo build --release -p PKG --bin BIN`, its diagnostics rendered on stderr; what its
+/// JSON messages say it built.
+fn cargo_build(
+    root: &Path,
+    inputs: &Inputs,
+    progress: &mut Progress,
+) -> Result<BuildMessages, MeasureError> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let args = [
         "build",
@@ -332,24 +371,40 @@ fn build(root: &Path, inputs: &Inputs, progress: &mut Progress) -> Result<PathBu
             program: cargo.to_string_lossy().into_owned(),
             source,
         })?;
-    let mut executable = None;
+    let mut messages = BuildMessages::default();
     if let Some(stdout) = child.stdout.take() {
         for line in BufReader::new(stdout).lines() {
             let line = line.map_err(|e| MeasureError::Build(e.to_string()))?;
-            let Ok(message) = serde_json::from_str::<Value>(&line) else { continue };
-            let is_bin = message["reason"] == "compiler-artifact"
-                && message["target"]["name"] == inputs.bin.as_str();
-            if let (true, Some(exe)) = (is_bin, message["executable"].as_str()) {
-                executable = Some(PathBuf::from(exe));
-            }
+            messages.read_line(&line, &inputs.bin);
         }
     }
     let status = child.wait().map_err(|e| MeasureError::Build(e.to_string()))?;
     if !status.success() {
         return Err(MeasureError::Build(format!("cargo exited with {status}")));
     }
-    executable
-        .ok_or_else(|| MeasureError::Build(format!("cargo built no binary named `{}`", inputs.bin)))
+    Ok(messages)
+}
+
+/// Where the workspace at `root` builds (`cargo metadata`).
+fn cargo_layout(root: &Path) -> Result<Layout, MeasureError> {
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let out = Command::new(&cargo)
+        .args(["metadata", "--format-version", "1", "--no-deps"])
+        .current_dir(root)
+        .stdin(Stdio::null())
+        .output()
+        .map_err(|source| MeasureError::Spawn {
+            program: cargo.to_string_lossy().into_owned(),
+            source,
+        })?;
+    let layout = out.status.success().then(|| cargo::layout(&String::from_utf8_lossy(&out.stdout)));
+    layout.flatten().ok_or_else(|| {
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        MeasureError::Build(format!(
+            "`cargo metadata` did not say where the workspace builds ({})",
+            stderr.trim()
+        ))
+    })
 }
 
 /// Environment variables that change how cargo compiles without anything in the tree
@@ -376,26 +431,82 @@ fn refuse_build_environment() -> Result<(), MeasureError> {
     Ok(())
 }
 
-/// The files under `root` (outside the target directory) that the build of `exe` read,
-/// relative to the root, from cargo's dep-info file `exe.d`.
-fn build_reads(root: &Path, exe: &Path) -> Result<BTreeSet<String>, MeasureError> {
-    let name = exe.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let stem = name.strip_suffix(std::env::consts::EXE_SUFFIX).unwrap_or(&name);
-    let d = exe.with_file_name(format!("{stem}.d"));
-    let text = std::fs::read_to_string(&d).map_err(|e| {
-        MeasureError::Build(format!("cargo wrote no dep-info at {} ({e})", d.display()))
-    })?;
-    // exe is TARGET/<profile>/BIN: whatever lies under TARGET was generated by the build.
-    let target = exe.parent().and_then(Path::parent).unwrap_or(root);
+/// The dep-info files rustc wrote for the build: the binary's (whose bytes are `bytes`, and
+/// whose copy cargo reported at `shared`) and every other unit's of a path package.
+fn dep_info_files(
+    layout: &Layout,
+    messages: &BuildMessages,
+    (shared, bytes): (&Path, &[u8]),
+    bin: &str,
+) -> Result<Vec<PathBuf>, MeasureError> {
+    let crate_name = bin.replace('-', "_");
+    // TARGET/<profile>/BIN is a copy of BUILD/<profile>/deps/BIN-HASH.
+    let profile = shared.parent().and_then(|d| d.strip_prefix(&layout.target_dir).ok());
+    let deps = profile.map(|p| layout.build_dir.join(p).join("deps"));
+    let Some(unit) = deps.as_deref().and_then(|d| cargo::binary_unit(d, &crate_name, bytes)) else {
+        return Err(MeasureError::Build(format!(
+            "no unit under {} is the binary cargo reported at {} (another build may have replaced it meanwhile); run `cargo xtask measure` again",
+            layout.build_dir.display(),
+            shared.display()
+        )));
+    };
+    let units = std::iter::once((crate_name.as_str(), std::slice::from_ref(&unit)))
+        .chain(messages.units.iter().map(|u| (u.crate_name.as_str(), u.filenames.as_slice())));
+    let mut files = Vec::new();
+    for (name, outputs) in units {
+        let Some(d) = outputs.iter().find_map(|f| cargo::unit_dep_info(name, f)) else {
+            let outputs: Vec<String> = outputs.iter().map(|f| f.display().to_string()).collect();
+            return Err(MeasureError::Build(format!(
+                "cannot tell where rustc wrote the dep-info of `{name}` (cargo reported {})",
+                outputs.join(", ")
+            )));
+        };
+        files.push(d);
+    }
+    Ok(files)
+}
+
+/// The files under `root` (outside the target and build directories) that the build read,
+/// relative to the root, as cargo's own `TARGET/release/BIN.d` lists them: every file
+/// each of the build's `dep_infos` lists, and every file a build script's run named with
+/// `rerun-if-changed`.
+fn build_reads(
+    root: &Path,
+    layout: &Layout,
+    messages: &BuildMessages,
+    dep_infos: &[PathBuf],
+) -> Result<BTreeSet<String>, MeasureError> {
+    let generated: Vec<PathBuf> = [&layout.target_dir, &layout.build_dir]
+        .iter()
+        .map(|d| d.canonicalize().unwrap_or_else(|_| d.to_path_buf()))
+        .collect();
     let mut read = BTreeSet::new();
-    for file in compiled::dep_info(&text) {
+    let mut take = |file: PathBuf| {
         let file = file.canonicalize().unwrap_or(file);
-        if file.starts_with(target) {
-            continue;
+        if generated.iter().any(|d| file.starts_with(d)) {
+            return;
         }
         if let Ok(rel) = file.strip_prefix(root) {
             read.insert(crate::paths::slash(rel));
         }
+    };
+    for d in dep_infos {
+        let text = std::fs::read_to_string(d).map_err(|e| {
+            MeasureError::Build(format!("cargo wrote no dep-info at {} ({e})", d.display()))
+        })?;
+        let files = compiled::dep_info(&text);
+        // rustc lists at least the crate root: an empty file is one being rewritten.
+        if files.is_empty() {
+            return Err(MeasureError::Build(format!(
+                "{} lists no file (another build may be writing it); run `cargo xtask measure` again",
+                d.display()
+            )));
+        }
+        // rustc runs in the workspace root, and writes the paths under it relative to it.
+        files.into_iter().for_each(|f| take(layout.workspace_root.join(f)));
+    }
+    for (dir, out) in &messages.script_runs {
+        cargo::rerun_if_changed(out).into_iter().for_each(|p| take(dir.join(p)));
     }
     Ok(read)
 }
@@ -764,22 +875,20 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
         cores(),
         opts.jobs
     ));
+    let run_dir = root.join("target").join("measure").join(format!("{id}-{}", std::process::id()));
     let (runner, walked, inputs) = match &inputs.command {
         Some(argv) => {
             (Runner::Command { argv: argv.clone(), dir: chapter.abs_dir() }, inputs.clone(), inputs)
         }
         None => {
             refuse_build_environment()?;
-            let exe = build(&root, &inputs, &mut progress)?;
+            let built = build(&root, &inputs, &run_dir, &mut progress)?;
             // The build may have brought Cargo.lock up to date: the inputs are read again.
             let walked = code::inputs(&chapter)?;
-            // What the compiler read, from the dep-info cargo writes beside the binary.
-            let read = build_reads(&root, &exe)?;
-            let inputs = walked.clone().with_build_reads(&root, &read)?;
-            (Runner::Binary(exe), walked, inputs)
+            let inputs = walked.clone().with_build_reads(&root, &built.reads)?;
+            (Runner::Binary(built.exe), walked, inputs)
         }
     };
-    let run_dir = root.join("target").join("measure").join(format!("{id}-{}", std::process::id()));
     let ran = run_seeds(&runner, opts, &run_dir, &mut progress)?;
 
     // The code must be what it was when the run started.

@@ -8,6 +8,7 @@
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 
+use crate::shard::{record_files, without_minutes, without_times};
 use crate::support::{repo, run, Output, Tree, XTASK};
 
 const MEASURED: &str = "chapter/ch-tiny/measured";
@@ -189,4 +190,82 @@ fn the_real_chapter_reproduces_its_committed_records() {
     let root = repo().to_str().unwrap();
     let out = run(XTASK, &["measure", "ch4.2-corrections", "--root", root, "--verify"], repo());
     assert_eq!(out.code, 0, "{out:?}");
+}
+
+/// Two checkouts of one tree measured at once, by two processes, through one
+/// `CARGO_TARGET_DIR`. Cargo names a path package's compiled units by their path relative
+/// to the workspace, so the two checkouts share units, and cargo rewrites the dep-info
+/// beside the shared binary (`release/tiny.d`) with the paths of whichever built last:
+/// each run must still record what its own build read, as a run alone records it.
+#[test]
+fn two_checkouts_measured_at_once_through_one_target_dir_record_what_their_build_read() {
+    let started = std::time::Instant::now();
+    let args = ["--seeds", "0,1,2", "--jobs", "2", "--tier", "test-tier"];
+    let measure_in = |tree: &Tree, target: &std::path::Path| {
+        let root = tree.root().to_str().unwrap().to_string();
+        Command::new(XTASK)
+            .args(["measure", "ch-tiny", "--root", &root])
+            .args(args)
+            .env("CARGO_TARGET_DIR", target)
+            .current_dir(tree.root())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let finish = |child: std::process::Child| {
+        let out = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert_eq!(out.status.code(), Some(0), "{stderr}");
+    };
+
+    let alone = Tree::fixture("measure");
+    let own_target = tempfile::tempdir().unwrap();
+    finish(measure_in(&alone, own_target.path()));
+
+    let (a, b) = (Tree::fixture("measure"), Tree::fixture("measure"));
+    let shared = tempfile::tempdir().unwrap();
+    let (first, second) = (measure_in(&a, shared.path()), measure_in(&b, shared.path()));
+    finish(first);
+    finish(second);
+
+    let expected = record_files(&alone);
+    for tree in [&a, &b] {
+        let got = record_files(tree);
+        for (name, text) in &got {
+            let record: serde_json::Value = serde_json::from_str(text).unwrap();
+            let files = record["provenance"]["code"]["files"].as_object().unwrap();
+            for (file, hash) in files {
+                assert_ne!(hash, "not read by the build", "{name}: {file} was read by the build");
+            }
+            assert_eq!(without_times(text), without_times(&expected[name]), "{name}");
+        }
+        assert_eq!(got.len(), expected.len());
+        assert_eq!(without_minutes(&tree.read(LEDGER)), without_minutes(&alone.read(LEDGER)));
+    }
+    eprintln!("two checkouts at once, and one alone: {:.1} s", started.elapsed().as_secs_f64());
+}
+
+/// The record says what the build read, from the dep-info rustc wrote for each unit: a
+/// module behind a `cfg` that is off is walked but not read, and is listed as such; the
+/// path dependency's library is read and hashed.
+#[test]
+fn a_module_behind_a_cfg_that_is_off_is_recorded_as_not_read() {
+    let tree = Tree::fixture("measure");
+    tree.edit(
+        "chapter/ch-tiny/tiny.rs",
+        "use std::path::PathBuf;",
+        "#[cfg(any())]\nmod never;\nuse std::path::PathBuf;",
+    );
+    tree.write("chapter/ch-tiny/never.rs", "pub fn f() {}\n");
+    let shard = tempfile::tempdir().unwrap();
+    let dir = shard.path().join("s");
+    let out = measure(&tree, &["--seeds", "0", "--records-out", dir.to_str().unwrap()]);
+    assert_eq!(out.code, 0, "{out:?}");
+    let text = std::fs::read_to_string(dir.join("ch-tiny/seed0.json")).unwrap();
+    let record: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let files = &record["provenance"]["code"]["files"];
+    assert_eq!(files["chapter/ch-tiny/never.rs"], "not read by the build", "{files}");
+    let lib = files["chapter/common/tinycore/src/lib.rs"].as_str().unwrap();
+    assert_eq!(lib.len(), 64, "hashed: {files}");
 }

@@ -70,7 +70,7 @@ fn hashes(tree: &Tree) -> BTreeMap<String, String> {
 
 /// A record's text with the run's own timings (its wall seconds and `timings`) masked:
 /// everything else must be the same bytes.
-fn without_times(text: &str) -> String {
+pub(crate) fn without_times(text: &str) -> String {
     let mut out = Vec::new();
     let mut in_timings = false;
     for line in text.lines() {
@@ -92,7 +92,7 @@ fn without_times(text: &str) -> String {
 }
 
 /// The ledger with each row's minutes masked.
-fn without_minutes(text: &str) -> String {
+pub(crate) fn without_minutes(text: &str) -> String {
     text.lines()
         .map(|l| {
             let mut f: Vec<&str> = l.split(',').collect();
@@ -106,7 +106,7 @@ fn without_minutes(text: &str) -> String {
 }
 
 /// The chapter's own record files (not its experiments' directories), by name.
-fn record_files(tree: &Tree) -> BTreeMap<String, String> {
+pub(crate) fn record_files(tree: &Tree) -> BTreeMap<String, String> {
     std::fs::read_dir(tree.path(MEASURED))
         .unwrap()
         .filter(|e| e.as_ref().unwrap().file_type().unwrap().is_file())
