@@ -13,6 +13,7 @@ use std::process::ExitCode;
 
 use crate::cli::check::Format;
 use crate::diagnostics::Finding;
+use crate::measurement::{measure, shard};
 use crate::model::snapshot::{self, Shared, Snapshot};
 use crate::page::render::{self, RenderContext, RenderError};
 use crate::page::site;
@@ -359,70 +360,71 @@ fn print_written(
     );
 }
 
-/// Measure a chapter (see [`crate::measurement::measure`]): exit 0 when the records (or the shard)
-/// were written or verified, 1 when `--verify` found differences.
-pub fn measure(
-    mut opts: crate::measurement::measure::Options,
-    root_dir: Option<PathBuf>,
-) -> Result<ExitCode, Error> {
-    use crate::measurement::measure;
-    opts.root = root(root_dir)?;
-    // --verify checks everything the page's numbers come from: the chapter's records,
-    // then each experiment's, for its own seeds.
-    let experiments = match (opts.verify, &opts.experiment) {
-        (true, None) => measure::experiments(&opts.root, opts.chapter.as_deref())?,
-        _ => Vec::new(),
-    };
-    let code = measure_one(&opts)?;
-    let rest = measure_each_experiment(&opts, experiments)?;
-    Ok(if code == ExitCode::SUCCESS { rest } else { code })
+/// What `cargo xtask measure` does: one mode, chosen from its flags (see the README's
+/// Measuring). Each run of the chapter's artifact is a [`measure::Options`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum MeasureMode {
+    /// Rerun the chapter's loop and write its records and ledger row into the tree.
+    Record {
+        /// The run.
+        run: measure::Options,
+        /// `--tier`.
+        tier: Option<String>,
+    },
+    /// `--records-out DIR`: write the records as a shard in `dir` instead.
+    Shard {
+        /// The run.
+        run: measure::Options,
+        /// `--tier`.
+        tier: Option<String>,
+        /// The shard directory.
+        dir: PathBuf,
+    },
+    /// `--verify`: rerun the chapter's loop, then each experiment for its own seeds, and
+    /// compare with the committed records.
+    Verify {
+        /// The chapter's run (the experiments' are it with their own seeds).
+        run: measure::Options,
+        /// `--tier`, which must be this machine's even though nothing is written for it.
+        tier: Option<String>,
+    },
+    /// `--experiment NAME`: run the experiment and write its records.
+    Experiment {
+        /// The run.
+        run: measure::Options,
+        /// The experiment.
+        name: String,
+    },
+    /// `--experiment NAME --verify`: rerun the experiment and compare.
+    VerifyExperiment {
+        /// The run.
+        run: measure::Options,
+        /// The experiment.
+        name: String,
+    },
+    /// `--experiments`: run every experiment, one after another, each for its own seeds.
+    Experiments {
+        /// The run of each.
+        run: measure::Options,
+    },
+    /// `--merge DIR...`: merge shards into the tree.
+    Merge(shard::MergeOptions),
+    /// `--list-matrix`: print the shards to measure as a GitHub Actions matrix.
+    Matrix(shard::MatrixOptions),
 }
 
-/// Measure every experiment of the chapter `opts` names, one after another, each for its
-/// own seeds (`cargo xtask measure ID --experiments`).
-pub fn measure_experiments(
-    mut opts: crate::measurement::measure::Options,
-    root_dir: Option<PathBuf>,
-) -> Result<ExitCode, Error> {
-    use crate::measurement::measure;
-    opts.root = root(root_dir)?;
-    let names = measure::experiments(&opts.root, opts.chapter.as_deref())?;
-    if names.is_empty() {
-        println!("the chapter declares no experiments: nothing to measure");
-    }
-    measure_each_experiment(&opts, names)
-}
-
-/// [`measure_one`] for each experiment of `names`, each for its own seeds, under a line
-/// naming it; 1 when any of them is not a success.
-fn measure_each_experiment(
-    opts: &crate::measurement::measure::Options,
-    names: Vec<String>,
-) -> Result<ExitCode, Error> {
-    let mut code = ExitCode::SUCCESS;
-    for name in names {
-        println!("experiment {name}:");
-        let opts = crate::measurement::measure::Options {
-            experiment: Some(name),
-            seeds: Vec::new(),
-            ..opts.clone()
-        };
-        if measure_one(&opts)? != ExitCode::SUCCESS {
-            code = ExitCode::from(1);
-        }
-    }
-    Ok(code)
-}
-
-/// One measure run (the chapter's, or one experiment's), its outcome printed.
-fn measure_one(opts: &crate::measurement::measure::Options) -> Result<ExitCode, Error> {
-    use crate::measurement::measure::Outcome;
-    match crate::measurement::measure::run(opts)? {
-        Outcome::Written { records, untouched, rows, chapters } => {
-            print_written(&records, &untouched, &rows, &chapters);
+/// `cargo xtask measure` in `mode`: exit 0 when the records (or the shard) were written or
+/// verified, 1 when `--verify` found differences.
+pub fn measure(mode: MeasureMode) -> Result<ExitCode, Error> {
+    match mode {
+        MeasureMode::Record { run, tier } => {
+            let written = measure::record(&run, &measure::Tier::here(tier.as_deref())?)?;
+            print_written(&written.records, &written.untouched, &written.rows, &written.chapters);
             Ok(ExitCode::SUCCESS)
         }
-        Outcome::Sharded { dir, manifest } => {
+        MeasureMode::Shard { run, tier, dir } => {
+            let manifest =
+                measure::record_as_shard(&run, &measure::Tier::here(tier.as_deref())?, &dir)?;
             let seeds: Vec<String> = manifest.seeds.keys().map(u64::to_string).collect();
             println!(
                 "wrote shard {}: {} seed(s) {} on tier {}; merge it with `cargo xtask measure --merge DIR...`",
@@ -433,51 +435,91 @@ fn measure_one(opts: &crate::measurement::measure::Options) -> Result<ExitCode, 
             );
             Ok(ExitCode::SUCCESS)
         }
-        Outcome::Verified { records } => {
-            println!("verified {records} record(s): every field equals the committed record");
+        MeasureMode::Verify { run, tier } => verify_all(&run, tier.as_deref()),
+        MeasureMode::Experiment { run, name } => {
+            let written = measure::experiment(&run, &name)?;
+            print_written(&written.records, &written.untouched, &written.rows, &written.chapters);
             Ok(ExitCode::SUCCESS)
         }
-        Outcome::Differs { differences, missing } => {
-            for d in &differences {
-                println!("{d}");
-            }
-            if missing.len() == differences.len() {
-                println!(
-                    "nothing to compare with: run `cargo xtask measure` without --verify to write the records first"
-                );
-            } else {
-                println!(
-                    "{} difference(s) from the committed records; the loop is not reproducing them: find out why before committing new numbers",
-                    differences.len() - missing.len()
-                );
-            }
-            Ok(ExitCode::from(1))
+        MeasureMode::VerifyExperiment { run, name } => {
+            Ok(print_verdict(measure::verify(&run, measure::Which::Experiment(&name))?))
         }
+        MeasureMode::Experiments { run } => measure_experiments(&run),
+        MeasureMode::Merge(opts) => merge(&opts),
+        MeasureMode::Matrix(opts) => list_matrix(&opts),
     }
 }
 
-/// Merge shards into the tree (see [`crate::measurement::shard::merge`]): exit 0 when written, 1 when
-/// the shards are broken or disagree (nothing is written then).
-pub fn merge(
-    mut opts: crate::measurement::shard::MergeOptions,
-    root_dir: Option<PathBuf>,
-) -> Result<ExitCode, Error> {
-    opts.root = root(root_dir)?;
-    let merged = crate::measurement::shard::merge(&opts)
-        .map_err(crate::measurement::measure::MeasureError::from)?;
+/// `--verify`: everything the page's numbers come from, the chapter's records, then each
+/// experiment's, for its own seeds; 1 when any differs.
+fn verify_all(run: &measure::Options, tier: Option<&str>) -> Result<ExitCode, Error> {
+    measure::Tier::here(tier)?;
+    let names = measure::experiments(&run.root, run.chapter.as_deref())?;
+    let mut code = print_verdict(measure::verify(run, measure::Which::Chapter)?);
+    let own_seeds = measure::Options { seeds: Vec::new(), ..run.clone() };
+    for name in names {
+        println!("experiment {name}:");
+        let verdict = measure::verify(&own_seeds, measure::Which::Experiment(&name))?;
+        if print_verdict(verdict) != ExitCode::SUCCESS {
+            code = ExitCode::from(1);
+        }
+    }
+    Ok(code)
+}
+
+/// `--experiments`: every experiment of the chapter, one after another, each under a line
+/// naming it.
+fn measure_experiments(run: &measure::Options) -> Result<ExitCode, Error> {
+    let names = measure::experiments(&run.root, run.chapter.as_deref())?;
+    if names.is_empty() {
+        println!("the chapter declares no experiments: nothing to measure");
+    }
+    for name in names {
+        println!("experiment {name}:");
+        let written = measure::experiment(run, &name)?;
+        print_written(&written.records, &written.untouched, &written.rows, &written.chapters);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Print what a rerun found: 0 when every record is as committed, 1 otherwise.
+fn print_verdict(verdict: measure::Verdict) -> ExitCode {
+    let (differences, missing) = match verdict {
+        measure::Verdict::Verified { records } => {
+            println!("verified {records} record(s): every field equals the committed record");
+            return ExitCode::SUCCESS;
+        }
+        measure::Verdict::Differs { differences, missing } => (differences, missing),
+    };
+    for d in &differences {
+        println!("{d}");
+    }
+    if missing.len() == differences.len() {
+        println!(
+            "nothing to compare with: run `cargo xtask measure` without --verify to write the records first"
+        );
+    } else {
+        println!(
+            "{} difference(s) from the committed records; the loop is not reproducing them: find out why before committing new numbers",
+            differences.len() - missing.len()
+        );
+    }
+    ExitCode::from(1)
+}
+
+/// Merge shards into the tree (see [`shard::merge`]): exit 0 when written, 1 when the
+/// shards are broken or disagree (nothing is written then).
+fn merge(opts: &shard::MergeOptions) -> Result<ExitCode, Error> {
+    let merged = shard::merge(opts).map_err(measure::MeasureError::from)?;
     println!("merged {} shard(s)", opts.shards.len());
     print_written(&merged.records, &merged.untouched, &merged.rows, &merged.chapters);
     Ok(ExitCode::SUCCESS)
 }
 
 /// Print the matrix of shards as one line of JSON, `{"include":[{"chapter": ..., "seed":
-/// ..., "tier": ..., "runner": ...}, ...]}` (see [`crate::measurement::shard::matrix`]).
-pub fn list_matrix(
-    mut opts: crate::measurement::shard::MatrixOptions,
-    root_dir: Option<PathBuf>,
-) -> Result<ExitCode, Error> {
-    opts.root = root(root_dir)?;
-    let jobs = crate::measurement::shard::matrix(&opts).map_err(|e| Error::Matrix(Box::new(e)))?;
+/// ..., "tier": ..., "runner": ...}, ...]}` (see [`shard::matrix`]).
+fn list_matrix(opts: &shard::MatrixOptions) -> Result<ExitCode, Error> {
+    let jobs = shard::matrix(opts).map_err(|e| Error::Matrix(Box::new(e)))?;
     let text = serde_json::json!({ "include": jobs }).to_string();
     let mut out = std::io::stdout().lock();
     writeln!(out, "{text}").map_err(Error::Output)?;

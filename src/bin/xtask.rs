@@ -7,10 +7,11 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 
-use chapterkit::cli;
 use chapterkit::cli::check::Format;
+use chapterkit::cli::{self, MeasureMode};
+use chapterkit::measurement::{measure, shard};
 
 /// Render and check the course's chapters.
 #[derive(Parser)]
@@ -49,71 +50,7 @@ enum Command {
     /// wall-clock ledger row (or, with --verify, compare with the committed records;
     /// with --records-out, write a shard; with --merge, merge shards into the tree; with
     /// --list-matrix, print the shards to measure as a GitHub Actions matrix).
-    Measure {
-        /// The chapter id [default: the only measured chapter].
-        chapter: Option<String>,
-        /// Run the experiment meta.yaml names NAME (`experiments:`) instead: the artifact
-        /// with its args, for its seeds; records go to measured/NAME/, no ledger row.
-        #[arg(long, value_name = "NAME",
-              conflicts_with_all = ["records_out", "merge", "list_matrix", "tier"])]
-        experiment: Option<String>,
-        /// Run every experiment meta.yaml declares for the chapter, one after another,
-        /// each for its own seeds (after a code change: measure, then this).
-        #[arg(long, conflicts_with_all = ["experiment", "seeds", "records_out", "merge", "list_matrix", "tier", "verify"])]
-        experiments: bool,
-        /// The seeds to run, comma-separated [default: 0,1,2; an experiment's own]. With --merge and
-        /// --list-matrix: the seeds every chapter needs [default, or when empty: the seeds
-        /// of its committed records, else 0,1,2].
-        #[arg(long, value_name = "N,N,...", value_parser = parse_seeds)]
-        seeds: Option<Seeds>,
-        /// Runs at a time [default: 1, so each run has every core and the ledger records
-        /// the wall time a reader sees; more finish sooner, sharing the cores]. Each job
-        /// writes a shard, and the shards are merged as with --merge.
-        #[arg(long, value_name = "N")]
-        jobs: Option<usize>,
-        /// The hardware tier the ledger row is for [default: <arch>-<cores>core]. A tier
-        /// named <arch>-<N>core must be this machine.
-        #[arg(long, value_name = "NAME")]
-        tier: Option<String>,
-        /// Rerun and compare with the committed records field by field; write nothing.
-        #[arg(long)]
-        verify: bool,
-        /// Write the records and their manifest as a shard in DIR (new or empty) instead
-        /// of the tree: DIR/shard.json and DIR/<chapter-id>/seed<N>.json.
-        #[arg(long, value_name = "DIR", conflicts_with = "verify")]
-        records_out: Option<PathBuf>,
-        /// Check that these shards agree, then write their records and ledger rows into
-        /// the tree; any disagreement writes nothing.
-        #[arg(long, value_name = "DIR", num_args = 1..,
-              conflicts_with_all = ["chapter", "jobs", "tier", "verify", "records_out", "args"])]
-        merge: Vec<PathBuf>,
-        /// With --merge: the tier whose records go to measured/ [default: the tier of the
-        /// chapter's first ledger row, else the only tier of its shards].
-        #[arg(long, value_name = "NAME", requires = "merge")]
-        records_tier: Option<String>,
-        /// Print the shards to measure, one (chapter, seed, tier) each, as the JSON of a
-        /// GitHub Actions matrix: {"include":[{"chapter","seed","tier","runner"},...]}.
-        #[arg(long, conflicts_with_all = ["chapter", "jobs", "tier", "verify", "records_out", "merge", "args"])]
-        list_matrix: bool,
-        /// With --list-matrix: the chapters, comma-separated [default, or when empty:
-        /// every measured chapter].
-        #[arg(long, value_name = "ID,ID,...", requires = "list_matrix")]
-        chapters: Option<String>,
-        /// With --list-matrix: the tiers, comma-separated [default, or when empty: the
-        /// tiers of each chapter's ledger rows].
-        #[arg(long, value_name = "NAME,NAME,...", requires = "list_matrix")]
-        tiers: Option<String>,
-        /// With --list-matrix: the runner label of each tier, TIER=LABEL,... (every tier
-        /// listed needs one).
-        #[arg(long, value_name = "TIER=LABEL,...", requires = "list_matrix")]
-        runners: Option<String>,
-        /// Repository root [default: the workspace root above the current directory].
-        #[arg(long, value_name = "DIR")]
-        root: Option<PathBuf>,
-        /// Further arguments for the artifact (after `--`).
-        #[arg(last = true, value_name = "ARGS")]
-        args: Vec<String>,
-    },
+    Measure(MeasureFlags),
     /// Print the measured chapters whose measured inputs or records differ from a revision
     /// (one id per line): the chapters CI re-measures with --verify.
     Changed {
@@ -164,6 +101,75 @@ enum Command {
     },
 }
 
+// The flags of `measure`, as clap parses them; [`measure_mode`] makes them one mode. (Not
+// a doc comment: clap would take it for the command's help.)
+#[derive(Args)]
+struct MeasureFlags {
+    /// The chapter id [default: the only measured chapter].
+    chapter: Option<String>,
+    /// Run the experiment meta.yaml names NAME (`experiments:`) instead: the artifact
+    /// with its args, for its seeds; records go to measured/NAME/, no ledger row.
+    #[arg(long, value_name = "NAME",
+          conflicts_with_all = ["records_out", "merge", "list_matrix", "tier"])]
+    experiment: Option<String>,
+    /// Run every experiment meta.yaml declares for the chapter, one after another,
+    /// each for its own seeds (after a code change: measure, then this).
+    #[arg(long, conflicts_with_all = ["experiment", "seeds", "records_out", "merge", "list_matrix", "tier", "verify"])]
+    experiments: bool,
+    /// The seeds to run, comma-separated [default: 0,1,2; an experiment's own]. With --merge and
+    /// --list-matrix: the seeds every chapter needs [default, or when empty: the seeds
+    /// of its committed records, else 0,1,2].
+    #[arg(long, value_name = "N,N,...", value_parser = parse_seeds)]
+    seeds: Option<Seeds>,
+    /// Runs at a time [default: 1, so each run has every core and the ledger records
+    /// the wall time a reader sees; more finish sooner, sharing the cores]. Each job
+    /// writes a shard, and the shards are merged as with --merge.
+    #[arg(long, value_name = "N")]
+    jobs: Option<usize>,
+    /// The hardware tier the ledger row is for [default: <arch>-<cores>core]. A tier
+    /// named <arch>-<N>core must be this machine.
+    #[arg(long, value_name = "NAME")]
+    tier: Option<String>,
+    /// Rerun and compare with the committed records field by field; write nothing.
+    #[arg(long)]
+    verify: bool,
+    /// Write the records and their manifest as a shard in DIR (new or empty) instead
+    /// of the tree: DIR/shard.json and DIR/<chapter-id>/seed<N>.json.
+    #[arg(long, value_name = "DIR", conflicts_with = "verify")]
+    records_out: Option<PathBuf>,
+    /// Check that these shards agree, then write their records and ledger rows into
+    /// the tree; any disagreement writes nothing.
+    #[arg(long, value_name = "DIR", num_args = 1..,
+          conflicts_with_all = ["chapter", "jobs", "tier", "verify", "records_out", "args"])]
+    merge: Vec<PathBuf>,
+    /// With --merge: the tier whose records go to measured/ [default: the tier of the
+    /// chapter's first ledger row, else the only tier of its shards].
+    #[arg(long, value_name = "NAME", requires = "merge")]
+    records_tier: Option<String>,
+    /// Print the shards to measure, one (chapter, seed, tier) each, as the JSON of a
+    /// GitHub Actions matrix: {"include":[{"chapter","seed","tier","runner"},...]}.
+    #[arg(long, conflicts_with_all = ["chapter", "jobs", "tier", "verify", "records_out", "merge", "args"])]
+    list_matrix: bool,
+    /// With --list-matrix: the chapters, comma-separated [default, or when empty:
+    /// every measured chapter].
+    #[arg(long, value_name = "ID,ID,...", requires = "list_matrix")]
+    chapters: Option<String>,
+    /// With --list-matrix: the tiers, comma-separated [default, or when empty: the
+    /// tiers of each chapter's ledger rows].
+    #[arg(long, value_name = "NAME,NAME,...", requires = "list_matrix")]
+    tiers: Option<String>,
+    /// With --list-matrix: the runner label of each tier, TIER=LABEL,... (every tier
+    /// listed needs one).
+    #[arg(long, value_name = "TIER=LABEL,...", requires = "list_matrix")]
+    runners: Option<String>,
+    /// Repository root [default: the workspace root above the current directory].
+    #[arg(long, value_name = "DIR")]
+    root: Option<PathBuf>,
+    /// Further arguments for the artifact (after `--`).
+    #[arg(last = true, value_name = "ARGS")]
+    args: Vec<String>,
+}
+
 /// The seeds, parsed (empty when the text is empty).
 #[derive(Clone, Debug)]
 struct Seeds(Vec<u64>);
@@ -172,7 +178,7 @@ fn parse_seeds(text: &str) -> Result<Seeds, String> {
     if text.trim().is_empty() {
         return Ok(Seeds(Vec::new()));
     }
-    chapterkit::measurement::measure::parse_seeds(text).map(Seeds)
+    measure::parse_seeds(text).map(Seeds)
 }
 
 /// `a,b` → `["a", "b"]`; an empty text is no list.
@@ -204,69 +210,58 @@ fn run() -> Result<ExitCode, cli::Error> {
             chapterkit::cli::new::NewChapter { root: PathBuf::new(), dir, id, title },
             root,
         ),
-        Command::Measure {
-            chapter,
-            experiment,
-            experiments,
-            seeds,
-            jobs,
-            tier,
-            verify,
-            records_out,
-            merge,
-            records_tier,
-            list_matrix,
-            chapters,
-            tiers,
-            runners,
-            root,
-            args,
-        } => {
-            // Empty means each chapter's default.
-            let needed = seeds.clone().map(|s| s.0).filter(|s| !s.is_empty());
-            if list_matrix {
-                let runners = match runners {
-                    Some(text) => Some(
-                        chapterkit::measurement::shard::parse_runners(&text)
-                            .map_err(|e| usage(&format!("--runners: {e}")))?,
-                    ),
-                    None => None,
-                };
-                let opts = chapterkit::measurement::shard::MatrixOptions {
-                    root: PathBuf::new(),
-                    chapters: list(chapters),
-                    seeds: needed,
-                    tiers: list(tiers),
-                    runners,
-                };
-                return cli::list_matrix(opts, root);
-            }
-            if !merge.is_empty() {
-                let opts = chapterkit::measurement::shard::MergeOptions {
-                    root: PathBuf::new(),
-                    shards: merge,
-                    seeds: needed,
-                    records_tier,
-                };
-                return cli::merge(opts, root);
-            }
-            // An experiment's seeds are its own unless given.
-            let default_seeds = if experiment.is_some() { vec![] } else { vec![0, 1, 2] };
-            let opts = chapterkit::measurement::measure::Options {
-                root: PathBuf::new(),
-                chapter,
-                experiment,
-                jobs: jobs.unwrap_or(1),
-                seeds: seeds.map_or(default_seeds, |s| s.0),
-                tier,
-                verify,
-                records_out,
-                args,
-            };
-            if experiments {
-                return cli::measure_experiments(opts, root);
-            }
-            cli::measure(opts, root)
-        }
+        Command::Measure(flags) => cli::measure(measure_mode(flags)?),
     }
+}
+
+/// The one mode `measure`'s flags ask for. clap has refused every combination the README
+/// does not document (each flag's `conflicts_with`), so the first mode a flag names is the
+/// mode.
+fn measure_mode(flags: MeasureFlags) -> Result<MeasureMode, cli::Error> {
+    let root = cli::root(flags.root)?;
+    // With --merge and --list-matrix, empty seeds are each chapter's default.
+    let needed = flags.seeds.clone().map(|s| s.0).filter(|s| !s.is_empty());
+    if flags.list_matrix {
+        let runners = flags.runners.map(|text| shard::parse_runners(&text)).transpose();
+        return Ok(MeasureMode::Matrix(shard::MatrixOptions {
+            root,
+            chapters: list(flags.chapters),
+            seeds: needed,
+            tiers: list(flags.tiers),
+            runners: runners.map_err(|e| usage(&format!("--runners: {e}")))?,
+        }));
+    }
+    if !flags.merge.is_empty() {
+        return Ok(MeasureMode::Merge(shard::MergeOptions {
+            root,
+            shards: flags.merge,
+            seeds: needed,
+            records_tier: flags.records_tier,
+        }));
+    }
+    let seeds = flags.seeds.map(|s| s.0);
+    let run = |seeds: Vec<u64>| measure::Options {
+        root,
+        chapter: flags.chapter,
+        seeds,
+        jobs: flags.jobs.unwrap_or(1),
+        args: flags.args,
+    };
+    // An experiment's seeds are its own unless given; the chapter's are 0,1,2.
+    let chapter_seeds = || seeds.clone().unwrap_or_else(|| shard::DEFAULT_SEEDS.to_vec());
+    let tier = flags.tier;
+    Ok(match (flags.experiments, flags.experiment, flags.verify, flags.records_out) {
+        (true, ..) => MeasureMode::Experiments { run: run(Vec::new()) },
+        (false, Some(name), false, _) => {
+            MeasureMode::Experiment { run: run(seeds.unwrap_or_default()), name }
+        }
+        (false, Some(name), true, _) => {
+            MeasureMode::VerifyExperiment { run: run(seeds.unwrap_or_default()), name }
+        }
+        (false, None, true, _) => MeasureMode::Verify { run: run(chapter_seeds()), tier },
+        (false, None, false, Some(dir)) => {
+            MeasureMode::Shard { run: run(chapter_seeds()), tier, dir }
+        }
+        (false, None, false, None) => MeasureMode::Record { run: run(chapter_seeds()), tier },
+    })
 }

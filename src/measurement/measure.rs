@@ -1,5 +1,8 @@
 //! `cargo xtask measure`: rerun the chapter's loop and record what it measured.
 //!
+//! Every run of the chapter's artifact, its own ([`Which::Chapter`]) or an experiment's,
+//! goes the same way:
+//!
 //! 1. Compute the code fingerprint's inputs ([`code::inputs`]) and check the ledger can be
 //!    updated.
 //! 2. Build the artifact in release mode (`cargo build --release -p PKG --bin BIN`), copy
@@ -8,17 +11,17 @@
 //! 3. Run it once per seed (`BIN --seed N --out DIR`), up to `jobs` at a time, each with
 //!    `RAYON_NUM_THREADS` = cores / jobs so the runs share the machine's cores; a progress
 //!    display on stderr.
-//! 4. Check the code did not change while it ran, then make the records. With
-//!    `records_out`, write them as a shard there ([`shard::write`]) and touch nothing in
-//!    the tree. Otherwise write them as shards (one per job) in the run's directory under
-//!    `target/measure/` and merge those ([`shard::merge`]: every `measured/seed<N>.json`
-//!    and this tier's row of `chapter/wallclock.csv`, atomically), the path the CI
-//!    matrix's merge takes. With `verify`, compare the fresh records with the committed
-//!    ones field by field instead, and write nothing.
+//! 4. Check the code did not change while it ran, then make the records.
+//!
+//! What becomes of the records is the entry point's: [`record`] writes them as shards
+//! (one per job) in the run's directory under `target/measure/` and merges those
+//! ([`shard::merge`]: every `measured/seed<N>.json` and this tier's row of
+//! `chapter/wallclock.csv`, atomically), the path the CI matrix's merge takes;
+//! [`record_as_shard`] writes them as one shard ([`shard::write`]) and touches nothing in
+//! the tree; [`experiment`] writes an experiment's into `measured/<name>/`; [`verify`]
+//! compares them with the committed ones field by field, and writes nothing.
 //!
 //! A failed or interrupted run writes nothing: the committed records stay as they are.
-//!
-//! Entry point: [`run`].
 
 use crate::located::LineError;
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
@@ -39,57 +42,87 @@ use crate::tree::chapter::Chapter;
 use crate::tree::chapter::ReadError;
 use crate::tree::load;
 
-/// What to measure, and how.
+/// A run of the chapter's artifact: which chapter, which seeds, how.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Options {
     /// The repository root.
     pub root: PathBuf,
     /// The chapter id; `None` measures the only measured chapter there is.
     pub chapter: Option<String>,
-    /// The experiment of the chapter's meta.yaml to run instead of its default run: its
-    /// records go to `measured/<name>/`, and no ledger row is written.
-    pub experiment: Option<String>,
-    /// The seeds to run (empty with `experiment`: the experiment's).
+    /// The seeds to run; for an experiment, empty is the experiment's own.
     pub seeds: Vec<u64>,
     /// How many runs at a time.
     pub jobs: usize,
-    /// The ledger tier; `None` is [`ledger::default_tier`].
-    pub tier: Option<String>,
-    /// Compare with the committed records instead of writing.
-    pub verify: bool,
-    /// Write the records as a shard in this directory instead of the tree.
-    pub records_out: Option<PathBuf>,
-    /// Further arguments for the artifact (after `--`).
+    /// Further arguments for the artifact (after `--`; after an experiment's own).
     pub args: Vec<String>,
 }
 
-/// What a measure run did.
+/// Which of the chapter's runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Which<'a> {
+    /// The chapter's own: its records are `measured/seed<N>.json`, and the default seed's
+    /// record keeps the files meta.yaml's `keep:` names.
+    Chapter,
+    /// The experiment of meta.yaml's `experiments:` of this name: its args before the
+    /// given ones, its seeds unless seeds are given; its records are
+    /// `measured/<name>/seed<N>.json`, with no ledger row and no kept files.
+    Experiment(&'a str),
+}
+
+/// The ledger tier of a run on this machine.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Tier(String);
+
+impl Tier {
+    /// `given`, or [`ledger::default_tier`]; a tier named after a machine
+    /// (`<arch>-<N>core`) must be this one, so a row never names hardware it was not
+    /// measured on.
+    pub fn here(given: Option<&str>) -> Result<Tier, MeasureError> {
+        let tier = given.map_or_else(ledger::default_tier, str::to_string);
+        if !ledger::is_tier(&tier) {
+            return Err(MeasureError::Usage(format!("`{tier}` cannot be a tier name")));
+        }
+        if let Some((arch, n)) = ledger::tier_machine(&tier) {
+            if arch != std::env::consts::ARCH || n != cores() as u64 {
+                return Err(MeasureError::Usage(format!(
+                    "tier `{tier}` is for {arch} machines with {n} cores, and this one is {} with {}: measure that tier on its hardware, or pass --tier {}",
+                    std::env::consts::ARCH,
+                    cores(),
+                    ledger::default_tier()
+                )));
+            }
+        }
+        Ok(Tier(tier))
+    }
+
+    /// Its name.
+    pub fn name(&self) -> &str {
+        &self.0
+    }
+}
+
+/// What a run wrote into the tree.
 #[derive(Debug, Clone, PartialEq)]
-pub enum Outcome {
-    /// The records and the ledger rows were written.
-    Written {
-        /// The records, relative to the root.
-        records: Vec<PathBuf>,
-        /// Records of other seeds that were not rerun (the gate reports them if stale).
-        untouched: Vec<PathBuf>,
-        /// The ledger rows.
-        rows: Vec<Row>,
-        /// The chapters written.
-        chapters: Vec<String>,
-    },
-    /// `records_out`: the shard was written.
-    Sharded {
-        /// The shard directory.
-        dir: PathBuf,
-        /// Its manifest.
-        manifest: Manifest,
-    },
-    /// `verify`: every fresh record equals the committed one.
+pub struct Written {
+    /// The records, relative to the root.
+    pub records: Vec<PathBuf>,
+    /// Records of other seeds that were not rerun (the gate reports them if stale).
+    pub untouched: Vec<PathBuf>,
+    /// The ledger rows.
+    pub rows: Vec<Row>,
+    /// The chapters written.
+    pub chapters: Vec<String>,
+}
+
+/// What a rerun found, compared with the committed records.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Verdict {
+    /// Every fresh record equals the committed one.
     Verified {
         /// How many records were compared.
         records: usize,
     },
-    /// `verify`: some fields differ.
+    /// Some fields differ.
     Differs {
         /// One line per difference: `seed0: metrics.points[2].k: committed 43, now 44`.
         differences: Vec<String>,
@@ -143,6 +176,10 @@ pub enum MeasureError {
     /// `cargo build` failed, or did not say where the binary is.
     #[error("building the artifact failed: {0}; fix the build (`cargo build --release -p PACKAGE`), then run `cargo xtask measure` again")]
     Build(String),
+    /// What the build read cannot be told from the files cargo and rustc wrote (another
+    /// build into the same target directory may have replaced them meanwhile).
+    #[error("cannot tell what the build read: {0}; when no other build shares the target directory, run `cargo xtask measure` again")]
+    BuildReads(String),
     /// A program could not be started.
     #[error("cannot run `{program}`: {source}; check that it is installed and on PATH")]
     Spawn {
@@ -444,8 +481,8 @@ fn dep_info_files(
     let profile = shared.parent().and_then(|d| d.strip_prefix(&layout.target_dir).ok());
     let deps = profile.map(|p| layout.build_dir.join(p).join("deps"));
     let Some(unit) = deps.as_deref().and_then(|d| cargo::binary_unit(d, &crate_name, bytes)) else {
-        return Err(MeasureError::Build(format!(
-            "no unit under {} is the binary cargo reported at {} (another build may have replaced it meanwhile); run `cargo xtask measure` again",
+        return Err(MeasureError::BuildReads(format!(
+            "no unit under {} is the binary cargo reported at {}",
             layout.build_dir.display(),
             shared.display()
         )));
@@ -456,8 +493,8 @@ fn dep_info_files(
     for (name, outputs) in units {
         let Some(d) = outputs.iter().find_map(|f| cargo::unit_dep_info(name, f)) else {
             let outputs: Vec<String> = outputs.iter().map(|f| f.display().to_string()).collect();
-            return Err(MeasureError::Build(format!(
-                "cannot tell where rustc wrote the dep-info of `{name}` (cargo reported {})",
+            return Err(MeasureError::BuildReads(format!(
+                "no dep-info of `{name}` is named beside what cargo reported ({})",
                 outputs.join(", ")
             )));
         };
@@ -492,15 +529,12 @@ fn build_reads(
     };
     for d in dep_infos {
         let text = std::fs::read_to_string(d).map_err(|e| {
-            MeasureError::Build(format!("cargo wrote no dep-info at {} ({e})", d.display()))
+            MeasureError::BuildReads(format!("rustc wrote no dep-info at {} ({e})", d.display()))
         })?;
         let files = compiled::dep_info(&text);
         // rustc lists at least the crate root: an empty file is one being rewritten.
         if files.is_empty() {
-            return Err(MeasureError::Build(format!(
-                "{} lists no file (another build may be writing it); run `cargo xtask measure` again",
-                d.display()
-            )));
+            return Err(MeasureError::BuildReads(format!("{} lists no file", d.display())));
         }
         // rustc runs in the workspace root, and writes the paths under it relative to it.
         files.into_iter().for_each(|f| take(layout.workspace_root.join(f)));
@@ -593,80 +627,44 @@ impl Runner {
     }
 }
 
-/// Run every seed, `jobs` at a time. Stops (killing the other runs) at the first
-/// failure.
+/// The seeds of one run, each run with the artifact's arguments `args`, `jobs` at a time.
+struct Batch<'a> {
+    seeds: &'a [u64],
+    args: &'a [String],
+    jobs: usize,
+}
+
+/// Run every seed of `batch`. Stops (killing the other runs) at the first failure.
 fn run_seeds(
     runner: &Runner,
-    opts: &Options,
+    batch: &Batch,
     run_dir: &Path,
     progress: &mut Progress,
 ) -> Result<BTreeMap<u64, Ran>, MeasureError> {
-    let threads = (cores() / opts.jobs).max(1);
-    let mut pending: VecDeque<u64> = opts.seeds.iter().copied().collect();
+    let threads = (cores() / batch.jobs).max(1);
+    let mut pending: VecDeque<u64> = batch.seeds.iter().copied().collect();
     let mut running: Vec<Running> = Vec::new();
     let mut done: BTreeMap<u64, Ran> = BTreeMap::new();
-    let total = opts.seeds.len();
+    let total = batch.seeds.len();
     let mut last_draw = Instant::now() - Duration::from_secs(1);
-    let kill_all = |running: &mut Vec<Running>| {
-        for r in running.iter_mut() {
-            let _ = r.child.kill();
-            let _ = r.child.wait();
-        }
-    };
     loop {
-        while running.len() < opts.jobs {
+        while running.len() < batch.jobs {
             let Some(seed) = pending.pop_front() else { break };
-            let dir = run_dir.join(format!("seed{seed}"));
-            std::fs::create_dir_all(&dir).map_err(io(&dir))?;
-            let stdout = std::fs::File::create(dir.join("stdout.log")).map_err(io(&dir))?;
-            let stderr = std::fs::File::create(dir.join("stderr.log")).map_err(io(&dir))?;
-            let out_dir = dir.join("out");
-            std::fs::create_dir_all(&out_dir).map_err(io(&out_dir))?;
-            let mut command = runner.command(seed, &out_dir);
-            command
-                .args(&opts.args)
-                .env("RAYON_NUM_THREADS", threads.to_string())
-                .stdin(Stdio::null())
-                .stdout(stdout)
-                .stderr(stderr);
-            let child = command.spawn().map_err(|source| {
-                kill_all(&mut running);
-                MeasureError::Spawn { program: runner.program(), source }
-            })?;
+            let started = start_seed(runner, seed, batch.args, threads, run_dir);
+            let r = started.inspect_err(|_| kill_all(&mut running))?;
             progress.line(&format!(
                 "seed {seed}: started (pid {}, RAYON_NUM_THREADS={threads})",
-                child.id()
+                r.child.id()
             ));
-            running.push(Running { seed, child, started: Instant::now(), dir });
+            running.push(r);
         }
         if running.is_empty() {
             break;
         }
-        let mut i = 0;
-        while i < running.len() {
-            let status = running[i].child.try_wait().map_err(io(&running[i].dir))?;
-            let Some(status) = status else {
-                i += 1;
-                continue;
-            };
-            let r = running.swap_remove(i);
-            let wall_seconds = r.started.elapsed().as_secs_f64();
-            if !status.success() {
-                kill_all(&mut running);
-                progress.finish();
-                return Err(MeasureError::Run {
-                    seed: r.seed,
-                    status: describe(status),
-                    tail: tail(&r.dir.join("stderr.log"), 15),
-                    logs: r.dir.clone(),
-                });
-            }
-            progress.line(&format!(
-                "seed {}: done in {wall_seconds:.1} s ({}/{total})",
-                r.seed,
-                done.len() + 1
-            ));
-            done.insert(r.seed, Ran { dir: r.dir.join("out"), wall_seconds });
+        if let Err(e) = reap(&mut running, &mut done, total, progress) {
+            kill_all(&mut running);
+            progress.finish();
+            return Err(e);
         }
         if last_draw.elapsed() >= Duration::from_secs(1) && !running.is_empty() {
             let now: Vec<String> = running
@@ -685,6 +683,74 @@ fn run_seeds(
     }
     progress.finish();
     Ok(done)
+}
+
+/// Start the run of `seed`: its stdout and stderr logged in its directory under `run_dir`,
+/// its output in `out/` there.
+fn start_seed(
+    runner: &Runner,
+    seed: u64,
+    args: &[String],
+    threads: usize,
+    run_dir: &Path,
+) -> Result<Running, MeasureError> {
+    let dir = run_dir.join(format!("seed{seed}"));
+    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+    let stdout = std::fs::File::create(dir.join("stdout.log")).map_err(io(&dir))?;
+    let stderr = std::fs::File::create(dir.join("stderr.log")).map_err(io(&dir))?;
+    let out_dir = dir.join("out");
+    std::fs::create_dir_all(&out_dir).map_err(io(&out_dir))?;
+    let mut command = runner.command(seed, &out_dir);
+    command
+        .args(args)
+        .env("RAYON_NUM_THREADS", threads.to_string())
+        .stdin(Stdio::null())
+        .stdout(stdout)
+        .stderr(stderr);
+    let child = command
+        .spawn()
+        .map_err(|source| MeasureError::Spawn { program: runner.program(), source })?;
+    Ok(Running { seed, child, started: Instant::now(), dir })
+}
+
+/// Move the runs that ended from `running` into `done`; a failed one is the error.
+fn reap(
+    running: &mut Vec<Running>,
+    done: &mut BTreeMap<u64, Ran>,
+    total: usize,
+    progress: &mut Progress,
+) -> Result<(), MeasureError> {
+    let mut i = 0;
+    while i < running.len() {
+        let Some(status) = running[i].child.try_wait().map_err(io(&running[i].dir))? else {
+            i += 1;
+            continue;
+        };
+        let r = running.swap_remove(i);
+        let wall_seconds = r.started.elapsed().as_secs_f64();
+        if !status.success() {
+            return Err(MeasureError::Run {
+                seed: r.seed,
+                status: describe(status),
+                tail: tail(&r.dir.join("stderr.log"), 15),
+                logs: r.dir.clone(),
+            });
+        }
+        progress.line(&format!(
+            "seed {}: done in {wall_seconds:.1} s ({}/{total})",
+            r.seed,
+            done.len() + 1
+        ));
+        done.insert(r.seed, Ran { dir: r.dir.join("out"), wall_seconds });
+    }
+    Ok(())
+}
+
+fn kill_all(running: &mut [Running]) {
+    for r in running.iter_mut() {
+        let _ = r.child.kill();
+        let _ = r.child.wait();
+    }
 }
 
 /// What the machine and the tree are.
@@ -793,25 +859,231 @@ fn diff(path: &str, a: &Value, b: &Value, out: &mut Vec<String>) {
     }
 }
 
-/// The experiments meta.yaml declares for the chapter `chapter` names (as [`run`] picks
-/// it), by name.
+/// The experiments meta.yaml declares for the chapter `chapter` names (the one a run of
+/// `chapter` measures), by name.
 pub fn experiments(root: &Path, chapter: Option<&str>) -> Result<Vec<String>, MeasureError> {
     let root = root.canonicalize().map_err(io(root))?;
     Ok(pick(&root, chapter)?.meta.experiments.into_keys().collect())
 }
 
-/// Measure the chapter `opts` names.
-pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
+/// Measure the chapter's own run, then write its records and `tier`'s ledger row into
+/// the tree the way the CI matrix does: each job's seeds become a shard in the run's
+/// directory, and the shards are merged ([`shard::merge`]).
+pub fn record(opts: &Options, tier: &Tier) -> Result<Written, MeasureError> {
+    let mut fresh = measure(opts, Which::Chapter, "measuring")?;
+    let n = opts.jobs.min(fresh.records.len()).max(1);
+    let mut dirs = Vec::new();
+    for k in 0..n {
+        let part: BTreeMap<u64, Record> = fresh
+            .records
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| i % n == k)
+            .map(|(_, (seed, r))| (*seed, r.clone()))
+            .collect();
+        let dir = fresh.run_dir.join("shards").join(format!("shard{k}"));
+        write_shard(&fresh, &dir, tier, &part)?;
+        dirs.push(dir);
+    }
+    fresh.progress.line(&format!("merging {n} shard(s) into the tree"));
+    let merged = shard::merge(&MergeOptions {
+        root: fresh.root.clone(),
+        shards: dirs,
+        seeds: Some(fresh.seeds.clone()),
+        records_tier: Some(tier.name().to_string()),
+    })?;
+    // (The kept files came into the tree with their record, from its shard.)
+    fresh.finish();
+    Ok(Written {
+        records: merged.records,
+        untouched: merged.untouched,
+        rows: merged.rows,
+        chapters: merged.chapters,
+    })
+}
+
+/// Measure the chapter's own run, then write its records as the shard `dir` of `tier`
+/// ([`shard::write`]); nothing in the tree.
+pub fn record_as_shard(opts: &Options, tier: &Tier, dir: &Path) -> Result<Manifest, MeasureError> {
+    // Refused before the run rather than after it (the write checks again).
+    shard::check_empty(dir)?;
+    let fresh = measure(opts, Which::Chapter, "measuring")?;
+    let manifest = write_shard(&fresh, dir, tier, &fresh.records)?;
+    fresh.finish();
+    Ok(manifest)
+}
+
+/// `records` of `fresh` as the shard `dir` of `tier`, with the files the default seed's
+/// record keeps.
+fn write_shard(
+    fresh: &Fresh,
+    dir: &Path,
+    tier: &Tier,
+    records: &BTreeMap<u64, Record>,
+) -> Result<Manifest, MeasureError> {
+    let manifest = shard::write(dir, tier.name(), records)?;
+    let default_seed = fresh.chapter.meta.default_seed.unwrap_or(0);
+    if let (Some(record), Some(r)) = (records.get(&default_seed), fresh.ran.get(&default_seed)) {
+        shard::write_kept(dir, fresh.chapter.id(), &r.dir, &record.provenance.kept)?;
+    }
+    Ok(manifest)
+}
+
+/// Measure the experiment `name`, then write its records into `measured/<name>/`, each
+/// atomically once every run has succeeded; the chapter's own records and the ledger are
+/// not touched.
+pub fn experiment(opts: &Options, name: &str) -> Result<Written, MeasureError> {
+    let fresh = measure(opts, Which::Experiment(name), "measuring")?;
+    let chapter = &fresh.chapter;
+    let mut written = Vec::new();
+    for (seed, record) in &fresh.records {
+        let rel = chapter.dir.join(measured::experiment_key_of(name, *seed));
+        let path = fresh.root.join(&rel);
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).map_err(io(dir))?;
+        }
+        crate::atomic::write(&path, record.to_json().as_bytes()).map_err(io(&path))?;
+        written.push(rel);
+    }
+    let untouched = measured::load_experiment(chapter, name)
+        .map_err(io(&chapter.dir))?
+        .into_iter()
+        .filter(|r| !fresh.records.contains_key(&r.seed))
+        .map(|r| r.repo_path)
+        .collect();
+    let chapters = vec![chapter.id().to_string()];
+    fresh.finish();
+    Ok(Written { records: written, untouched, rows: Vec::new(), chapters })
+}
+
+/// Rerun `which` and compare each fresh record with the committed one field by field
+/// (`metrics`, the code fingerprint and the kept files; not dates or wall times). Nothing
+/// is written.
+pub fn verify(opts: &Options, which: Which) -> Result<Verdict, MeasureError> {
+    let fresh = measure(opts, which, "verifying")?;
+    let mut differences = Vec::new();
+    let mut missing = Vec::new();
+    for (&seed, record) in &fresh.records {
+        let key = match which {
+            Which::Chapter => measured::key_of(seed),
+            Which::Experiment(name) => measured::experiment_key_of(name, seed),
+        };
+        let rel = fresh.chapter.dir.join(key);
+        let Ok(bytes) = std::fs::read(fresh.root.join(&rel)) else {
+            differences.push(format!("seed{seed}: there is no committed {}", rel.display()));
+            missing.push(seed);
+            continue;
+        };
+        differences.extend(compare(&bytes, &rel, fresh.chapter.id(), record));
+    }
+    let records = fresh.records.len();
+    fresh.finish();
+    Ok(if differences.is_empty() {
+        Verdict::Verified { records }
+    } else {
+        Verdict::Differs { differences, missing }
+    })
+}
+
+/// The committed record `bytes` (the file `rel`) compared with the `fresh` one of its
+/// chapter `id`: one line per difference, each naming the seed.
+fn compare(bytes: &[u8], rel: &Path, id: &str, fresh: &Record) -> Vec<String> {
+    let seed = fresh.seed;
+    let committed = match measured::parse(bytes, id, seed) {
+        Ok(committed) => committed,
+        Err(LineError { line, message }) => {
+            return vec![format!("seed{seed}: {}:{line}: {message}", rel.display())]
+        }
+    };
+    let mut out = Vec::new();
+    diff("metrics", &committed.metrics, &fresh.metrics, &mut out);
+    let code = |r: &Record| serde_json::to_value(&r.provenance.code).unwrap_or(Value::Null);
+    diff("provenance.code", &code(&committed), &code(fresh), &mut out);
+    let kept = |r: &Record| serde_json::json!(r.provenance.kept);
+    diff("provenance.kept", &kept(&committed), &kept(fresh), &mut out);
+    out.into_iter().map(|d| format!("seed{seed}: {d}")).collect()
+}
+
+/// A finished run: every seed ran, the code did not change meanwhile, and each seed's
+/// record is made. Nothing is written yet.
+struct Fresh {
+    root: PathBuf,
+    chapter: Chapter,
+    /// The seeds it ran.
+    seeds: Vec<u64>,
+    records: BTreeMap<u64, Record>,
+    /// Each seed's run (its output directory holds the files its record keeps).
+    ran: BTreeMap<u64, Ran>,
+    /// The run's directory under `target/measure/`: the binary, each seed's logs and
+    /// output, shards.
+    run_dir: PathBuf,
+    progress: Progress,
+}
+
+impl Fresh {
+    /// The records are written: the run's directory goes.
+    fn finish(self) {
+        let _ = std::fs::remove_dir_all(&self.run_dir);
+    }
+}
+
+/// Run `which` of the chapter `opts` names (see the module docs): every check, the build,
+/// each seed's run, and its record. `verb` says what for, on the progress display.
+fn measure(opts: &Options, which: Which, verb: &str) -> Result<Fresh, MeasureError> {
     if opts.jobs == 0 {
         return Err(MeasureError::Usage("--jobs must be at least 1".to_string()));
     }
     let root = opts.root.canonicalize().map_err(io(&opts.root))?;
     let chapter = pick(&root, opts.chapter.as_deref())?;
-    // An experiment: its args before any given after `--`, its seeds unless given.
-    let resolved;
-    let opts = match &opts.experiment {
-        None => opts,
-        Some(name) => {
+    let (seeds, args) = seeds_and_args(&chapter, opts, which)?;
+    let inputs = code::inputs(&chapter)?;
+    let ledger = ledger::load(&root).map_err(io(Path::new(ledger::LEDGER_FILE)))?;
+    if let Some(p) = ledger.problems.iter().find(|p| p.chapter.is_none()) {
+        return Err(MeasureError::Ledger { line: p.line, message: p.message.clone() });
+    }
+    let machine = machine(&root, &inputs);
+
+    let mut progress = Progress::new();
+    progress.line(&format!(
+        "{verb} {}: seeds {} on {} core(s), {} at a time",
+        chapter.id(),
+        seeds.iter().map(u64::to_string).collect::<Vec<_>>().join(","),
+        cores(),
+        opts.jobs
+    ));
+    let run_dir = root.join("target").join("measure");
+    let run_dir = run_dir.join(format!("{}-{}", chapter.id(), std::process::id()));
+    let (runner, walked, inputs) = runner(&root, &chapter, inputs, &run_dir, &mut progress)?;
+    let batch = Batch { seeds: &seeds, args: &args, jobs: opts.jobs };
+    let ran = run_seeds(&runner, &batch, &run_dir, &mut progress)?;
+    check_unchanged(&chapter, &walked)?;
+    let default_seed = chapter.meta.default_seed.unwrap_or(0);
+    let mut records = BTreeMap::new();
+    for (&seed, r) in &ran {
+        let mut record = record_of(&chapter, &inputs, &machine, (seed, r), &args)?;
+        if seed == default_seed && which == Which::Chapter {
+            record.provenance.kept = crate::measurement::kept::collect(&chapter, &r.dir)
+                .map_err(|e| MeasureError::Output { seed, message: e.message })?;
+        }
+        measured::check_metrics(&record.metrics).map_err(|message| MeasureError::Output {
+            seed,
+            message: format!("metrics.json cannot be a record: {message}"),
+        })?;
+        records.insert(seed, record);
+    }
+    Ok(Fresh { root, chapter, seeds, records, ran, run_dir, progress })
+}
+
+/// The seeds and the artifact's arguments of `which`: an experiment's args before the
+/// given ones, and its seeds unless seeds are given.
+fn seeds_and_args(
+    chapter: &Chapter,
+    opts: &Options,
+    which: Which,
+) -> Result<(Vec<u64>, Vec<String>), MeasureError> {
+    let (seeds, args) = match which {
+        Which::Chapter => (opts.seeds.clone(), opts.args.clone()),
+        Which::Experiment(name) => {
             let Some(experiment) = chapter.meta.experiments.get(name) else {
                 let known: Vec<&str> =
                     chapter.meta.experiments.keys().map(String::as_str).collect();
@@ -822,284 +1094,110 @@ pub fn run(opts: &Options) -> Result<Outcome, MeasureError> {
                     chapter.meta_path().display()
                 )));
             };
-            if opts.records_out.is_some() {
-                return Err(MeasureError::Usage(
-                    "an experiment's records are written into the tree; --records-out is for the chapter's own runs".to_string(),
-                ));
-            }
             let seeds =
                 if opts.seeds.is_empty() { experiment.seeds.clone() } else { opts.seeds.clone() };
-            let args = experiment.args.iter().chain(&opts.args).cloned().collect();
-            resolved = Options { seeds, args, ..opts.clone() };
-            &resolved
+            (seeds, experiment.args.iter().chain(&opts.args).cloned().collect())
         }
     };
-    if opts.seeds.is_empty() {
+    if seeds.is_empty() {
         return Err(MeasureError::Usage("give at least one seed: --seeds 0,1,2".to_string()));
     }
-    let id = chapter.id().to_string();
-    let inputs = code::inputs(&chapter)?;
-    let tier = opts.tier.clone().unwrap_or_else(ledger::default_tier);
-    if !ledger::is_tier(&tier) {
-        return Err(MeasureError::Usage(format!("`{tier}` cannot be a tier name")));
-    }
-    if let Some((arch, n)) = ledger::tier_machine(&tier) {
-        if arch != std::env::consts::ARCH || n != cores() as u64 {
-            return Err(MeasureError::Usage(format!(
-                "tier `{tier}` is for {arch} machines with {n} cores, and this one is {} with {}: measure that tier on its hardware, or pass --tier {}",
-                std::env::consts::ARCH,
-                cores(),
-                ledger::default_tier()
-            )));
-        }
-    }
-    if let Some(dir) = &opts.records_out {
-        if opts.verify {
-            return Err(MeasureError::Usage(
-                "--verify writes nothing; it cannot be given with --records-out".to_string(),
-            ));
-        }
-        shard::check_empty(dir)?;
-    }
-    let ledger = ledger::load(&root).map_err(io(Path::new(ledger::LEDGER_FILE)))?;
-    if let Some(p) = ledger.problems.iter().find(|p| p.chapter.is_none()) {
-        return Err(MeasureError::Ledger { line: p.line, message: p.message.clone() });
-    }
-    let machine = machine(&root, &inputs);
-
-    let mut progress = Progress::new();
-    let what = if opts.verify { "verifying" } else { "measuring" };
-    progress.line(&format!(
-        "{what} {id}: seeds {} on {} core(s), {} at a time",
-        opts.seeds.iter().map(u64::to_string).collect::<Vec<_>>().join(","),
-        cores(),
-        opts.jobs
-    ));
-    let run_dir = root.join("target").join("measure").join(format!("{id}-{}", std::process::id()));
-    let (runner, walked, inputs) = match &inputs.command {
-        Some(argv) => {
-            (Runner::Command { argv: argv.clone(), dir: chapter.abs_dir() }, inputs.clone(), inputs)
-        }
-        None => {
-            refuse_build_environment()?;
-            let built = build(&root, &inputs, &run_dir, &mut progress)?;
-            // The build may have brought Cargo.lock up to date: the inputs are read again.
-            let walked = code::inputs(&chapter)?;
-            let inputs = walked.clone().with_build_reads(&root, &built.reads)?;
-            (Runner::Binary(built.exe), walked, inputs)
-        }
-    };
-    let ran = run_seeds(&runner, opts, &run_dir, &mut progress)?;
-
-    // The code must be what it was when the run started.
-    let after = code::inputs(&chapter)?;
-    if after != walked {
-        let was = walked.fingerprint("");
-        let changes: Vec<String> =
-            was.changes(&after.fingerprint("")).iter().map(ToString::to_string).collect();
-        return Err(MeasureError::Changed(changes.join("; ")));
-    }
-
-    // The records.
-    let mut command_prefix = format!("cargo run --release -p {}", inputs.package);
-    if inputs.bin != inputs.package {
-        command_prefix.push_str(&format!(" --bin {}", inputs.bin));
-    }
-    command_prefix.push_str(" --");
-    let default_seed = chapter.meta.default_seed.unwrap_or(0);
-    let mut records: BTreeMap<u64, Record> = BTreeMap::new();
-    for (&seed, r) in &ran {
-        let metrics = read_json(&r.dir.join("metrics.json"), seed)?;
-        let timings = match inputs.command {
-            // timings.json is optional for an artifact of any language.
-            Some(_) if !r.dir.join("timings.json").exists() => Value::Object(Default::default()),
-            _ => read_json(&r.dir.join("timings.json"), seed)?,
-        };
-        let Some(config) = metrics.get("config") else {
-            return Err(MeasureError::Output {
-                seed,
-                message: "metrics.json has no `config`".to_string(),
-            });
-        };
-        if config.get("seed").is_some_and(|s| s.as_u64() != Some(seed)) {
-            return Err(MeasureError::Output {
-                seed,
-                message: format!("metrics.json says it ran seed {}", config["seed"]),
-            });
-        }
-        let mut command = match &inputs.command {
-            Some(argv) => format!(
-                "cd {} && {}",
-                chapter.dir.display(),
-                argv.iter()
-                    .map(|a| a.replace("{seed}", &seed.to_string()))
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            ),
-            None => format!("{command_prefix} --seed {seed}"),
-        };
-        for a in &opts.args {
-            command.push(' ');
-            command.push_str(a);
-        }
-        let record = Record {
-            schema: SCHEMA,
-            chapter: id.clone(),
-            seed,
-            provenance: Provenance {
-                code: inputs.fingerprint(&measured::config_hash(config)),
-                command,
-                rustc: machine.rustc.clone(),
-                target: machine.target.clone(),
-                cpu: machine.cpu.clone(),
-                cores: machine.cores,
-                date: machine.date.clone(),
-                commit: machine.commit.clone(),
-                dirty: machine.dirty,
-                wall_seconds: r.wall_seconds,
-                timings,
-                kept: BTreeMap::new(),
-            },
-            metrics,
-        };
-        let mut record = record;
-        if seed == default_seed && opts.experiment.is_none() {
-            record.provenance.kept = crate::measurement::kept::collect(&chapter, &r.dir)
-                .map_err(|e| MeasureError::Output { seed, message: e.message })?;
-        }
-        measured::check_metrics(&record.metrics).map_err(|message| MeasureError::Output {
-            seed,
-            message: format!("metrics.json cannot be a record: {message}"),
-        })?;
-        records.insert(seed, record);
-    }
-
-    if opts.verify {
-        let mut differences = Vec::new();
-        let mut missing = Vec::new();
-        for (seed, fresh) in &records {
-            let rel = chapter.dir.join(record_key(opts, *seed));
-            let bytes = match std::fs::read(root.join(&rel)) {
-                Ok(bytes) => bytes,
-                Err(_) => {
-                    differences
-                        .push(format!("seed{seed}: there is no committed {}", rel.display()));
-                    missing.push(*seed);
-                    continue;
-                }
-            };
-            match measured::parse(&bytes, &id, *seed) {
-                Ok(committed) => {
-                    let mut out = Vec::new();
-                    diff("metrics", &committed.metrics, &fresh.metrics, &mut out);
-                    let code = |r: &Record| {
-                        serde_json::to_value(&r.provenance.code).unwrap_or(Value::Null)
-                    };
-                    diff("provenance.code", &code(&committed), &code(fresh), &mut out);
-                    let kept = |r: &Record| serde_json::json!(r.provenance.kept);
-                    diff("provenance.kept", &kept(&committed), &kept(fresh), &mut out);
-                    differences.extend(out.into_iter().map(|d| format!("seed{seed}: {d}")));
-                }
-                Err(LineError { line, message }) => {
-                    differences.push(format!("seed{seed}: {}:{line}: {message}", rel.display()))
-                }
-            }
-        }
-        let _ = std::fs::remove_dir_all(&run_dir);
-        return Ok(if differences.is_empty() {
-            Outcome::Verified { records: records.len() }
-        } else {
-            Outcome::Differs { differences, missing }
-        });
-    }
-
-    if let Some(name) = &opts.experiment {
-        return write_experiment(&root, &chapter, name, &records, &run_dir);
-    }
-
-    if let Some(dir) = &opts.records_out {
-        let manifest = shard::write(dir, &tier, &records)?;
-        if let (Some(record), Some(r)) = (records.get(&default_seed), ran.get(&default_seed)) {
-            shard::write_kept(dir, &id, &r.dir, &record.provenance.kept)?;
-        }
-        let _ = std::fs::remove_dir_all(&run_dir);
-        return Ok(Outcome::Sharded { dir: dir.clone(), manifest });
-    }
-
-    // One shard per job, merged as the CI matrix's shards are.
-    let n = opts.jobs.min(records.len()).max(1);
-    let mut dirs = Vec::new();
-    for k in 0..n {
-        let part: BTreeMap<u64, Record> = records
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| i % n == k)
-            .map(|(_, (seed, r))| (*seed, r.clone()))
-            .collect();
-        let dir = run_dir.join("shards").join(format!("shard{k}"));
-        shard::write(&dir, &tier, &part)?;
-        if let (Some(record), Some(r)) = (part.get(&default_seed), ran.get(&default_seed)) {
-            shard::write_kept(&dir, &id, &r.dir, &record.provenance.kept)?;
-        }
-        dirs.push(dir);
-    }
-    progress.line(&format!("merging {n} shard(s) into the tree"));
-    let merged = shard::merge(&MergeOptions {
-        root: root.clone(),
-        shards: dirs,
-        seeds: Some(opts.seeds.clone()),
-        records_tier: Some(tier),
-    })?;
-    // (The kept files came into the tree with their record, from its shard.)
-    let _ = std::fs::remove_dir_all(&run_dir);
-    Ok(Outcome::Written {
-        records: merged.records,
-        untouched: merged.untouched,
-        rows: merged.rows,
-        chapters: merged.chapters,
-    })
+    Ok((seeds, args))
 }
 
-/// Where the record of `seed` of the run `opts` asks for lives, relative to the chapter.
-fn record_key(opts: &Options, seed: u64) -> String {
-    match &opts.experiment {
-        Some(name) => measured::experiment_key_of(name, seed),
-        None => measured::key_of(seed),
-    }
-}
-
-/// An experiment's records into `measured/<name>/`, each written atomically once every
-/// run has succeeded; the chapter's own records and the ledger are not touched.
-fn write_experiment(
+/// What runs each seed: a `measure:` command as meta.yaml gives it, or the artifact, built
+/// in release mode. With the inputs as the walk finds them (after the build, which may
+/// have brought Cargo.lock up to date): the code that must not change while the seeds
+/// run; and as the build read them: the records'.
+fn runner(
     root: &Path,
     chapter: &Chapter,
-    name: &str,
-    records: &BTreeMap<u64, Record>,
+    inputs: Inputs,
     run_dir: &Path,
-) -> Result<Outcome, MeasureError> {
-    let mut written = Vec::new();
-    for (seed, record) in records {
-        let rel = chapter.dir.join(measured::experiment_key_of(name, *seed));
-        let path = root.join(&rel);
-        if let Some(dir) = path.parent() {
-            std::fs::create_dir_all(dir).map_err(io(dir))?;
-        }
-        crate::atomic::write(&path, record.to_json().as_bytes()).map_err(io(&path))?;
-        written.push(rel);
+    progress: &mut Progress,
+) -> Result<(Runner, Inputs, Inputs), MeasureError> {
+    if let Some(argv) = &inputs.command {
+        let runner = Runner::Command { argv: argv.clone(), dir: chapter.abs_dir() };
+        return Ok((runner, inputs.clone(), inputs));
     }
-    let untouched = measured::load_experiment(chapter, name)
-        .map_err(io(&chapter.dir))?
-        .into_iter()
-        .filter(|r| !records.contains_key(&r.seed))
-        .map(|r| r.repo_path)
-        .collect();
-    let _ = std::fs::remove_dir_all(run_dir);
-    Ok(Outcome::Written {
-        records: written,
-        untouched,
-        rows: Vec::new(),
-        chapters: vec![chapter.id().to_string()],
-    })
+    refuse_build_environment()?;
+    let built = build(root, &inputs, run_dir, progress)?;
+    let walked = code::inputs(chapter)?;
+    let inputs = walked.clone().with_build_reads(root, &built.reads)?;
+    Ok((Runner::Binary(built.exe), walked, inputs))
+}
+
+/// Fail unless the code is what it was when the seeds started.
+fn check_unchanged(chapter: &Chapter, walked: &Inputs) -> Result<(), MeasureError> {
+    let after = code::inputs(chapter)?;
+    if after == *walked {
+        return Ok(());
+    }
+    let changes = walked.fingerprint("").changes(&after.fingerprint(""));
+    let changes: Vec<String> = changes.iter().map(ToString::to_string).collect();
+    Err(MeasureError::Changed(changes.join("; ")))
+}
+
+/// The record of the run `r` of `seed`, from what it wrote (`metrics.json`, and
+/// `timings.json`, optional for a `measure:` command) and where it ran.
+fn record_of(
+    chapter: &Chapter,
+    inputs: &Inputs,
+    machine: &Machine,
+    (seed, r): (u64, &Ran),
+    args: &[String],
+) -> Result<Record, MeasureError> {
+    let metrics = read_json(&r.dir.join("metrics.json"), seed)?;
+    let timings = match inputs.command {
+        Some(_) if !r.dir.join("timings.json").exists() => Value::Object(Default::default()),
+        _ => read_json(&r.dir.join("timings.json"), seed)?,
+    };
+    let Some(config) = metrics.get("config") else {
+        let message = "metrics.json has no `config`".to_string();
+        return Err(MeasureError::Output { seed, message });
+    };
+    if config.get("seed").is_some_and(|s| s.as_u64() != Some(seed)) {
+        let message = format!("metrics.json says it ran seed {}", config["seed"]);
+        return Err(MeasureError::Output { seed, message });
+    }
+    let provenance = Provenance {
+        code: inputs.fingerprint(&measured::config_hash(config)),
+        command: command_of(chapter, inputs, seed, args),
+        rustc: machine.rustc.clone(),
+        target: machine.target.clone(),
+        cpu: machine.cpu.clone(),
+        cores: machine.cores,
+        date: machine.date.clone(),
+        commit: machine.commit.clone(),
+        dirty: machine.dirty,
+        wall_seconds: r.wall_seconds,
+        timings,
+        kept: BTreeMap::new(),
+    };
+    Ok(Record { schema: SCHEMA, chapter: chapter.id().to_string(), seed, provenance, metrics })
+}
+
+/// The command that reruns `seed`, as a record gives it.
+fn command_of(chapter: &Chapter, inputs: &Inputs, seed: u64, args: &[String]) -> String {
+    let mut command = match &inputs.command {
+        Some(argv) => {
+            let argv: Vec<String> =
+                argv.iter().map(|a| a.replace("{seed}", &seed.to_string())).collect();
+            format!("cd {} && {}", chapter.dir.display(), argv.join(" "))
+        }
+        None => {
+            let mut command = format!("cargo run --release -p {}", inputs.package);
+            if inputs.bin != inputs.package {
+                command.push_str(&format!(" --bin {}", inputs.bin));
+            }
+            format!("{command} -- --seed {seed}")
+        }
+    };
+    for a in args {
+        command.push(' ');
+        command.push_str(a);
+    }
+    command
 }
 
 #[cfg(test)]
