@@ -47,29 +47,6 @@ pub struct CompileSet {
     pub direct: BTreeMap<String, BTreeSet<String>>,
 }
 
-impl CompileSet {
-    /// Take in the package at `dir` (relative to the root) with manifest `m`: its direct
-    /// dependencies, its manifest's build part, its build script, and its library as a
-    /// crate root to walk.
-    fn add_package(
-        &mut self,
-        root: &Path,
-        dir: &Path,
-        m: &Manifest,
-        crate_roots: &mut Vec<PathBuf>,
-    ) -> Result<(), CodeError> {
-        self.direct
-            .insert(m.name.clone(), m.dependencies.iter().map(|d| d.package.clone()).collect());
-        let manifest_rel = dir.join("Cargo.toml");
-        let value = toml::Value::Table(m.document.clone());
-        self.config
-            .insert(format!("{}#build", slash(&manifest_rel)), canonical(&package_part(&value)));
-        crate_roots.extend(library_root(root, dir, &value));
-        self.build_scripts.extend(build_script(root, dir, &value));
-        Ok(())
-    }
-}
-
 /// How a source file joined the build.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Origin {
@@ -262,62 +239,97 @@ pub fn walk(
     mut source: impl FnMut(&Path, &Path, &Path) -> Result<Vec<Reference>, CodeError>,
 ) -> Result<CompileSet, CodeError> {
     let mut set = CompileSet::default();
-    let root_manifest_rel = PathBuf::from("Cargo.toml");
-    let root_manifest = read_toml(root, &root_manifest_rel)?;
-    let workspace_deps = root_manifest
-        .get("workspace")
-        .and_then(|w| w.get("dependencies"))
-        .and_then(|d| d.as_table())
-        .cloned()
-        .unwrap_or_default();
-
-    // Packages, breadth first from the chapter's.
-    let mut queue: Vec<(PathBuf, Manifest)> = vec![(package_dir.to_path_buf(), manifest.clone())];
-    let mut seen: BTreeSet<PathBuf> = [package_dir.to_path_buf()].into();
+    let root_manifest = read_toml(root, Path::new("Cargo.toml"))?;
     let mut crate_roots: Vec<PathBuf> = vec![bin_path.to_path_buf()];
-    while let Some((dir, m)) = queue.pop() {
-        set.add_package(root, &dir, &m, &mut crate_roots)?;
-        let manifest_rel = dir.join("Cargo.toml");
-        for dep in &m.dependencies {
-            let written = match (&dep.path, dep.workspace) {
-                (Some(p), _) => Some((dir.clone(), p.clone())),
-                (None, true) => workspace_deps
-                    .get(&dep.key)
-                    .and_then(|d| d.get("path"))
-                    .and_then(|p| p.as_str())
-                    .map(|p| (PathBuf::new(), p.to_string())),
-                (None, false) => None,
-            };
-            // A registry or git dependency: the lock's checksum or commit covers it.
-            let Some((base, written)) = written else { continue };
-            let Some(dep_dir) = join_normal(&base, &written) else {
-                return Err(CodeError::at(
-                    &manifest_rel,
-                    line_of(root, &manifest_rel, &dep.key),
-                    format!(
-                        "the path dependency `{}` lies outside the repository, where no record could be checked; move it into the repository",
-                        dep.key
-                    ),
-                ));
-            };
-            if seen.insert(dep_dir.clone()) {
-                let dep_manifest = cargo::manifest(&root.join(&dep_dir).join("Cargo.toml"))
-                    .map_err(|e| cargo_error(root, e))?;
-                queue.push((dep_dir, dep_manifest));
-            }
-        }
-    }
+    let mut seen =
+        set.add_packages(root, (package_dir, manifest), &root_manifest, &mut crate_roots)?;
     // `[patch]`es with a path replace a package wherever it is used; their files count
     // when the binary builds that package (the caller filters by the lock's closure).
     let used = uses(&set.direct);
-    if let Some(patches) = root_manifest.get("patch").and_then(|p| p.as_table()) {
+    set.add_patches(root, &root_manifest, &used, &mut seen, &mut crate_roots)?;
+    for crate_root in crate_roots {
+        set.add_sources(root, crate_root, &mut source)?;
+    }
+    set.add_workspace_config(root, &root_manifest)?;
+    Ok(set)
+}
+
+impl CompileSet {
+    /// Take in the chapter's package (at `dir`, relative to the root, with manifest `m`)
+    /// and every path dependency it reaches, each once; the packages' directories.
+    fn add_packages(
+        &mut self,
+        root: &Path,
+        (dir, m): (&Path, &Manifest),
+        root_manifest: &toml::Value,
+        crate_roots: &mut Vec<PathBuf>,
+    ) -> Result<BTreeSet<PathBuf>, CodeError> {
+        let workspace_deps = root_manifest
+            .get("workspace")
+            .and_then(|w| w.get("dependencies"))
+            .and_then(|d| d.as_table())
+            .cloned()
+            .unwrap_or_default();
+        let mut queue: Vec<(PathBuf, Manifest)> = vec![(dir.to_path_buf(), m.clone())];
+        let mut seen: BTreeSet<PathBuf> = [dir.to_path_buf()].into();
+        while let Some((dir, m)) = queue.pop() {
+            self.add_package(root, &dir, &m, crate_roots)?;
+            for dep in &m.dependencies {
+                let Some(dep_dir) = dependency_dir(root, &dir, dep, &workspace_deps)? else {
+                    continue;
+                };
+                if seen.insert(dep_dir.clone()) {
+                    let dep_manifest = cargo::manifest(&root.join(&dep_dir).join("Cargo.toml"))
+                        .map_err(|e| cargo_error(root, e))?;
+                    queue.push((dep_dir, dep_manifest));
+                }
+            }
+        }
+        Ok(seen)
+    }
+
+    /// Take in the package at `dir` (relative to the root) with manifest `m`: its direct
+    /// dependencies, its manifest's build part, its build script, and its library as a
+    /// crate root to walk.
+    fn add_package(
+        &mut self,
+        root: &Path,
+        dir: &Path,
+        m: &Manifest,
+        crate_roots: &mut Vec<PathBuf>,
+    ) -> Result<(), CodeError> {
+        self.direct
+            .insert(m.name.clone(), m.dependencies.iter().map(|d| d.package.clone()).collect());
+        let manifest_rel = dir.join("Cargo.toml");
+        let value = toml::Value::Table(m.document.clone());
+        self.config
+            .insert(format!("{}#build", slash(&manifest_rel)), canonical(&package_part(&value)));
+        crate_roots.extend(library_root(root, dir, &value));
+        self.build_scripts.extend(build_script(root, dir, &value));
+        Ok(())
+    }
+
+    /// Take in every `[patch]` with a path of the workspace manifest `root_manifest` for a
+    /// package of `used` that is not in `seen` (the packages taken in).
+    fn add_patches(
+        &mut self,
+        root: &Path,
+        root_manifest: &toml::Value,
+        used: &BTreeSet<String>,
+        seen: &mut BTreeSet<PathBuf>,
+        crate_roots: &mut Vec<PathBuf>,
+    ) -> Result<(), CodeError> {
+        let Some(patches) = root_manifest.get("patch").and_then(|p| p.as_table()) else {
+            return Ok(());
+        };
+        let root_manifest_rel = Path::new("Cargo.toml");
         for table in patches.values().filter_map(|t| t.as_table()) {
             for (key, spec) in table {
                 let Some(p) = spec.get("path").and_then(|p| p.as_str()) else { continue };
                 let Some(dep_dir) = join_normal(Path::new(""), p) else {
                     return Err(CodeError::at(
-                        &root_manifest_rel,
-                        line_of(root, &root_manifest_rel, key),
+                        root_manifest_rel,
+                        line_of(root, root_manifest_rel, key),
                         format!("the patch `{key}` lies outside the repository; move it into the repository"),
                     ));
                 };
@@ -330,16 +342,23 @@ pub fn walk(
                     continue;
                 }
                 seen.insert(dep_dir.clone());
-                set.add_package(root, &dep_dir, &m, &mut crate_roots)?;
+                self.add_package(root, &dep_dir, &m, crate_roots)?;
             }
         }
+        Ok(())
     }
 
-    // Sources: each crate's module tree and includes.
-    for crate_root in crate_roots {
-        let mut stack = vec![(crate_root.clone(), Origin::Root)];
+    /// Take in the module tree and includes of the crate whose root is `crate_root`,
+    /// each Rust file's references from `source`.
+    fn add_sources(
+        &mut self,
+        root: &Path,
+        crate_root: PathBuf,
+        source: &mut impl FnMut(&Path, &Path, &Path) -> Result<Vec<Reference>, CodeError>,
+    ) -> Result<(), CodeError> {
+        let mut stack = vec![(crate_root, Origin::Root)];
         while let Some((file, origin)) = stack.pop() {
-            if set.sources.contains_key(&file) {
+            if self.sources.contains_key(&file) {
                 continue;
             }
             let is_root = matches!(origin, Origin::Root);
@@ -348,98 +367,149 @@ pub fn walk(
                 _ => true,
             };
             let file_dir = file.parent().unwrap_or(Path::new("")).to_path_buf();
-            set.sources.insert(file.clone(), origin);
+            self.sources.insert(file.clone(), origin);
             if !rust {
                 continue;
             }
             let dir = module_dir(&file, is_root);
             for reference in source(&file, &dir, &file_dir)? {
-                match reference {
-                    Reference::Module { dir, name, path, path_base, line } => {
-                        let found = match path {
-                            Some(p) => {
-                                join_normal(&path_base, &p).filter(|f| root.join(f).is_file())
-                            }
-                            None => {
-                                [dir.join(format!("{name}.rs")), dir.join(&name).join("mod.rs")]
-                                    .into_iter()
-                                    .find(|f| root.join(f).is_file())
-                            }
-                        };
-                        let Some(found) = found else {
-                            return Err(CodeError::at(
-                                &file,
-                                line,
-                                format!(
-                                    "module `{name}` has no file (looked for {}); add it or remove the `mod`",
-                                    slash(&dir.join(format!("{name}.rs")))
-                                ),
-                            ));
-                        };
-                        stack.push((found, Origin::Module { from: file.clone(), line }));
-                    }
-                    Reference::Include { path, rust, line } => {
-                        let Some(found) = join_normal(&file_dir, &path) else {
-                            return Err(CodeError::at(
-                                &file,
-                                line,
-                                format!("`{path}` lies outside the repository, where no record could be checked; move the file into the repository"),
-                            ));
-                        };
-                        if !root.join(&found).is_file() {
-                            return Err(CodeError::at(
-                                &file,
-                                line,
-                                format!("the included file `{}` does not exist", slash(&found)),
-                            ));
-                        }
-                        stack.push((found, Origin::Include { from: file.clone(), line, rust }));
-                    }
-                }
+                stack.push(referenced(root, &file, &file_dir, reference)?);
             }
         }
+        Ok(())
     }
 
-    // The workspace's own build settings.
-    let mut workspace = serde_json::Map::new();
-    if let Some(ws) = root_manifest.get("workspace").and_then(|w| w.as_table()) {
-        let mut ws = ws.clone();
-        for k in ["members", "exclude", "default-members", "metadata"] {
-            ws.remove(k);
-        }
-        workspace.insert("workspace".into(), to_json(&toml::Value::Table(ws)));
-    }
-    for k in ["patch", "replace"] {
-        if let Some(v) = root_manifest.get(k) {
-            workspace.insert(k.into(), to_json(v));
-        }
-    }
-    if let Some(v) = root_manifest.get("profile").and_then(|p| p.get("release")) {
-        workspace.insert("profile.release".into(), to_json(v));
-    }
-    set.config.insert(
-        "Cargo.toml#workspace".to_string(),
-        hash_json(&serde_json::Value::Object(workspace)),
-    );
-    for name in [".cargo/config.toml", ".cargo/config"] {
-        let rel = PathBuf::from(name);
-        if root.join(&rel).is_file() {
-            let mut value = read_toml(root, &rel)?;
-            if let Some(t) = value.as_table_mut() {
-                t.remove("alias");
-                if let Some(build) = t.get_mut("build").and_then(|b| b.as_table_mut()) {
-                    build.remove("jobs");
-                }
+    /// Take in the workspace's own build settings: its manifest's `[workspace]` (without
+    /// the member list), `[patch]`, `[replace]` and `[profile.release]`, the repository's
+    /// `.cargo/config.toml` (without `[alias]` and the job count), and a `rust-toolchain`
+    /// file.
+    fn add_workspace_config(
+        &mut self,
+        root: &Path,
+        root_manifest: &toml::Value,
+    ) -> Result<(), CodeError> {
+        let mut workspace = serde_json::Map::new();
+        if let Some(ws) = root_manifest.get("workspace").and_then(|w| w.as_table()) {
+            let mut ws = ws.clone();
+            for k in ["members", "exclude", "default-members", "metadata"] {
+                ws.remove(k);
             }
-            set.config.insert(format!("{name}#build"), canonical(&value));
+            workspace.insert("workspace".into(), to_json(&toml::Value::Table(ws)));
+        }
+        for k in ["patch", "replace"] {
+            if let Some(v) = root_manifest.get(k) {
+                workspace.insert(k.into(), to_json(v));
+            }
+        }
+        if let Some(v) = root_manifest.get("profile").and_then(|p| p.get("release")) {
+            workspace.insert("profile.release".into(), to_json(v));
+        }
+        self.config.insert(
+            "Cargo.toml#workspace".to_string(),
+            hash_json(&serde_json::Value::Object(workspace)),
+        );
+        for name in [".cargo/config.toml", ".cargo/config"] {
+            let rel = PathBuf::from(name);
+            if root.join(&rel).is_file() {
+                let mut value = read_toml(root, &rel)?;
+                if let Some(t) = value.as_table_mut() {
+                    t.remove("alias");
+                    if let Some(build) = t.get_mut("build").and_then(|b| b.as_table_mut()) {
+                        build.remove("jobs");
+                    }
+                }
+                self.config.insert(format!("{name}#build"), canonical(&value));
+            }
+        }
+        for name in ["rust-toolchain.toml", "rust-toolchain"] {
+            if let Ok(bytes) = std::fs::read(root.join(name)) {
+                self.config.insert(name.to_string(), Fingerprint::of(&bytes).hex());
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The directory (relative to the root) of the dependency `dep` of the package at `dir`
+/// when it is a path dependency (its own `path`, or the workspace's for `workspace =
+/// true`); `None` for a registry or git dependency, which the lock's checksum or commit
+/// covers.
+fn dependency_dir(
+    root: &Path,
+    dir: &Path,
+    dep: &cargo::Dependency,
+    workspace_deps: &toml::Table,
+) -> Result<Option<PathBuf>, CodeError> {
+    let written = match (&dep.path, dep.workspace) {
+        (Some(p), _) => Some((dir.to_path_buf(), p.clone())),
+        (None, true) => workspace_deps
+            .get(&dep.key)
+            .and_then(|d| d.get("path"))
+            .and_then(|p| p.as_str())
+            .map(|p| (PathBuf::new(), p.to_string())),
+        (None, false) => None,
+    };
+    let Some((base, written)) = written else { return Ok(None) };
+    let Some(dep_dir) = join_normal(&base, &written) else {
+        let manifest_rel = dir.join("Cargo.toml");
+        return Err(CodeError::at(
+            &manifest_rel,
+            line_of(root, &manifest_rel, &dep.key),
+            format!(
+                "the path dependency `{}` lies outside the repository, where no record could be checked; move it into the repository",
+                dep.key
+            ),
+        ));
+    };
+    Ok(Some(dep_dir))
+}
+
+/// The file `reference` (in `file`, which lies in `file_dir`) names, and how it joins the
+/// build.
+fn referenced(
+    root: &Path,
+    file: &Path,
+    file_dir: &Path,
+    reference: Reference,
+) -> Result<(PathBuf, Origin), CodeError> {
+    match reference {
+        Reference::Module { dir, name, path, path_base, line } => {
+            let found = match path {
+                Some(p) => join_normal(&path_base, &p).filter(|f| root.join(f).is_file()),
+                None => [dir.join(format!("{name}.rs")), dir.join(&name).join("mod.rs")]
+                    .into_iter()
+                    .find(|f| root.join(f).is_file()),
+            };
+            let Some(found) = found else {
+                return Err(CodeError::at(
+                    file,
+                    line,
+                    format!(
+                        "module `{name}` has no file (looked for {}); add it or remove the `mod`",
+                        slash(&dir.join(format!("{name}.rs")))
+                    ),
+                ));
+            };
+            Ok((found, Origin::Module { from: file.to_path_buf(), line }))
+        }
+        Reference::Include { path, rust, line } => {
+            let Some(found) = join_normal(file_dir, &path) else {
+                return Err(CodeError::at(
+                    file,
+                    line,
+                    format!("`{path}` lies outside the repository, where no record could be checked; move the file into the repository"),
+                ));
+            };
+            if !root.join(&found).is_file() {
+                return Err(CodeError::at(
+                    file,
+                    line,
+                    format!("the included file `{}` does not exist", slash(&found)),
+                ));
+            }
+            Ok((found, Origin::Include { from: file.to_path_buf(), line, rust }))
         }
     }
-    for name in ["rust-toolchain.toml", "rust-toolchain"] {
-        if let Ok(bytes) = std::fs::read(root.join(name)) {
-            set.config.insert(name.to_string(), Fingerprint::of(&bytes).hex());
-        }
-    }
-    Ok(set)
 }
 
 /// A package manifest without what the binary's build ignores.

@@ -359,8 +359,6 @@ pub fn check_empty(dir: &Path) -> Result<(), ShardError> {
     }
 }
 
-/// Write `records` (one chapter, one run) as the shard `dir` of `tier`: every file into a
-/// temporary directory beside it, then one rename. `dir` must not exist or be empty.
 /// Where a shard carries the files its records keep: `DIR/<id>/kept/<name>`.
 pub const KEPT_DIR: &str = "kept";
 
@@ -380,6 +378,8 @@ pub fn write_kept(
     Ok(())
 }
 
+/// Write `records` (one chapter, one run) as the shard `dir` of `tier`: every file into a
+/// temporary directory beside it, then one rename. `dir` must not exist or be empty.
 pub fn write(
     dir: &Path,
     tier: &str,
@@ -458,6 +458,18 @@ pub fn write(
 
 /// Read the shard `dir` and check it is whole (see the module docs).
 pub fn read(dir: &Path) -> Result<Shard, ShardError> {
+    let manifest = read_manifest(dir)?;
+    check_listing(dir, &manifest)?;
+    let mut records = BTreeMap::new();
+    for (&seed, entry) in &manifest.seeds {
+        records.insert(seed, read_record(dir, &manifest, seed, entry)?);
+    }
+    Ok(Shard { dir: dir.to_path_buf(), manifest, records })
+}
+
+/// The manifest of the shard `dir`, checked: its layout, a seed at least, its chapter id
+/// and its tier.
+fn read_manifest(dir: &Path) -> Result<Manifest, ShardError> {
     let path = dir.join(MANIFEST_FILE);
     let bytes = read_bounded(&path, MAX_MANIFEST_BYTES).map_err(|e| {
         corrupt(
@@ -490,6 +502,13 @@ pub fn read(dir: &Path) -> Result<Shard, ShardError> {
     if !ledger::is_tier(&manifest.tier) {
         return Err(corrupt(&path, format!("`{}` cannot be a tier name", manifest.tier)));
     }
+    Ok(manifest)
+}
+
+/// Fail unless the shard `dir` holds only its manifest, its records and the files they
+/// keep.
+fn check_listing(dir: &Path, manifest: &Manifest) -> Result<(), ShardError> {
+    let chapter = manifest.chapter.as_str();
     for entry in std::fs::read_dir(dir).map_err(io(dir))? {
         let entry = entry.map_err(io(dir))?;
         let name = entry.file_name().to_string_lossy().into_owned();
@@ -518,51 +537,55 @@ pub fn read(dir: &Path) -> Result<Shard, ShardError> {
             return Err(corrupt(entry.path(), "is not a record the manifest lists"));
         }
     }
-    let mut records = BTreeMap::new();
-    for (&seed, entry) in &manifest.seeds {
-        let path = records_dir.join(format!("seed{seed}.json"));
-        let bytes = read_bounded(&path, MAX_RECORD_BYTES).map_err(|e| {
-            corrupt(&path, format!("cannot be read ({e}): the shard is incomplete"))
+    Ok(())
+}
+
+/// The record of `seed` in the shard `dir`, checked against its manifest's `entry` and
+/// the manifest, with its file's bytes.
+fn read_record(
+    dir: &Path,
+    manifest: &Manifest,
+    seed: u64,
+    entry: &SeedEntry,
+) -> Result<(Record, Vec<u8>), ShardError> {
+    let chapter = manifest.chapter.as_str();
+    let path = dir.join(chapter).join(format!("seed{seed}.json"));
+    let bytes = read_bounded(&path, MAX_RECORD_BYTES)
+        .map_err(|e| corrupt(&path, format!("cannot be read ({e}): the shard is incomplete")))?;
+    let record =
+        measured::parse(&bytes, chapter, seed).map_err(|LineError { line, message }| {
+            corrupt(&path, format!("line {line}: {message}: the record is truncated or corrupt"))
         })?;
-        let record =
-            measured::parse(&bytes, chapter, seed).map_err(|LineError { line, message }| {
-                corrupt(
-                    &path,
-                    format!("line {line}: {message}: the record is truncated or corrupt"),
-                )
-            })?;
-        if Fingerprint::of(&bytes).hex() != entry.sha256 {
-            return Err(corrupt(
-                &path,
-                "its sha256 is not the manifest's: the file is truncated or was changed",
-            ));
-        }
-        if bytes != record.to_json().as_bytes() {
-            return Err(corrupt(&path, "it is not as `cargo xtask measure` writes a record"));
-        }
-        let p = &record.provenance;
-        let mut wrong = Vec::new();
-        if p.code.fingerprint != manifest.fingerprint {
-            wrong.push("code fingerprint");
-        }
-        if p.code.config != manifest.config {
-            wrong.push("configuration");
-        }
-        if p.commit != manifest.commit {
-            wrong.push("commit");
-        }
-        if p.target != manifest.target || p.cores != manifest.cores {
-            wrong.push("machine");
-        }
-        if p.wall_seconds != entry.wall_seconds {
-            wrong.push("wall time");
-        }
-        if !wrong.is_empty() {
-            return Err(corrupt(&path, format!("its {} are not the manifest's", wrong.join(", "))));
-        }
-        records.insert(seed, (record, bytes));
+    if Fingerprint::of(&bytes).hex() != entry.sha256 {
+        return Err(corrupt(
+            &path,
+            "its sha256 is not the manifest's: the file is truncated or was changed",
+        ));
     }
-    Ok(Shard { dir: dir.to_path_buf(), manifest, records })
+    if bytes != record.to_json().as_bytes() {
+        return Err(corrupt(&path, "it is not as `cargo xtask measure` writes a record"));
+    }
+    let p = &record.provenance;
+    let mut wrong = Vec::new();
+    if p.code.fingerprint != manifest.fingerprint {
+        wrong.push("code fingerprint");
+    }
+    if p.code.config != manifest.config {
+        wrong.push("configuration");
+    }
+    if p.commit != manifest.commit {
+        wrong.push("commit");
+    }
+    if p.target != manifest.target || p.cores != manifest.cores {
+        wrong.push("machine");
+    }
+    if p.wall_seconds != entry.wall_seconds {
+        wrong.push("wall time");
+    }
+    if !wrong.is_empty() {
+        return Err(corrupt(&path, format!("its {} are not the manifest's", wrong.join(", "))));
+    }
+    Ok((record, bytes))
 }
 
 /// The seeds `chapter` needs: `given` when it names any, else the seeds of its committed
@@ -614,6 +637,14 @@ fn check_machine(shard: &Shard) -> Result<(), ShardError> {
 /// One seed's record in a merge: its shard and its file's bytes.
 type Found<'a> = (&'a Shard, &'a Record, &'a [u8]);
 
+/// A chapter's shards by tier.
+struct Tiers<'a> {
+    /// Tier → seed → where its record is.
+    seeds: BTreeMap<&'a str, BTreeMap<u64, Found<'a>>>,
+    /// Tier → its shards.
+    shards: BTreeMap<&'a str, Vec<&'a Path>>,
+}
+
 /// Everything a merge writes, computed before anything is written.
 struct Plan {
     /// (chapter, absolute record path, bytes).
@@ -628,19 +659,7 @@ fn plan(root: &Path, opts: &MergeOptions) -> Result<Plan, ShardError> {
         return Err(ShardError::Usage("give at least one shard directory to merge".to_string()));
     }
     let shards = opts.shards.iter().map(|d| read(d)).collect::<Result<Vec<Shard>, _>>()?;
-
-    let mut commits: BTreeMap<&str, Vec<&Path>> = BTreeMap::new();
-    for s in &shards {
-        commits.entry(s.manifest.commit.as_str()).or_default().push(&s.dir);
-    }
-    if commits.len() > 1 {
-        let list = commits
-            .iter()
-            .map(|(c, dirs)| format!("{c} ({})", list_dirs(dirs.iter().copied())))
-            .collect::<Vec<_>>()
-            .join("; ");
-        return Err(ShardError::Commits { list });
-    }
+    check_one_commit(&shards)?;
 
     let chapters = measured_chapters(root)?;
     let ledger = ledger::load(root).map_err(io(Path::new(ledger::LEDGER_FILE)))?;
@@ -667,173 +686,15 @@ fn plan(root: &Path, opts: &MergeOptions) -> Result<Plan, ShardError> {
                 known: names(&chapters),
             });
         };
-        let inputs = code::inputs(chapter)?;
-        for s in &group {
-            let recorded = s.records.values().next().map(|(r, _)| &r.provenance.code);
-            // What the shard's build read, as it is now.
-            let seen = match recorded {
-                Some(code) => inputs.clone().as_recorded(root, code)?,
-                None => inputs.clone(),
-            };
-            let now = seen.fingerprint(&s.manifest.config);
-            if now.fingerprint == s.manifest.fingerprint {
-                continue;
-            }
-            let changes: Vec<String> = recorded
-                .map(|c| c.changes(&now).iter().map(ToString::to_string).collect())
-                .unwrap_or_default();
-            let changes = if changes.is_empty() {
-                "its fingerprint differs".to_string()
-            } else {
-                changes.join("; ")
-            };
-            return Err(ShardError::OtherCode {
-                shard: s.dir.clone(),
-                chapter: id.to_string(),
-                changes,
-            });
+        check_code(root, chapter, &group)?;
+        check_one_config(id, &group)?;
+        let tiers = by_tier(id, &group)?;
+        check_needed_seeds(chapter, opts.seeds.as_deref(), &tiers)?;
+        if let Some(tier) = records_tier(id, opts.records_tier.as_deref(), &ledger, &tiers)? {
+            plan.records.extend(records_of(chapter, &tiers.seeds[tier])?);
         }
-        let mut configs: BTreeMap<&str, Vec<&Path>> = BTreeMap::new();
-        for s in &group {
-            configs.entry(s.manifest.config.as_str()).or_default().push(&s.dir);
-        }
-        if configs.len() > 1 {
-            let list = configs
-                .iter()
-                .map(|(c, dirs)| {
-                    let short: String = c.chars().take(10).collect();
-                    format!("{short}… ({})", list_dirs(dirs.iter().copied()))
-                })
-                .collect::<Vec<_>>()
-                .join("; ");
-            return Err(ShardError::Configs { chapter: id.to_string(), list });
-        }
-
-        // Tier → seed → where it is.
-        let mut by_tier: BTreeMap<&str, BTreeMap<u64, Found>> = BTreeMap::new();
-        let mut tier_shards: BTreeMap<&str, Vec<&Path>> = BTreeMap::new();
-        for &s in &group {
-            check_machine(s)?;
-            let tier = s.manifest.tier.as_str();
-            tier_shards.entry(tier).or_default().push(&s.dir);
-            let seeds = by_tier.entry(tier).or_default();
-            for (&seed, (record, bytes)) in &s.records {
-                if let Some((first, _, _)) = seeds.get(&seed) {
-                    return Err(ShardError::Duplicate {
-                        chapter: id.to_string(),
-                        tier: tier.to_string(),
-                        seed,
-                        first: first.dir.clone(),
-                        second: s.dir.clone(),
-                    });
-                }
-                seeds.insert(seed, (s, record, bytes.as_slice()));
-            }
-        }
-        let needed: BTreeSet<u64> =
-            needed_seeds(chapter, opts.seeds.as_deref())?.into_iter().collect();
-        for (tier, seeds) in &by_tier {
-            let have: BTreeSet<u64> = seeds.keys().copied().collect();
-            let missing: Vec<&u64> = needed.difference(&have).collect();
-            let extra: Vec<&u64> = have.difference(&needed).collect();
-            let mut problem = Vec::new();
-            if !missing.is_empty() {
-                problem.push(format!("lack {}", seeds_phrase(&missing)));
-            }
-            if !extra.is_empty() {
-                problem.push(format!("also have {}", seeds_phrase(&extra)));
-            }
-            if !problem.is_empty() {
-                return Err(ShardError::Seeds {
-                    chapter: id.to_string(),
-                    tier: tier.to_string(),
-                    needed: list_seeds(&needed),
-                    shards: list_dirs(tier_shards[tier].iter().copied()),
-                    problem: problem.join(" and "),
-                });
-            }
-        }
-
-        // The records tier.
-        let tiers = by_tier.keys().copied().collect::<Vec<_>>().join(", ");
-        let records_tier = match &opts.records_tier {
-            Some(t) if by_tier.contains_key(t.as_str()) => Some(t.as_str()),
-            Some(t) => {
-                return Err(ShardError::Usage(format!(
-                    "no shard of `{id}` is of the records tier `{t}` (its shards' tiers: {tiers}); pass one of those with --records-tier"
-                )))
-            }
-            None => match ledger.rows_of(id).next() {
-                Some(row) => by_tier.contains_key(row.tier.as_str()).then_some(row.tier.as_str()),
-                None if by_tier.len() == 1 => by_tier.keys().next().copied(),
-                None => {
-                    return Err(ShardError::Usage(format!(
-                        "`{id}` has no ledger row to say which tier's records go to measured/, and its shards are of tiers {tiers}: pass one with --records-tier"
-                    )))
-                }
-            },
-        };
-        if let Some(tier) = records_tier {
-            for (&seed, (s, record, bytes)) in &by_tier[tier] {
-                let path = chapter.abs_dir().join(measured::key_of(seed));
-                plan.records.push((chapter.clone(), path, bytes.to_vec()));
-                // The files the record keeps travel in its shard, and must be what it says.
-                for (name, hash) in &record.provenance.kept {
-                    let from = s.dir.join(id).join(KEPT_DIR).join(name);
-                    let bytes = std::fs::read(&from).map_err(|_| {
-                        corrupt(&s.dir, format!("seed {seed}'s record keeps `{name}`, and the shard has no {id}/{KEPT_DIR}/{name}"))
-                    })?;
-                    if Fingerprint::of(&bytes).hex() != *hash {
-                        return Err(corrupt(
-                            &from,
-                            format!(
-                                "it is not the `{name}` seed {seed}'s record names (sha256 {hash})"
-                            ),
-                        ));
-                    }
-                    let to = chapter.abs_dir().join(measured::MEASURED_DIR).join(name);
-                    plan.records.push((chapter.clone(), to, bytes));
-                }
-            }
-        }
-
-        // One row per tier: the longest seed is one reader's run.
-        for (tier, seeds) in &by_tier {
-            let records: Vec<&Record> = seeds.values().map(|(_, r, _)| *r).collect();
-            // Every record's date, not only the one the row takes: a record is committed too.
-            if let Some(r) = records.iter().find(|r| !ledger::is_date(&r.provenance.date)) {
-                return Err(corrupt(
-                    tier_shards[tier][0],
-                    format!(
-                        "seed {}'s date {:?} is not a date (YYYY-MM-DD), which breaks the ledger's rules",
-                        r.seed, r.provenance.date
-                    ),
-                ));
-            }
-            let longest = records.iter().map(|r| r.provenance.wall_seconds).fold(0.0, f64::max);
-            let date = records.iter().map(|r| r.provenance.date.as_str()).max().unwrap_or_default();
-            let first = &records[0].provenance;
-            let row = Row {
-                line: 0,
-                chapter: id.to_string(),
-                tier: tier.to_string(),
-                wallclock_min: ledger::minutes(longest),
-                config_hash: first.code.config.clone(),
-                commit: first.commit.clone(),
-                date: date.to_string(),
-                status: Status::Measured,
-            };
-            let next = ledger::parse(&updated.upsert(&row));
-            if let Some(p) = next.problems.iter().find(|p| !updated.problems.contains(p)) {
-                return Err(corrupt(
-                    tier_shards[tier][0],
-                    format!(
-                        "its records make the ledger row `{}`, which breaks the ledger's rules: {}",
-                        row.to_csv(),
-                        p.message
-                    ),
-                ));
-            }
+        for tier in tiers.seeds.keys() {
+            let (row, next) = row_of(id, tier, &tiers, &updated)?;
             updated = next;
             plan.rows.push(row);
         }
@@ -841,6 +702,234 @@ fn plan(root: &Path, opts: &MergeOptions) -> Result<Plan, ShardError> {
     }
     plan.ledger_text = updated.text.unwrap_or_default();
     Ok(plan)
+}
+
+/// Fail unless every shard was measured at one commit.
+fn check_one_commit(shards: &[Shard]) -> Result<(), ShardError> {
+    let mut commits: BTreeMap<&str, Vec<&Path>> = BTreeMap::new();
+    for s in shards {
+        commits.entry(s.manifest.commit.as_str()).or_default().push(&s.dir);
+    }
+    if commits.len() <= 1 {
+        return Ok(());
+    }
+    let list = commits
+        .iter()
+        .map(|(c, dirs)| format!("{c} ({})", list_dirs(dirs.iter().copied())))
+        .collect::<Vec<_>>()
+        .join("; ");
+    Err(ShardError::Commits { list })
+}
+
+/// Fail unless every shard of `chapter` was measured on the code the tree has now (as the
+/// shard's build read it).
+fn check_code(root: &Path, chapter: &Chapter, group: &[&Shard]) -> Result<(), ShardError> {
+    let inputs = code::inputs(chapter)?;
+    for s in group {
+        let recorded = s.records.values().next().map(|(r, _)| &r.provenance.code);
+        // What the shard's build read, as it is now.
+        let seen = match recorded {
+            Some(code) => inputs.clone().as_recorded(root, code)?,
+            None => inputs.clone(),
+        };
+        let now = seen.fingerprint(&s.manifest.config);
+        if now.fingerprint == s.manifest.fingerprint {
+            continue;
+        }
+        let changes: Vec<String> = recorded
+            .map(|c| c.changes(&now).iter().map(ToString::to_string).collect())
+            .unwrap_or_default();
+        let changes = if changes.is_empty() {
+            "its fingerprint differs".to_string()
+        } else {
+            changes.join("; ")
+        };
+        return Err(ShardError::OtherCode {
+            shard: s.dir.clone(),
+            chapter: chapter.id().to_string(),
+            changes,
+        });
+    }
+    Ok(())
+}
+
+/// Fail unless the shards of the chapter `id` ran with one configuration.
+fn check_one_config(id: &str, group: &[&Shard]) -> Result<(), ShardError> {
+    let mut configs: BTreeMap<&str, Vec<&Path>> = BTreeMap::new();
+    for s in group {
+        configs.entry(s.manifest.config.as_str()).or_default().push(&s.dir);
+    }
+    if configs.len() <= 1 {
+        return Ok(());
+    }
+    let list = configs
+        .iter()
+        .map(|(c, dirs)| {
+            let short: String = c.chars().take(10).collect();
+            format!("{short}… ({})", list_dirs(dirs.iter().copied()))
+        })
+        .collect::<Vec<_>>()
+        .join("; ");
+    Err(ShardError::Configs { chapter: id.to_string(), list })
+}
+
+/// The shards of the chapter `id` by tier, each tier's from its machine and each seed of
+/// a tier from one shard.
+fn by_tier<'a>(id: &str, group: &[&'a Shard]) -> Result<Tiers<'a>, ShardError> {
+    let mut tiers = Tiers { seeds: BTreeMap::new(), shards: BTreeMap::new() };
+    for &s in group {
+        check_machine(s)?;
+        let tier = s.manifest.tier.as_str();
+        tiers.shards.entry(tier).or_default().push(&s.dir);
+        let seeds = tiers.seeds.entry(tier).or_default();
+        for (&seed, (record, bytes)) in &s.records {
+            if let Some((first, _, _)) = seeds.get(&seed) {
+                return Err(ShardError::Duplicate {
+                    chapter: id.to_string(),
+                    tier: tier.to_string(),
+                    seed,
+                    first: first.dir.clone(),
+                    second: s.dir.clone(),
+                });
+            }
+            seeds.insert(seed, (s, record, bytes.as_slice()));
+        }
+    }
+    Ok(tiers)
+}
+
+/// Fail unless every tier of `chapter` has exactly the seeds it needs ([`needed_seeds`]).
+fn check_needed_seeds(
+    chapter: &Chapter,
+    given: Option<&[u64]>,
+    tiers: &Tiers,
+) -> Result<(), ShardError> {
+    let needed: BTreeSet<u64> = needed_seeds(chapter, given)?.into_iter().collect();
+    for (tier, seeds) in &tiers.seeds {
+        let have: BTreeSet<u64> = seeds.keys().copied().collect();
+        let missing: Vec<&u64> = needed.difference(&have).collect();
+        let extra: Vec<&u64> = have.difference(&needed).collect();
+        let mut problem = Vec::new();
+        if !missing.is_empty() {
+            problem.push(format!("lack {}", seeds_phrase(&missing)));
+        }
+        if !extra.is_empty() {
+            problem.push(format!("also have {}", seeds_phrase(&extra)));
+        }
+        if !problem.is_empty() {
+            return Err(ShardError::Seeds {
+                chapter: chapter.id().to_string(),
+                tier: tier.to_string(),
+                needed: list_seeds(&needed),
+                shards: list_dirs(tiers.shards[tier].iter().copied()),
+                problem: problem.join(" and "),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The tier whose records of the chapter `id` go to `measured/`: `asked` (which its shards
+/// must have), else the tier of the chapter's first ledger row (`None` when its shards do
+/// not have it), else the only tier its shards have.
+fn records_tier<'a>(
+    id: &str,
+    asked: Option<&str>,
+    ledger: &Ledger,
+    tiers: &Tiers<'a>,
+) -> Result<Option<&'a str>, ShardError> {
+    let have = |t: &str| tiers.seeds.get_key_value(t).map(|(k, _)| *k);
+    let all = tiers.seeds.keys().copied().collect::<Vec<_>>().join(", ");
+    match asked {
+        Some(t) if have(t).is_some() => Ok(have(t)),
+        Some(t) => Err(ShardError::Usage(format!(
+            "no shard of `{id}` is of the records tier `{t}` (its shards' tiers: {all}); pass one of those with --records-tier"
+        ))),
+        None => match ledger.rows_of(id).next() {
+            Some(row) => Ok(have(&row.tier)),
+            None if tiers.seeds.len() == 1 => Ok(tiers.seeds.keys().next().copied()),
+            None => Err(ShardError::Usage(format!(
+                "`{id}` has no ledger row to say which tier's records go to measured/, and its shards are of tiers {all}: pass one with --records-tier"
+            ))),
+        },
+    }
+}
+
+/// What the records `seeds` of `chapter` write: each record, and the files it keeps,
+/// which travel in its shard and must be what it says.
+fn records_of(
+    chapter: &Chapter,
+    seeds: &BTreeMap<u64, Found>,
+) -> Result<Vec<(Chapter, PathBuf, Vec<u8>)>, ShardError> {
+    let id = chapter.id();
+    let mut out = Vec::new();
+    for (&seed, (s, record, bytes)) in seeds {
+        let path = chapter.abs_dir().join(measured::key_of(seed));
+        out.push((chapter.clone(), path, bytes.to_vec()));
+        for (name, hash) in &record.provenance.kept {
+            let from = s.dir.join(id).join(KEPT_DIR).join(name);
+            let bytes = std::fs::read(&from).map_err(|_| {
+                corrupt(&s.dir, format!("seed {seed}'s record keeps `{name}`, and the shard has no {id}/{KEPT_DIR}/{name}"))
+            })?;
+            if Fingerprint::of(&bytes).hex() != *hash {
+                return Err(corrupt(
+                    &from,
+                    format!("it is not the `{name}` seed {seed}'s record names (sha256 {hash})"),
+                ));
+            }
+            let to = chapter.abs_dir().join(measured::MEASURED_DIR).join(name);
+            out.push((chapter.clone(), to, bytes));
+        }
+    }
+    Ok(out)
+}
+
+/// The ledger row of the chapter `id` on `tier` (the longest seed is one reader's run, the
+/// latest date the row's), and the ledger `updated` (the rows before it upserted) with it,
+/// which must keep the ledger's rules.
+fn row_of(
+    id: &str,
+    tier: &str,
+    tiers: &Tiers,
+    updated: &Ledger,
+) -> Result<(Row, Ledger), ShardError> {
+    let records: Vec<&Record> = tiers.seeds[tier].values().map(|(_, r, _)| *r).collect();
+    let first_shard = tiers.shards[tier][0];
+    // Every record's date, not only the one the row takes: a record is committed too.
+    if let Some(r) = records.iter().find(|r| !ledger::is_date(&r.provenance.date)) {
+        return Err(corrupt(
+            first_shard,
+            format!(
+                "seed {}'s date {:?} is not a date (YYYY-MM-DD), which breaks the ledger's rules",
+                r.seed, r.provenance.date
+            ),
+        ));
+    }
+    let longest = records.iter().map(|r| r.provenance.wall_seconds).fold(0.0, f64::max);
+    let date = records.iter().map(|r| r.provenance.date.as_str()).max().unwrap_or_default();
+    let first = &records[0].provenance;
+    let row = Row {
+        line: 0,
+        chapter: id.to_string(),
+        tier: tier.to_string(),
+        wallclock_min: ledger::minutes(longest),
+        config_hash: first.code.config.clone(),
+        commit: first.commit.clone(),
+        date: date.to_string(),
+        status: Status::Measured,
+    };
+    let next = ledger::parse(&updated.upsert(&row));
+    if let Some(p) = next.problems.iter().find(|p| !updated.problems.contains(p)) {
+        return Err(corrupt(
+            first_shard,
+            format!(
+                "its records make the ledger row `{}`, which breaks the ledger's rules: {}",
+                row.to_csv(),
+                p.message
+            ),
+        ));
+    }
+    Ok((row, next))
 }
 
 /// Check the shards `opts` names agree, then write their records and ledger rows into
