@@ -7,7 +7,7 @@
 //! The cargo files are read with the `toml` crate into the few fields the fingerprint
 //! needs. Anything that is not TOML is an error naming `file:line`.
 //!
-//! Entry points: [`manifest`], [`lockfile`], [`BuildMessages`] and [`layout`].
+//! Entry points: [`manifest`], [`lockfile`], [`Messages`] and [`layout`].
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -316,28 +316,30 @@ impl Lockfile {
     }
 }
 
-/// What `cargo build --message-format=json` said it built, as far as the dep-info of the
-/// build needs: the binary, and every other unit of a path package (its path
-/// dependencies' libraries, build scripts) with each build script's run.
+/// A message of `cargo build --message-format=json` about a path package, as far as the
+/// dep-info of the build needs: the binary, every other unit (its path dependencies'
+/// libraries, build scripts), and each build script's run.
 ///
 /// Cargo names a path package's units by the package's path relative to the workspace, so
 /// checkouts of one repository that share a target directory share these units (and the
-/// binary cargo copies up to `TARGET/release/BIN`). What rustc wrote for a unit lists the
-/// files relative to the workspace, so it says what any of those checkouts read; the
-/// `TARGET/release/BIN.d` cargo writes beside the binary lists them with the absolute
-/// paths of whichever checkout built last, and is rewritten by every build.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
-pub struct BuildMessages {
+/// binary cargo copies up to `TARGET/release/BIN`): another checkout's build may rewrite
+/// them as soon as this build is done. What rustc wrote for a unit lists the files
+/// relative to the workspace; the `TARGET/release/BIN.d` cargo writes beside the binary
+/// lists them with the absolute paths of whichever checkout built last, and every build
+/// rewrites it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Message {
     /// The binary of the `[[bin]]` asked for, where cargo put it.
-    pub executable: Option<PathBuf>,
-    /// Every unit of a path package other than the binary.
-    pub units: Vec<Unit>,
-    /// Every run of a path package's build script: the package's directory and the run's
-    /// `OUT_DIR`.
-    pub script_runs: Vec<(PathBuf, PathBuf)>,
-    /// Package id → its directory, for the build script runs (cargo reports a build
-    /// script's compilation before its run).
-    package_dirs: BTreeMap<String, PathBuf>,
+    Binary(PathBuf),
+    /// Another unit of a path package.
+    Unit(Unit),
+    /// A path package's build script ran.
+    ScriptRun {
+        /// The package's directory.
+        package_dir: PathBuf,
+        /// The run's `OUT_DIR`.
+        out_dir: PathBuf,
+    },
 }
 
 /// One compiled unit of a path package.
@@ -349,17 +351,22 @@ pub struct Unit {
     pub filenames: Vec<PathBuf>,
 }
 
-impl BuildMessages {
-    /// Take in one line of cargo's output; a line that is not a message about a path
-    /// package is ignored. `bin` is the `[[bin]]` that was asked for.
-    pub fn read_line(&mut self, line: &str, bin: &str) {
-        let Ok(message) = serde_json::from_str::<serde_json::Value>(line) else { return };
-        let package = message["package_id"].as_str().unwrap_or_default();
-        if !package.starts_with("path+") {
-            return;
-        }
-        match message["reason"].as_str() {
-            Some("compiler-artifact") => {
+/// Reads cargo's JSON messages one line at a time, as cargo writes them.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Messages {
+    /// Package id → its directory, for the build script runs (cargo reports a build
+    /// script's compilation before its run).
+    package_dirs: BTreeMap<String, PathBuf>,
+}
+
+impl Messages {
+    /// The message of one line of cargo's output; `None` for a line that is not about a
+    /// path package. `bin` is the `[[bin]]` that was asked for.
+    pub fn read_line(&mut self, line: &str, bin: &str) -> Option<Message> {
+        let message = serde_json::from_str::<serde_json::Value>(line).ok()?;
+        let package = message["package_id"].as_str().filter(|p| p.starts_with("path+"))?;
+        match message["reason"].as_str()? {
+            "compiler-artifact" => {
                 let target = &message["target"];
                 let name = target["name"].as_str().unwrap_or_default();
                 let is_bin =
@@ -372,22 +379,19 @@ impl BuildMessages {
                 if let (true, true, Some(exe)) =
                     (is_bin, name == bin, message["executable"].as_str())
                 {
-                    self.executable = Some(PathBuf::from(exe));
-                    return;
+                    return Some(Message::Binary(PathBuf::from(exe)));
                 }
                 let filenames = message["filenames"].as_array().into_iter().flatten();
-                self.units.push(Unit {
+                Some(Message::Unit(Unit {
                     crate_name: name.replace('-', "_"),
                     filenames: filenames.filter_map(|f| f.as_str()).map(PathBuf::from).collect(),
-                });
+                }))
             }
-            Some("build-script-executed") => {
-                let dir = self.package_dirs.get(package).cloned();
-                if let (Some(dir), Some(out)) = (dir, message["out_dir"].as_str()) {
-                    self.script_runs.push((dir, PathBuf::from(out)));
-                }
-            }
-            _ => {}
+            "build-script-executed" => Some(Message::ScriptRun {
+                package_dir: self.package_dirs.get(package)?.clone(),
+                out_dir: PathBuf::from(message["out_dir"].as_str()?),
+            }),
+            _ => None,
         }
     }
 }
@@ -413,9 +417,10 @@ pub fn unit_dep_info(crate_name: &str, file: &Path) -> Option<PathBuf> {
     Some(dir.join(format!("{crate_name}-{hash}.d")))
 }
 
-/// The unit in `deps` of the binary crate `crate_name` whose bytes are `bytes`: the
-/// `deps/CRATE-HASH` cargo copied up to where it reported the binary.
-pub fn binary_unit(deps: &Path, crate_name: &str, bytes: &[u8]) -> Option<PathBuf> {
+/// The unit in `deps` of the binary crate `crate_name` that `exe`, the binary cargo
+/// reported (open), was copied up from: `deps/CRATE-HASH`, the same file on Unix (cargo
+/// hard-links it), the same bytes elsewhere.
+pub fn binary_unit(deps: &Path, crate_name: &str, exe: &std::fs::File) -> Option<PathBuf> {
     let mut candidates: Vec<PathBuf> = std::fs::read_dir(deps)
         .ok()?
         .filter_map(Result::ok)
@@ -426,11 +431,29 @@ pub fn binary_unit(deps: &Path, crate_name: &str, bytes: &[u8]) -> Option<PathBu
                 .and_then(|rest| rest.strip_prefix('-'))
                 .is_some_and(is_unit_hash)
         })
-        .filter(|e| e.metadata().is_ok_and(|m| m.len() == bytes.len() as u64))
         .map(|e| e.path())
         .collect();
     candidates.sort();
-    candidates.into_iter().find(|path| std::fs::read(path).is_ok_and(|b| b == bytes))
+    candidates.into_iter().find(|path| is_same_file(exe, path))
+}
+
+#[cfg(unix)]
+fn is_same_file(file: &std::fs::File, path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (file.metadata(), std::fs::metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+#[cfg(not(unix))]
+fn is_same_file(file: &std::fs::File, path: &Path) -> bool {
+    use std::io::{Read, Seek};
+    let mut file = file;
+    let mut bytes = Vec::new();
+    let read =
+        file.rewind().and_then(|()| file.read_to_end(&mut bytes)).and_then(|_| file.rewind());
+    read.is_ok() && std::fs::read(path).is_ok_and(|b| b == bytes)
 }
 
 /// The paths a build script's run named with `cargo:rerun-if-changed=` (or
@@ -632,7 +655,7 @@ source = "registry+https://github.com/rust-lang/crates.io-index"
     }
 
     #[test]
-    fn build_messages_keep_the_binary_and_the_path_units() {
+    fn messages_name_the_binary_and_the_path_units() {
         let lines = [
             r#"{"reason":"compiler-artifact","package_id":"registry+https://github.com/rust-lang/crates.io-index#rand@0.8.5","manifest_path":"/h/rand/Cargo.toml","target":{"kind":["lib"],"name":"rand"},"filenames":["/t/release/deps/librand-0123456789abcdef.rlib"],"executable":null}"#,
             r#"{"reason":"compiler-artifact","package_id":"path+file:///r/core#0.1.0","manifest_path":"/r/core/Cargo.toml","target":{"kind":["custom-build"],"name":"build-script-build"},"filenames":["/t/release/build/core-1111111111111111/build-script-build"],"executable":null}"#,
@@ -642,19 +665,26 @@ source = "registry+https://github.com/rust-lang/crates.io-index"
             "not a message",
             r#"{"reason":"build-finished","success":true}"#,
         ];
-        let mut m = BuildMessages::default();
-        for line in lines {
-            m.read_line(line, "app");
-        }
-        assert_eq!(m.executable, Some(PathBuf::from("/t/release/app")));
-        let names: Vec<&str> = m.units.iter().map(|u| u.crate_name.as_str()).collect();
+        let mut reader = Messages::default();
+        let got: Vec<Message> = lines.iter().filter_map(|l| reader.read_line(l, "app")).collect();
+        let unit = |name: &str, file: &str| {
+            Message::Unit(Unit { crate_name: name.to_string(), filenames: vec![file.into()] })
+        };
         assert_eq!(
-            names,
-            ["build_script_build", "my_core"],
-            "path packages' units, not the binary"
+            got,
+            vec![
+                unit(
+                    "build_script_build",
+                    "/t/release/build/core-1111111111111111/build-script-build"
+                ),
+                Message::ScriptRun {
+                    package_dir: "/r/core".into(),
+                    out_dir: "/t/release/build/core-2222222222222222/out".into()
+                },
+                unit("my_core", "/t/release/deps/libmy_core-3333333333333333.rlib"),
+                Message::Binary("/t/release/app".into()),
+            ]
         );
-        let out = PathBuf::from("/t/release/build/core-2222222222222222/out");
-        assert_eq!(m.script_runs, vec![(PathBuf::from("/r/core"), out)]);
     }
 
     #[test]
@@ -678,9 +708,10 @@ source = "registry+https://github.com/rust-lang/crates.io-index"
     }
 
     #[test]
-    fn the_binary_unit_is_the_one_with_the_binarys_bytes() {
+    fn the_binary_unit_is_the_file_cargo_copied_up() {
         let dir = tempfile::tempdir().unwrap();
-        let deps = dir.path();
+        let deps = dir.path().join("deps");
+        std::fs::create_dir(&deps).unwrap();
         let exe = std::env::consts::EXE_SUFFIX;
         for (name, bytes) in [
             (format!("app-aaaaaaaaaaaaaaaa{exe}"), "other"),
@@ -691,9 +722,14 @@ source = "registry+https://github.com/rust-lang/crates.io-index"
         ] {
             std::fs::write(deps.join(name), bytes).unwrap();
         }
-        let found = binary_unit(deps, "app", b"mine!");
-        assert_eq!(found, Some(deps.join(format!("app-bbbbbbbbbbbbbbbb{exe}"))));
-        assert_eq!(binary_unit(deps, "app", b"none!"), None);
+        let unit = deps.join(format!("app-bbbbbbbbbbbbbbbb{exe}"));
+        let copied_up = dir.path().join(format!("app{exe}"));
+        std::fs::hard_link(&unit, &copied_up).unwrap();
+        let open = std::fs::File::open(&copied_up).unwrap();
+        assert_eq!(binary_unit(&deps, "app", &open), Some(unit));
+        std::fs::write(dir.path().join("none"), "none!").unwrap();
+        let none = std::fs::File::open(dir.path().join("none")).unwrap();
+        assert_eq!(binary_unit(&deps, "app", &none), None);
     }
 
     #[test]

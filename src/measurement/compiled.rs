@@ -606,30 +606,52 @@ fn canonical(value: &toml::Value) -> String {
 /// The format is make's: `target: dep dep …`, with `\ ` for a space in a path; rustc's
 /// `# env-dep:` lines are comments.
 pub fn dep_info(text: &str) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    for line in text.lines().filter(|l| !l.starts_with('#')) {
-        let Some(colon) = find_target_colon(line) else { continue };
-        let mut current = String::new();
-        let mut chars = line[colon + 1..].chars().peekable();
-        while let Some(c) = chars.next() {
-            match c {
-                '\\' if chars.peek().is_some_and(|n| *n == ' ' || *n == '\\' || *n == '#') => {
-                    current.push(chars.next().unwrap_or(' '));
-                }
-                ' ' | '\t' => {
-                    if !current.is_empty() {
-                        out.push(PathBuf::from(std::mem::take(&mut current)));
-                    }
-                }
-                _ => current.push(c),
-            }
-        }
-        if !current.is_empty() {
-            out.push(PathBuf::from(current));
-        }
-    }
+    let mut out: Vec<PathBuf> = rules(text).flat_map(|(_, deps)| paths(deps)).collect();
     out.sort();
     out.dedup();
+    out
+}
+
+/// Whether the dep-info `text` rustc wrote is whole: rustc ends it with an empty rule
+/// (`file:`) for each file it lists, so a file that another build is rewriting (empty, or
+/// cut short) lists none, or lacks one.
+pub fn dep_info_is_whole(text: &str) -> bool {
+    let listed = dep_info(text);
+    let ended: BTreeSet<PathBuf> = rules(text)
+        .filter(|(_, deps)| deps.trim().is_empty())
+        .flat_map(|(target, _)| paths(target))
+        .collect();
+    !listed.is_empty() && listed.iter().all(|f| ended.contains(f))
+}
+
+/// Each rule of a dep-info text: its target and its dependencies, as written.
+fn rules(text: &str) -> impl Iterator<Item = (&str, &str)> {
+    text.lines()
+        .filter(|l| !l.starts_with('#'))
+        .filter_map(|l| find_target_colon(l).map(|colon| (&l[..colon], &l[colon + 1..])))
+}
+
+/// The paths of a dep-info rule's side: separated by spaces, `\ ` a space in a path.
+fn paths(side: &str) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut current = String::new();
+    let mut chars = side.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '\\' if chars.peek().is_some_and(|n| *n == ' ' || *n == '\\' || *n == '#') => {
+                current.push(chars.next().unwrap_or(' '));
+            }
+            ' ' | '\t' => {
+                if !current.is_empty() {
+                    out.push(PathBuf::from(std::mem::take(&mut current)));
+                }
+            }
+            _ => current.push(c),
+        }
+    }
+    if !current.is_empty() {
+        out.push(PathBuf::from(current));
+    }
     out
 }
 
@@ -688,6 +710,18 @@ mod tests {
     #[test]
     fn a_test_only_file_has_no_references() {
         assert_eq!(refs("#![cfg(test)]\nmod a;\n"), vec![]);
+    }
+
+    #[test]
+    fn rustcs_dep_info_is_whole_with_an_empty_rule_for_each_file() {
+        let whole = "/t/deps/app-0123456789abcdef.d: src/main.rs src/a\\ b.rs\n\n\
+                     /t/deps/app-0123456789abcdef: src/main.rs src/a\\ b.rs\n\n\
+                     src/main.rs:\nsrc/a\\ b.rs:\n\n# env-dep:X=1\n";
+        assert!(dep_info_is_whole(whole));
+        let cut = whole.find("src/a\\ b.rs:").unwrap();
+        assert!(!dep_info_is_whole(&whole[..cut]), "cut before the last file's rule");
+        assert!(!dep_info_is_whole(&whole[..20]));
+        assert!(!dep_info_is_whole(""));
     }
 
     #[test]

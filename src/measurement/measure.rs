@@ -7,7 +7,7 @@
 //!    updated.
 //! 2. Build the artifact in release mode (`cargo build --release -p PKG --bin BIN`), copy
 //!    the binary into the run's directory, and read what the build read from the dep-info
-//!    rustc wrote for each unit of the build ([`cargo::BuildMessages`]).
+//!    rustc wrote for each unit of the build ([`cargo::Message`]).
 //! 3. Run it once per seed (`BIN --seed N --out DIR`), up to `jobs` at a time, each with
 //!    `RAYON_NUM_THREADS` = cores / jobs so the runs share the machine's cores; a progress
 //!    display on stderr.
@@ -32,7 +32,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use serde_json::Value;
 
-use crate::measurement::cargo::{self, BuildMessages, CodeError, Layout};
+use crate::measurement::cargo::{self, CodeError, Layout};
 use crate::measurement::code::{self, Inputs};
 use crate::measurement::compiled;
 use crate::measurement::ledger::{self, Row};
@@ -178,7 +178,7 @@ pub enum MeasureError {
     Build(String),
     /// What the build read cannot be told from the files cargo and rustc wrote (another
     /// build into the same target directory may have replaced them meanwhile).
-    #[error("cannot tell what the build read: {0}; when no other build shares the target directory, run `cargo xtask measure` again")]
+    #[error("cannot tell what the build read: {0} (another build into the same target directory may be rewriting it); run `cargo xtask measure` again when no other build is running")]
     BuildReads(String),
     /// A program could not be started.
     #[error("cannot run `{program}`: {source}; check that it is installed and on PATH")]
@@ -364,28 +364,57 @@ fn build(
     run_dir: &Path,
     progress: &mut Progress,
 ) -> Result<Built, MeasureError> {
-    let messages = cargo_build(root, inputs, progress)?;
-    let Some(shared) = &messages.executable else {
+    let layout = cargo_layout(root)?;
+    let mut builds = 1;
+    let taken = loop {
+        match cargo_build(root, &layout, inputs, progress) {
+            Err(MeasureError::BuildReads(why)) if builds < BUILDS => {
+                progress.line(&format!("cannot tell what the build read ({why}): building again"));
+                builds += 1;
+            }
+            taken => break taken?,
+        }
+    };
+    let Some((shared, mut binary)) = taken.binary else {
         return Err(MeasureError::Build(format!("cargo built no binary named `{}`", inputs.bin)));
     };
     let dir = run_dir.join("bin");
     std::fs::create_dir_all(&dir).map_err(io(&dir))?;
     let exe = dir.join(shared.file_name().unwrap_or(inputs.bin.as_ref()));
-    std::fs::copy(shared, &exe).map_err(io(&exe))?;
-    let bytes = std::fs::read(&exe).map_err(io(&exe))?;
-    let layout = cargo_layout(root)?;
-    let dep_infos = dep_info_files(&layout, &messages, (shared, &bytes), &inputs.bin)?;
-    let reads = build_reads(root, &layout, &messages, &dep_infos)?;
-    Ok(Built { exe, reads })
+    let mut copy = std::fs::File::create(&exe).map_err(io(&exe))?;
+    std::io::copy(&mut binary, &mut copy).map_err(io(&exe))?;
+    drop(copy);
+    let permissions = binary.metadata().map_err(io(&shared))?.permissions();
+    std::fs::set_permissions(&exe, permissions).map_err(io(&exe))?;
+    Ok(Built { exe, reads: build_reads(root, &layout, &taken.dep_infos, &taken.rerun) })
 }
 
-/// `cargo build --release -p PKG --bin BIN`, its diagnostics rendered on stderr; what its
-/// JSON messages say it built.
+/// How many times the artifact is built before losing what the build wrote to another
+/// build into the same target directory is an error.
+const BUILDS: u32 = 3;
+
+/// What one `cargo build` wrote that the run needs, taken as cargo reports each unit,
+/// while it still holds the target directory: once it is done, another checkout's build
+/// may rewrite the units the two share.
+#[derive(Default)]
+struct Taken {
+    /// The binary, where cargo reported it, open: the file this build made, whatever
+    /// replaces it there.
+    binary: Option<(PathBuf, std::fs::File)>,
+    /// The text of the dep-info rustc wrote for each unit.
+    dep_infos: Vec<String>,
+    /// The files build scripts' runs named with `rerun-if-changed`.
+    rerun: Vec<PathBuf>,
+}
+
+/// `cargo build --release -p PKG --bin BIN`, its diagnostics rendered on stderr; what it
+/// built, taken as it reports it.
 fn cargo_build(
     root: &Path,
+    layout: &Layout,
     inputs: &Inputs,
     progress: &mut Progress,
-) -> Result<BuildMessages, MeasureError> {
+) -> Result<Taken, MeasureError> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let args = [
         "build",
@@ -408,18 +437,68 @@ fn cargo_build(
             program: cargo.to_string_lossy().into_owned(),
             source,
         })?;
-    let mut messages = BuildMessages::default();
+    let mut taken = Taken::default();
+    // The first problem; cargo's output is read to its end all the same.
+    let mut problem = None;
+    let mut messages = cargo::Messages::default();
     if let Some(stdout) = child.stdout.take() {
         for line in BufReader::new(stdout).lines() {
-            let line = line.map_err(|e| MeasureError::Build(e.to_string()))?;
-            messages.read_line(&line, &inputs.bin);
+            let line = line.map_err(|e| MeasureError::Build(e.to_string()));
+            let message = line.map(|l| messages.read_line(&l, &inputs.bin));
+            let took = message.and_then(|m| m.map_or(Ok(()), |m| take(&mut taken, m, layout)));
+            problem = problem.or(took.err());
         }
     }
     let status = child.wait().map_err(|e| MeasureError::Build(e.to_string()))?;
     if !status.success() {
         return Err(MeasureError::Build(format!("cargo exited with {status}")));
     }
-    Ok(messages)
+    problem.map_or(Ok(taken), Err)
+}
+
+/// Take what `message` reports into `taken`: a unit's dep-info, a build script run's
+/// `rerun-if-changed` files, the binary and its unit's dep-info.
+fn take(taken: &mut Taken, message: cargo::Message, layout: &Layout) -> Result<(), MeasureError> {
+    let (crate_name, outputs) = match message {
+        cargo::Message::ScriptRun { package_dir, out_dir } => {
+            let rerun = cargo::rerun_if_changed(&out_dir);
+            taken.rerun.extend(rerun.into_iter().map(|p| package_dir.join(p)));
+            return Ok(());
+        }
+        cargo::Message::Unit(unit) => (unit.crate_name, unit.filenames),
+        cargo::Message::Binary(shared) => {
+            let binary = std::fs::File::open(&shared).map_err(io(&shared))?;
+            let crate_name = shared.file_stem().unwrap_or_default().to_string_lossy();
+            let crate_name = crate_name.replace('-', "_");
+            // TARGET/<profile>/BIN is BUILD/<profile>/deps/BIN-HASH, copied up.
+            let profile = shared.parent().and_then(|d| d.strip_prefix(&layout.target_dir).ok());
+            let deps = profile.map(|p| layout.build_dir.join(p).join("deps"));
+            let Some(unit) = deps.and_then(|d| cargo::binary_unit(&d, &crate_name, &binary)) else {
+                return Err(MeasureError::BuildReads(format!(
+                    "no unit under {} is the binary cargo reported at {}",
+                    layout.build_dir.display(),
+                    shared.display()
+                )));
+            };
+            taken.binary = Some((shared, binary));
+            (crate_name, vec![unit])
+        }
+    };
+    let Some(path) = outputs.iter().find_map(|f| cargo::unit_dep_info(&crate_name, f)) else {
+        let outputs: Vec<String> = outputs.iter().map(|f| f.display().to_string()).collect();
+        return Err(MeasureError::BuildReads(format!(
+            "no dep-info of `{crate_name}` is named beside what cargo reported ({})",
+            outputs.join(", ")
+        )));
+    };
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        MeasureError::BuildReads(format!("rustc wrote no dep-info at {} ({e})", path.display()))
+    })?;
+    if !compiled::dep_info_is_whole(&text) {
+        return Err(MeasureError::BuildReads(format!("{} is cut short", path.display())));
+    }
+    taken.dep_infos.push(text);
+    Ok(())
 }
 
 /// Where the workspace at `root` builds (`cargo metadata`).
@@ -468,81 +547,33 @@ fn refuse_build_environment() -> Result<(), MeasureError> {
     Ok(())
 }
 
-/// The dep-info files rustc wrote for the build: the binary's (whose bytes are `bytes`, and
-/// whose copy cargo reported at `shared`) and every other unit's of a path package.
-fn dep_info_files(
-    layout: &Layout,
-    messages: &BuildMessages,
-    (shared, bytes): (&Path, &[u8]),
-    bin: &str,
-) -> Result<Vec<PathBuf>, MeasureError> {
-    let crate_name = bin.replace('-', "_");
-    // TARGET/<profile>/BIN is a copy of BUILD/<profile>/deps/BIN-HASH.
-    let profile = shared.parent().and_then(|d| d.strip_prefix(&layout.target_dir).ok());
-    let deps = profile.map(|p| layout.build_dir.join(p).join("deps"));
-    let Some(unit) = deps.as_deref().and_then(|d| cargo::binary_unit(d, &crate_name, bytes)) else {
-        return Err(MeasureError::BuildReads(format!(
-            "no unit under {} is the binary cargo reported at {}",
-            layout.build_dir.display(),
-            shared.display()
-        )));
-    };
-    let units = std::iter::once((crate_name.as_str(), std::slice::from_ref(&unit)))
-        .chain(messages.units.iter().map(|u| (u.crate_name.as_str(), u.filenames.as_slice())));
-    let mut files = Vec::new();
-    for (name, outputs) in units {
-        let Some(d) = outputs.iter().find_map(|f| cargo::unit_dep_info(name, f)) else {
-            let outputs: Vec<String> = outputs.iter().map(|f| f.display().to_string()).collect();
-            return Err(MeasureError::BuildReads(format!(
-                "no dep-info of `{name}` is named beside what cargo reported ({})",
-                outputs.join(", ")
-            )));
-        };
-        files.push(d);
-    }
-    Ok(files)
-}
-
 /// The files under `root` (outside the target and build directories) that the build read,
-/// relative to the root, as cargo's own `TARGET/release/BIN.d` lists them: every file
-/// each of the build's `dep_infos` lists, and every file a build script's run named with
-/// `rerun-if-changed`.
+/// relative to the root, as cargo's own `TARGET/release/BIN.d` lists them: every file the
+/// `dep_infos` rustc wrote list, and the files build scripts' runs named (`rerun`).
 fn build_reads(
     root: &Path,
     layout: &Layout,
-    messages: &BuildMessages,
-    dep_infos: &[PathBuf],
-) -> Result<BTreeSet<String>, MeasureError> {
+    dep_infos: &[String],
+    rerun: &[PathBuf],
+) -> BTreeSet<String> {
     let generated: Vec<PathBuf> = [&layout.target_dir, &layout.build_dir]
         .iter()
         .map(|d| d.canonicalize().unwrap_or_else(|_| d.to_path_buf()))
         .collect();
+    // rustc runs in the workspace root, and writes the paths under it relative to it.
+    let listed = dep_infos.iter().flat_map(|text| compiled::dep_info(text));
+    let files = listed.map(|f| layout.workspace_root.join(f)).chain(rerun.iter().cloned());
     let mut read = BTreeSet::new();
-    let mut take = |file: PathBuf| {
+    for file in files {
         let file = file.canonicalize().unwrap_or(file);
         if generated.iter().any(|d| file.starts_with(d)) {
-            return;
+            continue;
         }
         if let Ok(rel) = file.strip_prefix(root) {
             read.insert(crate::paths::slash(rel));
         }
-    };
-    for d in dep_infos {
-        let text = std::fs::read_to_string(d).map_err(|e| {
-            MeasureError::BuildReads(format!("rustc wrote no dep-info at {} ({e})", d.display()))
-        })?;
-        let files = compiled::dep_info(&text);
-        // rustc lists at least the crate root: an empty file is one being rewritten.
-        if files.is_empty() {
-            return Err(MeasureError::BuildReads(format!("{} lists no file", d.display())));
-        }
-        // rustc runs in the workspace root, and writes the paths under it relative to it.
-        files.into_iter().for_each(|f| take(layout.workspace_root.join(f)));
     }
-    for (dir, out) in &messages.script_runs {
-        cargo::rerun_if_changed(out).into_iter().for_each(|p| take(dir.join(p)));
-    }
-    Ok(read)
+    read
 }
 
 /// One seed's finished run.
