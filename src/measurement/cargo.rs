@@ -37,6 +37,8 @@ pub struct Dependency {
     pub path: Option<String>,
     /// `workspace = true`: the rest is in the workspace's `[workspace.dependencies]`.
     pub workspace: bool,
+    /// The line that lists it (1 when it cannot be told).
+    pub line: usize,
 }
 
 /// One `[[package]]` of a `Cargo.lock`.
@@ -134,6 +136,17 @@ mod raw {
     }
 }
 
+/// The line of `text` (a cargo file) where `key` is set: `key = ...`, `key.x = ...` or
+/// `[table.key]`; 1 when none is.
+pub fn key_line(text: &str, key: &str) -> usize {
+    text.lines()
+        .position(|l| {
+            let l = l.trim_start();
+            l.starts_with(key) && l[key.len()..].trim_start().starts_with(['=', '.', ']'])
+        })
+        .map_or(1, |i| i + 1)
+}
+
 /// A TOML error as a [`CargoError`] at its line.
 fn toml_error(path: &Path, text: &str, e: &toml::de::Error, fix: &str) -> CargoError {
     let line = e.span().map_or(1, |span| text[..span.start.min(text.len())].lines().count().max(1));
@@ -191,6 +204,7 @@ pub fn parse_manifest(path: &Path, text: &str) -> Result<Manifest, CargoError> {
             };
             manifest.dependencies.push(Dependency {
                 package: package.unwrap_or_else(|| name.clone()),
+                line: key_line(text, &name),
                 key: name,
                 path: dep_path,
                 workspace: workspace.unwrap_or(false),

@@ -239,14 +239,14 @@ pub fn walk(
     mut source: impl FnMut(&Path, &Path, &Path) -> Result<Vec<Reference>, CodeError>,
 ) -> Result<CompileSet, CodeError> {
     let mut set = CompileSet::default();
-    let root_manifest = read_toml(root, Path::new("Cargo.toml"))?;
+    let (root_manifest, root_text) = read_toml(root, Path::new("Cargo.toml"))?;
     let mut crate_roots: Vec<PathBuf> = vec![bin_path.to_path_buf()];
     let mut seen =
         set.add_packages(root, (package_dir, manifest), &root_manifest, &mut crate_roots)?;
     // `[patch]`es with a path replace a package wherever it is used; their files count
     // when the binary builds that package (the caller filters by the lock's closure).
     let used = uses(&set.direct);
-    set.add_patches(root, &root_manifest, &used, &mut seen, &mut crate_roots)?;
+    set.add_patches(root, (&root_manifest, &root_text), &used, &mut seen, &mut crate_roots)?;
     for crate_root in crate_roots {
         set.add_sources(root, crate_root, &mut source)?;
     }
@@ -275,7 +275,7 @@ impl CompileSet {
         while let Some((dir, m)) = queue.pop() {
             self.add_package(root, &dir, &m, crate_roots)?;
             for dep in &m.dependencies {
-                let Some(dep_dir) = dependency_dir(root, &dir, dep, &workspace_deps)? else {
+                let Some(dep_dir) = dependency_dir(&dir, dep, &workspace_deps)? else {
                     continue;
                 };
                 if seen.insert(dep_dir.clone()) {
@@ -309,12 +309,13 @@ impl CompileSet {
         Ok(())
     }
 
-    /// Take in every `[patch]` with a path of the workspace manifest `root_manifest` for a
+    /// Take in every `[patch]` with a path of the workspace manifest `root_manifest` (with
+    /// its text `root_text`) for a
     /// package of `used` that is not in `seen` (the packages taken in).
     fn add_patches(
         &mut self,
         root: &Path,
-        root_manifest: &toml::Value,
+        (root_manifest, root_text): (&toml::Value, &str),
         used: &BTreeSet<String>,
         seen: &mut BTreeSet<PathBuf>,
         crate_roots: &mut Vec<PathBuf>,
@@ -329,7 +330,7 @@ impl CompileSet {
                 let Some(dep_dir) = join_normal(Path::new(""), p) else {
                     return Err(CodeError::at(
                         root_manifest_rel,
-                        line_of(root, root_manifest_rel, key),
+                        cargo::key_line(root_text, key),
                         format!("the patch `{key}` lies outside the repository; move it into the repository"),
                     ));
                 };
@@ -411,7 +412,7 @@ impl CompileSet {
         for name in [".cargo/config.toml", ".cargo/config"] {
             let rel = PathBuf::from(name);
             if root.join(&rel).is_file() {
-                let mut value = read_toml(root, &rel)?;
+                let (mut value, _) = read_toml(root, &rel)?;
                 if let Some(t) = value.as_table_mut() {
                     t.remove("alias");
                     if let Some(build) = t.get_mut("build").and_then(|b| b.as_table_mut()) {
@@ -435,7 +436,6 @@ impl CompileSet {
 /// true`); `None` for a registry or git dependency, which the lock's checksum or commit
 /// covers.
 fn dependency_dir(
-    root: &Path,
     dir: &Path,
     dep: &cargo::Dependency,
     workspace_deps: &toml::Table,
@@ -454,7 +454,7 @@ fn dependency_dir(
         let manifest_rel = dir.join("Cargo.toml");
         return Err(CodeError::at(
             &manifest_rel,
-            line_of(root, &manifest_rel, &dep.key),
+            dep.line,
             format!(
                 "the path dependency `{}` lies outside the repository, where no record could be checked; move it into the repository",
                 dep.key
@@ -569,23 +569,15 @@ fn build_script(root: &Path, dir: &Path, value: &toml::Value) -> Option<PathBuf>
     root.join(&path).is_file().then_some(path)
 }
 
-fn read_toml(root: &Path, rel: &Path) -> Result<toml::Value, CodeError> {
+/// A TOML file, with its text (for the line of a key).
+fn read_toml(root: &Path, rel: &Path) -> Result<(toml::Value, String), CodeError> {
     let text = std::fs::read_to_string(root.join(rel))
         .map_err(|e| CodeError::at(rel, 1, format!("cannot read it ({e})")))?;
-    toml::from_str::<toml::Value>(&text).map_err(|e| {
+    let value = toml::from_str::<toml::Value>(&text).map_err(|e| {
         let line = e.span().map_or(1, |s| text[..s.start.min(text.len())].lines().count().max(1));
         CodeError::at(rel, line, format!("it is not valid TOML ({}); fix it", e.message()))
-    })
-}
-
-fn line_of(root: &Path, rel: &Path, key: &str) -> usize {
-    let text = std::fs::read_to_string(root.join(rel)).unwrap_or_default();
-    text.lines()
-        .position(|l| {
-            let l = l.trim_start();
-            l.starts_with(key) && l[key.len()..].trim_start().starts_with(['=', '.', ']'])
-        })
-        .map_or(1, |i| i + 1)
+    })?;
+    Ok((value, text))
 }
 
 fn to_json(value: &toml::Value) -> serde_json::Value {

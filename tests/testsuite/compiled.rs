@@ -226,3 +226,27 @@ fn lockfile(tree: &Tree) {
         .unwrap();
     assert!(out.status.success(), "cargo generate-lockfile --offline: {out:?}");
 }
+
+/// A path dependency that leaves the repository cannot be fingerprinted: the gate says so
+/// at the line of the manifest that lists it.
+#[test]
+fn a_path_dependency_outside_the_repository_is_reported_at_its_line() {
+    let tree = Tree::fixture("measure");
+    let manifest = format!("{CH}/Cargo.toml");
+    tree.edit(
+        &manifest,
+        "[dependencies]\n",
+        "[dependencies]\nfaraway = { path = \"../../../../faraway\" }\n",
+    );
+    let gate = tree.gate(&["--format", "json"]);
+    assert_eq!(gate.code, 1, "{gate:?}");
+    let report: serde_json::Value = serde_json::from_str(&gate.stdout).unwrap();
+    let line = tree.line_of(&manifest, "faraway = ");
+    let found = report["findings"].as_array().unwrap().iter().any(|f| {
+        f["code"] == "code-unreadable"
+            && f["file"] == manifest.as_str()
+            && f["line"] == line
+            && f["message"].as_str().unwrap().contains("`faraway` lies outside the repository")
+    });
+    assert!(found, "{}", gate.stdout);
+}
