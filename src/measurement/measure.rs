@@ -40,6 +40,7 @@ use crate::measurement::measured::{self, Provenance, Record, SCHEMA};
 use crate::measurement::shard::{self, Manifest, MergeOptions, ShardError};
 use crate::tree::chapter::Chapter;
 use crate::tree::chapter::ReadError;
+use crate::tree::fingerprint::Fingerprint;
 use crate::tree::load;
 
 /// A run of the chapter's artifact: which chapter, which seeds, how.
@@ -364,7 +365,7 @@ fn build(
     run_dir: &Path,
     progress: &mut Progress,
 ) -> Result<Built, MeasureError> {
-    let layout = cargo_layout(root)?;
+    let layout = own_layout(cargo_layout(root)?);
     let mut builds = 1;
     let taken = loop {
         match cargo_build(root, &layout, inputs, progress) {
@@ -416,6 +417,7 @@ fn cargo_build(
     progress: &mut Progress,
 ) -> Result<Taken, MeasureError> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let target_dir = layout.target_dir.to_string_lossy();
     let args = [
         "build",
         "--release",
@@ -424,6 +426,8 @@ fn cargo_build(
         "--bin",
         &inputs.bin,
         "--message-format=json-render-diagnostics",
+        "--target-dir",
+        &target_dir,
     ];
     progress.line(&format!("building `{}` (cargo {})", inputs.bin, args[..6].join(" ")));
     let mut child = Command::new(&cargo)
@@ -521,6 +525,23 @@ fn cargo_layout(root: &Path) -> Result<Layout, MeasureError> {
             stderr.trim()
         ))
     })
+}
+
+/// Where this checkout's artifact is built: the target directory cargo would use, unless it
+/// lies outside the workspace (a `CARGO_TARGET_DIR` several checkouts share), then a
+/// directory of this checkout's own inside it. Cargo names a workspace's units by their
+/// path inside the workspace and judges them fresh by file times, so a checkout sharing
+/// units with another of different code could be handed the other's build, and record its
+/// numbers under its own code's fingerprint. (A `build.build-dir` of its own is left as
+/// configured.)
+fn own_layout(layout: Layout) -> Layout {
+    let inside = layout.target_dir.starts_with(&layout.workspace_root);
+    if inside || layout.build_dir != layout.target_dir {
+        return layout;
+    }
+    let checkout = Fingerprint::of(layout.workspace_root.to_string_lossy().as_bytes()).hex();
+    let dir = layout.target_dir.join("chapterkit-checkouts").join(&checkout[..16]);
+    Layout { target_dir: dir.clone(), build_dir: dir, workspace_root: layout.workspace_root }
 }
 
 /// Environment variables that change how cargo compiles without anything in the tree

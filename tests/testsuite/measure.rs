@@ -269,3 +269,46 @@ fn a_module_behind_a_cfg_that_is_off_is_recorded_as_not_read() {
     let lib = files["chapter/common/tinycore/src/lib.rs"].as_str().unwrap();
     assert_eq!(lib.len(), 64, "hashed: {files}");
 }
+
+/// Two checkouts of different code measured one after the other through one
+/// `CARGO_TARGET_DIR`, the second edited before the first was built (so its sources are
+/// older than the first build): each records the numbers of its own code, as it does
+/// measured alone. (Sharing units, cargo judged the second's fresh by file times and
+/// handed it the first's binary.)
+#[test]
+fn checkouts_of_different_code_through_one_target_dir_each_measure_their_own_code() {
+    let args = ["--seeds", "0", "--tier", "test-tier"];
+    let measure_in = |tree: &Tree, target: &std::path::Path| {
+        let root = tree.root().to_str().unwrap().to_string();
+        let out = Command::new(XTASK)
+            .args(["measure", "ch-tiny", "--root", &root])
+            .args(args)
+            .env("CARGO_TARGET_DIR", target)
+            .current_dir(tree.root())
+            .stdin(Stdio::null())
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    };
+    let salted = |tree: &Tree| {
+        let artifact = "chapter/ch-tiny/tiny.rs";
+        tree.edit(artifact, "Lcg::new(config.seed);", "Lcg::new(config.seed + 17);");
+    };
+    let (a, b) = (Tree::fixture("measure"), Tree::fixture("measure"));
+    salted(&b);
+    let alone = Tree::fixture("measure");
+    salted(&alone);
+    let own_target = tempfile::tempdir().unwrap();
+    measure_in(&alone, own_target.path());
+
+    let shared = tempfile::tempdir().unwrap();
+    measure_in(&a, shared.path());
+    measure_in(&b, shared.path());
+    let metrics = |tree: &Tree| {
+        let record: serde_json::Value =
+            serde_json::from_str(&tree.read("chapter/ch-tiny/measured/seed0.json")).unwrap();
+        record["metrics"].clone()
+    };
+    assert_ne!(metrics(&a), metrics(&b), "the two checkouts' code gives other numbers");
+    assert_eq!(metrics(&b), metrics(&alone), "the second checkout ran its own code");
+}
