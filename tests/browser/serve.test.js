@@ -1,7 +1,8 @@
 // `cargo xtask serve` in a real browser: serve a copy of the fixture course, open a
 // chapter, edit its prose, and the open page shows the edit without being touched.
 //
-// Needs the xtask binary (target/debug/xtask, built by `cargo test`; or set XTASK) and
+// Needs the xtask binary (debug/xtask of cargo's target directory, `CARGO_TARGET_DIR` when
+// it is set, built by `cargo test`; or set XTASK) and
 // Debian's Chromium; `.ci/run` runs it after the workspace tests.
 
 "use strict";
@@ -14,7 +15,12 @@ const { spawn } = require("node:child_process");
 const support = require("./support");
 
 const REPO = support.REPO;
-const XTASK = process.env.XTASK || path.join(REPO, "target", "debug", "xtask");
+// Where cargo builds: CARGO_TARGET_DIR (relative to the repository, where .ci/run runs
+// cargo) when it is set.
+const CARGO_TARGET = process.env.CARGO_TARGET_DIR
+  ? path.resolve(REPO, process.env.CARGO_TARGET_DIR)
+  : path.join(REPO, "target");
+const XTASK = process.env.XTASK || path.join(CARGO_TARGET, "debug", "xtask");
 const TREE = path.join(REPO, "target", "browser-serve", "tree");
 
 let server;
