@@ -306,8 +306,7 @@ pub fn read_and_check(
     shared: &Shared,
 ) -> Result<(Snapshot, Vec<Finding>), Error> {
     let snap = snapshot::take_in(chapter, shared)?;
-    let mut findings = snap.findings.clone();
-    findings.extend(crate::checks::chapter(&snap, shared)?);
+    let mut findings = crate::checks::chapter(&snap, shared)?;
     crate::diagnostics::sort(&mut findings);
     Ok((snap, findings))
 }

@@ -61,8 +61,7 @@ fn check_chapter(
     shared: &Shared,
 ) -> Result<(String, Vec<Finding>, Outline), CheckError> {
     let snap = snapshot::take_in(chapter, shared)?;
-    let mut findings = snap.findings.clone();
-    findings.extend(crate::checks::chapter(&snap, shared)?);
+    let mut findings = crate::checks::chapter(&snap, shared)?;
     findings.extend(lock::sync(&snap, Mode::Check)?);
     findings.extend(crate::measurement::demo::check(&snap.chapter));
     findings.extend(crate::measurement::kept::check(&snap.chapter, &snap.records));
