@@ -14,3 +14,4 @@ pub mod markers;
 pub mod numbers;
 pub mod quantity;
 pub mod shortcodes;
+pub mod taint;

@@ -30,9 +30,8 @@ experiments:
     args: ["--bc-demos", "400", "--r-max", "0.24", "--dagger-iters", "1", "--rollouts", "1"]
     seeds: [0]
 # Numbers the page shows as written, on purpose: the confidence level, the years of the
-# papers it cites, another chapter's number, the practice checks' thresholds below, and the
-# distances in the poster's description (demo/poster.svg: its start, and the demos' radius).
-literals: ["95%", "2011", "2019", "4.3", "0.065", "0.005", "0.22", "0.13"]
+# papers it cites, another chapter's number, and the practice checks' thresholds below.
+literals: ["95%", "2011", "2019", "4.3", "0.065", "0.005"]
 # Keys of the chapter's own (its templates and exercise checks read them as `extra.KEY`).
 extra:
 # Thresholds the practice checks assert (exercises/*.rs); the page shows them with each exercise.

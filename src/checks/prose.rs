@@ -3,6 +3,7 @@
 //! panels' provenance. (What the prose's expressions bind, and what its sections render,
 //! is found as the snapshot is read.)
 
+use std::collections::BTreeSet;
 use std::path::PathBuf;
 
 use crate::diagnostics::Finding;
@@ -77,24 +78,50 @@ fn typed_numbers(
         return findings;
     }
     let id = snap.id().to_string();
-    let literals = snap.chapter.meta.literals.clone();
+    let declared = &snap.chapter.meta.literals;
+    // The literals meta.yaml declares, and those the prose and its templates print with
+    // `lit`.
+    let mut literals = declared.clone();
+    literals.extend(numbers::lit_prints(&prose.source));
+    for (_, text) in templates.files.values() {
+        literals.extend(numbers::lit_prints(text));
+    }
+    let mut used: BTreeSet<String> = BTreeSet::new();
+    let mut judge = |t: &numbers::Typed, quantities: &[crate::prose::quantity::Quantity]| {
+        if numbers::is_declared(t, declared) {
+            used.insert(t.text.trim().to_string());
+        }
+        numbers::judge(t, quantities, &literals)
+    };
     let mut found: Vec<(PathBuf, usize, Option<usize>, Found, String)> = Vec::new();
     let source_lines: Vec<&str> = prose.source.lines().collect();
     if let Some(marked) = &snap.marked {
+        // The numbers of the prints that did not move with the records are read as typed.
+        let (marked, mut printed) = snap
+            .taint
+            .as_ref()
+            .map_or_else(|| (marked.clone(), Vec::new()), |t| t.prose_text(marked));
         let mut depth = 0;
-        for (text, line) in numbers::markdown_texts(marked) {
+        for (text, line) in numbers::markdown_texts(&marked) {
             let masked = numbers::mask(&text, &mut depth);
             for t in numbers::scan(&masked) {
-                if let Some(f) = numbers::judge(&t, &data.quantities, &literals) {
+                let from_print =
+                    printed.iter().position(|(token, _)| t.text.contains(token.as_str()));
+                let from_print =
+                    from_print.map(|at| printed.drain(..=at).next_back().map_or(line, |p| p.1));
+                if let Some(f) = judge(&t, &data.quantities) {
                     // The expanded text can have fewer lines than the source (`-%}`
                     // trims newlines): the source line is the first from there on that
-                    // shows the number as typed.
-                    let (line, column) = source_lines
-                        .iter()
-                        .enumerate()
-                        .skip(line.saturating_sub(1))
-                        .find_map(|(i, l)| l.find(&t.text).map(|c| (i + 1, Some(c + 1))))
-                        .unwrap_or((line, None));
+                    // shows the number as typed. A number a print wrote is at the print.
+                    let (line, column) = match from_print {
+                        Some(line) => (line, None),
+                        None => source_lines
+                            .iter()
+                            .enumerate()
+                            .skip(line.saturating_sub(1))
+                            .find_map(|(i, l)| l.find(&t.text).map(|c| (i + 1, Some(c + 1))))
+                            .unwrap_or((line, None)),
+                    };
                     found.push((prose.path.clone(), line, column, f, "in the prose".to_string()));
                 }
             }
@@ -106,13 +133,25 @@ fn typed_numbers(
             .get(name)
             .cloned()
             .unwrap_or_else(|| (prose.path.clone(), String::new()));
+        let (html, mut printed) = snap
+            .taint
+            .as_ref()
+            .map_or_else(|| (html.clone(), Vec::new()), |t| t.section_text(name, html));
         let mut depth = 0;
-        for piece in numbers::html_texts(html) {
+        for piece in numbers::html_texts(&html) {
             let masked = numbers::mask(&piece, &mut depth);
             for t in numbers::scan(&masked) {
-                if let Some(f) = numbers::judge(&t, &data.quantities, &literals) {
-                    let line = text.lines().position(|l| l.contains(&t.text)).map_or(1, |i| i + 1);
-                    let place = if line == 1 && !text.contains(&t.text) {
+                let from_print =
+                    printed.iter().position(|(token, _)| t.text.contains(token.as_str()));
+                let from_print =
+                    from_print.and_then(|at| printed.drain(..=at).next_back().map(|p| p.1));
+                if let Some(f) = judge(&t, &data.quantities) {
+                    let line = from_print.unwrap_or_else(|| {
+                        text.lines().position(|l| l.contains(&t.text)).map_or(1, |i| i + 1)
+                    });
+                    let place = if from_print.is_some() {
+                        format!("printed by section `{name}` from no data: it stays the same when the records change")
+                    } else if line == 1 && !text.contains(&t.text) {
                         format!("shown by section `{name}` from a file or text it prints")
                     } else {
                         format!("in section `{name}`")
@@ -137,7 +176,7 @@ fn typed_numbers(
     for (key, text) in strings {
         for t in numbers::scan(&text) {
             // meta.yaml cannot hold a binding: a number there is declared or not.
-            if let Some(f) = numbers::judge(&t, &[], &literals) {
+            if let Some(f) = judge(&t, &[]) {
                 let line =
                     line_showing(meta_text, &t.text).unwrap_or_else(|| snap.chapter.meta_line(key));
                 found.push((
@@ -157,7 +196,7 @@ fn typed_numbers(
         json_texts(&value, &mut values);
         for value in values {
             for t in numbers::scan(&value) {
-                if let Some(f) = numbers::judge(&t, &[], &literals) {
+                if let Some(f) = judge(&t, &[]) {
                     let line = line_showing(&text, &t.text).unwrap_or(1);
                     let place = format!("in the data file `{written}`, which a section loads");
                     found.push((snap.chapter.dir.join(&written), line, None, f, place));
@@ -178,6 +217,21 @@ fn typed_numbers(
                 findings.push(Finding::in_chapter(&id, path, line, kind));
             }
             at = close + 2;
+        }
+    }
+    // Only a page that rendered whole was read whole.
+    let read_whole = snap.marked.is_some() && snap.marked_sections.len() == snap.sections.len();
+    for literal in declared.iter().filter(|_| read_whole) {
+        if !used.contains(literal.trim()) {
+            let line = line_showing(&snap.chapter.meta_text, "literals:").unwrap_or(1);
+            let kind = ProseKind::UnusedLiteral { literal: literal.clone() };
+            findings.push(Finding::in_chapter(&id, snap.chapter.meta_path(), line, kind));
+        }
+    }
+    if let Some(taint) = &snap.taint {
+        for (path, line, message) in &taint.misuses {
+            let kind = ProseKind::BindingMisuse { message: message.clone() };
+            findings.push(Finding::in_chapter(&id, path, *line, kind));
         }
     }
     for (path, line, column, f, place) in found {

@@ -29,6 +29,7 @@ use crate::prose::coderef;
 use crate::prose::document::{self as prose, DirectiveKind, Prose, ProseErrorKind};
 use crate::prose::finding::ProseKind;
 use crate::prose::shortcodes::{self, Loaded, TemplateError, Templates};
+use crate::prose::taint::{self, Taint};
 use crate::tree::chapter::{Chapter, PathError, ReadError, Resolved};
 use crate::tree::course::{self, Course, CourseError, Rules, COURSE_FILE};
 use crate::tree::finding::TreeKind;
@@ -102,6 +103,9 @@ pub struct Snapshot {
     pub sections: BTreeMap<String, String>,
     /// Problems found while reading, in the order they were found.
     pub findings: Vec<Finding>,
+    /// What rendering the page again from perturbed records found (a measured chapter's,
+    /// when its prose rendered).
+    pub taint: Option<Taint>,
 }
 
 /// What every chapter of a course reads alike, read once for all of them: the course file
@@ -175,6 +179,7 @@ fn read(chapter: Chapter, shared: &Shared) -> Result<Snapshot, ReadError> {
         loaded: None,
         sections: BTreeMap::new(),
         findings: Vec::new(),
+        taint: None,
     };
     snap.read_artifact()?;
     snap.measurements(&shared.ledger)?;
@@ -284,6 +289,23 @@ impl Snapshot {
         let data = Data::new(&self.chapter.meta, &self.views, &self.experiment_views, &rows);
         self.expand(&prose, &data, &mut tera);
         self.render_sections(&prose, &data, &templates, &tera);
+        let has_records =
+            !self.views.is_empty() || self.experiment_views.values().any(|v| !v.is_empty());
+        if self.measurable && has_records && self.marked.is_some() {
+            let rows: Vec<&Row> = self.rows.iter().collect();
+            let input = taint::Input {
+                prose: &prose,
+                templates: &templates,
+                tera: &tera,
+                meta: &self.chapter.meta,
+                views: &self.views,
+                experiments: &self.experiment_views,
+                rows: &rows,
+                sections: self.marked_sections.keys().cloned().collect(),
+            };
+            let found = taint::analyse(&input);
+            self.taint = Some(found);
+        }
         self.data = Some(data);
         self.templates = Some(templates);
         self.loaded = Some(loaded);

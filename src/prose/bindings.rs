@@ -420,6 +420,32 @@ pub fn drops(values: &[f64]) -> Vec<bool> {
 pub fn tera() -> tera::Tera {
     let mut tera = tera::Tera::default();
     tera.autoescape_on(vec![]);
+    // Tera's `range`, bounded: every list it makes counts against one budget for the
+    // whole instance, so no loop nest can run for minutes or exhaust memory.
+    let budget = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(RANGE_BUDGET));
+    tera.register_function("range", move |a: &Args| {
+        let whole = |name: &str, default: Option<i64>| -> tera::Result<i64> {
+            match a.get(name) {
+                Some(v) => v.as_i64().ok_or_else(|| {
+                    tera::Error::msg(format!("`range`: `{name}=` must be a whole number, not {v}"))
+                }),
+                None => default.ok_or_else(|| tera::Error::msg("`range` needs `end=`")),
+            }
+        };
+        let (start, end, step) = (whole("start", Some(0))?, whole("end", None)?, whole("step_by", Some(1))?);
+        if step <= 0 {
+            return Err(tera::Error::msg("`range`: `step_by=` must be positive"));
+        }
+        let len = if end > start { ((end - start) as u64).div_ceil(step as u64) } else { 0 };
+        let left = budget.load(std::sync::atomic::Ordering::Relaxed) as u64;
+        if len > MAX_RANGE as u64 || len > left {
+            return Err(tera::Error::msg(format!(
+                "`range` makes lists of at most {MAX_RANGE} numbers, {RANGE_BUDGET} in all for one page, and this one would have {len}; loop over the data instead"
+            )));
+        }
+        budget.fetch_sub(len as usize, std::sync::atomic::Ordering::Relaxed);
+        Ok(json!((0..len as i64).map(|i| start + i * step).collect::<Vec<i64>>()))
+    });
     tera.register_filter("pct", |v: &Value, a: &Args| {
         Ok(Value::String(pct(want_number("pct", v)? * scale(a)?, digits(a, 1)?)))
     });
@@ -476,6 +502,11 @@ pub fn tera() -> tera::Tera {
             a.get("width").and_then(Value::as_u64).ok_or_else(|| {
                 tera::Error::msg("`pad` needs `width=` a whole number of characters")
             })? as usize;
+        if width > MAX_PAD {
+            return Err(tera::Error::msg(format!(
+                "`pad` pads to at most {MAX_PAD} characters, and `width={width}` asks for more"
+            )));
+        }
         let right = a.get("right").and_then(Value::as_bool).unwrap_or(false);
         Ok(Value::String(if right { format!("{text:>width$}") } else { format!("{text:<width$}") }))
     });
@@ -524,6 +555,34 @@ pub fn tera() -> tera::Tera {
     });
     tera
 }
+
+/// `tera` with a `claim` that never fails: it writes its sentence as `claim` does, then
+/// whether `holds=` was true ([`HOLDS`] or [`HOLDS_NOT`], in the print's marks), so a
+/// rendering from perturbed records can be compared claim by claim.
+///
+/// [`HOLDS`]: crate::prose::markers::HOLDS
+/// [`HOLDS_NOT`]: crate::prose::markers::HOLDS_NOT
+pub fn observe_claims(tera: &mut tera::Tera) {
+    use crate::prose::markers::{BOUND, HOLDS, HOLDS_NOT};
+    tera.register_function("claim", |a: &Args| {
+        let text = a.get("text").and_then(Value::as_str).unwrap_or_default();
+        let holds = match a.get("holds") {
+            Some(Value::Bool(true)) => HOLDS,
+            Some(Value::Bool(false)) => HOLDS_NOT,
+            _ => return Err(tera::Error::msg("`claim` needs `holds=`")),
+        };
+        Ok(Value::String(format!("{}{text}{}{holds}", BOUND.close, BOUND.open)))
+    });
+}
+
+/// The widest `pad` may make a value.
+const MAX_PAD: usize = 1_000;
+
+/// The longest list one `range` may make.
+const MAX_RANGE: usize = 10_000;
+
+/// How many numbers all of one tera instance's `range` calls may make together.
+const RANGE_BUDGET: usize = 200_000;
 
 /// The name in tera's "Variable `NAME` not found" message, if that is the error.
 fn undefined_name(message: &str) -> Option<String> {

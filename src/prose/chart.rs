@@ -94,12 +94,12 @@ pub fn full(chart: &Chart) -> String {
         let _ = write!(
             s,
             "<line x1=\"{}\" y1=\"{y}\" x2=\"{}\" y2=\"{y}\" stroke=\"{RULE}\" stroke-width=\"1\"/>\
-             <text x=\"{}\" y=\"{}\" text-anchor=\"end\">{}%</text>",
+             <text x=\"{}\" y=\"{}\" text-anchor=\"end\">{}</text>",
             n(left),
             n(w - right),
             n(left - 8.0),
             n(frame.y_raw(tick) + 4.5),
-            (tick * 100.0).round(),
+            scale_label(tick),
             y = n(frame.y_raw(tick)),
         );
     }
@@ -236,10 +236,10 @@ pub fn small(chart: &Chart) -> String {
         let _ = write!(
             s,
             "<line x1=\"30\" y1=\"{y}\" x2=\"{}\" y2=\"{y}\" stroke=\"{RULE}\"/>\
-             <text x=\"26\" y=\"{}\" text-anchor=\"end\">{}%</text>",
+             <text x=\"26\" y=\"{}\" text-anchor=\"end\">{}</text>",
             n(w - 10.0),
             n(frame.y_raw(tick) + 4.0),
-            (tick * 100.0).round(),
+            scale_label(tick),
             y = n(frame.y_raw(tick)),
         );
     }
@@ -399,6 +399,12 @@ fn describe(chart: &Chart) -> String {
 fn point_text(p: &Point, ci: &str) -> String {
     let count = p.count.map_or(String::new(), |(k, n)| format!("{k}/{n} = "));
     format!("{}: {count}{}, {ci} [{}, {}]", p.label, pct(p.rate), pct(p.ci[0]), pct(p.ci[1]))
+}
+
+/// A tick of the y axis, as a percentage: marked as printed (the scale is the tool's, not
+/// a number typed on the page), inside the chart's own marks.
+fn scale_label(tick: f64) -> String {
+    crate::prose::markers::BOUND.around(&format!("{}%", (tick * 100.0).round()))
 }
 
 /// A rate as a percentage with one decimal: `0.175` → `17.5%`.

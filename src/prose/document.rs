@@ -17,7 +17,7 @@ use pulldown_cmark::{CodeBlockKind, Event, LinkType, Options, Parser, Tag, TagEn
 
 use crate::located::{line_of, Locator};
 use crate::nesting;
-use crate::prose::markers::{BOUND, PROTECTED};
+use crate::prose::markers::{BOUND, HOLDS, HOLDS_NOT, PROTECTED, TAG};
 
 /// Where the prose lives inside a chapter directory.
 pub const PROSE_FILE: &str = "prose/chapter.md";
@@ -33,6 +33,7 @@ pub fn mark_prints(src: &str) -> String {
     let mut out = String::with_capacity(src.len() + 64);
     let mut at = 0;
     let mut raw = false;
+    let mut index = 0usize;
     while let Some(found) = src[at..].find('{') {
         let open = at + found;
         let (is_print, close) = match src.get(open..open + 2) {
@@ -59,7 +60,9 @@ pub fn mark_prints(src: &str) -> String {
             at = end;
             continue;
         }
-        if raw || inner.ends_with("| safe") || inner.ends_with("|safe") {
+        // A `safe` print anywhere in the filter chain (`| safe | trim`, `|  safe`).
+        let safe = inner.split('|').skip(1).any(|f| f.trim() == "safe");
+        if raw || safe {
             out.push_str(&src[at..end]);
             at = end;
             continue;
@@ -72,6 +75,8 @@ pub fn mark_prints(src: &str) -> String {
         };
         out.push_str(&src[at..mark_at]);
         out.push(BOUND.open);
+        out.push_str(&TAG.around(&index.to_string()));
+        index += 1;
         out.push_str(&src[mark_at..end]);
         let after = if src[..end].ends_with("-}}") {
             src.len() - src[end..].trim_start().len()
@@ -86,14 +91,25 @@ pub fn mark_prints(src: &str) -> String {
     out
 }
 
+/// The characters the tool writes between its passes, which a prose may not hold.
+const RESERVED: [char; 8] = [
+    PROTECTED.open,
+    PROTECTED.close,
+    BOUND.open,
+    BOUND.close,
+    TAG.open,
+    TAG.close,
+    HOLDS,
+    HOLDS_NOT,
+];
+
 /// `text` without the [`BOUND_OPEN`] and [`BOUND_CLOSE`] marks.
 pub fn unmark(text: &str) -> String {
     // Two searches for one character each, which the standard library runs with memchr,
     // not a loop over characters (as one search for either would be): a page can embed
     // megabytes (a demo's module), and this runs on every page the gate checks.
-    #[allow(clippy::collapsible_str_replace)]
-    let text = BOUND.strip(text);
-    text
+    let text = TAG.remove(text);
+    BOUND.strip(&text)
 }
 
 /// A parsed `prose/chapter.md`.
@@ -584,18 +600,18 @@ impl Prose {
         context: &tera::Context,
     ) -> Result<String, RenderError> {
         let error = |line: usize, message: String| RenderError::Prose { line, message };
-        if let Some(at) =
-            self.source.find([PROTECTED.open, PROTECTED.close, BOUND.open, BOUND.close])
-        {
+        if let Some(at) = self.source.find(|c| RESERVED.contains(&c)) {
             return Err(error(
                 line_of(self.source.as_bytes(), at),
-                "the characters U+E000, U+E001, U+E005 and U+E006 are reserved".to_string(),
+                "the characters U+E000, U+E001, U+E005, U+E006 and U+E008 to U+E00B are reserved"
+                    .to_string(),
             ));
         }
         // Where the marks go, in source offsets.
         let src = self.source.as_str();
-        let mut marks: Vec<(usize, char)> = Vec::new();
-        for e in self.expressions().iter().filter(|e| e.kind == ExpressionKind::Print) {
+        let mut marks: Vec<(usize, String)> = Vec::new();
+        let prints = self.expressions().into_iter().filter(|e| e.kind == ExpressionKind::Print);
+        for (index, e) in prints.enumerate() {
             let mut open = e.span.start;
             if src[open..].starts_with("{{-") {
                 open = src[..open].trim_end().len();
@@ -604,20 +620,22 @@ impl Prose {
             if src[..close].ends_with("-}}") {
                 close = src.len() - src[close..].trim_start().len();
             }
-            marks.push((open, BOUND.open));
-            marks.push((close, BOUND.close));
+            // The print's index after its open mark: which expression printed a span.
+            marks.push((open, format!("{}{}", BOUND.open, TAG.around(&index.to_string()))));
+            marks.push((close, BOUND.close.to_string()));
         }
         marks.sort_by_key(|m| m.0);
         let mut marks = marks.into_iter().peekable();
         let mut push = |template: &mut String, from: usize, to: usize| {
             let mut at = from;
-            while let Some(&(p, c)) = marks.peek() {
+            while let Some((p, c)) = marks.peek() {
+                let p = *p;
                 if p > to || (p == to && to < src.len()) {
                     break;
                 }
                 let p = p.max(at);
                 template.push_str(&src[at..p]);
-                template.push(c);
+                template.push_str(c);
                 at = p;
                 marks.next();
             }

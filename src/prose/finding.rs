@@ -81,6 +81,11 @@ pub enum ProseKind {
         /// What is wrong, ending with what to write instead.
         message: String,
     },
+    /// A number declared under `literals:` in meta.yaml that the page never shows.
+    UnusedLiteral {
+        /// The literal as declared.
+        literal: String,
+    },
     /// Inline code names the chapter's code, and does not resolve.
     UnresolvedCodeRef {
         /// The inline code.
@@ -105,6 +110,7 @@ impl Kind for ProseKind {
             ProseKind::FalseClaim { .. } => "false-claim",
             ProseKind::BindingMisuse { .. } => "binding-misuse",
             ProseKind::UnresolvedCodeRef { .. } => "unresolved-code-ref",
+            ProseKind::UnusedLiteral { .. } => "unused-literal",
         }
     }
 
@@ -179,6 +185,11 @@ impl Kind for ProseKind {
             ProseKind::BindingMisuse { message } => {
                 format!("{message}, then run `cargo xtask render-chapter {chapter}`")
             }
+            ProseKind::UnusedLiteral { literal } => format!(
+                "`{literal}` is declared under `literals:` in chapter `{chapter}`'s meta.yaml, and \
+                 the page never shows it; take it out of `literals:` (a declared number that is \
+                 not on the page can later pass a hand-typed one unseen)"
+            ),
             ProseKind::UnresolvedCodeRef { code, reason } => format!(
                 "`{code}` {reason}; fix the reference (or take it out of backticks if it is not \
                  code), then run `cargo xtask render-chapter {chapter}`"

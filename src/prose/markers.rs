@@ -22,6 +22,18 @@ pub const SECTION: Marks = Marks { open: '\u{E002}', close: '\u{E003}' };
 /// between them was printed from data, not typed.
 pub const BOUND: Marks = Marks { open: '\u{E005}', close: '\u{E006}' };
 
+/// Inside a print's bound marks, first: the print's index among its template's print
+/// expressions, between the two (which expression printed a span, for the gate's second
+/// rendering).
+pub const TAG: Marks = Marks { open: '\u{E008}', close: '\u{E009}' };
+
+/// What a checked claim's `holds=` was, written after its sentence when the gate renders a
+/// page from perturbed records ([`HOLDS`] true, [`HOLDS_NOT`] false).
+pub const HOLDS: char = '\u{E00A}';
+
+/// See [`HOLDS`].
+pub const HOLDS_NOT: char = '\u{E00B}';
+
 /// A stand-in for a printed value in a text the typed-number check reads: not a digit,
 /// not a word.
 pub const PRINTED: char = '\u{E007}';
@@ -48,7 +60,34 @@ impl Marks {
 
     /// `text` without these marks (what they marked stays).
     pub fn strip(self, text: &str) -> String {
-        text.replace([self.open, self.close], "")
+        // Two searches for one character each, which the standard library runs with
+        // memchr, not a loop over characters (as one search for either would be): a page
+        // can embed megabytes (a demo's module).
+        #[allow(clippy::collapsible_str_replace)]
+        let text = text.replace(self.open, "").replace(self.close, "");
+        text
+    }
+
+    /// `text` without these marks and what lies between them.
+    pub fn remove(self, text: &str) -> String {
+        if !text.contains(self.open) {
+            return text.to_string();
+        }
+        let mut out = String::with_capacity(text.len());
+        let mut rest = text;
+        while let Some(open) = rest.find(self.open) {
+            out.push_str(&rest[..open]);
+            let after = &rest[open + self.open.len_utf8()..];
+            match after.find(self.close) {
+                Some(close) => rest = &after[close + self.close.len_utf8()..],
+                None => {
+                    rest = "";
+                    break;
+                }
+            }
+        }
+        out.push_str(rest);
+        out
     }
 }
 
@@ -69,6 +108,10 @@ mod tests {
             SECTION.close,
             BOUND.open,
             BOUND.close,
+            TAG.open,
+            TAG.close,
+            HOLDS,
+            HOLDS_NOT,
             PRINTED,
         ];
         assert!(all.iter().all(|c| ('\u{E000}'..='\u{F8FF}').contains(c)));

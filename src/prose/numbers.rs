@@ -501,17 +501,18 @@ fn bindings_for(form: &Form, quantities: &[Quantity]) -> Vec<String> {
 
 /// What `t` is when the page may not show it as typed: a measured value (with the
 /// bindings that print it), a wall-clock figure, or a number nothing binds. None when it
-/// is declared in `literals` (as typed, sign and unit included).
+/// is declared in `literals` (as typed, sign and unit included) and no record gives it.
 pub fn judge(t: &Typed, quantities: &[Quantity], literals: &[String]) -> Option<Found> {
-    if literals.iter().any(|l| l.trim() == t.text.trim()) {
-        return None;
-    }
+    let declared = is_declared(t, literals);
     if t.form == Form::Duration {
-        return Some(Found::Duration { typed: t.text.clone() });
+        return (!declared).then(|| Found::Duration { typed: t.text.clone() });
     }
+    // A declared number that a record gives at the precision shown is a measured value
+    // typed by hand all the same: declaring it would keep it on the page after the records
+    // move.
     let all = bindings_for(&t.form, quantities);
     if all.is_empty() {
-        return Some(Found::Unbound { typed: t.text.clone() });
+        return (!declared).then(|| Found::Unbound { typed: t.text.clone() });
     }
     let more = all.len().saturating_sub(3);
     Some(Found::Measured {
@@ -519,6 +520,27 @@ pub fn judge(t: &Typed, quantities: &[Quantity], literals: &[String]) -> Option<
         bindings: all.into_iter().take(3).collect(),
         more,
     })
+}
+
+/// Whether `t` is declared in `literals` (as typed, sign and unit included).
+pub fn is_declared(t: &Typed, literals: &[String]) -> bool {
+    literals.iter().any(|l| l.trim() == t.text.trim())
+}
+
+/// The literals a template text declares with `{{ "..." | lit }}`, in order.
+pub fn lit_prints(text: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut at = 0;
+    while let Some(open) = text[at..].find("{{").map(|o| o + at) {
+        let Some(close) = text[open..].find("}}").map(|c| c + open) else { break };
+        let inner = text[open + 2..close].trim_matches('-').trim();
+        let parts: Vec<&str> = inner.split('|').map(str::trim).collect();
+        if parts.len() == 2 && parts[1] == "lit" {
+            out.push(parts[0].trim_matches(['"', '\'', '`']).to_string());
+        }
+        at = close + 2;
+    }
+    out
 }
 
 /// The texts of expanded markdown that reach the page, in order, each with the 1-based

@@ -259,13 +259,106 @@ fn every_number_on_the_page_is_bound_small_or_declared() {
     );
     // Declared numbers pass, inline or in meta.yaml.
     let tree = fixture();
-    append(&tree, PROSE, "A {{ \"90%\" | lit }} interval, and 0.13 m as the radius.");
+    append(&tree, PROSE, "A {{ \"90%\" | lit }} interval, and 0.1375 m as the radius.");
     tree.write(
         META,
-        tree.read(META).replace("literals: [\"95%\"]", "literals: [\"95%\", \"0.13\"]"),
+        tree.read(META).replace("literals: [\"95%\"]", "literals: [\"95%\", \"0.1375\"]"),
     );
     let gate = tree.gate(&[]);
     assert_eq!(gate.code, 0, "{gate:?}");
+}
+
+/// The rate BC measured on seed 0 of the fixture, as `pct` prints it.
+fn bc_rate(tree: &Tree) -> String {
+    let rate = record(tree, 0)["metrics"]["rounds"][0]["rate"].as_f64().unwrap();
+    format!("{:.1}%", rate * 100.0)
+}
+
+/// Whether `findings` has one of `code` whose message holds `text`.
+fn has(findings: &[serde_json::Value], code: &str, text: &str) -> bool {
+    findings
+        .iter()
+        .any(|f| f["code"] == code && f["message"].as_str().unwrap_or_default().contains(text))
+}
+
+/// A number is printed from data when it moves with the data: the gate renders the page
+/// again from perturbed records, and a print whose number stays is read as typed, whatever
+/// its expression looks like.
+#[test]
+fn a_print_that_does_not_move_with_the_records_is_typed() {
+    let cases = [
+        "{{ seed0.rounds[0].rate * 0 + 0.273 | pct }}",
+        "{% for x in [0.273] %}{{ x | pct }}{% endfor %}",
+        "{{ seed0.rounds[0].label ~ \" at 27.3%\" }}",
+    ];
+    for text in cases {
+        let tree = fixture();
+        append(&tree, PROSE, &format!("A rate: {text}."));
+        let (code, findings) = tree.findings();
+        assert_eq!(code, 1, "{text}: {findings:#?}");
+        assert!(has(&findings, "unbound-number", "`27.3%`"), "{text}: {findings:#?}");
+    }
+    // A print that does move passes, however it is computed.
+    let tree = fixture();
+    append(&tree, PROSE, "BC in points: {{ seed0.rounds[0].rate * 100 | num(digits=1) }}.");
+    assert_eq!(tree.gate(&[]).code, 0);
+}
+
+/// A print that moves with the records but also with a number typed in an expression shows
+/// a number computed from one typed by hand.
+#[test]
+fn a_print_computed_from_a_typed_operand_is_a_misuse() {
+    let cases = [
+        "{% set k = 109 %}{{ k / seed0.rounds[0].n | pct }}",
+        "{{ seed0.rounds[0].rate | pct(scale=1.1009) }}",
+        "{{ (seed0.rounds[0].k + 37) / seed0.rounds[0].n | pct }}",
+    ];
+    for text in cases {
+        let tree = fixture();
+        append(&tree, PROSE, &format!("A rate: {text}."));
+        let (_, findings) = tree.findings();
+        assert!(
+            has(&findings, "binding-misuse", "typed inside the expressions"),
+            "{text}: {findings:#?}"
+        );
+    }
+}
+
+/// A claim whose `holds=` gives the same answer whatever the records say does not test them.
+#[test]
+fn a_claim_that_holds_whatever_was_measured_is_a_misuse() {
+    for holds in ["seed0.rounds[0].rate == seed0.rounds[0].rate", "seed0.rounds[0].n > -1"] {
+        let tree = fixture();
+        append(&tree, PROSE, &format!("{{{{ claim(text=\"It holds.\", holds={holds}) }}}}"));
+        let (_, findings) = tree.findings();
+        assert!(
+            has(&findings, "binding-misuse", "does not test the data"),
+            "{holds}: {findings:#?}"
+        );
+    }
+}
+
+/// A declared literal that a record gives at the precision shown is a measured value typed
+/// by hand; a declared literal the page never shows is a finding.
+#[test]
+fn declared_literals_cannot_stand_for_measured_values() {
+    let tree = fixture();
+    let rate = bc_rate(&tree);
+    append(&tree, PROSE, &format!("BC got {rate}.\n\nAnd {{{{ \"{rate}\" | lit }}}} again."));
+    tree.write(
+        META,
+        tree.read(META).replace("literals: [\"95%\"]", &format!("literals: [\"95%\", \"{rate}\"]")),
+    );
+    let (_, findings) = tree.findings();
+    let typed = findings.iter().filter(|f| f["code"] == "hand-typed-number").count();
+    assert_eq!(typed, 2, "{findings:#?}");
+    let tree = fixture();
+    tree.write(
+        META,
+        tree.read(META).replace("literals: [\"95%\"]", "literals: [\"95%\", \"0.4242\"]"),
+    );
+    let (_, findings) = tree.findings();
+    assert!(has(&findings, "unused-literal", "`0.4242`"), "{findings:#?}");
 }
 
 /// A data file that a section loads is typed by hand, however plainly the section prints
@@ -677,4 +770,22 @@ fn a_panel_of_a_file_the_measurement_did_not_read_is_flagged_or_marked() {
     let head = &panel[..panel.find("</figcaption>").unwrap()];
     assert!(head.contains("not the measured code"), "{head}");
     assert_eq!(tree.gate(&[]).code, 0);
+}
+
+/// A template asks for more work than any page needs: a finding at its line, never a
+/// panic, an abort or minutes.
+#[test]
+fn templates_that_ask_for_unbounded_work_are_findings() {
+    let cases = [
+        "{{ \"x\" | pad(width=65536) }}",
+        "{{ range(end=1000000000) | length }}",
+        "{% for i in range(end=10000) %}{% for j in range(end=10000) %}{% endfor %}{% endfor %}",
+    ];
+    for text in cases {
+        let tree = fixture();
+        append(&tree, PROSE, text);
+        let (code, findings) = tree.findings();
+        assert_eq!(code, 1, "{text}: {findings:#?}");
+        assert!(has(&findings, "prose-template", "at most"), "{text}: {findings:#?}");
+    }
 }

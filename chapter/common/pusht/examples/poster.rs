@@ -10,7 +10,7 @@
 
 use pusht::{render_svg, PushTEnv, SvgOptions};
 
-/// Reset seed 0 starts the block 0.22 m out: a far start.
+/// Reset seed 0 starts the block well outside the demos' region: a far start.
 const POSTER_SEED: u64 = 0;
 /// `dagger.rs`'s `--r-max` default: behaviour cloning's demos all start inside it.
 const POSTER_R_MAX: f32 = 0.13;
@@ -20,18 +20,19 @@ pub fn poster_svg() -> String {
     let mut env = PushTEnv::new();
     env.reset(POSTER_SEED);
     let block = env.block_pose();
-    let distance = block.x.hypot(block.y);
     let opts = SvgOptions {
         size_px: 360,
         start_circle: Some(POSTER_R_MAX),
         legend: true,
         title: format!("PushT: a far start (reset seed {POSTER_SEED})"),
-        description: format!(
-            "A square walled workspace. The T-block starts {distance:.2} m from the target \
-             outline, outside the dashed circle of radius {POSTER_R_MAX:.2} m around it: every \
-             behaviour-cloning demonstration started inside that circle. The round pusher \
-             must push the T-block onto the target."
-        ),
+        // No distances in words: the page's text is checked against the records, and the
+        // demos' radius is a measured run's setting, which the chapter's text prints from
+        // them.
+        description: "A square walled workspace. The T-block starts far from the target \
+                      outline, outside the dashed circle around it: every behaviour-cloning \
+                      demonstration started inside that circle. The round pusher must push \
+                      the T-block onto the target."
+            .to_string(),
     };
     render_svg(block, env.pusher_pos(), &opts) + "\n"
 }
