@@ -29,9 +29,9 @@ experiments:
   ceiling400:
     args: ["--bc-demos", "400", "--r-max", "0.24", "--dagger-iters", "1", "--rollouts", "1"]
     seeds: [0]
-# Numbers the page shows as written, on purpose: the confidence level, the years of the
-# papers it cites, another chapter's number, and the practice checks' thresholds below.
-literals: ["95%", "2011", "2019", "4.3", "0.065", "0.005"]
+# Numbers the page shows as written, on purpose: the confidence level, and the practice
+# checks' thresholds below.
+literals: ["95%", "0.065", "0.005"]
 # Keys of the chapter's own (its templates and exercise checks read them as `extra.KEY`).
 extra:
 # Thresholds the practice checks assert (exercises/*.rs); the page shows them with each exercise.

@@ -13,7 +13,7 @@
 //! - `wallclock`: this chapter's ledger rows `{tier, wallclock_min, config_hash, commit,
 //!   date, status}` (`wallclock_min` is a number, empty for PENDING rows); `meta`.
 //!
-//! Number filters: `pct`, `num`, `signed`, `ci`, `ci_pct`, `signed_ci` (each with
+//! Number filters: `pct`, `num`, `signed`, `ci`, `ci_pct`, `signed_ci`, `sci` (each with
 //! `digits`, and `scale` to multiply first, e.g. `scale=100` for percentage points),
 //! `kn`, `minutes`. List filters: `min`, `max`, `sum`, `argmax`, `argmin` (ties go to the
 //! earlier element), `all`, `any` (of booleans), `drops` (for each element, whether it is
@@ -452,6 +452,11 @@ pub fn tera() -> tera::Tera {
     tera.register_filter("num", |v: &Value, a: &Args| {
         Ok(Value::String(fixed(want_number("num", v)? * scale(a)?, digits(a, 3)?)))
     });
+    // Scientific notation with `digits` significant digits: `2.725e-1`, `1.8e-15`.
+    tera.register_filter("sci", |v: &Value, a: &Args| {
+        let d = digits(a, 3)?.max(1);
+        Ok(Value::String(format!("{:.*e}", d - 1, want_number("sci", v)? * scale(a)?)))
+    });
     tera.register_filter("signed", |v: &Value, a: &Args| {
         Ok(Value::String(signed(want_number("signed", v)? * scale(a)?, digits(a, 3)?)))
     });
@@ -817,8 +822,8 @@ fn misuses(prose: &Prose) -> Vec<Located> {
 /// that the typed-number check would otherwise take for data. `{{ "95%" | lit }}` declares
 /// a literal on purpose. `depends` says whether an expression reads the data.
 pub fn literal_print(inner: &str, depends: impl Fn(&str) -> bool) -> Option<String> {
-    const NUMBER_FILTERS: [&str; 8] =
-        ["pct", "num", "signed", "ci", "ci_pct", "signed_ci", "minutes", "kn"];
+    const NUMBER_FILTERS: [&str; 9] =
+        ["pct", "num", "signed", "ci", "ci_pct", "signed_ci", "minutes", "kn", "sci"];
     let parts: Vec<&str> = inner.split('|').map(str::trim).collect();
     if parts.len() == 2 && parts[1] == "lit" {
         return None;

@@ -22,7 +22,7 @@ use crate::prose::markers::{BOUND, PRINTED};
 use crate::prose::quantity::{fixed, Quantity, QuantityValue};
 
 /// What a typed number looks like.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Form {
     /// `X%` with `digits` decimals; `sign` is `+`, `-` or none.
     Percent {
@@ -51,12 +51,19 @@ pub enum Form {
     },
     /// A number followed by a unit of time.
     Duration,
+    /// Scientific notation, `2.725e-1`: its value and significant digits.
+    Scientific {
+        /// The value.
+        value: f64,
+        /// Significant digits of the mantissa.
+        significant: usize,
+    },
     /// Any other number that is not a bare small integer (`1,000`, `24k`, `2026`).
     Other,
 }
 
 /// A number found in the prose's text.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Typed {
     /// Byte offset in the prose source.
     pub offset: usize,
@@ -91,9 +98,9 @@ pub enum Found {
     },
 }
 
-const UNITS: [&str; 14] = [
+const UNITS: [&str; 15] = [
     "min", "mins", "minute", "minutes", "s", "sec", "secs", "second", "seconds", "h", "hr", "hrs",
-    "hour", "hours",
+    "hour", "hours", "ms",
 ];
 
 /// Spaces that may stand between a number and its unit.
@@ -128,12 +135,128 @@ pub fn mask(text: &str, depth: &mut usize) -> String {
 /// Every number in `text` that is not a bare integer below 1000 (offsets relative to
 /// `text`). Linear in the text's length.
 pub fn scan(text: &str) -> Vec<Typed> {
-    let mut scanner = Scanner::new(text);
+    let (normal, map) = normalize_mapped(text);
+    let mut scanner = Scanner::new(&normal);
     let mut out = Vec::new();
     while scanner.skip_to_number() {
         out.extend(scanner.number());
     }
+    if !map.is_empty() {
+        // Quote each number as typed, where it was typed.
+        for t in &mut out {
+            let (from, to) = (map[t.offset], map[t.offset + t.text.len()]);
+            t.offset = from;
+            t.text = text[from..to].to_string();
+        }
+    }
     out
+}
+
+/// The zero of each script's decimal digits (besides ASCII) that [`normalize`] reads as
+/// ASCII: Arabic-Indic and its extended form, N'Ko, the Indic scripts, Thai, Lao, Tibetan,
+/// Myanmar, Khmer, Mongolian, and the mathematical digits.
+const ZEROS: [u32; 27] = [
+    0x660, 0x6F0, 0x7C0, 0x966, 0x9E6, 0xA66, 0xAE6, 0xB66, 0xBE6, 0xC66, 0xCE6, 0xD66, 0xDE6,
+    0xE50, 0xED0, 0xF20, 0x1040, 0x1090, 0x17E0, 0x1810, 0x1D7CE, 0x1D7D8, 0x1D7E2, 0x1D7EC,
+    0x1D7F6, 0xA8D0, 0xA900,
+];
+
+/// Characters that show nothing, and may split a number unseen.
+fn is_invisible(c: char) -> bool {
+    matches!(c, '\u{AD}' | '\u{34F}' | '\u{180E}' | '\u{200B}'..='\u{200F}' | '\u{2060}'..='\u{2064}' | '\u{FEFF}')
+}
+
+/// `text` as a reader sees its numbers: full-width forms folded (as NFKC folds them),
+/// decimal digits of any script as ASCII digits, invisible characters removed, the
+/// fraction and division slashes as `/`, and `\frac{109}{400}` (or `\tfrac`, `\dfrac`)
+/// as `109/400`. Linear in the text.
+pub fn normalize(text: &str) -> String {
+    normalize_mapped(text).0
+}
+
+/// [`normalize`], and for every byte of the result (and its end) the byte of `text` it
+/// came from, so a number found in the result is quoted as typed.
+fn normalize_mapped(text: &str) -> (String, Vec<usize>) {
+    let plain = text.is_ascii() && !text.contains("frac{");
+    if plain {
+        return (text.to_string(), Vec::new());
+    }
+    let mut out = String::with_capacity(text.len());
+    let mut map = Vec::with_capacity(text.len() + 1);
+    let emit = |c: char, from: usize, out: &mut String, map: &mut Vec<usize>| {
+        let before = out.len();
+        out.push(c);
+        map.extend(std::iter::repeat_n(from, out.len() - before));
+    };
+    for (at, c) in text.char_indices() {
+        if is_invisible(c) {
+            continue;
+        }
+        let code = c as u32;
+        // Only what bears on numbers is folded (the full-width forms, as NFKC folds them):
+        // the rest, spaces included, stays as typed. A vulgar fraction (`½×` on a speed
+        // control) and a superscript stay.
+        let full_width = ('\u{FF01}'..='\u{FF5E}').contains(&c);
+        let folded = if full_width {
+            char::from_u32(code - 0xFEE0).unwrap_or(c)
+        } else if let Some(zero) = ZEROS.iter().find(|z| (**z..*z + 10).contains(&code)) {
+            char::from(b'0' + (code - zero) as u8)
+        } else if matches!(c, '\u{2044}' | '\u{2215}') {
+            '/'
+        } else {
+            c
+        };
+        emit(folded, at, &mut out, &mut map);
+    }
+    map.push(text.len());
+    fold_fracs(&out, &map)
+}
+
+/// `\frac{K}{N}` with whole `K` and `N` as `K/N` (the first digit standing for the
+/// command, the slash for `}{`); anything else as it stands. `map` gives each byte's
+/// origin, and the result's.
+fn fold_fracs(text: &str, map: &[usize]) -> (String, Vec<usize>) {
+    if !text.contains("frac{") {
+        return (text.to_string(), map.to_vec());
+    }
+    let mut out = String::with_capacity(text.len());
+    let mut out_map = Vec::with_capacity(map.len());
+    let copy = |from: usize, to: usize, out: &mut String, out_map: &mut Vec<usize>| {
+        out.push_str(&text[from..to]);
+        out_map.extend_from_slice(&map[from..to]);
+    };
+    let mut at = 0;
+    while let Some(found) = text[at..].find("frac{").map(|f| f + at) {
+        let open = found + 5;
+        let command = ["\\frac{", "\\tfrac{", "\\dfrac{"]
+            .iter()
+            .find(|p| text[..open].ends_with(*p))
+            .map(|p| open - p.len());
+        let whole = |s: &str| s.bytes().take_while(u8::is_ascii_digit).count();
+        let k = whole(&text[open..]);
+        let n_at = open + k + 2;
+        let n = if k > 0 && text[open + k..].starts_with("}{") { whole(&text[n_at..]) } else { 0 };
+        match command.filter(|_| n > 0 && text[n_at + n..].starts_with('}')) {
+            Some(start) => {
+                copy(at, start, &mut out, &mut out_map);
+                out.push_str(&text[open..open + k]);
+                out_map.push(map[start]);
+                out_map.extend_from_slice(&map[open + 1..open + k]);
+                out.push('/');
+                out_map.push(map[open + k]);
+                out.push_str(&text[n_at..n_at + n]);
+                out_map.extend_from_slice(&map[n_at..n_at + n]);
+                at = n_at + n + 1;
+            }
+            None => {
+                copy(at, open, &mut out, &mut out_map);
+                at = open;
+            }
+        }
+    }
+    copy(at, text.len(), &mut out, &mut out_map);
+    out_map.push(map[text.len()]);
+    (out, out_map)
 }
 
 /// A reader of one text's numbers, left to right. Positions are char indices into
@@ -264,18 +387,94 @@ impl<'a> Scanner<'a> {
         if digits.dots >= 2 {
             return None; // a version, 0.8.5
         }
+        if self.names_a_part(digits.signed_start) {
+            // "chapter 4.3", "§2.1", "Python 3.11": a name of a part or a version.
+            self.i = self.after(self.i, |c| is_word(c) || c == '.');
+            return None;
+        }
+        if let Some(sci) = self.exponent(&digits) {
+            return Some(sci);
+        }
         let word = self.letters_at(self.i);
         if !word.is_empty() {
             return self.word_after(&digits, &word);
         }
-        if digits.is_whole() && self.at(self.i) == Some('/') && self.is_digit_at(self.i + 1) {
-            return self.fraction(&digits);
+        if digits.is_whole() {
+            // `43/200`, `109 / 400`.
+            let slash = self.after_spaces(self.i);
+            let n_at = self.after_spaces(slash + 1);
+            if self.at(slash) == Some('/') && self.is_digit_at(n_at) {
+                self.i = n_at - 1;
+                return self.fraction(&digits);
+            }
         }
         self.percent(&digits)
             .or_else(|| self.spaced_duration(&digits))
             .or_else(|| self.count(&digits))
             .or_else(|| self.decimal(&digits))
             .or_else(|| self.integer(&digits))
+    }
+
+    /// Whether the word right before `start` (one space between at most, or `§` right
+    /// before) names a part of a course or a program's version, whose number is a name,
+    /// not a measurement.
+    fn names_a_part(&self, start: usize) -> bool {
+        const PARTS: [&str; 16] = [
+            "chapter", "chapters", "ch", "section", "sections", "sec", "part", "phase", "lesson",
+            "unit", "module", "version", "python", "rust", "edition", "v",
+        ];
+        let mut j = start;
+        if j > 0 && self.at(j - 1) == Some('§') {
+            return true;
+        }
+        if j > 0 && self.at(j - 1).is_some_and(is_space) {
+            j -= 1;
+        }
+        if j > 0 && self.at(j - 1) == Some('§') {
+            return true;
+        }
+        let end = j;
+        while j > 0 && self.at(j - 1).is_some_and(char::is_alphabetic) {
+            j -= 1;
+        }
+        if j == end || end - j > 8 {
+            return false;
+        }
+        let word: String =
+            self.chars[j..end].iter().map(|&(_, c)| c.to_ascii_lowercase()).collect();
+        let word = word.trim_end_matches('.');
+        PARTS.contains(&word)
+    }
+
+    /// Scientific notation after `digits` (`2.725e-1`, `1.8E15`): the exponent is read and
+    /// the number is its value.
+    fn exponent(&mut self, digits: &Digits) -> Option<Typed> {
+        if !matches!(self.at(self.i), Some('e' | 'E')) {
+            return None;
+        }
+        let mut j = self.i + 1;
+        if matches!(self.at(j), Some('+' | '-' | '\u{2212}')) {
+            j += 1;
+        }
+        if !self.is_digit_at(j) {
+            return None;
+        }
+        let end = self.after(j, |c| c.is_ascii_digit());
+        if !self.ends_word(end) {
+            return None;
+        }
+        self.i = end;
+        let typed = self.typed(digits.signed_start, end, Form::Other);
+        let text = typed.text.replace('\u{2212}', "-");
+        let value: f64 = text.parse().ok()?;
+        let mantissa = digits.text.replace(',', "");
+        let significant = mantissa
+            .trim_start_matches(['0', '.'])
+            .chars()
+            .filter(char::is_ascii_digit)
+            .count()
+            .max(1);
+        Some(Typed { form: Form::Scientific { value, significant }, ..typed })
     }
 
     /// The run of digits at `i`, with `.` or `,` between digits (`1,000.5`, `.07`), and
@@ -287,6 +486,9 @@ impl<'a> Scanner<'a> {
         while let Some(sep @ ('.' | ',')) = self.at(self.i) {
             if !self.is_digit_at(self.i + 1) {
                 break; // the end of a sentence or a list: `4.`, `4, 5`
+            }
+            if sep == ',' && dots > 0 {
+                break; // a list: `[0.231,0.318]`
             }
             if sep == '.' {
                 dots += 1;
@@ -328,6 +530,22 @@ impl<'a> Scanner<'a> {
         if UNITS.contains(&word) {
             // A duration's sign is not part of it.
             Some(self.typed(digits.start, end, Form::Duration))
+        } else if word == "pp" {
+            // Percentage points.
+            let form = Form::Percent {
+                text: digits.text.replace(',', "."),
+                digits: digits.decimals,
+                sign: digits.sign,
+            };
+            Some(self.typed(digits.signed_start, end, form))
+        } else if word == "x" && !digits.is_whole() {
+            // A ratio, `1.1x`.
+            let form = Form::Decimal {
+                text: digits.text.replace(',', "."),
+                digits: digits.decimals,
+                sign: digits.sign,
+            };
+            Some(self.typed(digits.signed_start, end, form))
         } else if matches!(word, "k" | "K" | "M" | "B") {
             Some(self.typed(digits.signed_start, end, Form::Other))
         } else {
@@ -384,7 +602,8 @@ impl<'a> Scanner<'a> {
         Some(self.typed(digits.start, end, Form::Duration))
     }
 
-    /// `14 of 200`, `14 out of 200`: a count, as a fraction. Only the next 24 bytes are
+    /// `14 of 200`, `14 out of 200`, `14 of the 200`, `14 heads out of 200`: a count, as a
+    /// fraction. Only the next 40 bytes are
     /// read, so a scan stays linear however the text goes on; an `N` cut there is read as
     /// far as it goes.
     fn count(&mut self, digits: &Digits) -> Option<Typed> {
@@ -392,14 +611,17 @@ impl<'a> Scanner<'a> {
             return None;
         }
         let from = self.byte(self.i);
-        let mut to = (from + 24).min(self.text.len());
+        let mut to = (from + 40).min(self.text.len());
         while !self.text.is_char_boundary(to) {
             to -= 1;
         }
         let words: Vec<&str> = self.text[from..to].split_whitespace().collect();
         let n_word = match words.as_slice() {
+            ["of", "the", ..] => 2,
             ["of", ..] => 1,
+            ["out", "of", "the", ..] => 3,
             ["out", "of", ..] => 2,
+            [w, "out", "of", ..] if w.chars().all(char::is_alphabetic) => 3,
             _ => return None,
         };
         let n_text: String = words
@@ -440,9 +662,12 @@ impl<'a> Scanner<'a> {
     /// (`1,000`) or 1000 and more (`2026`), it is a number.
     fn integer(&self, digits: &Digits) -> Option<Typed> {
         let value: Option<u64> = digits.text.replace(',', "").parse().ok();
-        let bare_and_small =
-            digits.sign.is_none() && digits.commas == 0 && value.is_some_and(|v| v < 1000);
-        if bare_and_small {
+        let bare = digits.sign.is_none() && digits.commas == 0;
+        let bare_and_small = bare && value.is_some_and(|v| v < 1000);
+        // A year (`2011`, the 2026 of a date) names a time, not a measurement.
+        let year =
+            bare && digits.text.len() == 4 && value.is_some_and(|v| (1900..=2100).contains(&v));
+        if bare_and_small || year {
             return None;
         }
         Some(self.typed(digits.signed_start, digits.end, Form::Other))
@@ -476,6 +701,14 @@ fn bindings_for(form: &Form, quantities: &[Quantity]) -> Vec<String> {
                     (false, false) => "num",
                 };
                 format!("{{{{ {} | {filter}(digits={digits}) }}}}", q.path)
+            }
+            (
+                Form::Scientific { value, significant },
+                QuantityValue::Fraction(v) | QuantityValue::Number(v),
+            ) if format!("{:.*e}", significant - 1, v)
+                == format!("{:.*e}", significant - 1, value) =>
+            {
+                format!("{{{{ {} | sci(digits={}) }}}}", q.path, significant)
             }
             (Form::Fraction { k, n }, QuantityValue::Count { k: qk, n: qn, fields })
                 if k == qk && n == qn =>
@@ -677,6 +910,53 @@ pub fn html_texts(html: &str) -> Vec<String> {
 
 #[cfg(test)]
 mod tests {
+    /// The numbers of `text`, as a reader sees them ([`normalize`]).
+    fn texts(text: &str) -> Vec<String> {
+        scan(text).into_iter().map(|t| normalize(&t.text)).collect()
+    }
+
+    #[test]
+    fn numbers_of_every_shape_a_page_can_show() {
+        assert_eq!(texts("p = 2.725e-1 and 1.8E-15"), ["2.725e-1", "1.8E-15"]);
+        assert_eq!(texts("a gain of 2.75pp, 1.1x faster, 187ms"), ["2.75pp", "1.1x", "187ms"]);
+        assert_eq!(texts("[0.231,0.318]"), ["0.231", "0.318"]);
+        assert_eq!(texts("109 / 400 and 109\u{2044}400"), ["109 / 400", "109/400"]);
+        assert_eq!(
+            texts("109 heads out of 400, 109 of the 400"),
+            ["109 heads out of 400", "109 of the 400"]
+        );
+        assert_eq!(
+            texts("\u{FF12}\u{FF17}.\u{FF13}% and \u{0662}\u{0667}.\u{0663}%"),
+            ["27.3%", "27.3%"]
+        );
+        assert_eq!(texts("27.\u{200B}3%"), ["27.3%"]);
+        assert_eq!(texts("$\\frac{109}{400}$"), ["109/400"]);
+        assert!(matches!(scan("2.725e-1")[0].form, Form::Scientific { significant: 4, .. }));
+        // Quoted as typed, where typed.
+        let t = &scan("so $\\frac{109}{400}$ and \u{FF12}\u{FF17}.\u{FF13}%")[..];
+        assert_eq!(t[0].text, "\\frac{109}{400}");
+        assert_eq!(t[1].text, "\u{FF12}\u{FF17}.\u{FF13}%");
+    }
+
+    #[test]
+    fn names_of_parts_years_and_versions_are_not_numbers() {
+        let none = [
+            "see chapter 0.1",
+            "Chapter 4.3 builds on it",
+            "in section 2.3",
+            "\u{a7}2.1",
+            "ch1.4",
+            "Ross et al. (2011)",
+            "on 2026-12-18",
+            "Python 3.11",
+            "version 1.2",
+        ];
+        for text in none {
+            assert!(scan(text).is_empty(), "{text}: {:?}", scan(text));
+        }
+        assert_eq!(texts("a rate of 4.3"), ["4.3"]);
+    }
+
     use super::*;
 
     fn forms(text: &str) -> Vec<String> {
@@ -691,11 +971,11 @@ mod tests {
         );
         // The forms a deny-list missed.
         assert_eq!(
-            forms("7,0% and .07, 14 of 200, 9 out of 40, 3\u{2009}min, 1,000 runs, 24k frames in 2026"),
-            vec!["7,0%", ".07", "14 of 200", "9 out of 40", "3\u{2009}min", "1,000", "24k", "2026"]
+            forms("7,0% and .07, 14 of 200, 9 out of 40, 3\u{2009}min, 1,000 runs, 24k frames in 3026"),
+            vec!["7,0%", ".07", "14 of 200", "9 out of 40", "3\u{2009}min", "1,000", "24k", "3026"]
         );
         assert_eq!(forms("the 95% Wilson interval and a 95 % CI"), vec!["95%", "95 %"]);
-        assert_eq!(forms("Chapter 4.2 is here."), vec!["4.2"]);
+        assert!(forms("Chapter 4.2 is here.").is_empty(), "a chapter's number names it");
     }
 
     #[test]

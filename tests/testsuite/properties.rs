@@ -372,33 +372,41 @@ fn check_typed_numbers(text: &str) -> Result<(), TestCaseError> {
 const SIGNS: [char; 4] = ['+', '-', '\u{2212}', '\u{b1}'];
 
 fn check_form(t: &numbers::Typed) -> Result<(), TestCaseError> {
-    let unsigned = t.text.trim_start_matches(SIGNS);
+    // The form is of the number as a reader sees it (digits of any script as ASCII).
+    let shown = numbers::normalize(&t.text);
+    let unsigned = shown.trim_start_matches(SIGNS);
     prop_assert!(unsigned.starts_with(|c: char| c.is_ascii_digit() || c == '.'), "{t:?}");
     match &t.form {
         numbers::Form::Percent { text, digits, sign } => {
-            let number = unsigned.trim_end_matches(['%', '\u{2030}']).trim_end();
+            let number = unsigned.trim_end_matches(['%', '\u{2030}']).trim_end_matches("pp");
+            let number = number.trim_end();
             prop_assert_eq!(&number.replace(',', "."), text, "{:?}", t);
             prop_assert_eq!(*digits, text.rsplit_once('.').map_or(0, |(_, d)| d.len()));
-            prop_assert_eq!(sign.is_some(), unsigned.len() < t.text.len(), "{:?}", t);
+            prop_assert_eq!(sign.is_some(), unsigned.len() < shown.len(), "{:?}", t);
         }
         numbers::Form::Decimal { text, digits, sign } => {
-            prop_assert_eq!(&unsigned.replace(',', "."), text, "{:?}", t);
+            let number = unsigned.trim_end_matches('x');
+            prop_assert_eq!(&number.replace(',', "."), text, "{:?}", t);
             prop_assert_eq!(Some(*digits), text.rsplit_once('.').map(|(_, d)| d.len()));
-            prop_assert_eq!(sign.is_some(), unsigned.len() < t.text.len(), "{:?}", t);
+            prop_assert_eq!(sign.is_some(), unsigned.len() < shown.len(), "{:?}", t);
+        }
+        numbers::Form::Scientific { value, .. } => {
+            let number: Result<f64, _> = shown.replace('\u{2212}', "-").parse();
+            prop_assert_eq!(number.ok(), Some(*value), "{:?}", t);
         }
         numbers::Form::Fraction { k, n } => {
-            prop_assert_eq!(unsigned, &t.text, "a count has no sign");
+            prop_assert_eq!(unsigned, &shown, "a count has no sign");
             let runs: Vec<&str> =
-                t.text.split(|c: char| !c.is_ascii_digit()).filter(|r| !r.is_empty()).collect();
+                shown.split(|c: char| !c.is_ascii_digit()).filter(|r| !r.is_empty()).collect();
             prop_assert_eq!(runs.len(), 2, "{:?}", t);
             prop_assert_eq!((runs[0].parse(), runs[1].parse()), (Ok(*k), Ok(*n)), "{:?}", t);
         }
         numbers::Form::Duration => {
-            prop_assert_eq!(unsigned, &t.text, "a duration has no sign");
-            prop_assert!(t.text.ends_with(char::is_alphabetic), "{t:?}");
+            prop_assert_eq!(unsigned, &shown, "a duration has no sign");
+            prop_assert!(shown.ends_with(char::is_alphabetic), "{t:?}");
         }
         numbers::Form::Other => {
-            prop_assert!(t.text.ends_with(|c: char| c.is_ascii_digit() || "kKMB".contains(c)));
+            prop_assert!(shown.ends_with(|c: char| c.is_ascii_digit() || "kKMB".contains(c)));
         }
     }
     Ok(())
