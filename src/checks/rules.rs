@@ -33,7 +33,11 @@ use crate::tree::python;
 pub const MAX_BYTES: u64 = 16 << 20;
 
 /// Placeholder tags that drafting leaves in text (matched in any case).
-pub const PLACEHOLDERS: [&str; 3] = ["[measured]", "[tbd]", "[todo]"];
+pub const PLACEHOLDERS: [&str; 5] = ["[measured]", "[tbd]", "[todo]", "[wip]", "[fixme]"];
+
+/// Words an author leaves while drafting, in capitals and standing alone: in the page's
+/// texts, and in the comments of the code regions a page shows.
+pub const RESIDUE_WORDS: [&str; 5] = ["TODO", "FIXME", "XXX", "TBD", "WIP"];
 
 /// A broken course rule.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -184,6 +188,12 @@ pub fn check(snapshot: &Snapshot, rules: &Rules) -> Result<Vec<Finding>, ReadErr
         for (path, (text, _)) in &texts {
             out.extend(residue(path, text, false));
         }
+        for file in snapshot.files.values() {
+            for region in &file.regions.regions {
+                let path = &file.resolved.repo_path;
+                out.extend(region_residue(path, &region.text, region.first_text_line()));
+            }
+        }
         for rel in page_texts(chapter) {
             let path = chapter.dir.join(&rel);
             // meta.yaml, the prose and the templates as the snapshot read them; the rest
@@ -267,21 +277,30 @@ fn read_text(abs: &Path) -> Result<Option<String>, ReadError> {
 }
 
 /// The total number of lines of the file at `abs`, however long it is (a last line
-/// without a newline counts), read in blocks.
+/// without a line end counts), read in blocks. LF, CRLF and a bare CR each end a line.
 fn count_lines(abs: &Path) -> Result<usize, ReadError> {
     let io = |source| ReadError::Io { path: abs.to_path_buf(), source };
     let mut file = std::fs::File::open(abs).map_err(io)?;
     let mut block = vec![0u8; 64 * 1024];
-    let (mut newlines, mut last) = (0usize, b'\n');
+    let (mut ends, mut last) = (0usize, b'\n');
     loop {
         let n = file.read(&mut block).map_err(io)?;
         if n == 0 {
             break;
         }
-        newlines += block[..n].iter().filter(|&&b| b == b'\n').count();
-        last = block[n - 1];
+        for &b in &block[..n] {
+            // A CR ends a line unless an LF follows it (then the LF does).
+            if b == b'\n' || last == b'\r' {
+                ends += 1;
+            }
+            last = b;
+        }
     }
-    Ok(newlines + usize::from(last != b'\n'))
+    if last == b'\r' {
+        ends += 1;
+        last = b'\n';
+    }
+    Ok(ends + usize::from(last != b'\n'))
 }
 
 fn rule(path: &Path, line: usize, column: Option<usize>, kind: RuleKind) -> Finding {
@@ -457,18 +476,77 @@ fn forbidden_dependencies(chapter: &Chapter, ban: &Ban<'_>) -> Result<Vec<Findin
     let path = chapter.dir.join(crate::measurement::code::MANIFEST);
     let Some(text) = read_text(&chapter.root.join(&path))? else { return Ok(Vec::new()) };
     let mut out = Vec::new();
-    for (package, offset) in dependencies(&text) {
-        if let Some(forbidden) = ban.hit(&package) {
-            let (line, column) = line_column(&text, offset);
+    let direct = dependencies(&text);
+    for (package, offset) in &direct {
+        if let Some(forbidden) = ban.hit(package) {
+            let (line, column) = line_column(&text, *offset);
             let kind = RuleKind::ForbiddenImport {
-                module: package,
+                module: package.clone(),
                 forbidden: forbidden.to_string(),
                 dependency: true,
             };
             out.push(rule(&path, line, Some(column), kind));
         }
     }
+    // What the direct dependencies bring in, as the workspace's Cargo.lock resolves it: a
+    // forbidden crate reached through a `chapter/common` crate is reached all the same.
+    let Some(lock) = read_text(&chapter.root.join("Cargo.lock"))? else { return Ok(out) };
+    for (direct_name, offset) in &direct {
+        if ban.hit(direct_name).is_some() {
+            continue;
+        }
+        for chain in locked_closure(&lock, direct_name) {
+            let Some(last) = chain.last() else { continue };
+            if let Some(forbidden) = ban.hit(last) {
+                let (line, column) = line_column(&text, *offset);
+                let kind = RuleKind::ForbiddenImport {
+                    module: chain.join(" → "),
+                    forbidden: forbidden.to_string(),
+                    dependency: true,
+                };
+                out.push(rule(&path, line, Some(column), kind));
+            }
+        }
+    }
     Ok(out)
+}
+
+/// Every package `root` depends on in `lock` (a Cargo.lock), transitively, each as the
+/// chain of names from `root` that first reaches it. A lock file that is not TOML yields
+/// nothing.
+fn locked_closure(lock: &str, root: &str) -> Vec<Vec<String>> {
+    #[derive(serde::Deserialize)]
+    struct Lock {
+        #[serde(default)]
+        package: Vec<Package>,
+    }
+    #[derive(serde::Deserialize)]
+    struct Package {
+        name: String,
+        #[serde(default)]
+        dependencies: Vec<String>,
+    }
+    let Ok(lock) = toml::from_str::<Lock>(lock) else { return Vec::new() };
+    let mut deps: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
+    for p in &lock.package {
+        let names = p.dependencies.iter().filter_map(|d| d.split_whitespace().next());
+        deps.entry(p.name.as_str()).or_default().extend(names);
+    }
+    let mut seen: std::collections::BTreeSet<&str> = [root].into_iter().collect();
+    let mut queue = std::collections::VecDeque::from([vec![root.to_string()]]);
+    let mut out = Vec::new();
+    while let Some(chain) = queue.pop_front() {
+        let last = chain.last().map(String::as_str).unwrap_or(root);
+        for &next in deps.get(last).into_iter().flatten() {
+            if seen.insert(next) {
+                let mut longer = chain.clone();
+                longer.push(next.to_string());
+                out.push(longer.clone());
+                queue.push_back(longer);
+            }
+        }
+    }
+    out
 }
 
 /// The normal and build dependencies of a manifest: each package name with the byte
@@ -536,14 +614,49 @@ fn residue(path: &Path, text: &str, placeholders: bool) -> Vec<Finding> {
             push(at, "not publishable".len(), false);
         }
         if placeholders {
+            // `[ TODO ]` is `[todo]`.
+            let squeezed = lower.replace("[ ", "[").replace(" ]", "]");
             for tag in PLACEHOLDERS {
-                if let Some(at) = lower.find(tag) {
+                if lower.contains(tag) {
+                    let at = lower.find(tag).unwrap_or(0);
                     push(at, tag.len(), true);
+                } else if squeezed.contains(tag) {
+                    let at = lower.find('[').unwrap_or(0);
+                    let len = lower[at..].find(']').map_or(1, |e| e + 1);
+                    push(at, len, true);
                 }
             }
+            push_words(line, &mut push);
         }
     }
     out
+}
+
+/// [`RESIDUE_WORDS`] in the lines of a code region (`first` the 1-based line of its first
+/// line): its comments and strings reach the page with it.
+fn region_residue(path: &Path, text: &str, first: usize) -> Vec<Finding> {
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let mut push = |at: usize, len: usize, placeholder: bool| {
+            let column = line[..at].chars().count() + 1;
+            let text = line[at..at + len].to_string();
+            let kind = RuleKind::DraftResidue { text, placeholder };
+            out.push(rule(path, first + i, Some(column), kind));
+        };
+        push_words(line, &mut push);
+    }
+    out
+}
+
+/// Each residue word of `line`, once, through `push(at, len, placeholder)`.
+fn push_words(line: &str, push: &mut impl FnMut(usize, usize, bool)) {
+    for word in RESIDUE_WORDS {
+        // `[TODO]` is a placeholder tag, reported as one.
+        let tagged = |at: usize| line[..at].trim_end().ends_with('[');
+        if let Some(at) = whole_word(line, word).filter(|&at| !tagged(at)) {
+            push(at, word.len(), true);
+        }
+    }
 }
 
 /// The byte offset of `word` in `line` where no letter, digit or `_` touches it.

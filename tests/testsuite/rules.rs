@@ -468,3 +468,71 @@ fn a_python_chapter_is_held_to_the_same_rules() {
     assert!(findings.iter().all(|f| f["file"] == artifact.as_str()));
     assert_eq!(findings[0]["column"], 12);
 }
+
+/// A forbidden crate the chapter reaches through another crate, as the workspace's
+/// Cargo.lock resolves it, is reached all the same: reported at the direct dependency,
+/// with the chain.
+#[test]
+fn a_forbidden_crate_reached_through_the_lock_file() {
+    let tree = Tree::fixture("basic");
+    tree.write(COURSE, FORBID);
+    let manifest = format!("{CH}/Cargo.toml");
+    tree.write(
+        &manifest,
+        "[package]\nname = \"demo\"\nversion = \"0.1.0\"\n\n[[bin]]\nname = \"demo\"\npath = \"demo.rs\"\n\n[dependencies]\nhelperlib = { path = \"../common/helperlib\" }\n",
+    );
+    tree.write(
+        "Cargo.lock",
+        "version = 4\n\n[[package]]\nname = \"demo\"\nversion = \"0.1.0\"\ndependencies = [\"helperlib\"]\n\n[[package]]\nname = \"helperlib\"\nversion = \"0.1.0\"\ndependencies = [\"envwrap 0.2.0\"]\n\n[[package]]\nname = \"envwrap\"\nversion = \"0.2.0\"\ndependencies = [\"gymnasium\"]\n\n[[package]]\nname = \"gymnasium\"\nversion = \"0.1.0\"\n",
+    );
+    let (_, findings) = tree.findings();
+    let deps: Vec<_> =
+        with_code(&findings, "forbidden-import").into_iter().filter(|f| f.0 == manifest).collect();
+    assert_eq!(deps.len(), 1, "{findings:#?}");
+    assert_eq!(deps[0].1 as usize, tree.line_of(&manifest, "helperlib ="));
+    assert_eq!(module_of(&deps[0].2), "helperlib → envwrap → gymnasium");
+}
+
+/// The residue words an author leaves (`TODO:`, `FIXME`, `XXX`, `TBD`, `WIP`, `[ TODO ]`)
+/// in the prose and in the comments of a region the page shows.
+#[test]
+fn residue_words_in_the_prose_and_in_shown_code() {
+    for text in
+        ["TODO: say why", "FIXME later", "the XXX case", "results TBD", "[WIP] section", "[ TODO ]"]
+    {
+        let tree = Tree::fixture("basic");
+        tree.write(COURSE, "rules:\n  draft_residue: true\n");
+        append(&tree, PROSE, &format!("\n{text}\n"));
+        let (_, findings) = tree.findings();
+        let found = with_code(&findings, "draft-residue");
+        assert_eq!(found.len(), 1, "{text}: {findings:#?}");
+        assert_eq!(found[0].1 as usize, tree.line_of(PROSE, text), "{text}");
+    }
+    let tree = Tree::fixture("basic");
+    tree.write(COURSE, "rules:\n  draft_residue: true\n");
+    let shown = tree.read(DEMO);
+    let region_line = shown.lines().find(|l| l.contains("--- region:")).unwrap().to_string();
+    tree.edit(DEMO, &region_line, &format!("{region_line}\n// FIXME: the real loop"));
+    let (_, findings) = tree.findings();
+    let found = with_code(&findings, "draft-residue");
+    assert!(
+        found.iter().any(|f| f.0 == DEMO && f.1 as usize == tree.line_of(DEMO, "FIXME")),
+        "{findings:#?}"
+    );
+}
+
+/// Bare CR line ends count lines as LF and CRLF do.
+#[test]
+fn line_caps_count_every_line_end_alike() {
+    for end in ["\n", "\r\n", "\r"] {
+        let tree = Tree::fixture("basic");
+        tree.write(COURSE, "rules:\n  line_cap:\n    hard: 5\n");
+        let text = tree.read(DEMO);
+        let lines = text.lines().count();
+        tree.write(DEMO, text.lines().collect::<Vec<_>>().join(end) + end);
+        let (_, findings) = tree.findings();
+        let cap = with_code(&findings, "line-cap");
+        assert_eq!(cap.len(), 1, "{end:?}: {findings:#?}");
+        assert!(cap[0].2.contains(&format!("{lines} lines")), "{end:?}: {}", cap[0].2);
+    }
+}
