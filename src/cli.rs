@@ -78,7 +78,11 @@ pub enum Error {
 pub fn changed(root_dir: Option<PathBuf>, since: &str) -> Result<ExitCode, Error> {
     let root = root(root_dir)?;
     for chapter in crate::tree::load::load_all(&root)?.into_iter().filter_map(Result::ok) {
-        if !crate::measurement::code::is_measurable(&chapter) {
+        // A chapter with records is measured whatever its meta.yaml says (the gate
+        // reports one that cannot be measured again).
+        let has_records =
+            chapter.abs_dir().join(crate::measurement::measured::MEASURED_DIR).exists();
+        if !crate::measurement::code::is_measurable(&chapter) && !has_records {
             continue;
         }
         let mut paths = match crate::measurement::code::inputs(&chapter) {

@@ -39,6 +39,12 @@ pub enum MeasurementKind {
         /// What is wrong.
         message: String,
     },
+    /// A chapter has records or a ledger row, and no way to measure them again (no
+    /// `measure:` in meta.yaml and no `Cargo.toml` in its directory).
+    MeasureUndeclared {
+        /// What makes it measured: its record files and ledger rows, described.
+        evidence: Vec<String>,
+    },
     /// The code fingerprint of a measured chapter cannot be computed.
     CodeUnreadable {
         /// What is wrong.
@@ -60,6 +66,7 @@ impl Kind for MeasurementKind {
             MeasurementKind::KeptFileChanged { .. } => "kept-file-changed",
             MeasurementKind::RecordInvalid { .. } => "record-invalid",
             MeasurementKind::CodeUnreadable { .. } => "code-unreadable",
+            MeasurementKind::MeasureUndeclared { .. } => "measure-undeclared",
             MeasurementKind::Wallclock { .. } => "wallclock",
         }
     }
@@ -91,6 +98,14 @@ impl Kind for MeasurementKind {
             MeasurementKind::CodeUnreadable { message } => format!(
                 "the code fingerprint of chapter `{chapter}` cannot be computed: {message}; fix \
                  it, then run `cargo xtask check`"
+            ),
+            MeasurementKind::MeasureUndeclared { evidence } => format!(
+                "chapter `{chapter}` is measured ({}) but says no way to measure it again: \
+                 meta.yaml has no `measure:` and the chapter directory no Cargo.toml, so its \
+                 records cannot be checked against its code nor re-measured; declare how it is \
+                 run (`measure:` with `command` and `sources`), or delete the records and its \
+                 rows of chapter/wallclock.csv; then run `cargo xtask measure {chapter}`",
+                first_of(evidence, 6)
             ),
             MeasurementKind::Wallclock { message } => message.clone(),
         }

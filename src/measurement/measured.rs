@@ -219,6 +219,19 @@ pub fn load_all(chapter: &Chapter) -> io::Result<Measured> {
     Ok(measured)
 }
 
+/// What makes a chapter measured, whatever its meta.yaml says: its record files (its
+/// own, its experiments' and undeclared directories of records) and its `rows` ledger
+/// rows, each described; empty when there is none.
+pub fn evidence(measured: &Measured, rows: usize) -> Vec<String> {
+    let mut out: Vec<String> = measured.records.iter().map(|r| r.key.clone()).collect();
+    out.extend(measured.experiments.values().flatten().map(|r| r.key.clone()));
+    out.extend(measured.undeclared.iter().map(|d| format!("{MEASURED_DIR}/{d}/")));
+    if rows > 0 {
+        out.push(format!("{rows} row(s) of the wall-clock ledger"));
+    }
+    out
+}
+
 /// The entries of `dir`; none when it does not exist.
 fn entries(dir: &Path) -> io::Result<Vec<std::fs::DirEntry>> {
     match std::fs::read_dir(dir) {
@@ -290,6 +303,18 @@ pub fn parse(bytes: &[u8], chapter: &str, seed: u64) -> Result<Record, LineError
         ));
     }
     check_metrics(&record.metrics).map_err(|m| LineError::at(line_of("metrics"), m))?;
+    // A record is consistent with its own name and configuration: a copy of seed 0's
+    // saved as seed 9's, its `seed` edited, still says seed 0 in its config.
+    if let Some(said) = record.config().and_then(|c| c.get("seed")) {
+        if said.as_u64() != Some(seed) {
+            return Err(LineError::at(
+                line_of("seed"),
+                format!(
+                    "it is named for seed {seed}, but its metrics' config says it ran seed {said}"
+                ),
+            ));
+        }
+    }
     Ok(record)
 }
 

@@ -304,9 +304,18 @@ impl Snapshot {
     /// Read the records, the code now, its symbols and the ledger rows.
     fn measurements(&mut self, ledger: &Ledger) -> Result<(), ReadError> {
         let dir = self.chapter.dir.clone();
-        self.measurable = code::is_measurable(&self.chapter);
+        let declared = code::is_measurable(&self.chapter);
         let measured = measured::load_all(&self.chapter)
             .map_err(|source| ReadError::Io { path: dir.join(MEASURED_DIR), source })?;
+        self.rows = ledger.rows_of(self.chapter.id()).cloned().collect();
+        // Records, or a ledger row, make a chapter measured whatever its meta.yaml says:
+        // the page shows them, so they are checked, and they must be re-measurable.
+        let evidence = measured::evidence(&measured, self.rows.len());
+        self.measurable = declared || !evidence.is_empty();
+        if !declared && !evidence.is_empty() {
+            let kind = MeasurementKind::MeasureUndeclared { evidence };
+            self.push(self.chapter.meta_path(), 1, kind);
+        }
         (self.records, self.experiments) = (measured.records, measured.experiments);
         for name in measured.undeclared {
             let key = format!("{MEASURED_DIR}/{name}/");
@@ -343,7 +352,7 @@ impl Snapshot {
         }
         // An artifact whose regions cannot be read is reported once, by its own finding.
         let artifact_broken = self.artifact.as_ref().is_some_and(|k| self.broken.contains(k));
-        if self.measurable && !artifact_broken {
+        if declared && !artifact_broken {
             let text =
                 self.artifact.as_ref().and_then(|k| self.files.get(k)).map(|f| f.text.as_str());
             match code::inputs_given(&self.chapter, text) {
@@ -357,7 +366,6 @@ impl Snapshot {
 
         // The symbols of the artifact and of the chapter/common sources it builds.
         self.index = self.index()?;
-        self.rows = ledger.rows_of(self.chapter.id()).cloned().collect();
         Ok(())
     }
 
@@ -553,7 +561,7 @@ fn template_line(message: &str) -> usize {
         .unwrap_or(1)
 }
 
-/// The repository's git history, when the root is a git work tree with all of it.
+/// The git history of the repository the root lies in, when it has all of it.
 #[derive(Debug, Clone)]
 pub struct Git {
     root: PathBuf,
@@ -572,11 +580,19 @@ impl Git {
                 .filter(|o| o.status.success())
                 .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
         };
+        // The repository the root lies in, at whatever depth (a course in a subdirectory
+        // of a monorepo is checked against the monorepo's history), unless the root is
+        // ignored by it (a copy under a build directory is not of its history).
         let top = ask(&["rev-parse", "--show-toplevel"])?;
-        // Only the repository the root is: a tree copied inside another is not its history.
-        let same = Path::new(&top).canonicalize().ok()? == root.canonicalize().ok()?;
+        let (top, here) = (Path::new(&top).canonicalize().ok()?, root.canonicalize().ok()?);
+        if !here.starts_with(&top) {
+            return None;
+        }
+        if here != top && ask(&["check-ignore", "-q", "."]).is_some() {
+            return None;
+        }
         let shallow = ask(&["rev-parse", "--is-shallow-repository"]).as_deref() == Some("true");
-        (same && !shallow).then(|| Git { root: root.to_path_buf() })
+        (!shallow).then(|| Git { root: root.to_path_buf() })
     }
 
     /// The text of `path` (relative to the root) at `commit`, if the history has it.
@@ -585,7 +601,8 @@ impl Git {
             return None;
         }
         let out = std::process::Command::new("git")
-            .args(["show", &format!("{commit}:{path}")])
+            // `./` makes the path relative to the root, wherever the top level is.
+            .args(["show", &format!("{commit}:./{path}")])
             .current_dir(&self.root)
             .stdin(std::process::Stdio::null())
             .stderr(std::process::Stdio::null())

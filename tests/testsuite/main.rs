@@ -16,6 +16,7 @@ mod page;
 mod parsing;
 mod paths;
 mod properties;
+mod pymeasure;
 mod quickstart;
 mod render;
 mod rules;

@@ -103,7 +103,7 @@ fn every_section_of_the_page_is_filled_from_the_records() {
 
     // The wall-clock table: this chapter's tiers only, the pending one said to be so.
     let wall = section(&html, "wall-clock");
-    assert!(wall.contains("<th scope=\"row\">x86_64-2core</th><td>31.5 min</td>"), "{wall}");
+    assert!(wall.contains("<th scope=\"row\">x86_64-2core</th><td>31.50 min</td>"), "{wall}");
     assert!(wall.contains("aarch64-8core</th><td colspan=\"4\">not yet measured</td>"), "{wall}");
     assert!(!wall.contains("12.0 min"), "another chapter's row leaked: {wall}");
     assert!(wall.contains("fixture: written by hand for the page tests"), "the run-it command");
@@ -200,6 +200,17 @@ fn a_chapter_without_records_renders_and_says_so() {
     for seed in 0..3 {
         std::fs::remove_file(tree.path(&format!("{PAGE}/measured/seed{seed}.json"))).unwrap();
     }
+    // Not measured at all: no way to measure it, no ledger rows (either would make it a
+    // measured chapter, whose records are missing).
+    let meta = tree.read(&format!("{PAGE}/meta.yaml"));
+    let meta: Vec<&str> = meta
+        .lines()
+        .filter(|l| !l.starts_with("measure:") && !l.starts_with("  command:"))
+        .collect();
+    tree.write(&format!("{PAGE}/meta.yaml"), meta.join("\n") + "\n");
+    let ledger = tree.read("chapter/wallclock.csv");
+    let rows: Vec<&str> = ledger.lines().filter(|l| !l.starts_with("ch-page,")).collect();
+    tree.write("chapter/wallclock.csv", rows.join("\n") + "\n");
     let html = render_page(&tree, "ch-page");
     assert!(section(&html, "see-it-work").contains("No measured records yet"), "{html}");
     assert!(section(&html, "rounds").contains("No measured rounds yet"));
