@@ -85,14 +85,9 @@ pub fn changed(root_dir: Option<PathBuf>, since: &str) -> Result<ExitCode, Error
         if !crate::measurement::code::is_measurable(&chapter) && !has_records {
             continue;
         }
-        let mut paths = match crate::measurement::code::inputs(&chapter) {
-            Ok(inputs) => inputs.paths,
-            // The gate reports it; verifying it is what CI should do.
-            Err(_) => vec![chapter.dir.display().to_string()],
-        };
-        paths.push(
-            chapter.dir.join(crate::measurement::measured::MEASURED_DIR).display().to_string(),
-        );
+        // (A chapter whose code cannot be read is its whole directory: the gate reports it,
+        // and verifying it is what CI should do.)
+        let paths = crate::measurement::measured::watched_paths(&chapter);
         let out = std::process::Command::new("git")
             .args(["diff", "--name-only", since, "--"])
             .args(&paths)

@@ -11,6 +11,7 @@ use crate::diagnostics::Finding;
 use crate::measurement::code;
 use crate::measurement::finding::MeasurementKind;
 use crate::measurement::ledger::{self, Ledger, Row, Status};
+use crate::measurement::measure;
 use crate::measurement::measured::{self, RecordFile};
 use crate::model::snapshot::Snapshot;
 use crate::paths::slash;
@@ -21,12 +22,59 @@ pub fn check(snap: &Snapshot, ledger: &Ledger) -> Vec<Finding> {
     if snap.measurable {
         findings.extend(staleness(snap));
         findings.extend(record_groups(snap));
+        findings.extend(bytecode(snap));
     }
     findings.extend(ledger_rows(snap, ledger));
     if snap.measurable {
         findings.extend(rows_against_records(snap));
     }
     findings
+}
+
+/// bytecode-in-tree: compiled Python in a `measure:` chapter's directory or beside one of
+/// its sources (`measure` refuses to run with it).
+fn bytecode(snap: &Snapshot) -> Vec<Finding> {
+    let Some(inputs) = snap.inputs.as_ref().filter(|i| i.command.is_some()) else {
+        return Vec::new();
+    };
+    let found = measure::bytecode_in(&snap.chapter.root, &snap.chapter.dir, inputs);
+    let Some(first) = found.first() else { return Vec::new() };
+    let kind = MeasurementKind::BytecodeInTree { found: found.clone() };
+    vec![Finding::in_chapter(snap.id(), first, 1, kind)]
+}
+
+/// What a record of a `measure:` chapter says about the versions it ran with, against
+/// what meta.yaml's `measure.versions` declares: one line per difference. A Python
+/// chapter's record that names no interpreter was measured before runs were observed.
+fn version_changes(snap: &Snapshot, record: &measured::Record) -> Vec<String> {
+    let Some(spec) = &snap.chapter.meta.measure else { return Vec::new() };
+    let had = &record.provenance.code.dependencies;
+    let mut out = Vec::new();
+    let python = snap.chapter.meta.artifact.ends_with(".py")
+        || spec.command.first().is_some_and(|a| crate::measurement::pyimports::is_python(a));
+    if python && !had.contains_key("python") {
+        out.push("it does not say which Python ran it, nor what the run read (it was measured before runs were observed)".to_string());
+    }
+    for (name, want) in &spec.versions {
+        match had.get(name) {
+            Some(version) if version_matches(version, want) => {}
+            Some(version) => out.push(format!(
+                "it was measured with {name} {version}, and meta.yaml's `measure.versions` declares {name} {want}"
+            )),
+            None => out.push(format!(
+                "meta.yaml's `measure.versions` declares {name} {want}, and the run did not import it"
+            )),
+        }
+    }
+    out
+}
+
+/// Whether `version` is `want` or starts with it component by component (`3.11.7` is
+/// `3.11`; `3.1` is not `3.11.7`).
+fn version_matches(version: &str, want: &str) -> bool {
+    let (have, want): (Vec<&str>, Vec<&str>) =
+        (version.split('.').collect(), want.split('.').collect());
+    want.len() <= have.len() && have.iter().zip(&want).all(|(a, b)| a == b)
 }
 
 /// stale-measurement: each record's fingerprint against the code now, and its
@@ -61,6 +109,7 @@ fn staleness(snap: &Snapshot) -> Vec<Finding> {
         let now = seen.fingerprint(&recorded.config);
         let changes = recorded.changes(&now);
         let mut text: Vec<String> = changes.iter().map(ToString::to_string).collect();
+        text.extend(version_changes(snap, record));
         let mut at = changes.first().map(|c| seen.location(c));
         // A changed source: the line of its first changed token, from the recorded
         // commit's copy of it when the history has one.

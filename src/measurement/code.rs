@@ -16,7 +16,7 @@
 
 use crate::located::LineError;
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use proc_macro2::{Delimiter, Spacing, TokenStream, TokenTree};
 use serde::{Deserialize, Serialize};
@@ -24,6 +24,7 @@ use sha2::{Digest, Sha256};
 
 use crate::measurement::cargo::{self, cargo_error, CodeError, Manifest};
 use crate::measurement::compiled;
+use crate::measurement::pyimports;
 use crate::paths::{join_normal, slash};
 use crate::tree::chapter::{Chapter, MeasureSpec};
 use crate::tree::fingerprint::Fingerprint;
@@ -82,6 +83,8 @@ pub struct Inputs {
     /// The text of every Rust source in `files`, as it was read to be hashed (for the
     /// prose's symbol index, so no source is read twice).
     pub sources: BTreeMap<String, String>,
+    /// A `measure:` chapter's Python imports, followed (empty for a Rust chapter).
+    pub imports: pyimports::Walked,
 }
 
 /// One difference between a recorded fingerprint and the code now.
@@ -269,55 +272,133 @@ fn region_hash(rel: &Path, r: &region::Region) -> Result<String, CodeError> {
     })
 }
 
+/// The files of the repository at `root` that `pattern` (a glob written relative to the
+/// chapter directory `dir`, which may climb out of it with `..` but not out of the
+/// repository) matches, relative to the root, sorted. Symlinks are followed (a source is
+/// hashed by its target's bytes); one that leads out of the repository is an error, as
+/// are the repository's `.git` and `target` directories, which are never walked.
+fn glob_files(
+    root: &Path,
+    dir: &Path,
+    pattern: &str,
+    at: (&Path, usize),
+) -> Result<Vec<PathBuf>, CodeError> {
+    let (meta_path, line) = at;
+    let error = |message: String| CodeError::at(meta_path, line, message);
+    if pattern.starts_with('/') || Path::new(pattern).has_root() {
+        return Err(error(format!(
+            "measure.sources `{pattern}` is an absolute path; write it relative to the chapter directory"
+        )));
+    }
+    // The pattern relative to the root, `..` resolved by its text.
+    let mut parts: Vec<String> =
+        dir.components().map(|c| c.as_os_str().to_string_lossy().into_owned()).collect();
+    for part in pattern.split('/') {
+        match part {
+            "" | "." => {}
+            ".." => {
+                if parts.pop().is_none() {
+                    return Err(error(format!(
+                        "measure.sources `{pattern}` leaves the repository; name files inside it"
+                    )));
+                }
+            }
+            other => parts.push(other.to_string()),
+        }
+    }
+    let full = parts.join("/");
+    let glob = globset::Glob::new(&full)
+        .map_err(|e| error(format!("measure.sources `{pattern}`: {e}; fix the glob")))?
+        .compile_matcher();
+    let literal = parts.iter().take_while(|p| !p.contains(['*', '?', '[', '{'])).count();
+    let base: PathBuf = parts[..literal.min(parts.len().saturating_sub(1))].iter().collect();
+    let real_root = root.canonicalize().unwrap_or_else(|_| root.to_path_buf());
+    let mut out = Vec::new();
+    if !root.join(&base).is_dir() {
+        return Ok(out);
+    }
+    let walker = walkdir::WalkDir::new(root.join(&base))
+        .follow_links(true)
+        .sort_by_file_name()
+        .into_iter()
+        .filter_entry(|e| {
+            e.depth() == 0 || !matches!(e.file_name().to_str(), Some(".git" | "target"))
+        });
+    for entry in walker {
+        let entry = entry.map_err(|e| {
+            error(format!("measure.sources `{pattern}`: cannot list the files it names ({e})"))
+        })?;
+        let Ok(rel) = entry.path().strip_prefix(root) else { continue };
+        if !entry.file_type().is_file() || !glob.is_match(rel) {
+            continue;
+        }
+        let real = entry.path().canonicalize().unwrap_or_else(|_| entry.path().to_path_buf());
+        if !real.starts_with(&real_root) {
+            return Err(CodeError::at(
+                rel,
+                1,
+                format!(
+                    "it is a source of the measurement (measure.sources `{pattern}`) and a symlink to {}, outside the repository; copy the file into the repository",
+                    real.display()
+                ),
+            ));
+        }
+        out.push(rel.to_path_buf());
+    }
+    Ok(out)
+}
+
 /// What the code of a `measure: command` chapter is now: the artifact, every file its
-/// `sources` globs match, the artifact's regions, and the measure spec itself.
+/// `sources` globs match (anywhere in the repository), every file of the repository a
+/// Python artifact's or source's imports bring in (followed transitively), the
+/// artifact's regions, and the measure spec itself.
 fn command_inputs(chapter: &Chapter, spec: &MeasureSpec) -> Result<Inputs, CodeError> {
     let root = &chapter.root;
     let meta_path = chapter.meta_path();
     let line = chapter.meta_line("measure");
-    let mut globs = globset::GlobSetBuilder::new();
-    for pattern in &spec.sources {
-        let glob = globset::Glob::new(pattern).map_err(|e| {
-            CodeError::at(
-                &meta_path,
-                line,
-                format!("measure.sources `{pattern}`: {e}; fix the glob"),
-            )
-        })?;
-        globs.add(glob);
-    }
-    let globs = globs
-        .build()
-        .map_err(|e| CodeError::at(&meta_path, line, format!("measure.sources: {e}")))?;
     let artifact_rel = join_normal(&chapter.dir, &chapter.meta.artifact)
         .ok_or_else(|| CodeError::at(&meta_path, 1, "the artifact path leaves the repository"))?;
     let artifact = slash(&artifact_rel);
-    let mut files = BTreeMap::new();
-    let mut paths = vec![artifact.clone(), slash(&meta_path)];
-    let walker = walkdir::WalkDir::new(chapter.abs_dir()).sort_by_file_name();
-    for entry in walker {
-        let entry = entry.map_err(|e| {
-            CodeError::at(&chapter.dir, 1, format!("cannot list the chapter's files ({e})"))
-        })?;
-        let Ok(inner) = entry.path().strip_prefix(chapter.abs_dir()) else { continue };
-        let rel = chapter.dir.join(inner);
-        let is_artifact = rel == artifact_rel;
-        if !entry.file_type().is_file() || !(is_artifact || globs.is_match(inner)) {
-            continue;
-        }
-        let bytes = std::fs::read(entry.path())
-            .map_err(|e| CodeError::at(&rel, 1, format!("cannot read it ({e})")))?;
-        files.insert(slash(&rel), source_hash(&rel, &bytes)?);
-        if !is_artifact {
-            paths.push(slash(&rel));
-        }
-    }
-    if !files.contains_key(&artifact) {
+    if !root.join(&artifact_rel).is_file() {
         return Err(CodeError::at(
             &artifact_rel,
             1,
             "the artifact does not exist; fix `artifact` in meta.yaml",
         ));
+    }
+    let mut declared: BTreeSet<PathBuf> = BTreeSet::new();
+    declared.insert(artifact_rel.clone());
+    for pattern in &spec.sources {
+        declared.extend(glob_files(root, &chapter.dir, pattern, (&meta_path, line))?);
+    }
+    // The Python files' imports, followed: absolute ones from the script's directory and
+    // each directory above it up to the root (a chapter that puts its course's root on
+    // `sys.path` imports its shared helpers from there).
+    let starts: Vec<PathBuf> =
+        declared.iter().filter(|p| p.extension().is_some_and(|e| e == "py")).cloned().collect();
+    let mut search = Vec::new();
+    let mut dir = artifact_rel.parent().map(Path::to_path_buf);
+    while let Some(d) = dir {
+        dir = d.parent().map(Path::to_path_buf);
+        search.push(d);
+    }
+    let imports = pyimports::walk(root, &starts, &search)?;
+    let mut files = BTreeMap::new();
+    let mut paths = vec![slash(&meta_path)];
+    let mut walked = BTreeSet::new();
+    for rel in &declared {
+        let bytes = std::fs::read(root.join(rel))
+            .map_err(|e| CodeError::at(rel, 1, format!("cannot read it ({e})")))?;
+        files.insert(slash(rel), source_hash(rel, &bytes)?);
+        paths.push(slash(rel));
+    }
+    for (rel, text) in &imports.files {
+        if files.contains_key(rel) {
+            continue;
+        }
+        files.insert(rel.clone(), source_hash(Path::new(rel), text.as_bytes())?);
+        walked.insert(rel.clone());
+        paths.push(rel.clone());
     }
     let text = std::fs::read(root.join(&artifact_rel))
         .map_err(|e| CodeError::at(&artifact_rel, 1, format!("cannot read it ({e})")))?;
@@ -329,9 +410,13 @@ fn command_inputs(chapter: &Chapter, spec: &MeasureSpec) -> Result<Inputs, CodeE
         regions.insert(r.name.clone(), region_hash(&artifact_rel, r)?);
         region_lines.insert(r.name.clone(), r.start_line);
     }
-    // The command and the globs are part of what was measured.
-    let spec_text = serde_json::to_string(spec).unwrap_or_default();
+    // The command and the globs are part of what was measured (the versions the chapter
+    // declares are checked against the records' own, not hashed).
+    let measured_spec = MeasureSpec { versions: BTreeMap::new(), ..spec.clone() };
+    let spec_text = serde_json::to_string(&measured_spec).unwrap_or_default();
     files.insert(format!("{}#measure", slash(&meta_path)), Fingerprint::of(spec_text).hex());
+    paths.sort();
+    paths.dedup();
     Ok(Inputs {
         package: chapter.id().to_string(),
         bin: String::new(),
@@ -341,10 +426,11 @@ fn command_inputs(chapter: &Chapter, spec: &MeasureSpec) -> Result<Inputs, CodeE
         regions,
         region_lines,
         dependencies: BTreeMap::new(),
-        walked: BTreeSet::new(),
+        walked,
         paths,
         lock_text: String::new(),
         sources: BTreeMap::new(),
+        imports,
     })
 }
 
@@ -638,6 +724,7 @@ pub fn inputs_given(chapter: &Chapter, artifact_text: Option<&str>) -> Result<In
         paths,
         lock_text,
         sources,
+        imports: pyimports::Walked::default(),
     })
 }
 
@@ -781,9 +868,16 @@ impl Inputs {
     /// These inputs as the build that made `recorded` would see them now: what it read
     /// it reads again, what it did not read it still does not, and a source the walk
     /// finds that it never saw is new.
-    pub fn as_recorded(self, root: &Path, recorded: &CodeFingerprint) -> Result<Inputs, CodeError> {
+    /// For a `measure:` command, the interpreter and packages are the recorded ones (the
+    /// tree does not say which are installed; the chapter's declared versions are
+    /// checked against them on their own).
+    pub fn as_recorded(
+        mut self,
+        root: &Path,
+        recorded: &CodeFingerprint,
+    ) -> Result<Inputs, CodeError> {
         if self.command.is_some() {
-            return Ok(self);
+            self.dependencies = recorded.dependencies.clone();
         }
         let unread = |f: &String| recorded.files.get(f).is_some_and(|h| h == UNREAD);
         let mut read: BTreeSet<String> =
@@ -864,6 +958,7 @@ mod tests {
             paths: vec![],
             lock_text: String::new(),
             sources: BTreeMap::new(),
+            imports: pyimports::Walked::default(),
         };
         let was = inputs("1", "1", "0.8.5").fingerprint("c");
         let now_inputs = inputs("2", "2", "0.8.6");

@@ -45,6 +45,20 @@ pub enum MeasurementKind {
         /// What makes it measured: its record files and ledger rows, described.
         evidence: Vec<String>,
     },
+    /// A Python import of a measured chapter's code resolves to no file of the
+    /// repository, no module of the standard library and no installed package.
+    ImportUnresolved {
+        /// The module as written.
+        module: String,
+        /// Why it is not found (where it was looked for).
+        why: String,
+    },
+    /// Compiled Python (`__pycache__`, `.pyc`) lies beside a measured chapter's sources:
+    /// it runs instead of them, or without them.
+    BytecodeInTree {
+        /// The directories and files, relative to the root.
+        found: Vec<String>,
+    },
     /// The code fingerprint of a measured chapter cannot be computed.
     CodeUnreadable {
         /// What is wrong.
@@ -67,6 +81,8 @@ impl Kind for MeasurementKind {
             MeasurementKind::RecordInvalid { .. } => "record-invalid",
             MeasurementKind::CodeUnreadable { .. } => "code-unreadable",
             MeasurementKind::MeasureUndeclared { .. } => "measure-undeclared",
+            MeasurementKind::ImportUnresolved { .. } => "import-unresolved",
+            MeasurementKind::BytecodeInTree { .. } => "bytecode-in-tree",
             MeasurementKind::Wallclock { .. } => "wallclock",
         }
     }
@@ -106,6 +122,17 @@ impl Kind for MeasurementKind {
                  run (`measure:` with `command` and `sources`), or delete the records and its \
                  rows of chapter/wallclock.csv; then run `cargo xtask measure {chapter}`",
                 first_of(evidence, 6)
+            ),
+            MeasurementKind::ImportUnresolved { module, why } => format!(
+                "`{module}` is imported by the measured code, and {why}; so what the run \
+                 imports cannot be known: add the file, install the package, or remove the \
+                 import, then run `cargo xtask check`"
+            ),
+            MeasurementKind::BytecodeInTree { found } => format!(
+                "compiled Python lies beside the measured sources ({}): a `.pyc` runs instead \
+                 of its source or without one, unseen by the records; delete it (and run \
+                 Python with PYTHONDONTWRITEBYTECODE=1), then run `cargo xtask check`",
+                first_of(found, 6)
             ),
             MeasurementKind::Wallclock { message } => message.clone(),
         }

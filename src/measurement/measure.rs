@@ -37,6 +37,7 @@ use crate::measurement::code::{self, Inputs};
 use crate::measurement::compiled;
 use crate::measurement::ledger::{self, Row};
 use crate::measurement::measured::{self, Provenance, Record, SCHEMA};
+use crate::measurement::observe::Observer;
 use crate::measurement::shard::{self, Manifest, MergeOptions, ShardError};
 use crate::tree::chapter::Chapter;
 use crate::tree::chapter::ReadError;
@@ -647,6 +648,10 @@ enum Runner {
         argv: Vec<String>,
         /// The chapter directory.
         dir: PathBuf,
+        /// The hook that reports what its Python processes read.
+        observer: Observer,
+        /// The modules the sources import from outside the repository.
+        imports: Vec<String>,
     },
 }
 
@@ -658,7 +663,7 @@ impl Runner {
                 command.args(["--seed", &seed.to_string(), "--out"]).arg(out);
                 command
             }
-            Runner::Command { argv, dir } => {
+            Runner::Command { argv, dir, observer, imports } => {
                 let out = out.display().to_string();
                 let args: Vec<String> = argv
                     .iter()
@@ -666,6 +671,7 @@ impl Runner {
                     .collect();
                 let mut command = Command::new(&args[0]);
                 command.args(&args[1..]).current_dir(dir);
+                observer.apply(&mut command, imports);
                 command
             }
         }
@@ -1078,7 +1084,6 @@ fn measure(opts: &Options, which: Which, verb: &str) -> Result<Fresh, MeasureErr
     if let Some(p) = ledger.problems.iter().find(|p| p.chapter.is_none()) {
         return Err(MeasureError::Ledger { line: p.line, message: p.message.clone() });
     }
-    let machine = machine(&root, &inputs);
 
     let mut progress = Progress::new();
     progress.line(&format!(
@@ -1094,6 +1099,12 @@ fn measure(opts: &Options, which: Which, verb: &str) -> Result<Fresh, MeasureErr
     let batch = Batch { seeds: &seeds, args: &args, jobs: opts.jobs };
     let ran = run_seeds(&runner, &batch, &run_dir, &mut progress)?;
     check_unchanged(&chapter, &walked)?;
+    let inputs = match &runner {
+        Runner::Command { observer, .. } => observed_inputs(&root, inputs, observer)?,
+        Runner::Binary(_) => inputs,
+    };
+    // Dirty or not, over every input, the run's observed reads included.
+    let machine = machine(&root, &inputs);
     let default_seed = chapter.meta.default_seed.unwrap_or(0);
     let mut records = BTreeMap::new();
     for (&seed, r) in &ran {
@@ -1154,7 +1165,11 @@ fn runner(
     progress: &mut Progress,
 ) -> Result<(Runner, Inputs, Inputs), MeasureError> {
     if let Some(argv) = &inputs.command {
-        let runner = Runner::Command { argv: argv.clone(), dir: chapter.abs_dir() };
+        refuse_bytecode(root, chapter, &inputs)?;
+        let observer = Observer::new(run_dir).map_err(io(run_dir))?;
+        let imports = inputs.imports.outside.keys().cloned().collect();
+        let runner =
+            Runner::Command { argv: argv.clone(), dir: chapter.abs_dir(), observer, imports };
         return Ok((runner, inputs.clone(), inputs));
     }
     refuse_build_environment()?;
@@ -1162,6 +1177,106 @@ fn runner(
     let walked = code::inputs(chapter)?;
     let inputs = walked.clone().with_build_reads(root, &built.reads)?;
     Ok((Runner::Binary(built.exe), walked, inputs))
+}
+
+/// Refuse to run a `measure:` command while compiled Python (`__pycache__`, `.pyc`) lies in
+/// the course tree (`chapter/`) or beside a source of the measurement: a `.pyc` runs
+/// instead of its source, or without one, and its hash need not be checked.
+fn refuse_bytecode(root: &Path, chapter: &Chapter, inputs: &Inputs) -> Result<(), MeasureError> {
+    let course = Path::new(crate::tree::chapter::CHAPTERS_DIR);
+    let found = bytecode_in(root, course, inputs);
+    if found.is_empty() {
+        return Ok(());
+    }
+    Err(MeasureError::Usage(format!(
+        "compiled Python lies in the course tree ({}), and a run could import it instead of the sources the records name; delete it (`find chapter -name __pycache__ -prune -exec rm -r {{}} + -o -name '*.pyc' -delete`), set PYTHONDONTWRITEBYTECODE=1 when you run Python by hand, then run `cargo xtask measure {}` again",
+        crate::diagnostics::first_of(&found, 6),
+        chapter.id()
+    )))
+}
+
+/// Every `__pycache__` directory and `.pyc` file under `deep` (a directory relative to
+/// the root, searched whole) and beside the sources of `inputs`, relative to the root.
+pub fn bytecode_in(root: &Path, deep: &Path, inputs: &Inputs) -> Vec<String> {
+    let mut dirs: BTreeSet<PathBuf> = BTreeSet::new();
+    dirs.insert(deep.to_path_buf());
+    for file in inputs.files.keys().filter(|k| !k.contains('#')) {
+        if let Some(parent) = Path::new(file).parent() {
+            dirs.insert(parent.to_path_buf());
+        }
+    }
+    let mut found = BTreeSet::new();
+    for dir in &dirs {
+        // `deep` whole; a source's own directory only.
+        let depth = if dir.as_path() == deep { usize::MAX } else { 1 };
+        let walker = walkdir::WalkDir::new(root.join(dir)).max_depth(depth);
+        for entry in walker.into_iter().flatten() {
+            let name = entry.file_name().to_string_lossy();
+            let compiled = (entry.file_type().is_dir() && name == "__pycache__")
+                || (entry.file_type().is_file()
+                    && (name.ends_with(".pyc") || name.ends_with(".pyo")));
+            if compiled {
+                if let Ok(rel) = entry.path().strip_prefix(root) {
+                    found.insert(crate::paths::slash(rel));
+                }
+            }
+        }
+    }
+    found.into_iter().collect()
+}
+
+/// `inputs` as the run of a `measure:` command read them: every file of the repository
+/// its Python processes opened or imported is hashed too (a module the import walk found
+/// but no process imported is [`code::UNREAD`]), and the interpreter's and the imported
+/// packages' versions are its dependencies. A run that reported nothing is a Python run
+/// only when its command names Python (then it is an error); a command of another
+/// language keeps its `sources:`.
+fn observed_inputs(
+    root: &Path,
+    inputs: Inputs,
+    observer: &Observer,
+) -> Result<Inputs, MeasureError> {
+    let observed = observer.collect().map_err(io(&observer.own()))?;
+    let argv = inputs.command.clone().unwrap_or_default();
+    if observed.processes == 0 {
+        if argv.first().is_some_and(|a| crate::measurement::pyimports::is_python(a)) {
+            return Err(MeasureError::Usage(format!(
+                "`{}` ran, but no Python process of it reported what it read: the tool observes a Python run through a `sitecustomize` module it puts on PYTHONPATH, which `-I`, `-E` and `-S` switch off; run the script as `python3 FILE ...`",
+                argv.join(" ")
+            )));
+        }
+        return Ok(inputs);
+    }
+    if observed.ended < observed.processes {
+        return Err(MeasureError::Usage(format!(
+            "{} of the run's {} Python process(es) ended without reporting the packages they imported (an `os._exit`, or a process killed); end the program normally, then run `cargo xtask measure` again",
+            observed.processes - observed.ended,
+            observed.processes
+        )));
+    }
+    let read = observed.in_repository(root, &[observer.own()]);
+    let compiled: Vec<String> =
+        read.iter().filter(|f| f.ends_with(".pyc") || f.ends_with(".pyo")).cloned().collect();
+    if !compiled.is_empty() {
+        return Err(MeasureError::Usage(format!(
+            "the run imported compiled Python from the repository ({}), not a source the records could name; delete it and commit its source instead, then run `cargo xtask measure` again",
+            compiled.join(", ")
+        )));
+    }
+    let mut inputs = inputs.with_build_reads(root, &read)?;
+    let versions: Vec<&String> = observed.python.iter().collect();
+    if let [one] = versions.as_slice() {
+        inputs.dependencies.insert("python".to_string(), (*one).clone());
+    } else if versions.len() > 1 {
+        return Err(MeasureError::Usage(format!(
+            "the run's Python processes ran different interpreters ({}); run one",
+            observed.python.iter().cloned().collect::<Vec<_>>().join(", ")
+        )));
+    }
+    for (dist, version) in &observed.packages {
+        inputs.dependencies.insert(dist.clone(), version.clone());
+    }
+    Ok(inputs)
 }
 
 /// Fail unless the code is what it was when the seeds started.

@@ -232,6 +232,31 @@ pub fn evidence(measured: &Measured, rows: usize) -> Vec<String> {
     out
 }
 
+/// The files whose change means `chapter`'s records must be verified again (what
+/// `cargo xtask changed` asks git about): every input of its code now, every file its
+/// records say their run read (a Python run's observed reads), and `measured/`. A chapter
+/// whose code cannot be read is its whole directory.
+pub fn watched_paths(chapter: &Chapter) -> Vec<String> {
+    let mut paths = match crate::measurement::code::inputs(chapter) {
+        Ok(inputs) => inputs.paths,
+        Err(_) => vec![crate::paths::slash(&chapter.dir)],
+    };
+    if let Ok(measured) = load_all(chapter) {
+        let records = measured.records.iter().chain(measured.experiments.values().flatten());
+        for record in records.filter_map(|r| r.record.as_ref().ok()) {
+            for (file, hash) in &record.provenance.code.files {
+                if hash != crate::measurement::code::UNREAD && !file.contains('#') {
+                    paths.push(file.clone());
+                }
+            }
+        }
+    }
+    paths.push(crate::paths::slash(&chapter.dir.join(MEASURED_DIR)));
+    paths.sort();
+    paths.dedup();
+    paths
+}
+
 /// The entries of `dir`; none when it does not exist.
 fn entries(dir: &Path) -> io::Result<Vec<std::fs::DirEntry>> {
     match std::fs::read_dir(dir) {

@@ -23,6 +23,7 @@ use crate::measurement::code::{self, Inputs};
 use crate::measurement::finding::MeasurementKind;
 use crate::measurement::ledger::{self, Ledger, Row};
 use crate::measurement::measured::{self, RecordFile, MEASURED_DIR};
+use crate::measurement::pyimports;
 use crate::paths::slash;
 use crate::prose::bindings::{self, Data, Problem};
 use crate::prose::coderef;
@@ -356,7 +357,10 @@ impl Snapshot {
             let text =
                 self.artifact.as_ref().and_then(|k| self.files.get(k)).map(|f| f.text.as_str());
             match code::inputs_given(&self.chapter, text) {
-                Ok(inputs) => self.inputs = Some(inputs),
+                Ok(inputs) => {
+                    self.imports_found(&inputs);
+                    self.inputs = Some(inputs);
+                }
                 Err(e) => {
                     let kind = MeasurementKind::CodeUnreadable { message: e.message };
                     self.push(e.path.clone(), e.line, kind);
@@ -369,12 +373,51 @@ impl Snapshot {
         Ok(())
     }
 
+    /// import-unresolved: a relative import of the measured Python code that names no
+    /// file, and a module that is no file of the repository, not the standard library's
+    /// and not one the chapter's interpreter has installed.
+    fn imports_found(&mut self, inputs: &Inputs) {
+        let walked = &inputs.imports;
+        for (file, line, written) in &walked.unresolved {
+            let kind = MeasurementKind::ImportUnresolved {
+                module: written.clone(),
+                why: "no file of the repository is that module (relative to the importing file's package)".to_string(),
+            };
+            self.push(file, *line, kind);
+        }
+        if walked.outside.is_empty() {
+            return;
+        }
+        let command = inputs.command.clone().unwrap_or_default();
+        let interpreter = pyimports::interpreter(&command);
+        let names: Vec<String> = walked.outside.keys().cloned().collect();
+        let answer = pyimports::installed(&interpreter, &self.chapter.abs_dir(), &names);
+        for (name, (file, line)) in &walked.outside {
+            let why = match &answer {
+                Ok(found) if found.get(name) == Some(&true) => continue,
+                Ok(_) => format!("it is no file of the repository (looked for from the script's directory up to the root), no module of the standard library, and `{interpreter}` has no such package installed"),
+                Err(e) => format!("it is no file of the repository nor of the standard library, and {e}"),
+            };
+            let kind = MeasurementKind::ImportUnresolved { module: name.clone(), why };
+            self.push(file, *line, kind);
+        }
+    }
+
     fn index(&mut self) -> Result<Option<coderef::Index>, ReadError> {
         let Some(key) = self.artifact.clone() else { return Ok(None) };
         let Some(file) = self.files.get(&key) else { return Ok(None) };
         if let Some(tree) = &file.python {
             let path = slash(&file.resolved.repo_path);
-            return Ok(Some(coderef::Index::build_python(&path, &file.text, tree)));
+            let mut index = coderef::Index::build_python(&path, &file.text, tree);
+            // The modules its imports bring in, as the measurement follows them.
+            if let Some(inputs) = &self.inputs {
+                for (module, text) in &inputs.imports.files {
+                    if *module != path {
+                        index.add_python_module(text);
+                    }
+                }
+            }
+            return Ok(Some(index));
         }
         if file.resolved.abs.extension().is_none_or(|e| e != "rs") {
             return Ok(None);

@@ -220,6 +220,15 @@ impl Index {
         index
     }
 
+    /// Add what a Python module the artifact imports defines (a shared helper the
+    /// measurement follows), as the module tree's files count for a Rust artifact; its
+    /// flags are not the artifact's.
+    pub fn add_python_module(&mut self, text: &str) {
+        let tree = crate::tree::python::parse(text);
+        let symbols = crate::tree::python::symbols(text, &tree);
+        self.add(symbols.into_iter().filter(|s| s.kind != SymbolKind::Flag).collect());
+    }
+
     /// A flag whose default is a constant's name (`default_value_t = EPOCHS`, `default=
     /// EPOCHS`) has that constant's value as its default.
     fn resolve_constant_defaults(&mut self) {

@@ -124,9 +124,13 @@ pub struct MeasureSpec {
     /// `timings.json`) into.
     pub command: Vec<String>,
     /// Globs, relative to the chapter directory, of the files whose code the numbers
-    /// depend on (the artifact is always one).
+    /// depend on (the artifact is always one); anywhere in the repository.
     #[serde(default)]
     pub sources: Vec<String>,
+    /// The versions the records must be measured with: `python` (the interpreter) and
+    /// installed packages by distribution name, each a version or its prefix (`"3.11"`).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub versions: BTreeMap<String, String>,
 }
 
 /// One chapter: its description and where it lives.
@@ -366,14 +370,14 @@ pub fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, ChapterError> {
         if !spec.command.iter().any(|a| a.contains("{out}")) {
             return Err(meta_error(line, 1, "measure.command never names `{out}`, the directory the run writes metrics.json into; add it to the argv".to_string()));
         }
-        if let Some(bad) =
-            spec.sources.iter().find(|g| g.starts_with('/') || g.split('/').any(|c| c == ".."))
-        {
+        // `..` may climb out of the chapter (a course's shared helpers), not out of the
+        // repository: that is checked where the globs are matched.
+        if let Some(bad) = spec.sources.iter().find(|g| g.starts_with('/')) {
             return Err(meta_error(
                 line,
                 1,
                 format!(
-                    "measure.sources `{bad}` leaves the chapter directory; name files inside it"
+                    "measure.sources `{bad}` is an absolute path; write it relative to the chapter directory"
                 ),
             ));
         }

@@ -79,6 +79,334 @@ pub fn imports(source: &str, tree: &tree_sitter::Tree) -> Vec<Import> {
     out
 }
 
+/// One import statement's reference to a module, as the import walk follows it: where
+/// the module is looked for (`level` dots: 0 is absolute, 1 the file's own package, ...),
+/// the dotted module (empty for `from . import x`) and the names a `from` imports (each
+/// may be a submodule).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ImportRef {
+    /// Leading dots of a relative import (0: absolute).
+    pub level: usize,
+    /// The module's dotted name after the dots (may be empty for a relative import).
+    pub module: String,
+    /// For `from MODULE import x, y`: `x` and `y` (empty for `import` and for `*`).
+    pub names: Vec<String>,
+    /// 1-based line of the statement.
+    pub line: usize,
+    /// Inside a `try:` whose handlers catch `ImportError` (or anything): the program runs
+    /// without it, so not finding it is no problem.
+    pub optional: bool,
+}
+
+/// Every module `source` refers to by an import, relative ones included, for the import
+/// walk: what [`imports`] finds, and `from . import x` / `from .a import b` with their
+/// level. `__future__` is not a module.
+pub fn import_refs(source: &str, tree: &tree_sitter::Tree) -> Vec<ImportRef> {
+    let bytes = source.as_bytes();
+    let mut out = Vec::new();
+    for import in imports(source, tree) {
+        if import.module == "__future__" {
+            continue;
+        }
+        out.push(ImportRef {
+            level: 0,
+            module: import.module,
+            names: import.names,
+            line: import.line,
+            optional: false,
+        });
+    }
+    each_node(tree, |node| {
+        if node.kind() != "import_from_statement" {
+            return;
+        }
+        let Some(module) = node.child_by_field_name("module_name") else { return };
+        if module.kind() != "relative_import" {
+            return;
+        }
+        let prefix = module.utf8_text(bytes).unwrap_or_default();
+        let level = prefix.chars().take_while(|c| *c == '.').count();
+        let mut walk = module.walk();
+        let name = module
+            .named_children(&mut walk)
+            .find(|c| c.kind() == "dotted_name")
+            .map(|d| dotted_text(d, bytes))
+            .unwrap_or_default();
+        let mut walk = node.walk();
+        let names = node
+            .children_by_field_name("name", &mut walk)
+            .filter_map(|name| match name.kind() {
+                "aliased_import" => name.child_by_field_name("name"),
+                _ => Some(name),
+            })
+            .map(|dotted| dotted_text(dotted, bytes))
+            .collect();
+        out.push(ImportRef {
+            level,
+            module: name,
+            names,
+            line: node.start_position().row + 1,
+            optional: false,
+        });
+    });
+    // Which imports sit in a `try:` that catches their failure.
+    let mut optional_lines = std::collections::BTreeSet::new();
+    each_node(tree, |node| {
+        if node.kind() != "try_statement" {
+            return;
+        }
+        let mut walk = node.walk();
+        let catches = node.children(&mut walk).any(|c| {
+            c.kind() == "except_clause" && {
+                let text = c.utf8_text(bytes).unwrap_or_default();
+                let head = text.split(':').next().unwrap_or_default();
+                head.trim() == "except"
+                    || ["ImportError", "ModuleNotFoundError", "Exception", "BaseException"]
+                        .iter()
+                        .any(|e| head.contains(e))
+            }
+        });
+        if let (true, Some(body)) = (catches, node.child_by_field_name("body")) {
+            optional_lines.insert((body.start_position().row + 1, body.end_position().row + 1));
+        }
+    });
+    for r in &mut out {
+        r.optional = optional_lines.iter().any(|(a, b)| (*a..=*b).contains(&r.line));
+    }
+    out.sort_by_key(|r| r.line);
+    out
+}
+
+/// The modules of Python's standard library (the union of `sys.stdlib_module_names` of
+/// Python 3.10 to 3.13, private ones left out): an import of one needs no file of the
+/// repository and no installed package.
+pub const STDLIB: &[&str] = &[
+    "__future__",
+    "abc",
+    "aifc",
+    "antigravity",
+    "argparse",
+    "array",
+    "ast",
+    "asynchat",
+    "asyncio",
+    "asyncore",
+    "atexit",
+    "audioop",
+    "base64",
+    "bdb",
+    "binascii",
+    "binhex",
+    "bisect",
+    "builtins",
+    "bz2",
+    "cProfile",
+    "calendar",
+    "cgi",
+    "cgitb",
+    "chunk",
+    "cmath",
+    "cmd",
+    "code",
+    "codecs",
+    "codeop",
+    "collections",
+    "colorsys",
+    "compileall",
+    "concurrent",
+    "configparser",
+    "contextlib",
+    "contextvars",
+    "copy",
+    "copyreg",
+    "crypt",
+    "csv",
+    "ctypes",
+    "curses",
+    "dataclasses",
+    "datetime",
+    "dbm",
+    "decimal",
+    "difflib",
+    "dis",
+    "distutils",
+    "doctest",
+    "email",
+    "encodings",
+    "ensurepip",
+    "enum",
+    "errno",
+    "faulthandler",
+    "fcntl",
+    "filecmp",
+    "fileinput",
+    "fnmatch",
+    "fractions",
+    "ftplib",
+    "functools",
+    "gc",
+    "genericpath",
+    "getopt",
+    "getpass",
+    "gettext",
+    "glob",
+    "graphlib",
+    "grp",
+    "gzip",
+    "hashlib",
+    "heapq",
+    "hmac",
+    "html",
+    "http",
+    "idlelib",
+    "imaplib",
+    "imghdr",
+    "imp",
+    "importlib",
+    "inspect",
+    "io",
+    "ipaddress",
+    "itertools",
+    "json",
+    "keyword",
+    "lib2to3",
+    "linecache",
+    "locale",
+    "logging",
+    "lzma",
+    "mailbox",
+    "mailcap",
+    "marshal",
+    "math",
+    "mimetypes",
+    "mmap",
+    "modulefinder",
+    "msilib",
+    "msvcrt",
+    "multiprocessing",
+    "netrc",
+    "nis",
+    "nntplib",
+    "nt",
+    "ntpath",
+    "nturl2path",
+    "numbers",
+    "opcode",
+    "operator",
+    "optparse",
+    "os",
+    "ossaudiodev",
+    "pathlib",
+    "pdb",
+    "pickle",
+    "pickletools",
+    "pipes",
+    "pkgutil",
+    "platform",
+    "plistlib",
+    "poplib",
+    "posix",
+    "posixpath",
+    "pprint",
+    "profile",
+    "pstats",
+    "pty",
+    "pwd",
+    "py_compile",
+    "pyclbr",
+    "pydoc",
+    "pydoc_data",
+    "pyexpat",
+    "queue",
+    "quopri",
+    "random",
+    "re",
+    "readline",
+    "reprlib",
+    "resource",
+    "rlcompleter",
+    "runpy",
+    "sched",
+    "secrets",
+    "select",
+    "selectors",
+    "shelve",
+    "shlex",
+    "shutil",
+    "signal",
+    "site",
+    "smtpd",
+    "smtplib",
+    "sndhdr",
+    "socket",
+    "socketserver",
+    "spwd",
+    "sqlite3",
+    "sre_compile",
+    "sre_constants",
+    "sre_parse",
+    "ssl",
+    "stat",
+    "statistics",
+    "string",
+    "stringprep",
+    "struct",
+    "subprocess",
+    "sunau",
+    "symtable",
+    "sys",
+    "sysconfig",
+    "syslog",
+    "tabnanny",
+    "tarfile",
+    "telnetlib",
+    "tempfile",
+    "termios",
+    "textwrap",
+    "this",
+    "threading",
+    "time",
+    "timeit",
+    "tkinter",
+    "token",
+    "tokenize",
+    "tomllib",
+    "trace",
+    "traceback",
+    "tracemalloc",
+    "tty",
+    "turtle",
+    "turtledemo",
+    "types",
+    "typing",
+    "unicodedata",
+    "unittest",
+    "urllib",
+    "uu",
+    "uuid",
+    "venv",
+    "warnings",
+    "wave",
+    "weakref",
+    "webbrowser",
+    "winreg",
+    "winsound",
+    "wsgiref",
+    "xdrlib",
+    "xml",
+    "xmlrpc",
+    "zipapp",
+    "zipfile",
+    "zipimport",
+    "zlib",
+    "zoneinfo",
+];
+
+/// Whether `top` (a module's first component) is a module of the standard library.
+pub fn is_stdlib(top: &str) -> bool {
+    STDLIB.contains(&top)
+}
+
 /// Call `f` on every node of `tree`, depth first, in source order. The walk uses the
 /// tree's cursor, not recursion, so deep nesting cannot overflow the stack.
 fn each_node<'t>(tree: &'t tree_sitter::Tree, mut f: impl FnMut(tree_sitter::Node<'t>)) {
@@ -99,28 +427,6 @@ fn each_node<'t>(tree: &'t tree_sitter::Tree, mut f: impl FnMut(tree_sitter::Nod
     }
 }
 
-/// Whether `node` is a docstring: a lone string statement first in a module, class or
-/// function body. Like a Rust doc comment, it documents the code and does not run it.
-fn is_docstring(node: tree_sitter::Node<'_>) -> bool {
-    if node.kind() != "expression_statement" || node.named_child_count() != 1 {
-        return false;
-    }
-    if node.named_child(0).is_none_or(|c| c.kind() != "string") {
-        return false;
-    }
-    let Some(parent) = node.parent() else { return false };
-    let body = match parent.kind() {
-        "module" => true,
-        "block" => parent
-            .parent()
-            .is_some_and(|p| matches!(p.kind(), "function_definition" | "class_definition")),
-        _ => false,
-    };
-    let mut walk = parent.walk();
-    let first = parent.named_children(&mut walk).find(|c| c.kind() != "comment");
-    body && first == Some(node)
-}
-
 /// One step of [`walk_code`]: a token, or a named node opening or closing.
 enum Step<'a> {
     Token(&'a str, usize),
@@ -128,8 +434,10 @@ enum Step<'a> {
     Close,
 }
 
-/// Walk the syntax tree of `text` in order, comments and docstrings left out, giving each
-/// step to `f`. A syntax error gives its 1-based line.
+/// Walk the syntax tree of `text` in order, comments left out, giving each step to `f`.
+/// Docstrings and f-strings are kept: `__doc__` is a value the running program can read
+/// (`argparse.ArgumentParser(description=__doc__)`). A syntax error gives its 1-based
+/// line.
 fn walk_code(text: &str, mut f: impl FnMut(Step<'_>)) -> Result<(), LineError> {
     let tree = parse(text);
     let bytes = text.as_bytes();
@@ -140,7 +448,7 @@ fn walk_code(text: &str, mut f: impl FnMut(Step<'_>)) -> Result<(), LineError> {
             let what = if node.is_missing() { "something is missing" } else { "a syntax error" };
             return Err(LineError::at(node.start_position().row + 1, format!("{what} here")));
         }
-        let skip = node.kind() == "comment" || is_docstring(node);
+        let skip = node.kind() == "comment";
         if !skip {
             if node.child_count() == 0 {
                 f(Step::Token(
@@ -168,15 +476,15 @@ fn walk_code(text: &str, mut f: impl FnMut(Step<'_>)) -> Result<(), LineError> {
     }
 }
 
-/// sha256 of the syntax tree of Python source `text`, with comments and docstrings
-/// dropped: every named node's kind with its children in brackets, every token's text.
+/// sha256 of the syntax tree of Python source `text`, with comments dropped (docstrings
+/// are code: `__doc__` is a runtime value): every named node's kind with its children in brackets, every token's text.
 /// Layout that does not change the tree (spacing, line breaks inside brackets, blank
 /// lines) leaves it unchanged; a changed literal, operator, name or block structure
 /// changes it. A syntax error gives its 1-based line.
 pub fn token_hash(text: &str) -> Result<crate::tree::fingerprint::Fingerprint, LineError> {
     use sha2::{Digest, Sha256};
     let mut h = Sha256::new();
-    h.update(b"python tree v1\n");
+    h.update(b"python tree v2\n");
     walk_code(text, |step| match step {
         Step::Token(t, _) => {
             h.update(t.as_bytes());
@@ -511,10 +819,17 @@ mod tests {
             "\"\"\"Doc.\"\"\"\nX = 1\n\ndef f(a, b):\n    \"\"\"Add.\"\"\"\n    return a + b\n";
         let h = |s: &str| token_hash(s).unwrap();
         let same = [
-            "\"\"\"Another doc.\"\"\"\nX = 1  # one\n\n\n\ndef f(a,\n      b):\n    # add them\n    return a+b\n",
+            "\"\"\"Another doc.\"\"\"\nX = 1  # one\n\n\n\ndef f(a,\n      b):\n    \"\"\"Add.\"\"\"\n    # add them\n    return a+b\n",
             "X = 1\ndef f(a, b):\n    return (a + b)\n",
         ];
-        assert_eq!(h(same[0]), h(base), "comments, docstrings and spacing");
+        assert_eq!(
+            h(same[0].replace("Another doc.", "Doc.").as_str()),
+            h(base),
+            "comments and spacing"
+        );
+        assert_ne!(h(same[0]), h(base), "a docstring is `__doc__`, a runtime value");
+        let f = |doc: &str| h(&format!("def f():\n    f\"{doc}\"\n    return 1\n"));
+        assert_ne!(f("one {x}"), f("two {x}"), "an f-string statement is code");
         assert_ne!(h(same[1]), h(base), "added brackets are code");
         for changed in [
             base.replace("X = 1", "X = 2"),
@@ -554,6 +869,34 @@ mod tests {
             assert!(found.contains(&want), "{want:?} in {found:?}");
         }
         assert!(string_literals(source, &parse(source)).contains("out"));
+    }
+
+    #[test]
+    fn import_refs_keep_relative_imports_and_optional_ones() {
+        let source = "from __future__ import annotations\nimport json\nfrom . import helper\nfrom ..pkg.mod import f, g\ntry:\n    import tomli\nexcept ImportError:\n    tomli = None\n";
+        let refs = import_refs(source, &parse(source));
+        let got: Vec<(usize, &str, Vec<&str>, usize, bool)> = refs
+            .iter()
+            .map(|r| {
+                (
+                    r.level,
+                    r.module.as_str(),
+                    r.names.iter().map(String::as_str).collect(),
+                    r.line,
+                    r.optional,
+                )
+            })
+            .collect();
+        assert_eq!(
+            got,
+            vec![
+                (0, "json", vec![], 2, false),
+                (1, "", vec!["helper"], 3, false),
+                (2, "pkg.mod", vec!["f", "g"], 4, false),
+                (0, "tomli", vec![], 6, true),
+            ]
+        );
+        assert!(is_stdlib("json") && is_stdlib("__future__") && !is_stdlib("numpy"));
     }
 
     #[test]

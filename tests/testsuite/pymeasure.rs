@@ -95,3 +95,225 @@ fn a_record_copied_under_another_seed_is_record_invalid() {
     let line = tree.line_of(&rel, "\"seed\": 9");
     assert_one(&tree, "record-invalid", &rel, line, &["named for seed 9", "says it ran seed 0"]);
 }
+
+const DICE: &str = "chapter/ch-dice";
+
+/// The measured Python fixture, after checking that Python is here to run it: a test
+/// that needs Python fails saying so, never passes without it.
+fn dice() -> Tree {
+    let ok = std::process::Command::new("python3")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    assert!(ok, "this test runs Python: install python3 (on PATH) to run it");
+    Tree::fixture("pyshared")
+}
+
+fn root_of(tree: &Tree) -> String {
+    tree.root().to_str().unwrap().to_string()
+}
+
+/// The one stale-measurement finding of the gate on `tree`: its message.
+fn stale(tree: &Tree) -> String {
+    let (code, findings) = tree.findings();
+    assert_eq!(code, 1, "{findings:#?}");
+    let stale = with_code(&findings, "stale-measurement");
+    assert_eq!(stale.len(), 1, "{findings:#?}");
+    stale[0]["message"].as_str().unwrap().to_string()
+}
+
+#[test]
+fn the_python_fixture_is_clean_and_its_records_name_what_the_run_read() {
+    let tree = dice();
+    let gate = tree.gate(&[]);
+    assert_eq!(gate.code, 0, "{gate:?}");
+    let record: serde_json::Value =
+        serde_json::from_str(&tree.read(&format!("{DICE}/measured/seed0.json"))).unwrap();
+    let files = record["provenance"]["code"]["files"].as_object().unwrap();
+    for file in [
+        "chapter/ch-dice/dice.py",
+        "chapter/ch-dice/warmup.py",
+        "chapter/common/__init__.py",
+        "chapter/common/stats.py",
+        "chapter/common/faces.json",
+    ] {
+        assert!(files.contains_key(file), "{file} in {files:#?}");
+    }
+    let deps = &record["provenance"]["code"]["dependencies"];
+    assert!(deps["python"].as_str().is_some_and(|v| v.starts_with("3.")), "{deps}");
+}
+
+#[test]
+fn a_shared_helper_outside_the_chapter_is_fingerprinted() {
+    let tree = dice();
+    tree.edit("chapter/common/stats.py", "Z95 = 1.959964", "Z95 = 1.96");
+    let message = stale(&tree);
+    assert!(message.contains("`chapter/common/stats.py` changed"), "{message}");
+    // A comment is not code.
+    let tree = dice();
+    tree.edit("chapter/common/stats.py", "# The Wilson", "# The Wilson (1927)");
+    assert_eq!(tree.gate(&[]).code, 0);
+}
+
+#[test]
+fn a_shadowing_local_module_is_fingerprinted() {
+    let tree = dice();
+    tree.write(
+        &format!("{DICE}/json.py"),
+        "def load(f):\n    return {\"faces\": 6, \"target\": 1}\n",
+    );
+    let message = stale(&tree);
+    assert!(message.contains("`chapter/ch-dice/json.py` is new"), "{message}");
+}
+
+#[test]
+fn a_second_script_and_a_data_file_the_run_opened_are_fingerprinted() {
+    // warmup.py is run with runpy and faces.json opened: no import names them.
+    for (file, from, to) in [
+        (format!("{DICE}/warmup.py"), "DISCARD = 3", "DISCARD = 4"),
+        ("chapter/common/faces.json".to_string(), "\"target\": 6", "\"target\": 1"),
+    ] {
+        let tree = dice();
+        tree.edit(&file, from, to);
+        let message = stale(&tree);
+        assert!(message.contains(&format!("`{file}` changed")), "{message}");
+    }
+}
+
+#[test]
+fn changed_and_verify_see_what_the_run_read() {
+    let tree = dice();
+    commit_all_at(&tree, "");
+    let root = root_of(&tree);
+    let changed = || {
+        let out = run(XTASK, &["changed", "--since", "HEAD", "--root", &root], tree.root());
+        assert_eq!(out.code, 0, "{out:?}");
+        out.stdout.lines().map(str::to_string).collect::<Vec<_>>()
+    };
+    assert!(changed().is_empty());
+    tree.edit(&format!("{DICE}/warmup.py"), "DISCARD = 3", "DISCARD = 5");
+    assert_eq!(changed(), vec!["ch-dice"], "a file only the run opened");
+    let out = run(
+        XTASK,
+        &["measure", "ch-dice", "--root", &root, "--seeds", "0", "--verify"],
+        tree.root(),
+    );
+    assert_eq!(out.code, 1, "{out:?}");
+    let all = format!("{}{}", out.stdout, out.stderr);
+    assert!(all.contains("provenance.code.files.chapter/ch-dice/warmup.py"), "{all}");
+}
+
+#[test]
+fn verify_reproduces_the_python_fixture() {
+    let tree = dice();
+    let root = root_of(&tree);
+    let out = run(XTASK, &["measure", "ch-dice", "--root", &root, "--verify"], tree.root());
+    assert_eq!(out.code, 0, "{out:?}");
+}
+
+#[test]
+fn a_docstring_is_code_for_the_fingerprint() {
+    let tree = dice();
+    tree.edit(
+        &format!("{DICE}/dice.py"),
+        "\"\"\"Roll a die many times",
+        "\"\"\"Roll a fair die many times",
+    );
+    let message = stale(&tree);
+    assert!(message.contains("`chapter/ch-dice/dice.py` changed"), "{message}");
+}
+
+#[test]
+fn compiled_python_in_the_tree_is_refused() {
+    for rel in [
+        format!("{DICE}/__pycache__/stats.cpython-311.pyc"),
+        "chapter/common/stats.pyc".to_string(),
+    ] {
+        let tree = dice();
+        tree.write(&rel, b"\x00not really bytecode");
+        let (code, findings) = tree.findings();
+        assert_eq!(code, 1, "{findings:#?}");
+        let found = with_code(&findings, "bytecode-in-tree");
+        assert_eq!(found.len(), 1, "{rel}: {findings:#?}");
+        let root = root_of(&tree);
+        let out = run(XTASK, &["measure", "ch-dice", "--root", &root, "--seeds", "0"], tree.root());
+        assert_eq!(out.code, 2, "{out:?}");
+        assert!(out.stderr.contains("compiled Python"), "{out:?}");
+        assert_eq!(
+            tree.read(&format!("{DICE}/measured/seed0.json")),
+            std::fs::read_to_string(fixture_dir("pyshared").join(DICE).join("measured/seed0.json"))
+                .unwrap(),
+            "nothing written"
+        );
+    }
+}
+
+#[test]
+fn an_import_that_resolves_to_nothing_is_a_finding() {
+    let tree = dice();
+    let artifact = format!("{DICE}/dice.py");
+    tree.edit(
+        &artifact,
+        "import runpy\n",
+        "import runpy\nimport nosuch_package_zq\nimport setuptools\n",
+    );
+    let line = tree.line_of(&artifact, "import nosuch_package_zq");
+    let (_, findings) = tree.findings();
+    let unresolved = with_code(&findings, "import-unresolved");
+    assert_eq!(unresolved.len(), 1, "setuptools is installed, the other is not: {findings:#?}");
+    assert_eq!(unresolved[0]["file"], artifact.as_str());
+    assert_eq!(unresolved[0]["line"], line);
+    assert!(unresolved[0]["message"].as_str().unwrap().contains("nosuch_package_zq"));
+    // A relative import of no file, in a shared helper.
+    let tree = dice();
+    tree.edit("chapter/common/stats.py", "import math\n", "import math\nfrom .gone import x\n");
+    let (_, findings) = tree.findings();
+    let unresolved = with_code(&findings, "import-unresolved");
+    assert_eq!(unresolved.len(), 1, "{findings:#?}");
+    assert_eq!(unresolved[0]["file"], "chapter/common/stats.py");
+}
+
+#[test]
+fn a_record_measured_with_other_versions_than_declared_is_stale() {
+    let tree = dice();
+    let meta = format!("{DICE}/meta.yaml");
+    tree.write(&meta, format!("{}  versions:\n    python: \"2.7\"\n", tree.read(&meta)));
+    let message = stale(&tree);
+    assert!(message.contains("declares python 2.7"), "{message}");
+    let tree = dice();
+    let version = {
+        let record: serde_json::Value =
+            serde_json::from_str(&tree.read(&format!("{DICE}/measured/seed0.json"))).unwrap();
+        record["provenance"]["code"]["dependencies"]["python"].as_str().unwrap().to_string()
+    };
+    let minor: String = version.split('.').take(2).collect::<Vec<_>>().join(".");
+    tree.write(&meta, format!("{}  versions:\n    python: \"{minor}\"\n", tree.read(&meta)));
+    assert_eq!(tree.gate(&[]).code, 0, "{minor} is {version}'s prefix");
+}
+
+#[test]
+fn sources_may_name_files_anywhere_in_the_repository_but_not_outside() {
+    let tree = dice();
+    let meta = format!("{DICE}/meta.yaml");
+    tree.edit(&meta, "\"../common/faces.json\"]", "\"../../../outside.json\"]");
+    let (_, findings) = tree.findings();
+    assert!(
+        findings.iter().any(|f| f["code"] == "code-unreadable"
+            && f["message"].as_str().unwrap().contains("leaves the repository")),
+        "{findings:#?}"
+    );
+}
+
+#[cfg(unix)]
+#[test]
+fn a_symlinked_source_is_hashed_by_its_target() {
+    let tree = dice();
+    let meta = format!("{DICE}/meta.yaml");
+    tree.edit(&meta, "\"../common/faces.json\"]", "\"../common/faces.json\", \"extra/*.txt\"]");
+    tree.write("chapter/common/notes.txt", "one\n");
+    std::fs::create_dir_all(tree.path(&format!("{DICE}/extra"))).unwrap();
+    std::os::unix::fs::symlink("../../common/notes.txt", tree.path(&format!("{DICE}/extra/n.txt")))
+        .unwrap();
+    let message = stale(&tree);
+    assert!(message.contains("`chapter/ch-dice/extra/n.txt` is new"), "{message}");
+}
