@@ -1100,7 +1100,7 @@ fn measure(opts: &Options, which: Which, verb: &str) -> Result<Fresh, MeasureErr
     let ran = run_seeds(&runner, &batch, &run_dir, &mut progress)?;
     check_unchanged(&chapter, &walked)?;
     let inputs = match &runner {
-        Runner::Command { observer, .. } => observed_inputs(&root, inputs, observer)?,
+        Runner::Command { observer, .. } => observed_inputs(&root, &chapter, inputs, observer)?,
         Runner::Binary(_) => inputs,
     };
     // Dirty or not, over every input, the run's observed reads included.
@@ -1233,6 +1233,7 @@ pub fn bytecode_in(root: &Path, deep: &Path, inputs: &Inputs) -> Vec<String> {
 /// language keeps its `sources:`.
 fn observed_inputs(
     root: &Path,
+    chapter: &Chapter,
     inputs: Inputs,
     observer: &Observer,
 ) -> Result<Inputs, MeasureError> {
@@ -1247,14 +1248,18 @@ fn observed_inputs(
         }
         return Ok(inputs);
     }
-    if observed.ended < observed.processes {
+    // A process that leaves with `os._exit` (a forked worker) reports what it read, not
+    // its packages; the run's own must end normally.
+    if observed.ended == 0 {
         return Err(MeasureError::Usage(format!(
-            "{} of the run's {} Python process(es) ended without reporting the packages they imported (an `os._exit`, or a process killed); end the program normally, then run `cargo xtask measure` again",
-            observed.processes - observed.ended,
+            "none of the run's {} Python process(es) ended normally, so none reported the packages it imported (an `os._exit`, or a process killed); end the program normally, then run `cargo xtask measure` again",
             observed.processes
         )));
     }
-    let read = observed.in_repository(root, &[observer.own()]);
+    // The run's own directory, and the chapter's records (outputs of earlier runs), are
+    // not inputs.
+    let records = chapter.abs_dir().join(measured::MEASURED_DIR);
+    let read = observed.in_repository(root, &[observer.own(), records]);
     let compiled: Vec<String> =
         read.iter().filter(|f| f.ends_with(".pyc") || f.ends_with(".pyo")).cloned().collect();
     if !compiled.is_empty() {

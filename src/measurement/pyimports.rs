@@ -206,7 +206,9 @@ pub fn installed(
     }
     let script = "import importlib.util, sys\nfor n in sys.argv[1:]:\n    try:\n        ok = importlib.util.find_spec(n) is not None\n    except Exception:\n        ok = False\n    print(n, int(ok))\n";
     let output = std::process::Command::new(interpreter)
-        .args(["-I", "-c", script])
+        // Not isolated: the run's own environment (its PYTHONPATH, its user site) is
+        // what the gate asks about.
+        .args(["-c", script])
         .args(&ask)
         .current_dir(dir)
         .stdin(std::process::Stdio::null())

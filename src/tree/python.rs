@@ -93,8 +93,9 @@ pub struct ImportRef {
     pub names: Vec<String>,
     /// 1-based line of the statement.
     pub line: usize,
-    /// Inside a `try:` whose handlers catch `ImportError` (or anything): the program runs
-    /// without it, so not finding it is no problem.
+    /// Inside a `try:` whose handlers catch `ImportError` (or anything), in its body or a
+    /// handler: the program runs without it (or imports an alternative), so not finding
+    /// it is no problem.
     pub optional: bool,
 }
 
@@ -166,8 +167,9 @@ pub fn import_refs(source: &str, tree: &tree_sitter::Tree) -> Vec<ImportRef> {
                         .any(|e| head.contains(e))
             }
         });
-        if let (true, Some(body)) = (catches, node.child_by_field_name("body")) {
-            optional_lines.insert((body.start_position().row + 1, body.end_position().row + 1));
+        // Its body and its handlers: the imports of each are the others' alternatives.
+        if catches {
+            optional_lines.insert((node.start_position().row + 1, node.end_position().row + 1));
         }
     });
     for r in &mut out {
@@ -873,7 +875,7 @@ mod tests {
 
     #[test]
     fn import_refs_keep_relative_imports_and_optional_ones() {
-        let source = "from __future__ import annotations\nimport json\nfrom . import helper\nfrom ..pkg.mod import f, g\ntry:\n    import tomli\nexcept ImportError:\n    tomli = None\n";
+        let source = "from __future__ import annotations\nimport json\nfrom . import helper\nfrom ..pkg.mod import f, g\ntry:\n    import tomli\nexcept ImportError:\n    import tomllib as tomli\n";
         let refs = import_refs(source, &parse(source));
         let got: Vec<(usize, &str, Vec<&str>, usize, bool)> = refs
             .iter()
@@ -894,6 +896,7 @@ mod tests {
                 (1, "", vec!["helper"], 3, false),
                 (2, "pkg.mod", vec!["f", "g"], 4, false),
                 (0, "tomli", vec![], 6, true),
+                (0, "tomllib", vec![], 8, true),
             ]
         );
         assert!(is_stdlib("json") && is_stdlib("__future__") && !is_stdlib("numpy"));

@@ -317,3 +317,75 @@ fn a_symlinked_source_is_hashed_by_its_target() {
     let message = stale(&tree);
     assert!(message.contains("`chapter/ch-dice/extra/n.txt` is new"), "{message}");
 }
+
+/// Run `bin ARGS` in `tree` with `PYTHONPATH` set to `path`.
+fn run_with_path(bin: &str, args: &[&str], tree: &Tree, path: &std::path::Path) -> Output {
+    let out = std::process::Command::new(bin)
+        .args(args)
+        .current_dir(tree.root())
+        .env("PYTHONPATH", path)
+        .output()
+        .unwrap();
+    Output {
+        code: out.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    }
+}
+
+#[test]
+fn an_installed_package_the_sources_import_is_recorded_with_its_version() {
+    let tree = dice();
+    // An installed distribution of our own, outside the repository.
+    let env = tempfile::tempdir().unwrap();
+    let site = env.path().join("site-packages");
+    std::fs::create_dir_all(site.join("zqdice")).unwrap();
+    std::fs::create_dir_all(site.join("zqdice-1.2.3.dist-info")).unwrap();
+    std::fs::write(site.join("zqdice/__init__.py"), "BONUS = 0\n").unwrap();
+    std::fs::write(
+        site.join("zqdice-1.2.3.dist-info/METADATA"),
+        "Metadata-Version: 2.1\nName: zqdice\nVersion: 1.2.3\n",
+    )
+    .unwrap();
+    std::fs::write(site.join("zqdice-1.2.3.dist-info/top_level.txt"), "zqdice\n").unwrap();
+    let artifact = format!("{DICE}/dice.py");
+    tree.edit(&artifact, "import runpy\n", "import runpy\nimport zqdice\n");
+    let root = root_of(&tree);
+
+    // Not installed for the gate's Python: a finding at the import.
+    let (_, findings) = tree.findings();
+    let unresolved = with_code(&findings, "import-unresolved");
+    assert_eq!(unresolved.len(), 1, "{findings:#?}");
+    assert_eq!(unresolved[0]["line"], tree.line_of(&artifact, "import zqdice"));
+
+    // Installed: measured, its version in every record, and the gate is clean.
+    let out = run_with_path(XTASK, &["measure", "ch-dice", "--root", &root], &tree, &site);
+    assert_eq!(out.code, 0, "{out:?}");
+    let record: serde_json::Value =
+        serde_json::from_str(&tree.read(&format!("{DICE}/measured/seed1.json"))).unwrap();
+    assert_eq!(record["provenance"]["code"]["dependencies"]["zqdice"], "1.2.3", "{record:#}");
+    let files = record["provenance"]["code"]["files"].as_object().unwrap();
+    assert!(files.keys().all(|f| !f.contains("zqdice")), "an installed package is not hashed");
+    let out = run_with_path(
+        XTASK,
+        &["render-chapter", "--root", &root, "--out", &format!("{root}/site")],
+        &tree,
+        &site,
+    );
+    assert_eq!(out.code, 0, "{out:?}");
+    let gate = run_with_path(GATE, &["--root", &root], &tree, &site);
+    assert_eq!(gate.code, 0, "{gate:?}");
+
+    // A chapter that declares another version: the records are stale.
+    let meta = format!("{DICE}/meta.yaml");
+    tree.write(&meta, format!("{}  versions:\n    zqdice: \"1.2.4\"\n", tree.read(&meta)));
+    let gate = run_with_path(GATE, &["--root", &root], &tree, &site);
+    assert_eq!(gate.code, 1, "{gate:?}");
+    assert!(
+        gate.stdout.contains(
+            "measured with zqdice 1.2.3, and meta.yaml's `measure.versions` declares zqdice 1.2.4"
+        ),
+        "{}",
+        gate.stdout
+    );
+}
