@@ -21,7 +21,8 @@ const MAX_FILES: usize = 10_000;
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Walked {
     /// Every file of the repository the imports bring in (modules and the `__init__.py`
-    /// of their packages), relative to the root, with its text; the start files too.
+    /// of their packages), relative to the root by its real path (a symlink by its
+    /// target), with its text; the start files too.
     pub files: BTreeMap<String, String>,
     /// Each module name (first component) that no file of the repository gives and the
     /// standard library does not have: where it is first imported (file, line). An
@@ -72,9 +73,14 @@ fn has_python(dir: &Path) -> bool {
 /// Follow the imports of `starts` (files relative to `root`), looking for absolute
 /// imports in `search` (directories relative to the root, in order: the script's own,
 /// then its parents up to the root, as a chapter that puts them on `sys.path` finds
-/// them). A file that leaves the repository through a symlink is an error.
+/// them), then in the directories the sources put on `sys.path` by a literal name. A file
+/// that leaves the repository through a symlink is an error.
 pub fn walk(root: &Path, starts: &[PathBuf], search: &[PathBuf]) -> Result<Walked, CodeError> {
     let mut walked = Walked::default();
+    // The directories the sources put on `sys.path` by name, relative to where the
+    // program runs (the script's directory, the first of `search`).
+    let mut search: Vec<PathBuf> = search.to_vec();
+    let run_dir = search.first().cloned().unwrap_or_default();
     let mut queue: VecDeque<PathBuf> = starts.iter().cloned().collect();
     let mut seen: BTreeSet<PathBuf> = queue.iter().cloned().collect();
     while let Some(file) = queue.pop_front() {
@@ -105,6 +111,13 @@ pub fn walk(root: &Path, starts: &[PathBuf], search: &[PathBuf]) -> Result<Walke
         let text = String::from_utf8(bytes)
             .map_err(|_| CodeError::at(&file, 1, "the source is not UTF-8"))?;
         let tree = python::parse(&text);
+        for added in python::path_insertions(&text, &tree) {
+            if let Some(dir) = crate::paths::join_normal(&run_dir, &added) {
+                if !search.contains(&dir) {
+                    search.push(dir);
+                }
+            }
+        }
         let here = file.parent().unwrap_or(Path::new("")).to_path_buf();
         let mut found: Vec<PathBuf> = Vec::new();
         for r in python::import_refs(&text, &tree) {
@@ -152,7 +165,9 @@ pub fn walk(root: &Path, starts: &[PathBuf], search: &[PathBuf]) -> Result<Walke
                 }
             }
         }
-        walked.files.insert(slash(&file), text);
+        // Known by its real path (a symlink by its target), as a run's reads are.
+        let key = real.strip_prefix(&real_root).map_or_else(|_| slash(&file), slash);
+        walked.files.insert(key, text);
         for f in found {
             if seen.insert(f.clone()) {
                 queue.push_back(f);
@@ -251,7 +266,8 @@ mod tests {
         w("chapter/c/sib.py", "from .missing import y\n");
         w("shared/__init__.py", "");
         w("shared/util.py", "from .deep import g\n");
-        w("shared/deep.py", "import yaml\n");
+        w("shared/deep.py", "import yaml\nimport sys\nsys.path.insert(0, \"lib\")\nimport extra\n");
+        w("chapter/c/lib/extra.py", "E = 1\n");
         let search = [PathBuf::from("chapter/c"), PathBuf::from("chapter"), PathBuf::new()];
         let walked = walk(root, &[PathBuf::from("chapter/c/main.py")], &search).unwrap();
         let files: Vec<&str> = walked.files.keys().map(String::as_str).collect();
@@ -259,6 +275,7 @@ mod tests {
             files,
             [
                 "chapter/c/json.py",
+                "chapter/c/lib/extra.py",
                 "chapter/c/main.py",
                 "chapter/c/sib.py",
                 "shared/__init__.py",

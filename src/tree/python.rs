@@ -179,6 +179,33 @@ pub fn import_refs(source: &str, tree: &tree_sitter::Tree) -> Vec<ImportRef> {
     out
 }
 
+/// The directories `source` puts on `sys.path` by a plain string literal
+/// (`sys.path.insert(0, "lib")`, `sys.path.append("../shared")`), as written: relative
+/// ones are relative to the directory the program runs in.
+pub fn path_insertions(source: &str, tree: &tree_sitter::Tree) -> Vec<String> {
+    let bytes = source.as_bytes();
+    let mut out = Vec::new();
+    each_node(tree, |node| {
+        if node.kind() != "call" {
+            return;
+        }
+        let Some(function) = node.child_by_field_name("function") else { return };
+        let name = function.utf8_text(bytes).unwrap_or_default();
+        if !matches!(name, "sys.path.insert" | "sys.path.append") {
+            return;
+        }
+        let Some(arguments) = node.child_by_field_name("arguments") else { return };
+        let mut walk = arguments.walk();
+        let last = arguments.named_children(&mut walk).last();
+        if let Some(value) =
+            last.filter(|a| a.kind() == "string").and_then(|a| string_value(a, bytes))
+        {
+            out.push(value);
+        }
+    });
+    out
+}
+
 /// The modules of Python's standard library (the union of `sys.stdlib_module_names` of
 /// Python 3.10 to 3.13, private ones left out): an import of one needs no file of the
 /// repository and no installed package.
