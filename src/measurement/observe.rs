@@ -26,15 +26,21 @@ import sys as _sys
 _dir = _os.environ.get("CHAPTERKIT_PY_READS")
 if _dir:
     _out = open(_os.path.join(_dir, "reads-%d.txt" % _os.getpid()), "a", buffering=1, encoding="utf-8")
-    _busy = [False]
+    # The threads inside the hook (its own writes are no reads); any other thread's
+    # events are reported meanwhile.
+    import _thread
+    _busy = set()
 
     def _say(line):
         _out.write(line.replace("\n", " ") + "\n")
 
     def _hook(event, args):
-        if _busy[0] or event not in ("open", "import"):
+        if event not in ("open", "import"):
             return
-        _busy[0] = True
+        me = _thread.get_ident()
+        if me in _busy:
+            return
+        _busy.add(me)
         try:
             if event == "open":
                 path, mode, flags = args
@@ -53,10 +59,10 @@ if _dir:
         except Exception:
             pass
         finally:
-            _busy[0] = False
+            _busy.discard(me)
 
     def _end():
-        _busy[0] = True
+        _busy.add(_thread.get_ident())
         try:
             import platform
             _say("V " + platform.python_version())
