@@ -389,3 +389,16 @@ fn an_installed_package_the_sources_import_is_recorded_with_its_version() {
         gate.stdout
     );
 }
+
+#[test]
+fn a_python_run_that_switches_the_hook_off_is_refused() {
+    let tree = dice();
+    let meta = format!("{DICE}/meta.yaml");
+    tree.edit(&meta, "[\"python3\", \"dice.py\"", "[\"python3\", \"-I\", \"dice.py\"");
+    let before = tree.read(&format!("{DICE}/measured/seed0.json"));
+    let root = root_of(&tree);
+    let out = run(XTASK, &["measure", "ch-dice", "--root", &root, "--seeds", "0"], tree.root());
+    assert_eq!(out.code, 2, "{out:?}");
+    assert!(out.stderr.contains("no Python process of it reported what it read"), "{out:?}");
+    assert_eq!(tree.read(&format!("{DICE}/measured/seed0.json")), before, "nothing written");
+}
