@@ -402,3 +402,29 @@ fn a_python_run_that_switches_the_hook_off_is_refused() {
     assert!(out.stderr.contains("no Python process of it reported what it read"), "{out:?}");
     assert_eq!(tree.read(&format!("{DICE}/measured/seed0.json")), before, "nothing written");
 }
+
+#[test]
+fn measuring_a_course_in_a_subdirectory_of_a_repository_records_its_commit_clean() {
+    let tree = dice();
+    let course = "courses/dice";
+    let inner = Tree::empty();
+    copy_tree(tree.root(), inner.path(course).as_path());
+    inner.write("README.md", "a monorepo\n");
+    commit_all_at(&inner, "");
+    let root = inner.path(course);
+    let root = root.to_str().unwrap();
+    let out = run(XTASK, &["measure", "ch-dice", "--root", root], inner.root());
+    assert_eq!(out.code, 0, "{out:?}");
+    let record: serde_json::Value =
+        serde_json::from_str(&inner.read(&format!("{course}/{DICE}/measured/seed0.json"))).unwrap();
+    assert_eq!(record["provenance"]["dirty"], false, "{record:#}");
+    assert_ne!(record["provenance"]["commit"], "unknown");
+    let out = run(
+        XTASK,
+        &["render-chapter", "--root", root, "--out", &format!("{root}/../site")],
+        inner.root(),
+    );
+    assert_eq!(out.code, 0, "{out:?}");
+    let gate = run(GATE, &["--root", root], inner.root());
+    assert_eq!(gate.code, 0, "a commit of the enclosing repository's history: {gate:?}");
+}
