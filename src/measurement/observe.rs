@@ -100,6 +100,18 @@ if _dir:
     import atexit as _atexit
     _atexit.register(_end)
     _sys.addaudithook(_hook)
+
+# This module shadows the environment's own `sitecustomize`, if it has one: run it.
+_here = _os.path.dirname(_os.path.abspath(__file__))
+for _p in _sys.path:
+    _file = _os.path.join(_p or ".", "sitecustomize.py")
+    if _os.path.abspath(_p or ".") != _here and _os.path.isfile(_file):
+        try:
+            import runpy as _runpy
+            _runpy.run_path(_file, run_name="sitecustomize")
+        except Exception as _e:
+            _sys.stderr.write("Error in sitecustomize (%s): %r\n" % (_file, _e))
+        break
 "#;
 
 /// The hook of one measured run: its module and where its processes report.
