@@ -53,7 +53,12 @@ fn panels(snap: &Snapshot, prose: &Prose) -> Vec<Finding> {
         let DirectiveKind::IncludeByRegion { file, region, unmeasured } = &directive.kind;
         let Ok(resolved) = snap.chapter.resolve(file) else { continue };
         let key = slash(&resolved.repo_path);
-        let read = inputs.files.get(&key).is_some_and(|h| h != code::UNREAD);
+        // What the code is now, or what a record's run was observed to read.
+        let recorded = snap.all_records().filter_map(|r| r.record.as_ref().ok());
+        let read = inputs.files.get(&key).is_some_and(|h| h != code::UNREAD)
+            || recorded
+                .into_iter()
+                .any(|r| r.provenance.code.files.get(&key).is_some_and(|h| h != code::UNREAD));
         if !read && !unmeasured {
             let region = region.clone().unwrap_or_default();
             let kind = ProseKind::PanelNotMeasured { file: file.clone(), region };

@@ -428,3 +428,20 @@ fn measuring_a_course_in_a_subdirectory_of_a_repository_records_its_commit_clean
     let gate = run(GATE, &["--root", root], inner.root());
     assert_eq!(gate.code, 0, "a commit of the enclosing repository's history: {gate:?}");
 }
+
+#[test]
+fn a_panel_of_a_file_only_the_run_read_is_measured_code() {
+    let tree = dice();
+    let warmup = format!("{DICE}/warmup.py");
+    tree.edit(
+        &warmup,
+        "DISCARD = 3\n",
+        "# --- region: discard ---\nDISCARD = 3\n# --- endregion ---\n",
+    );
+    let prose = format!("{DICE}/prose/chapter.md");
+    append(&tree, &prose, "```\n[include-by-region: warmup.py#discard]\n```");
+    // The region's markers are comments: the records stay valid; the panel is new.
+    let (_, findings) = tree.findings();
+    assert!(with_code(&findings, "panel-not-measured").is_empty(), "{findings:#?}");
+    assert!(with_code(&findings, "stale-measurement").is_empty(), "{findings:#?}");
+}
