@@ -16,7 +16,7 @@ pub const REPORT_ENV: &str = "CHAPTERKIT_PY_READS";
 
 /// The hook. Each process appends lines to its own report (`reads-<pid>.txt`), line by
 /// line, so a crash loses nothing: `R path` a file opened for reading (or an extension
-/// module imported), `V version` the interpreter's version, `X prefix` one of its
+/// module imported), `W path` one opened only for writing, `V version` the interpreter's version, `X prefix` one of its
 /// prefixes (files under them are the environment, not the course), `P dist version`
 /// an installed distribution a module came from, and `END` once it exits normally.
 const HOOK: &str = r#"# Written by chapterkit for one measured run: reports what the run reads.
@@ -52,8 +52,7 @@ if _dir:
                     writes = any(c in mode for c in "wax") and "r" not in mode and "+" not in mode
                 else:
                     writes = isinstance(flags, int) and flags & 3 == _os.O_WRONLY
-                if not writes:
-                    _say("R " + _os.path.abspath(path))
+                _say(("W " if writes else "R ") + _os.path.abspath(path))
             elif len(args) > 1 and isinstance(args[1], str):
                 _say("R " + _os.path.abspath(args[1]))
         except Exception:
@@ -132,8 +131,11 @@ pub struct Observed {
     pub processes: usize,
     /// How many of them reached their end (`END`).
     pub ended: usize,
-    /// Every file opened for reading or imported, absolute, as reported.
+    /// Every file opened for reading or imported, absolute, as reported, except those
+    /// the same process had written first (the run's own outputs, read back).
     pub read: BTreeSet<PathBuf>,
+    /// Every file a process opened for writing before it read it.
+    pub written: BTreeSet<PathBuf>,
     /// The interpreters' versions.
     pub python: BTreeSet<String>,
     /// The interpreters' prefixes (their environment).
@@ -184,11 +186,22 @@ impl Observer {
         for report in entries {
             let text = std::fs::read_to_string(&report)?;
             observed.processes += 1;
+            // This process's files, in the order it opened them.
+            let (mut read, mut wrote) = (BTreeSet::new(), BTreeSet::new());
             for line in text.lines() {
                 let (tag, rest) = line.split_once(' ').unwrap_or((line, ""));
                 match tag {
                     "R" => {
-                        observed.read.insert(PathBuf::from(rest));
+                        let path = PathBuf::from(rest);
+                        if !wrote.contains(&path) {
+                            read.insert(path);
+                        }
+                    }
+                    "W" => {
+                        let path = PathBuf::from(rest);
+                        if !read.contains(&path) {
+                            wrote.insert(path);
+                        }
                     }
                     "V" => {
                         observed.python.insert(rest.to_string());
@@ -205,7 +218,12 @@ impl Observer {
                     _ => {}
                 }
             }
+            observed.read.extend(read);
+            observed.written.extend(wrote);
         }
+        // A file one process wrote and another read back is the run's output too.
+        let written = observed.written.clone();
+        observed.read.retain(|f| !written.contains(f));
         Ok(observed)
     }
 

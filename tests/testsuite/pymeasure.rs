@@ -445,3 +445,28 @@ fn a_panel_of_a_file_only_the_run_read_is_measured_code() {
     assert!(with_code(&findings, "panel-not-measured").is_empty(), "{findings:#?}");
     assert!(with_code(&findings, "stale-measurement").is_empty(), "{findings:#?}");
 }
+
+#[test]
+fn a_file_the_run_writes_and_reads_back_is_its_output_not_an_input() {
+    let tree = dice();
+    let artifact = format!("{DICE}/dice.py");
+    tree.edit(
+        &artifact,
+        "    sixes = roll(",
+        "    (HERE / \"cache.txt\").write_text(\"warm\")\n    assert (HERE / \"cache.txt\").read_text() == \"warm\"\n    sixes = roll(",
+    );
+    let root = root_of(&tree);
+    let out = run(XTASK, &["measure", "ch-dice", "--root", &root, "--seeds", "0,1,2"], tree.root());
+    assert_eq!(out.code, 0, "{out:?}");
+    let record: serde_json::Value =
+        serde_json::from_str(&tree.read(&format!("{DICE}/measured/seed0.json"))).unwrap();
+    let files = record["provenance"]["code"]["files"].as_object().unwrap();
+    assert!(!files.contains_key("chapter/ch-dice/cache.txt"), "{files:#?}");
+    assert!(files.contains_key("chapter/ch-dice/warmup.py"), "{files:#?}");
+    // A checkout without the cache: the records still stand.
+    std::fs::remove_file(tree.path(&format!("{DICE}/cache.txt"))).unwrap();
+    let out = tree.render(&[]);
+    assert_eq!(out.code, 0, "{out:?}");
+    let gate = tree.gate(&[]);
+    assert_eq!(gate.code, 0, "{gate:?}");
+}
