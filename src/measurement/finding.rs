@@ -39,6 +39,26 @@ pub enum MeasurementKind {
         /// What is wrong.
         message: String,
     },
+    /// A chapter has records or a ledger row, and no way to measure them again (no
+    /// `measure:` in meta.yaml and no `Cargo.toml` in its directory).
+    MeasureUndeclared {
+        /// What makes it measured: its record files and ledger rows, described.
+        evidence: Vec<String>,
+    },
+    /// A Python import of a measured chapter's code resolves to no file of the
+    /// repository, no module of the standard library and no installed package.
+    ImportUnresolved {
+        /// The module as written.
+        module: String,
+        /// Why it is not found (where it was looked for).
+        why: String,
+    },
+    /// Compiled Python (`__pycache__`, `.pyc`) lies beside a measured chapter's sources:
+    /// it runs instead of them, or without them.
+    BytecodeInTree {
+        /// The directories and files, relative to the root.
+        found: Vec<String>,
+    },
     /// The code fingerprint of a measured chapter cannot be computed.
     CodeUnreadable {
         /// What is wrong.
@@ -60,6 +80,9 @@ impl Kind for MeasurementKind {
             MeasurementKind::KeptFileChanged { .. } => "kept-file-changed",
             MeasurementKind::RecordInvalid { .. } => "record-invalid",
             MeasurementKind::CodeUnreadable { .. } => "code-unreadable",
+            MeasurementKind::MeasureUndeclared { .. } => "measure-undeclared",
+            MeasurementKind::ImportUnresolved { .. } => "import-unresolved",
+            MeasurementKind::BytecodeInTree { .. } => "bytecode-in-tree",
             MeasurementKind::Wallclock { .. } => "wallclock",
         }
     }
@@ -91,6 +114,25 @@ impl Kind for MeasurementKind {
             MeasurementKind::CodeUnreadable { message } => format!(
                 "the code fingerprint of chapter `{chapter}` cannot be computed: {message}; fix \
                  it, then run `cargo xtask check`"
+            ),
+            MeasurementKind::MeasureUndeclared { evidence } => format!(
+                "chapter `{chapter}` is measured ({}) but says no way to measure it again: \
+                 meta.yaml has no `measure:` and the chapter directory no Cargo.toml, so its \
+                 records cannot be checked against its code nor re-measured; declare how it is \
+                 run (`measure:` with `command` and `sources`), or delete the records and its \
+                 rows of chapter/wallclock.csv; then run `cargo xtask measure {chapter}`",
+                first_of(evidence, 6)
+            ),
+            MeasurementKind::ImportUnresolved { module, why } => format!(
+                "`{module}` is imported by the measured code, and {why}; so what the run \
+                 imports cannot be known: add the file, install the package, or remove the \
+                 import, then run `cargo xtask check`"
+            ),
+            MeasurementKind::BytecodeInTree { found } => format!(
+                "compiled Python lies beside the measured sources ({}): a `.pyc` runs instead \
+                 of its source or without one, unseen by the records; delete it (and run \
+                 Python with PYTHONDONTWRITEBYTECODE=1), then run `cargo xtask check`",
+                first_of(found, 6)
             ),
             MeasurementKind::Wallclock { message } => message.clone(),
         }

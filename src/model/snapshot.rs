@@ -23,6 +23,7 @@ use crate::measurement::code::{self, Inputs};
 use crate::measurement::finding::MeasurementKind;
 use crate::measurement::ledger::{self, Ledger, Row};
 use crate::measurement::measured::{self, RecordFile, MEASURED_DIR};
+use crate::measurement::pyimports;
 use crate::paths::slash;
 use crate::prose::bindings::{self, Data, Problem};
 use crate::prose::coderef;
@@ -326,9 +327,18 @@ impl Snapshot {
     /// Read the records, the code now, its symbols and the ledger rows.
     fn measurements(&mut self, ledger: &Ledger) -> Result<(), ReadError> {
         let dir = self.chapter.dir.clone();
-        self.measurable = code::is_measurable(&self.chapter);
+        let declared = code::is_measurable(&self.chapter);
         let measured = measured::load_all(&self.chapter)
             .map_err(|source| ReadError::Io { path: dir.join(MEASURED_DIR), source })?;
+        self.rows = ledger.rows_of(self.chapter.id()).cloned().collect();
+        // Records, or a ledger row, make a chapter measured whatever its meta.yaml says:
+        // the page shows them, so they are checked, and they must be re-measurable.
+        let evidence = measured::evidence(&measured, self.rows.len());
+        self.measurable = declared || !evidence.is_empty();
+        if !declared && !evidence.is_empty() {
+            let kind = MeasurementKind::MeasureUndeclared { evidence };
+            self.push(self.chapter.meta_path(), 1, kind);
+        }
         (self.records, self.experiments) = (measured.records, measured.experiments);
         for name in measured.undeclared {
             let key = format!("{MEASURED_DIR}/{name}/");
@@ -365,11 +375,14 @@ impl Snapshot {
         }
         // An artifact whose regions cannot be read is reported once, by its own finding.
         let artifact_broken = self.artifact.as_ref().is_some_and(|k| self.broken.contains(k));
-        if self.measurable && !artifact_broken {
+        if declared && !artifact_broken {
             let text =
                 self.artifact.as_ref().and_then(|k| self.files.get(k)).map(|f| f.text.as_str());
             match code::inputs_given(&self.chapter, text) {
-                Ok(inputs) => self.inputs = Some(inputs),
+                Ok(inputs) => {
+                    self.imports_found(&inputs);
+                    self.inputs = Some(inputs);
+                }
                 Err(e) => {
                     let kind = MeasurementKind::CodeUnreadable { message: e.message };
                     self.push(e.path.clone(), e.line, kind);
@@ -379,8 +392,37 @@ impl Snapshot {
 
         // The symbols of the artifact and of the chapter/common sources it builds.
         self.index = self.index()?;
-        self.rows = ledger.rows_of(self.chapter.id()).cloned().collect();
         Ok(())
+    }
+
+    /// import-unresolved: a relative import of the measured Python code that names no
+    /// file, and a module that is no file of the repository, not the standard library's
+    /// and not one the chapter's interpreter has installed.
+    fn imports_found(&mut self, inputs: &Inputs) {
+        let walked = &inputs.imports;
+        for (file, line, written) in &walked.unresolved {
+            let kind = MeasurementKind::ImportUnresolved {
+                module: written.clone(),
+                why: "no file of the repository is that module (relative to the importing file's package)".to_string(),
+            };
+            self.push(file, *line, kind);
+        }
+        if walked.outside.is_empty() {
+            return;
+        }
+        let command = inputs.command.clone().unwrap_or_default();
+        let interpreter = pyimports::interpreter(&command);
+        let names: Vec<String> = walked.outside.keys().cloned().collect();
+        let answer = pyimports::installed(&interpreter, &self.chapter.abs_dir(), &names);
+        for (name, (file, line)) in &walked.outside {
+            let why = match &answer {
+                Ok(found) if found.get(name) == Some(&true) => continue,
+                Ok(_) => format!("it is no file of the repository (looked for from the script's directory up to the root), no module of the standard library, and `{interpreter}` has no such package installed"),
+                Err(e) => format!("it is no file of the repository nor of the standard library, and {e}"),
+            };
+            let kind = MeasurementKind::ImportUnresolved { module: name.clone(), why };
+            self.push(file, *line, kind);
+        }
     }
 
     fn index(&mut self) -> Result<Option<coderef::Index>, ReadError> {
@@ -388,7 +430,16 @@ impl Snapshot {
         let Some(file) = self.files.get(&key) else { return Ok(None) };
         if let Some(tree) = &file.python {
             let path = slash(&file.resolved.repo_path);
-            return Ok(Some(coderef::Index::build_python(&path, &file.text, tree)));
+            let mut index = coderef::Index::build_python(&path, &file.text, tree);
+            // The modules its imports bring in, as the measurement follows them.
+            if let Some(inputs) = &self.inputs {
+                for (module, text) in &inputs.imports.files {
+                    if *module != path {
+                        index.add_python_module(text);
+                    }
+                }
+            }
+            return Ok(Some(index));
         }
         if file.resolved.abs.extension().is_none_or(|e| e != "rs") {
             return Ok(None);
@@ -575,7 +626,7 @@ fn template_line(message: &str) -> usize {
         .unwrap_or(1)
 }
 
-/// The repository's git history, when the root is a git work tree with all of it.
+/// The git history of the repository the root lies in, when it has all of it.
 #[derive(Debug, Clone)]
 pub struct Git {
     root: PathBuf,
@@ -594,11 +645,19 @@ impl Git {
                 .filter(|o| o.status.success())
                 .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
         };
+        // The repository the root lies in, at whatever depth (a course in a subdirectory
+        // of a monorepo is checked against the monorepo's history), unless the root is
+        // ignored by it (a copy under a build directory is not of its history).
         let top = ask(&["rev-parse", "--show-toplevel"])?;
-        // Only the repository the root is: a tree copied inside another is not its history.
-        let same = Path::new(&top).canonicalize().ok()? == root.canonicalize().ok()?;
+        let (top, here) = (Path::new(&top).canonicalize().ok()?, root.canonicalize().ok()?);
+        if !here.starts_with(&top) {
+            return None;
+        }
+        if here != top && ask(&["check-ignore", "-q", "."]).is_some() {
+            return None;
+        }
         let shallow = ask(&["rev-parse", "--is-shallow-repository"]).as_deref() == Some("true");
-        (same && !shallow).then(|| Git { root: root.to_path_buf() })
+        (!shallow).then(|| Git { root: root.to_path_buf() })
     }
 
     /// The text of `path` (relative to the root) at `commit`, if the history has it.
@@ -607,7 +666,8 @@ impl Git {
             return None;
         }
         let out = std::process::Command::new("git")
-            .args(["show", &format!("{commit}:{path}")])
+            // `./` makes the path relative to the root, wherever the top level is.
+            .args(["show", &format!("{commit}:./{path}")])
             .current_dir(&self.root)
             .stdin(std::process::Stdio::null())
             .stderr(std::process::Stdio::null())
