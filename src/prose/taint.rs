@@ -37,16 +37,17 @@ use crate::tree::chapter::Meta;
 pub const PRINT_DRAWS: u64 = 3;
 
 /// Renderings from records moved further (signs and order change), for the claims.
-pub const CLAIM_DRAWS: u64 = 6;
+pub const CLAIM_DRAWS: u64 = 8;
 
 /// How a draw moves the records' numbers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Strength {
-    /// Every number times a factor in [1.25, 1.75]; whole numbers below 10 (indices,
-    /// small counts) stay.
+    /// Every number times a factor of its own, in [1.6, 2.4], [0.3, 0.6] or [1.1, 3.0] as
+    /// the draw goes; whole numbers below 10 (indices, small counts) stay.
     Print,
-    /// Every number times a factor in [-1, 2], and each verdict (a boolean) flipped with
-    /// probability one half; in odd draws whole numbers below 10 move too.
+    /// Every number drawn anew (a rate anywhere in [-1, 1], a count from 0 to twice it,
+    /// anything else within twice its size, either sign), and each verdict (a boolean)
+    /// flipped with probability one half; in odd draws whole numbers below 10 move too.
     Claim,
 }
 
@@ -75,8 +76,16 @@ fn moved(value: &Value, salt: u64, strength: Strength, path: &str, top: bool) ->
     match value {
         Value::Number(n) => {
             let u = unit(salt, path);
+            // The print draws scale up, down, and across both, each value by its own
+            // factor (so a value's rank among its neighbours can change, an argmax with
+            // it), and far enough that at least one draw moves any value the page prints
+            // to a digit or two.
             let factor = match strength {
-                Strength::Print => 1.25 + 0.5 * u,
+                Strength::Print => match salt % 3 {
+                    0 => 1.6 + 0.8 * u,
+                    1 => 0.3 + 0.3 * u,
+                    _ => 1.1 + 1.9 * u,
+                },
                 Strength::Claim => -1.0 + 3.0 * u,
             };
             if let Some(i) = n.as_i64().filter(|_| !n.is_f64()) {
@@ -87,7 +96,8 @@ fn moved(value: &Value, salt: u64, strength: Strength, path: &str, top: bool) ->
                 if small {
                     return Value::from((u * 10.0) as i64);
                 }
-                let f = if strength == Strength::Print { factor } else { factor.abs() + 0.5 };
+                // A claim draw draws a count anew, anywhere from 0 to twice it.
+                let f = if strength == Strength::Print { factor } else { 2.0 * u };
                 let mut to = (i as f64 * f).round() as i64;
                 if to == i {
                     to = i + 1;
@@ -98,7 +108,15 @@ fn moved(value: &Value, salt: u64, strength: Strength, path: &str, top: bool) ->
                 return Value::from(u64v.saturating_add(1 + u64v / 3));
             }
             let x = n.as_f64().unwrap_or(0.0);
-            let to = if x == 0.0 { factor * 0.1 + 0.05 } else { x * factor };
+            let to = match strength {
+                Strength::Print if x == 0.0 => factor * 0.1 + 0.05,
+                Strength::Print => x * factor,
+                // A claim draw draws a value anew: a rate anywhere in [-1, 1], anything else
+                // anywhere within twice its size, either sign. A claim about a large
+                // effect then fails in some draws, as one about the data should.
+                Strength::Claim if x.abs() <= 1.0 => 2.0 * u - 1.0,
+                Strength::Claim => x * (4.0 * u - 2.0),
+            };
             serde_json::Number::from_f64(to).map_or(Value::Null, Value::Number)
         }
         // A measured verdict flips in half the claim draws (a claim over verdicts alone is
@@ -376,8 +394,12 @@ pub fn rewrite_noting(marked: &str, verdicts: &Verdicts) -> (String, Vec<(String
         let (plain, inner) = plain_and_inner(text);
         let tokens = number_tokens(&plain);
         let typed = |range: &std::ops::Range<usize>, constant: bool| {
+            let token = &plain[range.clone()];
+            // A zero that stays (a peak minus itself) is taken as printed.
+            let zero = token.chars().all(|c| matches!(c, '0' | '.' | ','));
             constant
-                && !is_small_whole(&plain[range.clone()])
+                && !zero
+                && !is_small_whole(token)
                 && !inner.iter().any(|r| r.contains(&range.start))
         };
         match flags {
@@ -620,7 +642,12 @@ fn perturbed(input: &Input, salt: u64, strength: Strength) -> Data {
     let experiments = input
         .experiments
         .iter()
-        .map(|(name, v)| (name.clone(), perturb_all(v, salt.wrapping_add(7), strength)))
+        .map(|(name, v)| {
+            // Each experiment moves its own way (the same field of two experiments by
+            // different factors); a multiple of 3 keeps the draw's kind.
+            let own = (unit(salt, name) * 1e6) as u64 * 3 + 9;
+            (name.clone(), perturb_all(v, salt.wrapping_add(own), strength))
+        })
         .collect();
     // The ledger's minutes are measured too.
     let rows: Vec<Row> = input
@@ -629,7 +656,11 @@ fn perturbed(input: &Input, salt: u64, strength: Strength) -> Data {
         .map(|r| {
             let mut row = (*r).clone();
             if let Ok(m) = row.wallclock_min.parse::<f64>() {
-                let moved = perturb(&serde_json::json!({ "m": m }), salt ^ 0x5eed, strength);
+                let moved = perturb(
+                    &serde_json::json!({ "m": m }),
+                    salt.wrapping_add(3 * 0x5eed),
+                    strength,
+                );
                 row.wallclock_min =
                     moved["m"].as_f64().map_or(row.wallclock_min, |v| v.to_string());
             }
@@ -638,6 +669,61 @@ fn perturbed(input: &Input, salt: u64, strength: Strength) -> Data {
         .collect();
     let rows: Vec<&Row> = rows.iter().collect();
     Data::new(input.meta, &views, &experiments, &rows)
+}
+
+/// The prose's top-level claims, each evaluated on its own with the `set`s before it,
+/// from the real records and from each of `draws`: those whose `holds=` never changed
+/// (when at least two draws rendered), as (file, line, how it is shown); and the indices
+/// of every print so tested.
+fn lone_claims(
+    prose: &Prose,
+    tera: &mut tera::Tera,
+    real: &Data,
+    draws: &[Data],
+) -> (Vec<(PathBuf, usize, String)>, Vec<usize>) {
+    let holds_of = |tera: &mut tera::Tera, template: &str, data: &Data| -> Option<Vec<bool>> {
+        let out = tera.render_str(template, &data.context).ok()?;
+        Some(out.chars().filter(|c| *c == HOLDS || *c == HOLDS_NOT).map(|c| c == HOLDS).collect())
+    };
+    let mut found = Vec::new();
+    let mut tested = Vec::new();
+    let mut sets = String::new();
+    let mut depth = 0usize;
+    let mut index = 0usize;
+    for e in prose.expressions() {
+        let text = &prose.source[e.span.clone()];
+        match e.kind {
+            ExpressionKind::Tag => {
+                let word = e.inner.split_whitespace().next().unwrap_or("");
+                match word {
+                    "for" | "if" | "macro" | "block" | "filter" | "raw" => depth += 1,
+                    w if w.starts_with("end") => depth = depth.saturating_sub(1),
+                    "set" | "set_global" if depth == 0 => sets.push_str(text),
+                    _ => {}
+                }
+            }
+            ExpressionKind::Print => {
+                let print = index;
+                index += 1;
+                if depth > 0 || !e.inner.contains("claim(") {
+                    continue;
+                }
+                let template = format!("{sets}{text}");
+                let Some(real_holds) = holds_of(tera, &template, real) else { continue };
+                if real_holds.is_empty() {
+                    continue;
+                }
+                tested.push(print);
+                let answers: Vec<Vec<bool>> =
+                    draws.iter().filter_map(|d| holds_of(tera, &template, d)).collect();
+                if answers.len() >= 2 && answers.iter().all(|a| *a == real_holds) {
+                    found.push((prose.path.clone(), e.line, format!("`{{{{ {} }}}}`", e.inner)));
+                }
+            }
+            ExpressionKind::Comment => {}
+        }
+    }
+    (found, tested)
 }
 
 /// The 1-based line of each print a template's marked source tags, by index.
@@ -708,14 +794,18 @@ pub fn analyse(input: &Input) -> Taint {
         taint.sections.insert(name.clone(), compare(real_spans, &draws));
     }
 
-    // Claims under stronger perturbations.
-    let claim_draws: Vec<Rendering> = (0..CLAIM_DRAWS)
-        .map(|d| render(input, input.prose, &mut tera, &perturbed(input, 100 + d, Strength::Claim)))
-        .collect();
-    let mut claims = Vec::new();
+    // Claims under stronger perturbations: each of the prose's own claims on its own
+    // (with the `set`s before it), so that a draw that breaks another part of the page
+    // still tests it; the claims inside blocks and sections on the whole rendering.
+    let claim_data: Vec<Data> =
+        (0..CLAIM_DRAWS).map(|d| perturbed(input, 100 + d, Strength::Claim)).collect();
+    let (mut claims, alone) = lone_claims(input.prose, &mut tera, &real_data, &claim_data);
+    let claims_at = |c: Vec<usize>| c.into_iter().filter(|p| !alone.contains(p));
+    let claim_draws: Vec<Rendering> =
+        claim_data.iter().map(|data| render(input, input.prose, &mut tera, data)).collect();
     if let Some(real_spans) = &real.prose {
         let draws: Vec<Vec<Span>> = claim_draws.iter().filter_map(|r| r.prose.clone()).collect();
-        claims.extend(constant_claims(real_spans, &draws).into_iter().map(|p| place(None, p)));
+        claims.extend(claims_at(constant_claims(real_spans, &draws)).map(|p| place(None, p)));
     }
     for (name, spans) in &real.sections {
         let Some(real_spans) = spans else { continue };
@@ -786,7 +876,7 @@ pub type Views = BTreeMap<u64, Value>;
 pub fn perturb_all(views: &Views, salt: u64, strength: Strength) -> Views {
     views
         .iter()
-        .map(|(seed, v)| (*seed, perturb(v, salt ^ seed.wrapping_mul(31), strength)))
+        .map(|(seed, v)| (*seed, perturb(v, salt.wrapping_add(seed.wrapping_mul(93)), strength)))
         .collect()
 }
 
