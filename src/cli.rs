@@ -206,7 +206,7 @@ pub fn render_site(
         match chapter {
             Ok(chapter) => chapters.push(chapter),
             // A broken meta.yaml only matters when rendering everything.
-            Err(finding) if ids.is_empty() => problems.push(finding),
+            Err(findings) if ids.is_empty() => problems.extend(findings),
             Err(_) => {}
         }
     }
@@ -279,17 +279,17 @@ pub fn render_site(
 /// Whether every id of `ids` is a chapter's of `loaded`: an unknown id is an error, unless
 /// a chapter could not be read (it may be that one: its findings are printed, and false
 /// returned).
-fn ids_known(loaded: &[Result<Chapter, Finding>], ids: &[String]) -> Result<bool, Error> {
+fn ids_known(loaded: &[Result<Chapter, Vec<Finding>>], ids: &[String]) -> Result<bool, Error> {
     let known: Vec<String> =
         loaded.iter().filter_map(|c| c.as_ref().ok()).map(|c| c.id().to_string()).collect();
     let Some(id) = ids.iter().find(|id| !known.contains(id)) else { return Ok(true) };
     // A chapter whose meta.yaml is broken has no id: show why, not "no chapter".
-    let broken: Vec<&Finding> = loaded.iter().filter_map(|c| c.as_ref().err()).collect();
+    let broken: Vec<&Vec<Finding>> = loaded.iter().filter_map(|c| c.as_ref().err()).collect();
     if broken.is_empty() {
         let known = if known.is_empty() { "none".to_string() } else { known.join(", ") };
         return Err(Error::UnknownId { id: id.clone(), known });
     }
-    for finding in &broken {
+    for finding in broken.iter().copied().flatten() {
         eprintln!("{finding}");
     }
     eprintln!(

@@ -204,9 +204,12 @@ pub fn check(snapshot: &Snapshot, rules: &Rules) -> Result<Vec<Finding>, ReadErr
                 let Some(text) = read_text(&chapter.root.join(&path))? else { continue };
                 Cow::Owned(text)
             };
-            out.extend(residue(&path, &text, true));
             if rel.extension().is_some_and(|e| e == "yaml" || e == "yml") {
+                // A YAML comment never reaches the page; its values may.
+                out.extend(residue(&path, &without_comments(&text), true));
                 out.extend(omitted_but_present(&path, &text));
+            } else {
+                out.extend(residue(&path, &text, true));
             }
         }
     }
@@ -635,6 +638,13 @@ fn split_comment(line: &str) -> Option<(&str, &str)> {
         previous = c;
     }
     None
+}
+
+/// A YAML text with each comment removed (its lines kept, so lines and columns stay).
+fn without_comments(text: &str) -> String {
+    let lines: Vec<&str> =
+        text.lines().map(|l| split_comment(l).map_or(l, |(code, _)| code)).collect();
+    lines.join("\n")
 }
 
 /// The 1-based line where `key:` is set in a YAML text.

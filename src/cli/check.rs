@@ -77,11 +77,14 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
     for loaded in crate::tree::load::load_all(root)? {
         match loaded {
             Ok(ch) => chapters.push(ch),
-            Err(finding) => {
-                let dir =
-                    finding.path.parent().map(|p| p.display().to_string()).unwrap_or_default();
+            Err(findings) => {
+                let dir = findings
+                    .first()
+                    .and_then(|f| f.path.parent())
+                    .map(|p| p.display().to_string())
+                    .unwrap_or_default();
                 report.chapters.push(dir);
-                report.findings.push(finding);
+                report.findings.extend(findings);
             }
         }
     }

@@ -345,6 +345,11 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
             _ => {}
         }
         match event {
+            // `## Results {#results}`: the heading's id, which the tera pass must not read
+            // as a template comment.
+            Event::Start(Tag::Heading { .. }) => {
+                protected.extend(heading_attributes(source, range.clone()));
+            }
             Event::Start(Tag::CodeBlock(kind)) => {
                 protected.push(range.clone());
                 in_code = true;
@@ -417,6 +422,22 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
     };
     prose.check_nesting()?;
     Ok(prose)
+}
+
+/// The byte range of a heading's attribute block (`{#id}`, `{#id .class}`) at the end of
+/// the first line of the heading at `range`, as pulldown-cmark reads it (a trailing tera
+/// comment `{# ... #}` is not one).
+fn heading_attributes(source: &str, range: Range<usize>) -> Option<Range<usize>> {
+    let text = &source[range.clone()];
+    let line = text.split('\n').next().unwrap_or(text).trim_end_matches('\r');
+    let line = line.trim_end().trim_end_matches('#').trim_end();
+    let open = line.rfind('{')?;
+    let block = &line[open..];
+    let inner = block.strip_prefix('{')?.strip_suffix('}')?;
+    if !inner.trim_start().starts_with(['#', '.']) || inner.ends_with('#') || inner.contains('{') {
+        return None;
+    }
+    Some(range.start + open..range.start + open + block.len())
 }
 
 /// Tags that open a block, and the tags that close one.
@@ -646,6 +667,15 @@ impl Prose {
 
         let rendered = tera.render_str(&template, context).map_err(|e| {
             let message = error_chain(&e);
+            // Tera reports an expression left open at the end of the file: point at its start.
+            if message.starts_with("Failed to parse") {
+                if let Some((line, open, close)) = self.unclosed() {
+                    let message = format!(
+                        "`{open}` opens a template expression that is never closed with `{close}`; close it, or write `{{% raw %}}{open}{{% endraw %}}` to show it as text"
+                    );
+                    return RenderError::Prose { line, message };
+                }
+            }
             let line = tera_line(&message)
                 .or_else(|| self.line_of_named(&template, &message))
                 .unwrap_or(1);
@@ -702,6 +732,38 @@ impl Prose {
             at = end;
         }
         out
+    }
+
+    /// The first template expression outside code that opens and never closes: its line,
+    /// its opening and the closing it lacks.
+    fn unclosed(&self) -> Option<(usize, &'static str, &'static str)> {
+        let src = self.source.as_str();
+        let mut at = 0;
+        let mut protected = self.protected.iter().peekable();
+        while let Some(found) = src[at..].find('{') {
+            let open = at + found;
+            while protected.peek().is_some_and(|r| r.end <= open) {
+                protected.next();
+            }
+            if let Some(r) = protected.peek().filter(|r| r.start <= open) {
+                at = r.end;
+                continue;
+            }
+            let (opening, close) = match src[open..].get(..2) {
+                Some("{{") => ("{{", "}}"),
+                Some("{%") => ("{%", "%}"),
+                Some("{#") => ("{#", "#}"),
+                _ => {
+                    at = open + 1;
+                    continue;
+                }
+            };
+            match find_close(src, open + 2, close) {
+                Some(end) => at = end,
+                None => return Some((line_of(src.as_bytes(), open), opening, close)),
+            }
+        }
+        None
     }
 
     /// For a render-time error such as "Variable `meta.x` not found", the line of the

@@ -219,17 +219,14 @@ pub enum ChapterError {
         /// The underlying error.
         source: io::Error,
     },
-    /// `meta.yaml` is not valid YAML, lacks a required key, or has a bad value.
-    #[error("{}:{line}:{column}: {message}; fix meta.yaml, then run `cargo xtask check`", path.display())]
+    /// `meta.yaml` is not valid YAML, lacks a required key, or has bad values: every
+    /// problem one reading finds (all its unknown keys, all its strings YAML read as maps).
+    #[error("{}", problems.iter().map(|p| format!("{}:{}:{}: {}; fix meta.yaml, then run `cargo xtask check`", path.display(), p.line, p.column, p.message)).collect::<Vec<_>>().join("\n"))]
     Meta {
         /// The `meta.yaml`, relative to the root.
         path: PathBuf,
-        /// 1-based line.
-        line: usize,
-        /// 1-based column.
-        column: usize,
-        /// What is wrong.
-        message: String,
+        /// What is wrong, in the file's order; never empty.
+        problems: Vec<MetaProblem>,
     },
     /// The chapter directory is a symlink that leads outside the repository.
     #[error("{}: the chapter directory resolves to {}, outside the repository; move the chapter into the repository", path.display(), target.display())]
@@ -239,6 +236,17 @@ pub enum ChapterError {
         /// Where it really leads.
         target: PathBuf,
     },
+}
+
+/// One problem of a `meta.yaml`, at its place.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MetaProblem {
+    /// 1-based line.
+    pub line: usize,
+    /// 1-based column.
+    pub column: usize,
+    /// What is wrong, and how to fix it.
+    pub message: String,
 }
 
 /// The repository root for a working directory: the nearest ancestor (or `cwd` itself)
@@ -319,22 +327,14 @@ fn duplicate_at(text: &str, message: &str, from: usize) -> Option<(usize, usize)
 pub fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, ChapterError> {
     let meta_error = |line: usize, column: usize, message: String| ChapterError::Meta {
         path: path.to_path_buf(),
-        line,
-        column,
-        message,
+        problems: vec![MetaProblem { line, column, message }],
     };
     let text = std::str::from_utf8(bytes).map_err(|e| {
         let line = crate::located::line_of(bytes, e.valid_up_to());
         meta_error(line, 1, "the file is not valid UTF-8".to_string())
     })?;
-    let meta: Meta = serde_yaml::from_str(text).map_err(|e| {
-        let (line, column) = e.location().map(|l| (l.line(), l.column())).unwrap_or((1, 1));
-        let text_of_error = e.to_string();
-        let message = crate::located::without_location(&text_of_error);
-        // A key given twice is reported at its mapping's start: point at the second one.
-        let (line, column) = duplicate_at(text, message, line).unwrap_or((line, column));
-        meta_error(line, column, did_you_mean(message))
-    })?;
+    let meta = read_meta(text)
+        .map_err(|problems| ChapterError::Meta { path: path.to_path_buf(), problems })?;
     let key_line = |key: &str| {
         text.lines().position(|l| l.starts_with(&format!("{key}:"))).map_or(1, |i| i + 1)
     };
@@ -410,6 +410,105 @@ pub fn parse_meta(path: &Path, bytes: &[u8]) -> Result<Meta, ChapterError> {
         }
     }
     Ok(meta)
+}
+
+/// How many problems one reading of a `meta.yaml` reports at most.
+const MAX_META_PROBLEMS: usize = 64;
+
+/// `text` read as a [`Meta`], or every problem found on the way: each unknown key (with
+/// the nearest key) and each string YAML read as a map (with the line quoted), found by
+/// reading again with the problem's lines set aside; then the first other problem, when
+/// it is the only one (a key missing because it was misspelled is the misspelling's
+/// problem).
+fn read_meta(text: &str) -> Result<Meta, Vec<MetaProblem>> {
+    let mut lines: Vec<String> = text.split('\n').map(str::to_string).collect();
+    let mut problems: Vec<MetaProblem> = Vec::new();
+    loop {
+        let current = lines.join("\n");
+        let error = match serde_yaml::from_str::<Meta>(&current) {
+            Ok(meta) if problems.is_empty() => return Ok(meta),
+            Ok(_) => break,
+            Err(e) => e,
+        };
+        let (line, column) = error.location().map(|l| (l.line(), l.column())).unwrap_or((1, 1));
+        let text_of_error = error.to_string();
+        let message = crate::located::without_location(&text_of_error);
+        // A key given twice is reported at its mapping's start: point at the second one.
+        let (line, column) = duplicate_at(&current, message, line).unwrap_or((line, column));
+        // A problem found again: setting its lines aside did not get past it.
+        let again = |problems: &[MetaProblem]| problems.iter().any(|p| p.line == line);
+        let set_aside = if message.starts_with("unknown field `") && !again(&problems) {
+            problems.push(MetaProblem { line, column, message: did_you_mean(message) });
+            set_aside_block(&mut lines, line)
+        } else if message.contains("invalid type: map, expected a string") && !again(&problems) {
+            let (hint, done) = quote_map(&mut lines, line, message);
+            problems.push(MetaProblem { line, column, message: hint });
+            done
+        } else {
+            if problems.is_empty() {
+                problems.push(MetaProblem { line, column, message: did_you_mean(message) });
+            }
+            break;
+        };
+        if !set_aside || problems.len() >= MAX_META_PROBLEMS {
+            break;
+        }
+    }
+    problems.sort_by_key(|p| (p.line, p.column));
+    problems.dedup();
+    Err(problems)
+}
+
+/// Line `line` (1-based) of `lines` and the lines under it that are indented deeper (its
+/// value), emptied: a key set aside so the rest of the file can be read. False when there
+/// is no such line.
+fn set_aside_block(lines: &mut [String], line: usize) -> bool {
+    let Some(first) = lines.get(line.wrapping_sub(1)) else { return false };
+    if first.trim().is_empty() {
+        return false;
+    }
+    let indent = first.len() - first.trim_start().len();
+    lines[line - 1].clear();
+    for l in lines.iter_mut().skip(line) {
+        let deeper = l.len() - l.trim_start().len() > indent;
+        if !(l.trim().is_empty() || deeper || l.trim_start().starts_with('#')) {
+            break;
+        }
+        l.clear();
+    }
+    true
+}
+
+/// For serde's "`KEY`: invalid type: map, expected a string" at `line`: the problem with
+/// the line to write (the text in double quotes), and whether the line was replaced by a
+/// quoted string so the rest of the file can be read.
+fn quote_map(lines: &mut [String], line: usize, message: &str) -> (String, bool) {
+    let field = message.split(": invalid type").next().unwrap_or("a value");
+    let Some(written) = lines.get(line.wrapping_sub(1)).cloned() else {
+        return (format!("{message}; a text holding `: ` must be quoted"), false);
+    };
+    let indent = &written[..written.len() - written.trim_start().len()];
+    let body = written.trim_start();
+    // The value: after a list item's `- `, or after the key's `: ` when the key is not
+    // the value's own first word.
+    let (lead, value) = match body.strip_prefix("- ") {
+        Some(value) => ("- ".to_string(), value),
+        None => match body.split_once(": ") {
+            Some((key, value)) if !key.contains(' ') && value.contains(": ") => {
+                (format!("{key}: "), value)
+            }
+            _ => (String::new(), body),
+        },
+    };
+    let value = value.trim_end();
+    let quoted = serde_json::to_string(value).unwrap_or_else(|_| format!("\"{value}\""));
+    let fixed = format!("{indent}{lead}{quoted}");
+    let hint = format!(
+        "`{field}` is text holding `: `, which YAML reads as a key and a value (a map); quote the whole text: `{}`",
+        fixed.trim_start()
+    );
+    lines[line - 1] = fixed;
+    (hint, true)
 }
 
 /// serde's "unknown field `subtitel`, expected one of `id`, ..." with the closest known
@@ -543,8 +642,9 @@ mod tests {
     fn unknown_keys_are_errors_with_a_did_you_mean() {
         let text = "id: x\ntitle: T\nartifact: a.rs\nobjectives: []\nsubtitel: S\n";
         let err = parse_meta(Path::new("m.yaml"), text.as_bytes()).unwrap_err();
-        let ChapterError::Meta { line, message, .. } = err else { panic!("{err}") };
-        assert_eq!(line, 5);
+        let ChapterError::Meta { problems, .. } = err else { panic!("{err}") };
+        let MetaProblem { line, message, .. } = &problems[0];
+        assert_eq!(*line, 5);
         assert!(message.contains("unknown key `subtitel`; did you mean `subtitle`?"), "{message}");
         assert!(message.contains("under `extra:`"), "{message}");
         let far = "id: x\ntitle: T\nartifact: a.rs\nobjectives: []\nzzzzzz: S\n";
@@ -553,12 +653,39 @@ mod tests {
     }
 
     #[test]
+    fn every_unknown_key_and_every_string_read_as_a_map_at_once() {
+        let text = "id: x\ntitle: T\nartifact: a.py\nobjectives:\n  - Read the loop\n  - Explain why: it halves\n  - Say it: twice\nsubtitel: S\nphse: P\nsources:\n  - a.py\n";
+        let err = parse_meta(Path::new("m.yaml"), text.as_bytes()).unwrap_err();
+        let ChapterError::Meta { problems, .. } = &err else { panic!("{err}") };
+        let at = |needle: &str| text.lines().position(|l| l.contains(needle)).unwrap() + 1;
+        let lines: Vec<usize> = problems.iter().map(|p| p.line).collect();
+        assert_eq!(
+            lines,
+            [at("Explain why"), at("Say it"), at("subtitel"), at("phse"), at("sources")],
+            "{err}"
+        );
+        assert!(problems[0].message.contains(r#"`- "Explain why: it halves"`"#), "{err}");
+        assert!(problems[0].message.contains("objectives[1]"), "{err}");
+        assert!(problems[2].message.contains("did you mean `subtitle`?"), "{err}");
+        assert!(problems[3].message.contains("did you mean `phase`?"), "{err}");
+        // Written as the hints say, the file reads.
+        let fixed = text
+            .replace("- Explain why: it halves", "- \"Explain why: it halves\"")
+            .replace("- Say it: twice", "- \"Say it: twice\"")
+            .replace("subtitel", "subtitle")
+            .replace("phse", "phase")
+            .replace("sources:\n  - a.py\n", "");
+        let meta = parse_meta(Path::new("m.yaml"), fixed.as_bytes()).unwrap();
+        assert_eq!(meta.objectives[1], "Explain why: it halves");
+    }
+
+    #[test]
     fn malformed_meta_reports_line_and_column() {
         let err = parse_meta(Path::new("m.yaml"), b"id: x\ntitle: [unclosed\nartifact: a.rs\n")
             .unwrap_err();
-        let ChapterError::Meta { line, column, .. } = err else { panic!("{err}") };
-        assert!(line >= 2, "line {line}");
-        assert!(column >= 1);
+        let ChapterError::Meta { problems, .. } = err else { panic!("{err}") };
+        assert!(problems[0].line >= 2, "{problems:?}");
+        assert!(problems[0].column >= 1);
     }
 
     #[test]
@@ -571,15 +698,16 @@ mod tests {
             b"title: T\nid: ../up\nartifact: a.rs\nobjectives: []\n",
         )
         .unwrap_err();
-        let ChapterError::Meta { line, .. } = &err else { panic!("{err}") };
-        assert_eq!(*line, 2, "{err}");
+        let ChapterError::Meta { problems, .. } = &err else { panic!("{err}") };
+        assert_eq!(problems[0].line, 2, "{err}");
     }
 
     #[test]
     fn a_key_given_twice_is_reported_at_its_second_line() {
         let text = format!("{GOOD}id: again\n");
         let err = parse_meta(Path::new("m"), text.as_bytes()).unwrap_err();
-        let ChapterError::Meta { line, message, .. } = &err else { panic!("{err}") };
+        let ChapterError::Meta { problems, .. } = &err else { panic!("{err}") };
+        let MetaProblem { line, message, .. } = &problems[0];
         assert_eq!(*line, text.lines().count(), "{err}");
         assert!(message.contains("duplicate field `id`"), "{err}");
     }

@@ -11,8 +11,8 @@ use crate::tree::chapter::{
 use crate::tree::finding::TreeKind;
 
 /// Load every chapter under `root`, in discovery order. A chapter whose `meta.yaml` cannot
-/// be used comes back as a finding, and so does a second chapter with an id already taken.
-pub fn load_all(root: &Path) -> Result<Vec<Result<Chapter, Finding>>, ReadError> {
+/// be used comes back as its findings (every problem of the file), and so does a second chapter with an id already taken.
+pub fn load_all(root: &Path) -> Result<Vec<Result<Chapter, Vec<Finding>>>, ReadError> {
     let root = root.canonicalize().map_err(|_| ReadError::Root { path: root.to_path_buf() })?;
     if !root.is_dir() {
         return Err(ReadError::Root { path: root });
@@ -31,21 +31,28 @@ pub fn load_all(root: &Path) -> Result<Vec<Result<Chapter, Finding>>, ReadError>
                         first.display()
                     );
                     let line = ch.meta_line("id");
-                    out.push(Err(Finding::new(meta_path, line, TreeKind::MetaInvalid { message })));
+                    out.push(Err(vec![Finding::new(
+                        meta_path,
+                        line,
+                        TreeKind::MetaInvalid { message },
+                    )]));
                 } else {
                     seen.insert(ch.id().to_string(), meta_path);
                     out.push(Ok(ch));
                 }
             }
-            Err(ChapterError::Meta { path, line, column, message }) => {
-                let finding = Finding::new(path, line, TreeKind::MetaInvalid { message });
-                out.push(Err(finding.at_column(Some(column))));
+            Err(ChapterError::Meta { path, problems }) => {
+                let findings = problems.into_iter().map(|p| {
+                    let kind = TreeKind::MetaInvalid { message: p.message };
+                    Finding::new(&path, p.line, kind).at_column(Some(p.column))
+                });
+                out.push(Err(findings.collect()));
             }
             Err(ChapterError::OutsideRoot { path, target }) => {
                 let chapter = path.display().to_string();
                 let error = PathError::SymlinkEscape { path: chapter.clone(), target };
                 let kind = TreeKind::PathEscape { error };
-                out.push(Err(Finding::in_chapter(&chapter, meta_path, 1, kind)));
+                out.push(Err(vec![Finding::in_chapter(&chapter, meta_path, 1, kind)]));
             }
             Err(ChapterError::Io { path, source }) => return Err(ReadError::Io { path, source }),
         }

@@ -329,9 +329,16 @@ fn draft_banners_and_placeholders_in_prose_and_meta() {
 
     let tree = Tree::fixture("basic");
     tree.write(COURSE, "rules:\n  draft_residue: true\n");
-    append(&tree, META, "# This page is not publishable yet.\n");
-    let line = tree.line_of(META, "not publishable");
-    assert_one(&tree, "draft-residue", META, line, &["not publishable"]);
+    tree.edit(META, "subtitle: Regions", "subtitle: Not publishable yet. Regions");
+    let line = tree.line_of(META, "Not publishable");
+    assert_one(&tree, "draft-residue", META, line, &["Not publishable"]);
+
+    // A YAML comment never reaches the page: a banner in one is no finding.
+    let tree = Tree::fixture("basic");
+    tree.write(COURSE, "rules:\n  draft_residue: true\n");
+    append(&tree, META, "# DRAFT: this page is not publishable yet.\nliterals: [] # DRAFT\n");
+    let (code, findings) = tree.findings();
+    assert_eq!(code, 0, "{findings:#?}");
 
     // Code the page shows gets the banner check; an index like `x[todo]` is code.
     let tree = Tree::fixture("basic");
