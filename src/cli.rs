@@ -3,7 +3,19 @@
 //! not run), the gate's walk over every chapter ([`check`]), `new` ([`new`]) and `serve`
 //! ([`serve`]).
 
+/// `println!` in the words of the program that runs (see [`crate::diagnostics::spoken`]).
+macro_rules! say {
+    ($($t:tt)*) => { println!("{}", $crate::diagnostics::spoken(&format!($($t)*))) };
+}
+
+/// `eprintln!` in the words of the program that runs.
+macro_rules! say_err {
+    ($($t:tt)*) => { eprintln!("{}", $crate::diagnostics::spoken(&format!($($t)*))) };
+}
+
+pub mod app;
 pub mod check;
+pub mod init;
 pub mod new;
 pub mod serve;
 
@@ -101,7 +113,7 @@ pub fn changed(root_dir: Option<PathBuf>, since: &str) -> Result<ExitCode, Error
             return Err(Error::Git { rev: since.to_string(), message });
         }
         if !out.stdout.is_empty() {
-            println!("{}", chapter.id());
+            say!("{}", chapter.id());
         }
     }
     Ok(ExitCode::SUCCESS)
@@ -129,7 +141,7 @@ pub fn build_demo(root_dir: Option<PathBuf>, id: Option<String>) -> Result<ExitC
     for chapter in with_demo {
         let record = crate::measurement::demo::build(chapter).map_err(Error::Demo)?;
         let dir = chapter.dir.join(crate::measurement::demo::DEMO_DIR);
-        println!(
+        say!(
             "{}: wrote {}/{} ({} sources); commit {}/",
             chapter.id(),
             dir.display(),
@@ -172,13 +184,13 @@ pub fn render(
         None => return Ok(ExitCode::from(1)),
     };
     for finding in &problems {
-        eprintln!("{finding}");
+        say_err!("{finding}");
     }
     if problems.is_empty() {
-        println!("rendered the course into {}", display(&out_dir));
+        say!("rendered the course into {}", display(&out_dir));
         Ok(ExitCode::SUCCESS)
     } else {
-        eprintln!(
+        say_err!(
             "{} problem(s); nothing was written for the chapters that have them: fix them, then run `cargo xtask render-chapter` again",
             problems.len()
         );
@@ -231,7 +243,7 @@ pub fn render_site(
         }
         // Warnings do not stop rendering; show them all the same.
         for warning in findings.iter().filter(|f| !f.is_error()) {
-            eprintln!("{warning}");
+            say_err!("{warning}");
         }
         let own: Vec<Finding> = course.findings_of(&outline.prose).cloned().collect();
         if own.iter().any(Finding::is_error) {
@@ -250,7 +262,7 @@ pub fn render_site(
     for (i, result) in results.into_iter().enumerate() {
         match result {
             Ok(done) => {
-                println!(
+                say!(
                     "rendered {}: {} ({} panels), {} ({} regions)",
                     todo[i].0.id(),
                     display(&done.index),
@@ -266,7 +278,7 @@ pub fn render_site(
     let course_problems: Vec<Finding> = course.course_findings().cloned().collect();
     if course_problems.is_empty() {
         let index = render::render_index(&ctx, &course).map_err(Error::Render)?;
-        println!("rendered the index: {}", display(&index));
+        say!("rendered the index: {}", display(&index));
     } else {
         problems.extend(course_problems);
     }
@@ -290,9 +302,9 @@ fn ids_known(loaded: &[Result<Chapter, Vec<Finding>>], ids: &[String]) -> Result
         return Err(Error::UnknownId { id: id.clone(), known });
     }
     for finding in broken.iter().copied().flatten() {
-        eprintln!("{finding}");
+        say_err!("{finding}");
     }
-    eprintln!(
+    say_err!(
         "no chapter has id `{id}`, and {} chapter(s) could not be read (above); fix them, then run `cargo xtask render-chapter {id}` again",
         broken.len()
     );
@@ -344,13 +356,13 @@ fn print_written(
     chapters: &[String],
 ) {
     for r in records {
-        println!("wrote {}", r.display());
+        say!("wrote {}", r.display());
     }
     for r in untouched {
-        println!("note: {} was not rerun; remove it or measure its seed too", r.display());
+        say!("note: {} was not rerun; remove it or measure its seed too", r.display());
     }
     for row in rows {
-        println!(
+        say!(
             "wrote {}: {} on {}: {} min (the longest seed), config {}…",
             crate::measurement::ledger::LEDGER_FILE,
             row.chapter,
@@ -359,7 +371,7 @@ fn print_written(
             row.config_hash.chars().take(10).collect::<String>()
         );
     }
-    println!(
+    say!(
         "now run `cargo xtask render-chapter {}` and commit measured/, {} and chapter.lock",
         chapters.join(" "),
         crate::measurement::ledger::LEDGER_FILE
@@ -432,7 +444,7 @@ pub fn measure(mode: MeasureMode) -> Result<ExitCode, Error> {
             let manifest =
                 measure::record_as_shard(&run, &measure::Tier::here(tier.as_deref())?, &dir)?;
             let seeds: Vec<String> = manifest.seeds.keys().map(u64::to_string).collect();
-            println!(
+            say!(
                 "wrote shard {}: {} seed(s) {} on tier {}; merge it with `cargo xtask measure --merge DIR...`",
                 dir.display(),
                 manifest.chapter,
@@ -464,7 +476,7 @@ fn verify_all(run: &measure::Options, tier: Option<&str>) -> Result<ExitCode, Er
     let mut code = print_verdict(measure::verify(run, measure::Which::Chapter)?);
     let own_seeds = measure::Options { seeds: Vec::new(), ..run.clone() };
     for name in names {
-        println!("experiment {name}:");
+        say!("experiment {name}:");
         let verdict = measure::verify(&own_seeds, measure::Which::Experiment(&name))?;
         if print_verdict(verdict) != ExitCode::SUCCESS {
             code = ExitCode::from(1);
@@ -478,10 +490,10 @@ fn verify_all(run: &measure::Options, tier: Option<&str>) -> Result<ExitCode, Er
 fn measure_experiments(run: &measure::Options) -> Result<ExitCode, Error> {
     let names = measure::experiments(&run.root, run.chapter.as_deref())?;
     if names.is_empty() {
-        println!("the chapter declares no experiments: nothing to measure");
+        say!("the chapter declares no experiments: nothing to measure");
     }
     for name in names {
-        println!("experiment {name}:");
+        say!("experiment {name}:");
         let written = measure::experiment(run, &name)?;
         print_written(&written.records, &written.untouched, &written.rows, &written.chapters);
     }
@@ -492,20 +504,20 @@ fn measure_experiments(run: &measure::Options) -> Result<ExitCode, Error> {
 fn print_verdict(verdict: measure::Verdict) -> ExitCode {
     let (differences, missing) = match verdict {
         measure::Verdict::Verified { records } => {
-            println!("verified {records} record(s): every field equals the committed record");
+            say!("verified {records} record(s): every field equals the committed record");
             return ExitCode::SUCCESS;
         }
         measure::Verdict::Differs { differences, missing } => (differences, missing),
     };
     for d in &differences {
-        println!("{d}");
+        say!("{d}");
     }
     if missing.len() == differences.len() {
-        println!(
+        say!(
             "nothing to compare with: run `cargo xtask measure` without --verify to write the records first"
         );
     } else {
-        println!(
+        say!(
             "{} difference(s) from the committed records; the loop is not reproducing them: find out why before committing new numbers",
             differences.len() - missing.len()
         );
@@ -517,7 +529,7 @@ fn print_verdict(verdict: measure::Verdict) -> ExitCode {
 /// shards are broken or disagree (nothing is written then).
 fn merge(opts: &shard::MergeOptions) -> Result<ExitCode, Error> {
     let merged = shard::merge(opts).map_err(measure::MeasureError::from)?;
-    println!("merged {} shard(s)", opts.shards.len());
+    say!("merged {} shard(s)", opts.shards.len());
     print_written(&merged.records, &merged.untouched, &merged.rows, &merged.chapters);
     Ok(ExitCode::SUCCESS)
 }
@@ -541,16 +553,16 @@ pub fn new_chapter(
     opts.root = root(root_dir)?;
     let created = crate::cli::new::new_chapter(&opts)?;
     for file in &created.files {
-        println!("wrote {}", file.display());
+        say!("wrote {}", file.display());
     }
-    if created.listed {
-        println!(
-            "listed `{}` in the last part of {}",
+    if let Some(part) = &created.listed {
+        say!(
+            "listed `{}` in the part `{part}` of {}",
             created.id,
             crate::tree::course::COURSE_FILE
         );
     }
-    println!(
+    say!(
         "now edit the chapter's prose and main.py, then run `cargo xtask render-chapter {}` and `cargo xtask check`",
         created.id
     );
@@ -570,15 +582,15 @@ pub fn fail(e: &Error) -> ExitCode {
             }
         }
         Error::Measure(m) => {
-            eprintln!("error: {m}");
+            say_err!("error: {m}");
             ExitCode::from(m.exit_code())
         }
         Error::Matrix(m) => {
-            eprintln!("error: {m}");
+            say_err!("error: {m}");
             ExitCode::from(m.exit_code())
         }
         other => {
-            eprintln!("error: {other}");
+            say_err!("error: {other}");
             ExitCode::from(2)
         }
     }

@@ -20,6 +20,35 @@ use std::fmt;
 use std::path::PathBuf;
 use std::sync::Arc;
 
+/// The program the tool runs as, which every message names in its fix commands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Program {
+    /// `cargo xtask ...`, a repository's alias (the messages' own words).
+    Xtask,
+    /// The installed `chapterkit ...`.
+    Chapterkit,
+}
+
+static PROGRAM: std::sync::OnceLock<Program> = std::sync::OnceLock::new();
+
+/// Say which program runs (once, first thing in `main`): messages then name its commands.
+pub fn set_program(program: Program) {
+    let _ = PROGRAM.set(program);
+}
+
+/// `text` (a message naming `cargo xtask` commands) in the words of the program that
+/// runs: as it is for `cargo xtask`, with `chapterkit build` and `chapterkit CMD` for the
+/// installed program.
+pub fn spoken(text: &str) -> std::borrow::Cow<'_, str> {
+    if PROGRAM.get() != Some(&Program::Chapterkit) || !text.contains("cargo xtask") {
+        return std::borrow::Cow::Borrowed(text);
+    }
+    std::borrow::Cow::Owned(
+        text.replace("cargo xtask render-chapter", "chapterkit build")
+            .replace("cargo xtask", "chapterkit"),
+    )
+}
+
 /// How much a finding matters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Severity {
@@ -98,7 +127,11 @@ impl Finding {
 
     /// The message, ending with the fix.
     pub fn message(&self) -> String {
-        self.kind.message(self.chapter.as_deref().unwrap_or(""))
+        let message = self.kind.message(self.chapter.as_deref().unwrap_or(""));
+        match spoken(&message) {
+            std::borrow::Cow::Borrowed(_) => message,
+            std::borrow::Cow::Owned(said) => said,
+        }
     }
 
     /// Whether it fails the gate or only warns.

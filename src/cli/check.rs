@@ -217,13 +217,14 @@ impl Report {
             0 => String::new(),
             w => format!(" and {w} warning(s)"),
         };
-        match self.errors() {
+        let summary = match self.errors() {
             0 if warnings.is_empty() => format!("checked {chapters}: no drift"),
             0 => format!("checked {chapters}: no drift{warnings} (warnings do not fail the gate)"),
             k => format!(
                 "checked {chapters}: {k} finding(s){warnings}; fix them, then run `cargo xtask check` again"
             ),
-        }
+        };
+        crate::diagnostics::spoken(&summary).into_owned()
     }
 }
 

@@ -2,7 +2,8 @@
 //!
 //! It writes `chapter/<dir>/` with `meta.yaml`, `prose/chapter.md` and a Python artifact
 //! (`main.py`) with one region the prose shows, writes the chapter's `chapter.lock`, and,
-//! when `chapter/course.yaml` has parts, adds the id to the last part. Nothing is written
+//! when `chapter/course.yaml` has parts, adds the id to the last part (or to the part
+//! `--part` names, which is added when the course has none of that title). Nothing is written
 //! when any of it cannot be: the directory exists, the id is taken or not an id, or the
 //! course file cannot take the id.
 //!
@@ -27,6 +28,8 @@ pub struct NewChapter {
     pub id: Option<String>,
     /// The title [default: the directory name in words].
     pub title: Option<String>,
+    /// The title of the part of `course.yaml` to list the chapter in [default: the last].
+    pub part: Option<String>,
 }
 
 /// What was written.
@@ -36,8 +39,8 @@ pub struct Created {
     pub id: String,
     /// The files written, relative to the root.
     pub files: Vec<PathBuf>,
-    /// Whether the id was added to `course.yaml`.
-    pub listed: bool,
+    /// The title of the part of `course.yaml` the id was added to, if it was.
+    pub listed: Option<String>,
 }
 
 /// Why nothing was written.
@@ -125,7 +128,12 @@ pub fn new_chapter(opts: &NewChapter) -> Result<Created, NewError> {
     // The course file with the id added, checked before anything is written.
     let course_text = match course::load_text(&opts.root) {
         Ok(Some((course, text))) if !course.parts.is_empty() => {
-            Some(list_in_last_part(&text, &id)?)
+            Some(list_in_part(&text, &course, &id, opts.part.as_deref())?)
+        }
+        Ok(_) if opts.part.is_some() => {
+            return refuse(format!(
+                "--part needs parts in {COURSE_FILE}, and it has none; add `parts:` (a list of `{{title, chapters}}`) first, or run without --part"
+            ))
         }
         Ok(_) => None,
         Err(e) => return refuse(format!("{e}; fix the course file first")),
@@ -170,8 +178,8 @@ pub fn new_chapter(opts: &NewChapter) -> Result<Created, NewError> {
         let _ = std::fs::remove_dir_all(&dir);
         return Err(e);
     }
-    let listed = course_text.is_some();
-    if let Some(text) = course_text {
+    let listed = course_text.as_ref().map(|(_, part)| part.clone());
+    if let Some((text, _)) = course_text {
         let path = opts.root.join(COURSE_FILE);
         if let Err(e) = crate::atomic::write(&path, text.as_bytes()) {
             let _ = std::fs::remove_dir_all(&dir);
@@ -182,13 +190,38 @@ pub fn new_chapter(opts: &NewChapter) -> Result<Created, NewError> {
     Ok(Created { id, files: written, listed })
 }
 
-/// `text` (a course file with parts) with `id` added to its last part's `chapters`,
-/// keeping everything else as written.
-fn list_in_last_part(text: &str, id: &str) -> Result<String, NewError> {
+/// `text` (a course file with parts, read as `course`) with `id` added to the `chapters`
+/// of the part titled `part` (a new last part when there is none of that title; the last
+/// part when `part` is None), keeping everything else as written; and the part's title.
+fn list_in_part(
+    text: &str,
+    course: &course::Course,
+    id: &str,
+    part: Option<&str>,
+) -> Result<(String, String), NewError> {
+    let index = match part {
+        None => course.parts.len() - 1,
+        Some(title) => match course.parts.iter().position(|p| p.title == title) {
+            Some(index) => index,
+            None => return Ok((add_part(text, course, id, title)?, title.to_string())),
+        },
+    };
+    let title = course.parts[index].title.clone();
     let lines: Vec<&str> = text.lines().collect();
-    let Some(at) = lines.iter().rposition(|l| l.trim_start().starts_with("chapters:")) else {
+    // The part's `- title:` line (the index-th), and its `chapters:` line after it.
+    let starts: Vec<usize> = (0..lines.len())
+        .filter(|&i| lines[i].trim_start().trim_start_matches("- ").starts_with("title:"))
+        .filter(|&i| lines[i].trim_start().starts_with("- ") || lines[i].starts_with(' '))
+        .collect();
+    let from = if part.is_none() { 0 } else { starts.get(index).copied().unwrap_or(0) };
+    let at = if part.is_none() {
+        lines.iter().rposition(|l| l.trim_start().starts_with("chapters:"))
+    } else {
+        (from..lines.len()).find(|&i| lines[i].trim_start().starts_with("chapters:"))
+    };
+    let Some(at) = at else {
         return Err(NewError::Refused(format!(
-            "{COURSE_FILE} has parts but no `chapters:` line; add the id by hand"
+            "{COURSE_FILE} has parts but no `chapters:` line for `{title}`; add the id by hand"
         )));
     };
     let mut out: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
@@ -213,28 +246,90 @@ fn list_in_last_part(text: &str, id: &str) -> Result<String, NewError> {
     }
     let mut new = out.join("\n");
     new.push('\n');
+    checked(new, id, index).map(|text| (text, title))
+}
+
+/// `new`, a course file that should list `id` in its part `index`, if it does and reads.
+fn checked(new: String, id: &str, index: usize) -> Result<String, NewError> {
     let parsed = course::parse(new.as_bytes())
         .map_err(|e| NewError::Refused(format!("adding `{id}` would break {COURSE_FILE}: {e}")))?;
-    if !parsed.parts.last().is_some_and(|p| p.chapters.iter().any(|c| c == id)) {
+    if !parsed.parts.get(index).is_some_and(|p| p.chapters.iter().any(|c| c == id)) {
         return Err(NewError::Refused(format!(
-            "could not add `{id}` to the last part of {COURSE_FILE}; add it by hand, or run without a course file"
+            "could not add `{id}` to its part of {COURSE_FILE}; add it by hand, or run without a course file"
         )));
     }
     Ok(new)
+}
+
+/// `text` (a course file with parts) with a last part titled `title` that lists `id`,
+/// written after the last line of the `parts:` list, at the indentation of its items.
+fn add_part(
+    text: &str,
+    course: &course::Course,
+    id: &str,
+    title: &str,
+) -> Result<String, NewError> {
+    let lines: Vec<&str> = text.lines().collect();
+    let refuse = || {
+        NewError::Refused(format!(
+            "could not add a part `{title}` to {COURSE_FILE}; add it by hand, or pass the title of a part it has"
+        ))
+    };
+    let start = lines.iter().position(|l| l.trim_end() == "parts:").ok_or_else(refuse)?;
+    // The list's items are the lines after `parts:` until the next top-level key.
+    let end = (start + 1..lines.len())
+        .find(|&i| {
+            let l = lines[i];
+            !l.trim().is_empty() && !l.starts_with([' ', '-', '#'])
+        })
+        .unwrap_or(lines.len());
+    let item = lines[start + 1..end]
+        .iter()
+        .find(|l| l.trim_start().starts_with("- "))
+        .ok_or_else(refuse)?;
+    let indent = &item[..item.len() - item.trim_start().len()];
+    // The last line of the list that is not blank.
+    let last = (start + 1..end).rev().find(|&i| !lines[i].trim().is_empty()).unwrap_or(start);
+    let quoted = serde_json::to_string(title).unwrap_or_default();
+    let mut out: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+    out.insert(last + 1, format!("{indent}- title: {quoted}"));
+    out.insert(last + 2, format!("{indent}  chapters: [{id}]"));
+    let mut new = out.join("\n");
+    new.push('\n');
+    checked(new, id, course.parts.len())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn list(text: &str, id: &str, part: Option<&str>) -> String {
+        let course = course::parse(text.as_bytes()).unwrap();
+        list_in_part(text, &course, id, part).unwrap().0
+    }
+
     #[test]
     fn the_id_joins_the_last_part_in_either_list_style() {
         let flow = "title: T\nparts:\n  - title: A\n    chapters: [a]\n  - title: B\n    chapters: [b, c]  \n";
-        let out = list_in_last_part(flow, "d").unwrap();
+        let out = list(flow, "d", None);
         assert!(out.contains("chapters: [b, c, d]"), "{out}");
         assert!(out.contains("chapters: [a]\n"));
         let block = "parts:\n  - title: A\n    chapters:\n      - a\n      - b\n\n# end\n";
-        let out = list_in_last_part(block, "c").unwrap();
+        let out = list(block, "c", None);
         assert!(out.contains("      - b\n      - c\n"), "{out}");
+    }
+
+    #[test]
+    fn the_id_joins_the_part_named_or_a_new_one() {
+        let flow = "title: T\nparts:\n  - title: A\n    chapters: [a]\n  - title: B\n    chapters: [b]\nrules:\n  draft_residue: true\n";
+        let out = list(flow, "d", Some("A"));
+        assert!(out.contains("chapters: [a, d]\n  - title: B\n    chapters: [b]\n"), "{out}");
+        let out = list(flow, "d", Some("Going further: rates"));
+        assert!(
+            out.contains(
+                "    chapters: [b]\n  - title: \"Going further: rates\"\n    chapters: [d]\nrules:"
+            ),
+            "{out}"
+        );
     }
 }

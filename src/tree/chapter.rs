@@ -249,10 +249,14 @@ pub struct MetaProblem {
     pub message: String,
 }
 
-/// The repository root for a working directory: the nearest ancestor (or `cwd` itself)
-/// holding a `Cargo.toml` with a `[workspace]` table; `cwd` when there is none.
+/// The course root for a working directory: the nearest ancestor (or `cwd` itself)
+/// holding `chapter/course.yaml` (the course file, which marks a course) or a `Cargo.toml`
+/// with a `[workspace]` table; `cwd` when there is none.
 pub fn find_root(cwd: &Path) -> PathBuf {
     for dir in cwd.ancestors() {
+        if dir.join(crate::tree::course::COURSE_FILE).is_file() {
+            return dir.to_path_buf();
+        }
         let manifest = dir.join("Cargo.toml");
         if let Ok(text) = std::fs::read_to_string(&manifest) {
             if text.lines().any(|l| l.trim() == "[workspace]") {
@@ -758,5 +762,9 @@ mod tests {
         std::fs::create_dir_all(tmp.path().join("a/b")).unwrap();
         std::fs::write(tmp.path().join("a/Cargo.toml"), "[package]\nname = \"a\"\n").unwrap();
         assert_eq!(find_root(&tmp.path().join("a/b")), tmp.path());
+        // A course inside the workspace is its own root.
+        std::fs::create_dir_all(tmp.path().join("a/chapter/x")).unwrap();
+        std::fs::write(tmp.path().join("a/chapter/course.yaml"), "title: A\n").unwrap();
+        assert_eq!(find_root(&tmp.path().join("a/chapter/x")), tmp.path().join("a"));
     }
 }

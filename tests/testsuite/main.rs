@@ -9,6 +9,7 @@ mod cli;
 mod compiled;
 mod course;
 mod gate;
+mod installed;
 mod layers;
 mod measure;
 mod measured;

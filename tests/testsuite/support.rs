@@ -5,6 +5,7 @@ use std::process::Command;
 
 pub const GATE: &str = env!("CARGO_BIN_EXE_check_prose_code_drift");
 pub const XTASK: &str = env!("CARGO_BIN_EXE_xtask");
+pub const CHAPTERKIT: &str = env!("CARGO_BIN_EXE_chapterkit");
 
 /// The demo chapter's directory inside a fixture tree.
 pub const CH: &str = "chapter/ch-demo";
