@@ -254,6 +254,10 @@ impl Snapshot {
                 }
             }
         }
+        for (line, text) in &prose.h1 {
+            let title = self.chapter.meta.title.clone();
+            self.push(&prose_path, *line, ProseKind::HeadingH1 { text: text.clone(), title });
+        }
         for near in &prose.near_misses {
             let kind = ProseKind::IncludeNearMiss {
                 written: near.written.clone(),

@@ -60,8 +60,13 @@ pub fn render<E>(
                 out.extend(inner);
                 out.push(Event::End(TagEnd::Heading(level)));
             }
-            Event::Html(html) => out.push(Event::Html(toc.anchor_html(&html).into())),
-            Event::InlineHtml(html) => out.push(Event::InlineHtml(toc.anchor_html(&html).into())),
+            // The author's HTML comments are notes to themselves: not on the page.
+            Event::Html(html) => {
+                out.push(Event::Html(toc.anchor_html(&without_comments(&html)).into()))
+            }
+            Event::InlineHtml(html) => {
+                out.push(Event::InlineHtml(toc.anchor_html(&without_comments(&html)).into()))
+            }
             Event::Text(text) => {
                 for name in SECTION.spans(&text) {
                     if let Some(html) = sections.get(name) {
@@ -87,6 +92,7 @@ fn coalesce(events: Vec<Event<'_>>) -> Vec<Event<'_>> {
         match (out.last_mut(), event) {
             (Some(Event::Text(a)), Event::Text(b)) => *a = format!("{a}{b}").into(),
             (Some(Event::Html(a)), Event::Html(b)) => *a = format!("{a}{b}").into(),
+            (Some(Event::InlineHtml(a)), Event::InlineHtml(b)) => *a = format!("{a}{b}").into(),
             (_, event) => out.push(event),
         }
     }
@@ -114,6 +120,25 @@ fn place(body: &str, placed: &[(String, String)]) -> String {
     }
     out.push_str(rest);
     out
+}
+
+/// `html` without its comments (`<!-- ... -->`; one left open runs to the end, as a
+/// browser reads it).
+fn without_comments(html: &str) -> std::borrow::Cow<'_, str> {
+    if !html.contains("<!--") {
+        return std::borrow::Cow::Borrowed(html);
+    }
+    let mut out = String::with_capacity(html.len());
+    let mut rest = html;
+    while let Some(open) = rest.find("<!--") {
+        out.push_str(&rest[..open]);
+        rest = match rest[open + 4..].find("-->") {
+            Some(close) => &rest[open + 4 + close + 3..],
+            None => "",
+        };
+    }
+    out.push_str(rest);
+    std::borrow::Cow::Owned(out)
 }
 
 /// `text` as pulldown-cmark writes an attribute's value.
@@ -161,7 +186,8 @@ mod tests {
         let c = content(md, &[]);
         assert!(c.body.starts_with("<pre>panel</pre>\n"), "{}", c.body);
         assert!(c.body.contains("<h3 id=\"raw-one\">Raw one</h3>"), "{}", c.body);
-        assert_eq!(c.toc[1].id, "code-x-more");
+        // As GitHub makes it: the `&` dropped, each of the spaces around it a dash.
+        assert_eq!(c.toc[1].id, "code-x--more");
         assert_eq!(c.toc[1].text, "Code x &amp; more");
     }
 }

@@ -370,6 +370,9 @@ pub fn render_chapter(
     context.insert("colophon", &colophon);
     context.insert("version", env!("CARGO_PKG_VERSION"));
     context.insert("toc", &toc);
+    // The slugs of the page's own headings: a built-in section the prose has is left out.
+    let own: Vec<String> = toc.iter().map(|h| crate::page::toc::slug(&h.text)).collect();
+    context.insert("own_headings", &own);
     context.insert("nav", nav);
     context.insert("page", &crate::page::data::build(snapshot));
     context.insert("assets", &own_assets(&snapshot.chapter.abs_dir().join(site::ASSETS_DIR)));

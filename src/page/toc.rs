@@ -18,17 +18,19 @@ pub struct Heading {
     pub level: u8,
 }
 
-/// `text` as an id: lowercase letters and digits, every other run of characters one `-`.
+/// `text` as an id, the way GitHub makes a heading's anchor: lowercase; letters and digits
+/// of any script, `_` and `-` kept; each space a `-`; everything else (punctuation,
+/// apostrophes, symbols) dropped: `What's next?` → `whats-next`, `A - B` → `a---b`.
+/// A text with nothing left is `section`.
 pub fn slug(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
-    for c in text.chars().flat_map(char::to_lowercase) {
-        if c.is_alphanumeric() {
+    for c in text.trim().chars().flat_map(char::to_lowercase) {
+        if c.is_alphanumeric() || c == '_' || c == '-' {
             out.push(c);
-        } else if !out.ends_with('-') && !out.is_empty() {
+        } else if c.is_whitespace() {
             out.push('-');
         }
     }
-    let out = out.trim_end_matches('-').to_string();
     if out.is_empty() {
         "section".to_string()
     } else {
@@ -89,7 +91,9 @@ impl Toc {
         let id = match explicit {
             Some(id) => id.to_string(),
             None => {
-                let base = slug(plain(inner).replace("&amp;", "&").trim());
+                let text = plain(inner);
+                let text = text.replace("&quot;", "\"").replace("&lt;", "<").replace("&gt;", ">");
+                let base = slug(text.replace("&#39;", "'").replace("&amp;", "&").trim());
                 let mut id = base.clone();
                 let mut n = 1;
                 while self.used.contains(&id) {
@@ -159,6 +163,16 @@ mod tests {
         );
         assert_eq!(slug("Walks: ask the oracle!"), "walks-ask-the-oracle");
         assert_eq!(slug("  ***  "), "section");
+        // As GitHub makes them: apostrophes and punctuation dropped, each space a dash,
+        // `_` and `-` kept, letters of any script kept.
+        assert_eq!(slug("What's next"), "whats-next");
+        assert_eq!(slug("What\u{2019}s next?"), "whats-next");
+        assert_eq!(slug("Chapter 4.2: the (honest) ceiling"), "chapter-42-the-honest-ceiling");
+        assert_eq!(slug("A - B"), "a---b");
+        assert_eq!(slug("snake_case and kebab-case"), "snake_case-and-kebab-case");
+        assert_eq!(slug("Über die Fehler: Straße"), "über-die-fehler-straße");
+        assert_eq!(slug("Ошибки и 误差"), "ошибки-и-误差");
+        assert_eq!(slug("C++ & Rust"), "c--rust");
     }
 
     #[test]

@@ -116,6 +116,9 @@ pub struct Prose {
     pub near_misses: Vec<NearMiss>,
     /// Every link and image, in source order (not e-mail autolinks).
     pub links: Vec<SourceLink>,
+    /// Every `# ` heading (level 1, which only the page's title may be): its line and its
+    /// text as written.
+    pub h1: Vec<(usize, String)>,
     /// Every `$...$` and `$$...$$` formula, in source order.
     pub formulas: Vec<Formula>,
 }
@@ -326,6 +329,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
     let mut near_misses = Vec::new();
     let mut near_lines = Locator::new(source);
     let (mut links, mut formulas, mut link_lines) = (Vec::new(), Vec::new(), Locator::new(source));
+    let mut h1 = Vec::new();
     for (event, range) in Parser::new_ext(source, options()).into_offset_iter() {
         match &event {
             Event::Start(Tag::Link { link_type, dest_url, .. })
@@ -347,8 +351,13 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
         match event {
             // `## Results {#results}`: the heading's id, which the tera pass must not read
             // as a template comment.
-            Event::Start(Tag::Heading { .. }) => {
+            Event::Start(Tag::Heading { level, .. }) => {
                 protected.extend(heading_attributes(source, range.clone()));
+                if level == pulldown_cmark::HeadingLevel::H1 {
+                    let first = source[range.clone()].lines().next().unwrap_or("");
+                    let text = first.trim().trim_matches('#').trim().to_string();
+                    h1.push((link_lines.locate(range.start).0, text));
+                }
             }
             Event::Start(Tag::CodeBlock(kind)) => {
                 protected.push(range.clone());
@@ -418,6 +427,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
         text: text_ranges,
         near_misses,
         links,
+        h1,
         formulas,
     };
     prose.check_nesting()?;

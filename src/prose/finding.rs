@@ -14,6 +14,13 @@ pub enum ProseKind {
     Prose(ProseErrorKind),
     /// The chapter has no `prose/chapter.md`.
     ProseMissing,
+    /// The prose has a `# ` heading: a second h1 beside the page's title.
+    HeadingH1 {
+        /// The heading's text.
+        text: String,
+        /// The page's title (meta.yaml's `title`).
+        title: String,
+    },
     /// An include directive names a file that does not exist.
     IncludeUnknownFile {
         /// Why the path does not resolve.
@@ -94,6 +101,7 @@ impl Kind for ProseKind {
     fn code(&self) -> &'static str {
         match self {
             ProseKind::ProseMissing => "prose-missing",
+            ProseKind::HeadingH1 { .. } => "heading-h1",
             ProseKind::Prose(kind) => kind.code(),
             ProseKind::IncludeUnknownFile { .. } => "include-unknown-file",
             ProseKind::IncludeUnknownRegion { .. } => "include-unknown-region",
@@ -114,6 +122,16 @@ impl Kind for ProseKind {
                 "chapter `{chapter}` has no prose/chapter.md; write it, then {}",
                 render_fix(chapter)
             ),
+            ProseKind::HeadingH1 { text, title } => {
+                let fix = if text.trim() == title.trim() {
+                    "it repeats the title: delete the line".to_string()
+                } else {
+                    format!("delete the line if it is the title (set `title:` in meta.yaml), or make it a section: `## {text}`")
+                };
+                format!(
+                    "`# {text}` is a second h1: the page's one h1 is meta.yaml's title, \"{title}\"; {fix}, then run `cargo xtask check`"
+                )
+            }
             ProseKind::Prose(kind) => kind.to_string(),
             ProseKind::IncludeUnknownFile { error } => format!(
                 "include directive in chapter `{chapter}`: {error}, then run `cargo xtask check`"

@@ -71,3 +71,50 @@ fn an_unclosed_template_comment_is_reported_where_it_opens() {
     assert_eq!(f["line"].as_u64(), Some(line as u64), "{f:#?}");
     assert!(f["message"].as_str().unwrap().contains("`{#`"), "{f:#?}");
 }
+
+#[test]
+fn a_prose_h1_is_a_finding_that_says_what_to_do() {
+    let tree = Tree::fixture("basic");
+    let text = tree.read(PROSE);
+    tree.write(PROSE, format!("# A demo chapter\n\n{text}\n# Another top\n"));
+    let (code, findings) = tree.findings();
+    assert_eq!(code, 1, "{findings:#?}");
+    let h1: Vec<_> = findings.iter().filter(|f| f["code"] == "heading-h1").collect();
+    assert_eq!(h1.len(), 2, "{findings:#?}");
+    assert_eq!(h1[0]["line"], 1);
+    assert!(h1[0]["message"].as_str().unwrap().contains("repeats the title: delete the line"));
+    assert_eq!(h1[1]["line"], tree.line_of(PROSE, "# Another top") as u64);
+    assert!(h1[1]["message"].as_str().unwrap().contains("`## Another top`"), "{:#?}", h1[1]);
+}
+
+#[test]
+fn the_page_has_no_html_comment_and_no_built_in_heading_the_prose_has() {
+    let tree = Tree::fixture("basic");
+    append(
+        &tree,
+        PROSE,
+        "<!-- a note to myself: check the loop -->\n\nText <!-- inline note --> goes on.\n\n## Read the real thing\n\nThe artifact is short; read it whole.\n\n## What's next?\n\nSee [below](#whats-next) and [the start](#setting-up).",
+    );
+    let (code, findings) = tree.findings();
+    assert_eq!(code, 0, "{findings:#?}");
+    let out = tree.render(&[]);
+    assert_eq!(out.code, 0, "{out:?}");
+    let page = tree.read("site/ch-demo/index.html");
+    assert!(!page.contains("note to myself") && !page.contains("inline note"), "{page}");
+    assert!(page.contains("Text  goes on."), "{page}");
+    assert_eq!(
+        page.matches(">Read the real thing</").count(),
+        2,
+        "a heading and its entry: {page}"
+    );
+    assert!(page.contains("<h2 id=\"read-the-real-thing\">Read the real thing</h2>"), "{page}");
+    assert!(!page.contains("id=\"read-the-code\""), "{page}");
+    assert!(page.contains("<h2 id=\"whats-next\">What's next?</h2>"), "{page}");
+
+    // A slug of the old kind is no heading of the page.
+    append(&tree, PROSE, "Or [here](#what-s-next).");
+    let (code, findings) = tree.findings();
+    assert_eq!(code, 1, "{findings:#?}");
+    let broken = findings.iter().find(|f| f["code"] == "link-broken").expect("link-broken");
+    assert!(broken["message"].as_str().unwrap().contains("whats-next"), "{broken:#?}");
+}

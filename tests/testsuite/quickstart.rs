@@ -31,7 +31,11 @@ fn shell_blocks(readme: &str, heading: &str) -> Vec<String> {
 fn the_readme_quickstart_works_as_written() {
     let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
     let blocks = shell_blocks(&readme, "## Your first chapter, in five minutes");
-    assert_eq!(blocks.len(), 3, "init and check, the chapter, then measure-build-check: {blocks:#?}");
+    assert_eq!(
+        blocks.len(),
+        3,
+        "init and check, the chapter, then measure-build-check: {blocks:#?}"
+    );
     // An empty directory outside any workspace, with the built `chapterkit` on the PATH as
     // `cargo install` puts it there.
     let dir = tempfile::tempdir().unwrap();

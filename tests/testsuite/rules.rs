@@ -317,7 +317,7 @@ fn rust_uses_extern_crates_and_dependencies() {
 fn draft_banners_and_placeholders_in_prose_and_meta() {
     let tree = Tree::fixture("basic");
     tree.write(COURSE, "rules:\n  draft_residue: true\n");
-    tree.edit(PROSE, "# Setting up", "> DRAFT, not publishable\n\n# Setting up");
+    tree.edit(PROSE, "## Setting up", "> DRAFT, not publishable\n\n## Setting up");
     let line = tree.line_of(PROSE, "DRAFT");
     assert_one(&tree, "draft-residue", PROSE, line, &["DRAFT", "banner"]);
 
@@ -457,7 +457,7 @@ fn a_python_chapter_is_held_to_the_same_rules() {
     );
     tree.write(
         &format!("{ch}/prose/chapter.md"),
-        "# Training\n\n```\n[include-by-region: lesson.py#train]\n```\n",
+        "## Training\n\n```\n[include-by-region: lesson.py#train]\n```\n",
     );
     assert_eq!(tree.render(&[]).code, 0);
     let (code, findings) = tree.findings();
