@@ -89,7 +89,12 @@ pub enum Error {
 /// between `since` and the working tree, one per line (what CI re-verifies).
 pub fn changed(root_dir: Option<PathBuf>, since: &str) -> Result<ExitCode, Error> {
     let root = root(root_dir)?;
-    for chapter in crate::tree::load::load_all(&root)?.into_iter().filter_map(Result::ok) {
+    let (chapters, broken) = split(crate::tree::load::load_all(&root)?);
+    // A chapter that cannot be read cannot be compared: say why (the gate fails on it).
+    for finding in &broken {
+        say_err!("{finding}");
+    }
+    for chapter in chapters {
         if !crate::measurement::code::is_measurable(&chapter) {
             continue;
         }
@@ -124,13 +129,22 @@ pub fn changed(root_dir: Option<PathBuf>, since: &str) -> Result<ExitCode, Error
 pub fn build_demo(root_dir: Option<PathBuf>, id: Option<String>) -> Result<ExitCode, Error> {
     let root = root(root_dir)?;
     let root = root.canonicalize().map_err(|_| ReadError::Root { path: root.clone() })?;
-    let chapters: Vec<_> =
-        crate::tree::load::load_all(&root)?.into_iter().filter_map(Result::ok).collect();
+    let (chapters, broken) = split(crate::tree::load::load_all(&root)?);
     let with_demo: Vec<_> = chapters
         .iter()
         .filter(|c| id.as_deref().is_none_or(|id| c.id() == id))
         .filter(|c| crate::measurement::demo::crate_dir(c).is_some())
         .collect();
+    if with_demo.is_empty() && !broken.is_empty() {
+        // The chapter asked for may be one that cannot be read: say why it cannot be.
+        for finding in &broken {
+            say_err!("{finding}");
+        }
+        return Err(Error::Demo(crate::measurement::demo::DemoError::NoDemo(format!(
+            "{} chapter(s) cannot be read (above); fix them, then run `cargo xtask build-demo` again",
+            broken.len()
+        ))));
+    }
     if with_demo.is_empty() {
         let which = id.map_or("No chapter".to_string(), |id| format!("Chapter `{id}`"));
         return Err(Error::Demo(crate::measurement::demo::DemoError::NoDemo(format!(
@@ -151,6 +165,18 @@ pub fn build_demo(root_dir: Option<PathBuf>, id: Option<String>) -> Result<ExitC
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The chapters that loaded, and every problem of those that did not.
+fn split(loaded: Vec<Result<Chapter, Vec<Finding>>>) -> (Vec<Chapter>, Vec<Finding>) {
+    let (mut chapters, mut broken) = (Vec::new(), Vec::new());
+    for chapter in loaded {
+        match chapter {
+            Ok(chapter) => chapters.push(chapter),
+            Err(findings) => broken.extend(findings),
+        }
+    }
+    (chapters, broken)
 }
 
 /// The repository root: `root` if given, otherwise found from the current directory.
@@ -420,6 +446,14 @@ pub enum MeasureMode {
         /// The experiment.
         name: String,
     },
+    /// `--all`: the chapter's own run (as [`MeasureMode::Record`]), then every experiment,
+    /// each for its own seeds.
+    All {
+        /// The chapter's run.
+        run: measure::Options,
+        /// `--tier`.
+        tier: Option<String>,
+    },
     /// `--experiments`: run every experiment, one after another, each for its own seeds.
     Experiments {
         /// The run of each.
@@ -463,6 +497,11 @@ pub fn measure(mode: MeasureMode) -> Result<ExitCode, Error> {
             Ok(print_verdict(measure::verify(&run, measure::Which::Experiment(&name))?))
         }
         MeasureMode::Experiments { run } => measure_experiments(&run),
+        MeasureMode::All { run, tier } => {
+            let written = measure::record(&run, &measure::Tier::here(tier.as_deref())?)?;
+            print_written(&written.records, &written.untouched, &written.rows, &written.chapters);
+            measure_experiments(&measure::Options { seeds: Vec::new(), ..run })
+        }
         MeasureMode::Merge(opts) => merge(&opts),
         MeasureMode::Matrix(opts) => list_matrix(&opts),
     }

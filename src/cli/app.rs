@@ -132,6 +132,11 @@ struct MeasureFlags {
     /// each for its own seeds (after a code change: measure, then this).
     #[arg(long, conflicts_with_all = ["experiment", "seeds", "records_out", "merge", "list_matrix", "tier", "verify"])]
     experiments: bool,
+    /// Rerun everything the chapter's pages read: its own seeds (its records and ledger
+    /// row), then every experiment meta.yaml declares, each for its own seeds (what
+    /// `stale-measurement` asks for after a code change).
+    #[arg(long, conflicts_with_all = ["experiment", "experiments", "records_out", "merge", "list_matrix", "verify"])]
+    all: bool,
     /// The seeds to run, comma-separated [default: 0,1,2; an experiment's own]. With --merge and
     /// --list-matrix: the seeds every chapter needs [default, or when empty: the seeds
     /// of its committed records, else 0,1,2].
@@ -149,6 +154,11 @@ struct MeasureFlags {
     /// Rerun and compare with the committed records field by field; write nothing.
     #[arg(long)]
     verify: bool,
+    /// Measure although the measured inputs have uncommitted changes (refused otherwise,
+    /// before any seed runs): the records are drafts (`dirty: true`), which the gate
+    /// reports until they are measured again from committed code.
+    #[arg(long, conflicts_with_all = ["verify", "merge", "list_matrix"])]
+    draft: bool,
     /// Write the records and their manifest as a shard in DIR (new or empty) instead
     /// of the tree: DIR/shard.json and DIR/<chapter-id>/seed<N>.json.
     #[arg(long, value_name = "DIR", conflicts_with = "verify")]
@@ -275,10 +285,14 @@ fn measure_mode(flags: MeasureFlags) -> Result<MeasureMode, cli::Error> {
         seeds,
         jobs: flags.jobs.unwrap_or(1),
         args: flags.args,
+        draft: flags.draft,
     };
     // An experiment's seeds are its own unless given; the chapter's are 0,1,2.
     let chapter_seeds = || seeds.clone().unwrap_or_else(|| shard::DEFAULT_SEEDS.to_vec());
     let tier = flags.tier;
+    if flags.all {
+        return Ok(MeasureMode::All { run: run(chapter_seeds()), tier });
+    }
     Ok(match (flags.experiments, flags.experiment, flags.verify, flags.records_out) {
         (true, ..) => MeasureMode::Experiments { run: run(Vec::new()) },
         (false, Some(name), false, _) => {

@@ -66,14 +66,26 @@ impl Kind for MeasurementKind {
 
     fn message(&self, chapter: &str) -> String {
         match self {
-            MeasurementKind::StaleMeasurement { records, changes } => format!(
-                "{} {} measured on other code than the chapter has now: {}; rerun the loop with \
-                 `cargo xtask measure {chapter}`, then run `cargo xtask render-chapter {chapter}` \
-                 and commit measured/, chapter/wallclock.csv and chapter.lock",
-                records.join(", "),
-                if records.len() == 1 { "was" } else { "were" },
-                first_of(changes, 12)
-            ),
+            MeasurementKind::StaleMeasurement { records, changes } => {
+                // An experiment's record (`measured/NAME/seed0.json`): rerun them all.
+                let experiments = records.iter().any(|r| r.matches('/').count() > 1);
+                let (command, what) = if experiments {
+                    (
+                        format!("cargo xtask measure {chapter} --all"),
+                        "the loop and every experiment",
+                    )
+                } else {
+                    (format!("cargo xtask measure {chapter}"), "the loop")
+                };
+                format!(
+                    "{} {} measured on other code than the chapter has now: {}; rerun {what} with \
+                     `{command}`, then run `cargo xtask render-chapter {chapter}` \
+                     and commit measured/, chapter/wallclock.csv and chapter.lock",
+                    records.join(", "),
+                    if records.len() == 1 { "was" } else { "were" },
+                    first_of(changes, 12)
+                )
+            }
             MeasurementKind::KeptFileChanged { file, record, what } => format!(
                 "{file} {what} {record}; files a run keeps are \
                  written only by `cargo xtask measure {chapter}`: rerun it and commit measured/, \

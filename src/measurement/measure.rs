@@ -56,6 +56,10 @@ pub struct Options {
     pub jobs: usize,
     /// Further arguments for the artifact (after `--`; after an experiment's own).
     pub args: Vec<String>,
+    /// `--draft`: measure although the measured inputs have uncommitted changes; the
+    /// records say so (`dirty: true`), and the gate reports them until they are measured
+    /// again from committed code.
+    pub draft: bool,
 }
 
 /// Which of the chapter's runs.
@@ -143,6 +147,22 @@ pub enum MeasureError {
     Ambiguous {
         /// The measured chapters.
         known: String,
+    },
+    /// The chapter asked for may be one whose `meta.yaml` cannot be read.
+    #[error("{} chapter(s) cannot be read, so no chapter has id `{id}` here:\n{}\nfix meta.yaml, then run `cargo xtask measure` again", problems.len(), problems.join("\n"))]
+    MetaInvalid {
+        /// The id asked for (or `the only measured chapter`).
+        id: String,
+        /// Every problem of the broken `meta.yaml` files, as the gate prints them.
+        problems: Vec<String>,
+    },
+    /// The measured inputs have uncommitted changes: the gate would reject the records.
+    #[error("the measured inputs of chapter `{id}` have uncommitted changes, and the gate rejects records measured so (`dirty: true`): {}; commit them, then run `cargo xtask measure` again (or pass --draft to measure a draft, whose records the gate reports until they are measured again)", files.join(", "))]
+    Dirty {
+        /// The chapter.
+        id: String,
+        /// The changed files, as git names them.
+        files: Vec<String>,
     },
     /// The named chapter does not exist.
     #[error("no chapter has id `{id}` (known: {known}); pass one of the known ids")]
@@ -239,6 +259,7 @@ impl MeasureError {
             MeasureError::Read(_)
             | MeasureError::Ambiguous { .. }
             | MeasureError::UnknownId { .. }
+            | MeasureError::MetaInvalid { .. }
             | MeasureError::NotMeasurable { .. }
             | MeasureError::Usage(_)
             | MeasureError::Spawn { .. }
@@ -275,7 +296,16 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> MeasureError + '_ {
 
 /// Find the chapter to measure.
 fn pick(root: &Path, id: Option<&str>) -> Result<Chapter, MeasureError> {
-    let chapters: Vec<Chapter> = load::load_all(root)?.into_iter().filter_map(Result::ok).collect();
+    let (mut chapters, mut broken) = (Vec::new(), Vec::new());
+    for loaded in load::load_all(root)? {
+        match loaded {
+            Ok(chapter) => chapters.push(chapter),
+            Err(findings) => broken.extend(findings.iter().map(ToString::to_string)),
+        }
+    }
+    // A chapter that cannot be read may be the one asked for: say why it cannot be.
+    let unreadable =
+        |id: &str| MeasureError::MetaInvalid { id: id.to_string(), problems: broken.clone() };
     let list = |cs: &[&Chapter]| {
         if cs.is_empty() {
             "none".to_string()
@@ -286,6 +316,9 @@ fn pick(root: &Path, id: Option<&str>) -> Result<Chapter, MeasureError> {
     match id {
         Some(id) => {
             let Some(chapter) = chapters.iter().find(|c| c.id() == id) else {
+                if !broken.is_empty() {
+                    return Err(unreadable(id));
+                }
                 return Err(MeasureError::UnknownId {
                     id: id.to_string(),
                     known: list(&chapters.iter().collect::<Vec<_>>()),
@@ -303,7 +336,8 @@ fn pick(root: &Path, id: Option<&str>) -> Result<Chapter, MeasureError> {
             let measured: Vec<&Chapter> =
                 chapters.iter().filter(|c| code::is_measurable(c)).collect();
             match measured.as_slice() {
-                [one] => Ok((*one).clone()),
+                [one] if broken.is_empty() => Ok((*one).clone()),
+                _ if !broken.is_empty() => Err(unreadable("the only measured chapter")),
                 _ => Err(MeasureError::Ambiguous { known: list(&measured) }),
             }
         }
@@ -814,6 +848,8 @@ struct Machine {
     date: String,
     commit: String,
     dirty: bool,
+    /// The measured inputs git says have uncommitted changes (empty outside git).
+    changed: Vec<String>,
 }
 
 fn output(program: &str, args: &[&str], dir: &Path) -> Option<String> {
@@ -848,16 +884,24 @@ fn machine(root: &Path, inputs: &Inputs) -> Machine {
         .filter(|s| !s.is_empty())
         .unwrap_or_else(|| "unknown".to_string());
     let commit = output("git", &["rev-parse", "HEAD"], root).map(|s| s.trim().to_string());
-    let (commit, dirty) = match commit {
+    let (commit, dirty, changed) = match commit {
         Some(commit) if !commit.is_empty() => {
             let mut args = vec!["status", "--porcelain", "--untracked-files=all", "--"];
             args.extend(inputs.paths.iter().map(String::as_str));
-            let dirty = output("git", &args, root).is_none_or(|s| !s.trim().is_empty());
-            (commit, dirty)
+            let status = output("git", &args, root);
+            let dirty = status.as_ref().is_none_or(|s| !s.trim().is_empty());
+            // `XY path` (or `XY old -> new`): the path git names.
+            let changed = status
+                .unwrap_or_default()
+                .lines()
+                .filter_map(|l| l.get(3..))
+                .map(|p| p.rsplit(" -> ").next().unwrap_or(p).to_string())
+                .collect();
+            (commit, dirty, changed)
         }
-        _ => ("unknown".to_string(), true),
+        _ => ("unknown".to_string(), true, Vec::new()),
     };
-    Machine { rustc, target, cpu, cores: cores() as u64, date: today(), commit, dirty }
+    Machine { rustc, target, cpu, cores: cores() as u64, date: today(), commit, dirty, changed }
 }
 
 fn read_json(path: &Path, seed: u64) -> Result<Value, MeasureError> {
@@ -997,7 +1041,7 @@ pub fn experiment(opts: &Options, name: &str) -> Result<Written, MeasureError> {
 /// (`metrics`, the code fingerprint and the kept files; not dates or wall times). Nothing
 /// is written.
 pub fn verify(opts: &Options, which: Which) -> Result<Verdict, MeasureError> {
-    let fresh = measure(opts, which, "verifying")?;
+    let fresh = measure(opts, which, VERIFYING)?;
     let mut differences = Vec::new();
     let mut missing = Vec::new();
     for (&seed, record) in &fresh.records {
@@ -1041,6 +1085,10 @@ fn compare(bytes: &[u8], rel: &Path, id: &str, fresh: &Record) -> Vec<String> {
     out.into_iter().map(|d| format!("seed{seed}: {d}")).collect()
 }
 
+/// What `verify` measures for, on the progress display: it writes nothing, so a tree with
+/// uncommitted changes is measured too.
+const VERIFYING: &str = "verifying";
+
 /// A finished run: every seed ran, the code did not change meanwhile, and each seed's
 /// record is made. Nothing is written yet.
 struct Fresh {
@@ -1079,6 +1127,11 @@ fn measure(opts: &Options, which: Which, verb: &str) -> Result<Fresh, MeasureErr
         return Err(MeasureError::Ledger { line: p.line, message: p.message.clone() });
     }
     let machine = machine(&root, &inputs);
+    // Refused before the first seed runs: the gate would reject what the runs write. (A
+    // rerun that writes nothing, and a tree outside git, are measured as they are.)
+    if machine.dirty && !machine.changed.is_empty() && !opts.draft && verb != VERIFYING {
+        return Err(MeasureError::Dirty { id: chapter.id().to_string(), files: machine.changed });
+    }
 
     let mut progress = Progress::new();
     progress.line(&format!(

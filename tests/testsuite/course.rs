@@ -473,3 +473,91 @@ fn experiments_that_cannot_run_are_clear_errors() {
         assert!(message.contains(says), "{message}");
     }
 }
+
+#[test]
+fn stale_records_name_the_one_command_that_reruns_them_all() {
+    let tree = course_with_experiment();
+    assert_eq!(measure_experiment(&tree, &[]).code, 0);
+    assert_eq!(tree.render(&[]).code, 0);
+    let rel = format!("{COIN}/coin.py");
+    tree.edit(&rel, "Z95 = 1.959964", "Z95 = 1.96");
+    let (_, findings) = tree.findings();
+    let stale: Vec<&str> = findings
+        .iter()
+        .filter(|f| f["code"] == "stale-measurement")
+        .map(|f| f["message"].as_str().unwrap())
+        .collect();
+    assert!(!stale.is_empty(), "{findings:#?}");
+    for message in &stale {
+        assert!(message.contains("`cargo xtask measure py-coin --all`"), "{message}");
+    }
+    // That command reruns the chapter's seeds and its experiment: nothing is stale after.
+    let root = tree.root().to_str().unwrap().to_string();
+    let out = run(XTASK, &["measure", "py-coin", "--root", &root, "--all"], tree.root());
+    assert_eq!(out.code, 0, "{out:?}");
+    assert!(out.stdout.contains("measured/seed0.json"), "{out:?}");
+    assert!(out.stdout.contains("measured/many/seed0.json"), "{out:?}");
+    assert_eq!(tree.render(&[]).code, 0);
+    let (code, findings) = tree.findings();
+    assert_eq!(code, 0, "{findings:#?}");
+}
+
+#[test]
+fn measure_refuses_uncommitted_inputs_before_any_seed_runs_unless_it_is_a_draft() {
+    let tree = course();
+    git(&tree, &["init", "-q"]);
+    git(&tree, &["add", "-A"]);
+    git(&tree, &["commit", "-q", "-m", "course"]);
+    let records = format!("{COIN}/measured/seed0.json");
+    let before = tree.read(&records);
+    let rel = format!("{COIN}/coin.py");
+    tree.edit(&rel, "Z95 = 1.959964", "Z95 = 1.96");
+    let root = tree.root().to_str().unwrap().to_string();
+    let measure = |extra: &[&str]| {
+        let mut args = vec!["measure", "py-coin", "--root", root.as_str()];
+        args.extend_from_slice(extra);
+        run(XTASK, &args, tree.root())
+    };
+    let out = measure(&[]);
+    assert_eq!(out.code, 1, "{out:?}");
+    assert!(out.stderr.contains("uncommitted changes"), "{out:?}");
+    assert!(out.stderr.contains(&rel), "names the file: {out:?}");
+    assert!(out.stderr.contains("--draft"), "{out:?}");
+    assert!(!out.stderr.contains("measuring py-coin"), "no seed ran: {out:?}");
+    assert_eq!(tree.read(&records), before);
+
+    // A draft is measured, says so, and the gate reports it until measured from a commit.
+    let out = measure(&["--draft"]);
+    assert_eq!(out.code, 0, "{out:?}");
+    let record: serde_json::Value = serde_json::from_str(&tree.read(&records)).unwrap();
+    assert_eq!(record["provenance"]["dirty"], true, "{record}");
+    assert_eq!(tree.render(&[]).code, 1, "rendering refuses draft records");
+    let (code, findings) = tree.findings();
+    assert_eq!(code, 1, "{findings:#?}");
+    assert!(
+        findings.iter().any(|f| f["code"] == "record-invalid"
+            && f["message"].as_str().unwrap().contains("dirty: true")),
+        "{findings:#?}"
+    );
+}
+
+#[test]
+fn every_command_says_a_meta_yaml_is_broken_not_that_its_chapter_does_not_exist() {
+    let tree = course();
+    tree.edit(&format!("{COIN}/meta.yaml"), "title:", "titel:");
+    let root = tree.root().to_str().unwrap().to_string();
+    for args in [
+        vec!["measure", "py-coin", "--root", root.as_str()],
+        vec!["measure", "py-coin", "--root", root.as_str(), "--experiments"],
+        vec!["measure", "--root", root.as_str()],
+        vec!["render-chapter", "--root", root.as_str(), "py-coin"],
+        vec!["build-demo", "--root", root.as_str(), "py-coin"],
+        vec!["check", "--root", root.as_str()],
+    ] {
+        let out = run(XTASK, &args, tree.root());
+        assert_ne!(out.code, 0, "{args:?}: {out:?}");
+        let said = format!("{}{}", out.stdout, out.stderr);
+        assert!(said.contains(&format!("{COIN}/meta.yaml:")), "{args:?}: {said}");
+        assert!(said.contains("did you mean `title`?"), "{args:?}: {said}");
+    }
+}
