@@ -75,7 +75,8 @@ enum Command {
     },
     /// Scaffold a chapter in chapter/DIR (meta.yaml, prose, a Python artifact with one
     /// region, its chapter.lock) that renders and passes the gate at once; list it in
-    /// the last part of chapter/course.yaml when the course has parts.
+    /// the last part of chapter/course.yaml (or the part --part names) when the course
+    /// has parts.
     New {
         /// The directory under chapter/.
         dir: String,

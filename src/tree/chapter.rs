@@ -444,7 +444,10 @@ fn read_meta(text: &str) -> Result<Meta, Vec<MetaProblem>> {
         let set_aside = if message.starts_with("unknown field `") && !again(&problems) {
             problems.push(MetaProblem { line, column, message: did_you_mean(message) });
             set_aside_block(&mut lines, line)
-        } else if message.contains("invalid type: map, expected a string") && !again(&problems) {
+        } else if (message.contains("invalid type: map, expected a string")
+            || message.starts_with("mapping values are not allowed"))
+            && !again(&problems)
+        {
             let (hint, done) = quote_map(&mut lines, line, message);
             problems.push(MetaProblem { line, column, message: hint });
             done
@@ -487,7 +490,14 @@ fn set_aside_block(lines: &mut [String], line: usize) -> bool {
 /// the line to write (the text in double quotes), and whether the line was replaced by a
 /// quoted string so the rest of the file can be read.
 fn quote_map(lines: &mut [String], line: usize, message: &str) -> (String, bool) {
-    let field = message.split(": invalid type").next().unwrap_or("a value");
+    let field = match message.split_once(": invalid type") {
+        Some((field, _)) => field.to_string(),
+        // `title: Part 1: the start`: the key of the line.
+        None => {
+            let line = lines.get(line.wrapping_sub(1)).map_or("", |l| l.trim_start());
+            line.trim_start_matches("- ").split(':').next().unwrap_or("a value").to_string()
+        }
+    };
     let Some(written) = lines.get(line.wrapping_sub(1)).cloned() else {
         return (format!("{message}; a text holding `: ` must be quoted"), false);
     };
@@ -658,16 +668,24 @@ mod tests {
 
     #[test]
     fn every_unknown_key_and_every_string_read_as_a_map_at_once() {
-        let text = "id: x\ntitle: T\nartifact: a.py\nobjectives:\n  - Read the loop\n  - Explain why: it halves\n  - Say it: twice\nsubtitel: S\nphse: P\nsources:\n  - a.py\n";
+        let text = "id: x\ntitle: T\nartifact: a.py\nobjectives:\n  - Read the loop\n  - Explain why: it halves\n  - Say it: twice\nsubtitel: S\nphse: P\nsources:\n  - a.py\nsubtitle: Part 1: the start\n";
         let err = parse_meta(Path::new("m.yaml"), text.as_bytes()).unwrap_err();
         let ChapterError::Meta { problems, .. } = &err else { panic!("{err}") };
         let at = |needle: &str| text.lines().position(|l| l.contains(needle)).unwrap() + 1;
         let lines: Vec<usize> = problems.iter().map(|p| p.line).collect();
         assert_eq!(
             lines,
-            [at("Explain why"), at("Say it"), at("subtitel"), at("phse"), at("sources")],
+            [
+                at("Explain why"),
+                at("Say it"),
+                at("subtitel"),
+                at("phse"),
+                at("sources"),
+                at("Part 1")
+            ],
             "{err}"
         );
+        assert!(problems[5].message.contains(r#"`subtitle: "Part 1: the start"`"#), "{err}");
         assert!(problems[0].message.contains(r#"`- "Explain why: it halves"`"#), "{err}");
         assert!(problems[0].message.contains("objectives[1]"), "{err}");
         assert!(problems[2].message.contains("did you mean `subtitle`?"), "{err}");
@@ -678,7 +696,8 @@ mod tests {
             .replace("- Say it: twice", "- \"Say it: twice\"")
             .replace("subtitel", "subtitle")
             .replace("phse", "phase")
-            .replace("sources:\n  - a.py\n", "");
+            .replace("sources:\n  - a.py\n", "")
+            .replace("subtitle: Part 1: the start", "literals: []");
         let meta = parse_meta(Path::new("m.yaml"), fixed.as_bytes()).unwrap();
         assert_eq!(meta.objectives[1], "Explain why: it halves");
     }
