@@ -110,8 +110,12 @@ fn staleness(snap: &Snapshot) -> Vec<Finding> {
         let kind = MeasurementKind::CodeUnreadable { message: e.message };
         findings.push(Finding::in_chapter(id, e.path, e.line, kind));
     }
+    // An experiment's record (`measured/NAME/seed0.json`) among them: every finding names
+    // the one command that reruns the chapter and its experiments.
+    let experiments =
+        groups.values().flat_map(|g| &g.0).any(|r: &String| r.matches('/').count() > 1);
     for (changes, (records, path, line)) in groups {
-        let kind = MeasurementKind::StaleMeasurement { records, changes };
+        let kind = MeasurementKind::StaleMeasurement { records, changes, experiments };
         findings.push(Finding::in_chapter(id, path, line, kind));
     }
     findings

@@ -15,6 +15,9 @@ pub enum MeasurementKind {
         records: Vec<String>,
         /// What changed: files, regions, dependency versions, configuration.
         changes: Vec<String>,
+        /// Whether records of an experiment of the chapter are stale too (this finding's or
+        /// another's): the fix is then `measure ID --all`.
+        experiments: bool,
     },
     /// A file the chapter keeps next to its records (`keep:` in meta.yaml) is missing or
     /// differs from the sha256 its record holds.
@@ -66,10 +69,8 @@ impl Kind for MeasurementKind {
 
     fn message(&self, chapter: &str) -> String {
         match self {
-            MeasurementKind::StaleMeasurement { records, changes } => {
-                // An experiment's record (`measured/NAME/seed0.json`): rerun them all.
-                let experiments = records.iter().any(|r| r.matches('/').count() > 1);
-                let (command, what) = if experiments {
+            MeasurementKind::StaleMeasurement { records, changes, experiments } => {
+                let (command, what) = if *experiments {
                     (
                         format!("cargo xtask measure {chapter} --all"),
                         "the loop and every experiment",
