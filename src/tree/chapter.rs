@@ -514,8 +514,18 @@ fn quote_map(lines: &mut [String], line: usize, message: &str) -> (String, bool)
             _ => (String::new(), body),
         },
     };
-    let value = value.trim_end();
-    let quoted = serde_json::to_string(value).unwrap_or_else(|_| format!("\"{value}\""));
+    // Without a trailing comment; with the lines that continue it (indented deeper).
+    let mut value = value.split(" #").next().unwrap_or(value).trim_end().to_string();
+    for next in lines.iter_mut().skip(line) {
+        let deeper = next.len() - next.trim_start().len() > indent.len();
+        if next.trim().is_empty() || !deeper || next.trim_start().starts_with('#') {
+            break;
+        }
+        value.push(' ');
+        value.push_str(next.split(" #").next().unwrap_or("").trim());
+        next.clear();
+    }
+    let quoted = serde_json::to_string(&value).unwrap_or_else(|_| format!("\"{value}\""));
     let fixed = format!("{indent}{lead}{quoted}");
     let hint = format!(
         "`{field}` is text holding `: `, which YAML reads as a key and a value (a map); quote the whole text: `{}`",
@@ -668,7 +678,7 @@ mod tests {
 
     #[test]
     fn every_unknown_key_and_every_string_read_as_a_map_at_once() {
-        let text = "id: x\ntitle: T\nartifact: a.py\nobjectives:\n  - Read the loop\n  - Explain why: it halves\n  - Say it: twice\nsubtitel: S\nphse: P\nsources:\n  - a.py\nsubtitle: Part 1: the start\n";
+        let text = "id: x\ntitle: T\nartifact: a.py\nobjectives:\n  - Read the loop\n  - Explain why: it halves\n  - Say it: twice,\n    then once more  # a note\nsubtitel: S\nphse: P\nsources:\n  - a.py\nsubtitle: Part 1: the start\n";
         let err = parse_meta(Path::new("m.yaml"), text.as_bytes()).unwrap_err();
         let ChapterError::Meta { problems, .. } = &err else { panic!("{err}") };
         let at = |needle: &str| text.lines().position(|l| l.contains(needle)).unwrap() + 1;
@@ -688,12 +698,16 @@ mod tests {
         assert!(problems[5].message.contains(r#"`subtitle: "Part 1: the start"`"#), "{err}");
         assert!(problems[0].message.contains(r#"`- "Explain why: it halves"`"#), "{err}");
         assert!(problems[0].message.contains("objectives[1]"), "{err}");
+        assert!(problems[1].message.contains(r#"`- "Say it: twice, then once more"`"#), "{err}");
         assert!(problems[2].message.contains("did you mean `subtitle`?"), "{err}");
         assert!(problems[3].message.contains("did you mean `phase`?"), "{err}");
         // Written as the hints say, the file reads.
         let fixed = text
             .replace("- Explain why: it halves", "- \"Explain why: it halves\"")
-            .replace("- Say it: twice", "- \"Say it: twice\"")
+            .replace(
+                "- Say it: twice,\n    then once more  # a note",
+                "- \"Say it: twice, then once more\"",
+            )
             .replace("subtitel", "subtitle")
             .replace("phse", "phase")
             .replace("sources:\n  - a.py\n", "")
