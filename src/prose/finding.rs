@@ -123,7 +123,8 @@ impl Kind for ProseKind {
                 render_fix(chapter)
             ),
             ProseKind::HeadingH1 { text, title } => {
-                let fix = if text.trim() == title.trim() {
+                // `# 0.3: The title` repeats it too.
+                let fix = if text.to_lowercase().contains(&title.trim().to_lowercase()) {
                     "it repeats the title: delete the line".to_string()
                 } else {
                     format!("delete the line if it is the title (set `title:` in meta.yaml), or make it a section: `## {text}`")

@@ -76,7 +76,7 @@ fn an_unclosed_template_comment_is_reported_where_it_opens() {
 fn a_prose_h1_is_a_finding_that_says_what_to_do() {
     let tree = Tree::fixture("basic");
     let text = tree.read(PROSE);
-    tree.write(PROSE, format!("# A demo chapter\n\n{text}\n# Another top\n"));
+    tree.write(PROSE, format!("# 1.2: A demo chapter\n\n{text}\n# Another top\n"));
     let (code, findings) = tree.findings();
     assert_eq!(code, 1, "{findings:#?}");
     let h1: Vec<_> = findings.iter().filter(|f| f["code"] == "heading-h1").collect();
