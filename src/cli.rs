@@ -3,7 +3,19 @@
 //! not run), the gate's walk over every chapter ([`check`]), `new` ([`new`]) and `serve`
 //! ([`serve`]).
 
+/// `println!` in the words of the program that runs (see [`crate::diagnostics::spoken`]).
+macro_rules! say {
+    ($($t:tt)*) => { println!("{}", $crate::diagnostics::spoken(&format!($($t)*))) };
+}
+
+/// `eprintln!` in the words of the program that runs.
+macro_rules! say_err {
+    ($($t:tt)*) => { eprintln!("{}", $crate::diagnostics::spoken(&format!($($t)*))) };
+}
+
+pub mod app;
 pub mod check;
+pub mod init;
 pub mod new;
 pub mod serve;
 
@@ -77,7 +89,12 @@ pub enum Error {
 /// between `since` and the working tree, one per line (what CI re-verifies).
 pub fn changed(root_dir: Option<PathBuf>, since: &str) -> Result<ExitCode, Error> {
     let root = root(root_dir)?;
-    for chapter in crate::tree::load::load_all(&root)?.into_iter().filter_map(Result::ok) {
+    let (chapters, broken) = split(crate::tree::load::load_all(&root)?);
+    // A chapter that cannot be read cannot be compared: say why (the gate fails on it).
+    for finding in &broken {
+        say_err!("{finding}");
+    }
+    for chapter in chapters {
         // A chapter with records is measured whatever its meta.yaml says (the gate
         // reports one that cannot be measured again).
         let has_records =
@@ -100,7 +117,7 @@ pub fn changed(root_dir: Option<PathBuf>, since: &str) -> Result<ExitCode, Error
             return Err(Error::Git { rev: since.to_string(), message });
         }
         if !out.stdout.is_empty() {
-            println!("{}", chapter.id());
+            say!("{}", chapter.id());
         }
     }
     Ok(ExitCode::SUCCESS)
@@ -111,13 +128,22 @@ pub fn changed(root_dir: Option<PathBuf>, since: &str) -> Result<ExitCode, Error
 pub fn build_demo(root_dir: Option<PathBuf>, id: Option<String>) -> Result<ExitCode, Error> {
     let root = root(root_dir)?;
     let root = root.canonicalize().map_err(|_| ReadError::Root { path: root.clone() })?;
-    let chapters: Vec<_> =
-        crate::tree::load::load_all(&root)?.into_iter().filter_map(Result::ok).collect();
+    let (chapters, broken) = split(crate::tree::load::load_all(&root)?);
     let with_demo: Vec<_> = chapters
         .iter()
         .filter(|c| id.as_deref().is_none_or(|id| c.id() == id))
         .filter(|c| crate::measurement::demo::crate_dir(c).is_some())
         .collect();
+    if with_demo.is_empty() && !broken.is_empty() {
+        // The chapter asked for may be one that cannot be read: say why it cannot be.
+        for finding in &broken {
+            say_err!("{finding}");
+        }
+        return Err(Error::Demo(crate::measurement::demo::DemoError::NoDemo(format!(
+            "{} chapter(s) cannot be read (above); fix them, then run `cargo xtask build-demo` again",
+            broken.len()
+        ))));
+    }
     if with_demo.is_empty() {
         let which = id.map_or("No chapter".to_string(), |id| format!("Chapter `{id}`"));
         return Err(Error::Demo(crate::measurement::demo::DemoError::NoDemo(format!(
@@ -128,7 +154,7 @@ pub fn build_demo(root_dir: Option<PathBuf>, id: Option<String>) -> Result<ExitC
     for chapter in with_demo {
         let record = crate::measurement::demo::build(chapter).map_err(Error::Demo)?;
         let dir = chapter.dir.join(crate::measurement::demo::DEMO_DIR);
-        println!(
+        say!(
             "{}: wrote {}/{} ({} sources); commit {}/",
             chapter.id(),
             dir.display(),
@@ -138,6 +164,18 @@ pub fn build_demo(root_dir: Option<PathBuf>, id: Option<String>) -> Result<ExitC
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The chapters that loaded, and every problem of those that did not.
+fn split(loaded: Vec<Result<Chapter, Vec<Finding>>>) -> (Vec<Chapter>, Vec<Finding>) {
+    let (mut chapters, mut broken) = (Vec::new(), Vec::new());
+    for chapter in loaded {
+        match chapter {
+            Ok(chapter) => chapters.push(chapter),
+            Err(findings) => broken.extend(findings),
+        }
+    }
+    (chapters, broken)
 }
 
 /// The repository root: `root` if given, otherwise found from the current directory.
@@ -171,13 +209,13 @@ pub fn render(
         None => return Ok(ExitCode::from(1)),
     };
     for finding in &problems {
-        eprintln!("{finding}");
+        say_err!("{finding}");
     }
     if problems.is_empty() {
-        println!("rendered the course into {}", display(&out_dir));
+        say!("rendered the course into {}", display(&out_dir));
         Ok(ExitCode::SUCCESS)
     } else {
-        eprintln!(
+        say_err!(
             "{} problem(s); nothing was written for the chapters that have them: fix them, then run `cargo xtask render-chapter` again",
             problems.len()
         );
@@ -205,7 +243,7 @@ pub fn render_site(
         match chapter {
             Ok(chapter) => chapters.push(chapter),
             // A broken meta.yaml only matters when rendering everything.
-            Err(finding) if ids.is_empty() => problems.push(finding),
+            Err(findings) if ids.is_empty() => problems.extend(findings),
             Err(_) => {}
         }
     }
@@ -230,7 +268,7 @@ pub fn render_site(
         }
         // Warnings do not stop rendering; show them all the same.
         for warning in findings.iter().filter(|f| !f.is_error()) {
-            eprintln!("{warning}");
+            say_err!("{warning}");
         }
         let own: Vec<Finding> = course.findings_of(&outline.prose).cloned().collect();
         if own.iter().any(Finding::is_error) {
@@ -249,7 +287,7 @@ pub fn render_site(
     for (i, result) in results.into_iter().enumerate() {
         match result {
             Ok(done) => {
-                println!(
+                say!(
                     "rendered {}: {} ({} panels), {} ({} regions)",
                     todo[i].0.id(),
                     display(&done.index),
@@ -265,7 +303,7 @@ pub fn render_site(
     let course_problems: Vec<Finding> = course.course_findings().cloned().collect();
     if course_problems.is_empty() {
         let index = render::render_index(&ctx, &course).map_err(Error::Render)?;
-        println!("rendered the index: {}", display(&index));
+        say!("rendered the index: {}", display(&index));
     } else {
         problems.extend(course_problems);
     }
@@ -278,20 +316,20 @@ pub fn render_site(
 /// Whether every id of `ids` is a chapter's of `loaded`: an unknown id is an error, unless
 /// a chapter could not be read (it may be that one: its findings are printed, and false
 /// returned).
-fn ids_known(loaded: &[Result<Chapter, Finding>], ids: &[String]) -> Result<bool, Error> {
+fn ids_known(loaded: &[Result<Chapter, Vec<Finding>>], ids: &[String]) -> Result<bool, Error> {
     let known: Vec<String> =
         loaded.iter().filter_map(|c| c.as_ref().ok()).map(|c| c.id().to_string()).collect();
     let Some(id) = ids.iter().find(|id| !known.contains(id)) else { return Ok(true) };
     // A chapter whose meta.yaml is broken has no id: show why, not "no chapter".
-    let broken: Vec<&Finding> = loaded.iter().filter_map(|c| c.as_ref().err()).collect();
+    let broken: Vec<&Vec<Finding>> = loaded.iter().filter_map(|c| c.as_ref().err()).collect();
     if broken.is_empty() {
         let known = if known.is_empty() { "none".to_string() } else { known.join(", ") };
         return Err(Error::UnknownId { id: id.clone(), known });
     }
-    for finding in &broken {
-        eprintln!("{finding}");
+    for finding in broken.iter().copied().flatten() {
+        say_err!("{finding}");
     }
-    eprintln!(
+    say_err!(
         "no chapter has id `{id}`, and {} chapter(s) could not be read (above); fix them, then run `cargo xtask render-chapter {id}` again",
         broken.len()
     );
@@ -343,13 +381,13 @@ fn print_written(
     chapters: &[String],
 ) {
     for r in records {
-        println!("wrote {}", r.display());
+        say!("wrote {}", r.display());
     }
     for r in untouched {
-        println!("note: {} was not rerun; remove it or measure its seed too", r.display());
+        say!("note: {} was not rerun; remove it or measure its seed too", r.display());
     }
     for row in rows {
-        println!(
+        say!(
             "wrote {}: {} on {}: {} min (the longest seed), config {}…",
             crate::measurement::ledger::LEDGER_FILE,
             row.chapter,
@@ -358,7 +396,7 @@ fn print_written(
             row.config_hash.chars().take(10).collect::<String>()
         );
     }
-    println!(
+    say!(
         "now run `cargo xtask render-chapter {}` and commit measured/, {} and chapter.lock",
         chapters.join(" "),
         crate::measurement::ledger::LEDGER_FILE
@@ -407,6 +445,14 @@ pub enum MeasureMode {
         /// The experiment.
         name: String,
     },
+    /// `--all`: the chapter's own run (as [`MeasureMode::Record`]), then every experiment,
+    /// each for its own seeds.
+    All {
+        /// The chapter's run.
+        run: measure::Options,
+        /// `--tier`.
+        tier: Option<String>,
+    },
     /// `--experiments`: run every experiment, one after another, each for its own seeds.
     Experiments {
         /// The run of each.
@@ -431,7 +477,7 @@ pub fn measure(mode: MeasureMode) -> Result<ExitCode, Error> {
             let manifest =
                 measure::record_as_shard(&run, &measure::Tier::here(tier.as_deref())?, &dir)?;
             let seeds: Vec<String> = manifest.seeds.keys().map(u64::to_string).collect();
-            println!(
+            say!(
                 "wrote shard {}: {} seed(s) {} on tier {}; merge it with `cargo xtask measure --merge DIR...`",
                 dir.display(),
                 manifest.chapter,
@@ -450,6 +496,11 @@ pub fn measure(mode: MeasureMode) -> Result<ExitCode, Error> {
             Ok(print_verdict(measure::verify(&run, measure::Which::Experiment(&name))?))
         }
         MeasureMode::Experiments { run } => measure_experiments(&run),
+        MeasureMode::All { run, tier } => {
+            let written = measure::record(&run, &measure::Tier::here(tier.as_deref())?)?;
+            print_written(&written.records, &written.untouched, &written.rows, &written.chapters);
+            measure_experiments(&measure::Options { seeds: Vec::new(), ..run })
+        }
         MeasureMode::Merge(opts) => merge(&opts),
         MeasureMode::Matrix(opts) => list_matrix(&opts),
     }
@@ -463,7 +514,7 @@ fn verify_all(run: &measure::Options, tier: Option<&str>) -> Result<ExitCode, Er
     let mut code = print_verdict(measure::verify(run, measure::Which::Chapter)?);
     let own_seeds = measure::Options { seeds: Vec::new(), ..run.clone() };
     for name in names {
-        println!("experiment {name}:");
+        say!("experiment {name}:");
         let verdict = measure::verify(&own_seeds, measure::Which::Experiment(&name))?;
         if print_verdict(verdict) != ExitCode::SUCCESS {
             code = ExitCode::from(1);
@@ -477,10 +528,10 @@ fn verify_all(run: &measure::Options, tier: Option<&str>) -> Result<ExitCode, Er
 fn measure_experiments(run: &measure::Options) -> Result<ExitCode, Error> {
     let names = measure::experiments(&run.root, run.chapter.as_deref())?;
     if names.is_empty() {
-        println!("the chapter declares no experiments: nothing to measure");
+        say!("the chapter declares no experiments: nothing to measure");
     }
     for name in names {
-        println!("experiment {name}:");
+        say!("experiment {name}:");
         let written = measure::experiment(run, &name)?;
         print_written(&written.records, &written.untouched, &written.rows, &written.chapters);
     }
@@ -491,20 +542,20 @@ fn measure_experiments(run: &measure::Options) -> Result<ExitCode, Error> {
 fn print_verdict(verdict: measure::Verdict) -> ExitCode {
     let (differences, missing) = match verdict {
         measure::Verdict::Verified { records } => {
-            println!("verified {records} record(s): every field equals the committed record");
+            say!("verified {records} record(s): every field equals the committed record");
             return ExitCode::SUCCESS;
         }
         measure::Verdict::Differs { differences, missing } => (differences, missing),
     };
     for d in &differences {
-        println!("{d}");
+        say!("{d}");
     }
     if missing.len() == differences.len() {
-        println!(
+        say!(
             "nothing to compare with: run `cargo xtask measure` without --verify to write the records first"
         );
     } else {
-        println!(
+        say!(
             "{} difference(s) from the committed records; the loop is not reproducing them: find out why before committing new numbers",
             differences.len() - missing.len()
         );
@@ -516,7 +567,7 @@ fn print_verdict(verdict: measure::Verdict) -> ExitCode {
 /// shards are broken or disagree (nothing is written then).
 fn merge(opts: &shard::MergeOptions) -> Result<ExitCode, Error> {
     let merged = shard::merge(opts).map_err(measure::MeasureError::from)?;
-    println!("merged {} shard(s)", opts.shards.len());
+    say!("merged {} shard(s)", opts.shards.len());
     print_written(&merged.records, &merged.untouched, &merged.rows, &merged.chapters);
     Ok(ExitCode::SUCCESS)
 }
@@ -540,16 +591,16 @@ pub fn new_chapter(
     opts.root = root(root_dir)?;
     let created = crate::cli::new::new_chapter(&opts)?;
     for file in &created.files {
-        println!("wrote {}", file.display());
+        say!("wrote {}", file.display());
     }
-    if created.listed {
-        println!(
-            "listed `{}` in the last part of {}",
+    if let Some(part) = &created.listed {
+        say!(
+            "listed `{}` in the part `{part}` of {}",
             created.id,
             crate::tree::course::COURSE_FILE
         );
     }
-    println!(
+    say!(
         "now edit the chapter's prose and main.py, then run `cargo xtask render-chapter {}` and `cargo xtask check`",
         created.id
     );
@@ -569,15 +620,15 @@ pub fn fail(e: &Error) -> ExitCode {
             }
         }
         Error::Measure(m) => {
-            eprintln!("error: {m}");
+            say_err!("error: {m}");
             ExitCode::from(m.exit_code())
         }
         Error::Matrix(m) => {
-            eprintln!("error: {m}");
+            say_err!("error: {m}");
             ExitCode::from(m.exit_code())
         }
         other => {
-            eprintln!("error: {other}");
+            say_err!("error: {other}");
             ExitCode::from(2)
         }
     }

@@ -77,11 +77,14 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
     for loaded in crate::tree::load::load_all(root)? {
         match loaded {
             Ok(ch) => chapters.push(ch),
-            Err(finding) => {
-                let dir =
-                    finding.path.parent().map(|p| p.display().to_string()).unwrap_or_default();
+            Err(findings) => {
+                let dir = findings
+                    .first()
+                    .and_then(|f| f.path.parent())
+                    .map(|p| p.display().to_string())
+                    .unwrap_or_default();
                 report.chapters.push(dir);
-                report.findings.push(finding);
+                report.findings.extend(findings);
             }
         }
     }
@@ -214,13 +217,14 @@ impl Report {
             0 => String::new(),
             w => format!(" and {w} warning(s)"),
         };
-        match self.errors() {
+        let summary = match self.errors() {
             0 if warnings.is_empty() => format!("checked {chapters}: no drift"),
             0 => format!("checked {chapters}: no drift{warnings} (warnings do not fail the gate)"),
             k => format!(
                 "checked {chapters}: {k} finding(s){warnings}; fix them, then run `cargo xtask check` again"
             ),
-        }
+        };
+        crate::diagnostics::spoken(&summary).into_owned()
     }
 }
 

@@ -15,6 +15,9 @@ pub enum MeasurementKind {
         records: Vec<String>,
         /// What changed: files, regions, dependency versions, configuration.
         changes: Vec<String>,
+        /// Whether records of an experiment of the chapter are stale too (this finding's or
+        /// another's): the fix is then `measure ID --all`.
+        experiments: bool,
     },
     /// A file the chapter keeps next to its records (`keep:` in meta.yaml) is missing or
     /// differs from the sha256 its record holds.
@@ -89,14 +92,24 @@ impl Kind for MeasurementKind {
 
     fn message(&self, chapter: &str) -> String {
         match self {
-            MeasurementKind::StaleMeasurement { records, changes } => format!(
-                "{} {} measured on other code than the chapter has now: {}; rerun the loop with \
-                 `cargo xtask measure {chapter}`, then run `cargo xtask render-chapter {chapter}` \
-                 and commit measured/, chapter/wallclock.csv and chapter.lock",
-                records.join(", "),
-                if records.len() == 1 { "was" } else { "were" },
-                first_of(changes, 12)
-            ),
+            MeasurementKind::StaleMeasurement { records, changes, experiments } => {
+                let (command, what) = if *experiments {
+                    (
+                        format!("cargo xtask measure {chapter} --all"),
+                        "the loop and every experiment",
+                    )
+                } else {
+                    (format!("cargo xtask measure {chapter}"), "the loop")
+                };
+                format!(
+                    "{} {} measured on other code than the chapter has now: {}; rerun {what} with \
+                     `{command}`, then run `cargo xtask render-chapter {chapter}` \
+                     and commit measured/, chapter/wallclock.csv and chapter.lock",
+                    records.join(", "),
+                    if records.len() == 1 { "was" } else { "were" },
+                    first_of(changes, 12)
+                )
+            }
             MeasurementKind::KeptFileChanged { file, record, what } => format!(
                 "{file} {what} {record}; files a run keeps are \
                  written only by `cargo xtask measure {chapter}`: rerun it and commit measured/, \

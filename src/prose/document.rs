@@ -132,6 +132,9 @@ pub struct Prose {
     pub near_misses: Vec<NearMiss>,
     /// Every link and image, in source order (not e-mail autolinks).
     pub links: Vec<SourceLink>,
+    /// Every `# ` heading (level 1, which only the page's title may be): its line and its
+    /// text as written.
+    pub h1: Vec<(usize, String)>,
     /// Every `$...$` and `$$...$$` formula, in source order.
     pub formulas: Vec<Formula>,
 }
@@ -342,6 +345,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
     let mut near_misses = Vec::new();
     let mut near_lines = Locator::new(source);
     let (mut links, mut formulas, mut link_lines) = (Vec::new(), Vec::new(), Locator::new(source));
+    let mut h1 = Vec::new();
     for (event, range) in Parser::new_ext(source, options()).into_offset_iter() {
         match &event {
             Event::Start(Tag::Link { link_type, dest_url, .. })
@@ -361,6 +365,16 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
             _ => {}
         }
         match event {
+            // `## Results {#results}`: the heading's id, which the tera pass must not read
+            // as a template comment.
+            Event::Start(Tag::Heading { level, .. }) => {
+                protected.extend(heading_attributes(source, range.clone()));
+                if level == pulldown_cmark::HeadingLevel::H1 {
+                    let first = source[range.clone()].lines().next().unwrap_or("");
+                    let text = first.trim().trim_matches('#').trim().to_string();
+                    h1.push((link_lines.locate(range.start).0, text));
+                }
+            }
             Event::Start(Tag::CodeBlock(kind)) => {
                 protected.push(range.clone());
                 in_code = true;
@@ -429,10 +443,27 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
         text: text_ranges,
         near_misses,
         links,
+        h1,
         formulas,
     };
     prose.check_nesting()?;
     Ok(prose)
+}
+
+/// The byte range of a heading's attribute block (`{#id}`, `{#id .class}`) at the end of
+/// the first line of the heading at `range`, as pulldown-cmark reads it (a trailing tera
+/// comment `{# ... #}` is not one).
+fn heading_attributes(source: &str, range: Range<usize>) -> Option<Range<usize>> {
+    let text = &source[range.clone()];
+    let line = text.split('\n').next().unwrap_or(text).trim_end_matches('\r');
+    let line = line.trim_end().trim_end_matches('#').trim_end();
+    let open = line.rfind('{')?;
+    let block = &line[open..];
+    let inner = block.strip_prefix('{')?.strip_suffix('}')?;
+    if !inner.trim_start().starts_with(['#', '.']) || inner.ends_with('#') || inner.contains('{') {
+        return None;
+    }
+    Some(range.start + open..range.start + open + block.len())
 }
 
 /// Tags that open a block, and the tags that close one.
@@ -664,6 +695,15 @@ impl Prose {
 
         let rendered = tera.render_str(&template, context).map_err(|e| {
             let message = error_chain(&e);
+            // Tera reports an expression left open at the end of the file: point at its start.
+            if message.starts_with("Failed to parse") {
+                if let Some((line, open, close)) = self.unclosed() {
+                    let message = format!(
+                        "`{open}` opens a template expression that is never closed with `{close}`; close it, or write `{{% raw %}}{open}{{% endraw %}}` to show it as text"
+                    );
+                    return RenderError::Prose { line, message };
+                }
+            }
             let line = tera_line(&message)
                 .or_else(|| self.line_of_named(&template, &message))
                 .unwrap_or(1);
@@ -720,6 +760,38 @@ impl Prose {
             at = end;
         }
         out
+    }
+
+    /// The first template expression outside code that opens and never closes: its line,
+    /// its opening and the closing it lacks.
+    fn unclosed(&self) -> Option<(usize, &'static str, &'static str)> {
+        let src = self.source.as_str();
+        let mut at = 0;
+        let mut protected = self.protected.iter().peekable();
+        while let Some(found) = src[at..].find('{') {
+            let open = at + found;
+            while protected.peek().is_some_and(|r| r.end <= open) {
+                protected.next();
+            }
+            if let Some(r) = protected.peek().filter(|r| r.start <= open) {
+                at = r.end;
+                continue;
+            }
+            let (opening, close) = match src[open..].get(..2) {
+                Some("{{") => ("{{", "}}"),
+                Some("{%") => ("{%", "%}"),
+                Some("{#") => ("{#", "#}"),
+                _ => {
+                    at = open + 1;
+                    continue;
+                }
+            };
+            match find_close(src, open + 2, close) {
+                Some(end) => at = end,
+                None => return Some((line_of(src.as_bytes(), open), opening, close)),
+            }
+        }
+        None
     }
 
     /// For a render-time error such as "Variable `meta.x` not found", the line of the

@@ -4,10 +4,12 @@
 
 mod support;
 
+mod authoring;
 mod cli;
 mod compiled;
 mod course;
 mod gate;
+mod installed;
 mod layers;
 mod measure;
 mod measured;
