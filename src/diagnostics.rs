@@ -177,9 +177,8 @@ impl fmt::Display for Finding {
 
 /// `findings` in the order the tool reports them: by file, line, code and message.
 pub fn sort(findings: &mut [Finding]) {
-    findings.sort_by(|a, b| {
-        (&a.path, a.line, a.code(), a.message()).cmp(&(&b.path, b.line, b.code(), b.message()))
-    });
+    // Each message is made once, not once per comparison.
+    findings.sort_by_cached_key(|f| (f.path.clone(), f.line, f.code(), f.message()));
 }
 
 /// The first `n` of `items`, joined with `; `, and how many more there are.

@@ -92,14 +92,16 @@ fn typed_numbers(
         literals.extend(numbers::lit_prints(text));
     }
     let mut used: BTreeSet<String> = BTreeSet::new();
-    let mut judge = |t: &numbers::Typed, quantities: &[crate::prose::quantity::Quantity]| {
+    let measured = numbers::Quantities::new(&data.quantities);
+    let unmeasured = numbers::Quantities::new(&[]);
+    let mut judge = |t: &numbers::Typed, quantities: &numbers::Quantities| {
         if numbers::is_declared(t, declared) {
             used.insert(t.text.trim().to_string());
         }
-        numbers::judge(t, quantities, &literals)
+        numbers::judge_in(t, quantities, &literals)
     };
     let mut found: Vec<(PathBuf, usize, Option<usize>, Found, String)> = Vec::new();
-    let source_lines: Vec<&str> = prose.source.lines().collect();
+    let mut source = SourceIndex::new(&prose.source);
     if let Some(marked) = &snap.marked {
         // The numbers of the prints that did not move with the records are read as typed.
         let (marked, mut printed) = snap
@@ -110,22 +112,20 @@ fn typed_numbers(
         for (text, line) in numbers::markdown_texts(&marked) {
             let masked = numbers::mask(&text, &mut depth);
             for t in numbers::scan(&masked) {
+                // The numbers a print wrote come in order: the next few are the candidates.
                 let from_print =
-                    printed.iter().position(|(token, _)| t.text.contains(token.as_str()));
+                    printed.iter().take(16).position(|(token, _)| t.text.contains(token.as_str()));
                 let from_print =
                     from_print.map(|at| printed.drain(..=at).next_back().map_or(line, |p| p.1));
-                if let Some(f) = judge(&t, &data.quantities) {
+                if let Some(f) = judge(&t, &measured) {
                     // The expanded text can have fewer lines than the source (`-%}`
                     // trims newlines): the source line is the first from there on that
                     // shows the number as typed. A number a print wrote is at the print.
                     let (line, column) = match from_print {
                         Some(line) => (line, None),
-                        None => source_lines
-                            .iter()
-                            .enumerate()
-                            .skip(line.saturating_sub(1))
-                            .find_map(|(i, l)| l.find(&t.text).map(|c| (i + 1, Some(c + 1))))
-                            .unwrap_or((line, None)),
+                        None => source
+                            .find(&t.text, line)
+                            .map_or((line, None), |(line, column)| (line, Some(column))),
                     };
                     found.push((prose.path.clone(), line, column, f, "in the prose".to_string()));
                 }
@@ -146,11 +146,12 @@ fn typed_numbers(
         for piece in numbers::html_texts(&html) {
             let masked = numbers::mask(&piece, &mut depth);
             for t in numbers::scan(&masked) {
+                // The numbers a print wrote come in order: the next few are the candidates.
                 let from_print =
-                    printed.iter().position(|(token, _)| t.text.contains(token.as_str()));
+                    printed.iter().take(16).position(|(token, _)| t.text.contains(token.as_str()));
                 let from_print =
                     from_print.and_then(|at| printed.drain(..=at).next_back().map(|p| p.1));
-                if let Some(f) = judge(&t, &data.quantities) {
+                if let Some(f) = judge(&t, &measured) {
                     let line = from_print.unwrap_or_else(|| {
                         text.lines().position(|l| l.contains(&t.text)).map_or(1, |i| i + 1)
                     });
@@ -181,7 +182,7 @@ fn typed_numbers(
     for (key, text) in strings {
         for t in numbers::scan(&text) {
             // meta.yaml cannot hold a binding: a number there is declared or not.
-            if let Some(f) = judge(&t, &[]) {
+            if let Some(f) = judge(&t, &unmeasured) {
                 let line =
                     line_showing(meta_text, &t.text).unwrap_or_else(|| snap.chapter.meta_line(key));
                 found.push((
@@ -201,7 +202,7 @@ fn typed_numbers(
         json_texts(&value, &mut values);
         for value in values {
             for t in numbers::scan(&value) {
-                if let Some(f) = judge(&t, &[]) {
+                if let Some(f) = judge(&t, &unmeasured) {
                     let line = line_showing(&text, &t.text).unwrap_or(1);
                     let place = format!("in the data file `{written}`, which a section loads");
                     found.push((snap.chapter.dir.join(&written), line, None, f, place));
@@ -261,6 +262,46 @@ fn typed_numbers(
         findings.push(finding.at_column(column));
     }
     findings
+}
+
+/// Where a text shows in the prose's source, from a line on: each distinct text is
+/// searched for once (its offsets kept), and at most [`SourceIndex::SEARCHES`] distinct
+/// texts are, so a page of many numbers is located in linear time.
+struct SourceIndex<'a> {
+    source: &'a str,
+    /// The byte offset of each line's start.
+    starts: Vec<usize>,
+    /// Text → the offsets where it shows.
+    seen: std::collections::HashMap<String, Vec<usize>>,
+}
+
+impl<'a> SourceIndex<'a> {
+    const SEARCHES: usize = 256;
+
+    fn new(source: &'a str) -> Self {
+        let starts =
+            std::iter::once(0).chain(source.match_indices('\n').map(|(i, _)| i + 1)).collect();
+        SourceIndex { source, starts, seen: Default::default() }
+    }
+
+    /// The 1-based line and column (in characters) of the first place at or after line
+    /// `from` that shows `text`.
+    fn find(&mut self, text: &str, from: usize) -> Option<(usize, usize)> {
+        if !self.seen.contains_key(text) {
+            if self.seen.len() >= Self::SEARCHES {
+                return None;
+            }
+            let offsets = self.source.match_indices(text).map(|(i, _)| i).collect();
+            self.seen.insert(text.to_string(), offsets);
+        }
+        let offsets = &self.seen[text];
+        let start = self.starts.get(from.saturating_sub(1)).copied().unwrap_or(0);
+        let at = offsets[offsets.partition_point(|&o| o < start)..].first().copied()?;
+        let line = self.starts.partition_point(|&s| s <= at);
+        let line_start = self.starts[line - 1];
+        let column = self.source[line_start..at].chars().count() + 1;
+        Some((line, column))
+    }
 }
 
 /// Every scalar of a YAML value as text (numbers as YAML writes them), in order.

@@ -40,6 +40,10 @@ use crate::tree::region::{self, RegionErrorKind, Regions};
 /// What `cargo xtask measure` is called as, for messages and the page.
 pub const MEASURE_COMMAND: &str = "cargo xtask measure";
 
+/// The most template expressions one chapter's prose may hold (a real chapter has a few
+/// hundred).
+pub const MAX_EXPRESSIONS: usize = 4_000;
+
 /// One file the chapter shows, with its regions: read and parsed once for every check.
 #[derive(Debug, Clone)]
 pub struct SourceFile {
@@ -277,6 +281,19 @@ impl Snapshot {
 
     /// The chapter's templates, and the prose and its sections through them.
     fn expand_through_templates(&mut self, prose: Prose) -> Result<(), ReadError> {
+        // Bounded by construction: a page of more expressions than any chapter needs is a
+        // finding, not minutes of evaluation.
+        let expressions = prose.expressions();
+        if let Some(past) = expressions.get(MAX_EXPRESSIONS) {
+            let message = format!(
+                "the prose has {} template expressions, more than the {MAX_EXPRESSIONS} the gate evaluates on one page; split the chapter, or loop over the data instead of writing one expression per value",
+                expressions.len()
+            );
+            let kind = ProseKind::Prose(ProseErrorKind::Template { message });
+            self.push(prose.path.clone(), past.line, kind);
+            self.prose = Some(prose);
+            return Ok(());
+        }
         let made = Templates::load(&self.chapter).and_then(|templates| {
             let (tera, loaded) = shortcodes::tera(&self.chapter, &templates)?;
             Ok((templates, tera, loaded))

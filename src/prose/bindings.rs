@@ -850,15 +850,43 @@ pub fn names_anything(expr: &str) -> bool {
     !identifiers(expr).is_empty()
 }
 
+/// Evaluate the `set` tag `inner` (`set NAME = EXPR`) in `context` and bind NAME there;
+/// false when it does not evaluate (its value is then not bound).
+fn set_into(tera: &mut tera::Tera, inner: &str, context: &mut tera::Context) -> bool {
+    let rest = inner.strip_prefix("set_global ").or_else(|| inner.strip_prefix("set "));
+    let Some((name, value)) = rest.and_then(|r| r.split_once('=')) else { return false };
+    let name = name.trim();
+    if !name.chars().all(|c| c.is_alphanumeric() || c == '_') || name.is_empty() {
+        return false;
+    }
+    // Tera reads a filter chain only at the end of an expression: the value is set
+    // first, then printed as JSON.
+    let probe = format!(
+        "{{% set chapterkit_value = {} %}}{{{{ chapterkit_value | json_encode() | safe }}}}",
+        value.trim()
+    );
+    let Ok(json) = tera.render_str(&probe, context) else { return false };
+    match serde_json::from_str::<Value>(&json) {
+        Ok(value) => {
+            context.insert(name, &value);
+            true
+        }
+        Err(_) => false,
+    }
+}
+
 /// Render `prose` with `data`: the expanded markdown, each print's output between
 /// [`prose::BOUND_OPEN`] and [`prose::BOUND_CLOSE`], when every expression renders, and
 /// every problem found. Each `{{ ... }}` is first evaluated on its own, so each problem
 /// carries its expression's line; then the whole prose is rendered (blocks included).
 pub fn expand(prose: &Prose, data: &Data, tera: &mut tera::Tera) -> (Option<String>, Vec<Located>) {
     let mut problems = misuses(prose);
-    // The `set`s at the top level before an expression are evaluated with it, so a name
-    // the prose sets once has its value in every later expression.
-    let mut sets = String::new();
+    // The `set`s at the top level before an expression hold for it, so a name the prose
+    // sets once has its value in every later expression: each is evaluated once, in
+    // order, into the context the later expressions see (not re-run before each, which
+    // would make a page of many sets quadratic).
+    let mut context = data.context.clone();
+    let (mut sets, mut exact) = (String::new(), true);
     let mut depth = 0usize;
     for expr in prose.expressions() {
         let text = &prose.source[expr.span.clone()];
@@ -867,7 +895,10 @@ pub fn expand(prose: &Prose, data: &Data, tera: &mut tera::Tera) -> (Option<Stri
             match word {
                 "for" | "if" | "macro" | "block" | "filter" | "raw" => depth += 1,
                 w if w.starts_with("end") => depth = depth.saturating_sub(1),
-                "set" | "set_global" if depth == 0 => sets.push_str(text),
+                "set" | "set_global" if depth == 0 => {
+                    sets.push_str(text);
+                    exact &= set_into(tera, &expr.inner, &mut context);
+                }
                 _ => {}
             }
             continue;
@@ -875,7 +906,14 @@ pub fn expand(prose: &Prose, data: &Data, tera: &mut tera::Tera) -> (Option<Stri
         if expr.kind != ExpressionKind::Print {
             continue;
         }
-        if let Err(e) = tera.render_str(&format!("{sets}{text}"), &data.context) {
+        // A `set` that could not be evaluated alone: the sets are run before the
+        // expression again, as they stand.
+        let rendered = if exact {
+            tera.render_str(text, &context)
+        } else {
+            tera.render_str(&format!("{sets}{text}"), &data.context)
+        };
+        if let Err(e) = rendered {
             if let Some(problem) = classify(&e, &expr.inner, data) {
                 problems.push(Located { line: expr.line, column: Some(expr.column), problem });
             }

@@ -630,6 +630,12 @@ impl Prose {
         tera: &mut tera::Tera,
         context: &tera::Context,
     ) -> Result<String, RenderError> {
+        self.marked_template()?.render_with(tera, context)
+    }
+
+    /// The prose as the tera template [`Prose::render_marked`] renders: with its marks,
+    /// and its code taken out. Made once, it can be rendered many times.
+    pub fn marked_template(&self) -> Result<MarkedTemplate<'_>, RenderError> {
         let error = |line: usize, message: String| RenderError::Prose { line, message };
         if let Some(at) = self.source.find(|c| RESERVED.contains(&c)) {
             return Err(error(
@@ -692,24 +698,58 @@ impl Prose {
             at = range.end;
         }
         push(&mut template, at, src.len());
+        let mut originals: Vec<String> = originals.into_iter().map(str::to_string).collect();
+        let template = protect_text(&template, &mut originals);
+        Ok(MarkedTemplate { prose: self, template, originals })
+    }
+}
 
-        let rendered = tera.render_str(&template, context).map_err(|e| {
-            let message = error_chain(&e);
-            // Tera reports an expression left open at the end of the file: point at its start.
-            if message.starts_with("Failed to parse") {
-                if let Some((line, open, close)) = self.unclosed() {
-                    let message = format!(
-                        "`{open}` opens a template expression that is never closed with `{close}`; close it, or write `{{% raw %}}{open}{{% endraw %}}` to show it as text"
-                    );
-                    return RenderError::Prose { line, message };
-                }
+/// A prose made into its marked tera template ([`Prose::marked_template`]).
+pub struct MarkedTemplate<'a> {
+    prose: &'a Prose,
+    /// The template's text.
+    pub template: String,
+    originals: Vec<String>,
+}
+
+impl MarkedTemplate<'_> {
+    /// Render it with `context`, the template given to tera as text.
+    pub fn render_with(
+        &self,
+        tera: &mut tera::Tera,
+        context: &tera::Context,
+    ) -> Result<String, RenderError> {
+        let rendered = tera.render_str(&self.template, context).map_err(|e| self.error(e))?;
+        Ok(restore(&rendered, &self.originals))
+    }
+
+    /// Render it with `context`, from the template `name` that `tera` already holds
+    /// (this template added under that name: parsed once for many renderings).
+    pub fn render_named(
+        &self,
+        tera: &tera::Tera,
+        name: &str,
+        context: &tera::Context,
+    ) -> Result<String, RenderError> {
+        let rendered = tera.render(name, context).map_err(|e| self.error(e))?;
+        Ok(restore(&rendered, &self.originals))
+    }
+
+    fn error(&self, e: tera::Error) -> RenderError {
+        let message = error_chain(&e);
+        // Tera reports an expression left open at the end of the file: point at its start.
+        if message.starts_with("Failed to parse") {
+            if let Some((line, open, close)) = self.prose.unclosed() {
+                let message = format!(
+                    "`{open}` opens a template expression that is never closed with `{close}`; close it, or write `{{% raw %}}{open}{{% endraw %}}` to show it as text"
+                );
+                return RenderError::Prose { line, message };
             }
-            let line = tera_line(&message)
-                .or_else(|| self.line_of_named(&template, &message))
-                .unwrap_or(1);
-            RenderError::Render { line, error: e }
-        })?;
-        Ok(restore(&rendered, &originals))
+        }
+        let line = tera_line(&message)
+            .or_else(|| self.prose.line_of_named(&self.template, &message))
+            .unwrap_or(1);
+        RenderError::Render { line, error: e }
     }
 }
 
@@ -817,7 +857,81 @@ impl Prose {
 
 /// `rendered` with every protection token put back to its original text, in one pass (a
 /// token may appear any number of times: a loop repeats it, a false `if` drops it).
-fn restore(rendered: &str, originals: &[&str]) -> String {
+/// `template` with every long run of plain text between its expressions replaced by a
+/// token, as code is ([`PROTECTED`], its newlines kept so tera's line numbers stay the
+/// file's, its leading and trailing whitespace left for `{{-` and `-}}` to trim): tera then
+/// parses the expressions, not the prose around them, and a page of a megabyte renders
+/// as fast as its expressions do. The runs are appended to `originals`.
+fn protect_text(template: &str, originals: &mut Vec<String>) -> String {
+    const LONG: usize = 64;
+    let mut out = String::with_capacity(template.len() / 2);
+    let protect = |chunk: &str, out: &mut String, originals: &mut Vec<String>| {
+        let core = chunk.trim();
+        if core.len() < LONG || core.contains([PROTECTED.open, PROTECTED.close]) {
+            out.push_str(chunk);
+            return;
+        }
+        let lead = chunk.len() - chunk.trim_start().len();
+        out.push_str(&chunk[..lead]);
+        out.push(PROTECTED.open);
+        out.push_str(&originals.len().to_string());
+        out.push(PROTECTED.close);
+        out.extend(std::iter::repeat_n('\n', core.matches('\n').count()));
+        out.push_str(&chunk[lead + core.len()..]);
+        originals.push(core.to_string());
+    };
+    let mut at = 0;
+    let mut raw = false;
+    while let Some(found) = template[at..].find('{').map(|f| f + at) {
+        let close = match template.get(found..found + 2) {
+            Some("{{") => "}}",
+            Some("{%") => "%}",
+            Some("{#") => "#}",
+            _ => {
+                // A lone brace is text: the run goes on to the next expression.
+                let rest = &template[found + 1..];
+                let next_expr = ["{{", "{%", "{#"].iter().filter_map(|d| rest.find(d)).min();
+                let end = next_expr.map_or(template.len(), |n| n + found + 1);
+                if raw {
+                    out.push_str(&template[at..end]);
+                } else {
+                    protect(&template[at..end], &mut out, originals);
+                }
+                at = end;
+                continue;
+            }
+        };
+        if raw {
+            out.push_str(&template[at..found]);
+        } else {
+            protect(&template[at..found], &mut out, originals);
+        }
+        let Some(close_at) = template[found + 2..].find(close).map(|e| found + 2 + e) else {
+            // An expression never closed: tera reports it; the rest stays as it is.
+            out.push_str(&template[found..]);
+            at = template.len();
+            break;
+        };
+        let end = close_at + 2;
+        let inner = template[found + 2..close_at].trim_matches('-').trim();
+        let word = inner.split_whitespace().next().unwrap_or("");
+        if close == "%}" && word == "raw" {
+            raw = true;
+        } else if close == "%}" && word == "endraw" {
+            raw = false;
+        }
+        out.push_str(&template[found..end]);
+        at = end;
+    }
+    if raw {
+        out.push_str(&template[at..]);
+    } else {
+        protect(&template[at..], &mut out, originals);
+    }
+    out
+}
+
+fn restore(rendered: &str, originals: &[String]) -> String {
     let mut out = String::with_capacity(rendered.len());
     let mut rest = rendered;
     while let Some(open) = rest.find(PROTECTED.open) {

@@ -17,6 +17,8 @@
 //!
 //! Entry points: [`scan`], [`markdown_texts`], [`html_texts`], [`mask`].
 
+use std::collections::HashMap;
+
 use crate::prose::html::{attribute, decode_entities};
 use crate::prose::markers::{BOUND, PRINTED};
 use crate::prose::quantity::{fixed, Quantity, QuantityValue};
@@ -674,15 +676,68 @@ impl<'a> Scanner<'a> {
     }
 }
 
+/// A chapter's measured quantities, indexed by the text each prints at a precision as
+/// the typed numbers ask for them: finding what a typed number equals is a lookup, not a
+/// pass over every quantity (a page of many numbers over records of many values stays
+/// linear).
+pub struct Quantities<'a> {
+    all: &'a [Quantity],
+    /// (form, digits) → printed text → the quantities' indices, in order.
+    index: std::cell::RefCell<HashMap<(u8, usize), Printed>>,
+}
+
+/// Printed text → the indices of the quantities that print it.
+type Printed = HashMap<String, Vec<usize>>;
+
+impl<'a> Quantities<'a> {
+    /// The index over `all` (built as it is asked).
+    pub fn new(all: &'a [Quantity]) -> Self {
+        Quantities { all, index: Default::default() }
+    }
+
+    /// The indices of the quantities that print as `form` does.
+    fn candidates(&self, form: &Form) -> Vec<usize> {
+        let (key, text) = match form {
+            Form::Percent { text, digits, .. } => ((0, *digits), text.clone()),
+            Form::Decimal { text, digits, .. } => ((1, *digits), text.clone()),
+            Form::Scientific { value, significant } => {
+                ((2, *significant), format!("{:.*e}", significant - 1, value))
+            }
+            Form::Fraction { k, n } => ((3, 0), format!("{k}/{n}")),
+            Form::Duration | Form::Other => return Vec::new(),
+        };
+        let mut index = self.index.borrow_mut();
+        let texts = index.entry(key).or_insert_with(|| {
+            let mut texts: HashMap<String, Vec<usize>> = HashMap::new();
+            for (i, q) in self.all.iter().enumerate() {
+                let shown = match (key.0, &q.value) {
+                    (0, QuantityValue::Fraction(v)) => fixed((v * 100.0).abs(), key.1),
+                    (1, QuantityValue::Fraction(v) | QuantityValue::Number(v)) => {
+                        fixed(v.abs(), key.1)
+                    }
+                    (2, QuantityValue::Fraction(v) | QuantityValue::Number(v)) => {
+                        format!("{:.*e}", key.1.max(1) - 1, v)
+                    }
+                    (3, QuantityValue::Count { k, n, .. }) => format!("{k}/{n}"),
+                    _ => continue,
+                };
+                texts.entry(shown).or_default().push(i);
+            }
+            texts
+        });
+        texts.get(&text).cloned().unwrap_or_default()
+    }
+}
+
 /// The bindings that print `typed`'s text from `quantities`.
-fn bindings_for(form: &Form, quantities: &[Quantity]) -> Vec<String> {
+fn bindings_for(form: &Form, quantities: &Quantities) -> Vec<String> {
     let mut out: Vec<(bool, String)> = Vec::new();
     let sign_ok = |sign: Option<char>, v: f64| match sign {
         Some('+') => v >= 0.0,
         Some(_) => v < 0.0,
         None => true,
     };
-    for q in quantities {
+    for q in quantities.candidates(form).into_iter().map(|i| &quantities.all[i]) {
         let binding = match (form, &q.value) {
             (Form::Percent { text, digits, sign }, QuantityValue::Fraction(v))
                 if sign_ok(*sign, *v) && fixed((v * 100.0).abs(), *digits) == *text =>
@@ -736,6 +791,11 @@ fn bindings_for(form: &Form, quantities: &[Quantity]) -> Vec<String> {
 /// bindings that print it), a wall-clock figure, or a number nothing binds. None when it
 /// is declared in `literals` (as typed, sign and unit included) and no record gives it.
 pub fn judge(t: &Typed, quantities: &[Quantity], literals: &[String]) -> Option<Found> {
+    judge_in(t, &Quantities::new(quantities), literals)
+}
+
+/// [`judge`], against an index of the quantities made once for many numbers.
+pub fn judge_in(t: &Typed, quantities: &Quantities, literals: &[String]) -> Option<Found> {
     let declared = is_declared(t, literals);
     if t.form == Form::Duration {
         return (!declared).then(|| Found::Duration { typed: t.text.clone() });
@@ -1054,7 +1114,8 @@ mod tests {
                 interval: false,
             },
         ];
-        let b = |form: Form| bindings_for(&form, &quantities);
+        let index = Quantities::new(&quantities);
+        let b = |form: Form| bindings_for(&form, &index);
         let pct = |t: &str, d| Form::Percent { text: t.into(), digits: d, sign: None };
         assert_eq!(b(pct("21.5", 1)), vec!["{{ seed0.bc.rate | pct(digits=1) }}"]);
         assert_eq!(b(pct("22", 0)), vec!["{{ seed0.bc.rate | pct(digits=0) }}"]);

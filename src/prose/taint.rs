@@ -27,7 +27,7 @@ use serde_json::Value;
 
 use crate::measurement::ledger::Row;
 use crate::prose::bindings::{observe_claims, Data};
-use crate::prose::document::{mark_prints, ExpressionKind, Prose};
+use crate::prose::document::{mark_prints, ExpressionKind, MarkedTemplate, Prose};
 use crate::prose::markers::{BOUND, HOLDS, HOLDS_NOT, SECTION, TAG};
 use crate::prose::shortcodes::Templates;
 use crate::tree::chapter::Meta;
@@ -627,8 +627,26 @@ struct Rendering {
     sections: BTreeMap<String, Option<Vec<Span>>>,
 }
 
-fn render(input: &Input, prose: &Prose, tera: &mut tera::Tera, data: &Data) -> Rendering {
-    let prose_spans = prose.render_marked(tera, &data.context).ok().map(|t| spans(&t));
+/// The name the prose's marked template has in the analysis's tera instance.
+const PROSE_TEMPLATE: &str = "__chapterkit_prose__";
+
+/// `tera` with `prose`'s marked template added under [`PROSE_TEMPLATE`] (parsed once for
+/// every rendering), or `None` when it cannot be made.
+fn with_prose<'a>(prose: &'a Prose, tera: &mut tera::Tera) -> Option<MarkedTemplate<'a>> {
+    let template = prose.marked_template().ok()?;
+    tera.add_raw_template(PROSE_TEMPLATE, &template.template).ok()?;
+    Some(template)
+}
+
+fn render(
+    input: &Input,
+    prose: Option<&MarkedTemplate>,
+    tera: &tera::Tera,
+    data: &Data,
+) -> Rendering {
+    let prose_spans = prose
+        .and_then(|p| p.render_named(tera, PROSE_TEMPLATE, &data.context).ok())
+        .map(|t| spans(&t));
     let sections = input
         .sections
         .iter()
@@ -745,8 +763,9 @@ fn tagged_lines(marked_source: &str) -> Vec<usize> {
 pub fn analyse(input: &Input) -> Taint {
     let mut tera = input.tera.clone();
     observe_claims(&mut tera);
+    let marked = with_prose(input.prose, &mut tera);
     let real_data = Data::new(input.meta, input.views, input.experiments, input.rows);
-    let real = render(input, input.prose, &mut tera, &real_data);
+    let real = render(input, marked.as_ref(), &tera, &real_data);
     let prints: Vec<_> =
         input.prose.expressions().into_iter().filter(|e| e.kind == ExpressionKind::Print).collect();
     let template_lines: BTreeMap<&String, Vec<usize>> = input
@@ -781,7 +800,7 @@ pub fn analyse(input: &Input) -> Taint {
     };
 
     let prints_draws: Vec<Rendering> = (0..PRINT_DRAWS)
-        .map(|d| render(input, input.prose, &mut tera, &perturbed(input, d, Strength::Print)))
+        .map(|d| render(input, marked.as_ref(), &tera, &perturbed(input, d, Strength::Print)))
         .collect();
     if let Some(real_spans) = &real.prose {
         let draws: Vec<Vec<Span>> = prints_draws.iter().filter_map(|r| r.prose.clone()).collect();
@@ -801,8 +820,16 @@ pub fn analyse(input: &Input) -> Taint {
         (0..CLAIM_DRAWS).map(|d| perturbed(input, 100 + d, Strength::Claim)).collect();
     let (mut claims, alone) = lone_claims(input.prose, &mut tera, &real_data, &claim_data);
     let claims_at = |c: Vec<usize>| c.into_iter().filter(|p| !alone.contains(p));
-    let claim_draws: Vec<Rendering> =
-        claim_data.iter().map(|data| render(input, input.prose, &mut tera, data)).collect();
+    // The whole page again only when a claim stands where it alone cannot be tested.
+    let claims_in_blocks =
+        input.prose.expressions().iter().filter(|e| e.inner.contains("claim(")).count()
+            > alone.len();
+    let claims_in_sections = input.templates.files.values().any(|(_, t)| t.contains("claim("));
+    let claim_draws: Vec<Rendering> = if claims_in_blocks || claims_in_sections {
+        claim_data.iter().map(|data| render(input, marked.as_ref(), &tera, data)).collect()
+    } else {
+        Vec::new()
+    };
     if let Some(real_spans) = &real.prose {
         let draws: Vec<Vec<Span>> = claim_draws.iter().filter_map(|r| r.prose.clone()).collect();
         claims.extend(claims_at(constant_claims(real_spans, &draws)).map(|p| place(None, p)));
@@ -849,7 +876,8 @@ pub fn analyse(input: &Input) -> Taint {
         let source = move_literals(&input.prose.source, &ranges);
         let moved_prose = crate::prose::document::parse(&input.prose.path, source.as_bytes()).ok();
         let moved_prose = moved_prose.unwrap_or_else(|| input.prose.clone());
-        let moved = render(input, &moved_prose, &mut moved_tera, &real_data);
+        let moved_marked = with_prose(&moved_prose, &mut moved_tera);
+        let moved = render(input, moved_marked.as_ref(), &moved_tera, &real_data);
         let mut found = Vec::new();
         if let (Some(a), Some(b)) = (&real.prose, &moved.prose) {
             found.extend(changed_prints(a, b).into_iter().map(|p| place(None, p)));
