@@ -5,8 +5,9 @@
 //! in the start annulus: it drifts into states the demos never showed and does not know how
 //! to come back (covariate shift). DAgger (Ross, Gordon & Bagnell, 2011) fixes the data, not
 //! the learner: roll the policy out, ask the expert what it would have done in every state
-//! it visited, add those labels, retrain, repeat. The environment, the expert, the network
-//! and the plumbing are in `chapter/common`.
+//! it visited, add those labels, retrain, repeat. `--controls` and `--retrains` measure what
+//! it adds: BC on as many expert frames, and the spread of training runs on the same data.
+//! The environment, the expert, the network and the plumbing are in `chapter/common`.
 //!
 //! Run:   cargo run --release -p dagger -- --seed 0
 //! Smoke: cargo run --release -p dagger -- --smoke
@@ -15,15 +16,15 @@ use std::{path::PathBuf, process::ExitCode, time::Instant};
 
 use clap::Parser;
 use nn::{MinMax, Mlp, Trainer};
+use plumbing::stats::{bonferroni_z, digits, gain, header, Control, Retrained, Row, Splits};
 use plumbing::ParallelProgressIterator;
-use plumbing::{at_least_one, in_range, in_unit_interval, progress, write_json};
+use plumbing::{at_least_one, count_below, in_range, in_unit_interval, progress, write_json};
 use pusht::env::{sample_start, side_stream};
 use pusht::{Action, Expert, Obs, PushTEnv, Step, ACT_DIM, OBS_DIM, SPAWN_R_MAX, SPAWN_R_MIN};
 use rand::{seq::SliceRandom, Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use rayon::prelude::*;
 use serde::Serialize;
-use statrs::distribution::{ContinuousCDF, Normal};
 
 // --- region: setup ---
 /// DAgger vs behaviour cloning on PushT.
@@ -44,8 +45,8 @@ struct Args {
     #[arg(long, default_value_t = 0.13)]
     #[arg(value_parser = in_range(SPAWN_R_MIN, SPAWN_R_MAX, ", the spawn annulus"))]
     r_max: f32,
-    /// DAgger rounds after BC.
-    #[arg(long, default_value_t = 4, value_parser = at_least_one)]
+    /// DAgger rounds after BC; round 99's starts are the full-range control's.
+    #[arg(long, default_value_t = 4, value_parser = count_below(CONTROL_ROUND as usize))]
     dagger_iters: usize,
     /// Policy rollouts per DAgger round.
     #[arg(long, default_value_t = 40, value_parser = at_least_one)]
@@ -69,7 +70,19 @@ struct Args {
     /// Evaluation suites per split (pooled N = n_seeds x eval_episodes).
     #[arg(long, default_value_t = 20, value_parser = at_least_one)]
     n_seeds: usize,
-    /// A tiny configuration that runs in seconds (CI): overrides the sizes above.
+    /// Also train BC on the selected round's number of frames of expert demos (controls).
+    #[arg(long)]
+    controls: bool,
+    /// Retrain BC, the selected round and the controls this many more times, with other
+    /// initialisation and shuffle seeds on the same data (training noise).
+    #[arg(long, default_value_t = 0)]
+    retrains: u64,
+    /// Report the development split in the test split's place: trying code out spends
+    /// no test starts.
+    #[arg(long)]
+    dev: bool,
+    /// A tiny configuration that runs in seconds (CI): overrides the sizes above, and
+    /// implies `--dev`.
     #[arg(long)]
     smoke: bool,
 }
@@ -78,60 +91,43 @@ impl Args {
     fn resolve(mut self) -> Args {
         if self.smoke {
             (self.bc_demos, self.dagger_iters, self.rollouts) = (6, 1, 3);
-            (self.epochs, self.n_seeds, self.eval_episodes) = (3, 2, 3);
+            (self.epochs, self.n_seeds, self.eval_episodes, self.dev) = (3, 2, 3, true);
         }
         self
     }
+
+    /// The split whose numbers are reported: the test split, or the dev split with `--dev`.
+    fn test_split(&self) -> u64 {
+        [TEST_STARTS, DEV_STARTS][self.dev as usize]
+    }
 }
 
-/// Start states come from `PushTEnv::reset(start_seed)`. Training, validation and test
-/// draw from disjoint seed ranges, so no evaluation start is ever trained on.
+/// Start states come from `PushTEnv::reset(start_seed)`, in disjoint ranges: no held-out
+/// start is ever trained on. The dev split was the test split while the code and expert
+/// were designed; the test split is a range no code evaluated before every choice was fixed.
 const TRAIN_STARTS: u64 = 0;
 const VAL_STARTS: u64 = 1 << 40;
-const TEST_STARTS: u64 = 2 << 40;
+const DEV_STARTS: u64 = 2 << 40;
+const TEST_STARTS: u64 = 3 << 40;
 
-/// Round 0 is BC's demos. Every seed trains on starts of its own.
+/// Round 0 is BC's demos (and the near-start control's, which continues their stream),
+/// rounds 1 to `--dagger-iters` are DAgger's, and this one is the full-range control's.
+const CONTROL_ROUND: u64 = 99;
+
+/// A training start: every seed and round has starts of its own, and `digits` refuses
+/// a part that would carry into the next, which would reuse another round's starts.
 fn train_start(seed: u64, round: u64, episode: u64) -> u64 {
-    TRAIN_STARTS + seed * 1_000_000 + round * 10_000 + episode
+    TRAIN_STARTS
+        + digits(&[
+            ("seed", seed, 1_000_000),
+            ("round", round, CONTROL_ROUND + 1),
+            ("episode", episode, 10_000),
+        ])
 }
 
-/// `split` is `VAL_STARTS` or `TEST_STARTS`. Every seed is evaluated on the same starts.
+/// `split` is one of the `*_STARTS` above. Every seed is evaluated on the same starts.
 fn eval_start(split: u64, suite: u64, episode: u64) -> u64 {
-    split + suite * 1_000 + episode
-}
-// --- endregion ---
-
-// --- region: stats ---
-/// z for a two-sided 95% interval.
-const Z95: f64 = 1.959963985;
-
-/// Wilson score interval for k successes out of n. Unlike the normal approximation it
-/// stays inside [0, 1] and behaves at k = 0, which BC often hits.
-fn wilson(k: usize, n: usize, z: f64) -> [f64; 2] {
-    let (k, n) = (k as f64, n as f64);
-    let p = k / n;
-    let denom = 1.0 + z * z / n;
-    let centre = (p + z * z / (2.0 * n)) / denom;
-    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / denom;
-    [(centre - half).max(0.0), (centre + half).min(1.0)]
-}
-
-/// Newcombe's hybrid score interval for p_a - p_b (two independent proportions), built
-/// from the two Wilson intervals. It excludes 0 when the difference is significant.
-fn newcombe(ka: usize, na: usize, kb: usize, nb: usize, z: f64) -> [f64; 2] {
-    let (pa, pb) = (ka as f64 / na as f64, kb as f64 / nb as f64);
-    let ([la, ua], [lb, ub]) = (wilson(ka, na, z), wilson(kb, nb, z));
-    let d = pa - pb;
-    let lo = d - ((pa - la).powi(2) + (ub - pb).powi(2)).sqrt();
-    let hi = d + ((ua - pa).powi(2) + (pb - lb).powi(2)).sqrt();
-    [lo, hi]
-}
-
-/// z for m simultaneous two-sided 95% intervals (Bonferroni): comparing every round with
-/// BC is m tests, and picking the best of them is only fair at this stricter level.
-fn bonferroni_z(m: usize) -> f64 {
-    let normal = Normal::new(0.0, 1.0).expect("standard normal");
-    normal.inverse_cdf(1.0 - 0.05 / (2.0 * m as f64))
+    split + digits(&[("suite", suite, 1 << 30), ("episode", episode, 1_000)])
 }
 // --- endregion ---
 
@@ -167,13 +163,13 @@ const BATCH: usize = 256;
 
 /// Plain behaviour cloning: MSE regression of the expert's action on the observation,
 /// Adam with a cosine learning-rate decay. Every round retrains from scratch with the
-/// same seed, so a round's policy depends only on the data it was given.
-fn train(data: &Dataset, norm: Normalizer, args: &Args) -> Policy {
+/// same `init` seed, so a round's policy depends only on the data it was given.
+fn train(data: &Dataset, norm: Normalizer, init: u64, args: &Args) -> Policy {
     let sizes = [OBS_DIM, args.hidden_dim, args.hidden_dim, ACT_DIM];
-    let mut trainer = Trainer::new(Mlp::new(&sizes, args.seed), BATCH);
+    let mut trainer = Trainer::new(Mlp::new(&sizes, init), BATCH);
     let x: Vec<Obs> = data.iter().map(|(o, _)| norm.apply(o)).collect();
     let mut order: Vec<usize> = (0..data.len()).collect();
-    let mut rng = Pcg64::seed_from_u64(!args.seed); // a stream apart from the init's
+    let mut rng = Pcg64::seed_from_u64(!init); // a stream apart from the init's
     let total = (args.epochs * data.len().div_ceil(BATCH)) as f32;
     let mut step = 0.0;
     for _epoch in 0..args.epochs {
@@ -229,15 +225,29 @@ fn is_near(start: u64, args: &Args) -> bool {
     block.x.hypot(block.y) <= args.r_max
 }
 
+/// Training round `round`'s candidate starts in order; only those within `r_max` of the
+/// goal when `near`.
+fn candidates(round: u64, near: bool, args: &Args) -> impl Iterator<Item = u64> + '_ {
+    let all = (0..).map(move |i| train_start(args.seed, round, i));
+    all.filter(move |&s| !near || is_near(s, args))
+}
+
 /// BC's demos: expert episodes whose block starts within `r_max` of the goal. Far starts
 /// are skipped, which is exactly what leaves BC blind to them.
 fn collect_bc_demos(args: &Args) -> Dataset {
-    let candidates = (0..).map(|i| train_start(args.seed, 0, i));
-    let starts: Vec<u64> = candidates
-        .filter(|&s| is_near(s, args))
-        .take(args.bc_demos)
-        .collect();
+    let starts: Vec<u64> = candidates(0, true, args).take(args.bc_demos).collect();
     run_episodes("BC demos", &starts, None, 1.0)
+}
+
+/// A control's data: BC's demos topped up with expert demos from `starts`, in order, until
+/// they hold `budget` frames (the last demo passes it by less than an episode).
+fn top_up(bc: &Dataset, budget: usize, mut starts: impl Iterator<Item = u64>) -> Dataset {
+    let mut data = bc.clone();
+    while data.len() < budget {
+        let start = starts.next().expect("the candidate starts never run out");
+        data.extend(episode(start, None, 1.0));
+    }
+    data
 }
 
 /// DAgger's roll-out and relabel: `rollouts` episodes from full-annulus starts, the policy
@@ -250,17 +260,15 @@ fn dagger_rollout(policy: &Policy, round: u64, beta: f64, args: &Args) -> Datase
 }
 
 /// Successes over `n_seeds` suites of `eval_episodes` held-out starts from `split`, with
-/// the policy alone in control (no expert, no labels, only the outcomes). Returns each
-/// start with whether it succeeded. The episodes run in lock step: each control step is
-/// one batched forward pass.
+/// the policy alone in control (no expert, no labels): each start and whether it succeeded,
+/// in start order, so two policies pair up start by start. The episodes run in lock step.
 fn eval_suites(policy: &Policy, split: u64, what: &str, args: &Args) -> Vec<(u64, bool)> {
     let starts: Vec<u64> = (0..args.n_seeds as u64)
         .flat_map(|s| (0..args.eval_episodes as u64).map(move |e| eval_start(split, s, e)))
         .collect();
     let mut live: Vec<(u64, PushTEnv)> = starts.iter().map(|&s| (s, PushTEnv::new())).collect();
-    for (start, env) in live.iter_mut() {
-        env.reset(*start);
-    }
+    live.iter_mut()
+        .for_each(|(start, env)| _ = env.reset(*start));
     let bar = progress(what, starts.len());
     let mut outcomes = Vec::with_capacity(starts.len());
     while !live.is_empty() {
@@ -275,80 +283,42 @@ fn eval_suites(policy: &Policy, split: u64, what: &str, args: &Args) -> Vec<(u64
         bar.inc(over.len() as u64);
         live = going.into_iter().map(|(pair, _)| pair).collect();
     }
+    outcomes.sort_unstable_by_key(|&(start, _)| start);
     outcomes
 }
 // --- endregion ---
 
-/// One row of the results table: a policy on both held-out splits and, for DAgger rounds,
-/// its gain over BC with a 95% and a Bonferroni-adjusted interval (None for BC itself).
-#[derive(Serialize, Clone)]
-struct Round {
-    label: String,
-    k: usize,
-    n: usize,
-    rate: f64,
-    wilson: [f64; 2],
-    far_k: usize,
-    far_n: usize,
-    val_k: usize,
-    val_n: usize,
-    frames: usize,
-    diff: Option<f64>,
-    diff_ci: Option<[f64; 2]>,
-    significant: Option<bool>,
-    bonferroni_ci: Option<[f64; 2]>,
-    bonferroni_significant: Option<bool>,
-}
-
-fn evaluate(label: &str, policy: &Policy, frames: usize, bc: Option<&Round>, args: &Args) -> Round {
-    let (test, val) = rayon::join(
-        || eval_suites(policy, TEST_STARTS, "test", args),
-        || eval_suites(policy, VAL_STARTS, "validation", args),
+/// A policy on the three held-out splits: one row of the results table, with its gain
+/// over BC on the same test starts (`bc` is None for BC itself).
+fn evaluate(label: &str, policy: &Policy, frames: usize, bc: Option<&Row>, args: &Args) -> Row {
+    let eval = |split, what| eval_suites(policy, split, what, args);
+    let ((test, val), dev) = rayon::join(
+        || {
+            rayon::join(
+                || eval(args.test_split(), "test"),
+                || eval(VAL_STARTS, "validation"),
+            )
+        },
+        || eval(DEV_STARTS, "development"),
     );
-    let wins = |outcomes: &[(u64, bool)]| outcomes.iter().filter(|(_, won)| *won).count();
-    let ((k, n), (val_k, val_n)) = ((wins(&test), test.len()), (wins(&val), val.len()));
     // The test starts beyond the demos' radius, where covariate shift bites.
-    let far: Vec<(u64, bool)> = test
-        .into_iter()
-        .filter(|&(s, _)| !is_near(s, args))
+    let far = test
+        .iter()
+        .filter(|o| !is_near(o.0, args))
+        .map(|o| o.1)
         .collect();
-    let rate = k as f64 / n as f64;
-    let ci = wilson(k, n, Z95);
-    let [lo, hi] = ci;
-    let test = format!("{k}/{n}");
-    let val = format!("{val_k}/{val_n}");
-    let pct = 100.0 * rate;
-    println!("{label:<9} {test:>9} {pct:>6.1}%  [{lo:.3}, {hi:.3}]  {val:>9}  {frames:>8}");
-    // A DAgger round's gain over BC is significant when its interval excludes 0.
-    let diff_ci = bc.map(|bc| newcombe(k, n, bc.k, bc.n, Z95));
+    let won = |outcomes: Vec<(u64, bool)>| outcomes.into_iter().map(|o| o.1).collect();
+    let (test, val, dev) = (won(test), won(val), won(dev));
+    let splits = Splits {
+        test,
+        far,
+        val,
+        dev,
+    };
     let z = bonferroni_z(args.dagger_iters);
-    let bonferroni_ci = bc.map(|bc| newcombe(k, n, bc.k, bc.n, z));
-    Round {
-        label: label.to_string(),
-        k,
-        n,
-        rate,
-        wilson: ci,
-        far_k: wins(&far),
-        far_n: far.len(),
-        val_k,
-        val_n,
-        frames,
-        diff: bc.map(|bc| rate - bc.rate),
-        diff_ci,
-        significant: diff_ci.map(|ci| ci[0] > 0.0),
-        bonferroni_ci,
-        bonferroni_significant: bonferroni_ci.map(|ci| ci[0] > 0.0),
-    }
-}
-
-#[derive(Serialize)]
-struct Metrics<'a> {
-    config: &'a Args,
-    rounds: &'a [Round],
-    bonferroni_z: f64,
-    best_on_test: usize,
-    best_on_val: usize,
+    let row = Row::new(label, frames, splits, bc.map(|bc| &bc.test[..]), z);
+    println!("{row}");
+    row
 }
 
 fn main() -> ExitCode {
@@ -373,21 +343,23 @@ fn run() -> Result<(), String> {
     // BEHAVIOUR CLONING: expert demos from near starts only, one supervised fit.
     let mut data = collect_bc_demos(&args);
     let norm = Normalizer::fit(data.iter().map(|(o, _)| o));
-    let mut policy = train(&data, norm, &args);
-    println!("round      test k/n     rate   95% Wilson CI     val k/n    frames");
+    let mut policy = train(&data, norm, args.seed, &args);
+    println!("{}", header());
     let mut rounds = vec![evaluate("BC", &policy, data.len(), None, &args)];
     let mut policies = vec![policy.clone()];
     lap("bc");
 
     for i in 1..=args.dagger_iters {
         // ROLL OUT the current policy (mixed with the expert at rate beta) from the full
-        // start annulus, and RELABEL every state it visited with the expert's action.
+        // start annulus, and RELABEL every state it visited with the expert's action. In
+        // round 1 beta is 1 and the expert drives alone: those rollouts are expert demos
+        // from full-range starts, and the policy's own states come in from round 2.
         let beta = (args.beta_decay as f64).powi(i as i32 - 1);
         let fresh = dagger_rollout(&policy, i as u64, beta, &args);
         // AGGREGATE: keep every label ever collected; old states still matter.
         data.extend(fresh);
-        // RETRAIN from scratch on the aggregate, and EVALUATE on both held-out splits.
-        policy = train(&data, norm, &args);
+        // RETRAIN from scratch on the aggregate, and EVALUATE on the held-out splits.
+        policy = train(&data, norm, args.seed, &args);
         let label = format!("DAgger {i}");
         let row = evaluate(&label, &policy, data.len(), Some(&rounds[0]), &args);
         rounds.push(row);
@@ -399,26 +371,17 @@ fn run() -> Result<(), String> {
     // --- region: verdict ---
     // The best round on the test split is optimistic: selecting on the numbers you report
     // is a winner's curse. Selecting on the validation split and reporting test is not.
+    // BC is a candidate too, so a DAgger round is selected only if it beats BC there.
     // Ties go to the earlier round (less data, same result).
-    let best_by = |score: fn(&Round) -> usize| {
-        (1..rounds.len())
+    let best_by = |score: fn(&Row) -> usize| {
+        (0..rounds.len())
             .max_by_key(|&r| (score(&rounds[r]), std::cmp::Reverse(r)))
             .expect("one round")
     };
     let (best_on_test, best_on_val) = (best_by(|r| r.k), best_by(|r| r.val_k));
-    for (name, r) in [
-        ("best on test", &rounds[best_on_test]),
-        ("best on validation", &rounds[best_on_val]),
-    ] {
-        let (diff, [lo, hi]) = (r.diff.unwrap_or(0.0), r.diff_ci.unwrap_or_default());
-        let sig = |s| match s {
-            Some(true) => "excludes 0",
-            _ => "includes 0",
-        };
-        let (sig95, sig_bonferroni) = (sig(r.significant), sig(r.bonferroni_significant));
-        let gain = format!("{diff:+.3} vs BC, CI [{lo:+.3}, {hi:+.3}] {sig95}");
-        println!("{name}: {} {gain}; Bonferroni {sig_bonferroni}", r.label);
-    }
+    let (t, v) = (&rounds[best_on_test], &rounds[best_on_val]);
+    println!("best on test: {} vs BC: {}", t.label, t.vs_bc);
+    println!("best on validation: {} vs BC: {}", v.label, v.vs_bc);
 
     // Keep BC's policy and the validation-selected one (chosen without looking at test).
     for (file, r) in [("bc.safetensors", 0), ("policy.safetensors", best_on_val)] {
@@ -428,16 +391,59 @@ fn run() -> Result<(), String> {
         let saved = net.save_safetensors(&args.out.join(file), &extra, &round);
         saved.map_err(|e| e.to_string())?;
     }
-    let bonferroni_z = bonferroni_z(args.dagger_iters);
-    let metrics = Metrics {
-        config: &args,
-        rounds: &rounds,
-        bonferroni_z,
-        best_on_test,
-        best_on_val,
-    };
-    write_json(&args.out.join("metrics.json"), &metrics)?;
     // --- endregion ---
     lap("verdict");
+
+    // --- region: controls ---
+    // What DAgger adds, measured against BC on as many frames as the selected round's
+    // aggregate, all of them the expert's own states: demos from DAgger's full-range starts
+    // (the expert reset anywhere), or more from BC's near starts. Every data set begins
+    // with BC's demos, so the three differ only in what was added to them.
+    let (selected, budget) = (&rounds[best_on_val], rounds[best_on_val].frames);
+    let bc_data = data[..rounds[0].frames].to_vec();
+    let mut sets = vec![("BC", bc_data.clone(), rounds[0].k)];
+    sets.push((&selected.label, data[..budget].to_vec(), selected.k));
+    let mut controls = Vec::new();
+    if args.controls {
+        let full = top_up(&bc_data, budget, candidates(CONTROL_ROUND, false, &args));
+        let near_starts = candidates(0, true, &args).skip(args.bc_demos); // after BC's own
+        let near = top_up(&bc_data, budget, near_starts);
+        for (label, control) in [("full-range", full), ("near-start", near)] {
+            let policy = train(&control, norm, args.seed, &args);
+            let row = evaluate(label, &policy, control.len(), Some(&rounds[0]), &args);
+            let selected_gain = gain(&selected.test, &row.test);
+            println!("{} vs {label}: {}", selected.label, selected_gain);
+            sets.push((label, control, row.k));
+            controls.push(Control { row, selected_gain });
+        }
+    }
+    // Training noise, which the intervals leave out (they cover the sampling of test
+    // starts): the same data, trained again from other initial weights and batch orders.
+    let mut retrained = Vec::new();
+    for (label, set, k) in sets.iter().filter(|_| args.retrains > 0) {
+        let mut ks = vec![*k];
+        for rerun in 1..=args.retrains {
+            // Run `rerun`'s init and shuffle seed: the rerun above bit 32, the seed below.
+            let init = digits(&[("rerun", rerun, 1 << 32), ("seed", args.seed, 1 << 32)]);
+            let policy = train(set, norm, init, &args);
+            let outcomes = eval_suites(&policy, args.test_split(), "retrained", &args);
+            ks.push(outcomes.iter().filter(|o| o.1).count());
+        }
+        println!("{label} retrained: test successes {ks:?} of {}", selected.n);
+        let (label, n) = (label.to_string(), selected.n);
+        retrained.push(Retrained { label, k: ks, n });
+    }
+    // --- endregion ---
+    lap("controls");
+    let metrics = serde_json::json!({
+        "config": args,
+        "rounds": rounds,
+        "bonferroni_z": bonferroni_z(args.dagger_iters),
+        "best_on_test": best_on_test,
+        "best_on_val": best_on_val,
+        "controls": controls,
+        "retrained": retrained,
+    });
+    write_json(&args.out.join("metrics.json"), &metrics)?;
     write_json(&args.out.join("timings.json"), &timings)
 }

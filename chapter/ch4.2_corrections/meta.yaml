@@ -29,6 +29,15 @@ experiments:
   ceiling400:
     args: ["--bc-demos", "400", "--r-max", "0.24", "--dagger-iters", "1", "--rollouts", "1"]
     seeds: [0]
+  # What DAgger adds, against its strongest controls ("What DAgger adds" reads it): the
+  # chapter's own run (the same rounds and selection as measured/seed<N>.json, bit for bit),
+  # then BC on BC's demos topped up with expert demos to the selected round's frame count,
+  # from DAgger's full-range starts and from the near starts, each graded on the same test
+  # starts; and BC, the selected round and both controls retrained with 3 more
+  # initialisation and shuffle seeds on the same data (training noise).
+  controls:
+    args: ["--controls", "--retrains", "3"]
+    seeds: [0, 1, 2]
 # Numbers the page shows as written, on purpose: the confidence level, the years of the
 # papers it cites, another chapter's number, the practice checks' thresholds below, and the
 # distances in the poster's description (demo/poster.svg: its start, and the demos' radius).

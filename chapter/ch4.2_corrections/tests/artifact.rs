@@ -10,8 +10,9 @@ use serde_json::Value;
 const DAGGER: &str = env!("CARGO_BIN_EXE_dagger");
 
 /// A configuration small enough for a test but with several rounds, so the Bonferroni
-/// correction has something to correct.
+/// correction has something to correct. `--dev`: tests never spend the test split.
 const TINY: &[&str] = &[
+    "--dev",
     "--bc-demos",
     "3",
     "--dagger-iters",
@@ -124,8 +125,8 @@ fn intervals_in_metrics_match_an_independent_computation() {
     let get = |r: &Value, key: &str| r[key].as_f64().unwrap();
     let bc = &rounds[0];
     assert!(
-        bc["diff_ci"].is_null() && bc["significant"].is_null(),
-        "BC is not compared with itself"
+        get(bc, "diff") == 0.0 && get(bc, "mcnemar_p") == 1.0 && get(bc, "wins") == 0.0,
+        "BC compared with itself gains nothing"
     );
     for r in rounds {
         let (k, n) = (get(r, "k"), get(r, "n"));
@@ -141,6 +142,36 @@ fn intervals_in_metrics_match_an_independent_computation() {
             "wilson of {r}"
         );
     }
+    for r in rounds {
+        // The outcomes, start by start, add up to the counts.
+        for (split, k, n) in [
+            ("test", "k", "n"),
+            ("val", "val_k", "val_n"),
+            ("dev", "dev_k", "dev_n"),
+        ] {
+            let bits = r[format!("{split}_outcomes")].as_str().unwrap();
+            assert_eq!(bits.len() as f64, get(r, n), "{split} of {r}");
+            assert_eq!(
+                bits.matches('1').count() as f64,
+                get(r, k),
+                "{split} of {r}"
+            );
+        }
+        let pairs = |a: char, b: char| {
+            let (mine, bcs) = (
+                r["test_outcomes"].as_str().unwrap(),
+                bc["test_outcomes"].as_str().unwrap(),
+            );
+            mine.chars()
+                .zip(bcs.chars())
+                .filter(|&(x, y)| x == a && y == b)
+                .count() as f64
+        };
+        assert_eq!(
+            (get(r, "wins"), get(r, "losses")),
+            (pairs('1', '0'), pairs('0', '1'))
+        );
+    }
     for r in &rounds[1..] {
         let (k, n, bk, bn) = (get(r, "k"), get(r, "n"), get(bc, "k"), get(bc, "n"));
         for (key, z) in [("diff_ci", Z95), ("bonferroni_ci", z4)] {
@@ -154,10 +185,87 @@ fn intervals_in_metrics_match_an_independent_computation() {
             r["diff_ci"][0].as_f64().unwrap() > 0.0
         );
     }
-    // Both selections point at DAgger rounds.
+    // Both selections point at a round, BC included, and the validation one is the
+    // earliest with the most validation successes.
     for key in ["best_on_test", "best_on_val"] {
         let i = m[key].as_u64().unwrap() as usize;
-        assert!((1..rounds.len()).contains(&i), "{key} = {i}");
+        assert!(i < rounds.len(), "{key} = {i}");
+    }
+    let val: Vec<f64> = rounds.iter().map(|r| get(r, "val_k")).collect();
+    let best = val.iter().cloned().fold(f64::MIN, f64::max);
+    let first = val.iter().position(|&v| v == best).unwrap();
+    assert_eq!(
+        m["best_on_val"].as_u64().unwrap() as usize,
+        first,
+        "validation {val:?}"
+    );
+}
+
+#[test]
+fn a_smoke_run_reports_the_dev_split_and_never_the_test_split() {
+    let tmp = tempfile::tempdir().unwrap();
+    run(&["--smoke"], tmp.path(), "2");
+    let m = metrics(tmp.path());
+    assert_eq!(m["config"]["dev"], Value::Bool(true));
+    for r in m["rounds"].as_array().unwrap() {
+        assert_eq!(
+            r["test_outcomes"], r["dev_outcomes"],
+            "the reported split is the dev split"
+        );
+    }
+}
+
+#[test]
+fn controls_match_the_selected_rounds_frames_and_retrains_start_from_the_chapters_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let args: Vec<&str> = TINY
+        .iter()
+        .copied()
+        .chain(["--controls", "--retrains", "2"])
+        .collect();
+    run(&args, tmp.path(), "2");
+    let m = metrics(tmp.path());
+    let rounds = m["rounds"].as_array().unwrap();
+    let selected = &rounds[m["best_on_val"].as_u64().unwrap() as usize];
+    let controls = m["controls"].as_array().unwrap();
+    let labels: Vec<&str> = controls
+        .iter()
+        .map(|c| c["label"].as_str().unwrap())
+        .collect();
+    assert_eq!(labels, ["full-range", "near-start"]);
+    let (budget, bc_frames) = (
+        selected["frames"].as_u64().unwrap(),
+        rounds[0]["frames"].as_u64().unwrap(),
+    );
+    for c in controls {
+        // At least the budget, and over it by less than one episode (at most 300 steps).
+        let frames = c["frames"].as_u64().unwrap();
+        assert!(
+            frames >= budget && frames < budget.max(bc_frames) + 300,
+            "{frames} vs {budget}"
+        );
+        let gain = &c["selected_gain"];
+        let diff = selected["rate"].as_f64().unwrap() - c["rate"].as_f64().unwrap();
+        assert!(
+            (gain["diff"].as_f64().unwrap() - diff).abs() < 1e-12,
+            "{gain}"
+        );
+    }
+    let retrained = m["retrained"].as_array().unwrap();
+    assert_eq!(
+        retrained.len(),
+        4,
+        "BC, the selected round and both controls"
+    );
+    let first_runs: Vec<&Value> = rounds[..1]
+        .iter()
+        .chain([selected])
+        .chain(controls)
+        .map(|r| &r["k"])
+        .collect();
+    for (r, k) in retrained.iter().zip(first_runs) {
+        let ks = r["k"].as_array().unwrap();
+        assert_eq!((ks.len(), &ks[0]), (3, k), "{r}");
     }
 }
 
@@ -185,6 +293,7 @@ fn bad_values_are_rejected_with_a_clear_message() {
         (&["--r-max", "0.05"][..], "spawn annulus"),
         (&["--beta-decay", "0"][..], "(0, 1]"),
         (&["--beta-decay", "1.5"][..], "(0, 1]"),
+        (&["--dagger-iters", "99"][..], "must be below 99"),
         (&["--seed", "minus-one"][..], "invalid digit"),
     ] {
         let out = Command::new(DAGGER)

@@ -1,6 +1,7 @@
 //! What a chapter's experiment binary needs besides its algorithm: checks for its
-//! command-line values, progress reporting, and JSON files written atomically. It lives
-//! here so that the file a learner reads holds the algorithm only.
+//! command-line values, progress reporting, JSON files written atomically, and the
+//! statistics of its results ([`stats`]). It lives here so that the file a learner reads
+//! holds the algorithm only.
 
 use std::io::IsTerminal;
 use std::path::Path;
@@ -9,12 +10,25 @@ pub use indicatif::{ParallelProgressIterator, ProgressBar};
 use indicatif::{ProgressFinish, ProgressStyle};
 use serde::Serialize;
 
+pub mod stats;
+
 /// A `clap` value parser for a count that must be at least 1 (episodes, rounds, units):
 /// zero would make an experiment empty.
 pub fn at_least_one(text: &str) -> Result<usize, String> {
     match text.parse::<usize>() {
         Ok(0) => Err("must be at least 1".into()),
         parsed => parsed.map_err(|e| e.to_string()),
+    }
+}
+
+/// A `clap` value parser for a count in [1, `end`): zero would make an experiment empty,
+/// and `end` is where the count would reach numbers kept for something else.
+pub fn count_below(
+    end: usize,
+) -> impl Fn(&str) -> Result<usize, String> + Clone + Send + Sync + 'static {
+    move |text| match at_least_one(text)? {
+        n if n < end => Ok(n),
+        _ => Err(format!("must be below {end}")),
     }
 }
 
@@ -73,6 +87,13 @@ mod tests {
         assert_eq!(at_least_one("0"), Err("must be at least 1".into()));
         assert!(at_least_one("-1").is_err());
         assert!(at_least_one("two").is_err());
+    }
+
+    #[test]
+    fn counts_below_a_bound_stop_before_it() {
+        assert_eq!(count_below(99)("98"), Ok(98));
+        assert_eq!(count_below(99)("99"), Err("must be below 99".into()));
+        assert_eq!(count_below(99)("0"), Err("must be at least 1".into()));
     }
 
     #[test]
