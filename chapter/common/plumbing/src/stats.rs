@@ -62,7 +62,8 @@ pub struct Gain {
     /// p_a - p_b.
     pub diff: f64,
     pub diff_ci: [f64; 2],
-    /// Whether `diff_ci` excludes 0.
+    /// Whether A is better at the 95% level: `diff_ci` lies above 0 (B is better when it
+    /// lies below).
     pub significant: bool,
     /// Starts A solves and B does not.
     pub wins: usize,
@@ -75,7 +76,7 @@ pub struct Gain {
 impl std::fmt::Display for Gain {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let ([lo, hi], d) = (self.diff_ci, self.diff);
-        let sig = if self.significant { "excludes" } else { "includes" };
+        let sig = if lo > 0.0 || hi < 0.0 { "excludes" } else { "includes" };
         let (w, l) = (self.wins, self.losses);
         let p = if self.mcnemar_p < 0.001 {
             "< 0.001".into()
@@ -325,6 +326,14 @@ mod tests {
         );
         assert_eq!(r.bonferroni_ci, newcombe(3, 4, 1, 4, 2.5));
         assert_eq!(format!("{r}").len(), header().len());
+    }
+
+    #[test]
+    fn a_gain_below_zero_excludes_zero_too() {
+        let (a, b) = (vec![false; 40], vec![true; 40]);
+        let g = gain(&a, &b);
+        assert!(!g.significant && g.diff_ci[1] < 0.0);
+        assert!(g.to_string().contains("excludes 0"), "{g}");
     }
 
     #[test]
