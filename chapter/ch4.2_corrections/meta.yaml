@@ -41,23 +41,23 @@ experiments:
 # Numbers the page shows as written, on purpose: the confidence level, the years of the
 # papers it cites, another chapter's number, the practice checks' thresholds below, and the
 # distances in the poster's description (demo/poster.svg: its start, and the demos' radius).
-literals: ["95%", "2011", "2019", "4.3", "0.065", "0.005", "0.22", "0.13"]
+literals: ["95%", "2011", "2019", "4.3", "0.05", "0.005", "0.22", "0.13"]
 # Keys of the chapter's own (its templates and exercise checks read them as `extra.KEY`).
 extra:
 # Thresholds the practice checks assert (exercises/*.rs); the page shows them with each exercise.
 # Provenance: the measured records measured/seed0..2.json (cargo xtask measure at commit
-# e9aae94, 2026-12-18, 2-core x86_64: the sliding Markov expert, 120 epochs from a learning
-# rate of 2e-3). Seed 0, which the checks run: BC 9/200; the validation-selected round,
-# DAgger 4, 56/200 (gain 95% CI [+16.6, +30.4] points, so exercise 1's measured answer is
-# "recovers"). Seed 0's curve (9, 24, 41, 66, 56 of 200) falls from DAgger 3 to DAgger 4
-# (66 to 56), the largest fall on the three seeds (seed 1 falls from 85 to 76, seed 2 does
-# not fall). bc_rate_max leaves 2 points above seed 0's BC (4.5%); worse_than_earlier_min
-# asks for one episode of 200 on some seed.
+# 62b9906, 2026-12-21, 2-core x86_64, on the fresh test split, its first and only
+# evaluation). Seed 0, which the checks run: BC 6/200; the validation-selected round,
+# DAgger 4, 60/200 (gain 95% CI [+20.2, +33.9] points, so exercise 1's measured answer is
+# "recovers"). Seed 0's curve (6, 24, 44, 50, 60 of 200) never falls; seed 1's peaks at
+# DAgger 2 (63) and ends at 59, seed 2's peaks at DAgger 3 (81) and ends at 67, the largest
+# fall on the three seeds. bc_rate_max leaves 2 points above seed 0's BC (3.0%);
+# worse_than_earlier_min asks for one episode of 200 on some seed.
 # Rerun
 # `cargo test --release -p dagger --test ex1_predict --test ex2_investigate -- --ignored`
 # and revise these whenever the records are measured again.
   exercise_checks:
     ex1_predict:
-      bc_rate_max: 0.065
+      bc_rate_max: 0.05
     ex2_investigate:
       worse_than_earlier_min: 0.005

@@ -23,6 +23,8 @@
     policy meets states it has never seen, drifts, and does not come back: that is
     covariate shift, and more epochs do not fix it. DAgger's rollouts visit exactly those
     states, and the expert's labels there are exactly what the aggregate data set lacked.
+    Whether those labels beat as many frames of expert demonstrations from the whole start
+    range is another question, which the chapter's controls answer.
 
     "Significant" here means the 95% interval of the *difference* (Newcombe's, built from
     the two Wilson intervals) excludes 0. Two overlapping Wilson intervals do not by

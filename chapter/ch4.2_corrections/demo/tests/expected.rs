@@ -1,10 +1,10 @@
 //! The native side of the demo's parity test: what the wasm build must reproduce.
 //!
-//! - `parity/expert.json`: the expert's episodes from 20 test starts, ending in states
-//!   whose bits the wasm build must match exactly;
+//! - `parity/expert.json`: the expert's episodes from 20 starts of the artifact's
+//!   development split, ending in states whose bits the wasm build must match exactly;
 //! - `parity/policies.json`: the outcome of BC's and the selected round's policy (the
-//!   weights `cargo xtask measure` keeps in `measured/`) on the default seed's 200 test
-//!   starts, which the wasm build must agree with on at least 97% of starts.
+//!   weights `cargo xtask measure` keeps in `measured/`) on the default seed's 200
+//!   development starts, which the wasm build must agree with on at least 97% of starts.
 //!
 //! The files are compared with what this code computes now; `cargo xtask build-demo`
 //! runs this test with `CHAPTERKIT_DEMO_WRITE_EXPECTED=1`, which writes them instead.
@@ -16,8 +16,9 @@ use std::path::{Path, PathBuf};
 use dagger_demo::{Demo, Policy, SUCCEEDED};
 use serde_json::{json, Value};
 
-/// The artifact's test split: start seeds `TEST_STARTS + suite * 1000 + episode`, 20
-/// suites of 10 episodes (`eval_start` in `dagger.rs`).
+/// The artifact's development split (`DEV_STARTS` in `dagger.rs`, its test split until the
+/// fresh one): start seeds `TEST_STARTS + suite * 1000 + episode`, 20 suites of 10 episodes
+/// (`eval_start`). Parity needs only starts the native build also ran, not the test split.
 const TEST_STARTS: u64 = 2 << 40;
 const SUITES: u64 = 20;
 const EPISODES: u64 = 10;

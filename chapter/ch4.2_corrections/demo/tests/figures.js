@@ -16,7 +16,7 @@ const demoDir = path.join(__dirname, "..");
 const provenance = JSON.parse(fs.readFileSync(path.join(demoDir, "provenance.json"), "utf8"));
 const weightsDir = process.argv[2] || path.join(demoDir, "..", "measured");
 const R_MAX = 0.13; // the artifact's --r-max default, the dashed circle
-const TEST_STARTS = 2 ** 41;
+const TEST_STARTS = 2 ** 41; // the artifact's development split (DEV_STARTS), its test split until the fresh one
 
 async function main() {
   const out = {};

@@ -1,7 +1,7 @@
 // The wasm side of the demo's parity test (run with `node --test`, no npm packages):
 // the committed module must reproduce what the native build computed (tests/expected.rs
 // writes parity/*.json): (a) the expert's episodes end in the same f32 bits; (b) BC's and
-// the selected policy's outcomes on the default seed's 200 test starts agree on at least
+// the selected policy's outcomes on the default seed's 200 development starts agree on at least
 // 97% of starts, and the wasm success rate lies inside the native rate's 95% Wilson
 // interval.
 "use strict";
