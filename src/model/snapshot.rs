@@ -121,6 +121,11 @@ pub struct Shared {
     pub ledger: Ledger,
     /// The git history, asked once (it is a process per question).
     pub git: Option<Git>,
+    /// What each chapter's artifact defines, by chapter id (see [`defined_by_chapter`]).
+    pub defined: Vec<(String, BTreeSet<String>)>,
+    /// The repository's files and directories, by every tail of their paths (see
+    /// [`coderef::path_tails`]).
+    pub paths: std::sync::Arc<BTreeSet<String>>,
 }
 
 /// Read what the chapters of the tree at `root` share.
@@ -139,7 +144,59 @@ pub fn shared(root: &Path) -> Result<Shared, ReadError> {
         }
         Err(CourseError::Io { path, source }) => return Err(ReadError::Io { path, source }),
     };
-    Ok(Shared { course, rules, ledger, git: Git::of(root) })
+    Ok(Shared {
+        course,
+        rules,
+        ledger,
+        git: Git::of(root),
+        defined: defined_by_chapter(root),
+        paths: std::sync::Arc::new(coderef::path_tails(
+            repository_paths(root).iter().map(String::as_str),
+        )),
+    })
+}
+
+/// Every file and directory under `root`, relative to it with `/`, but for hidden ones,
+/// `target/` and `node_modules/` (build output). What cannot be read is left out.
+fn repository_paths(root: &Path) -> Vec<String> {
+    let skip = |e: &walkdir::DirEntry| {
+        let name = e.file_name().to_string_lossy();
+        e.depth() > 0 && (name.starts_with('.') || name == "target" || name == "node_modules")
+    };
+    walkdir::WalkDir::new(root)
+        .min_depth(1)
+        .into_iter()
+        .filter_entry(|e| !skip(e))
+        .filter_map(Result::ok)
+        .filter_map(|e| e.path().strip_prefix(root).ok().map(slash))
+        .collect()
+}
+
+/// The names each chapter's artifact gives a reader (see
+/// [`coderef::Index::course_names`]), by chapter id, for the prose of the others. A chapter, artifact or
+/// source that cannot be read defines nothing here (it is reported by its own chapter).
+fn defined_by_chapter(root: &Path) -> Vec<(String, BTreeSet<String>)> {
+    let Ok(loaded) = crate::tree::load::load_all(root) else { return Vec::new() };
+    let mut out = Vec::new();
+    for chapter in loaded.into_iter().flatten() {
+        let Ok(resolved) = chapter.resolve(&chapter.meta.artifact) else { continue };
+        let Ok(text) = std::fs::read_to_string(&resolved.abs) else { continue };
+        let artifact = slash(&resolved.repo_path);
+        let index = if artifact.ends_with(".py") {
+            let tree = python::parse(&text);
+            Some(coderef::Index::build_python(&artifact, &text, &tree))
+        } else if artifact.ends_with(".rs") {
+            crate::nesting::on_parse_stack(|| {
+                coderef::Index::build(&artifact, &text, &[], Vec::new()).ok()
+            })
+        } else {
+            None
+        };
+        if let Some(index) = index {
+            out.push((chapter.id().to_string(), index.course_names()));
+        }
+    }
+    out
 }
 
 /// [`take_in`], reading the shared inputs for this one chapter.
@@ -184,6 +241,7 @@ fn read(chapter: Chapter, shared: &Shared) -> Result<Snapshot, ReadError> {
     };
     snap.read_artifact()?;
     snap.measurements(&shared.ledger)?;
+    snap.index_the_rest(shared);
     let Some(prose) = snap.read_prose()? else { return Ok(snap) };
     snap.default_seed();
     snap.expand_through_templates(prose)?;
@@ -429,6 +487,31 @@ impl Snapshot {
         }
     }
 
+    /// Add to the code references' index what else a reader means by a name: what the
+    /// other files the chapter shows use, their regions' names, its records' keys and what
+    /// the course's other chapters define.
+    fn index_the_rest(&mut self, shared: &Shared) {
+        let Some(index) = &mut self.index else { return };
+        for (key, file) in &self.files {
+            if Some(key) != self.artifact.as_ref() {
+                index.add_shown(&slash(&file.resolved.repo_path), &file.text);
+            }
+            index.add_names(file.regions.names().into_iter().map(str::to_string));
+        }
+        let records = self.records.iter().chain(self.experiments.values().flatten());
+        for record in records.filter_map(|r| r.record.as_ref().ok()) {
+            index.add_record_keys(&record.metrics);
+        }
+        let mut siblings = BTreeMap::new();
+        for (id, names) in shared.defined.iter().filter(|(id, _)| id != self.chapter.id()) {
+            for name in names {
+                siblings.entry(name.clone()).or_insert_with(|| id.clone());
+            }
+        }
+        index.set_siblings(siblings);
+        index.set_repo_paths(shared.paths.clone());
+    }
+
     fn index(&mut self) -> Result<Option<coderef::Index>, ReadError> {
         let Some(key) = self.artifact.clone() else { return Ok(None) };
         let Some(file) = self.files.get(&key) else { return Ok(None) };
@@ -436,11 +519,20 @@ impl Snapshot {
             let path = slash(&file.resolved.repo_path);
             let mut index = coderef::Index::build_python(&path, &file.text, tree);
             // The modules its imports bring in, as the measurement follows them.
-            if let Some(inputs) = &self.inputs {
-                for (module, text) in &inputs.imports.files {
-                    if *module != path {
-                        index.add_python_module(text);
-                    }
+            // (An unmeasured chapter's imports are walked here, as a measurement would;
+            // a walk that fails brings in nothing, and the measurement reports it.)
+            let walked = match &self.inputs {
+                Some(inputs) => Some(inputs.imports.clone()),
+                None => {
+                    let start = file.resolved.repo_path.clone();
+                    let search: Vec<PathBuf> =
+                        start.ancestors().skip(1).map(Path::to_path_buf).collect();
+                    pyimports::walk(&self.chapter.root, &[start], &search).ok()
+                }
+            };
+            for (module, text) in walked.iter().flat_map(|w| &w.files) {
+                if *module != path {
+                    index.add_python_module(text);
                 }
             }
             return Ok(Some(index));

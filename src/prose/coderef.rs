@@ -48,6 +48,12 @@ const EXTENSIONS: [&str; 13] = [
     "txt",
 ];
 
+/// Functions of mathematics (`sqrt(acp)` is a formula, not the chapter's code).
+const MATH: [&str; 20] = [
+    "sqrt", "exp", "log", "ln", "sin", "cos", "tan", "tanh", "sigmoid", "softmax", "abs", "min",
+    "max", "argmax", "argmin", "E", "P", "Var", "det", "arctan2",
+];
+
 /// Crates whose paths (`std::...`) are not the chapter's code.
 const EXTERNAL: [&str; 4] = ["std", "core", "alloc", "crate"];
 
@@ -68,6 +74,20 @@ pub struct Index {
     artifact: String,
     /// How many other source files were indexed.
     others: usize,
+    /// Every identifier the chapter's code uses (its imports' names, attributes, calls),
+    /// and the keys of its records: a name a reader of the code or the data sees.
+    used: BTreeSet<String>,
+    /// What the course's other chapters define: name → the chapter's id.
+    siblings: BTreeMap<String, String>,
+    /// The first segment of every literal that holds a `/` (a directory the code names).
+    literal_dirs: BTreeSet<String>,
+    /// The file name of every literal.
+    literal_names: BTreeSet<String>,
+    /// Every name-like word of every literal.
+    literal_words: BTreeSet<String>,
+    /// Every file and directory of the repository, by each of its path's tails
+    /// (`envs/cartpole`, `cartpole`), when known.
+    repo_paths: Option<std::sync::Arc<BTreeSet<String>>>,
 }
 
 /// A reference that does not resolve.
@@ -111,14 +131,25 @@ fn is_ident(s: &str) -> bool {
 fn classify(code: &str) -> Option<Reference> {
     let code = code.trim();
     if let Some(rest) = code.strip_prefix("--") {
-        let mut words = code.split_whitespace();
-        let name = words.next()?;
-        let value = words.next().map(str::to_string);
+        // `--flag VALUE` and `--flag=VALUE` alike.
+        let (name, value) = match code.split_once('=') {
+            Some((name, value)) if !name.contains(char::is_whitespace) => {
+                (name, Some(value.trim().to_string()).filter(|v| !v.is_empty()))
+            }
+            _ => {
+                let mut words = code.split_whitespace();
+                let name = words.next()?;
+                let value = words.next().map(str::to_string);
+                if words.next().is_some() {
+                    return None;
+                }
+                (name, value)
+            }
+        };
         let flag_ok = !rest.is_empty()
             && name[2..].bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-')
             && name.as_bytes().get(2).is_some_and(u8::is_ascii_alphanumeric);
-        return (flag_ok && words.next().is_none())
-            .then(|| Reference::Flag { name: name.to_string(), value });
+        return flag_ok.then(|| Reference::Flag { name: name.to_string(), value });
     }
     if code.contains(char::is_whitespace) || code.contains("://") {
         return None;
@@ -132,7 +163,7 @@ fn classify(code: &str) -> Option<Reference> {
         let last = callee.rsplit(['.', ':']).next().unwrap_or(callee);
         let first = callee.split([':', '.']).next().unwrap_or(callee);
         let segments_ok = callee.split("::").all(|s| s.split('.').all(is_ident));
-        if !segments_ok || EXTERNAL.contains(&first) {
+        if !segments_ok || EXTERNAL.contains(&first) || MATH.contains(&callee) {
             return None;
         }
         return Some(Reference::Function(last.to_string()));
@@ -202,7 +233,12 @@ impl Index {
             symbols.retain(|s| !matches!(s.kind, SymbolKind::Local | SymbolKind::Flag));
             index.add(symbols);
         }
-        index.literals = string_literals(artifact_text);
+        let (literals, used) = string_literals(artifact_text);
+        index.literals = literals;
+        index.used = used;
+        for (_, text) in sources {
+            index.used.extend(string_literals(text).1);
+        }
         index.resolve_constant_defaults();
         Ok(index)
     }
@@ -216,6 +252,7 @@ impl Index {
         index.flags = symbols.iter().filter(|s| s.kind == SymbolKind::Flag).cloned().collect();
         index.add(symbols);
         index.literals = crate::tree::python::string_literals(artifact_text, tree);
+        index.used = crate::tree::python::identifiers(artifact_text, tree);
         index.resolve_constant_defaults();
         index
     }
@@ -227,11 +264,101 @@ impl Index {
         let tree = crate::tree::python::parse(text);
         let symbols = crate::tree::python::symbols(text, &tree);
         self.add(symbols.into_iter().filter(|s| s.kind != SymbolKind::Flag).collect());
+        self.used.extend(crate::tree::python::identifiers(text, &tree));
+    }
+
+    /// Add the names another file the chapter shows uses (a file a panel includes from),
+    /// Python or Rust by `path`'s extension; a file that does not tokenize adds nothing.
+    pub fn add_shown(&mut self, path: &str, text: &str) {
+        if path.ends_with(".py") {
+            let tree = crate::tree::python::parse(text);
+            self.used.extend(crate::tree::python::identifiers(text, &tree));
+            for s in crate::tree::python::symbols(text, &tree) {
+                self.used.insert(s.name);
+            }
+        } else if path.ends_with(".rs") {
+            self.used.extend(string_literals(text).1);
+        }
+    }
+
+    /// Add names a reader of the chapter sees (its regions' names).
+    pub fn add_names(&mut self, names: impl IntoIterator<Item = String>) {
+        self.used.extend(names);
+    }
+
+    /// Add the keys of the chapter's records (`best_on_val`), at any depth.
+    pub fn add_record_keys(&mut self, value: &serde_json::Value) {
+        let mut stack = vec![value];
+        while let Some(v) = stack.pop() {
+            match v {
+                serde_json::Value::Object(map) => {
+                    for (k, v) in map {
+                        self.used.insert(k.clone());
+                        stack.push(v);
+                    }
+                }
+                serde_json::Value::Array(items) => stack.extend(items),
+                _ => {}
+            }
+        }
+    }
+
+    /// The names this chapter's code gives a reader of another chapter: what it defines
+    /// and uses, the name-like words of its strings, and its flags (`--name`).
+    pub fn course_names(&self) -> BTreeSet<String> {
+        let mut out: BTreeSet<String> = self.symbols.keys().cloned().collect();
+        out.extend(self.used.iter().cloned());
+        out.extend(self.literal_words.iter().cloned());
+        out.extend(self.flags.iter().map(|f| f.name.clone()));
+        out
+    }
+
+    /// Set what the course's other chapters define (name → chapter id).
+    pub fn set_siblings(&mut self, siblings: BTreeMap<String, String>) {
+        self.siblings = siblings;
+    }
+
+    /// Set the repository's paths, by each of their tails (see [`path_tails`]).
+    pub fn set_repo_paths(&mut self, paths: std::sync::Arc<BTreeSet<String>>) {
+        self.repo_paths = Some(paths);
+    }
+
+    /// Whether a string of the code spells `name` (whole, or as a word of it).
+    fn spells(&self, name: &str) -> bool {
+        self.literals.contains(name) || self.literal_words.contains(name)
+    }
+
+    /// Whether `name` is a Python module of the repository (`name.py` or a package).
+    fn is_module(&self, name: &str) -> bool {
+        self.repo_paths.as_ref().is_some_and(|p| {
+            p.contains(&format!("{name}.py")) || p.contains(&format!("{name}/__init__.py"))
+        })
+    }
+
+    /// The other chapter that defines `name`, if one does.
+    pub fn sibling_of(&self, name: &str) -> Option<&str> {
+        self.siblings.get(name).map(String::as_str)
     }
 
     /// A flag whose default is a constant's name (`default_value_t = EPOCHS`, `default=
     /// EPOCHS`) has that constant's value as its default.
     fn resolve_constant_defaults(&mut self) {
+        for l in &self.literals {
+            let l = l.trim_start_matches("./");
+            if let Some((dir, _)) = l.split_once('/') {
+                self.literal_dirs.insert(dir.to_string());
+            }
+            self.literal_dirs.insert(l.to_string());
+            if let Some(name) = Path::new(l).file_name().and_then(|n| n.to_str()) {
+                self.literal_names.insert(name.to_string());
+            }
+            // The names a string spells (`"modes_covered={n}"`, a log key, a timeline).
+            for word in l.split(|c: char| !(c.is_ascii_alphanumeric() || c == '_')) {
+                if word.contains('_') || word.bytes().any(|b| b.is_ascii_uppercase()) {
+                    self.literal_words.insert(word.to_string());
+                }
+            }
+        }
         let values: BTreeMap<String, String> = self
             .constants
             .iter()
@@ -262,6 +389,8 @@ impl Index {
 
     fn resolves(&self, name: &str, kinds: &[SymbolKind]) -> bool {
         self.crates.contains(name)
+            || self.used.contains(name)
+            || self.siblings.contains_key(name)
             || self
                 .symbols
                 .get(name)
@@ -286,29 +415,36 @@ impl Index {
     }
 }
 
-/// Every string literal's value in Rust source `text`.
-fn string_literals(text: &str) -> BTreeSet<String> {
+/// Every string literal's value in Rust source `text`, and every identifier it uses.
+fn string_literals(text: &str) -> (BTreeSet<String>, BTreeSet<String>) {
     // `collect_literals` recurses once per nested group: on the parse stack, whose span
     // map dies with its thread.
     crate::nesting::on_parse_stack(|| {
-        let mut out = BTreeSet::new();
+        let (mut out, mut idents) = (BTreeSet::new(), BTreeSet::new());
         if let Ok(stream) = text.parse::<proc_macro2::TokenStream>() {
-            collect_literals(stream, &mut out);
+            collect_literals(stream, &mut out, &mut idents);
         }
-        out
+        (out, idents)
     })
 }
 
-fn collect_literals(stream: proc_macro2::TokenStream, out: &mut BTreeSet<String>) {
+fn collect_literals(
+    stream: proc_macro2::TokenStream,
+    out: &mut BTreeSet<String>,
+    idents: &mut BTreeSet<String>,
+) {
     for tt in stream {
         match tt {
-            proc_macro2::TokenTree::Group(g) => collect_literals(g.stream(), out),
+            proc_macro2::TokenTree::Group(g) => collect_literals(g.stream(), out, idents),
             proc_macro2::TokenTree::Literal(lit) => {
                 if let Ok(s) = syn::parse_str::<syn::LitStr>(&lit.to_string()) {
                     out.insert(s.value());
                 }
             }
-            _ => {}
+            proc_macro2::TokenTree::Ident(i) => {
+                idents.insert(i.to_string());
+            }
+            proc_macro2::TokenTree::Punct(_) => {}
         }
     }
 }
@@ -333,15 +469,23 @@ fn resolve(reference: &Reference, chapter: &Chapter, index: &Index) -> Option<St
         Reference::Type(name) => (!index
             .resolves(name, &[K::Struct, K::Enum, K::Trait, K::TypeAlias, K::Variant, K::Import]))
         .then(|| missing(name, "type")),
-        Reference::Constant(name) => (!index.resolves(name, &[K::Const, K::Static, K::Import]))
-            .then(|| missing(name, "constant")),
+        Reference::Constant(name) => (!index.resolves(name, &[K::Const, K::Static, K::Import])
+            && !index.spells(name))
+        .then(|| missing(name, "constant")),
         Reference::Symbol(name) => {
-            (!index.resolves(name, &[])).then(|| missing(name, "item, field or binding"))
+            (!index.resolves(name, &[]) && !index.spells(name) && !index.is_module(name))
+                .then(|| missing(name, "item, field or binding"))
         }
         // A path into another crate's code (`rand::Rng`) is not the chapter's to check.
         Reference::Qualified { first, last } => (index.resolves(first, &[])
             && !index.resolves(last, &[]))
         .then(|| missing(last, "item")),
+        // Another chapter's flag (`the primer's --naive`) is that chapter's to check.
+        Reference::Flag { name, .. }
+            if index.sibling_of(name).is_some() && !index.flags.iter().any(|f| &f.name == name) =>
+        {
+            None
+        }
         Reference::Flag { name, value } => {
             let Some(flag) = index.flags.iter().find(|f| &f.name == name) else {
                 let known: Vec<&str> = index.flags.iter().map(|f| f.name.as_str()).collect();
@@ -355,18 +499,30 @@ fn resolve(reference: &Reference, chapter: &Chapter, index: &Index) -> Option<St
                     index.artifact
                 ));
             };
+            // A value the flag can take: its default, a number, a placeholder (`N`,
+            // `PATH`, `<dir>`), a path, or a word the artifact's code spells out (a choice
+            // it compares against).
             let value = value.as_ref()?;
-            match &flag.default {
-                Some(default) if numbers_equal(default, value) => None,
-                Some(default) => Some(format!(
-                    "quotes a default the artifact does not have: `{name}` defaults to `{default}` in `{}` (line {})",
+            let placeholder = value.starts_with('<')
+                || (value.bytes().any(|b| b.is_ascii_uppercase())
+                    && !value.bytes().any(|b| b.is_ascii_lowercase()));
+            let takes = flag.default.as_ref().is_some_and(|d| numbers_equal(d, value))
+                || value.parse::<f64>().is_ok()
+                || placeholder
+                || value.contains('/')
+                || index.literals.contains(value)
+                || index.literals.contains(&value.replace('-', "_"))
+                || index.sibling_of(value).is_some();
+            (!takes).then(|| {
+                let default = match &flag.default {
+                    Some(d) => format!("defaults to `{d}`"),
+                    None => "has no default".to_string(),
+                };
+                format!(
+                    "gives a value the artifact never spells: `{name}` {default} in `{}` (line {}), and no string of the code is `{value}`",
                     index.artifact, flag.line
-                )),
-                None => Some(format!(
-                    "quotes a default the artifact does not have: `{name}` has no default in `{}` (line {})",
-                    index.artifact, flag.line
-                )),
-            }
+                )
+            })
         }
         Reference::Path(code) => {
             let (file, region) = code.split_once('#').unwrap_or((code, ""));
@@ -378,13 +534,21 @@ fn resolve(reference: &Reference, chapter: &Chapter, index: &Index) -> Option<St
             if index.out_default().is_some_and(under) || under("target") {
                 return None;
             }
+            // A path under a directory the code spells out (`Path("outputs") / ...`,
+            // `"outputs/run.json"`), or whose file name a string of the code holds.
+            let first = file.split('/').next().unwrap_or(file);
+            let name = file.rsplit('/').next().unwrap_or(file);
+            let spelt = file.contains('/') && index.literal_dirs.contains(first);
+            let in_repo = index.repo_paths.as_ref().is_some_and(|p| p.contains(file));
+            if in_repo && region.is_empty() {
+                return None;
+            }
+            if region.is_empty() && (spelt || index.literal_names.contains(name)) {
+                return None;
+            }
             let candidates = [join_normal(&chapter.dir, file), join_normal(Path::new(""), file)];
             let found = candidates.into_iter().flatten().find(|p| chapter.root.join(p).exists());
-            let named = index.literals.contains(file)
-                || index
-                    .literals
-                    .iter()
-                    .any(|l| Path::new(l).file_name().and_then(|n| n.to_str()) == Some(file));
+            let named = index.literals.contains(file) || index.literal_names.contains(file);
             match found {
                 Some(path) if !region.is_empty() => {
                     let bytes = std::fs::read(chapter.root.join(&path)).ok()?;
@@ -408,19 +572,112 @@ fn resolve(reference: &Reference, chapter: &Chapter, index: &Index) -> Option<St
     }
 }
 
+/// The inline code spans of `prose` that are prose, not code: more than one word, none
+/// of them code-like (no brackets, operators, flags, paths or `_` names), so not a
+/// reference either (`` `21.5% of seeds` ``): their text and 1-based line and column. The
+/// typed-number check reads their numbers as it reads the prose's.
+pub fn prose_spans(prose: &Prose) -> Vec<(String, usize, usize)> {
+    let code_like = |w: &str| {
+        w.starts_with('-') && w.len() > 1 && !w[1..].starts_with(|c: char| c.is_ascii_digit())
+            || w.contains([
+                '(', ')', '[', ']', '{', '}', '=', '<', '>', ';', '/', '\\', '_', '`', '$',
+            ])
+            || w.contains("::")
+    };
+    prose
+        .code_spans
+        .iter()
+        .filter(|s| {
+            let words: Vec<&str> = s.code.split_whitespace().collect();
+            words.len() > 1
+                && words.iter().all(|w| !code_like(w))
+                && words.iter().any(|w| w.chars().all(char::is_alphabetic))
+                && classify(&s.code).is_none()
+        })
+        .map(|s| (s.code.clone(), s.line, s.column))
+        .collect()
+}
+
+/// Every tail of every path of `paths` (`a/b/c` gives `a/b/c`, `b/c` and `c`), each
+/// directory's with and without a trailing `/`.
+pub fn path_tails<'p>(paths: impl IntoIterator<Item = &'p str>) -> BTreeSet<String> {
+    let mut out = BTreeSet::new();
+    for path in paths {
+        let path = path.trim_end_matches('/');
+        let mut at = 0;
+        loop {
+            out.insert(path[at..].to_string());
+            match path[at..].find('/') {
+                Some(slash) => at += slash + 1,
+                None => break,
+            }
+        }
+    }
+    out
+}
+
+/// Whether a heading's text is the built-in section "Read the real thing" (the page's
+/// guided reading of another project's code).
+fn reads_another_project(heading: &str) -> bool {
+    let words: String = heading
+        .chars()
+        .filter(|c| c.is_alphanumeric() || c.is_whitespace())
+        .collect::<String>()
+        .to_lowercase();
+    words.split_whitespace().collect::<Vec<_>>() == ["read", "the", "real", "thing"]
+}
+
+/// `owner/name`: a repository of a code host, as prose names the project it reads.
+fn is_repository(code: &str) -> bool {
+    let mut parts = code.split('/');
+    let (Some(owner), Some(name), None) = (parts.next(), parts.next(), parts.next()) else {
+        return false;
+    };
+    let ok = |s: &str| {
+        !s.is_empty() && s.bytes().all(|b| b.is_ascii_alphanumeric() || b"-_.".contains(&b))
+    };
+    ok(owner) && ok(name) && !owner.starts_with('.') && !name.contains('.')
+}
+
 /// Every inline code span of `prose` that names the chapter's code and does not resolve.
+///
+/// Not references: inline code in a link to another site (that project's code), and,
+/// in a section that reads another project (its heading is "Read the real thing", or it
+/// names a repository `owner/name` that is no path here), what does not resolve from
+/// there to the section's end.
 pub fn check(prose: &Prose, chapter: &Chapter, index: &Index) -> Vec<Unresolved> {
     let mut out = Vec::new();
+    let mut headings = prose.headings.iter().peekable();
+    // The level of the heading under which another project's code is read, if it is.
+    let (mut level, mut external): (usize, Option<usize>) = (1, None);
     for span in &prose.code_spans {
-        let Some(reference) = classify(&span.code) else { continue };
-        if let Some(reason) = resolve(&reference, chapter, index) {
-            out.push(Unresolved {
-                line: span.line,
-                column: span.column,
-                code: span.code.clone(),
-                reason,
-            });
+        while let Some((_, l, text)) = headings.next_if(|h| h.0 < span.span.start) {
+            level = *l;
+            if external.is_some_and(|e| *l <= e) {
+                external = None;
+            }
+            if reads_another_project(text) {
+                external = Some(*l);
+            }
         }
+        // Inline code in a link to another site is that project's code.
+        if span.link.as_deref().is_some_and(|d| d.contains("://")) {
+            continue;
+        }
+        let Some(reference) = classify(&span.code) else { continue };
+        let Some(reason) = resolve(&reference, chapter, index) else { continue };
+        if matches!(reference, Reference::Path(_)) && is_repository(&span.code) {
+            external = Some(external.map_or(level, |e| e.min(level)));
+        }
+        if external.is_some() {
+            continue;
+        }
+        out.push(Unresolved {
+            line: span.line,
+            column: span.column,
+            code: span.code.clone(),
+            reason,
+        });
     }
     out
 }

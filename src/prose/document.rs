@@ -137,6 +137,9 @@ pub struct Prose {
     pub h1: Vec<(usize, String)>,
     /// Every `$...$` and `$$...$$` formula, in source order.
     pub formulas: Vec<Formula>,
+    /// Every heading, in source order: its byte offset, its level (1 to 6) and its first
+    /// line's text as written.
+    pub headings: Vec<(usize, usize, String)>,
 }
 
 /// A link or an image of the prose, where it is written.
@@ -190,6 +193,8 @@ pub struct CodeSpan {
     pub line: usize,
     /// 1-based column (in characters).
     pub column: usize,
+    /// The destination of the link it is in, if it is in one.
+    pub link: Option<String>,
 }
 
 /// A template expression of the prose: `{{ ... }}`, `{% ... %}` or `{# ... #}`.
@@ -346,7 +351,17 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
     let mut near_lines = Locator::new(source);
     let (mut links, mut formulas, mut link_lines) = (Vec::new(), Vec::new(), Locator::new(source));
     let mut h1 = Vec::new();
+    let mut headings = Vec::new();
+    // The destinations of the links being read, innermost last.
+    let mut in_links: Vec<String> = Vec::new();
     for (event, range) in Parser::new_ext(source, options()).into_offset_iter() {
+        match &event {
+            Event::Start(Tag::Link { dest_url, .. }) => in_links.push(dest_url.to_string()),
+            Event::End(TagEnd::Link) => {
+                in_links.pop();
+            }
+            _ => {}
+        }
         match &event {
             Event::Start(Tag::Link { link_type, dest_url, .. })
                 if *link_type != LinkType::Email =>
@@ -369,6 +384,9 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
             // as a template comment.
             Event::Start(Tag::Heading { level, .. }) => {
                 protected.extend(heading_attributes(source, range.clone()));
+                let first = source[range.clone()].lines().next().unwrap_or("");
+                let text = first.trim().trim_matches('#').trim().to_string();
+                headings.push((range.start, level as usize, text));
                 if level == pulldown_cmark::HeadingLevel::H1 {
                     let first = source[range.clone()].lines().next().unwrap_or("");
                     let text = first.trim().trim_matches('#').trim().to_string();
@@ -427,6 +445,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
                     span: range.clone(),
                     line,
                     column,
+                    link: in_links.last().cloned(),
                 });
                 protected.push(range);
             }
@@ -445,6 +464,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Prose, ProseError> {
         links,
         h1,
         formulas,
+        headings,
     };
     prose.check_nesting()?;
     Ok(prose)

@@ -210,8 +210,9 @@ impl Kind for ProseKind {
                  not on the page can later pass a hand-typed one unseen)"
             ),
             ProseKind::UnresolvedCodeRef { code, reason } => format!(
-                "`{code}` {reason}; fix the reference (or take it out of backticks if it is not \
-                 code), then run `cargo xtask render-chapter {chapter}`"
+                "`{code}` {reason}; fix the reference, or, if it is not the chapter's code, \
+                 write it as `<code>{code}</code>` (code font, not a reference), then run \
+                 `cargo xtask render-chapter {chapter}`"
             ),
         }
     }

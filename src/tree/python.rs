@@ -709,6 +709,32 @@ pub fn string_literals(text: &str, tree: &tree_sitter::Tree) -> std::collections
     out
 }
 
+/// Every identifier Python source `text` uses (names, attributes, keywords of calls, its
+/// imports' included), and every word with a `_` of its strings' text (f-strings too: a
+/// key it writes, `f"{split}_modes_covered"`): the names a reader of the code sees.
+pub fn identifiers(text: &str, tree: &tree_sitter::Tree) -> std::collections::BTreeSet<String> {
+    let bytes = text.as_bytes();
+    let mut out = std::collections::BTreeSet::new();
+    each_node(tree, |node| match node.kind() {
+        "identifier" => {
+            if let Ok(name) = node.utf8_text(bytes) {
+                out.insert(name.to_string());
+            }
+        }
+        "string_content" => {
+            let text = node.utf8_text(bytes).unwrap_or_default();
+            for word in text.split(|c: char| !(c.is_ascii_alphanumeric() || c == '_')) {
+                let word = word.trim_matches('_');
+                if word.contains('_') {
+                    out.insert(word.to_string());
+                }
+            }
+        }
+        _ => {}
+    });
+    out
+}
+
 /// `a.b` from a `dotted_name` node: its identifiers joined by dots, whatever spacing,
 /// comments or line continuations stand between them.
 fn dotted_text(node: tree_sitter::Node<'_>, bytes: &[u8]) -> String {

@@ -150,7 +150,7 @@ fn bad_code_references_are_unresolved_in_python_and_rust() {
     for (dir, text, mentions) in [
         (HELLO, "It calls `does_not_exist()`.", vec!["does_not_exist()", "hello.py"]),
         (COIN, "Run it with `--loud`.", vec!["--loud", "--flips"]),
-        (COIN, "It flips `--flips 500` times.", vec!["--flips 500", "`400`"]),
+        (COIN, "Run it with `--flips=lots`.", vec!["--flips=lots", "`400`", "never spells"]),
         (MEAN, "It rolls `ROLLZ` times.", vec!["ROLLZ", "did you mean `ROLLS`?"]),
     ] {
         let tree = course();

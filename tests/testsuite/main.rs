@@ -6,6 +6,7 @@ mod support;
 
 mod authoring;
 mod cli;
+mod coderefs;
 mod compiled;
 mod course;
 mod gate;

@@ -660,15 +660,22 @@ fn the_real_chapter_flags_resolve_with_their_defaults() {
         let line = append(&tree, REAL_PROSE, &format!("Run it with `{code}`."));
         (tree, line)
     };
-    let (good, _) = with(&format!("{name} {default}"));
-    assert_eq!(codes_in(&good, REAL_PROSE), Vec::<String>::new());
-    let (bad, line) = with(&format!("{name} {}", default + 1));
+    // A run with another value (either spelling) is no claim about the default.
+    for code in [
+        format!("{name} {default}"),
+        format!("{name} {}", default + 1),
+        format!("{name}={default}"),
+    ] {
+        let (good, _) = with(&code);
+        assert_eq!(codes_in(&good, REAL_PROSE), Vec::<String>::new(), "{code}");
+    }
+    let (bad, line) = with(&format!("{name} no-such-value"));
     assert_one(
         &bad,
         "unresolved-code-ref",
         REAL_PROSE,
         line,
-        &[&format!("`{name}` defaults to `{default}`")],
+        &[&format!("`{name}` defaults to `{default}`"), "never spells"],
     );
     let (unknown, line) = with("--no-such-flag");
     assert_one(&unknown, "unresolved-code-ref", REAL_PROSE, line, &["is not a flag", &name]);
