@@ -236,6 +236,7 @@ impl Index {
         let (literals, used) = string_literals(artifact_text);
         index.literals = literals;
         index.used = used;
+        index.used.extend(backticked(artifact_text));
         for (_, text) in sources {
             index.used.extend(string_literals(text).1);
         }
@@ -253,6 +254,7 @@ impl Index {
         index.add(symbols);
         index.literals = crate::tree::python::string_literals(artifact_text, tree);
         index.used = crate::tree::python::identifiers(artifact_text, tree);
+        index.used.extend(backticked(artifact_text));
         index.resolve_constant_defaults();
         index
     }
@@ -265,6 +267,7 @@ impl Index {
         let symbols = crate::tree::python::symbols(text, &tree);
         self.add(symbols.into_iter().filter(|s| s.kind != SymbolKind::Flag).collect());
         self.used.extend(crate::tree::python::identifiers(text, &tree));
+        self.used.extend(backticked(text));
     }
 
     /// Add the names another file the chapter shows uses (a file a panel includes from),
@@ -413,6 +416,12 @@ impl Index {
             n => format!("`{}` and the {n} sources of its chapter/common crates", self.artifact),
         }
     }
+}
+
+/// Every identifier source `text` writes in backticks (its comments name their own
+/// code so: `` # `modes_covered` bins the samples ``).
+fn backticked(text: &str) -> impl Iterator<Item = String> + '_ {
+    text.split('`').skip(1).step_by(2).filter(|w| is_ident(w)).map(str::to_string)
 }
 
 /// Every string literal's value in Rust source `text`, and every identifier it uses.
@@ -703,6 +712,11 @@ mod tests {
             Some(Reference::Flag { name: "--r-max".into(), value: Some("0.13".into()) })
         );
         assert_eq!(c("--smoke"), Some(Reference::Flag { name: "--smoke".into(), value: None }));
+        assert_eq!(
+            c("--break=compose-order"),
+            Some(Reference::Flag { name: "--break".into(), value: Some("compose-order".into()) })
+        );
+        assert_eq!(c("sqrt(acp)"), None);
         assert_eq!(c("metrics.json"), Some(Reference::Path("metrics.json".into())));
         assert_eq!(c("chapter/common"), Some(Reference::Path("chapter/common".into())));
         assert_eq!(c("walk.rs#policy"), Some(Reference::Path("walk.rs#policy".into())));
@@ -725,5 +739,21 @@ mod tests {
         ] {
             assert_eq!(c(not_code), None, "{not_code}");
         }
+    }
+
+    #[test]
+    fn tails_and_repositories() {
+        let tails = path_tails(["curriculum/common/envs/cartpole"]);
+        for tail in
+            ["curriculum/common/envs/cartpole", "common/envs/cartpole", "envs/cartpole", "cartpole"]
+        {
+            assert!(tails.contains(tail), "{tail}");
+        }
+        assert!(is_repository("someone/project"));
+        for not_one in ["a/b/c", "models/unet.py", "/x", "k/"] {
+            assert!(!is_repository(not_one), "{not_one}");
+        }
+        assert!(reads_another_project("Read the real thing"));
+        assert!(!reads_another_project("Read this next"));
     }
 }

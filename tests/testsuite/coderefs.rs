@@ -30,6 +30,7 @@ def main():
     parser.add_argument("--mode", default="plain")
     parser.add_argument("--steps", type=int, default=100)
     args = parser.parse_args()
+    # `drift_per_step` leans the walk to one side.
     drift = 0.1 if args.mode == "drunk-walk" else 0.0
     out = Path("runs") / "walk.json"
     out.write_text(json.dumps({"steps": args.steps, "drift": drift}))
@@ -166,7 +167,7 @@ fn flags_with_values_resolve_in_both_spellings() {
 fn paths_the_code_spells_and_region_names_resolve() {
     tree_clean_with(
         WALK,
-        "It writes `runs/walk.json` (`Path(\"runs\")`), in the `stepping` and `main` regions.",
+        "It writes `runs/walk.json` (`Path(\"runs\")`), in the `stepping` and `main` regions; `drift_per_step` leans it.",
     );
     let tree = course("It writes `nowhere/else.json`.");
     assert_single(&tree, 9, &["nowhere/else.json", "neither in the chapter directory"]);
