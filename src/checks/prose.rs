@@ -135,7 +135,7 @@ fn typed_numbers(
     // Inline code that is prose, not code: its numbers are typed by hand too.
     for (text, line, column) in coderef::prose_spans(prose) {
         for t in numbers::scan(&text) {
-            if let Some(f) = judge(&t, &data.quantities) {
+            if let Some(f) = judge(&t, &measured) {
                 let column = text.find(&t.text).map(|c| column + 1 + c);
                 let place = "in inline code that is prose".to_string();
                 found.push((prose.path.clone(), line, column, f, place));
