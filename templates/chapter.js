@@ -1,5 +1,5 @@
 // The chapter page is complete without this script. It adds a copy button on each code
-// panel. (What a chapter's own sections need is in its assets/chapter.js, which the page
+// panel, and takes ← and → to the previous and the next chapter. (What a chapter's own sections need is in its assets/chapter.js, which the page
 // loads after this file.)
 (function () {
   "use strict";
@@ -49,4 +49,15 @@
   }
 
   document.querySelectorAll("figure.panel").forEach(addButton);
+
+  // ---- previous and next chapter by keyboard (← and →), as the links rel=prev/next --
+
+  document.addEventListener("keydown", function (event) {
+    if (event.defaultPrevented || event.altKey || event.ctrlKey || event.metaKey || event.shiftKey) { return; }
+    if (event.key !== "ArrowLeft" && event.key !== "ArrowRight") { return; }
+    var target = event.target;
+    if (target && target.closest && target.closest("input, textarea, select, button, [contenteditable], [role=slider], canvas, .seed-picker")) { return; }
+    var link = document.querySelector(event.key === "ArrowLeft" ? "a[rel=prev]" : "a[rel=next]");
+    if (link) { window.location.href = link.href; }
+  });
 })();

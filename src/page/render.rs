@@ -374,6 +374,9 @@ pub fn render_chapter(
     let own: Vec<String> = toc.iter().map(|h| crate::page::toc::slug(&h.text)).collect();
     context.insert("own_headings", &own);
     context.insert("nav", nav);
+    // The chapter's number as the course shows it (its id without a course around it).
+    let number = nav.current.as_ref().map_or(snapshot.id(), |e| e.number.as_str());
+    context.insert("number", number);
     context.insert("page", &crate::page::data::build(snapshot));
     context.insert("assets", &own_assets(&snapshot.chapter.abs_dir().join(site::ASSETS_DIR)));
     let html = ctx.render_template("chapter.html", &context)?;

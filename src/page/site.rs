@@ -141,6 +141,9 @@ pub struct Entry {
     pub subtitle: Option<String>,
     /// How many objectives it has.
     pub objectives: usize,
+    /// Its number as the site shows it (`4.2`): the one its id starts with (`ch4.2-…`),
+    /// else its place in the course's order (1-based).
+    pub number: String,
 }
 
 /// One part of the course.
@@ -187,6 +190,8 @@ pub struct Outline {
     pub links: Vec<Link>,
     /// Its formulas that do not parse.
     pub findings: Vec<Finding>,
+    /// `meta.yaml` `course`: the course's name, for a course file without a title.
+    pub course: Option<String>,
 }
 
 /// The course: its title, its parts, and what is wrong with it.
@@ -216,7 +221,8 @@ pub struct SearchEntry {
     pub url: String,
 }
 
-/// Where a chapter's page links: the index, the chapters before and after it.
+/// Where a chapter's page links: the index, the chapters before and after it, and every
+/// chapter of the course (the sidebar).
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
 pub struct Nav {
     /// The course's title.
@@ -227,6 +233,12 @@ pub struct Nav {
     pub prev: Option<Entry>,
     /// The chapter after.
     pub next: Option<Entry>,
+    /// The chapter itself, as the course lists it.
+    pub current: Option<Entry>,
+    /// The title of the part it is in, if the course has parts.
+    pub part: Option<String>,
+    /// The course's parts and chapters, in order.
+    pub parts: Vec<Part>,
 }
 
 /// The outline of `snapshot`'s chapter: `reserved` are the ids the page itself uses.
@@ -296,6 +308,7 @@ pub fn outline(snapshot: &Snapshot, reserved: &[&str]) -> Outline {
             title: meta.title.clone(),
             subtitle: meta.subtitle.clone(),
             objectives: meta.objectives.len(),
+            number: id_number(&meta.id).unwrap_or_default(),
         },
         dir: chapter.dir.clone(),
         abs_dir: chapter.abs_dir(),
@@ -304,7 +317,19 @@ pub fn outline(snapshot: &Snapshot, reserved: &[&str]) -> Outline {
         anchors,
         links,
         findings,
+        course: meta.course.clone(),
     }
+}
+
+/// The number an id starts with: `ch4.2-corrections` → `4.2`, `ch12` → `12`; None for an id
+/// that does not start with `ch` and a digit.
+fn id_number(id: &str) -> Option<String> {
+    let rest = id.strip_prefix("ch").or_else(|| id.strip_prefix("CH"))?;
+    let len = rest.find(|c: char| !(c.is_ascii_digit() || c == '.')).unwrap_or(rest.len());
+    let number = rest[..len].trim_end_matches('.');
+    let starts = number.chars().next().is_some_and(|c| c.is_ascii_digit());
+    let followed = rest[len..].chars().next().is_none_or(|c| !c.is_alphanumeric());
+    (starts && followed && !number.contains("..")).then(|| number.to_string())
 }
 
 /// The course of `course` (the course file and its text, None without a usable one) with
@@ -315,9 +340,17 @@ pub fn survey(course: Option<&(Course, String)>, outlines: &[Outline]) -> Site {
     let by_id: BTreeMap<&str, &Outline> =
         outlines.iter().map(|o| (o.entry.id.as_str(), o)).collect();
     let mut findings = Vec::new();
+    // The course file's title; else the course every chapter's meta.yaml names, when they
+    // agree; else "Chapters".
+    let named: BTreeSet<&str> = outlines.iter().filter_map(|o| o.course.as_deref()).collect();
+    let common = match (named.len(), outlines.iter().all(|o| o.course.is_some())) {
+        (1, true) => named.first().map(|s| s.to_string()),
+        _ => None,
+    };
     let title = course
         .as_ref()
         .and_then(|(c, _)| c.title.clone())
+        .or(common)
         .unwrap_or_else(|| "Chapters".to_string());
     let mut parts: Vec<Part> = Vec::new();
     match course {
@@ -370,6 +403,12 @@ pub fn survey(course: Option<&(Course, String)>, outlines: &[Outline]) -> Site {
                 let finding = Finding::in_chapter(&o.entry.id, &link.file, link.line, kind);
                 findings.push(finding.at_column(Some(link.column)));
             }
+        }
+    }
+    // A chapter whose id carries no number is numbered by its place in the course.
+    for (i, entry) in parts.iter_mut().flat_map(|p| p.chapters.iter_mut()).enumerate() {
+        if entry.number.is_empty() {
+            entry.number = (i + 1).to_string();
         }
     }
     let mut search = Vec::new();
@@ -549,6 +588,13 @@ impl Site {
             index: "../index.html".to_string(),
             prev: at.and_then(|i| i.checked_sub(1)).map(|i| order[i].clone()),
             next: at.and_then(|i| order.get(i + 1)).map(|e| (*e).clone()),
+            current: at.map(|i| order[i].clone()),
+            part: self
+                .parts
+                .iter()
+                .find(|p| p.chapters.iter().any(|e| e.id == id))
+                .and_then(|p| p.title.clone()),
+            parts: self.parts.clone(),
         }
     }
 
@@ -572,6 +618,16 @@ mod tests {
         assert!(external("https://example.org/a#b") && external("mailto:a@b.c"));
         assert!(external("//cdn.example.org/x.js"));
         assert!(!external("../ch2/index.html") && !external("@/ch2") && !external("a/b:c"));
+    }
+
+    #[test]
+    fn a_chapters_number_comes_from_its_id() {
+        assert_eq!(id_number("ch4.2-corrections").as_deref(), Some("4.2"));
+        assert_eq!(id_number("ch12").as_deref(), Some("12"));
+        assert_eq!(id_number("ch3.").as_deref(), Some("3"));
+        for id in ["ch-demo", "count-intro", "chapter1", "ch4x", "ch..2"] {
+            assert_eq!(id_number(id), None, "{id}");
+        }
     }
 
     #[test]

@@ -49,11 +49,13 @@ async function serveStatic(root) {
   return { server, base: `http://127.0.0.1:${server.address().port}/` };
 }
 
-/// Open `url` with JS on or off at `width` (as a phone with a touch screen when `touch`);
+/// Open `url` with JS on or off at `width` (as a phone with a touch screen when `touch`),
+/// in the `colorScheme` the reader's system prefers (`light` or `dark`);
 /// collect every problem while it loads.
-async function open(browser, url, { js = true, width = 1100, touch = false } = {}) {
+async function open(browser, url, { js = true, width = 1100, touch = false, colorScheme = "light" } = {}) {
   const context = await browser.newContext({
     javaScriptEnabled: js,
+    colorScheme,
     viewport: { width, height: 900 },
     deviceScaleFactor: 1,
     hasTouch: touch,

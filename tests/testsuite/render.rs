@@ -54,7 +54,9 @@ fn header_and_colophon() {
         "Regions, panels and a lock",
         "Fixture course",
         "Phase 0: tooling",
-        "Chapter ch-demo",
+        // Numbered by its place in the course: its id (`ch-demo`) carries no number.
+        "<span class=\"chapter-id\">Chapter 1</span>",
+        "<title>1 · A demo chapter · Fixture course</title>",
         "<code>demo.rs</code>",
         "By the end you can",
         "<li>read a region of real code on the page</li>",

@@ -64,6 +64,55 @@ fn prev_and_next_chain_every_page_and_each_links_the_index() {
     }
 }
 
+/// Every `href="..."` inside the first element of `html` that starts with `open`, up to
+/// `close`.
+fn hrefs_in(html: &str, open: &str, close: &str) -> Vec<String> {
+    let at = html.find(open).unwrap_or_else(|| panic!("{open}: {html}"));
+    let block = &html[at..at + html[at..].find(close).expect("closed")];
+    block
+        .split("href=\"")
+        .skip(1)
+        .map(|rest| rest[..rest.find('"').unwrap()].replace("&#x2F;", "/"))
+        .collect()
+}
+
+#[test]
+fn every_page_has_a_sidebar_of_the_course_whose_links_resolve_and_a_breadcrumb() {
+    let tree = site();
+    rendered(&tree);
+    for (i, id) in ORDER.iter().enumerate() {
+        let html = tree.read(&format!("site/{id}/index.html"));
+        let links = hrefs_in(&html, "<nav class=\"sidebar\"", "</nav>");
+        let mut expected = vec!["../index.html".to_string()];
+        expected.extend(ORDER.iter().map(|o| format!("../{o}/index.html")));
+        assert_eq!(links, expected, "{id}'s sidebar");
+        for link in &links {
+            let target = tree.path(&format!("site/{id}")).join(link);
+            assert!(target.is_file(), "{id}: {link} does not resolve");
+        }
+        let current = format!(
+            "<a href=\"../{id}/index.html\" aria-current=\"page\"><span class=\"sidebar-number\">{}</span>",
+            i + 1
+        );
+        assert_eq!(html.matches("aria-current=\"page\"><span").count(), 1, "{id}");
+        assert!(html.contains(&current), "{id} is marked in its sidebar: {html}");
+        assert!(html.contains("<p class=\"sidebar-part\">Basics</p>"), "{id}");
+        let part = if i < 2 { "Basics" } else { "Going further" };
+        let crumbs = hrefs_in(&html, "<nav class=\"breadcrumb\"", "</nav>");
+        assert_eq!(crumbs, ["../index.html", "index.html"], "{id}");
+        assert!(html.contains(&format!("<li>{part}</li>")), "{id}'s part in the breadcrumb");
+        assert!(html.contains(&format!("<span class=\"chapter-id\">Chapter {}</span>", i + 1)));
+        assert!(!html.contains(&format!("Chapter {id}")), "{id}: the slug is not the kicker");
+    }
+    let index = tree.read("site/index.html");
+    assert!(
+        index.contains(
+            "<span class=\"chapter-number\">3</span> <span class=\"chapter-title\">Rates</span>"
+        ),
+        "{index}"
+    );
+}
+
 #[test]
 fn headings_links_assets_math_and_fenced_code_render() {
     let tree = site();
