@@ -1,11 +1,12 @@
 //! The page: the built-in page's data ([`data`]), the markdown beyond CommonMark
 //! ([`markup`]), the table of contents ([`toc`]), the content from one pass over the
-//! prose ([`content`]), the course as one site ([`site`]) and
-//! rendering ([`render`]).
+//! prose ([`content`]), the course as one site ([`site`]), the code colours of both
+//! colour schemes ([`theme`]) and rendering ([`render`]).
 
 pub mod content;
 pub mod data;
 pub mod markup;
 pub mod render;
 pub mod site;
+pub mod theme;
 pub mod toc;

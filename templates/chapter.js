@@ -1,5 +1,7 @@
 // The chapter page is complete without this script. It adds a copy button on each code
-// panel, and takes ← and → to the previous and the next chapter. (What a chapter's own sections need is in its assets/chapter.js, which the page
+// panel and a toggle between the light and the dark colour scheme (remembered in
+// localStorage; without a choice the page follows the system's), and takes ← and → to the
+// previous and the next chapter. (What a chapter's own sections need is in its assets/chapter.js, which the page
 // loads after this file.)
 (function () {
   "use strict";
@@ -49,6 +51,41 @@
   }
 
   document.querySelectorAll("figure.panel").forEach(addButton);
+
+  // ---- the colour scheme ---------------------------------------------------------------
+
+  var THEME_KEY = "chapterkit-theme";
+  var root = document.documentElement;
+  function stored() {
+    try { return window.localStorage.getItem(THEME_KEY); } catch (e) { return null; }
+  }
+  function current() {
+    var theme = root.getAttribute("data-theme");
+    if (theme === "dark" || theme === "light") { return theme; }
+    var dark = window.matchMedia && window.matchMedia("(prefers-color-scheme: dark)").matches;
+    return dark ? "dark" : "light";
+  }
+  var choice = stored();
+  if (choice === "dark" || choice === "light") { root.setAttribute("data-theme", choice); }
+  var bar = document.querySelector(".topbar");
+  if (bar) {
+    var toggle = document.createElement("button");
+    toggle.type = "button";
+    toggle.className = "theme-toggle";
+    var label = function () {
+      var dark = current() === "dark";
+      toggle.textContent = dark ? "☀ Light" : "☾ Dark";
+      toggle.setAttribute("aria-label", dark ? "Switch to the light colour scheme" : "Switch to the dark colour scheme");
+    };
+    toggle.addEventListener("click", function () {
+      var next = current() === "dark" ? "light" : "dark";
+      root.setAttribute("data-theme", next);
+      try { window.localStorage.setItem(THEME_KEY, next); } catch (e) { /* not kept */ }
+      label();
+    });
+    label();
+    bar.appendChild(toggle);
+  }
 
   // ---- previous and next chapter by keyboard (← and →), as the links rel=prev/next --
 

@@ -21,7 +21,7 @@ use std::io;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
-use syntect::html::{css_for_theme_with_class_style, ClassStyle, ClassedHTMLGenerator};
+use syntect::html::{ClassStyle, ClassedHTMLGenerator};
 use syntect::parsing::SyntaxSet;
 use syntect::util::LinesWithEndings;
 
@@ -63,8 +63,10 @@ const CLASS_STYLE: ClassStyle = ClassStyle::SpacedPrefixed { prefix: "hl-" };
 /// output: `cargo clean` clears it, and it is never committed).
 pub const HIGHLIGHT_CACHE: &str = "target/chapterkit/highlight";
 
-/// The syntect theme the page's code colours come from.
+/// The syntect theme the page's code colours come from, in the light scheme.
 const THEME: &str = "InspiredGitHub";
+/// The syntect theme of the dark scheme.
+const DARK_THEME: &str = "base16-ocean.dark";
 
 /// Everything a render run loads once: templates, syntaxes, the stylesheet.
 pub struct RenderContext {
@@ -172,18 +174,13 @@ impl RenderContext {
         tera.add_raw_templates(templates.iter().map(|(n, t)| (n.as_str(), t.as_str())))
             .map_err(|e| template_error("chapter.html", e))?;
         let themes = syntect::highlighting::ThemeSet::load_defaults();
-        let theme_css = themes
-            .themes
-            .get(THEME)
-            .map(|theme| css_for_theme_with_class_style(theme, CLASS_STYLE))
-            .transpose()
-            .map_err(|e| RenderError::Template {
-                name: "style.css".into(),
-                message: e.to_string(),
-            })?
-            .unwrap_or_default();
+        let theme_css = match (themes.themes.get(THEME), themes.themes.get(DARK_THEME)) {
+            (Some(light), Some(dark)) => crate::page::theme::code_css(light, dark, CLASS_STYLE)
+                .map_err(|message| RenderError::Template { name: "style.css".into(), message })?,
+            _ => String::new(),
+        };
         let css = format!(
-            "{STYLE_CSS}\n/* Code colours: generated from the {THEME} syntect theme. */\n{theme_css}"
+            "{STYLE_CSS}\n/* Code colours: generated from the {THEME} (light) and {DARK_THEME} (dark) syntect themes, each colour at WCAG AA contrast on the code's background. */\n{theme_css}"
         );
         // The cache belongs to this very binary: another build (another syntect, other
         // grammars) highlights afresh.
@@ -538,6 +535,7 @@ pub fn render_index(ctx: &RenderContext, site: &Site) -> Result<PathBuf, RenderE
     for (path, bytes) in [
         (index.clone(), html.as_bytes()),
         (dir.join("style.css"), ctx.css.as_bytes()),
+        (dir.join("chapter.js"), CHAPTER_JS.as_bytes()),
         (dir.join("search.js"), SEARCH_JS.as_bytes()),
         (dir.join("search-index.js"), search_index.as_bytes()),
     ] {

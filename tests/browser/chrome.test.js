@@ -127,3 +127,74 @@ test("the index is titled with the course and numbers its chapters", async () =>
   assert.deepEqual(problems, []);
   await context.close();
 });
+
+/// Every visible text of `selector` on `page`, with its WCAG contrast on the background
+/// behind it (the first ancestor with an opaque one), from the computed styles.
+async function contrasts(page, selector) {
+  return page.locator(selector).evaluateAll((els) => {
+    const rgb = (s) => (s.match(/[\d.]+/g) || []).map(Number);
+    const lum = ([r, g, b]) => {
+      const c = (v) => { v /= 255; return v <= 0.03928 ? v / 12.92 : ((v + 0.055) / 1.055) ** 2.4; };
+      return 0.2126 * c(r) + 0.7152 * c(g) + 0.0722 * c(b);
+    };
+    const out = [];
+    for (const el of els) {
+      if (!el.textContent.trim() || el.getClientRects().length === 0) { continue; }
+      const style = getComputedStyle(el);
+      if (style.visibility === "hidden") { continue; }
+      let bg = null;
+      for (let n = el; n; n = n.parentElement) {
+        const c = rgb(getComputedStyle(n).backgroundColor);
+        if (c.length === 3 || (c.length === 4 && c[3] > 0.9)) { bg = c.slice(0, 3); break; }
+      }
+      if (!bg) { bg = rgb(getComputedStyle(document.body).backgroundColor).slice(0, 3); }
+      const fg = rgb(style.color).slice(0, 3);
+      const [a, b] = [lum(fg), lum(bg)];
+      out.push({ text: el.textContent.trim().slice(0, 30), cls: el.className, ratio: (Math.max(a, b) + 0.05) / (Math.min(a, b) + 0.05), fg: style.color, bg: `rgb(${bg})` });
+    }
+    return out;
+  });
+}
+
+const TEXTS = "p, li, a, h1, h2, h3, th, td, caption, code, pre span, .kicker span, .panel-head span, .sidebar-part, .sidebar-number, button";
+
+for (const scheme of ["light", "dark"]) {
+  test(`${scheme} scheme: the page and its code read at WCAG AA contrast`, async () => {
+    const { context, page, problems } = await open("count-intro/index.html", { width: 1280, colorScheme: scheme });
+    const bg = await page.evaluate(() => getComputedStyle(document.body).backgroundColor);
+    assert.equal(bg, scheme === "dark" ? "rgb(13, 17, 23)" : "rgb(255, 255, 255)", "the scheme follows the system");
+    const all = await contrasts(page, TEXTS);
+    assert.ok(all.length > 30, `texts measured: ${all.length}`);
+    assert.ok(all.some((t) => t.cls.startsWith("hl-")), "code spans are measured");
+    const low = all.filter((t) => t.ratio < 4.5);
+    assert.deepEqual(low, [], "every text at 4.5:1 or more");
+    await shot(page, `${scheme}`);
+    assert.deepEqual(problems, []);
+    await context.close();
+  });
+}
+
+test("the toggle switches the scheme, and the choice is kept on the next page", async () => {
+  const { context, page, problems } = await open("count-intro/index.html", { width: 1280, colorScheme: "light" });
+  const toggle = page.locator(".topbar .theme-toggle");
+  assert.ok(await toggle.isVisible(), "a toggle with JS");
+  await toggle.click();
+  const bg = () => page.evaluate(() => getComputedStyle(document.body).backgroundColor);
+  assert.equal(await bg(), "rgb(13, 17, 23)", "dark after the toggle");
+  const low = (await contrasts(page, TEXTS)).filter((t) => t.ratio < 4.5);
+  assert.deepEqual(low, [], "every text at 4.5:1 or more once switched");
+  await page.locator(".course-nav-next").first().click();
+  await page.waitForLoadState("load");
+  assert.equal(await bg(), "rgb(13, 17, 23)", "the next page remembers");
+  await page.goto(base + "index.html");
+  assert.equal(await bg(), "rgb(13, 17, 23)", "and so does the index");
+  await page.locator(".theme-toggle").click();
+  assert.equal(await bg(), "rgb(255, 255, 255)", "back to light");
+  assert.deepEqual(problems, []);
+  await context.close();
+
+  const off = await open("count-intro/index.html", { js: false, colorScheme: "dark" });
+  assert.equal(await off.page.locator(".theme-toggle").count(), 0, "no toggle without JS");
+  assert.equal(await off.page.evaluate(() => getComputedStyle(document.body).backgroundColor), "rgb(13, 17, 23)", "dark without JS");
+  await off.context.close();
+});

@@ -114,6 +114,22 @@ fn every_page_has_a_sidebar_of_the_course_whose_links_resolve_and_a_breadcrumb()
 }
 
 #[test]
+fn the_stylesheet_has_both_colour_schemes_and_every_page_the_script_of_the_toggle() {
+    let tree = site();
+    rendered(&tree);
+    let css = tree.read("site/count-intro/style.css");
+    assert!(css
+        .contains("@media (prefers-color-scheme: dark) {\n  :root:not([data-theme=\"light\"]) {"));
+    assert!(css.contains(":root[data-theme=\"dark\"] {"), "the toggle's dark scheme");
+    assert!(css.contains("@layer code-light, code-dark;"), "code colours of both schemes");
+    assert!(css.contains(":root[data-theme=\"dark\"] .hl-comment"), "dark code colours");
+    assert!(!css.contains("background-color: #ffffff"), "the code's background is the page's");
+    assert_eq!(css, tree.read("site/style.css"), "one stylesheet for the site");
+    assert!(tree.read("site/index.html").contains("<script src=\"chapter.js\" defer></script>"));
+    assert!(tree.read("site/chapter.js").contains("chapterkit-theme"));
+}
+
+#[test]
 fn headings_links_assets_math_and_fenced_code_render() {
     let tree = site();
     rendered(&tree);
