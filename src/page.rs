@@ -1,12 +1,13 @@
 //! The page: the built-in page's data ([`data`]), the markdown beyond CommonMark
 //! ([`markup`]), the table of contents ([`toc`]), the content from one pass over the
-//! prose ([`content`]), the course as one site ([`site`]), the code colours of both
+//! prose ([`content`]), the course as one site ([`site`]), the text its search reads ([`search`]), the code colours of both
 //! colour schemes ([`theme`]) and rendering ([`render`]).
 
 pub mod content;
 pub mod data;
 pub mod markup;
 pub mod render;
+pub mod search;
 pub mod site;
 pub mod theme;
 pub mod toc;

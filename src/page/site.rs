@@ -27,6 +27,7 @@ use crate::diagnostics::{Finding, Kind};
 use crate::model::snapshot::Snapshot;
 use crate::page::content;
 use crate::page::markup;
+use crate::page::search;
 use crate::page::toc::Heading;
 use crate::prose::document::{self as prose, DirectiveKind};
 use crate::prose::html;
@@ -192,6 +193,12 @@ pub struct Outline {
     pub findings: Vec<Finding>,
     /// `meta.yaml` `course`: the course's name, for a course file without a title.
     pub course: Option<String>,
+    /// The page's text for the search, cut at its headings.
+    pub text: Vec<search::Section>,
+    /// What the search finds the chapter itself by: its subtitle and objectives.
+    pub about: String,
+    /// What the search finds its colophon by: the files and regions of its code.
+    pub colophon: String,
 }
 
 /// The course: its title, its parts, and what is wrong with it.
@@ -219,6 +226,10 @@ pub struct SearchEntry {
     /// `<id>/index.html#<slug>`, from the site's root.
     #[serde(rename = "u")]
     pub url: String,
+    /// The text under the heading (for a chapter's own entry: its subtitle, objectives,
+    /// regions and the text before its first heading).
+    #[serde(rename = "x")]
+    pub body: String,
 }
 
 /// Where a chapter's page links: the index, the chapters before and after it, and every
@@ -249,11 +260,13 @@ pub fn outline(snapshot: &Snapshot, reserved: &[&str]) -> Outline {
     // The headings as the page gives them their ids: from the same pass that renders it
     // (without highlighting, which does not change them).
     let mut headings = Vec::new();
+    let mut text = Vec::new();
     if let Some(expanded) = &snapshot.expanded {
         let none = |_: &DirectiveKind| Ok::<_, std::convert::Infallible>(String::new());
         let Ok(content) =
             content::render(expanded, &snapshot.sections, reserved, none, &mut |_, _| None);
         headings = content.toc;
+        text = search::sections(&content.body);
     }
     anchors.extend(headings.iter().map(|h| h.id.clone()));
     let mut links = Vec::new();
@@ -318,7 +331,31 @@ pub fn outline(snapshot: &Snapshot, reserved: &[&str]) -> Outline {
         links,
         findings,
         course: meta.course.clone(),
+        text,
+        about: about(snapshot),
+        colophon: colophon_words(snapshot),
     }
+}
+
+/// The words the search finds a chapter by beyond its pages' text: its subtitle and its
+/// objectives.
+fn about(snapshot: &Snapshot) -> String {
+    let meta = &snapshot.chapter.meta;
+    let mut words: Vec<String> = meta.subtitle.iter().cloned().collect();
+    words.extend(meta.objectives.iter().cloned());
+    words.join(" ")
+}
+
+/// What the colophon lists: every file of the chapter's code with its regions.
+fn colophon_words(snapshot: &Snapshot) -> String {
+    let mut words =
+        vec!["Every region of the code this chapter shows, with its fingerprint.".to_string()];
+    for (key, file) in &snapshot.files {
+        let regions: Vec<String> =
+            file.regions.regions.iter().map(|r| format!("#{}", r.name)).collect();
+        words.push(format!("{key}: {}.", regions.join(", ")));
+    }
+    words.join(" ")
 }
 
 /// The number an id starts with: `ch4.2-corrections` → `4.2`, `ch12` → `12`; None for an id
@@ -414,16 +451,33 @@ pub fn survey(course: Option<&(Course, String)>, outlines: &[Outline]) -> Site {
     let mut search = Vec::new();
     for entry in parts.iter().flat_map(|p| p.chapters.iter()) {
         let Some(o) = by_id.get(entry.id.as_str()) else { continue };
+        let under = |id: Option<&str>| {
+            o.text.iter().find(|s| s.id.as_deref() == id).map_or("", |s| s.text.as_str())
+        };
+        let before = under(None);
+        let body =
+            if before.is_empty() { o.about.clone() } else { format!("{} {before}", o.about) };
         search.push(SearchEntry {
             chapter: entry.title.clone(),
             text: entry.title.clone(),
             url: format!("{}/index.html", entry.id),
+            body: body.trim().to_string(),
         });
         for h in &o.headings {
             search.push(SearchEntry {
                 chapter: entry.title.clone(),
                 text: html::decode_entities(&h.text),
                 url: format!("{}/index.html#{}", entry.id, h.id),
+                body: under(Some(&h.id)).to_string(),
+            });
+        }
+        // The page's own colophon, unless the prose has one: where its regions are listed.
+        if !o.headings.iter().any(|h| crate::page::toc::slug(&h.text) == "colophon") {
+            search.push(SearchEntry {
+                chapter: entry.title.clone(),
+                text: "Colophon".to_string(),
+                url: format!("{}/index.html#colophon-title", entry.id),
+                body: o.colophon.clone(),
             });
         }
     }

@@ -198,3 +198,48 @@ test("the toggle switches the scheme, and the choice is kept on the next page", 
   assert.equal(await off.page.evaluate(() => getComputedStyle(document.body).backgroundColor), "rgb(13, 17, 23)", "dark without JS");
   await off.context.close();
 });
+
+test("search: '/' goes to the box above the page, a word of the body text is found with its snippet", async () => {
+  const { context, page, problems } = await open("count-intro/index.html", { width: 1280 });
+  const input = page.locator(".topbar form.search input[type=search]");
+  assert.ok(await input.isVisible(), "the search box is in the bar above the page");
+  const box = await input.boundingBox();
+  const h1 = await page.locator("h1").boundingBox();
+  assert.ok(box.y < h1.y, "above the title");
+  await page.keyboard.press("/");
+  assert.ok(await input.evaluate((el) => el === document.activeElement), "/ focuses the search");
+  // A word of another chapter's text, not of any heading.
+  await page.keyboard.type("complement");
+  const hits = page.locator(".search-results li");
+  assert.equal(await hits.count(), 1, "one section holds it");
+  assert.equal((await hits.locator("a").innerText()).trim(), "From counts to rates");
+  assert.equal((await hits.locator(".search-snippet mark").innerText()).toLowerCase(), "complement");
+  await shot(page, "search");
+  // The colophon and the regions are found too.
+  await input.fill("colophon");
+  assert.ok(await page.locator(".search-results a", { hasText: "Colophon" }).count() >= 1, "the colophon");
+  // Escape empties it.
+  await input.press("Escape");
+  assert.ok(await page.locator(".search-results").isHidden());
+  // Ctrl-K goes there too, and Enter opens the best hit.
+  await page.locator("h1").click();
+  await page.keyboard.press("Control+k");
+  await page.keyboard.type("sum adds");
+  await page.keyboard.press("Enter");
+  await page.waitForURL("**/count-sums/index.html#sums");
+  assert.deepEqual(problems, []);
+  await context.close();
+});
+
+test("search on a phone: the box fits above the page and its results fit the screen", async () => {
+  const { context, page, problems } = await open("count-rates/index.html", { width: 390, touch: true });
+  const input = page.locator(".topbar form.search input[type=search]");
+  await input.fill("count");
+  const list = await page.locator(".search-results").boundingBox();
+  assert.ok(list.x >= 0 && list.x + list.width <= 390, `results inside the screen: ${JSON.stringify(list)}`);
+  const wide = await page.evaluate(() => document.documentElement.scrollWidth);
+  assert.ok(wide <= 390, `the page is ${wide} px wide`);
+  await shot(page, "phone-search");
+  assert.deepEqual(problems, []);
+  await context.close();
+});

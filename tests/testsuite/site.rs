@@ -154,8 +154,15 @@ fn headings_links_assets_math_and_fenced_code_render() {
     // The search: every heading of every chapter, in course order, and the script.
     let search = tree.read("site/search-index.js");
     assert!(search.starts_with("window.CHAPTERKIT_SEARCH = ["), "{search}");
-    let entry = r#"{"c":"Rates","t":"From counts to rates","u":"count-rates/index.html#from-counts-to-rates"}"#;
+    // Each heading with the text under it (the section's words, not its code or formulas'
+    // TeX), the chapter with its subtitle and objectives, its colophon with its regions.
+    let entry = r#"{"c":"Rates","t":"From counts to rates","u":"count-rates/index.html#from-counts-to-rates","x":"A rate is a count over a total:"#;
     assert!(search.contains(entry), "{search}");
+    let chapter = r#"{"c":"Rates","t":"Rates","u":"count-rates/index.html","x":"From counts to proportions Read one region of count-rates.py. Run it."}"#;
+    assert!(search.contains(chapter), "{search}");
+    let colophon = r#"{"c":"Rates","t":"Colophon","u":"count-rates/index.html#colophon-title","x":"Every region of the code this chapter shows, with its fingerprint. count-rates.py: #count."}"#;
+    assert!(search.contains(colophon), "{search}");
+    assert!(!search.contains("def count"), "no code in the index");
     assert!(search.find("count-intro/").unwrap() < search.find("count-review/").unwrap());
     assert!(tree.path("site/search.js").is_file());
     assert!(review.contains("<script src=\"../search.js\""));
