@@ -40,6 +40,7 @@ const CHAPTER_HTML: &str = include_str!("../../templates/chapter.html");
 const PANEL_HTML: &str = include_str!("../../templates/panel.html");
 const WALLCLOCK_HTML: &str = include_str!("../../templates/wallclock.html");
 const INDEX_HTML: &str = include_str!("../../templates/index.html");
+const NOT_FOUND_HTML: &str = include_str!("../../templates/404.html");
 const STYLE_CSS: &str = include_str!("../../templates/style.css");
 const CHAPTER_JS: &str = include_str!("../../templates/chapter.js");
 const SEARCH_JS: &str = include_str!("../../templates/search.js");
@@ -133,12 +134,13 @@ pub enum RenderError {
 }
 
 /// The built-in templates, by name.
-pub const BUILT_IN: [(&str, &str); 5] = [
+pub const BUILT_IN: [(&str, &str); 6] = [
     ("base.html", BASE_HTML),
     ("chapter.html", CHAPTER_HTML),
     ("panel.html", PANEL_HTML),
     ("wallclock.html", WALLCLOCK_HTML),
     ("index.html", INDEX_HTML),
+    ("404.html", NOT_FOUND_HTML),
 ];
 
 /// Where a course overrides built-in templates, under the repository root.
@@ -509,6 +511,30 @@ fn copy_assets(from: &Path, to: &Path) -> Result<(), RenderError> {
     Ok(())
 }
 
+/// The site map a search engine reads, written when the course gives its `base_url`.
+pub const SITEMAP: &str = "sitemap.xml";
+
+/// `sitemap.xml`: the index and every chapter's page, in course order, under `base` (no
+/// dates, so the same course gives the same bytes).
+fn sitemap(base: &str, site: &Site) -> String {
+    let escape = |s: &str| {
+        s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    };
+    let mut out = String::from(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<urlset xmlns=\"http://www.sitemaps.org/schemas/sitemap/0.9\">\n",
+    );
+    out.push_str(&format!("  <url><loc>{}index.html</loc></url>\n", escape(base)));
+    for entry in site.order() {
+        out.push_str(&format!(
+            "  <url><loc>{}{}/index.html</loc></url>\n",
+            escape(base),
+            escape(&entry.id)
+        ));
+    }
+    out.push_str("</urlset>\n");
+    out
+}
+
 /// Render the course's index, `ctx.out_dir/index.html` (with its `style.css`, and the
 /// search: `search.js` and the index of every heading, `search-index.js`): the
 /// course's title and parts, each chapter linked with its title, subtitle and how many
@@ -532,8 +558,27 @@ pub fn render_index(ctx: &RenderContext, site: &Site) -> Result<PathBuf, RenderE
         })?
         .replace("</", "<\\/");
     let search_index = format!("window.CHAPTERKIT_SEARCH = {entries};\n");
+    // The page a host shows for an address the site does not have: its links from the
+    // site's base URL when the course gives one (the page may be served at any depth),
+    // else from the site's root.
+    let root = site.base_url.as_ref().map_or(String::new(), |url| {
+        url.split_once("://")
+            .and_then(|(_, rest)| rest.find('/').map(|at| rest[at..].to_string()))
+            .unwrap_or_else(|| "/".to_string())
+    });
+    context.insert("root", &root);
+    let not_found = ctx.render_template("404.html", &context)?;
+    let sitemap_path = dir.join(SITEMAP);
+    if let Some(base) = &site.base_url {
+        crate::atomic::write(&sitemap_path, sitemap(base, site).as_bytes())
+            .map_err(|source| RenderError::Io { path: sitemap_path.clone(), source })?;
+    } else if sitemap_path.exists() {
+        std::fs::remove_file(&sitemap_path)
+            .map_err(|source| RenderError::Io { path: sitemap_path.clone(), source })?;
+    }
     for (path, bytes) in [
         (index.clone(), html.as_bytes()),
+        (dir.join("404.html"), not_found.as_bytes()),
         (dir.join("style.css"), ctx.css.as_bytes()),
         (dir.join("chapter.js"), CHAPTER_JS.as_bytes()),
         (dir.join("search.js"), SEARCH_JS.as_bytes()),

@@ -212,6 +212,8 @@ pub struct Site {
     pub findings: Vec<Finding>,
     /// Every heading of every chapter, in course order, for the search.
     pub search: Vec<SearchEntry>,
+    /// `course.yaml`'s `base_url`, ending in `/`.
+    pub base_url: Option<String>,
 }
 
 /// One heading as the search finds it.
@@ -481,7 +483,12 @@ pub fn survey(course: Option<&(Course, String)>, outlines: &[Outline]) -> Site {
             });
         }
     }
-    Site { title, parts, findings, search }
+    let base_url = course
+        .and_then(|(c, _)| c.base_url.as_deref())
+        .map(str::trim)
+        .filter(|u| !u.is_empty())
+        .map(|u| if u.ends_with('/') { u.to_string() } else { format!("{u}/") });
+    Site { title, parts, findings, search, base_url }
 }
 
 /// The line of the `nth` (0-based) listing of `id` in the course file's text.

@@ -26,6 +26,10 @@ pub struct Course {
     /// The course's title.
     #[serde(default)]
     pub title: Option<String>,
+    /// Where the site is served (`https://example.org/course/`): the rendered site then
+    /// has a `sitemap.xml`, and its 404 page links from there.
+    #[serde(default)]
+    pub base_url: Option<String>,
     /// The course's parts, in order.
     #[serde(default)]
     pub parts: Vec<Part>,

@@ -243,3 +243,17 @@ test("search on a phone: the box fits above the page and its results fit the scr
   assert.deepEqual(problems, []);
   await context.close();
 });
+
+test("the 404 page leads back into the course, and the sitemap lists every page", async () => {
+  const { context, page, problems } = await open("404.html", { width: 1280 });
+  assert.equal((await page.locator("h1").innerText()).trim(), "Page not found");
+  const links = await page.locator(".course-index ol a").evaluateAll((as) => as.map((a) => a.getAttribute("href")));
+  assert.deepEqual(links, ORDER.map((id) => `/${id}/index.html`));
+  await page.locator(".course-index ol a", { hasText: "Sums" }).click();
+  await page.waitForURL("**/count-sums/index.html");
+  const sitemap = await (await page.request.get(base + "sitemap.xml")).text();
+  const locs = [...sitemap.matchAll(/<loc>([^<]*)<\/loc>/g)].map((m) => m[1]);
+  assert.deepEqual(locs, ["https://counting.example.org/index.html", ...ORDER.map((id) => `https://counting.example.org/${id}/index.html`)]);
+  assert.deepEqual(problems, []);
+  await context.close();
+});

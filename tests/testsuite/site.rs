@@ -130,6 +130,40 @@ fn the_stylesheet_has_both_colour_schemes_and_every_page_the_script_of_the_toggl
 }
 
 #[test]
+fn a_404_page_and_with_a_base_url_a_sitemap() {
+    let tree = site();
+    rendered(&tree);
+    let sitemap = tree.read("site/sitemap.xml");
+    let mut expected = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<urlset xmlns=\"http://www.sitemaps.org/schemas/sitemap/0.9\">\n  <url><loc>https://counting.example.org/index.html</loc></url>\n");
+    for id in ORDER {
+        expected.push_str(&format!(
+            "  <url><loc>https://counting.example.org/{id}/index.html</loc></url>\n"
+        ));
+    }
+    expected.push_str("</urlset>\n");
+    assert_eq!(sitemap, expected);
+    let not_found = tree.read("site/404.html");
+    assert!(not_found.contains("<title>Page not found · Counting things</title>"), "{not_found}");
+    assert!(
+        not_found.contains("<link rel=\"stylesheet\" href=\"&#x2F;style.css\">"),
+        "{not_found}"
+    );
+    for id in ORDER {
+        assert!(
+            not_found.contains(&format!("href=\"&#x2F;{id}/index.html\"")),
+            "{id}: {not_found}"
+        );
+    }
+    // Without a base URL: no sitemap (an earlier one is removed), and links from the root.
+    tree.edit(COURSE, "base_url: https://counting.example.org/\n", "");
+    rendered(&tree);
+    assert!(!tree.path("site/sitemap.xml").exists());
+    let not_found = tree.read("site/404.html");
+    assert!(not_found.contains("<link rel=\"stylesheet\" href=\"style.css\">"), "{not_found}");
+    assert!(not_found.contains("href=\"count-intro/index.html\""), "{not_found}");
+}
+
+#[test]
 fn headings_links_assets_math_and_fenced_code_render() {
     let tree = site();
     rendered(&tree);
