@@ -21,7 +21,7 @@ use std::io;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
-use syntect::html::{css_for_theme_with_class_style, ClassStyle, ClassedHTMLGenerator};
+use syntect::html::{ClassStyle, ClassedHTMLGenerator};
 use syntect::parsing::SyntaxSet;
 use syntect::util::LinesWithEndings;
 
@@ -40,6 +40,7 @@ const CHAPTER_HTML: &str = include_str!("../../templates/chapter.html");
 const PANEL_HTML: &str = include_str!("../../templates/panel.html");
 const WALLCLOCK_HTML: &str = include_str!("../../templates/wallclock.html");
 const INDEX_HTML: &str = include_str!("../../templates/index.html");
+const NOT_FOUND_HTML: &str = include_str!("../../templates/404.html");
 const STYLE_CSS: &str = include_str!("../../templates/style.css");
 const CHAPTER_JS: &str = include_str!("../../templates/chapter.js");
 const SEARCH_JS: &str = include_str!("../../templates/search.js");
@@ -63,8 +64,10 @@ const CLASS_STYLE: ClassStyle = ClassStyle::SpacedPrefixed { prefix: "hl-" };
 /// output: `cargo clean` clears it, and it is never committed).
 pub const HIGHLIGHT_CACHE: &str = "target/chapterkit/highlight";
 
-/// The syntect theme the page's code colours come from.
+/// The syntect theme the page's code colours come from, in the light scheme.
 const THEME: &str = "InspiredGitHub";
+/// The syntect theme of the dark scheme.
+const DARK_THEME: &str = "base16-ocean.dark";
 
 /// Everything a render run loads once: templates, syntaxes, the stylesheet.
 pub struct RenderContext {
@@ -131,12 +134,13 @@ pub enum RenderError {
 }
 
 /// The built-in templates, by name.
-pub const BUILT_IN: [(&str, &str); 5] = [
+pub const BUILT_IN: [(&str, &str); 6] = [
     ("base.html", BASE_HTML),
     ("chapter.html", CHAPTER_HTML),
     ("panel.html", PANEL_HTML),
     ("wallclock.html", WALLCLOCK_HTML),
     ("index.html", INDEX_HTML),
+    ("404.html", NOT_FOUND_HTML),
 ];
 
 /// Where a course overrides built-in templates, under the repository root.
@@ -172,18 +176,13 @@ impl RenderContext {
         tera.add_raw_templates(templates.iter().map(|(n, t)| (n.as_str(), t.as_str())))
             .map_err(|e| template_error("chapter.html", e))?;
         let themes = syntect::highlighting::ThemeSet::load_defaults();
-        let theme_css = themes
-            .themes
-            .get(THEME)
-            .map(|theme| css_for_theme_with_class_style(theme, CLASS_STYLE))
-            .transpose()
-            .map_err(|e| RenderError::Template {
-                name: "style.css".into(),
-                message: e.to_string(),
-            })?
-            .unwrap_or_default();
+        let theme_css = match (themes.themes.get(THEME), themes.themes.get(DARK_THEME)) {
+            (Some(light), Some(dark)) => crate::page::theme::code_css(light, dark, CLASS_STYLE)
+                .map_err(|message| RenderError::Template { name: "style.css".into(), message })?,
+            _ => String::new(),
+        };
         let css = format!(
-            "{STYLE_CSS}\n/* Code colours: generated from the {THEME} syntect theme. */\n{theme_css}"
+            "{STYLE_CSS}\n/* Code colours: generated from the {THEME} (light) and {DARK_THEME} (dark) syntect themes, each colour at WCAG AA contrast on the code's background. */\n{theme_css}"
         );
         // The cache belongs to this very binary: another build (another syntect, other
         // grammars) highlights afresh.
@@ -374,6 +373,9 @@ pub fn render_chapter(
     let own: Vec<String> = toc.iter().map(|h| crate::page::toc::slug(&h.text)).collect();
     context.insert("own_headings", &own);
     context.insert("nav", nav);
+    // The chapter's number as the course shows it (its id without a course around it).
+    let number = nav.current.as_ref().map_or(snapshot.id(), |e| e.number.as_str());
+    context.insert("number", number);
     context.insert("page", &crate::page::data::build(snapshot));
     context.insert("assets", &own_assets(&snapshot.chapter.abs_dir().join(site::ASSETS_DIR)));
     let html = ctx.render_template("chapter.html", &context)?;
@@ -509,6 +511,30 @@ fn copy_assets(from: &Path, to: &Path) -> Result<(), RenderError> {
     Ok(())
 }
 
+/// The site map a search engine reads, written when the course gives its `base_url`.
+pub const SITEMAP: &str = "sitemap.xml";
+
+/// `sitemap.xml`: the index and every chapter's page, in course order, under `base` (no
+/// dates, so the same course gives the same bytes).
+fn sitemap(base: &str, site: &Site) -> String {
+    let escape = |s: &str| {
+        s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    };
+    let mut out = String::from(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<urlset xmlns=\"http://www.sitemaps.org/schemas/sitemap/0.9\">\n",
+    );
+    out.push_str(&format!("  <url><loc>{}index.html</loc></url>\n", escape(base)));
+    for entry in site.order() {
+        out.push_str(&format!(
+            "  <url><loc>{}{}/index.html</loc></url>\n",
+            escape(base),
+            escape(&entry.id)
+        ));
+    }
+    out.push_str("</urlset>\n");
+    out
+}
+
 /// Render the course's index, `ctx.out_dir/index.html` (with its `style.css`, and the
 /// search: `search.js` and the index of every heading, `search-index.js`): the
 /// course's title and parts, each chapter linked with its title, subtitle and how many
@@ -532,9 +558,29 @@ pub fn render_index(ctx: &RenderContext, site: &Site) -> Result<PathBuf, RenderE
         })?
         .replace("</", "<\\/");
     let search_index = format!("window.CHAPTERKIT_SEARCH = {entries};\n");
+    // The page a host shows for an address the site does not have: its links from the
+    // site's base URL when the course gives one (the page may be served at any depth),
+    // else from the site's root.
+    let root = site.base_url.as_ref().map_or(String::new(), |url| {
+        url.split_once("://")
+            .and_then(|(_, rest)| rest.find('/').map(|at| rest[at..].to_string()))
+            .unwrap_or_else(|| "/".to_string())
+    });
+    context.insert("root", &root);
+    let not_found = ctx.render_template("404.html", &context)?;
+    let sitemap_path = dir.join(SITEMAP);
+    if let Some(base) = &site.base_url {
+        crate::atomic::write(&sitemap_path, sitemap(base, site).as_bytes())
+            .map_err(|source| RenderError::Io { path: sitemap_path.clone(), source })?;
+    } else if sitemap_path.exists() {
+        std::fs::remove_file(&sitemap_path)
+            .map_err(|source| RenderError::Io { path: sitemap_path.clone(), source })?;
+    }
     for (path, bytes) in [
         (index.clone(), html.as_bytes()),
+        (dir.join("404.html"), not_found.as_bytes()),
         (dir.join("style.css"), ctx.css.as_bytes()),
+        (dir.join("chapter.js"), CHAPTER_JS.as_bytes()),
         (dir.join("search.js"), SEARCH_JS.as_bytes()),
         (dir.join("search-index.js"), search_index.as_bytes()),
     ] {

@@ -27,6 +27,7 @@ use crate::diagnostics::{Finding, Kind};
 use crate::model::snapshot::Snapshot;
 use crate::page::content;
 use crate::page::markup;
+use crate::page::search;
 use crate::page::toc::Heading;
 use crate::prose::document::{self as prose, DirectiveKind};
 use crate::prose::html;
@@ -141,6 +142,9 @@ pub struct Entry {
     pub subtitle: Option<String>,
     /// How many objectives it has.
     pub objectives: usize,
+    /// Its number as the site shows it (`4.2`): the one its id starts with (`ch4.2-…`),
+    /// else its place in the course's order (1-based).
+    pub number: String,
 }
 
 /// One part of the course.
@@ -187,6 +191,14 @@ pub struct Outline {
     pub links: Vec<Link>,
     /// Its formulas that do not parse.
     pub findings: Vec<Finding>,
+    /// `meta.yaml` `course`: the course's name, for a course file without a title.
+    pub course: Option<String>,
+    /// The page's text for the search, cut at its headings.
+    pub text: Vec<search::Section>,
+    /// What the search finds the chapter itself by: its subtitle and objectives.
+    pub about: String,
+    /// What the search finds its colophon by: the files and regions of its code.
+    pub colophon: String,
 }
 
 /// The course: its title, its parts, and what is wrong with it.
@@ -200,6 +212,8 @@ pub struct Site {
     pub findings: Vec<Finding>,
     /// Every heading of every chapter, in course order, for the search.
     pub search: Vec<SearchEntry>,
+    /// `course.yaml`'s `base_url`, ending in `/`.
+    pub base_url: Option<String>,
 }
 
 /// One heading as the search finds it.
@@ -214,9 +228,14 @@ pub struct SearchEntry {
     /// `<id>/index.html#<slug>`, from the site's root.
     #[serde(rename = "u")]
     pub url: String,
+    /// The text under the heading (for a chapter's own entry: its subtitle, objectives,
+    /// regions and the text before its first heading).
+    #[serde(rename = "x")]
+    pub body: String,
 }
 
-/// Where a chapter's page links: the index, the chapters before and after it.
+/// Where a chapter's page links: the index, the chapters before and after it, and every
+/// chapter of the course (the sidebar).
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
 pub struct Nav {
     /// The course's title.
@@ -227,6 +246,12 @@ pub struct Nav {
     pub prev: Option<Entry>,
     /// The chapter after.
     pub next: Option<Entry>,
+    /// The chapter itself, as the course lists it.
+    pub current: Option<Entry>,
+    /// The title of the part it is in, if the course has parts.
+    pub part: Option<String>,
+    /// The course's parts and chapters, in order.
+    pub parts: Vec<Part>,
 }
 
 /// The outline of `snapshot`'s chapter: `reserved` are the ids the page itself uses.
@@ -237,11 +262,13 @@ pub fn outline(snapshot: &Snapshot, reserved: &[&str]) -> Outline {
     // The headings as the page gives them their ids: from the same pass that renders it
     // (without highlighting, which does not change them).
     let mut headings = Vec::new();
+    let mut text = Vec::new();
     if let Some(expanded) = &snapshot.expanded {
         let none = |_: &DirectiveKind| Ok::<_, std::convert::Infallible>(String::new());
         let Ok(content) =
             content::render(expanded, &snapshot.sections, reserved, none, &mut |_, _| None);
         headings = content.toc;
+        text = search::sections(&content.body);
     }
     anchors.extend(headings.iter().map(|h| h.id.clone()));
     let mut links = Vec::new();
@@ -296,6 +323,7 @@ pub fn outline(snapshot: &Snapshot, reserved: &[&str]) -> Outline {
             title: meta.title.clone(),
             subtitle: meta.subtitle.clone(),
             objectives: meta.objectives.len(),
+            number: id_number(&meta.id).unwrap_or_default(),
         },
         dir: chapter.dir.clone(),
         abs_dir: chapter.abs_dir(),
@@ -304,7 +332,43 @@ pub fn outline(snapshot: &Snapshot, reserved: &[&str]) -> Outline {
         anchors,
         links,
         findings,
+        course: meta.course.clone(),
+        text,
+        about: about(snapshot),
+        colophon: colophon_words(snapshot),
     }
+}
+
+/// The words the search finds a chapter by beyond its pages' text: its subtitle and its
+/// objectives.
+fn about(snapshot: &Snapshot) -> String {
+    let meta = &snapshot.chapter.meta;
+    let mut words: Vec<String> = meta.subtitle.iter().cloned().collect();
+    words.extend(meta.objectives.iter().cloned());
+    words.join(" ")
+}
+
+/// What the colophon lists: every file of the chapter's code with its regions.
+fn colophon_words(snapshot: &Snapshot) -> String {
+    let mut words =
+        vec!["Every region of the code this chapter shows, with its fingerprint.".to_string()];
+    for (key, file) in &snapshot.files {
+        let regions: Vec<String> =
+            file.regions.regions.iter().map(|r| format!("#{}", r.name)).collect();
+        words.push(format!("{key}: {}.", regions.join(", ")));
+    }
+    words.join(" ")
+}
+
+/// The number an id starts with: `ch4.2-corrections` → `4.2`, `ch12` → `12`; None for an id
+/// that does not start with `ch` and a digit.
+fn id_number(id: &str) -> Option<String> {
+    let rest = id.strip_prefix("ch").or_else(|| id.strip_prefix("CH"))?;
+    let len = rest.find(|c: char| !(c.is_ascii_digit() || c == '.')).unwrap_or(rest.len());
+    let number = rest[..len].trim_end_matches('.');
+    let starts = number.chars().next().is_some_and(|c| c.is_ascii_digit());
+    let followed = rest[len..].chars().next().is_none_or(|c| !c.is_alphanumeric());
+    (starts && followed && !number.contains("..")).then(|| number.to_string())
 }
 
 /// The course of `course` (the course file and its text, None without a usable one) with
@@ -315,9 +379,17 @@ pub fn survey(course: Option<&(Course, String)>, outlines: &[Outline]) -> Site {
     let by_id: BTreeMap<&str, &Outline> =
         outlines.iter().map(|o| (o.entry.id.as_str(), o)).collect();
     let mut findings = Vec::new();
+    // The course file's title; else the course every chapter's meta.yaml names, when they
+    // agree; else "Chapters".
+    let named: BTreeSet<&str> = outlines.iter().filter_map(|o| o.course.as_deref()).collect();
+    let common = match (named.len(), outlines.iter().all(|o| o.course.is_some())) {
+        (1, true) => named.first().map(|s| s.to_string()),
+        _ => None,
+    };
     let title = course
         .as_ref()
         .and_then(|(c, _)| c.title.clone())
+        .or(common)
         .unwrap_or_else(|| "Chapters".to_string());
     let mut parts: Vec<Part> = Vec::new();
     match course {
@@ -372,23 +444,51 @@ pub fn survey(course: Option<&(Course, String)>, outlines: &[Outline]) -> Site {
             }
         }
     }
+    // A chapter whose id carries no number is numbered by its place in the course.
+    for (i, entry) in parts.iter_mut().flat_map(|p| p.chapters.iter_mut()).enumerate() {
+        if entry.number.is_empty() {
+            entry.number = (i + 1).to_string();
+        }
+    }
     let mut search = Vec::new();
     for entry in parts.iter().flat_map(|p| p.chapters.iter()) {
         let Some(o) = by_id.get(entry.id.as_str()) else { continue };
+        let under = |id: Option<&str>| {
+            o.text.iter().find(|s| s.id.as_deref() == id).map_or("", |s| s.text.as_str())
+        };
+        let before = under(None);
+        let body =
+            if before.is_empty() { o.about.clone() } else { format!("{} {before}", o.about) };
         search.push(SearchEntry {
             chapter: entry.title.clone(),
             text: entry.title.clone(),
             url: format!("{}/index.html", entry.id),
+            body: body.trim().to_string(),
         });
         for h in &o.headings {
             search.push(SearchEntry {
                 chapter: entry.title.clone(),
                 text: html::decode_entities(&h.text),
                 url: format!("{}/index.html#{}", entry.id, h.id),
+                body: under(Some(&h.id)).to_string(),
+            });
+        }
+        // The page's own colophon, unless the prose has one: where its regions are listed.
+        if !o.headings.iter().any(|h| crate::page::toc::slug(&h.text) == "colophon") {
+            search.push(SearchEntry {
+                chapter: entry.title.clone(),
+                text: "Colophon".to_string(),
+                url: format!("{}/index.html#colophon-title", entry.id),
+                body: o.colophon.clone(),
             });
         }
     }
-    Site { title, parts, findings, search }
+    let base_url = course
+        .and_then(|(c, _)| c.base_url.as_deref())
+        .map(str::trim)
+        .filter(|u| !u.is_empty())
+        .map(|u| if u.ends_with('/') { u.to_string() } else { format!("{u}/") });
+    Site { title, parts, findings, search, base_url }
 }
 
 /// The line of the `nth` (0-based) listing of `id` in the course file's text.
@@ -549,6 +649,13 @@ impl Site {
             index: "../index.html".to_string(),
             prev: at.and_then(|i| i.checked_sub(1)).map(|i| order[i].clone()),
             next: at.and_then(|i| order.get(i + 1)).map(|e| (*e).clone()),
+            current: at.map(|i| order[i].clone()),
+            part: self
+                .parts
+                .iter()
+                .find(|p| p.chapters.iter().any(|e| e.id == id))
+                .and_then(|p| p.title.clone()),
+            parts: self.parts.clone(),
         }
     }
 
@@ -572,6 +679,16 @@ mod tests {
         assert!(external("https://example.org/a#b") && external("mailto:a@b.c"));
         assert!(external("//cdn.example.org/x.js"));
         assert!(!external("../ch2/index.html") && !external("@/ch2") && !external("a/b:c"));
+    }
+
+    #[test]
+    fn a_chapters_number_comes_from_its_id() {
+        assert_eq!(id_number("ch4.2-corrections").as_deref(), Some("4.2"));
+        assert_eq!(id_number("ch12").as_deref(), Some("12"));
+        assert_eq!(id_number("ch3.").as_deref(), Some("3"));
+        for id in ["ch-demo", "count-intro", "chapter1", "ch4x", "ch..2"] {
+            assert_eq!(id_number(id), None, "{id}");
+        }
     }
 
     #[test]

@@ -64,6 +64,105 @@ fn prev_and_next_chain_every_page_and_each_links_the_index() {
     }
 }
 
+/// Every `href="..."` inside the first element of `html` that starts with `open`, up to
+/// `close`.
+fn hrefs_in(html: &str, open: &str, close: &str) -> Vec<String> {
+    let at = html.find(open).unwrap_or_else(|| panic!("{open}: {html}"));
+    let block = &html[at..at + html[at..].find(close).expect("closed")];
+    block
+        .split("href=\"")
+        .skip(1)
+        .map(|rest| rest[..rest.find('"').unwrap()].replace("&#x2F;", "/"))
+        .collect()
+}
+
+#[test]
+fn every_page_has_a_sidebar_of_the_course_whose_links_resolve_and_a_breadcrumb() {
+    let tree = site();
+    rendered(&tree);
+    for (i, id) in ORDER.iter().enumerate() {
+        let html = tree.read(&format!("site/{id}/index.html"));
+        let links = hrefs_in(&html, "<nav class=\"sidebar\"", "</nav>");
+        let mut expected = vec!["../index.html".to_string()];
+        expected.extend(ORDER.iter().map(|o| format!("../{o}/index.html")));
+        assert_eq!(links, expected, "{id}'s sidebar");
+        for link in &links {
+            let target = tree.path(&format!("site/{id}")).join(link);
+            assert!(target.is_file(), "{id}: {link} does not resolve");
+        }
+        let current = format!(
+            "<a href=\"../{id}/index.html\" aria-current=\"page\"><span class=\"sidebar-number\">{}</span>",
+            i + 1
+        );
+        assert_eq!(html.matches("aria-current=\"page\"><span").count(), 1, "{id}");
+        assert!(html.contains(&current), "{id} is marked in its sidebar: {html}");
+        assert!(html.contains("<p class=\"sidebar-part\">Basics</p>"), "{id}");
+        let part = if i < 2 { "Basics" } else { "Going further" };
+        let crumbs = hrefs_in(&html, "<nav class=\"breadcrumb\"", "</nav>");
+        assert_eq!(crumbs, ["../index.html", "index.html"], "{id}");
+        assert!(html.contains(&format!("<li>{part}</li>")), "{id}'s part in the breadcrumb");
+        assert!(html.contains(&format!("<span class=\"chapter-id\">Chapter {}</span>", i + 1)));
+        assert!(!html.contains(&format!("Chapter {id}")), "{id}: the slug is not the kicker");
+    }
+    let index = tree.read("site/index.html");
+    assert!(
+        index.contains(
+            "<span class=\"chapter-number\">3</span> <span class=\"chapter-title\">Rates</span>"
+        ),
+        "{index}"
+    );
+}
+
+#[test]
+fn the_stylesheet_has_both_colour_schemes_and_every_page_the_script_of_the_toggle() {
+    let tree = site();
+    rendered(&tree);
+    let css = tree.read("site/count-intro/style.css");
+    assert!(css
+        .contains("@media (prefers-color-scheme: dark) {\n  :root:not([data-theme=\"light\"]) {"));
+    assert!(css.contains(":root[data-theme=\"dark\"] {"), "the toggle's dark scheme");
+    assert!(css.contains("@layer code-light, code-dark;"), "code colours of both schemes");
+    assert!(css.contains(":root[data-theme=\"dark\"] .hl-comment"), "dark code colours");
+    assert!(!css.contains("background-color: #ffffff"), "the code's background is the page's");
+    assert_eq!(css, tree.read("site/style.css"), "one stylesheet for the site");
+    assert!(tree.read("site/index.html").contains("<script src=\"chapter.js\" defer></script>"));
+    assert!(tree.read("site/chapter.js").contains("chapterkit-theme"));
+}
+
+#[test]
+fn a_404_page_and_with_a_base_url_a_sitemap() {
+    let tree = site();
+    rendered(&tree);
+    let sitemap = tree.read("site/sitemap.xml");
+    let mut expected = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<urlset xmlns=\"http://www.sitemaps.org/schemas/sitemap/0.9\">\n  <url><loc>https://counting.example.org/index.html</loc></url>\n");
+    for id in ORDER {
+        expected.push_str(&format!(
+            "  <url><loc>https://counting.example.org/{id}/index.html</loc></url>\n"
+        ));
+    }
+    expected.push_str("</urlset>\n");
+    assert_eq!(sitemap, expected);
+    let not_found = tree.read("site/404.html");
+    assert!(not_found.contains("<title>Page not found · Counting things</title>"), "{not_found}");
+    assert!(
+        not_found.contains("<link rel=\"stylesheet\" href=\"&#x2F;style.css\">"),
+        "{not_found}"
+    );
+    for id in ORDER {
+        assert!(
+            not_found.contains(&format!("href=\"&#x2F;{id}/index.html\"")),
+            "{id}: {not_found}"
+        );
+    }
+    // Without a base URL: no sitemap (an earlier one is removed), and links from the root.
+    tree.edit(COURSE, "base_url: https://counting.example.org/\n", "");
+    rendered(&tree);
+    assert!(!tree.path("site/sitemap.xml").exists());
+    let not_found = tree.read("site/404.html");
+    assert!(not_found.contains("<link rel=\"stylesheet\" href=\"style.css\">"), "{not_found}");
+    assert!(not_found.contains("href=\"count-intro/index.html\""), "{not_found}");
+}
+
 #[test]
 fn headings_links_assets_math_and_fenced_code_render() {
     let tree = site();
@@ -89,8 +188,15 @@ fn headings_links_assets_math_and_fenced_code_render() {
     // The search: every heading of every chapter, in course order, and the script.
     let search = tree.read("site/search-index.js");
     assert!(search.starts_with("window.CHAPTERKIT_SEARCH = ["), "{search}");
-    let entry = r#"{"c":"Rates","t":"From counts to rates","u":"count-rates/index.html#from-counts-to-rates"}"#;
+    // Each heading with the text under it (the section's words, not its code or formulas'
+    // TeX), the chapter with its subtitle and objectives, its colophon with its regions.
+    let entry = r#"{"c":"Rates","t":"From counts to rates","u":"count-rates/index.html#from-counts-to-rates","x":"A rate is a count over a total:"#;
     assert!(search.contains(entry), "{search}");
+    let chapter = r#"{"c":"Rates","t":"Rates","u":"count-rates/index.html","x":"From counts to proportions Read one region of count-rates.py. Run it."}"#;
+    assert!(search.contains(chapter), "{search}");
+    let colophon = r#"{"c":"Rates","t":"Colophon","u":"count-rates/index.html#colophon-title","x":"Every region of the code this chapter shows, with its fingerprint. count-rates.py: #count."}"#;
+    assert!(search.contains(colophon), "{search}");
+    assert!(!search.contains("def count"), "no code in the index");
     assert!(search.find("count-intro/").unwrap() < search.find("count-review/").unwrap());
     assert!(tree.path("site/search.js").is_file());
     assert!(review.contains("<script src=\"../search.js\""));
