@@ -984,6 +984,11 @@ fn restore(rendered: &str, originals: &[String]) -> String {
 /// The end (exclusive) of the expression whose body starts at `from` and that `close`
 /// ends, skipping quoted strings.
 fn find_close(src: &str, from: usize, close: &str) -> Option<usize> {
+    // A comment holds prose, not strings: an apostrophe in it (`the chapter's`) opens
+    // nothing, and the first `#}` ends it, as tera reads it.
+    if close == "#}" {
+        return src.get(from..)?.find(close).map(|e| from + e + close.len());
+    }
     let bytes = src.as_bytes();
     let mut quote: Option<u8> = None;
     let mut i = from;

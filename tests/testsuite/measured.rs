@@ -796,3 +796,16 @@ fn templates_that_ask_for_unbounded_work_are_findings() {
         assert!(has(&findings, "prose-template", "at most"), "{text}: {findings:#?}");
     }
 }
+
+/// A template comment with an apostrophe in it (`the chapter's`) ends at its `#}`: the
+/// prints after it are still prints, and a number typed after it is still read.
+#[test]
+fn a_comment_with_an_apostrophe_hides_nothing() {
+    let tree = fixture();
+    let prose = tree.read(PROSE);
+    tree.write(PROSE, format!("{{#- the chapter's own names, set once #}}\n{prose}"));
+    let rate = bc_rate(&tree);
+    append(&tree, PROSE, &format!("BC got {rate} by hand."));
+    let (_, findings) = tree.findings();
+    assert!(has(&findings, "hand-typed-number", &format!("`{rate}`")), "{findings:#?}");
+}

@@ -111,10 +111,12 @@ fn every_section_of_the_page_is_filled_from_the_records() {
     // The measured round table is the artifact's own printout format.
     let rounds = section(&html, "rounds");
     assert!(
-        rounds.contains("BC           10/200    5.0%  [0.027, 0.090]     12/200      5123\n"),
+        rounds.contains(
+            "BC            10/200    5.0%  [0.027, 0.090]     12/200     12/200      5123\n"
+        ),
         "{rounds}"
     );
-    assert!(rounds.contains("best on validation: DAgger 2 +0.260 vs BC"), "{rounds}");
+    assert!(rounds.contains("best on validation: DAgger 2 vs BC: +0.260"), "{rounds}");
 
     // The colophon: full record provenance and the gate line.
     let colophon = &html[html.find("class=\"colophon\"").unwrap()..];
