@@ -110,8 +110,8 @@ fn prose_scan(c: &mut Criterion) {
                 let parsed = prose::parse(Path::new("chapter.md"), text.as_bytes()).unwrap();
                 let mut depth = 0;
                 let mut found = Vec::new();
-                for (t, _) in numbers::markdown_texts(&parsed.source) {
-                    for typed in numbers::scan(&numbers::mask(&t, &mut depth)) {
+                for t in numbers::markdown_texts(&parsed.source) {
+                    for typed in numbers::scan(&numbers::mask(&t.text, &mut depth)) {
                         found.extend(numbers::judge(&typed, &quantities, &[]));
                     }
                 }

@@ -109,8 +109,9 @@ fn typed_numbers(
             .as_ref()
             .map_or_else(|| (marked.clone(), Vec::new()), |t| t.prose_text(marked));
         let mut depth = 0;
-        for (text, line) in numbers::markdown_texts(&marked) {
-            let masked = numbers::mask(&text, &mut depth);
+        for shown in numbers::markdown_texts(&marked) {
+            let (text, line) = (&shown.text, shown.line);
+            let masked = numbers::mask(text, &mut depth);
             for t in numbers::scan(&masked) {
                 // The numbers a print wrote come in order: the next few are the candidates.
                 let from_print =
@@ -127,7 +128,13 @@ fn typed_numbers(
                             .find(&t.text, line)
                             .map_or((line, None), |(line, column)| (line, Some(column))),
                     };
-                    found.push((prose.path.clone(), line, column, f, "in the prose".to_string()));
+                    let place = if shown.in_code_block {
+                        "in a code block typed into the prose; if the block only illustrates, \
+                         say so on its fence: ```text example"
+                    } else {
+                        "in the prose"
+                    };
+                    found.push((prose.path.clone(), line, column, f, place.to_string()));
                 }
             }
         }

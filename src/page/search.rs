@@ -49,13 +49,7 @@ pub fn sections(body: &str) -> Vec<Section> {
         let tag = &rest[..end];
         rest = &rest[end..];
         let closing = tag.starts_with("</");
-        let name: String = tag
-            .trim_start_matches('<')
-            .trim_start_matches('/')
-            .chars()
-            .take_while(|c| c.is_ascii_alphanumeric())
-            .collect::<String>()
-            .to_ascii_lowercase();
+        let name = html::tag_name(tag);
         if let Some(skipped) = &skip {
             if closing && *skipped == name {
                 skip = None;

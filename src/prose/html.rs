@@ -17,12 +17,8 @@ pub fn start_tags(html: &str) -> Vec<&str> {
         let end = rest.find('>').map_or(rest.len(), |e| e + 1);
         let tag = &rest[..end];
         rest = &rest[end..];
-        let name: String = tag[1..]
-            .chars()
-            .take_while(|c| c.is_ascii_alphanumeric())
-            .collect::<String>()
-            .to_ascii_lowercase();
-        if name.is_empty() {
+        let name = tag_name(tag);
+        if name.is_empty() || tag.starts_with("</") {
             continue;
         }
         out.push(tag);
@@ -32,6 +28,13 @@ pub fn start_tags(html: &str) -> Vec<&str> {
         }
     }
     out
+}
+
+/// The element name of a tag written from `<` to `>`, in lower case, for a start tag and a
+/// closing one alike (`<Pre class=x>` and `</pre>` are both `pre`); empty for `<!...>`.
+pub fn tag_name(tag: &str) -> String {
+    let name = tag.trim_start_matches('<').trim_start_matches('/');
+    name.chars().take_while(|c| c.is_ascii_alphanumeric()).collect::<String>().to_ascii_lowercase()
 }
 
 /// The value of attribute `name` in an HTML start tag.

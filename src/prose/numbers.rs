@@ -836,22 +836,36 @@ pub fn lit_prints(text: &str) -> Vec<String> {
     out
 }
 
+/// A text of the prose that reaches the page, with the 1-based line of the expanded
+/// markdown where it starts.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ProseText {
+    pub text: String,
+    pub line: usize,
+    /// Whether it is a line of a code block typed into the prose (not a code panel).
+    pub in_code_block: bool,
+}
+
 /// The texts of expanded markdown that reach the page, in order, each with the 1-based
 /// line where it starts: every paragraph, heading, list item and table cell (inline HTML,
 /// emphasis and escapes resolved, so `7.*0*%` and `7.0\%` read as typed), every HTML
 /// block's text and its `title`/`alt`/`aria-label` attributes, link titles, and each
-/// formula (`$...$`, `$$...$$`: a number in a formula is typed like any other). Code is not
-/// text.
-pub fn markdown_texts(markdown: &str) -> Vec<(String, usize)> {
-    use pulldown_cmark::{Event, Parser, Tag, TagEnd};
-    let mut out: Vec<(String, usize)> = Vec::new();
+/// formula (`$...$`, `$$...$$`: a number in a formula is typed like any other), and every
+/// line of a code block typed into the prose (sample output typed by hand is the commonest
+/// place for a stale number): only a code panel's directive and a block whose info string
+/// says `example` (` ```text example `) are not text. Inline code is not text here.
+pub fn markdown_texts(markdown: &str) -> Vec<ProseText> {
+    use pulldown_cmark::{CodeBlockKind, Event, Parser, Tag, TagEnd};
+    let mut out: Vec<ProseText> = Vec::new();
     let mut lines = crate::located::Locator::new(markdown);
     let mut current = String::new();
     let mut start_line = 1;
     let mut in_code = false;
-    let flush = |current: &mut String, line: usize, out: &mut Vec<(String, usize)>| {
+    let mut typed_block = false;
+    let text = |text: String, line: usize| ProseText { text, line, in_code_block: false };
+    let flush = |current: &mut String, line: usize, out: &mut Vec<ProseText>| {
         if !current.trim().is_empty() {
-            out.push((std::mem::take(current), line));
+            out.push(text(std::mem::take(current), line));
         }
         current.clear();
     };
@@ -859,8 +873,31 @@ pub fn markdown_texts(markdown: &str) -> Vec<(String, usize)> {
         Parser::new_ext(markdown, crate::prose::document::options()).into_offset_iter()
     {
         match event {
-            Event::Start(Tag::CodeBlock(_)) => in_code = true,
-            Event::End(TagEnd::CodeBlock) => in_code = false,
+            Event::Start(Tag::CodeBlock(kind)) => {
+                flush(&mut current, start_line, &mut out);
+                let example = match &kind {
+                    CodeBlockKind::Fenced(info) => info
+                        .split(|c: char| c.is_whitespace() || matches!(c, ',' | '{' | '}' | '.'))
+                        .any(|word| word.eq_ignore_ascii_case("example")),
+                    CodeBlockKind::Indented => false,
+                };
+                in_code = true;
+                typed_block = !example;
+            }
+            Event::End(TagEnd::CodeBlock) => (in_code, typed_block) = (false, false),
+            Event::Text(t) if typed_block => {
+                let normalized = t.to_ascii_lowercase().replace('_', "-");
+                if normalized.contains("include-by-region") {
+                    continue;
+                }
+                let first = lines.locate(range.start).0;
+                for (i, line) in t.lines().enumerate() {
+                    if !line.trim().is_empty() {
+                        let line = (line.to_string(), first + i);
+                        out.push(ProseText { text: line.0, line: line.1, in_code_block: true });
+                    }
+                }
+            }
             Event::Start(Tag::Paragraph | Tag::Heading { .. } | Tag::Item | Tag::TableCell) => {
                 flush(&mut current, start_line, &mut out);
                 start_line = lines.locate(range.start).0;
@@ -873,7 +910,7 @@ pub fn markdown_texts(markdown: &str) -> Vec<(String, usize)> {
             Event::Start(Tag::Link { title, .. } | Tag::Image { title, .. })
                 if !title.is_empty() =>
             {
-                out.push((title.to_string(), lines.locate(range.start).0));
+                out.push(text(title.to_string(), lines.locate(range.start).0));
             }
             Event::Text(t) if !in_code => {
                 if current.is_empty() {
@@ -885,13 +922,13 @@ pub fn markdown_texts(markdown: &str) -> Vec<(String, usize)> {
             Event::Code(_) => current.push(' '),
             Event::InlineMath(m) | Event::DisplayMath(m) => {
                 current.push(' ');
-                out.push((m.to_string(), lines.locate(range.start).0));
+                out.push(text(m.to_string(), lines.locate(range.start).0));
             }
             Event::InlineHtml(h) => current.push_str(&html_texts(&h).join(" ")),
             Event::Html(h) => {
                 let line = lines.locate(range.start).0;
-                for text in html_texts(&h) {
-                    out.push((text, line));
+                for shown in html_texts(&h) {
+                    out.push(text(shown, line));
                 }
             }
             _ => {}
@@ -902,17 +939,24 @@ pub fn markdown_texts(markdown: &str) -> Vec<(String, usize)> {
 }
 
 /// The texts of an HTML fragment that reach the reader, in order: its text (entities
-/// decoded; inline elements such as `<em>` do not split a number) and its `title`, `alt`
-/// and `aria-label` attributes. Scripts, styles, `<code>` and `<pre>` are not text.
+/// decoded; inline elements such as `<em>` do not split a number), its `title`, `alt` and
+/// `aria-label` attributes, the attributes a control shows (an `<input>`'s `value` and
+/// `placeholder`, an `<option>`'s `label`), a `<pre>` block's text (a printout typed by hand
+/// is text; `<pre class="example">` declares an illustration), and the strings a `<style>`
+/// block's `content:` properties draw. Scripts, the rest of a style, and inline `<code>`
+/// outside a `<pre>` are not text.
 pub fn html_texts(html: &str) -> Vec<String> {
-    const INLINE: [&str; 14] = [
+    use crate::prose::html::tag_name;
+    const INLINE: [&str; 15] = [
         "em", "strong", "b", "i", "span", "a", "sub", "sup", "small", "mark", "abbr", "s", "u",
-        "tspan",
+        "tspan", "code",
     ];
-    const SKIP: [&str; 4] = ["script", "style", "code", "pre"];
     let mut out = Vec::new();
     let mut current = String::new();
+    // The element whose content is skipped (inline code, an example's `<pre>`), and how
+    // many `<pre>` blocks are open around the text.
     let mut skip: Option<String> = None;
+    let mut pre = 0usize;
     let mut rest = html;
     while !rest.is_empty() {
         let Some(lt) = rest.find('<') else {
@@ -933,20 +977,35 @@ pub fn html_texts(html: &str) -> Vec<String> {
         let tag = &rest[..end];
         rest = &rest[end..];
         let closing = tag.starts_with("</");
-        let name: String = tag
-            .trim_start_matches('<')
-            .trim_start_matches('/')
-            .chars()
-            .take_while(|c| c.is_ascii_alphanumeric())
-            .collect::<String>()
-            .to_ascii_lowercase();
+        let name = tag_name(tag);
         if let Some(open) = &skip {
             if closing && *open == name {
                 skip = None;
             }
             continue;
         }
-        if !closing && SKIP.contains(&name.as_str()) && !tag.ends_with("/>") {
+        if !closing && (name == "script" || name == "style") && !tag.ends_with("/>") {
+            // Their content is not markup: it runs to the closing tag.
+            let close = rest.to_ascii_lowercase().find(&format!("</{name}")).unwrap_or(rest.len());
+            if name == "style" {
+                out.extend(css_content_strings(&rest[..close]));
+            }
+            rest = &rest[close..];
+            continue;
+        }
+        let class = attribute(tag, "class").unwrap_or_default();
+        let example = class.split_whitespace().any(|c| c == "example");
+        if !closing && name == "pre" && !tag.ends_with("/>") {
+            if example {
+                skip = Some(name);
+                continue;
+            }
+            pre += 1;
+        }
+        if closing && name == "pre" {
+            pre = pre.saturating_sub(1);
+        }
+        if !closing && name == "code" && pre == 0 && !tag.ends_with("/>") {
             skip = Some(name);
             continue;
         }
@@ -956,7 +1015,19 @@ pub fn html_texts(html: &str) -> Vec<String> {
             }
             current.clear();
         }
-        for attr in ["title", "alt", "aria-label"] {
+        if closing {
+            continue;
+        }
+        let shown: &[&str] = match name.as_str() {
+            "input" if attribute(tag, "type").is_some_and(|t| t.eq_ignore_ascii_case("hidden")) => {
+                &[]
+            }
+            "input" => &["value", "placeholder"],
+            "textarea" => &["placeholder"],
+            "option" | "optgroup" => &["label"],
+            _ => &[],
+        };
+        for attr in ["title", "alt", "aria-label"].iter().chain(shown) {
             if let Some(value) = attribute(tag, attr) {
                 out.push(decode_entities(&value));
             }
@@ -964,6 +1035,32 @@ pub fn html_texts(html: &str) -> Vec<String> {
     }
     if !current.trim().is_empty() {
         out.push(current);
+    }
+    out
+}
+
+/// The strings a style sheet's `content:` declarations draw on the page, in order.
+fn css_content_strings(css: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut from = 0;
+    while let Some(found) = css[from..].find("content") {
+        let at = from + found;
+        from = at + "content".len();
+        let word_start = !css[..at].ends_with(|c: char| c.is_ascii_alphanumeric() || c == '-');
+        let after = css[from..].trim_start();
+        if !word_start || !after.starts_with(':') {
+            continue;
+        }
+        let value = &after[1..];
+        let value = &value[..value.find([';', '}']).unwrap_or(value.len())];
+        let mut rest = value;
+        while let Some(q) = rest.find(['"', '\'']) {
+            let quote = rest.as_bytes()[q] as char;
+            let body = &rest[q + 1..];
+            let close = body.find(quote).unwrap_or(body.len());
+            out.push(body[..close].to_string());
+            rest = body.get(close + 1..).unwrap_or("");
+        }
     }
     out
 }
@@ -1080,14 +1177,22 @@ mod tests {
 
     #[test]
     fn page_texts_resolve_markup_and_skip_code() {
-        let md = "A *7.*0*%* rate, `0.5` in code, 7.5\\% escaped.\n\n<p title=\"at 0.25\">3.5 &#37; <code>9.9</code></p>\n\n```\n1.5\n```\n\n[x](http://a \"t 0.75\")\n";
-        let texts: Vec<String> = markdown_texts(md).into_iter().map(|(t, _)| t).collect();
-        let all: Vec<String> = texts.iter().flat_map(|t| forms(t)).collect();
-        assert_eq!(all, vec!["7.0%", "7.5%", "0.25", "3.5 %", "0.75"], "{texts:?}");
+        let md = "A *7.*0*%* rate, `0.5` in code, 7.5\\% escaped.\n\n<p title=\"at 0.25\">3.5 &#37; <code>9.9</code></p>\n\n```\n1.5\n```\n\n```text example\n2.5\n```\n\n```\n[include-by-region: a.rs#x0.5]\n```\n\n[x](http://a \"t 0.75\")\n";
+        let texts = markdown_texts(md);
+        let all: Vec<String> = texts.iter().flat_map(|t| forms(&t.text)).collect();
+        assert_eq!(all, vec!["7.0%", "7.5%", "0.25", "3.5 %", "1.5", "0.75"], "{texts:?}");
+        let block = texts.iter().find(|t| t.text == "1.5").unwrap();
+        assert!(block.in_code_block);
+        assert_eq!(block.line, 6);
         let html =
             "<svg><text>12.5%</text><text>1<tspan>.5</tspan></text></svg><script>0.5</script>";
         let all: Vec<String> = html_texts(html).iter().flat_map(|t| forms(t)).collect();
         assert_eq!(all, vec!["12.5%", "1.5"]);
+        let html = "<pre>0.25 <code>0.35</code></pre><pre class=\"a example\">0.45</pre>\
+            <style>p::before { content: 'at 0.55' } .c { color: red }</style>\
+            <input value=\"0.65\"><input type=hidden value=\"0.75\"><option label=\"0.85\">";
+        let all: Vec<String> = html_texts(html).iter().flat_map(|t| forms(t)).collect();
+        assert_eq!(all, vec!["0.25", "0.35", "0.55", "0.65", "0.85"]);
     }
 
     #[test]

@@ -809,3 +809,47 @@ fn a_comment_with_an_apostrophe_hides_nothing() {
     let (_, findings) = tree.findings();
     assert!(has(&findings, "hand-typed-number", &format!("`{rate}`")), "{findings:#?}");
 }
+
+/// A code block typed into the prose is read like prose (sample output typed by hand is
+/// where a stale number hides most often), unless its fence says `example`; so are an HTML
+/// `<pre>` printout, the values a form control shows and a style's `content:`. A block
+/// whose numbers are printed from the records passes.
+#[test]
+fn sample_output_typed_by_hand_is_read_like_prose() {
+    let cases = [
+        ("```\n$ cargo run\nBC     0.4375 0.4375\n```", "`0.4375`", "code block"),
+        ("~~~text\nrate: 0.4375\n~~~", "`0.4375`", "code block"),
+        ("    indented: 0.4375", "`0.4375`", "code block"),
+        ("<pre>a printout: 0.4375</pre>", "`0.4375`", "the prose"),
+        ("<p><input value=\"0.4375\"></p>", "`0.4375`", "the prose"),
+        ("<style>.x::after { content: \"0.4375\"; }</style>", "`0.4375`", "the prose"),
+    ];
+    for (text, typed, place) in cases {
+        let tree = fixture();
+        append(&tree, PROSE, text);
+        let (code, findings) = tree.findings();
+        assert_eq!(code, 1, "{text}: {findings:#?}");
+        assert!(has(&findings, "unbound-number", typed), "{text}: {findings:#?}");
+        assert!(has(&findings, "unbound-number", place), "{text}: {findings:#?}");
+    }
+    // A measured value typed into a block is a hand-typed number, at its line.
+    let tree = fixture();
+    let rate = bc_rate(&tree);
+    append(&tree, PROSE, &format!("```\nBC {rate}\n```"));
+    let (_, findings) = tree.findings();
+    assert!(has(&findings, "hand-typed-number", &format!("`{rate}`")), "{findings:#?}");
+    // Declared as an example, printed from the records, or hidden: nothing to find.
+    for text in [
+        "```text example\nBC 0.4375\n```",
+        "```python,example\nlr = 0.4375\n```",
+        "<pre class=\"example\">0.4375</pre>",
+        "```\nBC {{ seed0.rounds[0].rate | pct }}\n```",
+        "<input type=\"hidden\" value=\"0.4375\">",
+        "<select><option value=\"0.4375\">slow</option></select>",
+    ] {
+        let tree = fixture();
+        append(&tree, PROSE, text);
+        let gate = tree.gate(&[]);
+        assert_eq!(gate.code, 0, "{text}: {gate:?}");
+    }
+}
