@@ -70,7 +70,7 @@ struct Args {
     /// Evaluation suites per split (pooled N = n_seeds x eval_episodes).
     #[arg(long, default_value_t = 20, value_parser = at_least_one)]
     n_seeds: usize,
-    /// Also train BC on the selected round's number of frames of expert demos (controls).
+    /// Also grade the development split, and the controls: BC on the selected round's frames.
     #[arg(long)]
     controls: bool,
     /// Retrain BC, the selected round and the controls this many more times, with other
@@ -288,19 +288,19 @@ fn eval_suites(policy: &Policy, split: u64, what: &str, args: &Args) -> Vec<(u64
 }
 // --- endregion ---
 
-/// A policy on the three held-out splits: one row of the results table, with its gain
-/// over BC on the same test starts (`bc` is None for BC itself).
+/// A policy on the held-out splits (development only with `--controls`): one row of the
+/// results table, with its gain over BC on the same test starts (None for BC itself).
 fn evaluate(label: &str, policy: &Policy, frames: usize, bc: Option<&Row>, args: &Args) -> Row {
     let eval = |split, what| eval_suites(policy, split, what, args);
-    let ((test, val), dev) = rayon::join(
-        || {
-            rayon::join(
-                || eval(args.test_split(), "test"),
-                || eval(VAL_STARTS, "validation"),
-            )
-        },
-        || eval(DEV_STARTS, "development"),
-    );
+    // The development split only beside the controls: the default run stays quick.
+    let dev = || args.controls.then(|| eval(DEV_STARTS, "development"));
+    let test_and_val = || {
+        rayon::join(
+            || eval(args.test_split(), "test"),
+            || eval(VAL_STARTS, "validation"),
+        )
+    };
+    let ((test, val), dev) = rayon::join(test_and_val, dev);
     // The test starts beyond the demos' radius, where covariate shift bites.
     let far = test
         .iter()
@@ -308,7 +308,7 @@ fn evaluate(label: &str, policy: &Policy, frames: usize, bc: Option<&Row>, args:
         .map(|o| o.1)
         .collect();
     let won = |outcomes: Vec<(u64, bool)>| outcomes.into_iter().map(|o| o.1).collect();
-    let (test, val, dev) = (won(test), won(val), won(dev));
+    let (test, val, dev) = (won(test), won(val), won(dev.unwrap_or_default()));
     let splits = Splits {
         test,
         far,

@@ -191,8 +191,12 @@ impl std::fmt::Display for Row {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let (label, [lo, hi], pct) = (&self.label, self.wilson, 100.0 * self.rate);
         let test = format!("{}/{}", self.k, self.n);
-        let (val, dev) =
-            (format!("{}/{}", self.val_k, self.val_n), format!("{}/{}", self.dev_k, self.dev_n));
+        let val = format!("{}/{}", self.val_k, self.val_n);
+        // A split not graded in this run (an empty one) shows as a dash, not as 0/0.
+        let dev = match self.dev_n {
+            0 => "-".to_string(),
+            n => format!("{}/{n}", self.dev_k),
+        };
         let frames = self.frames;
         write!(f, "{label:<10} {test:>9} {pct:>6.1}%  [{lo:.3}, {hi:.3}]  {val:>9}  {dev:>9}  {frames:>8}")
     }
