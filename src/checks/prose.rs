@@ -356,3 +356,68 @@ fn json_texts(value: &serde_json::Value, out: &mut Vec<String>) {
         serde_json::Value::Bool(_) | serde_json::Value::Null => {}
     }
 }
+
+/// What a measured chapter's page needs from the chapter for [`surroundings`].
+#[derive(Debug, Clone)]
+pub struct Measured {
+    /// The chapter's id.
+    pub id: String,
+    /// Every number its records give.
+    pub quantities: Vec<crate::prose::quantity::Quantity>,
+    /// Its `literals:`.
+    pub literals: Vec<String>,
+}
+
+/// A file the text around a chapter's page can come from: a course template, the course
+/// file, a chapter's meta.yaml.
+#[derive(Debug, Clone)]
+pub struct Source {
+    /// The file, relative to the repository root.
+    pub path: PathBuf,
+    /// Its text.
+    pub text: String,
+    /// Whether it is a course template (text it types is on every page).
+    pub template: bool,
+}
+
+/// The numbers on a measured chapter's page that reached it from outside the chapter:
+/// `html` is the page around it (the course's templates, its title, the other chapters'
+/// titles in the navigation; [`crate::page::render::surroundings`]). A measured value of the
+/// chapter there is `hand-typed-number` wherever it was typed; any other number is
+/// `unbound-number` when a course template types it (another chapter's title is that
+/// chapter's own business). Each finding is at the first of `sources` that shows it.
+pub fn surroundings(chapter: &Measured, html: &str, sources: &[Source]) -> Vec<Finding> {
+    let quantities = numbers::Quantities::new(&chapter.quantities);
+    let mut findings = Vec::new();
+    for text in numbers::html_texts(html) {
+        for t in numbers::scan(&text) {
+            let Some(found) = numbers::judge_in(&t, &quantities, &chapter.literals) else {
+                continue;
+            };
+            let source = sources.iter().find(|s| s.text.contains(&t.text));
+            let located = source.map(|s| {
+                let at = s.text.find(&t.text).unwrap_or(0);
+                (s, crate::located::line_of(s.text.as_bytes(), at))
+            });
+            let kind = match found {
+                Found::Measured { typed, bindings, more } => {
+                    ProseKind::HandTypedNumber { typed, bindings, more }
+                }
+                Found::Unbound { typed } | Found::Duration { typed } => {
+                    let Some((source, _)) = located.filter(|(s, _)| s.template) else { continue };
+                    let place = format!(
+                        "typed in the course template `{}`, on the page of every chapter",
+                        slash(&source.path)
+                    );
+                    ProseKind::UnboundNumber { typed, place }
+                }
+            };
+            let (path, line) = located.map_or_else(
+                || (sources.first().map(|s| s.path.clone()).unwrap_or_default(), 1),
+                |(s, line)| (s.path.clone(), line),
+            );
+            findings.push(Finding::in_chapter(&chapter.id, path, line, kind));
+        }
+    }
+    findings
+}

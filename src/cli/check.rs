@@ -10,6 +10,7 @@
 use std::io::{self, Write};
 use std::path::Path;
 
+use crate::checks::prose::{Measured, Source};
 use crate::diagnostics::Finding;
 use crate::measurement::finding::MeasurementKind;
 use crate::measurement::ledger::{self, Ledger};
@@ -56,17 +57,73 @@ pub enum Format {
 
 /// One chapter through the gate: what reading it finds, what the checks find, its lock,
 /// its demo and its kept files; and its outline, for the course's site checks.
-fn check_chapter(
-    chapter: Chapter,
-    shared: &Shared,
-) -> Result<(String, Vec<Finding>, Outline), CheckError> {
+fn check_chapter(chapter: Chapter, shared: &Shared) -> Result<Checked, CheckError> {
     let snap = snapshot::take_in(chapter, shared)?;
     let mut findings = crate::checks::chapter(&snap, shared)?;
     findings.extend(lock::sync(&snap, Mode::Check)?);
     findings.extend(crate::measurement::demo::check(&snap.chapter));
     findings.extend(crate::measurement::kept::check(&snap.chapter, &snap.records));
     let outline = site::outline(&snap, crate::page::render::RESERVED_IDS);
-    Ok((snap.id().to_string(), findings, outline))
+    let measured = snap.data.as_ref().filter(|_| snap.measurable).map(|data| Measured {
+        id: snap.id().to_string(),
+        quantities: data.quantities.clone(),
+        literals: snap.chapter.meta.literals.clone(),
+    });
+    let meta = Source {
+        path: snap.chapter.meta_path(),
+        text: snap.chapter.meta_text.clone(),
+        template: false,
+    };
+    let id = snap.id().to_string();
+    Ok(Checked { id, findings, outline, measured, meta, chapter_meta: snap.chapter.meta.clone() })
+}
+
+/// What the gate keeps of a chapter once its own checks ran: for the course's checks.
+struct Checked {
+    id: String,
+    findings: Vec<Finding>,
+    outline: Outline,
+    measured: Option<Measured>,
+    meta: Source,
+    chapter_meta: crate::tree::chapter::Meta,
+}
+
+/// The numbers that reach each measured chapter's page from outside it (see
+/// [`crate::checks::prose::surroundings`]): each page rendered around an empty chapter.
+fn surroundings(
+    root: &Path,
+    shared: &Shared,
+    site: &site::Site,
+    checked: &[Checked],
+) -> Result<Vec<Finding>, CheckError> {
+    let measured: Vec<&Measured> = checked.iter().filter_map(|c| c.measured.as_ref()).collect();
+    if measured.is_empty() {
+        return Ok(Vec::new());
+    }
+    let (ctx, templates) = match crate::page::render::RenderContext::templates(root) {
+        Ok(loaded) => loaded,
+        // A course template that does not load is the site render's to report.
+        Err(_) => return Ok(Vec::new()),
+    };
+    let mut sources: Vec<Source> =
+        templates.into_iter().map(|(path, text)| Source { path, text, template: true }).collect();
+    if let Some((_, text)) = &shared.course {
+        let path = std::path::PathBuf::from(crate::tree::course::COURSE_FILE);
+        sources.push(Source { path, text: text.clone(), template: false });
+    }
+    sources.extend(checked.iter().map(|c| c.meta.clone()));
+    let mut findings = Vec::new();
+    for chapter in measured {
+        let Some(meta) = checked.iter().find(|c| c.id == chapter.id).map(|c| &c.chapter_meta)
+        else {
+            continue;
+        };
+        let Ok(html) = crate::page::render::surroundings(&ctx, meta, &site.nav(&chapter.id)) else {
+            continue;
+        };
+        findings.extend(crate::checks::prose::surroundings(chapter, &html, &sources));
+    }
+    Ok(findings)
 }
 
 /// Run the gate over every chapter under `root`.
@@ -92,11 +149,11 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
     let root = root.canonicalize().map_err(|_| ReadError::Root { path: root.into() })?;
     let shared = snapshot::shared(&root)?;
     let checked = crate::cores::map_in_order(chapters, |chapter| check_chapter(chapter, &shared));
-    for checked in checked {
-        let (id, findings, outline) = checked?;
-        report.chapters.push(id);
-        report.findings.extend(findings);
-        outlines.push(outline);
+    let checked = checked.into_iter().collect::<Result<Vec<Checked>, CheckError>>()?;
+    for c in &checked {
+        report.chapters.push(c.id.clone());
+        report.findings.extend(c.findings.iter().cloned());
+        outlines.push(c.outline.clone());
     }
     let broken = report.findings.iter().any(|f| {
         matches!(
@@ -106,7 +163,9 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
     });
     report.findings.extend(ledger_rows_of_no_chapter(&shared.ledger, &report.chapters, broken));
     // The course as a site: its order, the links between its pages, assets and formulas.
-    report.findings.extend(site::survey(shared.course.as_ref(), &outlines).findings);
+    let site = site::survey(shared.course.as_ref(), &outlines);
+    report.findings.extend(site.findings.iter().cloned());
+    report.findings.extend(surroundings(&root, &shared, &site, &checked)?);
     // Every chapter reports a broken course file; report it here when there is none.
     if report.chapters.is_empty() {
         if let Err(finding) = &shared.rules {

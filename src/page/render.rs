@@ -157,24 +157,7 @@ impl RenderContext {
     /// Load the templates (the built-in ones, with `root`'s overrides), the syntax
     /// definitions and the theme, once per run.
     pub fn new(out_dir: impl Into<PathBuf>, root: &Path) -> Result<RenderContext, RenderError> {
-        let template_error = |name: &str, e: tera::Error| RenderError::Template {
-            name: name.to_string(),
-            message: chain(&e),
-        };
-        let mut templates: Vec<(String, String)> =
-            BUILT_IN.iter().map(|(n, t)| (n.to_string(), t.to_string())).collect();
-        for (name, text) in &mut templates {
-            let path = root.join(OVERRIDES_DIR).join(name.as_str());
-            match std::fs::read_to_string(&path) {
-                Ok(own) => *text = own,
-                Err(e) if e.kind() == io::ErrorKind::NotFound => {}
-                Err(source) => return Err(RenderError::Io { path, source }),
-            }
-        }
-        let mut tera = tera::Tera::default();
-        // Autoescaping is on for `.html` templates (tera's default).
-        tera.add_raw_templates(templates.iter().map(|(n, t)| (n.as_str(), t.as_str())))
-            .map_err(|e| template_error("chapter.html", e))?;
+        let (tera, _) = load_templates(root)?;
         let themes = syntect::highlighting::ThemeSet::load_defaults();
         let theme_css = match (themes.themes.get(THEME), themes.themes.get(DARK_THEME)) {
             (Some(light), Some(dark)) => crate::page::theme::code_css(light, dark, CLASS_STYLE)
@@ -201,6 +184,20 @@ impl RenderContext {
             cache,
             out_dir: out_dir.into(),
         })
+    }
+
+    /// The templates alone (with `root`'s overrides), for pages that show no code, and the
+    /// overrides' paths (relative to `root`) and texts.
+    pub fn templates(root: &Path) -> Result<(RenderContext, Vec<(PathBuf, String)>), RenderError> {
+        let (tera, overrides) = load_templates(root)?;
+        let ctx = RenderContext {
+            tera,
+            syntaxes: SyntaxSet::new(),
+            css: String::new(),
+            cache: None,
+            out_dir: PathBuf::new(),
+        };
+        Ok((ctx, overrides))
     }
 
     /// Highlight `text` (a region of `file`) as class-based HTML; every character escaped.
@@ -274,6 +271,30 @@ impl RenderContext {
             .render(name, context)
             .map_err(|e| RenderError::Template { name: name.to_string(), message: chain(&e) })
     }
+}
+
+/// The built-in templates with `root`'s overrides, and the overrides' paths (relative to
+/// `root`) and texts.
+fn load_templates(root: &Path) -> Result<(tera::Tera, Vec<(PathBuf, String)>), RenderError> {
+    let mut templates: Vec<(String, String)> =
+        BUILT_IN.iter().map(|(n, t)| (n.to_string(), t.to_string())).collect();
+    let mut overrides = Vec::new();
+    for (name, text) in &mut templates {
+        let path = Path::new(OVERRIDES_DIR).join(name.as_str());
+        match std::fs::read_to_string(root.join(&path)) {
+            Ok(own) => {
+                *text = own.clone();
+                overrides.push((path, own));
+            }
+            Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+            Err(source) => return Err(RenderError::Io { path: root.join(path), source }),
+        }
+    }
+    let mut tera = tera::Tera::default();
+    // Autoescaping is on for `.html` templates (tera's default).
+    tera.add_raw_templates(templates.iter().map(|(n, t)| (n.as_str(), t.as_str())))
+        .map_err(|e| RenderError::Template { name: "chapter.html".into(), message: chain(&e) })?;
+    Ok((tera, overrides))
 }
 
 fn chain(e: &dyn std::error::Error) -> String {
@@ -363,22 +384,19 @@ pub fn render_chapter(
     let colophon = colophon(snapshot, &shown);
     let lock = Lock::compute(snapshot);
 
-    let mut context = tera::Context::new();
-    context.insert("meta", &snapshot.chapter.meta);
-    context.insert("body", &body);
-    context.insert("colophon", &colophon);
-    context.insert("version", env!("CARGO_PKG_VERSION"));
-    context.insert("toc", &toc);
-    // The slugs of the page's own headings: a built-in section the prose has is left out.
-    let own: Vec<String> = toc.iter().map(|h| crate::page::toc::slug(&h.text)).collect();
-    context.insert("own_headings", &own);
-    context.insert("nav", nav);
     // The chapter's number as the course shows it (its id without a course around it).
     let number = nav.current.as_ref().map_or(snapshot.id(), |e| e.number.as_str());
-    context.insert("number", number);
-    context.insert("page", &crate::page::data::build(snapshot));
-    context.insert("assets", &own_assets(&snapshot.chapter.abs_dir().join(site::ASSETS_DIR)));
-    let html = ctx.render_template("chapter.html", &context)?;
+    let page = PageContext {
+        meta: &snapshot.chapter.meta,
+        number,
+        nav,
+        body: &body,
+        toc: &toc,
+        colophon: &colophon,
+        data: serde_json::to_value(crate::page::data::build(snapshot)).unwrap_or_default(),
+        assets: own_assets(&snapshot.chapter.abs_dir().join(site::ASSETS_DIR)),
+    };
+    let html = ctx.render_template("chapter.html", &page.context())?;
 
     let dir = ctx.out_dir.join(&id);
     let io_error = |path: &Path| {
@@ -403,6 +421,83 @@ pub fn render_chapter(
         panels: count,
         regions: lock.regions.values().map(|r| r.len()).sum(),
     })
+}
+
+/// What a chapter page's template is given.
+struct PageContext<'a> {
+    meta: &'a crate::tree::chapter::Meta,
+    number: &'a str,
+    nav: &'a Nav,
+    body: &'a str,
+    toc: &'a [crate::page::toc::Heading],
+    colophon: &'a [ColophonFile],
+    data: serde_json::Value,
+    assets: serde_json::Value,
+}
+
+impl PageContext<'_> {
+    fn context(&self) -> tera::Context {
+        let mut context = tera::Context::new();
+        context.insert("meta", self.meta);
+        context.insert("body", self.body);
+        context.insert("colophon", self.colophon);
+        context.insert("version", env!("CARGO_PKG_VERSION"));
+        context.insert("toc", self.toc);
+        // The slugs of the page's own headings: a built-in section the prose has is left out.
+        let own: Vec<String> = self.toc.iter().map(|h| crate::page::toc::slug(&h.text)).collect();
+        context.insert("own_headings", &own);
+        context.insert("nav", self.nav);
+        context.insert("number", self.number);
+        context.insert("page", &self.data);
+        context.insert("assets", &self.assets);
+        context
+    }
+}
+
+/// The page around a chapter, as its reader gets it, with nothing of the chapter's own in
+/// it: the course's templates (with its overrides) rendering the navigation, the sidebar
+/// and the course's title, while the chapter's body, table of contents, colophon and data
+/// are empty, its meta.yaml strings blank, and every chapter number the tool prints blank.
+/// What text is left reached the page from outside the chapter.
+pub fn surroundings(
+    ctx: &RenderContext,
+    meta: &crate::tree::chapter::Meta,
+    nav: &Nav,
+) -> Result<String, RenderError> {
+    let blank = crate::tree::chapter::Meta {
+        title: String::new(),
+        subtitle: None,
+        course: None,
+        phase: None,
+        objectives: Vec::new(),
+        ..meta.clone()
+    };
+    let mut nav = nav.clone();
+    let entries = nav.parts.iter_mut().flat_map(|p| p.chapters.iter_mut());
+    for entry in entries.chain(&mut nav.prev).chain(&mut nav.next).chain(&mut nav.current) {
+        entry.number.clear();
+        if entry.id == meta.id {
+            entry.title.clear();
+            entry.subtitle = None;
+        }
+    }
+    let page = PageContext {
+        meta: &blank,
+        number: "",
+        nav: &nav,
+        body: "",
+        toc: &[],
+        colophon: &[],
+        data: serde_json::json!({
+            "artifact": { "repo_path": "", "lines": 0 },
+            "records": [],
+            "experiments": [],
+            "measure_command": "",
+            "wallclock": { "rows": [], "file": "" },
+        }),
+        assets: serde_json::json!({}),
+    };
+    ctx.render_template("chapter.html", &page.context())
 }
 
 /// The source file and the region an include directive shows (None when the directive

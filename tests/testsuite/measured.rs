@@ -853,3 +853,37 @@ fn sample_output_typed_by_hand_is_read_like_prose() {
         assert_eq!(gate.code, 0, "{text}: {gate:?}");
     }
 }
+
+/// The page around a measured chapter is read too: a measured value typed into the course's
+/// title, or any number a course template types, reaches the page from outside the
+/// chapter's prose and is found there.
+#[test]
+fn numbers_from_outside_the_chapter_that_reach_its_page_are_read() {
+    let tree = fixture();
+    let rate = bc_rate(&tree);
+    let course = "chapter/course.yaml";
+    tree.write(course, format!("title: \"Tiny, where BC gets {rate}\"\nparts:\n  - title: All\n    chapters: [ch-tiny]\n"));
+    let (_, findings) = tree.findings();
+    let hit = findings.iter().find(|f| f["code"] == "hand-typed-number");
+    let hit = hit.unwrap_or_else(|| panic!("a hand-typed-number: {findings:#?}"));
+    assert_eq!(hit["file"], course, "{hit:#?}");
+    assert!(hit["message"].as_str().unwrap().contains(&format!("`{rate}`")), "{hit:#?}");
+    // A course template's own words, typed by hand, are on every chapter's page.
+    let tree = fixture();
+    let base = std::fs::read_to_string(crate::support::repo().join("templates/base.html")).unwrap();
+    let base = base.replace(
+        "<main id=\"content\">",
+        "<p>Updated for 0.4375 of the runs</p>\n<main id=\"content\">",
+    );
+    tree.write("chapter/templates/base.html", &base);
+    let (_, findings) = tree.findings();
+    let hit = findings.iter().find(|f| f["code"] == "unbound-number");
+    let hit = hit.unwrap_or_else(|| panic!("an unbound-number: {findings:#?}"));
+    assert_eq!(hit["file"], "chapter/templates/base.html", "{hit:#?}");
+    assert_eq!(hit["line"], base.lines().position(|l| l.contains("0.4375")).unwrap() + 1);
+    // The chapter's own title and number, and the course's plain words, are not found twice.
+    let tree = fixture();
+    tree.write(course, "title: Tiny course\nparts:\n  - title: All\n    chapters: [ch-tiny]\n");
+    let gate = tree.gate(&[]);
+    assert_eq!(gate.code, 0, "{gate:?}");
+}
