@@ -184,6 +184,18 @@ fn typed_numbers(
             }
         }
     }
+    // What the SVG images the page shows draw.
+    for (path, svg) in &snap.images {
+        for piece in numbers::html_texts(svg) {
+            for t in numbers::scan(&piece) {
+                if let Some(f) = judge(&t, &measured) {
+                    let line = line_showing(svg, &t.text).unwrap_or(1);
+                    let place = format!("drawn by the image `{}` the page shows", slash(path));
+                    found.push((path.clone(), line, None, f, place));
+                }
+            }
+        }
+    }
     let meta = &snap.chapter.meta;
     let mut strings: Vec<(&str, String)> = vec![("title", meta.title.clone())];
     strings.extend(meta.subtitle.iter().map(|s| ("subtitle", s.clone())));

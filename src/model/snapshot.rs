@@ -111,7 +111,14 @@ pub struct Snapshot {
     /// What rendering the page again from perturbed records found (a measured chapter's,
     /// when its prose rendered).
     pub taint: Option<Taint>,
+    /// The SVG files of the chapter a measured page shows as images (`![..](x.svg)`,
+    /// `<img src>` in the prose or a section), relative to the repository root, with
+    /// their text: what they draw reaches the reader like prose.
+    pub images: Vec<(PathBuf, String)>,
 }
+
+/// The largest SVG image the gate reads for the numbers it draws.
+pub const MAX_IMAGE_BYTES: u64 = 1 << 20;
 
 /// What every chapter of a course reads alike, read once for all of them: the course file
 /// (`chapter/course.yaml`: its rules, title and parts) and the wall-clock ledger.
@@ -242,6 +249,7 @@ fn read(chapter: Chapter, shared: &Shared) -> Result<Snapshot, ReadError> {
         sections: BTreeMap::new(),
         findings: Vec::new(),
         taint: None,
+        images: Vec::new(),
     };
     snap.read_artifact()?;
     snap.measurements(&shared.ledger)?;
@@ -386,11 +394,50 @@ impl Snapshot {
             let found = taint::analyse(&input);
             self.taint = Some(found);
         }
+        if self.measurable {
+            self.images = self.svg_images(&prose)?;
+        }
         self.data = Some(data);
         self.templates = Some(templates);
         self.loaded = Some(loaded);
         self.prose = Some(prose);
         Ok(())
+    }
+
+    /// The chapter's SVG files that the prose and its sections show as images, each read
+    /// once (a missing one is the site check's to report; one over [`MAX_IMAGE_BYTES`] is
+    /// not read).
+    fn svg_images(&self, prose: &Prose) -> Result<Vec<(PathBuf, String)>, ReadError> {
+        let from_prose = prose.links.iter().filter(|l| l.image).map(|l| l.dest.clone());
+        // `<img>` in the prose's HTML, and in what its sections render.
+        let html = self.expanded.iter().chain(self.sections.values());
+        let from_html = html.flat_map(|html| {
+            let tags = crate::prose::html::start_tags(html);
+            let images = tags.into_iter().filter(|t| crate::prose::html::tag_name(t) == "img");
+            images.filter_map(|t| crate::prose::html::attribute(t, "src")).collect::<Vec<_>>()
+        });
+        let mut seen = BTreeSet::new();
+        let mut images = Vec::new();
+        for dest in from_prose.chain(from_html) {
+            let local = !dest.contains(':') && !dest.starts_with('/');
+            let path = dest.split(['#', '?']).next().unwrap_or_default();
+            if !local || !path.to_ascii_lowercase().ends_with(".svg") || path.contains("..") {
+                continue;
+            }
+            let rel = self.chapter.dir.join(path);
+            if !seen.insert(rel.clone()) {
+                continue;
+            }
+            let abs = self.chapter.abs_dir().join(path);
+            match std::fs::metadata(&abs) {
+                Ok(m) if m.is_file() && m.len() <= MAX_IMAGE_BYTES => {}
+                _ => continue,
+            }
+            let text = std::fs::read(&abs)
+                .map_err(|source| ReadError::Io { path: rel.clone(), source })?;
+            images.push((rel, String::from_utf8_lossy(&text).into_owned()));
+        }
+        Ok(images)
     }
 
     /// The chapter's records, then each experiment's.

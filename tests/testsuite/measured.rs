@@ -887,3 +887,30 @@ fn numbers_from_outside_the_chapter_that_reach_its_page_are_read() {
     let gate = tree.gate(&[]);
     assert_eq!(gate.code, 0, "{gate:?}");
 }
+
+/// An SVG file the page shows as an image draws its text for the reader: a number typed
+/// in it is read like prose, at its line in the file.
+#[test]
+fn an_svg_image_the_page_shows_is_read() {
+    let svg = "<svg xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 100 20\">\n<text x=\"10.5\" y=\"15\">BC: 0.4375</text>\n</svg>\n";
+    for shown in [
+        "![the result](assets/result.svg)",
+        "<p><img src=\"assets/result.svg\" alt=\"the result\"></p>",
+    ] {
+        let tree = fixture();
+        tree.write("chapter/ch-tiny/assets/result.svg", svg);
+        append(&tree, PROSE, shown);
+        let (_, findings) = tree.findings();
+        let hit = findings.iter().find(|f| f["code"] == "unbound-number");
+        let hit = hit.unwrap_or_else(|| panic!("{shown}: an unbound-number: {findings:#?}"));
+        assert_eq!(hit["file"], "chapter/ch-tiny/assets/result.svg", "{hit:#?}");
+        assert_eq!(hit["line"], 2, "{hit:#?}");
+        assert!(hit["message"].as_str().unwrap().contains("`0.4375`"), "{hit:#?}");
+    }
+    // Coordinates are not text; an image with no number in its text passes.
+    let tree = fixture();
+    tree.write("chapter/ch-tiny/assets/result.svg", svg.replace("BC: 0.4375", "BC"));
+    append(&tree, PROSE, "![the result](assets/result.svg)");
+    let gate = tree.gate(&[]);
+    assert_eq!(gate.code, 0, "{gate:?}");
+}
