@@ -88,6 +88,9 @@ pub struct Index {
     /// Every file and directory of the repository, by each of its path's tails
     /// (`envs/cartpole`, `cartpole`), when known.
     repo_paths: Option<std::sync::Arc<BTreeSet<String>>>,
+    /// Every code-like word (with a `_` or a capital) of the artifact's text, comments
+    /// included: a name the artifact mentions is one its reader finds there.
+    mentioned: BTreeSet<String>,
 }
 
 /// A reference that does not resolve.
@@ -120,6 +123,14 @@ enum Reference {
         first: String,
         last: String,
     },
+}
+
+/// Every code-like word of `text`: an identifier with a `_` or a capital letter.
+fn code_words(text: &str) -> BTreeSet<String> {
+    let words = text.split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'));
+    let code_like =
+        |w: &&str| is_ident(w) && (w.contains('_') || w.bytes().any(|b| b.is_ascii_uppercase()));
+    words.filter(code_like).map(str::to_string).collect()
 }
 
 fn is_ident(s: &str) -> bool {
@@ -240,6 +251,7 @@ impl Index {
         for (_, text) in sources {
             index.used.extend(string_literals(text).1);
         }
+        index.mentioned = code_words(artifact_text);
         index.resolve_constant_defaults();
         Ok(index)
     }
@@ -255,6 +267,7 @@ impl Index {
         index.literals = crate::tree::python::string_literals(artifact_text, tree);
         index.used = crate::tree::python::identifiers(artifact_text, tree);
         index.used.extend(backticked(artifact_text));
+        index.mentioned = code_words(artifact_text);
         index.resolve_constant_defaults();
         index
     }
@@ -326,9 +339,23 @@ impl Index {
         self.repo_paths = Some(paths);
     }
 
-    /// Whether a string of the code spells `name` (whole, or as a word of it).
+    /// Whether a string of the code spells `name` (whole, or as a word of it), or the
+    /// artifact's text mentions it (in a comment, say).
     fn spells(&self, name: &str) -> bool {
-        self.literals.contains(name) || self.literal_words.contains(name)
+        self.literals.contains(name)
+            || self.literal_words.contains(name)
+            || self.mentioned.contains(name)
+    }
+
+    /// Whether `name` is the common stem of names the chapter has (`probe_mse` of
+    /// `probe_mse_aligned` and `probe_mse_random`): a reader means the family.
+    fn stems(&self, name: &str) -> bool {
+        let prefix = format!("{name}_");
+        let starts = |set: &BTreeSet<String>| {
+            set.range(prefix.clone()..).next().is_some_and(|n| n.starts_with(&prefix))
+        };
+        name.contains('_')
+            && (starts(&self.used) || starts(&self.literal_words) || starts(&self.mentioned))
     }
 
     /// Whether `name` is a Python module of the repository (`name.py` or a package).
@@ -481,10 +508,11 @@ fn resolve(reference: &Reference, chapter: &Chapter, index: &Index) -> Option<St
         Reference::Constant(name) => (!index.resolves(name, &[K::Const, K::Static, K::Import])
             && !index.spells(name))
         .then(|| missing(name, "constant")),
-        Reference::Symbol(name) => {
-            (!index.resolves(name, &[]) && !index.spells(name) && !index.is_module(name))
-                .then(|| missing(name, "item, field or binding"))
-        }
+        Reference::Symbol(name) => (!index.resolves(name, &[])
+            && !index.spells(name)
+            && !index.is_module(name)
+            && !index.stems(name))
+        .then(|| missing(name, "item, field or binding")),
         // A path into another crate's code (`rand::Rng`) is not the chapter's to check.
         Reference::Qualified { first, last } => (index.resolves(first, &[])
             && !index.resolves(last, &[]))
@@ -636,6 +664,41 @@ fn reads_another_project(heading: &str) -> bool {
     words.split_whitespace().collect::<Vec<_>>() == ["read", "the", "real", "thing"]
 }
 
+/// Where the possessive of another project ends `before` (the prose up to an inline code
+/// span), if it does: `llama.cpp's `, `` `pi0`'s ``, `onnxruntime's `, `PyTorch's `. An owner
+/// after a determiner (`the policy's`, `the real library's`) is taken as a thing of the
+/// chapter (its code is checked), and so is one that
+/// names the chapter's own code (`` `dagger.rs`'s ``, `` `Expert`'s ``).
+fn foreign_owner(before: &str, index: &Index) -> Option<usize> {
+    const DETERMINERS: [&str; 14] = [
+        "the", "a", "an", "our", "its", "this", "that", "each", "every", "your", "their", "his",
+        "her", "whose",
+    ];
+    let rest = before.strip_suffix("'s ").or_else(|| before.strip_suffix("\u{2019}s "))?;
+    let owner_start = rest.rfind(char::is_whitespace).map_or(0, |i| i + 1);
+    let owner = rest[owner_start..].trim_matches(|c: char| c == '`' || c == '(' || c == '*');
+    // `the policy's`, `the trained policy's`: a determiner, or an article two words back.
+    let words_before: Vec<&str> = rest[..owner_start].split_whitespace().rev().take(2).collect();
+    let artifact = Path::new(&index.artifact);
+    let own_file = |f: Option<&std::ffi::OsStr>| f.is_some_and(|f| f == owner);
+    // What the chapter defines is its own; what it imports is another project's.
+    let defines =
+        index.symbols.get(owner).is_some_and(|k| k.iter().any(|k| *k != SymbolKind::Import));
+    let ours = own_file(artifact.file_name())
+        || own_file(artifact.file_stem())
+        || defines
+        || index.crates.contains(owner);
+    let lower: Vec<String> = words_before.iter().map(|w| w.to_ascii_lowercase()).collect();
+    let determined = lower.first().is_some_and(|w| DETERMINERS.contains(&w.as_str()))
+        || lower.get(1).is_some_and(|w| ["the", "a", "an"].contains(&w.as_str()));
+    (!owner.is_empty() && !ours && !determined).then_some(before.len())
+}
+
+/// Whether `text` (prose between two inline code spans) ends a sentence or a paragraph.
+fn sentence_ends(text: &str) -> bool {
+    text.contains(". ") || text.contains(".\n") || text.contains("\n\n") || text.contains("? ")
+}
+
 /// `owner/name`: a repository of a code host, as prose names the project it reads.
 fn is_repository(code: &str) -> bool {
     let mut parts = code.split('/');
@@ -659,6 +722,8 @@ pub fn check(prose: &Prose, chapter: &Chapter, index: &Index) -> Vec<Unresolved>
     let mut headings = prose.headings.iter().peekable();
     // The level of the heading under which another project's code is read, if it is.
     let (mut level, mut external): (usize, Option<usize>) = (1, None);
+    // Where the possessive of another project was, while its sentence lasts.
+    let mut owned_from: Option<usize> = None;
     for span in &prose.code_spans {
         while let Some((_, l, text)) = headings.next_if(|h| h.0 < span.span.start) {
             level = *l;
@@ -673,8 +738,19 @@ pub fn check(prose: &Prose, chapter: &Chapter, index: &Index) -> Vec<Unresolved>
         if span.link.as_deref().is_some_and(|d| d.contains("://")) {
             continue;
         }
+        // `llama.cpp's `Q8``: what follows a project's possessive, to the sentence's end,
+        // is that project's code.
+        let before = &prose.source[..span.span.start];
+        if let Some(owner) = foreign_owner(before, index) {
+            owned_from = Some(owner);
+        } else if owned_from.is_some_and(|at| sentence_ends(&prose.source[at..span.span.start])) {
+            owned_from = None;
+        }
         let Some(reference) = classify(&span.code) else { continue };
         let Some(reason) = resolve(&reference, chapter, index) else { continue };
+        if owned_from.is_some() {
+            continue;
+        }
         if matches!(reference, Reference::Path(_)) && is_repository(&span.code) {
             external = Some(external.map_or(level, |e| e.min(level)));
         }

@@ -143,6 +143,36 @@ fn inline_code_in_a_link_to_another_site_is_that_projects_code() {
     assert_single(&tree, 9, &["spin_forever"]);
 }
 
+/// A project named in the possessive (`spinlib's`, `` `spin.cpp`'s ``) owns the code that
+/// follows to the end of its sentence; the chapter's own file in the possessive, or an
+/// owner after a determiner (`the walker's`), does not.
+#[test]
+fn code_in_another_projects_possessive_is_that_projects() {
+    assert_none(&course(
+        "This is spinlib's `spin_forever()` (and `spin_loop.py`, `SPIN_MAX`), and `spin.cpp`'s `Q8`.",
+    ));
+    // The next sentence is the chapter's again.
+    let tree = course("This is spinlib's `spin_forever()`. Ours is `twirl_twice()`.");
+    assert_single(&tree, 9, &["twirl_twice()"]);
+    let tree = course("So the walker's `twirl_twice()` turns.");
+    assert_single(&tree, 9, &["twirl_twice()"]);
+}
+
+/// A name the artifact mentions only in a comment, and the common stem of names it has,
+/// are names its reader finds there.
+#[test]
+fn names_the_artifact_mentions_and_stems_resolve() {
+    let tree = course("The `SPIN_LEDGER_VERSION` stamp.");
+    let artifact = tree.read(&format!("{DANCE}/dance.py"));
+    assert!(!artifact.contains("SPIN_LEDGER_VERSION"));
+    assert_single(&tree, 9, &["SPIN_LEDGER_VERSION"]);
+    tree.write(
+        &format!("{DANCE}/dance.py"),
+        format!("# writes the SPIN_LEDGER_VERSION stamp\n{artifact}"),
+    );
+    assert_none(&tree);
+}
+
 #[test]
 fn a_section_that_reads_another_project_names_its_code() {
     let text = "## Read the real thing\n\nTheir `spin_many_times()` in `spinlib/core/spin.py` does it in bulk.\n\n## Next\n\nOurs is `twirl()`.";
