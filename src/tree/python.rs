@@ -5,6 +5,8 @@
 //! module a file imports), [`token_hash`] (the code fingerprint of a Python source) and
 //! [`symbols`] (what the prose's code references can name).
 
+use std::collections::{BTreeMap, BTreeSet};
+
 use crate::located::LineError;
 
 /// One module a Python file imports.
@@ -38,7 +40,15 @@ pub fn parse(source: &str) -> tree_sitter::Tree {
 /// x`, `from .a import b`) and `from __future__ import ...` name no installed module and
 /// are skipped; text in strings and comments is never an import.
 pub fn imports(source: &str, tree: &tree_sitter::Tree) -> Vec<Import> {
+    imports_within(source, tree, 0)
+}
+
+/// How deep `exec("...")` of code that itself execs is followed.
+const MAX_EXEC_DEPTH: usize = 2;
+
+fn imports_within(source: &str, tree: &tree_sitter::Tree, depth: usize) -> Vec<Import> {
     let bytes = source.as_bytes();
+    let known = Constants::of(tree, bytes);
     let mut out = Vec::new();
     each_node(tree, |node| match node.kind() {
         "import_statement" => {
@@ -70,13 +80,160 @@ pub fn imports(source: &str, tree: &tree_sitter::Tree) -> Vec<Import> {
             }
         }
         "call" => {
-            if let Some(found) = dynamic_import(node, bytes) {
+            if let Some(found) = dynamic_import(node, bytes, &known) {
                 out.push(import_at(source, found.0, found.1, Vec::new()));
+            }
+            // `exec("import x")`: the code a constant string holds imports too.
+            if let Some((at, code)) =
+                executed(node, bytes, &known).filter(|_| depth < MAX_EXEC_DEPTH)
+            {
+                let inner = parse(&code);
+                for import in imports_within(&code, &inner, depth + 1) {
+                    out.push(import_at(source, at, import.module, import.names));
+                }
             }
         }
         _ => {}
     });
     out
+}
+
+/// What a module's names are bound to when the code can tell without running it: names
+/// assigned a constant string (each once, or always the same), and the local names of
+/// `importlib.import_module` (`from importlib import import_module as load`).
+#[derive(Debug, Default)]
+struct Constants {
+    strings: BTreeMap<String, Option<String>>,
+    import_module: BTreeSet<String>,
+}
+
+impl Constants {
+    fn of(tree: &tree_sitter::Tree, bytes: &[u8]) -> Constants {
+        let mut known = Constants::default();
+        known.import_module.extend(["import_module".to_string(), "__import__".to_string()]);
+        // Two passes, so a name assigned from an earlier name (`B = A + "x"`) is known.
+        for _ in 0..2 {
+            each_node(tree, |node| match node.kind() {
+                "assignment" => {
+                    let (Some(left), Some(right)) =
+                        (node.child_by_field_name("left"), node.child_by_field_name("right"))
+                    else {
+                        return;
+                    };
+                    let Ok(name) = left.utf8_text(bytes) else { return };
+                    if left.kind() != "identifier" {
+                        return;
+                    }
+                    let value = const_string(right, bytes, &known);
+                    let entry = known.strings.entry(name.to_string()).or_insert(value.clone());
+                    if *entry != value {
+                        *entry = None;
+                    }
+                }
+                "import_from_statement" => {
+                    let module = node.child_by_field_name("module_name");
+                    if module.and_then(|m| m.utf8_text(bytes).ok()) != Some("importlib") {
+                        return;
+                    }
+                    let mut walk = node.walk();
+                    for name in node.children_by_field_name("name", &mut walk) {
+                        let (Some(n), Some(alias)) =
+                            (name.child_by_field_name("name"), name.child_by_field_name("alias"))
+                        else {
+                            continue;
+                        };
+                        if n.utf8_text(bytes).ok() == Some("import_module") {
+                            if let Ok(alias) = alias.utf8_text(bytes) {
+                                known.import_module.insert(alias.to_string());
+                            }
+                        }
+                    }
+                }
+                _ => {}
+            });
+        }
+        known
+    }
+}
+
+/// The longest string [`const_string`] computes, and how deep it looks: a module name is
+/// short, and hostile code (`A + A` doubling, a thousand nested `+`) is bounded.
+const MAX_CONST_LEN: usize = 1024;
+const MAX_CONST_DEPTH: usize = 32;
+
+/// The value of a string expression the code fixes without running: a plain literal,
+/// adjacent literals, `+` of such, parentheses, and a name bound once to one of them.
+fn const_string(node: tree_sitter::Node<'_>, bytes: &[u8], known: &Constants) -> Option<String> {
+    const_string_within(node, bytes, known, 0).filter(|s| s.len() <= MAX_CONST_LEN)
+}
+
+fn const_string_within(
+    node: tree_sitter::Node<'_>,
+    bytes: &[u8],
+    known: &Constants,
+    depth: usize,
+) -> Option<String> {
+    if depth > MAX_CONST_DEPTH {
+        return None;
+    }
+    let const_string = |n, b, k| const_string_within(n, b, k, depth + 1);
+    match node.kind() {
+        "string" => plain_string(node, bytes),
+        "concatenated_string" => {
+            let mut walk = node.walk();
+            let parts: Option<Vec<String>> =
+                node.named_children(&mut walk).map(|c| plain_string(c, bytes)).collect();
+            parts.map(|p| p.concat())
+        }
+        "binary_operator" => {
+            let op = node.child_by_field_name("operator")?.utf8_text(bytes).ok()?;
+            let left = node.child_by_field_name("left")?;
+            let right = node.child_by_field_name("right")?;
+            (op == "+").then_some(())?;
+            let (l, r) = (const_string(left, bytes, known)?, const_string(right, bytes, known)?);
+            (l.len() + r.len() <= MAX_CONST_LEN).then(|| l + &r)
+        }
+        "parenthesized_expression" => const_string(node.named_child(0)?, bytes, known),
+        "identifier" => known.strings.get(node.utf8_text(bytes).ok()?)?.clone(),
+        _ => None,
+    }
+}
+
+/// A string literal's text when it has no interpolation and no escapes.
+fn plain_string(node: tree_sitter::Node<'_>, bytes: &[u8]) -> Option<String> {
+    if node.kind() != "string" {
+        return None;
+    }
+    let mut walk = node.walk();
+    let parts: Vec<_> = node.named_children(&mut walk).collect();
+    match parts.as_slice() {
+        [start, end] if start.kind() == "string_start" && end.kind() == "string_end" => {
+            Some(String::new())
+        }
+        [start, content, end]
+            if start.kind() == "string_start"
+                && content.kind() == "string_content"
+                && end.kind() == "string_end"
+                && !start.utf8_text(bytes).ok()?.to_ascii_lowercase().contains('f') =>
+        {
+            content.utf8_text(bytes).ok().map(str::to_string)
+        }
+        _ => None,
+    }
+}
+
+/// `exec(CODE)` or `eval(CODE)` with a constant string: where its argument is, and the code.
+fn executed<'t>(
+    call: tree_sitter::Node<'t>,
+    bytes: &[u8],
+    known: &Constants,
+) -> Option<(tree_sitter::Node<'t>, String)> {
+    let function = call.child_by_field_name("function")?.utf8_text(bytes).ok()?;
+    if !matches!(function, "exec" | "eval" | "builtins.exec" | "builtins.eval") {
+        return None;
+    }
+    let first = call.child_by_field_name("arguments")?.named_child(0)?;
+    Some((first, const_string(first, bytes, known)?))
 }
 
 /// One import statement's reference to a module, as the import walk follows it: where
@@ -751,37 +908,24 @@ fn dotted_text(node: tree_sitter::Node<'_>, bytes: &[u8]) -> String {
     }
 }
 
-/// `__import__("a")`, `importlib.import_module("a")` or `import_module("a")` with a plain
-/// string literal as the first argument: the literal's node and its text.
+/// `__import__(NAME)`, `importlib.import_module(NAME)` (through any alias of `importlib`
+/// or of `import_module`) with a name the code fixes without running it (a literal, a
+/// concatenation, a name bound to one): where the name is, and the module.
 fn dynamic_import<'t>(
     call: tree_sitter::Node<'t>,
     bytes: &[u8],
+    known: &Constants,
 ) -> Option<(tree_sitter::Node<'t>, String)> {
     let function = call.child_by_field_name("function")?;
     let name = function.utf8_text(bytes).ok()?;
-    if !matches!(name, "__import__" | "importlib.import_module" | "import_module") {
+    let last = name.rsplit('.').next().unwrap_or(name);
+    let through_module = name.contains('.') && last == "import_module";
+    if !through_module && !known.import_module.contains(name) {
         return None;
     }
-    let arguments = call.child_by_field_name("arguments")?;
-    let first = arguments.named_child(0)?;
-    if first.kind() != "string" {
-        return None;
-    }
-    let mut walk = first.walk();
-    let parts: Vec<_> = first.named_children(&mut walk).collect();
-    // string_start, one string_content, string_end: no interpolation, no escapes.
-    let content = match parts.as_slice() {
-        [start, content, end]
-            if start.kind() == "string_start"
-                && content.kind() == "string_content"
-                && end.kind() == "string_end" =>
-        {
-            *content
-        }
-        _ => return None,
-    };
-    let text = content.utf8_text(bytes).ok()?;
-    crate::tree::course::is_module_name(text).then(|| (content, text.to_string()))
+    let first = call.child_by_field_name("arguments")?.named_child(0)?;
+    let text = const_string(first, bytes, known)?;
+    crate::tree::course::is_module_name(&text).then_some((first, text))
 }
 
 fn import_at(
@@ -858,6 +1002,25 @@ mod tests {
     fn dynamic_imports_with_literal_names() {
         let source = "import importlib\nm = importlib.import_module(\"gym\")\nn = __import__('hydra')\no = __import__(name)\np = __import__(f\"{x}\")\n";
         assert_eq!(modules(source), m(&[("importlib", 1), ("gym", 2), ("hydra", 3)]));
+    }
+
+    #[test]
+    fn dynamic_imports_with_names_the_code_fixes() {
+        let source = "import importlib as il\nfrom importlib import import_module as load\nA = \"tor\"\nB = A + \"ch\"\nil.import_module(B)\nload(\"gym\" \"nasium\")\n__import__((\"hy\" + \"dra\"))\nexec(\"import omegaconf\")\nC = input()\n__import__(C)\n";
+        let found = modules(source);
+        for (module, line) in [("torch", 5), ("gymnasium", 6), ("hydra", 7), ("omegaconf", 8)] {
+            assert!(found.contains(&(module.to_string(), line)), "{module}: {found:?}");
+        }
+        assert_eq!(found.len(), 6, "{found:?}"); // importlib twice, and the four
+                                                 // Hostile shapes stay bounded: a name doubled sixty times, a thousand nested `+`.
+        let mut doubling = "A0 = \"x\"\n".to_string();
+        for i in 1..60 {
+            doubling.push_str(&format!("A{i} = A{} + A{}\n", i - 1, i - 1));
+        }
+        doubling.push_str("__import__(A59)\n");
+        assert_eq!(modules(&doubling), m(&[]));
+        let nested = format!("__import__({}\"x\"{})\n", "(\"a\" + ".repeat(1000), ")".repeat(1000));
+        assert_eq!(modules(&nested), m(&[]));
     }
 
     #[test]
