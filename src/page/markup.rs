@@ -10,9 +10,31 @@ use pulldown_cmark::{CodeBlockKind, CowStr, Event, Tag, TagEnd};
 use pulldown_latex::config::DisplayMode;
 use pulldown_latex::{push_mathml, Parser, RenderConfig, Storage};
 
+/// How deep a formula's groups (`{...}`) may nest. The LaTeX parser scans a group's
+/// content once per level it is nested in, so a hostile nest (`\frac{\frac{...` thousands
+/// deep) would take time quadratic in its length; no formula a reader can read nests
+/// this deep.
+pub const MAX_FORMULA_DEPTH: usize = 32;
+
 /// `latex` as a MathML `<math>` element (`display` for a block formula), or why it does
 /// not parse.
 pub fn mathml(latex: &str, display: bool) -> Result<String, String> {
+    let (mut depth, mut deepest) = (0usize, 0usize);
+    let mut escaped = false;
+    for b in latex.bytes() {
+        match b {
+            b'{' if !escaped => depth += 1,
+            b'}' if !escaped => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+        deepest = deepest.max(depth);
+        escaped = b == b'\\' && !escaped;
+    }
+    if deepest > MAX_FORMULA_DEPTH {
+        return Err(format!(
+            "its groups `{{...}}` nest {deepest} deep, more than the {MAX_FORMULA_DEPTH} the page renders; write it flatter"
+        ));
+    }
     let storage = Storage::new();
     let mut events = Vec::new();
     for event in Parser::new(latex, &storage) {
@@ -135,6 +157,13 @@ mod tests {
         assert!(mathml("\\frac{a}{b}", true).unwrap().contains("display=\"block\""));
         assert!(mathml("\\frac{a}{", false).is_err());
         assert!(mathml("\\nosuchcommand", false).is_err());
+        // Nested as deep as a reader can read is a formula; a hostile nest is an error.
+        let nest = |depth: usize| format!("{}1{}", "\\frac{".repeat(depth), "}{2}".repeat(depth));
+        assert!(mathml(&nest(MAX_FORMULA_DEPTH - 1), false).is_ok());
+        let deep = mathml(&nest(5000), false).unwrap_err();
+        assert!(deep.contains("nest 5000 deep"), "{deep}");
+        // Escaped braces do not nest.
+        assert!(mathml(&"\\{".repeat(100), false).is_ok());
     }
 
     #[test]
