@@ -202,7 +202,8 @@ impl Files {
 /// `small` (bool), `label`, `value`, `ci` and `count` (the points' field names; defaults
 /// `label`, `rate`, `wilson`, and `k`/`n` when present), `baseline`, `selected` and
 /// `peak` (indices), `flagged` (a list of booleans, one per point), `ceiling` (an object
-/// like a point; `false` or null for none) and the words: `y_label`, `x_label`,
+/// like a point; `false` or null for none), `y_max` (a rate the y axis reaches at least,
+/// so that several charts share one scale) and the words: `y_label`, `x_label`,
 /// `ci_label`, `baseline_label`, `selected_label`, `flagged_label`, `peak_label`,
 /// `ceiling_label`.
 pub fn interval_chart(args: &Args) -> tera::Result<Value> {
@@ -286,6 +287,12 @@ pub fn interval_chart(args: &Args) -> tera::Result<Value> {
         flagged: &flagged,
         peak: opt_index(F, args, "peak")?,
         ceiling: ceiling.as_ref(),
+        y_max: match args.get("y_max") {
+            None | Some(Value::Null) => None,
+            Some(v) => Some(v.as_f64().filter(|v| v.is_finite()).ok_or_else(|| {
+                tera::Error::msg(format!("`{F}`: `y_max` must be a number (a rate), not {v}"))
+            })?),
+        },
         labels: &labels,
     };
     let small = args.get("small").and_then(Value::as_bool).unwrap_or(false);

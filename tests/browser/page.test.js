@@ -61,11 +61,11 @@ async function shownChart(page) {
   const views = page.locator(".seed-view:visible");
   assert.equal(await views.count(), 1, "exactly one seed's chart is shown");
   const view = views.first();
-  const box = await view.locator("svg.chart-intervals").boundingBox();
+  const box = await view.locator("svg.chart-intervals:visible").boundingBox();
   assert.ok(box && box.width > 200 && box.height > 100, `the chart is drawn (${JSON.stringify(box)})`);
   return {
     seed: await view.getAttribute("data-seed"),
-    rates: await view.locator("svg.chart-intervals g.point").evaluateAll(
+    rates: await view.locator("svg.chart-intervals:visible g.point").evaluateAll(
       (gs) => gs.map((g) => g.getAttribute("data-rate"))),
     readout: (await view.locator(".readout").innerText()).trim(),
   };

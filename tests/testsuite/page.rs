@@ -74,12 +74,23 @@ fn every_section_of_the_page_is_filled_from_the_records() {
 
     // See it work: one chart per seed, the default shown, the others hidden until JS.
     let see = section(&html, "see-it-work");
-    assert_eq!(see.matches("<svg").count(), 6, "three charts and three small multiples");
+    assert_eq!(
+        see.matches("<svg").count(),
+        9,
+        "three charts (a wide and a narrow layout each) and three small multiples"
+    );
     assert!(see.contains(r#"<div class="seed-view" data-seed="0">"#), "{see}");
     assert!(see.contains(r#"<div class="seed-view" data-seed="1" hidden>"#), "{see}");
     assert!(see.contains(r#"<fieldset class="seed-picker" hidden>"#), "no dead control without JS");
-    assert!(see.contains("best · selected"));
+    assert!(see.contains(">selected</text>"));
     assert!(see.contains(">regressing</text>"));
+    // Each seed's caption says its own facts; one y scale for every chart.
+    assert!(
+        see.contains(
+            r#"<span class="seed-caption" data-seed="1" hidden>Recovery chart for seed 1:"#
+        ),
+        "{see}"
+    );
     // The readout of seed 0, from the record: BC 10/200, DAgger 2 selected on validation,
     // DAgger 3 best on test (the winner's curse the readout warns about).
     for text in [
@@ -303,7 +314,7 @@ fn the_real_chapter_renders_complete() {
     assert_eq!(html, second.replace("&#x2F;", "/"), "rendering twice gives the same bytes");
     assert!(html.contains("<h1>Corrections: Human-in-the-Loop Data</h1>"));
     assert!(section(&html, "practice").contains("--test ex1_predict -- --ignored"));
-    assert!(section(&html, "see-it-work").contains("best · selected"));
+    assert!(section(&html, "see-it-work").contains(">selected</text>"));
     let poster = root.join("chapter/ch4.2_corrections/demo/poster.svg");
     if poster.exists() {
         let svg = std::fs::read_to_string(poster).unwrap();

@@ -14,7 +14,8 @@
   function setUpSeedPicker(figure) {
     var picker = figure.querySelector(".seed-picker");
     if (!picker) { return; }
-    var views = figure.querySelectorAll(".seed-view");
+    // Each seed's chart and readout, and its sentence of the caption.
+    var views = figure.querySelectorAll(".seed-view, .seed-caption");
     function show(seed) {
       views.forEach(function (view) {
         view.hidden = view.getAttribute("data-seed") !== seed;
