@@ -1,7 +1,7 @@
 // The chapter page is complete without this script. It adds a copy button on each code
 // panel and a toggle between the light and the dark colour scheme (remembered in
-// localStorage; without a choice the page follows the system's), and takes ← and → to the
-// previous and the next chapter. (What a chapter's own sections need is in its assets/chapter.js, which the page
+// localStorage; without a choice the page follows the system's), marks the section in view
+// in the table of contents, and takes ← and → to the previous and the next chapter. (What a chapter's own sections need is in its assets/chapter.js, which the page
 // loads after this file.)
 (function () {
   "use strict";
@@ -85,6 +85,39 @@
     });
     label();
     bar.appendChild(toggle);
+  }
+
+  // ---- the table of contents marks the section in view ---------------------------------
+
+  var toc = document.querySelector("nav.toc");
+  if (toc && "IntersectionObserver" in window) {
+    var links = [];
+    toc.querySelectorAll("a[href^='#']").forEach(function (a) {
+      var target = document.getElementById(decodeURIComponent(a.getAttribute("href").slice(1)));
+      if (target) { links.push({ a: a, target: target }); }
+    });
+    var marked = null;
+    var mark = function () {
+      // The last heading above the top third of the screen is the section being read.
+      var line = window.innerHeight / 3;
+      var current = null;
+      links.forEach(function (l) { if (l.target.getBoundingClientRect().top <= line) { current = l; } });
+      if (current === marked) { return; }
+      if (marked) { marked.a.removeAttribute("aria-current"); }
+      marked = current;
+      if (marked) {
+        marked.a.setAttribute("aria-current", "true");
+        // Keep the marked entry in view in a rail that scrolls.
+        if (toc.scrollHeight > toc.clientHeight) {
+          var box = marked.a.getBoundingClientRect();
+          var rail = toc.getBoundingClientRect();
+          if (box.top < rail.top || box.bottom > rail.bottom) { toc.scrollTop += box.top - rail.top - rail.height / 2; }
+        }
+      }
+    };
+    var observer = new IntersectionObserver(mark, { rootMargin: "0px 0px -66% 0px" });
+    links.forEach(function (l) { observer.observe(l.target); });
+    mark();
   }
 
   // ---- previous and next chapter by keyboard (← and →), as the links rel=prev/next --

@@ -369,6 +369,7 @@ pub fn render_chapter(
     context.insert("colophon", &colophon);
     context.insert("version", env!("CARGO_PKG_VERSION"));
     context.insert("toc", &toc);
+    context.insert("toc_tree", &crate::page::toc::nest(&toc));
     // The slugs of the page's own headings: a built-in section the prose has is left out.
     let own: Vec<String> = toc.iter().map(|h| crate::page::toc::slug(&h.text)).collect();
     context.insert("own_headings", &own);

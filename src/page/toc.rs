@@ -151,6 +151,32 @@ pub fn anchor_headings(html: &str, taken: &[&str]) -> (String, Vec<Heading>) {
     (out, toc.headings)
 }
 
+/// One entry of the nested table of contents: a heading and the headings under it (those
+/// of a deeper level up to the next one of its level or higher).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Entry<'a> {
+    /// The heading.
+    #[serde(flatten)]
+    pub heading: &'a Heading,
+    /// The headings under it.
+    pub children: Vec<Entry<'a>>,
+}
+
+/// `headings` (in page order) nested by level: an `<h3>` under the `<h2>` before it, an
+/// `<h4>` under the `<h3>` (or the `<h2>`) before it.
+pub fn nest(headings: &[Heading]) -> Vec<Entry<'_>> {
+    fn under<'a>(headings: &'a [Heading], next: &mut usize, level: u8) -> Vec<Entry<'a>> {
+        let mut out = Vec::new();
+        while let Some(heading) = headings.get(*next).filter(|h| h.level > level) {
+            *next += 1;
+            let children = under(headings, next, heading.level);
+            out.push(Entry { heading, children });
+        }
+        out
+    }
+    under(headings, &mut 0, 0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -188,5 +214,27 @@ mod tests {
         assert_eq!(toc[4].text, "Run it");
         let levels: Vec<u8> = toc.iter().map(|h| h.level).collect();
         assert_eq!(levels, vec![2, 2, 3, 2, 2, 4]);
+    }
+
+    #[test]
+    fn the_table_of_contents_nests_by_level() {
+        let h = |id: &str, level| Heading { id: id.into(), text: id.into(), level };
+        let headings =
+            [h("a", 2), h("a1", 3), h("a1x", 4), h("a2", 3), h("b", 2), h("bx", 4), h("by", 3)];
+        let tree = nest(&headings);
+        let shape: Vec<(&str, Vec<(&str, usize)>)> = tree
+            .iter()
+            .map(|e| {
+                (
+                    e.heading.id.as_str(),
+                    e.children.iter().map(|c| (c.heading.id.as_str(), c.children.len())).collect(),
+                )
+            })
+            .collect();
+        assert_eq!(
+            shape,
+            vec![("a", vec![("a1", 1), ("a2", 0)]), ("b", vec![("bx", 0), ("by", 0)])]
+        );
+        assert!(nest(&[]).is_empty());
     }
 }

@@ -257,3 +257,48 @@ test("the 404 page leads back into the course, and the sitemap lists every page"
   assert.deepEqual(problems, []);
   await context.close();
 });
+
+test("wide screen: the table of contents is a rail beside the page, nested by level, marking the section in view", async () => {
+  const { context, page, problems } = await open("count-intro/index.html", { width: 1280 });
+  await page.setViewportSize({ width: 1280, height: 800 });
+  const rail = page.locator("nav.toc");
+  assert.ok(await rail.isVisible(), "the rail is shown");
+  const box = await rail.boundingBox();
+  for (const selector of ["h1", "article.prose", "nav.sidebar"]) {
+    const other = await page.locator(selector).boundingBox();
+    const apart = box.x >= other.x + other.width || box.x + box.width <= other.x;
+    assert.ok(apart, `the rail (${JSON.stringify(box)}) is beside ${selector} (${JSON.stringify(other)})`);
+  }
+  assert.ok(box.x + box.width <= 1280, "inside the screen");
+  // A code panel stays between the sidebar and the rail.
+  const side = await page.locator("nav.sidebar").boundingBox();
+  for (const panel of await page.locator("figure.panel").all()) {
+    const p = await panel.boundingBox();
+    assert.ok(p.x >= side.x + side.width && p.x + p.width <= box.x, `a panel (${JSON.stringify(p)}) between the sidebar and the rail`);
+  }
+  // Nested: the h3 under its h2.
+  assert.equal(await rail.locator("ul > li > ul > li > a[href='#a-first-example']").count(), 1, "the h3 is nested under its h2");
+  // It stays in view while the page scrolls, and marks the section being read.
+  await page.locator("#read-title").evaluate((h) => h.scrollIntoView({ block: "start" }));
+  await page.waitForFunction(() => document.querySelector("nav.toc a[aria-current=true]")?.getAttribute("href") === "#read-the-code");
+  assert.ok((await rail.boundingBox()).y >= 0, "the rail is still on screen");
+  await page.locator("#what-we-count").evaluate((h) => h.scrollIntoView({ block: "start" }));
+  await page.waitForFunction(() => document.querySelector("nav.toc a[aria-current=true]")?.getAttribute("href") === "#what-we-count");
+  assert.equal(await rail.locator("a[aria-current]").count(), 1, "one section marked");
+  await shot(page, "rail");
+  assert.deepEqual(problems, []);
+  await context.close();
+
+  // Without JS the rail is there and nothing is marked; on a phone it is in the header.
+  const off = await open("count-intro/index.html", { js: false, width: 1280 });
+  assert.ok(await off.page.locator("nav.toc").isVisible());
+  assert.equal(await off.page.locator("nav.toc a[aria-current]").count(), 0);
+  await off.context.close();
+  const phone = await open("count-intro/index.html", { width: 390, touch: true });
+  const toc = await phone.page.locator("nav.toc").boundingBox();
+  const h1 = await phone.page.locator("h1").boundingBox();
+  assert.ok(toc.y > h1.y, "under the title on a phone");
+  assert.equal(await phone.page.locator("nav.toc").evaluate((n) => getComputedStyle(n).position), "static");
+  assert.deepEqual(phone.problems, []);
+  await phone.context.close();
+});
