@@ -284,9 +284,11 @@ pub fn render_site(
         let (snap, findings) = todo[i];
         render::render_chapter(&ctx, snap, findings, &course.nav(snap.id()))
     });
+    let mut prints: Vec<render::PrintChapter> = Vec::new();
     for (i, result) in results.into_iter().enumerate() {
         match result {
             Ok(done) => {
+                prints.push(done.print.clone());
                 say!(
                     "rendered {}: {} ({} panels), {} ({} regions)",
                     todo[i].0.id(),
@@ -304,6 +306,13 @@ pub fn render_site(
     if course_problems.is_empty() {
         let index = render::render_index(&ctx, &course).map_err(Error::Render)?;
         say!("rendered the index: {}", display(&index));
+        // The course on one page, when every chapter of it was rendered now.
+        let in_order: Option<Vec<render::PrintChapter>> =
+            course.order().iter().map(|e| prints.iter().find(|p| p.id == e.id).cloned()).collect();
+        if let Some(chapters) = in_order.filter(|c| c.len() == prints.len()) {
+            let print = render::render_print(&ctx, &course, &chapters).map_err(Error::Render)?;
+            say!("rendered the course on one page: {}", display(&print));
+        }
     } else {
         problems.extend(course_problems);
     }

@@ -41,6 +41,7 @@ const PANEL_HTML: &str = include_str!("../../templates/panel.html");
 const WALLCLOCK_HTML: &str = include_str!("../../templates/wallclock.html");
 const INDEX_HTML: &str = include_str!("../../templates/index.html");
 const NOT_FOUND_HTML: &str = include_str!("../../templates/404.html");
+const PRINT_HTML: &str = include_str!("../../templates/print.html");
 const STYLE_CSS: &str = include_str!("../../templates/style.css");
 const CHAPTER_JS: &str = include_str!("../../templates/chapter.js");
 const SEARCH_JS: &str = include_str!("../../templates/search.js");
@@ -92,6 +93,27 @@ pub struct Rendered {
     pub panels: usize,
     /// How many regions the lock lists.
     pub regions: usize,
+    /// The chapter as the course's one page shows it.
+    pub print: PrintChapter,
+}
+
+/// One chapter of the course's one page (see [`render_print`]).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct PrintChapter {
+    /// `meta.yaml` `id`, the chapter's anchor on the page.
+    pub id: String,
+    /// Its number, as its page shows it.
+    pub number: String,
+    /// Its title, subtitle and objectives.
+    pub title: String,
+    /// See [`PrintChapter::title`].
+    pub subtitle: Option<String>,
+    /// See [`PrintChapter::title`].
+    pub objectives: Vec<String>,
+    /// Its page's article, not yet scoped (see [`crate::page::print::scope`]).
+    pub body: String,
+    /// Whether it has its own stylesheet (`assets/chapter.css`).
+    pub stylesheet: bool,
 }
 
 /// Why a chapter could not be rendered.
@@ -134,13 +156,14 @@ pub enum RenderError {
 }
 
 /// The built-in templates, by name.
-pub const BUILT_IN: [(&str, &str); 6] = [
+pub const BUILT_IN: [(&str, &str); 7] = [
     ("base.html", BASE_HTML),
     ("chapter.html", CHAPTER_HTML),
     ("panel.html", PANEL_HTML),
     ("wallclock.html", WALLCLOCK_HTML),
     ("index.html", INDEX_HTML),
     ("404.html", NOT_FOUND_HTML),
+    ("print.html", PRINT_HTML),
 ];
 
 /// Where a course overrides built-in templates, under the repository root.
@@ -398,11 +421,23 @@ pub fn render_chapter(
     copy_assets(&snapshot.chapter.abs_dir().join(site::ASSETS_DIR), &dir.join(site::ASSETS_DIR))?;
     lock::sync(snapshot, Mode::Write)
         .map_err(|e| RenderError::Io { path: e.path, source: e.source })?;
+    let meta = &snapshot.chapter.meta;
+    let print = PrintChapter {
+        id: id.clone(),
+        number: number.to_string(),
+        title: meta.title.clone(),
+        subtitle: meta.subtitle.clone(),
+        objectives: meta.objectives.clone(),
+        body,
+        stylesheet: own_assets(&snapshot.chapter.abs_dir().join(site::ASSETS_DIR))["stylesheet"]
+            .is_string(),
+    };
     Ok(Rendered {
         index,
         lock: snapshot.chapter.dir.join(lock::LOCK_FILE),
         panels: count,
         regions: lock.regions.values().map(|r| r.len()).sum(),
+        print,
     })
 }
 
@@ -589,3 +624,34 @@ pub fn render_index(ctx: &RenderContext, site: &Site) -> Result<PathBuf, RenderE
     }
     Ok(index)
 }
+
+/// The course on one page, `ctx.out_dir/print.html`: `chapters` (every chapter of `site`,
+/// in course order) with their titles, objectives and text, for printing or a PDF (see
+/// [`crate::page::print`]).
+pub fn render_print(
+    ctx: &RenderContext,
+    site: &Site,
+    chapters: &[PrintChapter],
+) -> Result<PathBuf, RenderError> {
+    let ids: Vec<&str> = chapters.iter().map(|c| c.id.as_str()).collect();
+    let scoped: Vec<PrintChapter> = chapters
+        .iter()
+        .map(|c| PrintChapter {
+            body: crate::page::print::scope(&c.body, &c.id, &ids),
+            ..c.clone()
+        })
+        .collect();
+    let mut context = tera::Context::new();
+    context.insert("course", &site.title);
+    context.insert("chapters", &scoped);
+    context.insert("version", env!("CARGO_PKG_VERSION"));
+    context.insert("meta", &serde_json::json!({ "title": site.title }));
+    let html = ctx.render_template("print.html", &context)?;
+    let path = ctx.out_dir.join(PRINT);
+    crate::atomic::write(&path, html.as_bytes())
+        .map_err(|source| RenderError::Io { path: path.clone(), source })?;
+    Ok(path)
+}
+
+/// The course on one page, in the site's root.
+pub const PRINT: &str = "print.html";

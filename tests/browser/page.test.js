@@ -186,3 +186,15 @@ test("the real chapter loads clean with JS on and off", async () => {
     await context.close();
   }
 });
+
+test("the real course on one page: the chapter with its charts, no scripts, loads clean", async () => {
+  const { context, page, problems } = await open("site/print.html", { width: 1280 });
+  assert.equal(await page.locator("article.print-chapter").count(), 1);
+  assert.match(await page.locator("article.print-chapter h1").innerText(), /Corrections: Human-in-the-Loop Data/);
+  assert.ok(await page.locator("article.print-chapter svg.chart-intervals:visible").count() >= 1, "the default seed's chart");
+  assert.equal(await page.locator("script").count(), 0);
+  await page.emulateMedia({ media: "print" });
+  await page.pdf({ path: path.join(SHOTS, "chapter-print.pdf"), format: "A4" });
+  assert.deepEqual(problems, []);
+  await context.close();
+});

@@ -117,3 +117,57 @@ test("JS off: every page still reads, with its links and formulas, and no search
     await context.close();
   }
 });
+
+test("the course on one page: linked from the index and the sidebar, every chapter in order, anchors that resolve, page breaks in print", async () => {
+  const { context, page, problems } = await open("index.html", { width: 1280 });
+  await page.locator(".print-link a").click();
+  await page.waitForLoadState("load");
+  assert.equal(pathOf(page), "/print.html");
+  const ids = await page.locator("article.print-chapter").evaluateAll((as) => as.map((a) => a.id));
+  assert.deepEqual(ids, ORDER, "every chapter, in the course's order");
+  const titles = await page.locator("article.print-chapter > header h1").allInnerTexts();
+  assert.equal(titles.length, ORDER.length);
+  assert.ok(titles.includes("Rates"), `the chapters' titles: ${titles}`);
+  // Each chapter's text, its formulas and its image, from the site's root.
+  for (const id of ORDER) {
+    assert.ok((await page.locator(`#${id} .prose`).innerText()).length > 20, `${id}'s text`);
+  }
+  assert.ok(await page.locator("#count-rates math").count() >= 2, "the formulas");
+  const width = await page.locator("#count-intro img").evaluate((img) => img.complete ? img.naturalWidth : 0);
+  assert.ok(width > 0, "the image from the chapter's assets/ loads");
+  // Ids are unique, and every link within the page lands on an element of it.
+  const dangling = await page.evaluate(() => {
+    const seen = new Set();
+    const twice = [...document.querySelectorAll("[id]")].map((e) => e.id).filter((id) => seen.has(id) || !seen.add(id));
+    const missing = [...document.querySelectorAll("a[href^='#']")].map((a) => a.getAttribute("href").slice(1)).filter((id) => !document.getElementById(decodeURIComponent(id)));
+    return { twice, missing };
+  });
+  assert.deepEqual(dangling, { twice: [], missing: [] });
+  assert.equal(await page.locator("script").count(), 0, "a static page");
+  // A link to another chapter's heading goes to it on this page.
+  const link = page.locator("#count-intro .prose a[href^='#count-rates']").first();
+  assert.equal(await link.getAttribute("href"), "#count-rates--from-counts-to-rates");
+  await link.click();
+  assert.equal(new URL(page.url()).hash, "#count-rates--from-counts-to-rates");
+  // In print: no chrome, each chapter from a new page.
+  await page.emulateMedia({ media: "print" });
+  assert.equal(await page.locator(".topbar").isVisible(), false, "no bar in print");
+  assert.equal(await page.locator("nav.toc").isVisible(), false, "no table of contents in print");
+  const breaks = await page.locator("article.print-chapter").evaluateAll((as) => as.map((a) => getComputedStyle(a).breakBefore));
+  assert.deepEqual(breaks, ["auto", ...ORDER.slice(1).map(() => "page")]);
+  const pdf = await page.pdf({ format: "A4" });
+  const pages = (pdf.toString("latin1").match(/\/Type\s*\/Page[^s]/g) || []).length;
+  assert.ok(pages >= ORDER.length, `one page or more per chapter: ${pages}`);
+  fs.mkdirSync(path.join(support.REPO, "target", "browser-screenshots"), { recursive: true });
+  fs.writeFileSync(path.join(support.REPO, "target", "browser-screenshots", "site-print.pdf"), pdf);
+  assert.deepEqual(problems, []);
+  await context.close();
+
+  // The sidebar of every chapter links it too.
+  const chapter = await open("count-loops/index.html", { width: 1280 });
+  await chapter.page.locator(".sidebar-print a").click();
+  await chapter.page.waitForLoadState("load");
+  assert.equal(pathOf(chapter.page), "/print.html");
+  assert.deepEqual(chapter.problems, []);
+  await chapter.context.close();
+});

@@ -85,6 +85,7 @@ fn every_page_has_a_sidebar_of_the_course_whose_links_resolve_and_a_breadcrumb()
         let links = hrefs_in(&html, "<nav class=\"sidebar\"", "</nav>");
         let mut expected = vec!["../index.html".to_string()];
         expected.extend(ORDER.iter().map(|o| format!("../{o}/index.html")));
+        expected.push("../print.html".to_string());
         assert_eq!(links, expected, "{id}'s sidebar");
         for link in &links {
             let target = tree.path(&format!("site/{id}")).join(link);
@@ -415,4 +416,34 @@ fn a_link_to_a_heading_with_a_formula_uses_the_pages_id() {
     tree.edit(RATES, "(#the-share-kn)", "(#the-share-frac-k-n)");
     let line = tree.line_of(RATES, "#the-share-frac-k-n");
     assert_one(&tree, "link-broken", RATES, line, &["the-share-kn"]);
+}
+
+#[test]
+fn the_course_on_one_page_holds_every_chapter_in_order() {
+    let tree = site();
+    rendered(&tree);
+    let print = tree.read("site/print.html");
+    let mut from = 0;
+    for id in ORDER {
+        let tag = format!("<article class=\"print-chapter\" id=\"{id}\"");
+        let at = print[from..].find(&tag).unwrap_or_else(|| panic!("{id} in order: {print}"));
+        from += at + tag.len();
+    }
+    assert_eq!(print.matches("<article class=\"print-chapter\"").count(), ORDER.len());
+    // The chapters' anchors are scoped, their images from the root, no scripts.
+    assert!(print.contains("id=\"count-rates--from-counts-to-rates\""), "{print}");
+    assert!(print.contains("href=\"#count-rates--from-counts-to-rates\""), "{print}");
+    assert!(print.contains("src=\"count-intro/assets/"), "{print}");
+    assert!(!print.contains("<script"), "{print}");
+    assert!(tree.read("site/index.html").contains("href=\"print.html\""));
+    assert!(tree.read("site/count-loops/index.html").contains("href=\"../print.html\""));
+    rendered(&tree);
+    assert_eq!(tree.read("site/print.html"), print, "the same course gives the same bytes");
+    // Rendering one chapter leaves the page of the whole course as it was.
+    tree.edit(INTRO, "Counting is the first thing", "Counting is the very first thing");
+    let out = tree.render(&["count-intro"]);
+    assert_eq!(out.code, 0, "{out:?}");
+    assert_eq!(tree.read("site/print.html"), print);
+    rendered(&tree);
+    assert!(tree.read("site/print.html").contains("Counting is the very first thing"));
 }
