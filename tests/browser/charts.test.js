@@ -146,19 +146,7 @@ for (const [pageName, rel] of Object.entries(PAGES)) {
     test(`${pageName}, ${screenName}: no text under 12 px, and nothing scrolls sideways`, async () => {
       for (const js of [true, false]) {
         const { context, page, problems } = await openAt(rel, screen, { js });
-        const small = await page.evaluate(() => {
-          const out = [];
-          const walker = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
-          for (let node = walker.nextNode(); node; node = walker.nextNode()) {
-            const el = node.parentElement;
-            if (!node.textContent.trim() || !el || el.closest("svg, script, style, [hidden]") || el.getClientRects().length === 0) { continue; }
-            const style = getComputedStyle(el);
-            if (style.visibility === "hidden" || el.closest(".skip-link, .search-label")) { continue; }
-            const px = parseFloat(style.fontSize);
-            if (px < 11.95) { out.push(`${el.tagName.toLowerCase()}.${el.className}: "${node.textContent.trim().slice(0, 30)}" at ${px} px`); }
-          }
-          return [...new Set(out)];
-        });
+        const small = await support.smallTexts(page);
         assert.deepEqual(small, [], `js ${js}: text under 12 px`);
         const overflow = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
         assert.ok(overflow <= 0, `js ${js}: the page scrolls sideways by ${overflow} px`);

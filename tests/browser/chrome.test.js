@@ -302,3 +302,20 @@ test("wide screen: the table of contents is a rail beside the page, nested by le
   assert.deepEqual(phone.problems, []);
   await phone.context.close();
 });
+
+test("no text under 12 px on any page of the course, on a phone and a desktop", async () => {
+  const pages = ["index.html", "404.html", "print.html", "count-intro/index.html", "count-rates/index.html"];
+  for (const [width, touch] of [[390, true], [1280, false]]) {
+    for (const rel of pages) {
+      const { context, page, problems } = await open(rel, { width, touch });
+      if (rel !== "print.html") {
+        // The search's results too.
+        const input = page.locator(".topbar form.search input[type=search]");
+        if (await input.count()) { await input.fill("count"); }
+      }
+      assert.deepEqual(await support.smallTexts(page), [], `${rel} at ${width} px`);
+      assert.deepEqual(problems, []);
+      await context.close();
+    }
+  }
+});

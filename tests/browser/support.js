@@ -71,4 +71,23 @@ async function open(browser, url, { js = true, width = 1100, touch = false, colo
   return { context, page, problems };
 }
 
-module.exports = { REPO, launch, serveStatic, open };
+/// Every text of `page` shown under 12 px (HTML text by its computed size; SVG text by its
+/// size times the picture's scale), as "element: text at N px".
+function smallTexts(page) {
+  return page.evaluate(() => {
+    const out = [];
+    const walker = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
+    for (let node = walker.nextNode(); node; node = walker.nextNode()) {
+      const el = node.parentElement;
+      if (!node.textContent.trim() || !el || el.closest("script, style, title, desc, [hidden]") || el.getClientRects().length === 0) { continue; }
+      const style = getComputedStyle(el);
+      if (style.visibility === "hidden" || el.closest(".skip-link, .search-label")) { continue; }
+      const svg = el.closest("svg");
+      const px = parseFloat(style.fontSize) * (svg && svg.getScreenCTM() ? svg.getScreenCTM().a : 1);
+      if (px < 11.95) { out.push(`${el.tagName.toLowerCase()}.${el.getAttribute("class") || ""}: "${node.textContent.trim().slice(0, 30)}" at ${px.toFixed(2)} px`); }
+    }
+    return [...new Set(out)];
+  });
+}
+
+module.exports = { REPO, launch, serveStatic, open, smallTexts };
