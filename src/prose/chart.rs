@@ -107,10 +107,10 @@ const WIDE: Layout = Layout {
     top: 40.0,
     y_title_on_top: false,
 };
-/// For a phone: 360 units, the same type sizes.
+/// For a phone: 340 units (a 375px screen's column is about 350px), the same type sizes.
 const NARROW: Layout = Layout {
     name: "narrow",
-    w: 360.0,
+    w: 340.0,
     plot_h: 210.0,
     left: 46.0,
     right: 66.0,

@@ -1,4 +1,4 @@
-// Charts and tables on a phone (390×844, touch) and a desktop (1280×800), in Chromium: the
+// Charts and tables on phones (390×844 and 375×667, touch) and a desktop (1280×800), in Chromium: the
 // boxes of every label of every seed's chart, as laid out, cover no point, whisker or other
 // label; the chart fits the screen, and no text on the page renders under 12 px; every
 // seed's chart has the same y scale and its caption speaks of that seed; the per-seed table
@@ -22,6 +22,7 @@ const PAGES = {
 };
 const SCREENS = {
   phone: { width: 390, height: 844, touch: true },
+  "small phone": { width: 375, height: 667, touch: true },
   desktop: { width: 1280, height: 800, touch: false },
 };
 
@@ -118,7 +119,7 @@ for (const [pageName, rel] of Object.entries(PAGES)) {
         const chart = await layout(view);
         assert.ok(chart, `seed ${seed}: a chart is laid out`);
         assert.ok(chart.texts.length > 10 && chart.marks.length >= 4 * 3, `seed ${seed}: its labels and marks are measured`);
-        assert.match(chart.cls, screenName === "phone" ? /chart-narrow/ : /chart-wide/, "the layout for the screen");
+        assert.match(chart.cls, screenName === "desktop" ? /chart-wide/ : /chart-narrow/, "the layout for the screen");
         found.push(...problemsOf(chart, screen.width, `${pageName} seed ${seed}`));
         scales.add(chart.ticks.join(" "));
         // The caption speaks of this seed, and of a dotted ceiling only where one is drawn.
