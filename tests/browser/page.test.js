@@ -61,11 +61,11 @@ async function shownChart(page) {
   const views = page.locator(".seed-view:visible");
   assert.equal(await views.count(), 1, "exactly one seed's chart is shown");
   const view = views.first();
-  const box = await view.locator("svg.chart-intervals").boundingBox();
+  const box = await view.locator("svg.chart-intervals:visible").boundingBox();
   assert.ok(box && box.width > 200 && box.height > 100, `the chart is drawn (${JSON.stringify(box)})`);
   return {
     seed: await view.getAttribute("data-seed"),
-    rates: await view.locator("svg.chart-intervals g.point").evaluateAll(
+    rates: await view.locator("svg.chart-intervals:visible g.point").evaluateAll(
       (gs) => gs.map((g) => g.getAttribute("data-rate"))),
     readout: (await view.locator(".readout").innerText()).trim(),
   };
@@ -185,4 +185,16 @@ test("the real chapter loads clean with JS on and off", async () => {
     assert.deepEqual(problems, []);
     await context.close();
   }
+});
+
+test("the real course on one page: the chapter with its charts, no scripts, loads clean", async () => {
+  const { context, page, problems } = await open("site/print.html", { width: 1280 });
+  assert.equal(await page.locator("article.print-chapter").count(), 1);
+  assert.match(await page.locator("article.print-chapter h1").innerText(), /Corrections: Human-in-the-Loop Data/);
+  assert.ok(await page.locator("article.print-chapter svg.chart-intervals:visible").count() >= 1, "the default seed's chart");
+  assert.equal(await page.locator("script").count(), 0);
+  await page.emulateMedia({ media: "print" });
+  await page.pdf({ path: path.join(SHOTS, "chapter-print.pdf"), format: "A4" });
+  assert.deepEqual(problems, []);
+  await context.close();
 });
