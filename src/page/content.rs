@@ -34,6 +34,7 @@ pub fn render<E>(
     reserved: &[&str],
     panel: impl FnMut(&DirectiveKind) -> Result<String, E>,
     highlight: &mut dyn FnMut(&str, &str) -> Option<String>,
+    code_link: &dyn Fn(&str) -> Option<String>,
 ) -> Result<Content, E> {
     let events = coalesce(markup::finish(prose::events(expanded, panel)?, highlight));
     let mut toc = Toc::new(reserved);
@@ -41,8 +42,30 @@ pub fn render<E>(
     let mut placed: Vec<(String, String)> = Vec::new();
     let mut out = Vec::with_capacity(events.len());
     let mut events = events.into_iter();
+    // How many links are open around the event: inline code in one is not linked again.
+    let mut in_links = 0usize;
     while let Some(event) = events.next() {
         match event {
+            Event::Start(Tag::Link { .. }) => {
+                in_links += 1;
+                out.push(event);
+            }
+            Event::End(TagEnd::Link) => {
+                in_links = in_links.saturating_sub(1);
+                out.push(event);
+            }
+            // Inline code that names another chapter's code links to that chapter.
+            Event::Code(code) if in_links == 0 => match code_link(&code) {
+                Some(url) => {
+                    let link_type = pulldown_cmark::LinkType::Inline;
+                    let (title, id) = (CowStr::from(""), CowStr::from(""));
+                    let dest_url = CowStr::from(url);
+                    out.push(Event::Start(Tag::Link { link_type, dest_url, title, id }));
+                    out.push(Event::Code(code));
+                    out.push(Event::End(TagEnd::Link));
+                }
+                None => out.push(Event::Code(code)),
+            },
             Event::Start(Tag::Heading { level, id, classes, attrs })
                 if (2..=4).contains(&(level as u8)) =>
             {
@@ -160,6 +183,7 @@ mod tests {
             &["colophon"],
             |_| Ok::<_, ()>("<pre>panel</pre>\n".into()),
             &mut |_, _| None,
+            &|_| None,
         )
         .unwrap()
     }

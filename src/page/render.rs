@@ -402,6 +402,11 @@ pub fn render_chapter(
             panel(ctx, source, region, panel_id, *unmeasured)
         },
         &mut highlight,
+        &|code| {
+            let index = snapshot.index.as_ref()?;
+            let id = crate::prose::coderef::sibling_page(code, index)?;
+            Some(format!("../{id}/index.html"))
+        },
     )?;
     let (body, toc) = (content.body, content.toc);
     let colophon = colophon(snapshot, &shown);

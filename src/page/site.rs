@@ -265,8 +265,14 @@ pub fn outline(snapshot: &Snapshot, reserved: &[&str]) -> Outline {
     let mut text = Vec::new();
     if let Some(expanded) = &snapshot.expanded {
         let none = |_: &DirectiveKind| Ok::<_, std::convert::Infallible>(String::new());
-        let Ok(content) =
-            content::render(expanded, &snapshot.sections, reserved, none, &mut |_, _| None);
+        let Ok(content) = content::render(
+            expanded,
+            &snapshot.sections,
+            reserved,
+            none,
+            &mut |_, _| None,
+            &|_| None,
+        );
         headings = content.toc;
         text = search::sections(&content.body);
     }

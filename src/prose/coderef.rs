@@ -653,6 +653,20 @@ pub fn path_tails<'p>(paths: impl IntoIterator<Item = &'p str>) -> BTreeSet<Stri
     out
 }
 
+/// The other chapter whose code `code` names (`step_once()` of the walk chapter), when the
+/// chapter's own code does not name it: the page links the inline code to that chapter.
+pub fn sibling_page<'i>(code: &str, index: &'i Index) -> Option<&'i str> {
+    let name = match classify(code)? {
+        Reference::Function(n)
+        | Reference::Type(n)
+        | Reference::Constant(n)
+        | Reference::Symbol(n) => n,
+        _ => return None,
+    };
+    let own = index.symbols.contains_key(&name) || index.used.contains(&name);
+    (!own).then(|| index.sibling_of(&name)).flatten()
+}
+
 /// Whether a heading's text is the built-in section "Read the real thing" (the page's
 /// guided reading of another project's code).
 fn reads_another_project(heading: &str) -> bool {

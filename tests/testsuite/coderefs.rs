@@ -247,3 +247,19 @@ fn numbers_in_inline_code_that_is_prose_are_checked_like_prose() {
     let line = append(&tree, COIN_PROSE, &format!("It lands near `{estimate} of the flips`."));
     assert_one(&tree, "hand-typed-number", COIN_PROSE, line, &[&estimate.to_string()]);
 }
+
+/// Inline code that names a sibling chapter's code links to that chapter's page; the
+/// chapter's own names, and code already in a link, are left as they are.
+#[test]
+fn a_sibling_chapters_name_links_to_its_page() {
+    let tree = course("The walk chapter's `step_once()` steps; ours `twirl()`s; [`step_once`](https://example.org).");
+    let out = tree.render(&[]);
+    assert_eq!(out.code, 0, "{out:?}");
+    let page = tree.read("site/py-dance/index.html");
+    assert!(
+        page.contains("<a href=\"../py-walk/index.html\"><code>step_once()</code></a>"),
+        "{page}"
+    );
+    assert!(!page.contains("<a href=\"../py-walk/index.html\"><code>twirl()</code>"), "{page}");
+    assert!(page.contains("<a href=\"https://example.org\"><code>step_once</code></a>"), "{page}");
+}
