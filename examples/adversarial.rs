@@ -5,7 +5,7 @@
 //! code references), and the real gate runs on it once; the example prints the seconds
 //! per megabyte (SHAPE: only the shapes whose name holds it). Target: at most 1 s per MB for every shape on a 2-core machine.
 //!
-//! The shapes: `{% set %}` and print pairs; typed numbers split by emphasis; nested block
+//! The shapes: `{% set %}` and print pairs; `{% set %}` and claim pairs; typed numbers split by emphasis; nested block
 //! quotes; nested emphasis; nested `\frac`; many measured quantities against many typed
 //! numbers; and Python brackets nested deep around many identifiers.
 
@@ -52,6 +52,13 @@ fn main() {
         (
             "set and print pairs",
             vec![prose(repeat("{% set a = seed0.rounds[0].rate %}{{ a | pct }}\n", bytes))],
+        ),
+        (
+            "set and claim pairs",
+            vec![prose(repeat(
+                "{% set a = seed0.rounds[0].rate %}{{ claim(text=\"BC scored\", holds=a > 0) }}\n",
+                bytes,
+            ))],
         ),
         ("emphasis-split numbers", vec![prose(repeat("a rate of 7.*0*% and ", bytes))]),
         ("nested block quotes", vec![prose(nest("> ", "7.0%", "", bytes))]),

@@ -30,7 +30,7 @@ use serde_json::{json, Map, Value};
 
 use crate::measurement::ledger::{Row, Status};
 use crate::measurement::measured::Record;
-use crate::prose::document::{self as prose, ExpressionKind, Prose};
+use crate::prose::document::{self as prose, Expression, ExpressionKind, Prose};
 use crate::prose::quantity::{fixed, Quantity, QuantityValue};
 use crate::tree::chapter::Meta;
 
@@ -875,6 +875,62 @@ fn set_into(tera: &mut tera::Tera, inner: &str, context: &mut tera::Context) -> 
     }
 }
 
+/// The `set`s at the top level of a prose, read in order with its expressions: each is
+/// evaluated once into a context of each data the prose is rendered with, so a later
+/// expression sees their values without running them again (running them before each
+/// would make a page of many sets quadratic). A set that does not evaluate alone makes
+/// every later render run the sets again, as they stand, before its template.
+pub struct TopLevelSets {
+    /// The data's contexts, as given.
+    bases: Vec<tera::Context>,
+    /// The same, with the sets read so far bound.
+    contexts: Vec<tera::Context>,
+    /// The sets read so far, as written.
+    text: String,
+    exact: bool,
+    depth: usize,
+}
+
+impl TopLevelSets {
+    pub fn new(contexts: Vec<tera::Context>) -> TopLevelSets {
+        let bases = contexts.clone();
+        TopLevelSets { bases, contexts, text: String::new(), exact: true, depth: 0 }
+    }
+
+    /// Read the next expression of the prose (`text` as written): a block tag opens or
+    /// closes a level, a set at the top level is bound.
+    pub fn read(&mut self, tera: &mut tera::Tera, expr: &Expression, text: &str) {
+        if expr.kind != ExpressionKind::Tag {
+            return;
+        }
+        match expr.inner.split_whitespace().next().unwrap_or("") {
+            "for" | "if" | "macro" | "block" | "filter" | "raw" => self.depth += 1,
+            w if w.starts_with("end") => self.depth = self.depth.saturating_sub(1),
+            "set" | "set_global" if self.depth == 0 => {
+                self.text.push_str(text);
+                for context in &mut self.contexts {
+                    self.exact &= set_into(tera, &expr.inner, context);
+                }
+            }
+            _ => {}
+        }
+    }
+
+    /// How many blocks are open where the last expression read is.
+    pub fn depth(&self) -> usize {
+        self.depth
+    }
+
+    /// `template` rendered with the `i`-th data and the sets read so far.
+    pub fn render(&self, tera: &mut tera::Tera, i: usize, template: &str) -> tera::Result<String> {
+        if self.exact {
+            tera.render_str(template, &self.contexts[i])
+        } else {
+            tera.render_str(&format!("{}{template}", self.text), &self.bases[i])
+        }
+    }
+}
+
 /// Render `prose` with `data`: the expanded markdown, each print's output between
 /// [`prose::BOUND_OPEN`] and [`prose::BOUND_CLOSE`], when every expression renders, and
 /// every problem found. Each `{{ ... }}` is first evaluated on its own, so each problem
@@ -885,35 +941,14 @@ pub fn expand(prose: &Prose, data: &Data, tera: &mut tera::Tera) -> (Option<Stri
     // sets once has its value in every later expression: each is evaluated once, in
     // order, into the context the later expressions see (not re-run before each, which
     // would make a page of many sets quadratic).
-    let mut context = data.context.clone();
-    let (mut sets, mut exact) = (String::new(), true);
-    let mut depth = 0usize;
+    let mut sets = TopLevelSets::new(vec![data.context.clone()]);
     for expr in prose.expressions() {
         let text = &prose.source[expr.span.clone()];
-        if expr.kind == ExpressionKind::Tag {
-            let word = expr.inner.split_whitespace().next().unwrap_or("");
-            match word {
-                "for" | "if" | "macro" | "block" | "filter" | "raw" => depth += 1,
-                w if w.starts_with("end") => depth = depth.saturating_sub(1),
-                "set" | "set_global" if depth == 0 => {
-                    sets.push_str(text);
-                    exact &= set_into(tera, &expr.inner, &mut context);
-                }
-                _ => {}
-            }
-            continue;
-        }
+        sets.read(tera, &expr, text);
         if expr.kind != ExpressionKind::Print {
             continue;
         }
-        // A `set` that could not be evaluated alone: the sets are run before the
-        // expression again, as they stand.
-        let rendered = if exact {
-            tera.render_str(text, &context)
-        } else {
-            tera.render_str(&format!("{sets}{text}"), &data.context)
-        };
-        if let Err(e) = rendered {
+        if let Err(e) = sets.render(tera, 0, text) {
             if let Some(problem) = classify(&e, &expr.inner, data) {
                 problems.push(Located { line: expr.line, column: Some(expr.column), problem });
             }

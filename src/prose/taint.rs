@@ -26,7 +26,7 @@ use std::path::PathBuf;
 use serde_json::Value;
 
 use crate::measurement::ledger::Row;
-use crate::prose::bindings::{observe_claims, Data};
+use crate::prose::bindings::{observe_claims, Data, TopLevelSets};
 use crate::prose::document::{mark_prints, ExpressionKind, MarkedTemplate, Prose};
 use crate::prose::markers::{BOUND, HOLDS, HOLDS_NOT, SECTION, TAG};
 use crate::prose::shortcodes::Templates;
@@ -699,46 +699,36 @@ fn lone_claims(
     real: &Data,
     draws: &[Data],
 ) -> (Vec<(PathBuf, usize, String)>, Vec<usize>) {
-    let holds_of = |tera: &mut tera::Tera, template: &str, data: &Data| -> Option<Vec<bool>> {
-        let out = tera.render_str(template, &data.context).ok()?;
+    // The real data's context first, then each draw's; the sets before a claim hold for it.
+    let contexts = std::iter::once(real).chain(draws).map(|d| d.context.clone()).collect();
+    let mut sets = TopLevelSets::new(contexts);
+    let holds_of = |tera: &mut tera::Tera, sets: &TopLevelSets, i: usize, text: &str| {
+        let out = sets.render(tera, i, text).ok()?;
         Some(out.chars().filter(|c| *c == HOLDS || *c == HOLDS_NOT).map(|c| c == HOLDS).collect())
     };
     let mut found = Vec::new();
     let mut tested = Vec::new();
-    let mut sets = String::new();
-    let mut depth = 0usize;
     let mut index = 0usize;
     for e in prose.expressions() {
         let text = &prose.source[e.span.clone()];
-        match e.kind {
-            ExpressionKind::Tag => {
-                let word = e.inner.split_whitespace().next().unwrap_or("");
-                match word {
-                    "for" | "if" | "macro" | "block" | "filter" | "raw" => depth += 1,
-                    w if w.starts_with("end") => depth = depth.saturating_sub(1),
-                    "set" | "set_global" if depth == 0 => sets.push_str(text),
-                    _ => {}
-                }
-            }
-            ExpressionKind::Print => {
-                let print = index;
-                index += 1;
-                if depth > 0 || !e.inner.contains("claim(") {
-                    continue;
-                }
-                let template = format!("{sets}{text}");
-                let Some(real_holds) = holds_of(tera, &template, real) else { continue };
-                if real_holds.is_empty() {
-                    continue;
-                }
-                tested.push(print);
-                let answers: Vec<Vec<bool>> =
-                    draws.iter().filter_map(|d| holds_of(tera, &template, d)).collect();
-                if answers.len() >= 2 && answers.iter().all(|a| *a == real_holds) {
-                    found.push((prose.path.clone(), e.line, format!("`{{{{ {} }}}}`", e.inner)));
-                }
-            }
-            ExpressionKind::Comment => {}
+        sets.read(tera, &e, text);
+        if e.kind != ExpressionKind::Print {
+            continue;
+        }
+        let print = index;
+        index += 1;
+        if sets.depth() > 0 || !e.inner.contains("claim(") {
+            continue;
+        }
+        let Some(real_holds): Option<Vec<bool>> = holds_of(tera, &sets, 0, text) else { continue };
+        if real_holds.is_empty() {
+            continue;
+        }
+        tested.push(print);
+        let answers: Vec<Vec<bool>> =
+            (1..=draws.len()).filter_map(|i| holds_of(tera, &sets, i, text)).collect();
+        if answers.len() >= 2 && answers.iter().all(|a| *a == real_holds) {
+            found.push((prose.path.clone(), e.line, format!("`{{{{ {} }}}}`", e.inner)));
         }
     }
     (found, tested)
