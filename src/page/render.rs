@@ -395,6 +395,7 @@ pub fn render_chapter(
         crate::atomic::write(&path, bytes).map_err(io_error(&path))?;
     }
     copy_assets(&snapshot.chapter.abs_dir().join(site::ASSETS_DIR), &dir.join(site::ASSETS_DIR))?;
+    write_linked(snapshot, &dir)?;
     lock::sync(snapshot, Mode::Write)
         .map_err(|e| RenderError::Io { path: e.path, source: e.source })?;
     Ok(Rendered {
@@ -507,6 +508,26 @@ fn copy_assets(from: &Path, to: &Path) -> Result<(), RenderError> {
         }
         let bytes = std::fs::read(entry.path()).map_err(io_error(entry.path()))?;
         crate::atomic::write(&target, &bytes).map_err(io_error(&target))?;
+    }
+    Ok(())
+}
+
+/// Write the files the chapter's templates linked (`link_script`, `link_base64`) into
+/// `dir/files/`, after removing what an earlier render left there.
+fn write_linked(snapshot: &Snapshot, dir: &Path) -> Result<(), RenderError> {
+    let to = dir.join(crate::prose::embed::LINKED_DIR);
+    if to.exists() {
+        std::fs::remove_dir_all(&to)
+            .map_err(|source| RenderError::Io { path: to.clone(), source })?;
+    }
+    let linked = snapshot.loaded.as_ref().map(|l| l.linked().files()).unwrap_or_default();
+    for (url, bytes) in linked {
+        let path = dir.join(&url);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent)
+                .map_err(|source| RenderError::Io { path: parent.to_path_buf(), source })?;
+        }
+        crate::atomic::write(&path, &bytes).map_err(|source| RenderError::Io { path, source })?;
     }
     Ok(())
 }

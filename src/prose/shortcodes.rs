@@ -11,7 +11,8 @@
 //! - `inline_svg(path=...)`: an SVG file of the chapter, checked to be one `<svg>` element
 //!   with no script, for inlining with `| safe`.
 //! - `chapter_file(path=...)`: `path` itself, after checking that the chapter has it.
-//! - `inline_script(path=...)` and `inline_base64(path=...)`: a file embedded in the page
+//! - `inline_script(path=...)` and `inline_base64(path=...)`: a file embedded in the page;
+//!   `link_script(path=...)` and `link_base64(path=...)`: a file placed beside it, by URL
 //!   (see [`embed`](crate::prose::embed)).
 //! - the filter `markdown`: markdown to HTML, raw HTML escaped.
 //!
@@ -168,17 +169,25 @@ struct Files {
 /// reaches the page through the templates that print its values, so the typed-number
 /// check reads them as it reads meta.yaml.
 #[derive(Debug, Clone, Default)]
-pub struct Loaded(Arc<Mutex<BTreeMap<String, (String, Value)>>>);
+pub struct Loaded {
+    data: Arc<Mutex<BTreeMap<String, (String, Value)>>>,
+    linked: crate::prose::embed::Linked,
+}
 
 impl Loaded {
     /// Each data file read: its path as written, its text and its parsed value, in path
     /// order.
     pub fn files(&self) -> Vec<(String, String, Value)> {
-        let files = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        let files = self.data.lock().unwrap_or_else(|e| e.into_inner());
         files
             .iter()
             .map(|(path, (text, value))| (path.clone(), text.clone(), value.clone()))
             .collect()
+    }
+
+    /// The files `link_script` and `link_base64` placed beside the page.
+    pub fn linked(&self) -> &crate::prose::embed::Linked {
+        &self.linked
     }
 }
 
@@ -370,10 +379,10 @@ pub fn tera(
             crate::prose::markers::BOUND.close
         )))
     });
-    crate::prose::embed::register(&mut tera, chapter);
+    let loaded = Loaded::default();
+    crate::prose::embed::register(&mut tera, chapter, &loaded.linked);
     let files = Files { chapter: chapter.clone(), cache: Arc::default() };
     let f = files.clone();
-    let loaded = Loaded::default();
     let record = loaded.clone();
     tera.register_function("load_data", move |a: &Args| {
         let path = str_arg("load_data", a, "path")?;
@@ -386,7 +395,7 @@ pub fn tera(
         } else {
             return Err(bad("only .json, .yaml and .yml files can be loaded".to_string()));
         };
-        let mut files = record.0.lock().unwrap_or_else(|e| e.into_inner());
+        let mut files = record.data.lock().unwrap_or_else(|e| e.into_inner());
         files.insert(path.to_string(), (text, value.clone()));
         Ok(value)
     });

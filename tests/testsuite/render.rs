@@ -230,3 +230,41 @@ fn a_symlinked_stylesheet_is_neither_copied_nor_linked() {
     assert!(!html.contains("assets/chapter.css"), "a link to a file the site lacks: {html}");
     assert!(!tree.path("site/ch-demo/assets/chapter.css").exists());
 }
+
+#[test]
+fn linked_files_are_written_beside_the_page_and_replaced_when_they_change() {
+    let tree = Tree::fixture("basic");
+    tree.write(&format!("{CH}/demo/big.js"), "globalThis.big = \"one\";\n");
+    tree.write(&format!("{CH}/demo/w.bin"), "weights");
+    tree.write(
+        &format!("{CH}/templates/load.html"),
+        concat!(
+            "<div id=\"load\" data-module=\"{{ link_script(path=\"demo/big.js\") }}\"",
+            " data-w=\"{{ link_base64(path=\"demo/w.bin\") }}\"",
+            " data-none=\"{{ link_base64(path=\"demo/none.bin\", optional=true) }}\"></div>\n"
+        ),
+    );
+    let prose = format!("{CH}/prose/chapter.md");
+    tree.write(&prose, tree.read(&prose) + "\n{{ section(name=\"load.html\") }}\n");
+    let html = page(&tree);
+    let attr = |html: &str, name: &str| {
+        let at = html.find(&format!("{name}=\"")).unwrap() + name.len() + 2;
+        html[at..at + html[at..].find('"').unwrap()].replace("&#x2F;", "/")
+    };
+    let (module, weights) = (attr(&html, "data-module"), attr(&html, "data-w"));
+    assert!(module.starts_with("files/big-") && module.ends_with(".js"), "{module}");
+    assert_eq!(attr(&html, "data-none"), "");
+    assert_eq!(tree.read(&format!("site/ch-demo/{module}")), "globalThis.big = \"one\";\n");
+    let script = tree.read(&format!("site/ch-demo/{weights}"));
+    assert!(script.contains(&format!("[\"{weights}\"] = \"d2VpZ2h0cw==\";")), "{script}");
+    // The page holds the URLs, not the files.
+    assert!(!html.contains("globalThis.big") && !html.contains("d2VpZ2h0cw"), "{html}");
+
+    // Other bytes, another name; the old file goes.
+    tree.write(&format!("{CH}/demo/big.js"), "globalThis.big = \"two\";\n");
+    let html = page(&tree);
+    let changed = attr(&html, "data-module");
+    assert_ne!(changed, module);
+    assert!(tree.path(&format!("site/ch-demo/{changed}")).is_file());
+    assert!(!tree.path(&format!("site/ch-demo/{module}")).exists(), "a stale copy was left");
+}
