@@ -144,6 +144,126 @@ test("touch, phone width: the buttons turn the block, a finger drags it to a far
   }
 });
 
+/// A point over the first pane's table, in CSS pixels, on neither the block nor the pusher:
+/// where a finger or the wheel should scroll the page.
+async function paneBackground(page) {
+  return page.evaluate(() => {
+    const svg = document.querySelector("#live-demo .demo-pane[data-policy=bc] svg");
+    svg.scrollIntoView({ block: "center" });
+    const box = svg.getBoundingClientRect();
+    for (const [fx, fy] of [[0.9, 0.9], [0.1, 0.9], [0.9, 0.1], [0.1, 0.1], [0.5, 0.9], [0.9, 0.5]]) {
+      const [x, y] = [box.x + box.width * fx, box.y + box.height * fy];
+      const hit = document.elementFromPoint(x, y);
+      if (hit && svg.contains(hit) && !hit.classList.contains("demo-block") && hit.getAttribute("r") === null) return [x, y];
+    }
+    throw new Error("no point of the pane is clear of the block and the pusher");
+  });
+}
+
+/// Waits up to `ms` for window.scrollY to differ from `from`; returns it.
+async function scrolledFrom(page, from, ms = 3000) {
+  const until = Date.now() + ms;
+  let now = from;
+  while (Date.now() < until) {
+    now = await page.evaluate(() => window.scrollY);
+    if (now !== from) return now;
+    await new Promise((resolve) => setTimeout(resolve, 50));
+  }
+  return now;
+}
+
+for (const width of [1280, 390]) {
+  test(`width ${width}: the wheel and a finger swipe over a pane scroll the page, and leave the start alone`, async () => {
+    const { context, page, problems } = await support.open(browser, base + CHAPTER, { width, touch: true });
+    try {
+      await ready(page);
+      const block = () => page.getAttribute("#live-demo .demo-pane[data-policy=bc] .demo-block", "points");
+      const before = await block();
+      const [x, y] = await paneBackground(page);
+      const wheelFrom = await page.evaluate(() => window.scrollY);
+      await page.mouse.move(x, y);
+      await page.mouse.wheel(0, 240);
+      const wheelTo = await scrolledFrom(page, wheelFrom);
+      assert.ok(wheelTo > wheelFrom, `the wheel over a pane scrolled the page ${wheelTo - wheelFrom}px`);
+      const [sx, sy] = await paneBackground(page);
+      const swipeFrom = await page.evaluate(() => window.scrollY);
+      const cdp = await context.newCDPSession(page);
+      const touch = (type, py) => cdp.send("Input.dispatchTouchEvent", {
+        type,
+        touchPoints: type === "touchEnd" ? [] : [{ x: sx, y: py, id: 1 }],
+      });
+      await touch("touchStart", sy);
+      for (let i = 1; i <= 10; i++) await touch("touchMove", sy - 20 * i);
+      await touch("touchEnd", sy - 200);
+      const swipeTo = await scrolledFrom(page, swipeFrom);
+      assert.ok(swipeTo > swipeFrom, `a finger swipe over a pane scrolled the page ${swipeTo - swipeFrom}px`);
+      assert.equal(await block(), before, "scrolling over a pane moved the block");
+      assert.deepEqual(problems, []);
+    } finally {
+      await context.close();
+    }
+  });
+}
+
+test("legend, words that follow the layout, and a tally of random far starts with its interval", async () => {
+  const { context, page, problems } = await support.open(browser, base + CHAPTER, { width: 390 });
+  try {
+    await ready(page);
+    const legend = await page.$$eval("#live-demo .demo-legend li", (items) => items.map((li) => li.innerText));
+    assert.equal(legend.length, 4, JSON.stringify(legend));
+    assert.ok(legend.some((text) => /BC's demos began/.test(text)), JSON.stringify(legend));
+    const words = await page.innerText("#live-demo");
+    assert.doesNotMatch(words, /\b(left|right)\b/i, "the demo's words name a side the phone's layout does not have");
+    const captions = await page.$$eval("#live-demo .demo-round", (els) => els.map((e) => e.textContent));
+    for (const caption of captions) assert.ok(words.includes(`captioned ${caption}`), `no pane is named by its caption ${caption}`);
+    assert.equal(await page.isVisible("#live-demo .demo-tally"), false, "a tally before any run");
+    await page.selectOption("#live-demo .demo-speed", "10");
+    for (let run = 1; run <= 3; run++) {
+      if (run > 1) await page.click("#live-demo .demo-random");
+      await page.click("#live-demo .demo-run");
+      await page.waitForSelector("#live-demo[data-state=done]", { timeout: 60000 });
+      // A replay of the same start counts once.
+      await page.click("#live-demo .demo-run");
+      await page.waitForSelector("#live-demo[data-state=done]", { timeout: 60000 });
+    }
+    // A start the reader moved is theirs: it is not tallied.
+    await page.click("#live-demo .demo-turn-left");
+    await page.click("#live-demo .demo-run");
+    await page.waitForSelector("#live-demo[data-state=done]", { timeout: 60000 });
+    const tally = JSON.parse(await page.getAttribute("#live-demo", "data-tally"));
+    const results = await page.$$eval("#live-demo .demo-pane", (panes) => panes.map((p) => p.dataset.result));
+    assert.equal(tally.length, 2);
+    for (const t of tally) assert.equal(t.n, 3, JSON.stringify(tally));
+    const text = await page.textContent("#live-demo .demo-tally");
+    for (const t of tally) assert.ok(text.includes(`${t.k} of 3`), text);
+    assert.match(text, /95% interval \d+% to \d+%/);
+    assert.ok(results.every((r) => r === "success" || r === "failure"));
+    assert.deepEqual(problems, []);
+  } finally {
+    await context.close();
+  }
+});
+
+test("the page is small and loads the module and weights after it, also from file://", async (t) => {
+  const html = path.join(TARGET, CHAPTER);
+  const bytes = fs.statSync(html).size;
+  const text = fs.readFileSync(html, "utf8");
+  // No long run of base64 is left inline: the module and weights are files beside the page.
+  const longest = Math.max(0, ...(text.match(/[A-Za-z0-9+/=]{2000,}/g) || []).map((m) => m.length));
+  t.diagnostic(JSON.stringify({ html_bytes: bytes, longest_base64_run: longest }));
+  assert.ok(bytes <= 400 * 1024, `the chapter's HTML is ${bytes} bytes, more than 400 KB`);
+  assert.equal(longest, 0, "a base64 blob is still inline in the page");
+  const { context, page, problems } = await support.open(browser, "file://" + html);
+  try {
+    await ready(page);
+    const scripts = await page.$$eval("script[src]", (els) => els.map((e) => e.getAttribute("src")));
+    assert.ok(scripts.some((src) => /^files\/dagger_demo-[0-9a-f]{16}\.js$/.test(src)), JSON.stringify(scripts));
+    assert.deepEqual(problems, []);
+  } finally {
+    await context.close();
+  }
+});
+
 test("JS off: the demo stays hidden and the poster shows", async () => {
   const { context, page, problems } = await support.open(browser, base + CHAPTER, { js: false });
   try {

@@ -2,13 +2,16 @@
 // in the chapter's own Rust environment and network compiled to WebAssembly, from a start
 // the reader sets by dragging (or turning) the block. Without JavaScript, or without the
 // module, the section stays hidden and the poster below tells the story.
+//
+// The module and the weights are files beside the page (the section's data-module and
+// data-weights-* attributes), loaded as classic scripts once the page has loaded, so the
+// prose paints first and the page still works from file:// (no fetch).
 (function () {
   "use strict";
 
   const section = document.getElementById("live-demo");
   const api = globalThis.chapterDemo;
-  const wasmBase64 = globalThis.chapterDemoWasm;
-  if (!section || !api || !wasmBase64) return;
+  if (!section || !api || !section.dataset.module) return;
 
   const SVG = "http://www.w3.org/2000/svg";
   const CONTROL_HZ = 10; // the environment's control rate (10 physics steps of 0.01 s)
@@ -21,11 +24,33 @@
   const $ = (sel) => section.querySelector(sel);
   const status = $(".demo-status");
 
-  function weights(name) {
-    const el = document.getElementById(`demo-weights-${name}`);
-    const text = el ? el.textContent.trim() : "";
-    return text ? api.decodeBase64(text) : null;
+  // A classic script beside the page, added once the page has loaded.
+  function loadScript(url) {
+    return new Promise((resolve, reject) => {
+      const script = document.createElement("script");
+      script.src = url;
+      script.onload = resolve;
+      script.onerror = () => reject(new Error(`${url} did not load`));
+      document.head.appendChild(script);
+    });
   }
+
+  // A file `link_base64` placed beside the page: its script sets chapterFiles[url].
+  async function linkedBytes(url) {
+    if (!url) return null;
+    await loadScript(url);
+    const text = (globalThis.chapterFiles || {})[url];
+    if (typeof text !== "string") throw new Error(`${url} did not define its file`);
+    return api.decodeBase64(text);
+  }
+
+  const loadedWeights = {};
+  const weights = (name) => loadedWeights[name] || null;
+
+  const pageLoaded = new Promise((resolve) => {
+    if (document.readyState === "complete") resolve();
+    else window.addEventListener("load", () => resolve(), { once: true });
+  });
 
   function el(name, attrs, parent) {
     const node = document.createElementNS(SVG, name);
@@ -33,6 +58,17 @@
     if (parent) parent.appendChild(node);
     return node;
   }
+
+  // The chapter's Wilson score interval (plumbing::stats::wilson) at 95%.
+  const Z95 = 1.959963985;
+  function wilson(k, n) {
+    const p = k / n;
+    const denom = 1 + (Z95 * Z95) / n;
+    const centre = (p + (Z95 * Z95) / (2 * n)) / denom;
+    const half = (Z95 * Math.sqrt((p * (1 - p)) / n + (Z95 * Z95) / (4 * n * n))) / denom;
+    return [Math.max(0, centre - half), Math.min(1, centre + half)];
+  }
+  const pct = (x) => `${Math.round(100 * x)}%`;
 
   const points = (corners) => corners.map(([x, y]) => `${x.toFixed(4)},${(-y).toFixed(4)}`).join(" ");
 
@@ -49,8 +85,15 @@
   }
 
   async function main() {
+    await pageLoaded;
     const t0 = performance.now();
-    const mod = await api.instantiate(api.decodeBase64(wasmBase64));
+    await loadScript(section.dataset.module);
+    if (!globalThis.chapterDemoWasm) throw new Error("the module's script defined no module");
+    const mod = await api.instantiate(api.decodeBase64(globalThis.chapterDemoWasm));
+    for (const fig of section.querySelectorAll(".demo-pane")) {
+      const name = fig.dataset.policy;
+      loadedWeights[name] = await linkedBytes(section.dataset[`weights${name[0].toUpperCase()}${name.slice(1)}`]);
+    }
     const shapes = new mod.Pane(); // a pane for geometry and sampling starts only
     const goal = shapes.outline(0, 0, 0);
     const panes = [];
@@ -61,13 +104,33 @@
         status.textContent = "The policies' weights are not measured yet: run cargo xtask measure.";
         return;
       }
-      fig.querySelector(".demo-round").textContent = pane.loadPolicy(bytes);
+      const name = pane.loadPolicy(bytes);
+      fig.querySelector(".demo-round").textContent = name;
       const svg = fig.querySelector("svg");
-      panes.push({ pane, fig, svg, view: drawing(svg, goal), trail: [], result: mod.RUNNING });
+      const tally = { k: 0, n: 0 };
+      panes.push({ pane, fig, svg, name, tally, view: drawing(svg, goal), trail: [], result: mod.RUNNING });
     }
 
-    // The start state the reader sets; every pane starts from it.
+    // The start state the reader sets; every pane starts from it. `counts`: it is a random
+    // far start not yet run, whose outcomes go into the tally.
     let start = { x: 0.2, y: 0.05, yaw: 1.0, px: -0.2, py: -0.2 };
+    let counts = false;
+
+    // The running tally of random far starts: k of n for each policy, with the Wilson
+    // interval the chapter reports its rates with.
+    const tallyText = $(".demo-tally");
+    function showTally() {
+      const n = panes[0].tally.n;
+      tallyText.hidden = n === 0;
+      tallyText.textContent = `Your random far starts so far: ${panes
+        .map((p) => {
+          const { k } = p.tally;
+          const [lo, hi] = wilson(k, n);
+          return `${p.name} succeeded on ${k} of ${n} (${pct(k / n)}; 95% interval ${pct(lo)} to ${pct(hi)})`;
+        })
+        .join(", ")}.`;
+      section.dataset.tally = JSON.stringify(panes.map((p) => ({ policy: p.fig.dataset.policy, ...p.tally })));
+    }
     let timer = null;
     let speed = 1;
 
@@ -124,6 +187,15 @@
         status.textContent = panes
           .map((p) => `${p.fig.querySelector(".demo-round").textContent}: ${p.fig.querySelector(".demo-verdict").textContent}`)
           .join("; ");
+        if (counts) {
+          // Each random far start counts once, however often it is replayed.
+          counts = false;
+          for (const p of panes) {
+            p.tally.n += 1;
+            if (p.result === mod.SUCCEEDED) p.tally.k += 1;
+          }
+          showTally();
+        }
         section.dataset.state = "done";
       }
     }
@@ -152,9 +224,18 @@
         }
       }
       place();
+      counts = true;
     }
 
-    // Dragging the block (pointer and touch) on either pane; the wheel turns it.
+    // A start the reader set by hand is theirs to explore: it is left out of the tally.
+    function edited() {
+      counts = false;
+      place();
+    }
+
+    // Dragging the block (pointer and touch) on either pane. The page keeps scrolling
+    // everywhere else: a finger or the wheel over a pane scrolls it, unless the gesture
+    // began on the block (a drag), and the wheel turns the block only during a drag.
     let drag = null;
     function world(svg, event) {
       const pt = new DOMPoint(event.clientX, event.clientY).matrixTransform(svg.getScreenCTM().inverse());
@@ -173,17 +254,23 @@
         const [x, y] = world(p.svg, event);
         start.x = x + drag.dx;
         start.y = y + drag.dy;
-        place();
+        edited();
       });
       const end = () => {
         drag = null;
       };
       p.svg.addEventListener("pointerup", end);
       p.svg.addEventListener("pointercancel", end);
+      // A touch that starts on the block is a drag, not a scroll (touch-action cannot say
+      // so for one shape of an SVG); any other touch is left to the browser.
+      p.svg.addEventListener("touchstart", (event) => {
+        if (event.target === p.view.block) event.preventDefault();
+      }, { passive: false });
       p.svg.addEventListener("wheel", (event) => {
+        if (!drag) return;
         event.preventDefault();
         start.yaw += Math.sign(event.deltaY) * stepBy.turn;
-        place();
+        edited();
       }, { passive: false });
       p.svg.addEventListener("keydown", (event) => {
         const moves = { ArrowLeft: [-1, 0], ArrowRight: [1, 0], ArrowUp: [0, 1], ArrowDown: [0, -1] };
@@ -202,7 +289,7 @@
           return;
         }
         event.preventDefault();
-        place();
+        edited();
       });
     }
 
@@ -215,11 +302,11 @@
     });
     $(".demo-turn-left").addEventListener("click", () => {
       start.yaw += stepBy.turn;
-      place();
+      edited();
     });
     $(".demo-turn-right").addEventListener("click", () => {
       start.yaw -= stepBy.turn;
-      place();
+      edited();
     });
     $(".demo-speed").addEventListener("change", (event) => {
       speed = Number(event.target.value) || 1;
