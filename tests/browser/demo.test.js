@@ -84,7 +84,7 @@ async function runToVerdicts(page) {
   await page.selectOption("#live-demo .demo-speed", "10");
   await page.click("#live-demo .demo-run");
   await page.waitForSelector("#live-demo[data-state=done]", { timeout: 60000 });
-  return page.$$eval("#live-demo .demo-pane", (panes) =>
+  return page.$$eval("#live-demo .demo-pane:not([hidden])", (panes) =>
     panes.map((p) => ({ policy: p.dataset.policy, result: p.dataset.result, verdict: p.querySelector(".demo-verdict").textContent })),
   );
 }
@@ -231,7 +231,7 @@ test("legend, words that follow the layout, and a tally of random far starts wit
     await page.click("#live-demo .demo-run");
     await page.waitForSelector("#live-demo[data-state=done]", { timeout: 60000 });
     const tally = JSON.parse(await page.getAttribute("#live-demo", "data-tally"));
-    const results = await page.$$eval("#live-demo .demo-pane", (panes) => panes.map((p) => p.dataset.result));
+    const results = await page.$$eval("#live-demo .demo-pane:not([hidden])", (panes) => panes.map((p) => p.dataset.result));
     assert.equal(tally.length, 2);
     for (const t of tally) assert.equal(t.n, 3, JSON.stringify(tally));
     const text = await page.textContent("#live-demo .demo-tally");
@@ -258,6 +258,88 @@ test("the page is small and loads the module and weights after it, also from fil
     await ready(page);
     const scripts = await page.$$eval("script[src]", (els) => els.map((e) => e.getAttribute("src")));
     assert.ok(scripts.some((src) => /^files\/dagger_demo-[0-9a-f]{16}\.js$/.test(src)), JSON.stringify(scripts));
+    assert.deepEqual(problems, []);
+  } finally {
+    await context.close();
+  }
+});
+
+/// The stand-in reader's threshold (m/s, either axis): it takes over whenever the policy's
+/// action and the scripted expert's differ by more than this; and how many episodes it plays.
+const STAND_IN_THRESHOLD = 0.1;
+const STAND_IN_EPISODES = 10;
+
+test("correct it yourself, then retrain: a scripted stand-in reader, end to end", async (t) => {
+  const { context, page, problems } = await support.open(browser, base + CHAPTER, { width: 1280 });
+  try {
+    await ready(page);
+    await page.locator("#live-demo .demo-coach-pane svg").scrollIntoViewIfNeeded();
+    await page.evaluate(() => document.getElementById("live-demo").chapterDemoCoach.manual(true));
+    const coach = (f) => page.evaluate(f);
+    let corrected = 0;
+    for (let episode = 0; episode < STAND_IN_EPISODES; episode++) {
+      await page.click("#live-demo .demo-coach-start");
+      let seen = await coach(() => document.getElementById("live-demo").chapterDemoCoach.peek());
+      let holding = false;
+      while (seen.result === 0) {
+        const off = Math.max(Math.abs(seen.policy[0] - seen.label[0]), Math.abs(seen.policy[1] - seen.label[1])) > STAND_IN_THRESHOLD;
+        if (off) {
+          // Hold the pusher and move the pointer to where the expert's action takes it in
+          // one control step (the page's action is the pointer's offset over that step).
+          const [from, to] = await page.evaluate(([pusher, label]) => {
+            const c = document.getElementById("live-demo").chapterDemoCoach;
+            return [c.screen(pusher), c.screen([pusher[0] + label[0] * 0.1, pusher[1] + label[1] * 0.1])];
+          }, [seen.pusher, seen.label]);
+          if (!holding) {
+            await page.mouse.move(from[0], from[1]);
+            await page.mouse.down();
+            holding = true;
+          }
+          await page.mouse.move(to[0], to[1]);
+          corrected++;
+        } else if (holding) {
+          await page.mouse.up();
+          holding = false;
+        }
+        seen = await coach(() => {
+          const c = document.getElementById("live-demo").chapterDemoCoach;
+          c.tick();
+          return c.peek();
+        });
+      }
+      if (holding) await page.mouse.up();
+    }
+    const hud = JSON.parse(await page.getAttribute("#live-demo", "data-coach"));
+    assert.equal(hud.episodes, STAND_IN_EPISODES);
+    assert.equal(hud.corrected, corrected, "every step the stand-in drove was recorded as a pair");
+    assert.match(await page.textContent("#live-demo .demo-hud"), new RegExp(`Frames corrected: ${corrected} · episodes done: ${STAND_IN_EPISODES}`));
+    await page.click("#live-demo .demo-retrain");
+    await page.waitForSelector("#live-demo[data-retrain]", { state: "attached", timeout: 180000 });
+    const r = JSON.parse(await page.getAttribute("#live-demo", "data-retrain"));
+    // BC's outcomes in the page are the artifact's own on the same test starts (its record).
+    const record = JSON.parse(fs.readFileSync(path.join(support.REPO, "chapter/ch4.2_corrections/measured/seed0.json"), "utf8")).metrics;
+    const first = 3 * 2 ** 40;
+    const native = r.starts.map((s) => record.rounds[0].test_outcomes[Math.floor((s - first) / 1000) * 10 + ((s - first) % 1000)] === "1");
+    assert.deepEqual(r.bc_outcomes, native, "BC's outcomes in the page differ from the artifact's record");
+    assert.equal(r.trainer, "worker", "retraining did not run in a Web Worker");
+    assert.equal(r.corrections, corrected);
+    assert.equal(r.rows, r.bc_frames + corrected);
+    assert.equal(r.bc_frames, record.rounds[0].frames);
+    assert.ok(r.n >= 50 && r.n <= 100, `${r.n} far test starts`);
+    assert.ok(r.gain_ci[0] <= r.gain && r.gain <= r.gain_ci[1]);
+    assert.match(await page.textContent("#live-demo .demo-result"), /far test starts/);
+    // The reader's policy runs in the row beside BC's and the selected round's.
+    assert.equal(await page.isVisible("#live-demo .demo-pane[data-policy=yours]"), true);
+    const results = await runToVerdicts(page);
+    assert.equal(results.length, 3, JSON.stringify(results));
+    const figures = {
+      episodes: hud.episodes, frames_corrected: corrected, threshold: STAND_IN_THRESHOLD,
+      far_test_starts: r.n, bc_k: r.bc_k, yours_k: r.yours_k, bc_wilson: r.bc_wilson, yours_wilson: r.yours_wilson,
+      gain: r.gain, gain_ci: r.gain_ci, wins: r.wins, losses: r.losses, rows: r.rows, adam_steps: r.steps,
+      retrain_and_evaluate_ms: r.retrain_and_evaluate_ms, train_ms: r.train_ms, prepare_ms: r.prepare_ms,
+    };
+    t.diagnostic(JSON.stringify(figures));
+    fs.writeFileSync(path.join(TARGET, "demo-retrain-figures.json"), JSON.stringify(figures, null, 1) + "\n");
     assert.deepEqual(problems, []);
   } finally {
     await context.close();

@@ -20,6 +20,21 @@
   const PUSHER_R = 0.015;
   const rMax = Number(section.dataset.rMax);
   const stepBy = { move: 0.01, turn: Math.PI / 24 };
+  const CONTROL_DT = 1 / CONTROL_HZ;
+  // Retraining: the artifact's seed and BC's demos (the section's data), the fine-tuning's
+  // steps and learning rate (chosen on the validation split with the native stand-in,
+  // demo/examples/stand_in.rs), and how many far test starts grade it.
+  const SEED = Number(section.dataset.seed);
+  const BC_DEMOS = Number(section.dataset.bcDemos);
+  const LR = Number(section.dataset.lr);
+  const TUNE_STEPS = 150;
+  const EVAL_STARTS = 50;
+  const TEST_STARTS = 3 * 2 ** 40;
+  // Holding the pusher: a press within GRAB_R (m) of it; the arrow keys drive it at
+  // KEY_SPEED (m/s).
+  const GRAB_R = 0.05;
+  const KEY_SPEED = 0.3;
+  const ARROWS = { ArrowLeft: [-1, 0], ArrowRight: [1, 0], ArrowUp: [0, 1], ArrowDown: [0, -1] };
 
   const $ = (sel) => section.querySelector(sel);
   const status = $(".demo-status");
@@ -69,6 +84,13 @@
     return [Math.max(0, centre - half), Math.min(1, centre + half)];
   }
   const pct = (x) => `${Math.round(100 * x)}%`;
+  // Newcombe's interval for pa - pb from the two Wilson intervals (plumbing::stats::newcombe).
+  function newcombe(ka, na, kb, nb) {
+    const [pa, pb] = [ka / na, kb / nb];
+    const [[la, ua], [lb, ub]] = [wilson(ka, na), wilson(kb, nb)];
+    const d = pa - pb;
+    return [d - Math.sqrt((pa - la) ** 2 + (ub - pb) ** 2), d + Math.sqrt((ua - pa) ** 2 + (pb - lb) ** 2)];
+  }
 
   const points = (corners) => corners.map(([x, y]) => `${x.toFixed(4)},${(-y).toFixed(4)}`).join(" ");
 
@@ -90,16 +112,19 @@
     await loadScript(section.dataset.module);
     if (!globalThis.chapterDemoWasm) throw new Error("the module's script defined no module");
     const mod = await api.instantiate(api.decodeBase64(globalThis.chapterDemoWasm));
-    for (const fig of section.querySelectorAll(".demo-pane")) {
+    for (const fig of section.querySelectorAll(".demo-pane:not([data-policy=yours])")) {
       const name = fig.dataset.policy;
       loadedWeights[name] = await linkedBytes(section.dataset[`weights${name[0].toUpperCase()}${name.slice(1)}`]);
     }
     const shapes = new mod.Pane(); // a pane for geometry and sampling starts only
     const goal = shapes.outline(0, 0, 0);
+    // Every pane of the row; the reader's ("yours") starts as a copy of BC and shows once
+    // "Retrain" has made it theirs. `shown()`: the panes that run.
     const panes = [];
+    const shown = () => panes.filter((p) => !p.fig.hidden);
     for (const fig of section.querySelectorAll(".demo-pane")) {
       const pane = new mod.Pane();
-      const bytes = weights(fig.dataset.policy);
+      const bytes = weights(fig.dataset.policy) || (fig.dataset.policy === "yours" ? weights("bc") : null);
       if (!bytes) {
         status.textContent = "The policies' weights are not measured yet: run cargo xtask measure.";
         return;
@@ -120,16 +145,16 @@
     // interval the chapter reports its rates with.
     const tallyText = $(".demo-tally");
     function showTally() {
-      const n = panes[0].tally.n;
-      tallyText.hidden = n === 0;
-      tallyText.textContent = `Your random far starts so far: ${panes
+      const counted = shown().filter((p) => p.tally.n > 0);
+      tallyText.hidden = counted.length === 0;
+      tallyText.textContent = `Your random far starts so far: ${counted
         .map((p) => {
-          const { k } = p.tally;
+          const { k, n } = p.tally;
           const [lo, hi] = wilson(k, n);
           return `${p.name} succeeded on ${k} of ${n} (${pct(k / n)}; 95% interval ${pct(lo)} to ${pct(hi)})`;
         })
         .join(", ")}.`;
-      section.dataset.tally = JSON.stringify(panes.map((p) => ({ policy: p.fig.dataset.policy, ...p.tally })));
+      section.dataset.tally = JSON.stringify(counted.map((p) => ({ policy: p.fig.dataset.policy, ...p.tally })));
     }
     let timer = null;
     let speed = 1;
@@ -169,12 +194,12 @@
       $(".demo-where").textContent = far
         ? "Far start: outside the circle, where no BC demo began."
         : "Near start: inside the circle, where BC's demos began.";
-      panes.forEach(draw);
+      shown().forEach(draw);
     }
 
     function tick() {
       let live = 0;
-      for (const p of panes) {
+      for (const p of shown()) {
         if (p.result !== mod.RUNNING) continue;
         p.result = p.pane.stepPolicy();
         const s = p.pane.state();
@@ -184,13 +209,13 @@
       }
       if (!live) {
         stop();
-        status.textContent = panes
+        status.textContent = shown()
           .map((p) => `${p.fig.querySelector(".demo-round").textContent}: ${p.fig.querySelector(".demo-verdict").textContent}`)
           .join("; ");
         if (counts) {
           // Each random far start counts once, however often it is replayed.
           counts = false;
-          for (const p of panes) {
+          for (const p of shown()) {
             p.tally.n += 1;
             if (p.result === mod.SUCCEEDED) p.tally.k += 1;
           }
@@ -202,7 +227,7 @@
 
     function run() {
       stop();
-      if (panes.some((p) => p.pane.state().steps > 0)) place();
+      if (shown().some((p) => p.pane.state().steps > 0)) place();
       section.dataset.state = "running";
       status.textContent = "Running both policies from the same start…";
       timer = setInterval(tick, 1000 / (CONTROL_HZ * speed));
@@ -293,6 +318,347 @@
       });
     }
 
+    // "Correct it yourself": human-gated DAgger. The current policy (BC, until "Retrain"
+    // makes one of the reader's) drives from a far practice start; while the reader holds
+    // the pusher (pointer, finger, or arrow keys on the focused pane) their motion is the
+    // action, and each such control step is recorded as an (observation, action) pair, as
+    // dagger.rs records the expert's labels. On release the policy drives again.
+    const coachFig = $(".demo-coach-pane");
+    const coach = coachFig && {
+      fig: coachFig,
+      svg: coachFig.querySelector("svg"),
+      pane: new mod.Pane(),
+      trail: [],
+      result: mod.RUNNING,
+      started: false,
+      timer: null,
+      manual: false,
+      hold: null, // the pointer's target, in table coordinates, while the pusher is held
+      keys: new Set(),
+      chunks: [], // the reader's pairs, 12 floats each
+      corrected: 0,
+      episodes: 0,
+      index: 0, // the next practice start
+      driver: weights("bc") ? "BC" : "",
+      yours: null, // the reader's retrained parameters
+    };
+    if (coach) {
+      coach.view = drawing(coach.svg, goal);
+      coach.grab = el("circle", { r: GRAB_R, fill: "#ee6677", opacity: 0.12, class: "demo-grab" }, coach.svg);
+      coach.pane.loadPolicy(weights("bc"));
+      coachFig.querySelector(".demo-coach-driver").textContent = coach.driver;
+    }
+    const hud = $(".demo-hud");
+    const progress = $(".demo-progress");
+    const progressLabel = $(".demo-progress-label");
+    const result = $(".demo-result");
+    const retrainButton = $(".demo-retrain");
+
+    // The practice starts, the same for every reader: the first far start at or after
+    // 2^39 + 1000 i (tune::practice_start; below every held-out split).
+    function practiceStart(i) {
+      let seed = 2 ** 39 + 1000 * i;
+      while (mod.startRadius(seed) <= rMax) seed++;
+      return seed;
+    }
+
+    function coachDraw() {
+      const s = coach.pane.state();
+      coach.view.block.setAttribute("points", points(shapes.outline(s.block.x, s.block.y, s.block.yaw)));
+      for (const node of [coach.view.pusher, coach.grab]) {
+        node.setAttribute("cx", s.pusher[0].toFixed(4));
+        node.setAttribute("cy", (-s.pusher[1]).toFixed(4));
+      }
+      coach.view.trail.setAttribute("points", coach.trail.join(" "));
+      coach.fig.querySelector(".demo-coach-steps").textContent = String(s.steps);
+      const verdict = coach.fig.querySelector(".demo-coach-verdict");
+      const held = coach.hold || coach.keys.size;
+      verdict.textContent = coach.result === mod.SUCCEEDED ? `success in ${s.steps} steps`
+        : coach.result === mod.FAILED ? `failure after ${MAX_STEPS} steps`
+        : !coach.started ? "ready" : held ? "you drive" : `${coach.driver} drives`;
+      coach.fig.dataset.driving = held ? "reader" : "policy";
+      hud.textContent = `Frames corrected: ${coach.corrected} · episodes done: ${coach.episodes}`;
+      section.dataset.coach = JSON.stringify({ corrected: coach.corrected, episodes: coach.episodes, steps: s.steps, running: coach.started && coach.result === mod.RUNNING });
+    }
+
+    // The reader's action: the pusher's velocity towards the held pointer (reaching it in
+    // one control step), or the arrow keys' direction at KEY_SPEED; clipped by the module.
+    function readerAction() {
+      const s = coach.pane.state();
+      if (coach.hold) {
+        return [(coach.hold[0] - s.pusher[0]) / CONTROL_DT, (coach.hold[1] - s.pusher[1]) / CONTROL_DT];
+      }
+      const a = [0, 0];
+      for (const key of coach.keys) {
+        const [dx, dy] = ARROWS[key];
+        a[0] += dx * KEY_SPEED;
+        a[1] += dy * KEY_SPEED;
+      }
+      return a;
+    }
+
+    function coachTick() {
+      if (!coach.started || coach.result !== mod.RUNNING) return;
+      if (coach.hold || coach.keys.size) {
+        const [ax, ay] = readerAction();
+        const step = coach.pane.stepAction(ax, ay);
+        if (step) {
+          coach.chunks.push(step.pair);
+          coach.corrected++;
+          coach.result = step.outcome;
+        }
+      } else {
+        coach.result = coach.pane.stepPolicy();
+      }
+      const s = coach.pane.state();
+      coach.trail.push(`${s.pusher[0].toFixed(4)},${(-s.pusher[1]).toFixed(4)}`);
+      if (coach.result !== mod.RUNNING) {
+        coachStop();
+        coach.episodes++;
+        retrainButton.disabled = coach.corrected === 0;
+      }
+      coachDraw();
+    }
+
+    function coachStop() {
+      if (coach.timer !== null) clearInterval(coach.timer);
+      coach.timer = null;
+    }
+
+    function coachStart() {
+      coachStop();
+      coach.pane.resetSeed(practiceStart(coach.index++));
+      coach.result = mod.RUNNING;
+      coach.trail = [];
+      coach.started = true;
+      if (!coach.manual) coach.timer = setInterval(coachTick, 1000 / (CONTROL_HZ * speed));
+      coachDraw();
+      prepare();
+    }
+
+    function coachWorld(event) {
+      return world(coach.svg, event);
+    }
+    const nearPusher = ([x, y]) => {
+      const s = coach.pane.state();
+      return Math.hypot(x - s.pusher[0], y - s.pusher[1]) <= GRAB_R;
+    };
+    if (coach) {
+      coach.svg.addEventListener("pointerdown", (event) => {
+        const at = coachWorld(event);
+        if (!coach.started || !nearPusher(at)) return;
+        coach.hold = at;
+        coach.svg.setPointerCapture(event.pointerId);
+        event.preventDefault();
+        coachDraw();
+      });
+      coach.svg.addEventListener("pointermove", (event) => {
+        if (coach.hold) coach.hold = coachWorld(event);
+      });
+      const release = () => {
+        coach.hold = null;
+        coachDraw();
+      };
+      coach.svg.addEventListener("pointerup", release);
+      coach.svg.addEventListener("pointercancel", release);
+      // A touch on the pusher holds it; any other touch scrolls the page.
+      coach.svg.addEventListener("touchstart", (event) => {
+        const touch = event.touches[0];
+        if (coach.started && touch && nearPusher(coachWorld(touch))) event.preventDefault();
+      }, { passive: false });
+      coach.svg.addEventListener("keydown", (event) => {
+        if (!ARROWS[event.key] || !coach.started) return;
+        coach.keys.add(event.key);
+        event.preventDefault();
+        coachDraw();
+      });
+      coach.svg.addEventListener("keyup", (event) => {
+        if (coach.keys.delete(event.key)) coachDraw();
+      });
+      coach.svg.addEventListener("blur", () => {
+        coach.keys.clear();
+        coachDraw();
+      });
+      $(".demo-coach-start").addEventListener("click", coachStart);
+      $(".demo-coach-forget").addEventListener("click", () => {
+        coach.chunks = [];
+        coach.corrected = 0;
+        coach.episodes = 0;
+        retrainButton.disabled = true;
+        coachDraw();
+      });
+      retrainButton.addEventListener("click", retrain);
+      coachDraw();
+    }
+
+    // The worker that retrains (see worker.js); on the page's thread where a worker
+    // cannot start (a browser that refuses workers from a blob).
+    let trainer = null;
+    let prepared = null;
+    let onTrainer = () => {};
+    function startTrainer(first) {
+      const script = globalThis.chapterDemoWorker;
+      if (!script) throw new Error("the trainer's script is missing");
+      const deliver = (m) => onTrainer(m);
+      const onPage = () => {
+        const handle = script.worker({ postMessage: (m) => setTimeout(() => deliver(m)) });
+        section.dataset.trainer = "page";
+        trainer = (m) => setTimeout(() => handle(m));
+        trainer(first);
+      };
+      let w;
+      try {
+        const source = `(${api.glue})(self);\n(${script.script})(self);\n` +
+          "const handle = self.chapterDemoWorker.worker(self);\nself.onmessage = (e) => handle(e.data);\n";
+        w = new Worker(URL.createObjectURL(new Blob([source], { type: "text/javascript" })));
+      } catch (error) {
+        onPage();
+        return;
+      }
+      let heard = false;
+      w.onmessage = (e) => {
+        heard = true;
+        deliver(e.data);
+      };
+      // A worker that never started (a browser that refuses it): the page's thread instead.
+      w.onerror = (e) => {
+        if (!heard) {
+          e.preventDefault();
+          w.terminate();
+          onPage();
+        } else {
+          deliver({ type: "error", message: e.message || "the trainer stopped" });
+        }
+      };
+      section.dataset.trainer = "worker";
+      trainer = (m, transfer) => w.postMessage(m, transfer || []);
+      trainer(first);
+    }
+
+    // BC's demos and BC's outcomes on the fixed far test starts, made once in the worker
+    // while the reader corrects.
+    function prepare() {
+      if (prepared) return prepared;
+      prepared = new Promise((resolve, reject) => {
+        onTrainer = (m) => {
+          if (m.type === "progress") showProgress(m);
+          else if (m.type === "prepared") resolve(m);
+          else if (m.type === "error") reject(new Error(m.message));
+        };
+      });
+      const wasm = api.decodeBase64(globalThis.chapterDemoWasm);
+      startTrainer({ type: "prepare", wasm, bc: weights("bc"), seed: SEED, rMax, demos: BC_DEMOS, starts: farTestStarts() });
+      prepared.then(() => {
+        progress.hidden = true;
+        progressLabel.textContent = "";
+      }).catch((error) => {
+        result.textContent = `Retraining is not available: ${error.message}`;
+      });
+      return prepared;
+    }
+
+    const PHASES = { demos: "making BC's demos again", bc: "evaluating BC", train: "training", yours: "evaluating yours" };
+    function showProgress(m) {
+      progress.hidden = false;
+      progress.max = m.total;
+      progress.value = m.done;
+      progressLabel.textContent = `${PHASES[m.phase] || m.phase}: ${m.done} of ${m.total}`;
+    }
+
+    // The chapter's test split (dagger.rs: TEST_STARTS + suite * 1000 + episode, 10 episodes
+    // a suite), its first EVAL_STARTS far starts: fixed, so every retrain is graded alike.
+    function farTestStarts() {
+      const out = [];
+      for (let suite = 0; out.length < EVAL_STARTS; suite++) {
+        for (let e = 0; e < 10 && out.length < EVAL_STARTS; e++) {
+          const seed = TEST_STARTS + suite * 1000 + e;
+          if (mod.startRadius(seed) > rMax) out.push(seed);
+        }
+      }
+      return out;
+    }
+
+    async function retrain() {
+      retrainButton.disabled = true;
+      const t = performance.now();
+      try {
+        const bc = await prepared;
+        const corrections = coach.chunks.length;
+        const pairs = new Float32Array(12 * corrections);
+        coach.chunks.forEach((pair, i) => pairs.set(pair, 12 * i));
+        const done = new Promise((resolve, reject) => {
+          onTrainer = (m) => {
+            if (m.type === "progress") showProgress(m);
+            else if (m.type === "retrained") resolve(m);
+            else if (m.type === "error") reject(new Error(m.message));
+          };
+        });
+        trainer({ type: "retrain", pairs, steps: TUNE_STEPS, lr: LR, shuffle: 1, round: "yours" }, [pairs.buffer]);
+        const m = await done;
+        const ms = performance.now() - t;
+        progress.hidden = true;
+        progressLabel.textContent = "";
+        showResult(bc, m, ms, corrections);
+        useYours(m.params);
+      } catch (error) {
+        result.textContent = `Retraining failed: ${error.message}`;
+      } finally {
+        retrainButton.disabled = coach.corrected === 0;
+      }
+    }
+
+    function showResult(bc, m, ms, corrections) {
+      const n = m.outcomes.length;
+      const kb = bc.bc.filter(Boolean).length;
+      const ky = m.outcomes.filter(Boolean).length;
+      const wins = m.outcomes.filter((o, i) => o && !bc.bc[i]).length;
+      const losses = m.outcomes.filter((o, i) => !o && bc.bc[i]).length;
+      const [bl, bh] = wilson(kb, n);
+      const [yl, yh] = wilson(ky, n);
+      const [gl, gh] = newcombe(ky, n, kb, n);
+      const signed = (x) => `${x >= 0 ? "+" : "−"}${Math.abs(Math.round(100 * x))}`;
+      result.textContent = `On ${n} far test starts, BC succeeded on ${kb} (${pct(kb / n)}; 95% interval ${pct(bl)} to ${pct(bh)}) and yours on ${ky} (${pct(ky / n)}; ${pct(yl)} to ${pct(yh)}): a gain of ${signed((ky - kb) / n)} points, 95% interval ${signed(gl)} to ${signed(gh)} (${wins} starts only yours solved, ${losses} only BC). Yours: BC fine-tuned for ${TUNE_STEPS} Adam steps on ${m.rows} pairs (BC's ${bc.frames} demo frames and your ${corrections} corrections from ${coach.episodes} episodes); retrained and evaluated in ${(ms / 1000).toFixed(1)} s.`;
+      section.dataset.retrain = JSON.stringify({
+        n, starts: bc.starts, bc_outcomes: bc.bc, yours_outcomes: m.outcomes, bc_k: kb, yours_k: ky, bc_wilson: [bl, bh], yours_wilson: [yl, yh], gain: (ky - kb) / n, gain_ci: [gl, gh], wins, losses,
+        rows: m.rows, bc_frames: bc.frames, corrections, episodes: coach.episodes, steps: TUNE_STEPS,
+        retrain_and_evaluate_ms: ms, train_ms: m.trainMs, prepare_ms: bc.ms, trainer: section.dataset.trainer,
+      });
+    }
+
+    // The reader's policy: it drives the next corrections, and runs in the row beside BC's
+    // and the selected round's.
+    function useYours(params) {
+      coach.yours = params;
+      coach.pane.setParams(params, "yours");
+      coach.driver = "yours";
+      coachDraw();
+      const p = panes.find((q) => q.fig.dataset.policy === "yours");
+      if (!p) return;
+      p.pane.setParams(params, "yours");
+      p.fig.hidden = false;
+      p.tally = { k: 0, n: 0 };
+      place();
+    }
+
+    // For tests: drive the correction pane one control step at a time (a stand-in reader
+    // can then look at each state before it acts), and peek at the expert and the policy.
+    section.chapterDemoCoach = {
+      manual(on) {
+        coach.manual = on;
+        coachStop();
+      },
+      tick: () => coachTick(),
+      peek() {
+        const s = coach.pane.state();
+        return { label: coach.pane.expertLabel(), policy: coach.pane.policyAction(), pusher: s.pusher, result: coach.result };
+      },
+      // The screen point (CSS pixels) of a table point of the correction pane.
+      screen([x, y]) {
+        const pt = new DOMPoint(x, -y).matrixTransform(coach.svg.getScreenCTM());
+        return [pt.x, pt.y];
+      },
+    };
+
     $(".demo-random").addEventListener("click", randomFar);
     $(".demo-run").addEventListener("click", run);
     $(".demo-reset").addEventListener("click", () => {
@@ -319,7 +685,7 @@
     // For measurement: one rollout of every policy from the current start, with no
     // drawing; returns the compute time in milliseconds.
     section.chapterDemoTime = () => {
-      const fresh = panes.map((p) => {
+      const fresh = panes.filter((p) => p.fig.dataset.policy !== "yours").map((p) => {
         const pane = new mod.Pane();
         pane.loadPolicy(weights(p.fig.dataset.policy));
         pane.reset(start.x, start.y, start.yaw, start.px, start.py);

@@ -14,7 +14,11 @@
 use std::path::Path;
 
 use nn::{MinMax, Mlp};
-use pusht::{Expert, Obs, Pose, PushTEnv, Step, ACT_DIM, OBS_DIM};
+use pusht::{Action, Expert, Obs, Pose, PushTEnv, Step, ACT_DIM, OBS_DIM};
+
+pub mod tune;
+
+use tune::{Dataset, Tuner};
 
 /// Length of [`Demo::state`].
 pub const STATE_LEN: usize = 10;
@@ -86,6 +90,8 @@ pub struct Demo {
     last: Option<Step>,
     state: [f32; STATE_LEN],
     outline: [f32; 16],
+    /// The last observation, action or (observation, action) pair the page asked for.
+    pair: [f32; OBS_DIM + ACT_DIM],
     message: String,
 }
 
@@ -105,6 +111,7 @@ impl Demo {
             last: None,
             state: [0.0; STATE_LEN],
             outline: [0.0; 16],
+            pair: [0.0; OBS_DIM + ACT_DIM],
             message: String::new(),
         };
         demo.refresh();
@@ -156,6 +163,35 @@ impl Demo {
         };
         let action = policy.act(&self.env.obs());
         self.apply(action)
+    }
+
+    /// The current observation.
+    pub fn obs(&self) -> Obs {
+        self.env.obs()
+    }
+
+    /// The expert's label for the current state, clipped as the artifact clips it. Asking
+    /// moves the expert on (it keeps a phase), so ask once per state, as `dagger.rs` does.
+    pub fn expert_label(&mut self) -> Action {
+        self.expert.act(&self.env.obs()).map(|a| a.clamp(-1.0, 1.0))
+    }
+
+    /// The loaded policy's action for the current state, without stepping.
+    pub fn policy_action(&self) -> Option<Action> {
+        self.policy.as_ref().map(|p| p.act(&self.env.obs()))
+    }
+
+    /// One control step with `action` (a reader's: the pusher's velocity in m/s), clipped
+    /// to [-1, 1] per axis. Returns the pair to record (the observation before the step and
+    /// the clipped action, as `dagger.rs` records the expert's labels) and the outcome, or
+    /// None when the episode was already over.
+    pub fn step_action(&mut self, action: Action) -> Option<((Obs, Action), i32)> {
+        if self.last.is_some_and(|s| s.done) {
+            return None;
+        }
+        let action = action.map(|a| if a.is_nan() { 0.0 } else { a.clamp(-1.0, 1.0) });
+        let obs = self.env.obs();
+        Some(((obs, action), self.apply(action)))
     }
 
     fn apply(&mut self, action: [f32; ACT_DIM]) -> i32 {
@@ -383,4 +419,317 @@ pub unsafe extern "C" fn demo_outline(demo: *mut Demo, x: f32, y: f32, yaw: f32)
 pub unsafe extern "C" fn demo_state(demo: *const Demo) -> *const f32 {
     let demo = &*demo;
     demo.state.as_ptr()
+}
+
+// Human-gated DAgger: the reader's corrections, BC's demos and the fine-tuning.
+
+/// Writes `values` into the pane's pair buffer; returns a pointer to it.
+fn into_pair(demo: &mut Demo, values: &[f32]) -> *const f32 {
+    demo.pair[..values.len()].copy_from_slice(values);
+    demo.pair.as_ptr()
+}
+
+/// The current observation: a pointer to its 10 floats.
+///
+/// # Safety
+/// `demo` is a live pane.
+#[no_mangle]
+pub unsafe extern "C" fn demo_obs(demo: *mut Demo) -> *const f32 {
+    let demo = &mut *demo;
+    let obs = demo.obs();
+    into_pair(demo, &obs)
+}
+
+/// The expert's label for the current state (see [`Demo::expert_label`]): a pointer to 2
+/// floats.
+///
+/// # Safety
+/// `demo` is a live pane.
+#[no_mangle]
+pub unsafe extern "C" fn demo_expert_label(demo: *mut Demo) -> *const f32 {
+    let demo = &mut *demo;
+    let label = demo.expert_label();
+    into_pair(demo, &label)
+}
+
+/// The policy's action for the current state, without stepping: a pointer to 2 floats, or
+/// null with no policy.
+///
+/// # Safety
+/// `demo` is a live pane.
+#[no_mangle]
+pub unsafe extern "C" fn demo_policy_action(demo: *mut Demo) -> *const f32 {
+    let demo = &mut *demo;
+    match demo.policy_action() {
+        Some(action) => into_pair(demo, &action),
+        None => std::ptr::null(),
+    }
+}
+
+/// One control step with the action `(ax, ay)` (see [`Demo::step_action`]); the pair
+/// recorded is in the pane's pair buffer (`demo_pair`: 10 observation floats, then 2
+/// action floats). Returns the outcome, or -2 when the episode was already over (no pair).
+///
+/// # Safety
+/// `demo` is a live pane.
+#[no_mangle]
+pub unsafe extern "C" fn demo_step_action(demo: *mut Demo, ax: f32, ay: f32) -> i32 {
+    let demo = &mut *demo;
+    match demo.step_action([ax, ay]) {
+        Some(((obs, action), outcome)) => {
+            demo.pair[..OBS_DIM].copy_from_slice(&obs);
+            demo.pair[OBS_DIM..].copy_from_slice(&action);
+            outcome
+        }
+        None => -2,
+    }
+}
+
+/// The pane's pair buffer (12 floats).
+///
+/// # Safety
+/// `demo` is a live pane.
+#[no_mangle]
+pub unsafe extern "C" fn demo_pair(demo: *const Demo) -> *const f32 {
+    let demo = &*demo;
+    demo.pair.as_ptr()
+}
+
+/// The distance from the goal of the block in `seed`'s start state (what decides whether
+/// a start is near, where BC's demos began, or far).
+#[no_mangle]
+pub extern "C" fn demo_start_radius(seed: u64) -> f32 {
+    let (block, _) = pusht::env::sample_start(seed);
+    block.x.hypot(block.y)
+}
+
+/// A new, empty data set of (observation, action) pairs; free it with `data_free`.
+#[no_mangle]
+pub extern "C" fn data_new() -> *mut Dataset {
+    Box::into_raw(Box::default())
+}
+
+/// Frees a data set from `data_new`.
+///
+/// # Safety
+/// `data` came from `data_new` and is not used again.
+#[no_mangle]
+pub unsafe extern "C" fn data_free(data: *mut Dataset) {
+    if !data.is_null() {
+        drop(Box::from_raw(data));
+    }
+}
+
+/// Appends BC's demos for `seed` (see [`tune::bc_demos`]). Returns the data set's length.
+///
+/// # Safety
+/// `data` is a live data set.
+#[no_mangle]
+pub unsafe extern "C" fn data_push_bc_demos(
+    data: *mut Dataset,
+    seed: u64,
+    r_max: f32,
+    demos: u32,
+) -> usize {
+    let data = &mut *data;
+    data.extend(tune::bc_demos(seed, r_max, demos as usize));
+    data.len()
+}
+
+/// Appends `n` pairs of 12 floats each (10 observation, 2 action) from `ptr` (a buffer from
+/// `demo_alloc`). Returns the data set's length.
+///
+/// # Safety
+/// `data` is a live data set; `ptr` holds `n * 12` floats.
+#[no_mangle]
+pub unsafe extern "C" fn data_extend(data: *mut Dataset, ptr: *const f32, n: usize) -> usize {
+    let data = &mut *data;
+    let rows = std::slice::from_raw_parts(ptr, n * (OBS_DIM + ACT_DIM));
+    for row in rows.chunks_exact(OBS_DIM + ACT_DIM) {
+        let obs: Obs = row[..OBS_DIM].try_into().expect("10 floats");
+        data.push((obs, [row[OBS_DIM], row[OBS_DIM + 1]]));
+    }
+    data.len()
+}
+
+/// A copy of a data set; free it with `data_free`.
+///
+/// # Safety
+/// `data` is a live data set.
+#[no_mangle]
+pub unsafe extern "C" fn data_clone(data: *const Dataset) -> *mut Dataset {
+    let data = &*data;
+    Box::into_raw(Box::new(data.clone()))
+}
+
+/// The number of pairs in a data set.
+///
+/// # Safety
+/// `data` is a live data set.
+#[no_mangle]
+pub unsafe extern "C" fn data_len(data: *const Dataset) -> usize {
+    let data = &*data;
+    data.len()
+}
+
+/// A tuner (see [`Tuner::new`]) from the policy of pane `from` on `data` (copied), named
+/// by the `round_len` UTF-8 bytes at `round` (a buffer from `demo_alloc`). Returns null
+/// when it cannot be made, with the reason in `from`'s `demo_message`.
+///
+/// # Safety
+/// `from` is a live pane, `data` a live data set, `round..round+round_len` a buffer.
+#[no_mangle]
+pub unsafe extern "C" fn tuner_new(
+    from: *mut Demo,
+    data: *const Dataset,
+    steps: u32,
+    lr: f32,
+    seed: u64,
+    round: *const u8,
+    round_len: usize,
+) -> *mut Tuner {
+    let (from, data) = (&mut *from, &*data);
+    let round = String::from_utf8_lossy(std::slice::from_raw_parts(round, round_len));
+    let made = match &from.policy {
+        None => Err("the pane has no policy to start from".to_string()),
+        Some(policy) => Tuner::new(policy, data, steps as usize, lr, seed, &round),
+    };
+    match made {
+        Ok(tuner) => Box::into_raw(Box::new(tuner)),
+        Err(message) => {
+            from.message = message;
+            std::ptr::null_mut()
+        }
+    }
+}
+
+/// Frees a tuner from `tuner_new`.
+///
+/// # Safety
+/// `tuner` came from `tuner_new` and is not used again.
+#[no_mangle]
+pub unsafe extern "C" fn tuner_free(tuner: *mut Tuner) {
+    if !tuner.is_null() {
+        drop(Box::from_raw(tuner));
+    }
+}
+
+/// Takes up to `k` Adam steps; returns the last batch's loss, or NaN when no step was left.
+///
+/// # Safety
+/// `tuner` is a live tuner.
+#[no_mangle]
+pub unsafe extern "C" fn tuner_step(tuner: *mut Tuner, k: u32) -> f32 {
+    let tuner = &mut *tuner;
+    let mut loss = f32::NAN;
+    for _ in 0..k {
+        match tuner.step() {
+            Some(l) => loss = l,
+            None => break,
+        }
+    }
+    loss
+}
+
+/// Adam steps taken so far.
+///
+/// # Safety
+/// `tuner` is a live tuner.
+#[no_mangle]
+pub unsafe extern "C" fn tuner_taken(tuner: *const Tuner) -> u32 {
+    let tuner = &*tuner;
+    tuner.progress().0 as u32
+}
+
+/// Loads the policy as tuned so far into pane `into`.
+///
+/// # Safety
+/// `tuner` is a live tuner and `into` a live pane.
+#[no_mangle]
+pub unsafe extern "C" fn tuner_load_into(tuner: *const Tuner, into: *mut Demo) {
+    let (tuner, into) = (&*tuner, &mut *into);
+    let policy = tuner.policy();
+    into.message = policy.round.clone();
+    into.load_policy(policy);
+}
+
+/// The pane's policy's parameters, every tensor in order (`w0, b0, w1, ...`), flattened
+/// into a buffer from `demo_alloc` of `len` floats; returns how many it holds (0 with no
+/// policy or a buffer too short). For comparing weights bit for bit.
+///
+/// # Safety
+/// `demo` is a live pane; `ptr` holds `len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn demo_policy_params(demo: *const Demo, ptr: *mut f32, len: usize) -> usize {
+    let demo = &*demo;
+    let Some(policy) = &demo.policy else { return 0 };
+    let params = policy.net.params();
+    let total: usize = params.iter().map(Vec::len).sum();
+    if total > len {
+        return 0;
+    }
+    let out = std::slice::from_raw_parts_mut(ptr, total);
+    let mut at = 0;
+    for p in params {
+        out[at..at + p.len()].copy_from_slice(p);
+        at += p.len();
+    }
+    total
+}
+
+/// Replaces the parameters of the pane's policy with the `len` floats at `ptr` (as
+/// `demo_policy_params` gives them), keeping its layer sizes and input scaling, and names
+/// it by the `name_len` UTF-8 bytes at `name`. Returns 0, or 1 with the reason in
+/// `demo_message`.
+///
+/// # Safety
+/// `demo` is a live pane; `ptr` holds `len` floats and `name` `name_len` bytes.
+#[no_mangle]
+pub unsafe extern "C" fn demo_set_params(
+    demo: *mut Demo,
+    ptr: *const f32,
+    len: usize,
+    name: *const u8,
+    name_len: usize,
+) -> i32 {
+    let demo = &mut *demo;
+    let flat = std::slice::from_raw_parts(ptr, len);
+    let name = String::from_utf8_lossy(std::slice::from_raw_parts(name, name_len)).into_owned();
+    let Some(policy) = &demo.policy else {
+        demo.message = "the pane has no policy whose parameters to replace".into();
+        return 1;
+    };
+    let lens: Vec<usize> = policy.net.params().iter().map(Vec::len).collect();
+    if lens.iter().sum::<usize>() != len {
+        demo.message = format!(
+            "{len} parameters do not fit a network of {} (layer sizes {:?})",
+            lens.iter().sum::<usize>(),
+            policy.net.sizes()
+        );
+        return 1;
+    }
+    let mut at = 0;
+    let params: Vec<Vec<f32>> = lens
+        .iter()
+        .map(|&n| {
+            at += n;
+            flat[at - n..at].to_vec()
+        })
+        .collect();
+    match Mlp::from_params(policy.net.sizes(), params) {
+        Ok(net) => {
+            let scale = policy.scale;
+            demo.message = name.clone();
+            demo.load_policy(Policy {
+                net,
+                scale,
+                round: name,
+            });
+            0
+        }
+        Err(e) => {
+            demo.message = e.to_string();
+            1
+        }
+    }
 }

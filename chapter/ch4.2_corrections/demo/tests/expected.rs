@@ -157,3 +157,85 @@ fn sha256_hex(bytes: &[u8]) -> String {
         .map(|b| format!("{b:02x}"))
         .collect()
 }
+
+/// The default seed's record (its configuration and BC's row).
+fn record() -> Value {
+    let path = demo_dir().join("../measured/seed0.json");
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    serde_json::from_str(&text).expect("the record is JSON")
+}
+
+#[test]
+fn bc_demos_made_again_are_the_ones_bc_was_trained_on() {
+    let weights = demo_dir().join("../measured/bc.safetensors");
+    if !weights.is_file() {
+        return; // nothing kept yet: policies_on_the_test_starts_... says what to run
+    }
+    let metrics = &record()["metrics"];
+    let config = &metrics["config"];
+    let (seed, r_max) = (
+        config["seed"].as_u64().unwrap(),
+        config["r_max"].as_f64().unwrap(),
+    );
+    let demos = config["bc_demos"].as_u64().unwrap() as usize;
+    let data = dagger_demo::tune::bc_demos(seed, r_max as f32, demos);
+    // As many frames as the artifact trained BC on...
+    assert_eq!(
+        data.len() as u64,
+        metrics["rounds"][0]["frames"].as_u64().unwrap()
+    );
+    // ...and the very observations: BC's input scaling was fitted on them, bit for bit.
+    let bytes = std::fs::read(&weights).expect("read bc.safetensors");
+    let loaded = nn::Mlp::decode_safetensors(&bytes, &weights).expect("BC's weights");
+    let fitted = nn::MinMax::fit(data.iter().map(|(o, _)| o));
+    let kept = |name: &str| -> Vec<u32> {
+        let (_, values) = loaded.extra.iter().find(|(n, _)| n == name).expect(name);
+        values.iter().map(|v| v.to_bits()).collect()
+    };
+    let bits = |v: &[f32]| -> Vec<u32> { v.iter().map(|x| x.to_bits()).collect() };
+    assert_eq!(bits(&fitted.lo), kept("norm.lo"));
+    assert_eq!(bits(&fitted.range), kept("norm.range"));
+}
+
+/// The trainer's parity case: BC's policy fine-tuned for `TUNE_STEPS` Adam steps on BC's
+/// first `TUNE_DEMOS` demos (more rows than a batch, so an epoch ends mid-run).
+const TUNE_DEMOS: usize = 5;
+const TUNE_STEPS: usize = 8;
+
+#[test]
+fn the_trainer_fine_tunes_to_the_expected_bits() {
+    let weights = demo_dir().join("../measured/bc.safetensors");
+    if !weights.is_file() {
+        return;
+    }
+    let config = &record()["metrics"]["config"];
+    let (seed, r_max) = (
+        config["seed"].as_u64().unwrap(),
+        config["r_max"].as_f64().unwrap(),
+    );
+    let lr = config["lr"].as_f64().unwrap() as f32;
+    let data = dagger_demo::tune::bc_demos(seed, r_max as f32, TUNE_DEMOS);
+    assert!(
+        data.len() > dagger_demo::tune::BATCH,
+        "{} rows fit in one batch",
+        data.len()
+    );
+    let bc = load(&weights);
+    let mut tuner = dagger_demo::tune::Tuner::new(&bc, &data, TUNE_STEPS, lr, 7, "tuned").unwrap();
+    let mut losses = Vec::new();
+    while let Some(loss) = tuner.step() {
+        losses.push(format!("{:08x}", loss.to_bits()));
+    }
+    let mut demo = Demo::new();
+    demo.load_policy(tuner.policy());
+    let mut params = vec![0.0f32; 1 << 20];
+    let n = unsafe { dagger_demo::demo_policy_params(&demo, params.as_mut_ptr(), params.len()) };
+    let bytes: Vec<u8> = params[..n].iter().flat_map(|v| v.to_le_bytes()).collect();
+    let value = json!({
+        "what": "BC fine-tuned on a fixed data set: the batch losses and the weights, as f32 bits",
+        "demos": TUNE_DEMOS, "rows": data.len(), "steps": TUNE_STEPS, "lr": lr, "shuffle_seed": 7,
+        "losses": losses, "params": n, "params_sha256": sha256_hex(&bytes),
+    });
+    expect("trainer.json", &value);
+}

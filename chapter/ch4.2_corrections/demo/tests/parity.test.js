@@ -95,3 +95,38 @@ test("policies agree with the native evaluation", async (t) => {
     pane.free();
   }
 });
+
+test("the trainer fine-tunes to the native build's bits, and BC's demos are made again alike", async (t) => {
+  const file = path.join(parityDir, "trainer.json");
+  const bcFile = path.join(weightsDir, "bc.safetensors");
+  if (!fs.existsSync(bcFile)) {
+    t.skip(`no BC weights in ${weightsDir} yet`);
+    return;
+  }
+  assert.ok(fs.existsSync(file), `${file} is missing; run cargo xtask build-demo`);
+  const expected = JSON.parse(fs.readFileSync(file, "utf8"));
+  const record = JSON.parse(fs.readFileSync(path.join(weightsDir, "seed0.json"), "utf8")).metrics;
+  const config = record.config;
+  const api = await demo.instantiate(wasm);
+  const bc = new api.Pane();
+  bc.loadPolicy(fs.readFileSync(bcFile));
+  // All of BC's demos: as many frames as the artifact trained BC on.
+  const all = new api.Data();
+  assert.equal(all.pushBcDemos(config.seed, config.r_max, config.bc_demos), record.rounds[0].frames);
+  all.free();
+  const data = new api.Data();
+  assert.equal(data.pushBcDemos(config.seed, config.r_max, expected.demos), expected.rows);
+  const tuner = new api.Tuner(bc, data, { steps: expected.steps, lr: expected.lr, seed: expected.shuffle_seed, round: "tuned" });
+  const f32hex = (x) => new Uint32Array(new Float32Array([x]).buffer)[0].toString(16).padStart(8, "0");
+  const losses = [];
+  for (let i = 0; i < expected.steps; i++) losses.push(f32hex(tuner.step(1)));
+  assert.ok(Number.isNaN(tuner.step(1)), "the tuner took more steps than asked for");
+  const tuned = new api.Pane();
+  tuner.loadInto(tuned);
+  const params = tuned.policyParams();
+  const sha = require("node:crypto").createHash("sha256").update(Buffer.from(params.buffer)).digest("hex");
+  assert.deepEqual(losses, expected.losses);
+  assert.equal(params.length, expected.params);
+  assert.equal(sha, expected.params_sha256, "the fine-tuned weights differ from the native build's");
+  t.diagnostic(`${expected.steps} Adam steps on ${expected.rows} rows: losses and all ${params.length} weights bit-identical`);
+});
