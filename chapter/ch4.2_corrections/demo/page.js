@@ -498,7 +498,7 @@
     let onTrainer = () => {};
     function startTrainer(first) {
       const script = globalThis.chapterDemoWorker;
-      if (!script) throw new Error("the trainer's script is missing");
+      if (!script) throw new Error("the page has no trainer script (demo/worker.js)");
       const deliver = (m) => onTrainer(m);
       const onPage = () => {
         const handle = script.worker({ postMessage: (m) => setTimeout(() => deliver(m)) });
