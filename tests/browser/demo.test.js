@@ -258,6 +258,63 @@ test("the page is small and loads the module and weights after it, also from fil
     await ready(page);
     const scripts = await page.$$eval("script[src]", (els) => els.map((e) => e.getAttribute("src")));
     assert.ok(scripts.some((src) => /^files\/dagger_demo-[0-9a-f]{16}\.js$/.test(src)), JSON.stringify(scripts));
+    // Correcting with the keys, and retraining in a Web Worker, work from file:// too.
+    await page.evaluate(() => document.getElementById("live-demo").chapterDemoCoach.manual(true));
+    await page.click("#live-demo .demo-coach-start");
+    await page.focus("#live-demo .demo-coach-pane svg");
+    await page.keyboard.down("ArrowUp");
+    await page.evaluate(() => document.getElementById("live-demo").chapterDemoCoach.tick());
+    await page.keyboard.up("ArrowUp");
+    await page.evaluate(() => document.getElementById("live-demo").chapterDemoCoach.tick());
+    const hud = JSON.parse(await page.getAttribute("#live-demo", "data-coach"));
+    assert.deepEqual([hud.corrected, hud.steps], [1, 2], "a held arrow key drove one step, then the policy");
+    await page.click("#live-demo .demo-retrain");
+    await page.waitForSelector("#live-demo[data-retrain]", { state: "attached", timeout: 180000 });
+    const r = JSON.parse(await page.getAttribute("#live-demo", "data-retrain"));
+    assert.equal(r.trainer, "worker");
+    assert.equal(r.corrections, 1);
+    assert.deepEqual(problems, []);
+  } finally {
+    await context.close();
+  }
+});
+
+test("phone: a finger on the pusher takes it over without scrolling; elsewhere it scrolls", async () => {
+  const { context, page, problems } = await support.open(browser, base + CHAPTER, { width: 390, touch: true });
+  try {
+    await ready(page);
+    const c = (f, arg) => page.evaluate(f, arg);
+    await c(() => document.getElementById("live-demo").chapterDemoCoach.manual(true));
+    await page.locator("#live-demo .demo-coach-start").scrollIntoViewIfNeeded();
+    await page.tap("#live-demo .demo-coach-start");
+    await c(() => document.querySelector("#live-demo .demo-coach-pane svg").scrollIntoView({ block: "center" }));
+    const seen = await c(() => document.getElementById("live-demo").chapterDemoCoach.peek());
+    const [from, to] = await c(([p]) => {
+      const coach = document.getElementById("live-demo").chapterDemoCoach;
+      return [coach.screen(p), coach.screen([p[0] + 0.03, p[1]])];
+    }, [seen.pusher]);
+    const cdp = await context.newCDPSession(page);
+    const touch = (type, [x, y]) => cdp.send("Input.dispatchTouchEvent", {
+      type,
+      touchPoints: type === "touchEnd" ? [] : [{ x, y, id: 1 }],
+    });
+    const y0 = await c(() => window.scrollY);
+    await touch("touchStart", from);
+    for (let i = 1; i <= 5; i++) await touch("touchMove", [from[0] + ((to[0] - from[0]) * i) / 5, from[1] - 8 * i]);
+    await c(() => document.getElementById("live-demo").chapterDemoCoach.tick());
+    await touch("touchEnd", to);
+    assert.equal(await c(() => window.scrollY), y0, "holding the pusher scrolled the page");
+    const hud = JSON.parse(await page.getAttribute("#live-demo", "data-coach"));
+    assert.equal(hud.corrected, 1, "the finger on the pusher did not drive it");
+    // A swipe that starts away from the pusher scrolls the page.
+    const box = await page.locator("#live-demo .demo-coach-pane svg").boundingBox();
+    const far = [box.x + box.width * 0.5, box.y + box.height * 0.5];
+    const p = seen.pusher;
+    const start = Math.hypot(p[0], p[1]) < 0.15 ? [box.x + box.width * 0.08, box.y + box.height * 0.92] : far;
+    await touch("touchStart", start);
+    for (let i = 1; i <= 10; i++) await touch("touchMove", [start[0], start[1] - 20 * i]);
+    await touch("touchEnd", [start[0], start[1] - 200]);
+    assert.ok((await scrolledFrom(page, y0)) > y0, "a swipe over the correction pane did not scroll");
     assert.deepEqual(problems, []);
   } finally {
     await context.close();

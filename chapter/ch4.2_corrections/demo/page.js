@@ -353,6 +353,7 @@
     const progressLabel = $(".demo-progress-label");
     const result = $(".demo-result");
     const retrainButton = $(".demo-retrain");
+    let training = false; // a retrain is under way
 
     // The practice starts, the same for every reader: the first far start at or after
     // 2^39 + 1000 i (tune::practice_start; below every held-out split).
@@ -406,6 +407,7 @@
           coach.chunks.push(step.pair);
           coach.corrected++;
           coach.result = step.outcome;
+          if (!training) retrainButton.disabled = false;
         }
       } else {
         coach.result = coach.pane.stepPolicy();
@@ -415,7 +417,6 @@
       if (coach.result !== mod.RUNNING) {
         coachStop();
         coach.episodes++;
-        retrainButton.disabled = coach.corrected === 0;
       }
       coachDraw();
     }
@@ -579,6 +580,7 @@
     }
 
     async function retrain() {
+      training = true;
       retrainButton.disabled = true;
       const t = performance.now();
       try {
@@ -603,6 +605,7 @@
       } catch (error) {
         result.textContent = `Retraining failed: ${error.message}`;
       } finally {
+        training = false;
         retrainButton.disabled = coach.corrected === 0;
       }
     }
