@@ -492,63 +492,92 @@
       coachDraw();
     }
 
-    // The worker that retrains (see worker.js); on the page's thread where a worker
-    // cannot start (a browser that refuses workers from a blob).
-    let trainer = null;
+    // Two Web Workers (see worker.js): the first keeps BC's demos and fine-tunes; both
+    // evaluate, each half of the far test starts, so two cores grade in half the time.
+    // Where a worker cannot start (a browser that refuses workers from a Blob), the same
+    // code runs on the page's thread.
+    const workers = [];
     let prepared = null;
-    let onTrainer = () => {};
-    function startTrainer(first) {
+
+    function startWorker() {
       const script = globalThis.chapterDemoWorker;
       if (!script) throw new Error("the page has no trainer script (demo/worker.js)");
-      const deliver = (m) => onTrainer(m);
+      const w = { reply: () => {}, last: null, at: null, mode: "worker" };
+      const deliver = (m) => w.reply(m);
       const onPage = () => {
         const handle = script.worker({ postMessage: (m) => setTimeout(() => deliver(m)) });
-        section.dataset.trainer = "page";
-        trainer = (m) => setTimeout(() => handle(m));
-        trainer(first);
+        w.mode = "page";
+        w.post = (m) => setTimeout(() => handle(m));
+        if (w.last) w.post(w.last[0]);
       };
-      let w;
+      let worker;
       try {
         const source = `(${api.glue})(self);\n(${script.script})(self);\n` +
           "const handle = self.chapterDemoWorker.worker(self);\nself.onmessage = (e) => handle(e.data);\n";
-        w = new Worker(URL.createObjectURL(new Blob([source], { type: "text/javascript" })));
+        worker = new Worker(URL.createObjectURL(new Blob([source], { type: "text/javascript" })));
       } catch (error) {
         onPage();
-        return;
+        return w;
       }
       let heard = false;
-      w.onmessage = (e) => {
+      worker.onmessage = (e) => {
         heard = true;
         deliver(e.data);
       };
-      // A worker that never started (a browser that refuses it): the page's thread instead.
-      w.onerror = (e) => {
+      // A worker that never started: the page's thread instead, with the same message.
+      worker.onerror = (e) => {
         if (!heard) {
           e.preventDefault();
-          w.terminate();
+          worker.terminate();
           onPage();
         } else {
           deliver({ type: "error", message: e.message || "the trainer stopped" });
         }
       };
-      section.dataset.trainer = "worker";
-      trainer = (m, transfer) => w.postMessage(m, transfer || []);
-      trainer(first);
+      w.post = (m, transfer) => {
+        w.last = [m];
+        worker.postMessage(m, transfer || []);
+      };
+      return w;
     }
 
-    // BC's demos and BC's outcomes on the fixed far test starts, made once in the worker
-    // while the reader corrects.
+    // One request to a worker: the reply of type `want`; its progress is shown meanwhile.
+    function request(w, m, want, transfer) {
+      return new Promise((resolve, reject) => {
+        w.reply = (r) => {
+          if (r.type === "progress") {
+            w.at = r;
+            showProgress(r.phase);
+          } else if (r.type === want) resolve(r);
+          else if (r.type === "error") reject(new Error(r.message));
+        };
+        w.post(m, transfer);
+      });
+    }
+
+    // Each start's outcome for a policy (BC's, or BC's network with `params`), the starts
+    // split between the workers; in start order.
+    async function evaluateSplit(params, starts, phase) {
+      const half = Math.ceil(starts.length / workers.length);
+      const parts = workers.map((w, i) =>
+        request(w, { type: "evaluate", params, starts: starts.slice(i * half, (i + 1) * half), phase }, "evaluated"));
+      return (await Promise.all(parts)).flatMap((r) => r.outcomes);
+    }
+
+    // BC's demos and BC's outcomes on the fixed far test starts, made once, in the
+    // workers, while the reader corrects.
     function prepare() {
       if (prepared) return prepared;
-      prepared = new Promise((resolve, reject) => {
-        onTrainer = (m) => {
-          if (m.type === "progress") showProgress(m);
-          else if (m.type === "prepared") resolve(m);
-          else if (m.type === "error") reject(new Error(m.message));
-        };
-      });
-      const wasm = api.decodeBase64(globalThis.chapterDemoWasm);
-      startTrainer({ type: "prepare", wasm, bc: weights("bc"), seed: SEED, rMax, demos: BC_DEMOS, starts: farTestStarts() });
+      const t = performance.now();
+      const first = { type: "prepare", wasm: api.decodeBase64(globalThis.chapterDemoWasm), bc: weights("bc"), seed: SEED, rMax, demos: BC_DEMOS };
+      prepared = (async () => {
+        workers.push(startWorker(), startWorker());
+        const [trainer] = await Promise.all(workers.map((w, i) => request(w, i ? { ...first, demos: 0 } : first, "prepared")));
+        const starts = farTestStarts();
+        const bc = await evaluateSplit(null, starts, "bc");
+        section.dataset.trainer = workers.every((w) => w.mode === "worker") ? "worker" : "page";
+        return { bc, starts, frames: trainer.frames, ms: performance.now() - t };
+      })();
       prepared.then(() => {
         progress.hidden = true;
         progressLabel.textContent = "";
@@ -559,11 +588,12 @@
     }
 
     const PHASES = { demos: "making BC's demos again", bc: "evaluating BC", train: "training", yours: "evaluating yours" };
-    function showProgress(m) {
+    function showProgress(phase) {
+      const now = workers.map((w) => w.at).filter((at) => at && at.phase === phase);
       progress.hidden = false;
-      progress.max = m.total;
-      progress.value = m.done;
-      progressLabel.textContent = `${PHASES[m.phase] || m.phase}: ${m.done} of ${m.total}`;
+      progress.max = now.reduce((sum, at) => sum + at.total, 0);
+      progress.value = now.reduce((sum, at) => sum + at.done, 0);
+      progressLabel.textContent = `${PHASES[phase] || phase}: ${progress.value} of ${progress.max}`;
     }
 
     // The chapter's test split (dagger.rs: TEST_STARTS + suite * 1000 + episode, 10 episodes
@@ -584,24 +614,18 @@
       retrainButton.disabled = true;
       const t = performance.now();
       try {
-        const bc = await prepared;
+        const bc = await prepare();
         const corrections = coach.chunks.length;
         const pairs = new Float32Array(12 * corrections);
         coach.chunks.forEach((pair, i) => pairs.set(pair, 12 * i));
-        const done = new Promise((resolve, reject) => {
-          onTrainer = (m) => {
-            if (m.type === "progress") showProgress(m);
-            else if (m.type === "retrained") resolve(m);
-            else if (m.type === "error") reject(new Error(m.message));
-          };
-        });
-        trainer({ type: "retrain", pairs, steps: TUNE_STEPS, lr: LR, shuffle: 1, round: "yours" }, [pairs.buffer]);
-        const m = await done;
+        const message = { type: "train", pairs, steps: TUNE_STEPS, lr: LR, shuffle: 1, round: "yours" };
+        const trained = await request(workers[0], message, "trained", [pairs.buffer]);
+        const outcomes = await evaluateSplit(trained.params, bc.starts, "yours");
         const ms = performance.now() - t;
         progress.hidden = true;
         progressLabel.textContent = "";
-        showResult(bc, m, ms, corrections);
-        useYours(m.params);
+        showResult(bc, { ...trained, outcomes }, ms, corrections);
+        useYours(trained.params);
       } catch (error) {
         result.textContent = `Retraining failed: ${error.message}`;
       } finally {
