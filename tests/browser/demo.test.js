@@ -403,6 +403,57 @@ test("correct it yourself, then retrain: a scripted stand-in reader, end to end"
   }
 });
 
+/// Paint times of the page under a slow phone profile (Lighthouse's slow 4G: 150 ms round
+/// trip, 1.6 Mbit/s down, 750 kbit/s up; the CPU 4x slower): first contentful paint, and when
+/// the demo became ready. Figures, not assertions.
+async function slowPhoneFigures(url) {
+  const { context, page } = await support.open(browser, "about:blank", { width: 390, touch: true });
+  try {
+    const cdp = await context.newCDPSession(page);
+    await cdp.send("Network.enable");
+    await cdp.send("Network.emulateNetworkConditions", {
+      offline: false, latency: 150, downloadThroughput: (1.6e6 / 8) * 0.9, uploadThroughput: (750e3 / 8) * 0.9,
+    });
+    await cdp.send("Emulation.setCPUThrottlingRate", { rate: 4 });
+    await page.goto(url, { waitUntil: "load", timeout: 120000 });
+    const loadMs = await page.evaluate(() => performance.getEntriesByType("navigation")[0].loadEventStart);
+    await page.waitForSelector("#live-demo[data-state=ready]", { state: "visible", timeout: 120000 });
+    return await page.evaluate((load) => ({
+      first_contentful_paint_ms: performance.getEntriesByName("first-contentful-paint")[0].startTime,
+      load_event_ms: load,
+      demo_ready_ms: Number(document.getElementById("live-demo").dataset.readyMs),
+    }), loadMs);
+  } finally {
+    await context.close();
+  }
+}
+
+test("the prose paints and the page loads without waiting for the module", async (t) => {
+  const { context, page, problems } = await support.open(browser, "about:blank", { width: 390 });
+  try {
+    // Hold the module's script back: the page must load, and its prose paint, without it.
+    let release;
+    const held = new Promise((resolve) => { release = resolve; });
+    await page.route("**/files/dagger_demo-*.js", async (route) => {
+      await held;
+      await route.continue();
+    });
+    await page.goto(base + CHAPTER, { waitUntil: "load" });
+    const painted = await page.evaluate(() => performance.getEntriesByName("first-contentful-paint").length);
+    assert.equal(painted, 1, "nothing was painted before the module arrived");
+    assert.equal(await page.isVisible("text=Why behaviour cloning dies of covariate shift"), true);
+    assert.equal(await page.isVisible("#live-demo"), false, "the demo showed before its module arrived");
+    release();
+    await ready(page);
+    assert.deepEqual(problems, []);
+  } finally {
+    await context.close();
+  }
+  const figures = await slowPhoneFigures(base + CHAPTER);
+  t.diagnostic(JSON.stringify(figures));
+  fs.writeFileSync(path.join(TARGET, "demo-load-figures.json"), JSON.stringify(figures, null, 1) + "\n");
+});
+
 test("JS off: the demo stays hidden and the poster shows", async () => {
   const { context, page, problems } = await support.open(browser, base + CHAPTER, { js: false });
   try {

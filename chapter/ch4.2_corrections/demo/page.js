@@ -109,13 +109,17 @@
   async function main() {
     await pageLoaded;
     const t0 = performance.now();
+    // The module and the weights download side by side.
+    const figs = [...section.querySelectorAll(".demo-pane:not([data-policy=yours])")];
+    const attr = (name) => section.dataset[`weights${name[0].toUpperCase()}${name.slice(1)}`];
+    const loading = figs.map((fig) => linkedBytes(attr(fig.dataset.policy)));
     await loadScript(section.dataset.module);
     if (!globalThis.chapterDemoWasm) throw new Error("the module's script defined no module");
     const mod = await api.instantiate(api.decodeBase64(globalThis.chapterDemoWasm));
-    for (const fig of section.querySelectorAll(".demo-pane:not([data-policy=yours])")) {
-      const name = fig.dataset.policy;
-      loadedWeights[name] = await linkedBytes(section.dataset[`weights${name[0].toUpperCase()}${name.slice(1)}`]);
-    }
+    const loaded = await Promise.all(loading);
+    figs.forEach((fig, i) => {
+      loadedWeights[fig.dataset.policy] = loaded[i];
+    });
     const shapes = new mod.Pane(); // a pane for geometry and sampling starts only
     const goal = shapes.outline(0, 0, 0);
     // Every pane of the row; the reader's ("yours") starts as a copy of BC and shows once
