@@ -22,12 +22,13 @@
   const stepBy = { move: 0.01, turn: Math.PI / 24 };
   const CONTROL_DT = 1 / CONTROL_HZ;
   // Retraining: the artifact's seed and BC's demos (the section's data), the fine-tuning's
-  // steps and learning rate (chosen on the validation split with the native stand-in,
-  // demo/examples/stand_in.rs), and how many far test starts grade it.
+  // steps and starting learning rate (chosen on the validation split with the native
+  // stand-in, demo/examples/stand_in.rs, whose defaults they are), and how many far test
+  // starts grade it.
   const SEED = Number(section.dataset.seed);
   const BC_DEMOS = Number(section.dataset.bcDemos);
-  const LR = Number(section.dataset.lr);
   const TUNE_STEPS = 150;
+  const LR = 1e-3;
   const EVAL_STARTS = 50;
   const TEST_STARTS = 3 * 2 ** 40;
   // Holding the pusher: a press within GRAB_R (m) of it; the arrow keys drive it at

@@ -47,13 +47,35 @@ fn main() {
             std::process::exit(2)
         }
     };
-    let (episodes, threshold): (u64, f32) = (num("--episodes", "5"), num("--threshold", "0.2"));
+    // The page's settings are these defaults (demo/page.js: TUNE_STEPS, LR, EVAL_STARTS;
+    // the browser test's stand-in: its threshold and episodes).
+    let (episodes, threshold): (u64, f32) = (num("--episodes", "10"), num("--threshold", "0.1"));
     let (steps, lr, starts): (usize, f32, usize) = (
-        num("--steps", "100"),
-        num("--lr", "0.0005"),
+        num("--steps", "150"),
+        num("--lr", "0.001"),
         num("--starts", "50"),
     );
-    let (seed, r_max, demos) = (0, 0.13f32, 50);
+    // The default seed's configuration, from its record.
+    let path = dir.join("seed0.json");
+    let record: serde_json::Value = std::fs::read_to_string(&path)
+        .ok()
+        .and_then(|text| serde_json::from_str(&text).ok())
+        .unwrap_or_else(|| {
+            eprintln!(
+                "error: cannot read {}: run cargo xtask measure",
+                path.display()
+            );
+            std::process::exit(2)
+        });
+    let config = &record["metrics"]["config"];
+    let field = |name: &str| {
+        config[name].as_f64().unwrap_or_else(|| {
+            eprintln!("error: the record's configuration has no number `{name}`");
+            std::process::exit(2)
+        })
+    };
+    let (seed, r_max) = (field("seed") as u64, field("r_max") as f32);
+    let demos = field("bc_demos") as usize;
 
     let mut pairs = Dataset::new();
     let mut demo = Demo::new();
