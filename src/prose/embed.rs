@@ -26,6 +26,11 @@ use sha2::{Digest, Sha256};
 
 use crate::tree::chapter::Chapter;
 
+/// The largest file embedded or linked (4 MiB).
+pub const MAX_EMBED: u64 = 4 << 20;
+
+type Args = HashMap<String, Value>;
+
 /// The directory, beside a chapter's page, that its linked files are written to.
 pub const LINKED_DIR: &str = "files";
 
@@ -67,11 +72,6 @@ fn script_text(function: &str, a: &Args, bytes: Vec<u8>) -> tera::Result<String>
     }
     Ok(text)
 }
-
-/// The largest file embedded (4 MiB).
-pub const MAX_EMBED: u64 = 4 << 20;
-
-type Args = HashMap<String, Value>;
 
 /// Registers `inline_script`, `inline_base64`, `link_script` and `link_base64` for
 /// `chapter`'s templates; the linked files are recorded in `linked`.
