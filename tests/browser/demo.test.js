@@ -384,6 +384,7 @@ test("correct it yourself, then retrain: a scripted stand-in reader, end to end"
     assert.equal(r.bc_frames, record.rounds[0].frames);
     assert.ok(r.n >= 50 && r.n <= 100, `${r.n} far test starts`);
     assert.ok(r.gain_ci[0] <= r.gain && r.gain <= r.gain_ci[1]);
+    assert.equal(r.control_outcomes.length, r.n);
     assert.match(await page.textContent("#live-demo .demo-result"), /far test starts/);
     // The reader's policy runs in the row beside BC's and the selected round's.
     assert.equal(await page.isVisible("#live-demo .demo-pane[data-policy=yours]"), true);
@@ -392,7 +393,8 @@ test("correct it yourself, then retrain: a scripted stand-in reader, end to end"
     const figures = {
       episodes: hud.episodes, frames_corrected: corrected, threshold: STAND_IN_THRESHOLD,
       far_test_starts: r.n, bc_k: r.bc_k, yours_k: r.yours_k, bc_wilson: r.bc_wilson, yours_wilson: r.yours_wilson,
-      gain: r.gain, gain_ci: r.gain_ci, wins: r.wins, losses: r.losses, rows: r.rows, adam_steps: r.steps,
+      gain: r.gain, gain_ci: r.gain_ci, control_k: r.control_k, control_wilson: r.control_wilson,
+      gain_vs_control: r.gain_vs_control, gain_vs_control_ci: r.gain_vs_control_ci, wins: r.wins, losses: r.losses, rows: r.rows, adam_steps: r.steps,
       retrain_and_evaluate_ms: r.retrain_and_evaluate_ms, train_ms: r.train_ms, prepare_ms: r.prepare_ms,
     };
     t.diagnostic(JSON.stringify(figures));

@@ -497,8 +497,10 @@
       coachDraw();
     }
 
-    // Two Web Workers (see worker.js): the first keeps BC's demos and fine-tunes; both
-    // evaluate, each half of the far test starts, so two cores grade in half the time.
+    // Two Web Workers (see worker.js), each with BC's demos: the first fine-tunes on them
+    // and the reader's pairs, the second (while the reader corrects) on them alone, the
+    // control; both evaluate, each half of the far test starts, so two cores grade in half
+    // the time.
     // Where a worker cannot start (a browser that refuses workers from a Blob), the same
     // code runs on the page's thread.
     const workers = [];
@@ -577,11 +579,15 @@
       const first = { type: "prepare", wasm: api.decodeBase64(globalThis.chapterDemoWasm), bc: weights("bc"), seed: SEED, rMax, demos: BC_DEMOS };
       prepared = (async () => {
         workers.push(startWorker(), startWorker());
-        const [trainer] = await Promise.all(workers.map((w, i) => request(w, i ? { ...first, demos: 0 } : first, "prepared")));
+        const [trainer] = await Promise.all(workers.map((w) => request(w, first, "prepared")));
         const starts = farTestStarts();
         const bc = await evaluateSplit(null, starts, "bc");
+        // The control: BC fine-tuned the same way on its own demos alone, so the page can
+        // tell what the reader's pairs add from what the extra training does by itself.
+        const control = await request(workers[1], { ...TUNING, pairs: new Float32Array(0), phase: "control" }, "trained");
+        const controlOutcomes = await evaluateSplit(control.params, starts, "control");
         section.dataset.trainer = workers.every((w) => w.mode === "worker") ? "worker" : "page";
-        return { bc, starts, frames: trainer.frames, ms: performance.now() - t };
+        return { bc, control: controlOutcomes, starts, frames: trainer.frames, ms: performance.now() - t };
       })();
       prepared.then(() => {
         progress.hidden = true;
@@ -592,7 +598,11 @@
       return prepared;
     }
 
-    const PHASES = { demos: "making BC's demos again", bc: "evaluating BC", train: "training", yours: "evaluating yours" };
+    const TUNING = { type: "train", steps: TUNE_STEPS, lr: LR, shuffle: 1, round: "yours" };
+    const PHASES = {
+      demos: "making BC's demos again", bc: "evaluating BC", control: "BC fine-tuned without your pairs",
+      train: "training", yours: "evaluating yours",
+    };
     function showProgress(phase) {
       const now = workers.map((w) => w.at).filter((at) => at && at.phase === phase);
       progress.hidden = false;
@@ -623,7 +633,7 @@
         const corrections = coach.chunks.length;
         const pairs = new Float32Array(12 * corrections);
         coach.chunks.forEach((pair, i) => pairs.set(pair, 12 * i));
-        const message = { type: "train", pairs, steps: TUNE_STEPS, lr: LR, shuffle: 1, round: "yours" };
+        const message = { ...TUNING, pairs, phase: "train" };
         const trained = await request(workers[0], message, "trained", [pairs.buffer]);
         const outcomes = await evaluateSplit(trained.params, bc.starts, "yours");
         const ms = performance.now() - t;
@@ -641,17 +651,27 @@
 
     function showResult(bc, m, ms, corrections) {
       const n = m.outcomes.length;
-      const kb = bc.bc.filter(Boolean).length;
-      const ky = m.outcomes.filter(Boolean).length;
+      const count = (outcomes) => outcomes.filter(Boolean).length;
+      const [kb, kc, ky] = [count(bc.bc), count(bc.control), count(m.outcomes)];
       const wins = m.outcomes.filter((o, i) => o && !bc.bc[i]).length;
       const losses = m.outcomes.filter((o, i) => !o && bc.bc[i]).length;
       const [bl, bh] = wilson(kb, n);
+      const [cl, ch] = wilson(kc, n);
       const [yl, yh] = wilson(ky, n);
       const [gl, gh] = newcombe(ky, n, kb, n);
+      const [ql, qh] = newcombe(ky, n, kc, n);
       const signed = (x) => `${x >= 0 ? "+" : "−"}${Math.abs(Math.round(100 * x))}`;
-      result.textContent = `On ${n} far test starts, BC succeeded on ${kb} (${pct(kb / n)}; 95% interval ${pct(bl)} to ${pct(bh)}) and yours on ${ky} (${pct(ky / n)}; ${pct(yl)} to ${pct(yh)}): a gain of ${signed((ky - kb) / n)} points, 95% interval ${signed(gl)} to ${signed(gh)} (${wins} starts only yours solved, ${losses} only BC). Yours: BC fine-tuned for ${TUNE_STEPS} Adam steps on ${m.rows} pairs (BC's ${bc.frames} demo frames and your ${corrections} corrections from ${coach.episodes} episodes); retrained and evaluated in ${(ms / 1000).toFixed(1)} s.`;
+      const rate = (k, lo, hi) => `${k} (${pct(k / n)}; 95% interval ${pct(lo)} to ${pct(hi)})`;
+      result.textContent = `On ${n} far test starts, BC succeeded on ${rate(kb, bl, bh)} and yours on ${rate(ky, yl, yh)}: ` +
+        `a gain of ${signed((ky - kb) / n)} points, 95% interval ${signed(gl)} to ${signed(gh)} ` +
+        `(${wins} starts only yours solved, ${losses} only BC). BC fine-tuned the same way without your pairs ` +
+        `succeeded on ${rate(kc, cl, ch)}; yours against it: ${signed((ky - kc) / n)} points, ${signed(ql)} to ${signed(qh)}. ` +
+        `Yours: BC fine-tuned for ${TUNE_STEPS} Adam steps on ${m.rows} pairs (BC's ${bc.frames} demo frames and your ` +
+        `${corrections} corrections from ${coach.episodes} episodes); retrained and evaluated in ${(ms / 1000).toFixed(1)} s.`;
       section.dataset.retrain = JSON.stringify({
-        n, starts: bc.starts, bc_outcomes: bc.bc, yours_outcomes: m.outcomes, bc_k: kb, yours_k: ky, bc_wilson: [bl, bh], yours_wilson: [yl, yh], gain: (ky - kb) / n, gain_ci: [gl, gh], wins, losses,
+        n, starts: bc.starts, bc_outcomes: bc.bc, control_outcomes: bc.control, yours_outcomes: m.outcomes,
+        bc_k: kb, control_k: kc, yours_k: ky, bc_wilson: [bl, bh], control_wilson: [cl, ch], yours_wilson: [yl, yh],
+        gain: (ky - kb) / n, gain_ci: [gl, gh], gain_vs_control: (ky - kc) / n, gain_vs_control_ci: [ql, qh], wins, losses,
         rows: m.rows, bc_frames: bc.frames, corrections, episodes: coach.episodes, steps: TUNE_STEPS,
         retrain_and_evaluate_ms: ms, train_ms: m.trainMs, prepare_ms: bc.ms, trainer: section.dataset.trainer,
       });

@@ -6,7 +6,7 @@
 // Messages in, each answered in turn:
 //   {type: "prepare", wasm, bc, seed, rMax, demos}   -> {type: "prepared", frames}
 //     (the module, BC's weights, and BC's demos made again unless demos is 0);
-//   {type: "train", pairs, steps, lr, shuffle, round} -> {type: "trained", params, rows, trainMs}
+//   {type: "train", pairs, steps, lr, shuffle, round, phase} -> {type: "trained", params, rows, trainMs}
 //     (BC fine-tuned on its demos plus the pairs, 12 floats each);
 //   {type: "evaluate", params, starts, phase}         -> {type: "evaluated", outcomes}
 //     (BC's network, with `params` when given, alone from each start);
@@ -46,7 +46,7 @@
       const tuner = new api.Tuner(bc, data, { steps: m.steps, lr: m.lr, seed: m.shuffle, round: m.round });
       while (tuner.taken() < m.steps) {
         tuner.step(CHUNK);
-        port.postMessage({ type: "progress", phase: "train", done: tuner.taken(), total: m.steps });
+        port.postMessage({ type: "progress", phase: m.phase, done: tuner.taken(), total: m.steps });
       }
       const yours = new api.Pane();
       tuner.loadInto(yours);
