@@ -239,3 +239,48 @@ fn the_trainer_fine_tunes_to_the_expected_bits() {
     });
     expect("trainer.json", &value);
 }
+
+#[test]
+fn the_tuner_refuses_bad_input_with_a_reason() {
+    let weights = demo_dir().join("../measured/bc.safetensors");
+    if !weights.is_file() {
+        return;
+    }
+    let bc = load(&weights);
+    let empty = dagger_demo::tune::Tuner::new(&bc, &[], 10, 1e-3, 1, "x").unwrap_err();
+    assert!(empty.contains("nothing to train on"), "{empty}");
+    let pair = ([0.0f32; 10], [0.0f32; 2]);
+    for lr in [0.0, -1.0, 1.0, f32::NAN] {
+        let bad = dagger_demo::tune::Tuner::new(&bc, &[pair], 10, lr, 1, "x").unwrap_err();
+        assert!(bad.contains("learning rate"), "{bad}");
+    }
+    let mut tuner = dagger_demo::tune::Tuner::new(&bc, &[pair], 2, 1e-3, 1, "x").unwrap();
+    assert!(tuner.step().is_some() && tuner.step().is_some());
+    assert_eq!(tuner.step(), None, "more steps than asked for");
+    assert_eq!(tuner.progress(), (2, 2));
+    // Parameters of the wrong length are refused, and the policy is left as it was.
+    let mut demo = Demo::new();
+    demo.load_policy(bc);
+    let (short, name) = ([0.0f32; 3], b"yours");
+    let failed = unsafe {
+        dagger_demo::demo_set_params(
+            &mut demo,
+            short.as_ptr(),
+            short.len(),
+            name.as_ptr(),
+            name.len(),
+        )
+    };
+    assert_eq!(failed, 1);
+    let message = unsafe {
+        let at = dagger_demo::demo_message(&demo);
+        std::str::from_utf8(std::slice::from_raw_parts(
+            at,
+            dagger_demo::demo_message_len(&demo),
+        ))
+        .unwrap()
+        .to_string()
+    };
+    assert!(message.contains("3 parameters do not fit"), "{message}");
+    assert_eq!(demo.policy().unwrap().round, "BC");
+}
