@@ -8,7 +8,7 @@
 
 "use strict";
 
-const { test, before, after } = require("node:test");
+const { test } = require("node:test");
 const assert = require("node:assert/strict");
 const fs = require("node:fs");
 const path = require("node:path");
@@ -16,6 +16,7 @@ const support = require("./support");
 
 const TARGET = path.join(support.REPO, "target");
 const SHOTS = path.join(TARGET, "browser-screenshots");
+fs.mkdirSync(SHOTS, { recursive: true });
 const PAGES = {
   fixture: "browser-fixture/site/ch-page/index.html",
   chapter: "site/ch4.2-corrections/index.html",
@@ -26,29 +27,10 @@ const SCREENS = {
   desktop: { width: 1280, height: 800, touch: false },
 };
 
-let server;
-let base;
-let browser;
-
-before(async () => {
-  for (const page of Object.values(PAGES)) {
-    assert.ok(
-      fs.existsSync(path.join(TARGET, page)),
-      `target/${page} does not exist: render it first (see the top of tests/browser/page.test.js, or run .ci/run)`,
-    );
-  }
-  ({ server, base } = await support.serveStatic(TARGET));
-  browser = await support.launch();
-  fs.mkdirSync(SHOTS, { recursive: true });
-});
-
-after(async () => {
-  if (browser) { await browser.close(); }
-  if (server) { await new Promise((resolve) => server.close(resolve)); }
-});
+const site = support.serveRendered(TARGET, Object.values(PAGES));
 
 async function openAt(rel, screen, options = {}) {
-  const opened = await support.open(browser, base + rel, { width: screen.width, touch: screen.touch, ...options });
+  const opened = await support.open(site.browser, site.base + rel, { width: screen.width, touch: screen.touch, ...options });
   await opened.page.setViewportSize({ width: screen.width, height: screen.height });
   return opened;
 }

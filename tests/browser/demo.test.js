@@ -9,7 +9,7 @@
 
 "use strict";
 
-const { test, before, after } = require("node:test");
+const { test } = require("node:test");
 const assert = require("node:assert/strict");
 const fs = require("node:fs");
 const path = require("node:path");
@@ -18,20 +18,7 @@ const support = require("./support");
 const TARGET = path.join(support.REPO, "target");
 const CHAPTER = "site/ch4.2-corrections/index.html";
 
-let server;
-let base;
-let browser;
-
-before(async () => {
-  assert.ok(fs.existsSync(path.join(TARGET, CHAPTER)), `target/${CHAPTER} does not exist: run cargo xtask render-chapter`);
-  ({ server, base } = await support.serveStatic(TARGET));
-  browser = await support.launch();
-});
-
-after(async () => {
-  if (browser) await browser.close();
-  if (server) await new Promise((resolve) => server.close(resolve));
-});
+const site = support.serveRendered(TARGET, [CHAPTER]);
 
 async function ready(page) {
   await page.waitForSelector("#live-demo[data-state=ready]", { state: "visible", timeout: 20000 });
@@ -91,7 +78,7 @@ async function runToVerdicts(page) {
 
 for (const width of [1100, 390]) {
   test(`JS on, width ${width}: drag to a far start, both policies run to a verdict, no console error`, async (t) => {
-    const { context, page, problems } = await support.open(browser, base + CHAPTER, { width });
+    const { context, page, problems } = await support.open(site.browser, site.base + CHAPTER, { width });
     try {
       await ready(page);
       await dragFar(page);
@@ -120,7 +107,7 @@ for (const width of [1100, 390]) {
 }
 
 test("touch, phone width: the buttons turn the block, a finger drags it to a far start", async () => {
-  const { context, page, problems } = await support.open(browser, base + CHAPTER, { width: 390, touch: true });
+  const { context, page, problems } = await support.open(site.browser, site.base + CHAPTER, { width: 390, touch: true });
   try {
     await ready(page);
     const points = () => page.getAttribute("#live-demo .demo-pane[data-policy=bc] .demo-block", "points");
@@ -174,7 +161,7 @@ async function scrolledFrom(page, from, ms = 3000) {
 
 for (const width of [1280, 390]) {
   test(`width ${width}: the wheel and a finger swipe over a pane scroll the page, and leave the start alone`, async () => {
-    const { context, page, problems } = await support.open(browser, base + CHAPTER, { width, touch: true });
+    const { context, page, problems } = await support.open(site.browser, site.base + CHAPTER, { width, touch: true });
     try {
       await ready(page);
       const block = () => page.getAttribute("#live-demo .demo-pane[data-policy=bc] .demo-block", "points");
@@ -206,7 +193,7 @@ for (const width of [1280, 390]) {
 }
 
 test("legend, words that follow the layout, and a tally of random far starts with its interval", async () => {
-  const { context, page, problems } = await support.open(browser, base + CHAPTER, { width: 390 });
+  const { context, page, problems } = await support.open(site.browser, site.base + CHAPTER, { width: 390 });
   try {
     await ready(page);
     const legend = await page.$$eval("#live-demo .demo-legend li", (items) => items.map((li) => li.innerText));
@@ -253,7 +240,7 @@ test("the page is small and loads the module and weights after it, also from fil
   t.diagnostic(JSON.stringify({ html_bytes: bytes, longest_base64_run: longest }));
   assert.ok(bytes <= 400 * 1024, `the chapter's HTML is ${bytes} bytes, more than 400 KB`);
   assert.equal(longest, 0, "a base64 blob is still inline in the page");
-  const { context, page, problems } = await support.open(browser, "file://" + html);
+  const { context, page, problems } = await support.open(site.browser, "file://" + html);
   try {
     await ready(page);
     const scripts = await page.$$eval("script[src]", (els) => els.map((e) => e.getAttribute("src")));
@@ -280,7 +267,7 @@ test("the page is small and loads the module and weights after it, also from fil
 });
 
 test("phone: a finger on the pusher takes it over without scrolling; elsewhere it scrolls", async () => {
-  const { context, page, problems } = await support.open(browser, base + CHAPTER, { width: 390, touch: true });
+  const { context, page, problems } = await support.open(site.browser, site.base + CHAPTER, { width: 390, touch: true });
   try {
     await ready(page);
     const c = (f, arg) => page.evaluate(f, arg);
@@ -327,7 +314,7 @@ const STAND_IN_THRESHOLD = 0.1;
 const STAND_IN_EPISODES = 10;
 
 test("correct it yourself, then retrain: a scripted stand-in reader, end to end", async (t) => {
-  const { context, page, problems } = await support.open(browser, base + CHAPTER, { width: 1280 });
+  const { context, page, problems } = await support.open(site.browser, site.base + CHAPTER, { width: 1280 });
   try {
     await ready(page);
     await page.locator("#live-demo .demo-coach-pane svg").scrollIntoViewIfNeeded();
@@ -409,7 +396,7 @@ test("correct it yourself, then retrain: a scripted stand-in reader, end to end"
 /// trip, 1.6 Mbit/s down, 750 kbit/s up; the CPU 4x slower): first contentful paint, and when
 /// the demo became ready. Figures, not assertions.
 async function slowPhoneFigures(url) {
-  const { context, page } = await support.open(browser, "about:blank", { width: 390, touch: true });
+  const { context, page } = await support.open(site.browser, "about:blank", { width: 390, touch: true });
   try {
     const cdp = await context.newCDPSession(page);
     await cdp.send("Network.enable");
@@ -431,7 +418,7 @@ async function slowPhoneFigures(url) {
 }
 
 test("the prose paints and the page loads without waiting for the module", async (t) => {
-  const { context, page, problems } = await support.open(browser, "about:blank", { width: 390 });
+  const { context, page, problems } = await support.open(site.browser, "about:blank", { width: 390 });
   try {
     // Hold the module's script back: the page must load, and its prose paint, without it.
     let release;
@@ -440,7 +427,7 @@ test("the prose paints and the page loads without waiting for the module", async
       await held;
       await route.continue();
     });
-    await page.goto(base + CHAPTER, { waitUntil: "load" });
+    await page.goto(site.base + CHAPTER, { waitUntil: "load" });
     const painted = await page.evaluate(() => performance.getEntriesByName("first-contentful-paint").length);
     assert.equal(painted, 1, "nothing was painted before the module arrived");
     assert.equal(await page.isVisible("text=Why behaviour cloning dies of covariate shift"), true);
@@ -451,13 +438,13 @@ test("the prose paints and the page loads without waiting for the module", async
   } finally {
     await context.close();
   }
-  const figures = await slowPhoneFigures(base + CHAPTER);
+  const figures = await slowPhoneFigures(site.base + CHAPTER);
   t.diagnostic(JSON.stringify(figures));
   fs.writeFileSync(path.join(TARGET, "demo-load-figures.json"), JSON.stringify(figures, null, 1) + "\n");
 });
 
 test("JS off: the demo stays hidden and the poster shows", async () => {
-  const { context, page, problems } = await support.open(browser, base + CHAPTER, { js: false });
+  const { context, page, problems } = await support.open(site.browser, site.base + CHAPTER, { js: false });
   try {
     assert.equal(await page.isVisible("#live-demo"), false);
     assert.equal(await page.isVisible("#the-task svg"), true);
@@ -468,7 +455,7 @@ test("JS off: the demo stays hidden and the poster shows", async () => {
 });
 
 test("figures: first interactive frame and one 300-step rollout of both policies", async (t) => {
-  const { context, page, problems } = await support.open(browser, base + CHAPTER);
+  const { context, page, problems } = await support.open(site.browser, site.base + CHAPTER);
   try {
     await ready(page);
     const readyMs = Number(await page.getAttribute("#live-demo", "data-ready-ms"));

@@ -11,7 +11,7 @@
 
 "use strict";
 
-const { test, before, after } = require("node:test");
+const { test } = require("node:test");
 const assert = require("node:assert/strict");
 const fs = require("node:fs");
 const path = require("node:path");
@@ -19,35 +19,17 @@ const support = require("./support");
 
 const TARGET = path.join(support.REPO, "target");
 const SHOTS = path.join(TARGET, "browser-screenshots");
+fs.mkdirSync(SHOTS, { recursive: true });
 
 // The pages under test, relative to target/.
 const FIXTURE = "browser-fixture/site/ch-page/index.html";
 const CHAPTER = "site/ch4.2-corrections/index.html";
 
-let server;
-let base;
-let browser;
-
-before(async () => {
-  for (const page of [FIXTURE, CHAPTER]) {
-    assert.ok(
-      fs.existsSync(path.join(TARGET, page)),
-      `target/${page} does not exist: render it first (see the top of tests/browser/page.test.js, or run .ci/run)`,
-    );
-  }
-  ({ server, base } = await support.serveStatic(TARGET));
-  browser = await support.launch();
-  fs.mkdirSync(SHOTS, { recursive: true });
-});
-
-after(async () => {
-  if (browser) { await browser.close(); }
-  if (server) { await new Promise((resolve) => server.close(resolve)); }
-});
+const site = support.serveRendered(TARGET, [FIXTURE, CHAPTER]);
 
 /// Open `rel` (under target/) with JS on or off at `width`.
 function open(rel, options) {
-  return support.open(browser, base + rel, options);
+  return support.open(site.browser, site.base + rel, options);
 }
 
 async function shot(page, name) {

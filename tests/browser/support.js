@@ -49,6 +49,29 @@ async function serveStatic(root) {
   return { server, base: `http://127.0.0.1:${server.address().port}/` };
 }
 
+/// For one test file: before its tests, check that each of `pages` (paths under `target`)
+/// was rendered, serve `target` and launch Chromium; after them, stop both. The returned
+/// object's `base` and `browser` are set once the tests run.
+function serveRendered(target, pages) {
+  const { before, after } = require("node:test");
+  const site = { base: undefined, browser: undefined, server: undefined };
+  before(async () => {
+    for (const page of pages) {
+      assert.ok(
+        fs.existsSync(path.join(target, page)),
+        `target/${page} does not exist: render it first (see the top of tests/browser/page.test.js, or run .ci/run)`,
+      );
+    }
+    ({ server: site.server, base: site.base } = await serveStatic(target));
+    site.browser = await launch();
+  });
+  after(async () => {
+    if (site.browser) { await site.browser.close(); }
+    if (site.server) { await new Promise((resolve) => site.server.close(resolve)); }
+  });
+  return site;
+}
+
 /// Open `url` with JS on or off at `width` (as a phone with a touch screen when `touch`),
 /// in the `colorScheme` the reader's system prefers (`light` or `dark`);
 /// collect every problem while it loads.
@@ -90,4 +113,4 @@ function smallTexts(page) {
   });
 }
 
-module.exports = { REPO, launch, serveStatic, open, smallTexts };
+module.exports = { REPO, launch, serveStatic, serveRendered, open, smallTexts };
