@@ -87,6 +87,18 @@
     bar.appendChild(toggle);
   }
 
+  // ---- an entry of a section a script shows (a live demo) shows with it -----------------
+
+  document.querySelectorAll("nav.toc li[data-shown-with]").forEach(function (li) {
+    var heading = document.getElementById(li.getAttribute("data-shown-with"));
+    var section = heading && heading.closest("[hidden]");
+    if (!heading) { return; }
+    if (!section) { li.hidden = false; return; }
+    new MutationObserver(function (_, observer) {
+      if (!heading.closest("[hidden]")) { li.hidden = false; observer.disconnect(); }
+    }).observe(section, { attributes: true, attributeFilter: ["hidden"] });
+  });
+
   // ---- the table of contents marks the section in view ---------------------------------
 
   var toc = document.querySelector("nav.toc");

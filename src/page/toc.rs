@@ -16,6 +16,9 @@ pub struct Heading {
     pub text: String,
     /// 2, 3 or 4.
     pub level: u8,
+    /// Whether it is in a section its template hides until a script shows it (a live
+    /// demo): its entry is hidden too, and shown with it.
+    pub hidden: bool,
 }
 
 /// `text` as an id, the way GitHub makes a heading's anchor: lowercase; letters and digits
@@ -77,12 +80,15 @@ pub struct Toc {
     used: BTreeSet<String>,
     /// The headings so far.
     pub headings: Vec<Heading>,
+    /// Whether the HTML being anchored is a hidden section's.
+    in_hidden: bool,
 }
 
 impl Toc {
     /// A table of contents whose ids avoid `taken` (the ids the page itself uses).
     pub fn new(taken: &[&str]) -> Toc {
-        Toc { used: taken.iter().map(|s| s.to_string()).collect(), headings: Vec::new() }
+        let used = taken.iter().map(|s| s.to_string()).collect();
+        Toc { used, headings: Vec::new(), in_hidden: false }
     }
 
     /// A heading of level `level` whose content is `inner` (HTML), with the id written
@@ -108,6 +114,7 @@ impl Toc {
             id: id.clone(),
             text: plain(inner).trim().to_string(),
             level,
+            hidden: self.in_hidden,
         });
         id
     }
@@ -115,6 +122,18 @@ impl Toc {
     /// `html` (written as HTML: a section, raw HTML in the prose) with an id on every
     /// `<h2>`, `<h3>` and `<h4>` that has none; its headings join the table of contents.
     pub fn anchor_html(&mut self, html: &str) -> String {
+        // A section whose outermost element is `hidden` hides its headings.
+        let first = crate::prose::html::start_tags(html).into_iter().next();
+        self.in_hidden = first.is_some_and(|tag| {
+            let attrs = tag.trim_start_matches('<').trim_end_matches('>').trim_end_matches('/');
+            attrs.split_whitespace().skip(1).any(|a| a == "hidden" || a.starts_with("hidden="))
+        });
+        let out = self.anchor_html_in(html);
+        self.in_hidden = false;
+        out
+    }
+
+    fn anchor_html_in(&mut self, html: &str) -> String {
         let mut out = String::with_capacity(html.len() + 64);
         let mut rest = html;
         while let Some((at, level)) = next_heading(rest) {
@@ -202,6 +221,16 @@ mod tests {
     }
 
     #[test]
+    fn a_hidden_sections_headings_are_hidden_entries() {
+        let mut toc = Toc::new(&[]);
+        toc.anchor_html("<section id=\"demo\" class=\"x\" hidden><h2>Try it</h2></section>");
+        toc.anchor_html("<section class=\"hidden-text\"><h2>Shown</h2></section>");
+        toc.anchor_html("<div data-hidden=\"no\"><h3>Also shown</h3></div>");
+        let hidden: Vec<bool> = toc.headings.iter().map(|h| h.hidden).collect();
+        assert_eq!(hidden, vec![true, false, false]);
+    }
+
+    #[test]
     fn headings_get_ids_and_keep_theirs() {
         let html = "<h2>Results</h2><p>x</p><h2 id=\"mine\">Mine</h2><h3>Deep</h3><h2>Results</h2><h2>Run <code>it</code></h2><h4>Deep</h4><h5>Not</h5><header>x</header>";
         let (out, toc) = anchor_headings(html, &["run-it"]);
@@ -218,7 +247,7 @@ mod tests {
 
     #[test]
     fn the_table_of_contents_nests_by_level() {
-        let h = |id: &str, level| Heading { id: id.into(), text: id.into(), level };
+        let h = |id: &str, level| Heading { id: id.into(), text: id.into(), level, hidden: false };
         let headings =
             [h("a", 2), h("a1", 3), h("a1x", 4), h("a2", 3), h("b", 2), h("bx", 4), h("by", 3)];
         let tree = nest(&headings);

@@ -485,3 +485,24 @@ test("figures: first interactive frame and one 300-step rollout of both policies
     await context.close();
   }
 });
+
+test("the contents never point into the hidden demo: its entries are hidden with JS off and show when the demo does", async () => {
+  for (const js of [false, true]) {
+    const { context, page } = await support.open(site.browser, site.base + CHAPTER, { js, width: 1280 });
+    if (js) { await ready(page); }
+    const intoHidden = await page.evaluate(() => [...document.querySelectorAll("nav.toc a[href^='#']")]
+      .filter((a) => a.getClientRects().length > 0)
+      .filter((a) => {
+        const target = document.getElementById(decodeURIComponent(a.getAttribute("href").slice(1)));
+        return !target || target.closest("[hidden]") !== null;
+      })
+      .map((a) => a.textContent.trim()));
+    assert.deepEqual(intoHidden, [], `JS ${js ? "on" : "off"}: visible contents entries into hidden content`);
+    const demoEntry = await page.evaluate(() => {
+      const li = document.querySelector("nav.toc li[data-shown-with='live-demo-title']");
+      return li && !li.hidden;
+    });
+    assert.equal(demoEntry, js, `JS ${js ? "on" : "off"}: the demo's entry shows exactly when the demo does`);
+    await context.close();
+  }
+});
