@@ -203,15 +203,27 @@ fn intervals_in_metrics_match_an_independent_computation() {
 
 #[test]
 fn a_smoke_run_reports_the_dev_split_and_never_the_test_split() {
+    // The development split is graded beside the controls, so the two can be compared.
     let tmp = tempfile::tempdir().unwrap();
-    run(&["--smoke"], tmp.path(), "2");
+    run(&["--smoke", "--controls"], tmp.path(), "2");
     let m = metrics(tmp.path());
     assert_eq!(m["config"]["dev"], Value::Bool(true));
     for r in m["rounds"].as_array().unwrap() {
+        assert!(
+            !r["dev_outcomes"].as_str().unwrap().is_empty(),
+            "graded: {r}"
+        );
         assert_eq!(
             r["test_outcomes"], r["dev_outcomes"],
             "the reported split is the dev split"
         );
+    }
+    // Without the controls the default run leaves the development split out.
+    let tmp = tempfile::tempdir().unwrap();
+    run(&["--smoke"], tmp.path(), "2");
+    let m = metrics(tmp.path());
+    for r in m["rounds"].as_array().unwrap() {
+        assert_eq!(r["dev_n"], 0, "not graded: {r}");
     }
 }
 
