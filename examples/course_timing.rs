@@ -1,7 +1,8 @@
 //! How long rendering and checking a generated course takes, in the profile it is built
 //! in: `cargo run -p chapterkit --example course_timing -- [CHAPTERS] [RUNS]` (the default
 //! dev profile, as authors run `cargo xtask render-chapter`; add `--release` for the
-//! other). Defaults: 200 chapters, 3 runs; prints each run and the medians.
+//! other). Defaults: 200 chapters, 3 runs; prints each run and the medians, and the sizes
+//! of the search index and the one-page course.
 //!
 //! Each chapter is Python: an artifact of seven regions of twenty lines (list
 //! comprehensions, comments, numbers: dense for the highlighter), a prose page with a
@@ -77,6 +78,11 @@ fn main() {
         eprintln!("run {}: render {r:.2} s, gate {g:.3} s", run + 1);
         render.push(r);
         gate.push(g);
+    }
+    // The search index every page loads, and the course on one page.
+    for file in ["search-index.js", "print.html"] {
+        let bytes = std::fs::metadata(out.join(file)).map_or(0, |m| m.len());
+        eprintln!("{file}: {bytes} bytes");
     }
     let profile = if cfg!(debug_assertions) { "dev" } else { "release" };
     eprintln!(
