@@ -689,10 +689,15 @@ fn perturbed(input: &Input, salt: u64, strength: Strength) -> Data {
     Data::new(input.meta, &views, &experiments, &rows)
 }
 
+/// How many evaluations [`lone_claims`] spends at most (a set or a claim, once per
+/// context): enough for every claim of a real chapter many times over, and a bound on a
+/// hostile page of thousands of sets and claims. Claims past it are tested with the page.
+const LONE_CLAIM_BUDGET: usize = 4000;
+
 /// The prose's top-level claims, each evaluated on its own with the `set`s before it,
 /// from the real records and from each of `draws`: those whose `holds=` never changed
 /// (when at least two draws rendered), as (file, line, how it is shown); and the indices
-/// of every print so tested.
+/// of every print so tested (the first ones, within [`LONE_CLAIM_BUDGET`]).
 fn lone_claims(
     prose: &Prose,
     tera: &mut tera::Tera,
@@ -709,8 +714,13 @@ fn lone_claims(
     let mut found = Vec::new();
     let mut tested = Vec::new();
     let mut index = 0usize;
+    let mut spent = 0usize;
     for e in prose.expressions() {
         let text = &prose.source[e.span.clone()];
+        spent += draws.len() + 1;
+        if spent > LONE_CLAIM_BUDGET {
+            break;
+        }
         sets.read(tera, &e, text);
         if e.kind != ExpressionKind::Print {
             continue;

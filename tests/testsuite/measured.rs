@@ -338,6 +338,21 @@ fn a_claim_that_holds_whatever_was_measured_is_a_misuse() {
     }
 }
 
+/// Past the budget of claims tested one at a time, a claim that does not test the data is
+/// still found, by the whole page's renderings.
+#[test]
+fn a_misused_claim_after_many_others_is_still_found() {
+    let tree = fixture();
+    let honest = "{{ claim(text=\"BC is below half.\", holds=seed0.rounds[0].rate < 0.5) }}\n";
+    let misuse =
+        "{{ claim(text=\"It holds.\", holds=seed0.rounds[0].rate == seed0.rounds[0].rate) }}";
+    append(&tree, PROSE, &format!("{}{misuse}", honest.repeat(600)));
+    let (_, findings) = tree.findings();
+    let misuses: Vec<_> = findings.iter().filter(|f| f["code"] == "binding-misuse").collect();
+    assert_eq!(misuses.len(), 1, "{misuses:#?}");
+    assert!(has(&findings, "binding-misuse", "does not test the data"), "{findings:#?}");
+}
+
 /// A declared literal that a record gives at the precision shown is a measured value typed
 /// by hand; a declared literal the page never shows is a finding.
 #[test]
