@@ -319,3 +319,26 @@ test("no text under 12 px on any page of the course, on a phone and a desktop", 
     }
   }
 });
+
+test("every element the keyboard reaches shows a focus ring", async () => {
+  const { context, page, problems } = await open("count-intro/index.html", { width: 1280 });
+  const seen = [];
+  for (let i = 0; i < 25; i += 1) {
+    await page.keyboard.press("Tab");
+    const focused = await page.evaluate(() => {
+      const el = document.activeElement;
+      if (!el || el === document.body) { return null; }
+      // The drawer's checkbox shows its ring on the label it controls.
+      const shown = el.id === "sidebar-toggle" ? document.querySelector(".sidebar-open") : el;
+      const style = getComputedStyle(shown);
+      const width = parseFloat(style.outlineWidth) || 0;
+      return { what: `${el.tagName.toLowerCase()} ${el.textContent.trim().slice(0, 30)}`, ring: style.outlineStyle !== "none" && width >= 1, visible: shown.getClientRects().length > 0 };
+    });
+    if (focused && focused.visible) { seen.push(focused); }
+  }
+  assert.ok(seen.length >= 10, `elements reached: ${seen.length}`);
+  const without = seen.filter((f) => !f.ring).map((f) => f.what);
+  assert.deepEqual(without, [], "a focus ring on each");
+  assert.deepEqual(problems, []);
+  await context.close();
+});
