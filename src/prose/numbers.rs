@@ -451,7 +451,9 @@ impl<'a> Scanner<'a> {
     /// Scientific notation after `digits` (`2.725e-1`, `1.8E15`): the exponent is read and
     /// the number is its value.
     fn exponent(&mut self, digits: &Digits) -> Option<Typed> {
-        if !matches!(self.at(self.i), Some('e' | 'E')) {
+        // A mantissa with a comma (`0,5e3`) is not read as one: the comma could be a
+        // decimal or a thousands mark, and the number is read as its parts instead.
+        if !matches!(self.at(self.i), Some('e' | 'E')) || digits.text.contains(',') {
             return None;
         }
         let mut j = self.i + 1;
@@ -465,10 +467,11 @@ impl<'a> Scanner<'a> {
         if !self.ends_word(end) {
             return None;
         }
-        self.i = end;
         let typed = self.typed(digits.signed_start, end, Form::Other);
         let text = typed.text.replace('\u{2212}', "-");
+        // Read before moving on: a text that is no number leaves the scanner where it was.
         let value: f64 = text.parse().ok()?;
+        self.i = end;
         let mantissa = digits.text.replace(',', "");
         let significant = mantissa
             .trim_start_matches(['0', '.'])
