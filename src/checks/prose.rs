@@ -378,6 +378,8 @@ pub struct Measured {
     pub quantities: Vec<crate::prose::quantity::Quantity>,
     /// Its `literals:`.
     pub literals: Vec<String>,
+    /// Its meta.yaml, which the page around it shows parts of.
+    pub meta: crate::tree::chapter::Meta,
 }
 
 /// A file the text around a chapter's page can come from: a course template, the course
@@ -406,10 +408,9 @@ pub fn surroundings(chapter: &Measured, html: &str, sources: &[Source]) -> Vec<F
             let Some(found) = numbers::judge_in(&t, &quantities, &chapter.literals) else {
                 continue;
             };
-            let source = sources.iter().find(|s| s.text.contains(&t.text));
-            let located = source.map(|s| {
-                let at = s.text.find(&t.text).unwrap_or(0);
-                (s, crate::located::line_of(s.text.as_bytes(), at))
+            let located = sources.iter().find_map(|s| {
+                let at = s.text.find(&t.text)?;
+                Some((s, crate::located::line_of(s.text.as_bytes(), at)))
             });
             let kind = match found {
                 Found::Measured { typed, bindings, more } => {

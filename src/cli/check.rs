@@ -68,14 +68,14 @@ fn check_chapter(chapter: Chapter, shared: &Shared) -> Result<Checked, CheckErro
         id: snap.id().to_string(),
         quantities: data.quantities.clone(),
         literals: snap.chapter.meta.literals.clone(),
+        meta: snap.chapter.meta.clone(),
     });
     let meta = Source {
         path: snap.chapter.meta_path(),
         text: snap.chapter.meta_text.clone(),
         template: false,
     };
-    let id = snap.id().to_string();
-    Ok(Checked { id, findings, outline, measured, meta, chapter_meta: snap.chapter.meta.clone() })
+    Ok(Checked { id: snap.id().to_string(), findings, outline, measured, meta })
 }
 
 /// What the gate keeps of a chapter once its own checks ran: for the course's checks.
@@ -85,45 +85,41 @@ struct Checked {
     outline: Outline,
     measured: Option<Measured>,
     meta: Source,
-    chapter_meta: crate::tree::chapter::Meta,
 }
 
 /// The numbers that reach each measured chapter's page from outside it (see
-/// [`crate::checks::prose::surroundings`]): each page rendered around an empty chapter.
+/// [`crate::checks::prose::surroundings`]): each page rendered around an empty chapter;
+/// `metas` are every chapter's meta.yaml, where a title in the navigation is typed.
 fn surroundings(
     root: &Path,
     shared: &Shared,
     site: &site::Site,
-    checked: &[Checked],
-) -> Result<Vec<Finding>, CheckError> {
-    let measured: Vec<&Measured> = checked.iter().filter_map(|c| c.measured.as_ref()).collect();
+    measured: &[Measured],
+    metas: Vec<Source>,
+) -> Vec<Finding> {
     if measured.is_empty() {
-        return Ok(Vec::new());
+        return Vec::new();
     }
-    let (ctx, templates) = match crate::page::render::RenderContext::templates(root) {
-        Ok(loaded) => loaded,
-        // A course template that does not load is the site render's to report.
-        Err(_) => return Ok(Vec::new()),
+    // A course template that does not load is the site render's to report.
+    let Ok((templates, overrides)) = crate::page::render::load_templates(root) else {
+        return Vec::new();
     };
     let mut sources: Vec<Source> =
-        templates.into_iter().map(|(path, text)| Source { path, text, template: true }).collect();
+        overrides.into_iter().map(|(path, text)| Source { path, text, template: true }).collect();
     if let Some((_, text)) = &shared.course {
         let path = std::path::PathBuf::from(crate::tree::course::COURSE_FILE);
         sources.push(Source { path, text: text.clone(), template: false });
     }
-    sources.extend(checked.iter().map(|c| c.meta.clone()));
+    sources.extend(metas);
     let mut findings = Vec::new();
     for chapter in measured {
-        let Some(meta) = checked.iter().find(|c| c.id == chapter.id).map(|c| &c.chapter_meta)
-        else {
-            continue;
-        };
-        let Ok(html) = crate::page::render::surroundings(&ctx, meta, &site.nav(&chapter.id)) else {
+        let nav = site.nav(&chapter.id);
+        let Ok(html) = crate::page::render::surroundings(&templates, &chapter.meta, &nav) else {
             continue;
         };
         findings.extend(crate::checks::prose::surroundings(chapter, &html, &sources));
     }
-    Ok(findings)
+    findings
 }
 
 /// Run the gate over every chapter under `root`.
@@ -149,11 +145,14 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
     let root = root.canonicalize().map_err(|_| ReadError::Root { path: root.into() })?;
     let shared = snapshot::shared(&root)?;
     let checked = crate::cores::map_in_order(chapters, |chapter| check_chapter(chapter, &shared));
-    let checked = checked.into_iter().collect::<Result<Vec<Checked>, CheckError>>()?;
-    for c in &checked {
-        report.chapters.push(c.id.clone());
-        report.findings.extend(c.findings.iter().cloned());
-        outlines.push(c.outline.clone());
+    let (mut measured, mut metas) = (Vec::new(), Vec::new());
+    for checked in checked {
+        let checked = checked?;
+        report.chapters.push(checked.id);
+        report.findings.extend(checked.findings);
+        outlines.push(checked.outline);
+        measured.extend(checked.measured);
+        metas.push(checked.meta);
     }
     let broken = report.findings.iter().any(|f| {
         matches!(
@@ -164,8 +163,8 @@ pub fn run(root: &Path) -> Result<Report, CheckError> {
     report.findings.extend(ledger_rows_of_no_chapter(&shared.ledger, &report.chapters, broken));
     // The course as a site: its order, the links between its pages, assets and formulas.
     let site = site::survey(shared.course.as_ref(), &outlines);
-    report.findings.extend(site.findings.iter().cloned());
-    report.findings.extend(surroundings(&root, &shared, &site, &checked)?);
+    report.findings.extend(surroundings(&root, &shared, &site, &measured, metas));
+    report.findings.extend(site.findings);
     // Every chapter reports a broken course file; report it here when there is none.
     if report.chapters.is_empty() {
         if let Err(finding) = &shared.rules {

@@ -209,20 +209,6 @@ impl RenderContext {
         })
     }
 
-    /// The templates alone (with `root`'s overrides), for pages that show no code, and the
-    /// overrides' paths (relative to `root`) and texts.
-    pub fn templates(root: &Path) -> Result<(RenderContext, Vec<(PathBuf, String)>), RenderError> {
-        let (tera, overrides) = load_templates(root)?;
-        let ctx = RenderContext {
-            tera,
-            syntaxes: SyntaxSet::new(),
-            css: String::new(),
-            cache: None,
-            out_dir: PathBuf::new(),
-        };
-        Ok((ctx, overrides))
-    }
-
     /// Highlight `text` (a region of `file`) as class-based HTML; every character escaped.
     fn highlight(&self, file: &str, region: &Region) -> Result<String, RenderError> {
         let ext = Path::new(file).extension().and_then(|e| e.to_str()).unwrap_or("");
@@ -290,15 +276,23 @@ impl RenderContext {
     }
 
     fn render_template(&self, name: &str, context: &tera::Context) -> Result<String, RenderError> {
-        self.tera
-            .render(name, context)
-            .map_err(|e| RenderError::Template { name: name.to_string(), message: chain(&e) })
+        render_with(&self.tera, name, context)
     }
 }
 
+fn render_with(
+    tera: &tera::Tera,
+    name: &str,
+    context: &tera::Context,
+) -> Result<String, RenderError> {
+    tera.render(name, context)
+        .map_err(|e| RenderError::Template { name: name.to_string(), message: chain(&e) })
+}
+
 /// The built-in templates with `root`'s overrides, and the overrides' paths (relative to
-/// `root`) and texts.
-fn load_templates(root: &Path) -> Result<(tera::Tera, Vec<(PathBuf, String)>), RenderError> {
+/// `root`) and texts: what renders a page, without the syntaxes and styles a page with
+/// code needs.
+pub fn load_templates(root: &Path) -> Result<(tera::Tera, Vec<(PathBuf, String)>), RenderError> {
     let mut templates: Vec<(String, String)> =
         BUILT_IN.iter().map(|(n, t)| (n.to_string(), t.to_string())).collect();
     let mut overrides = Vec::new();
@@ -502,7 +496,7 @@ impl PageContext<'_> {
 /// are empty, its meta.yaml strings blank, and every chapter number the tool prints blank.
 /// What text is left reached the page from outside the chapter.
 pub fn surroundings(
-    ctx: &RenderContext,
+    templates: &tera::Tera,
     meta: &crate::tree::chapter::Meta,
     nav: &Nav,
 ) -> Result<String, RenderError> {
@@ -539,7 +533,7 @@ pub fn surroundings(
         }),
         assets: serde_json::json!({}),
     };
-    ctx.render_template("chapter.html", &page.context())
+    render_with(templates, "chapter.html", &page.context())
 }
 
 /// The source file and the region an include directive shows (None when the directive

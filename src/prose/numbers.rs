@@ -894,11 +894,9 @@ pub fn markdown_texts(markdown: &str) -> Vec<ProseText> {
                     continue;
                 }
                 let first = lines.locate(range.start).0;
-                for (i, line) in t.lines().enumerate() {
-                    if !line.trim().is_empty() {
-                        let line = (line.to_string(), first + i);
-                        out.push(ProseText { text: line.0, line: line.1, in_code_block: true });
-                    }
+                for (i, text) in t.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+                    let text = text.to_string();
+                    out.push(ProseText { text, line: first + i, in_code_block: true });
                 }
             }
             Event::Start(Tag::Paragraph | Tag::Heading { .. } | Tag::Item | Tag::TableCell) => {
