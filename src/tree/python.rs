@@ -111,7 +111,8 @@ impl Constants {
     fn of(tree: &tree_sitter::Tree, bytes: &[u8]) -> Constants {
         let mut known = Constants::default();
         known.import_module.extend(["import_module".to_string(), "__import__".to_string()]);
-        // Two passes, so a name assigned from an earlier name (`B = A + "x"`) is known.
+        // A name assigned from an earlier one (`B = A + "x"`) is known in source order; the
+        // second pass unbinds a name whose source turned out to be assigned twice.
         for _ in 0..2 {
             each_node(tree, |node| match node.kind() {
                 "assignment" => {
